@@ -1,0 +1,490 @@
+//! The case: one flat set of named parameters, as in MODEL.md.
+//!
+//! This file is the single source of truth for every parameter's name, type, default (the paper's
+//! numerical application) and allowed range. Case files, study files, Parquet columns and the
+//! summary's echo all use these names. A [`Case`] is split into the physics ([`Problem`]) and the
+//! numerical settings ([`Method`]) by [`Case::resolve`].
+
+use crate::error::{Error, Result};
+use crate::flat::{Flat, FlatShape};
+use crate::problem::{Method, Problem, RunLength, SolverMethod};
+use crate::track::Track;
+use crate::vehicle::{Vehicle, VehicleModel};
+use serde_json::{Map, Value};
+
+/// g, used only to derive the default body mass from the static load (MODEL.md: g = 10 m/s²).
+pub const GRAVITY_M_S2: f64 = 10.0;
+
+/// The largest number of time steps one run may take (it bounds the memory of one history).
+pub const MAX_STEPS: f64 = 2.0e7;
+
+/// A parameter value as the JSON files hold it: a number, a name, or null for "use the default".
+trait ParamValue: Sized {
+    fn from_json(field: &str, v: &Value) -> Result<Self>;
+    fn to_json(&self) -> Value;
+}
+
+impl ParamValue for f64 {
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        v.as_f64().ok_or_else(|| Error::invalid(field, v, "expected a number"))
+    }
+    fn to_json(&self) -> Value {
+        serde_json::Number::from_f64(*self).map(Value::Number).unwrap_or(Value::Null)
+    }
+}
+
+impl ParamValue for Option<f64> {
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        if v.is_null() {
+            return Ok(None);
+        }
+        v.as_f64().map(Some).ok_or_else(|| Error::invalid(field, v, "expected a number, or null for the default"))
+    }
+    fn to_json(&self) -> Value {
+        self.map(|x| x.to_json()).unwrap_or(Value::Null)
+    }
+}
+
+impl ParamValue for Option<u32> {
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        if v.is_null() {
+            return Ok(None);
+        }
+        // Accept 4 and 4.0, refuse 4.5 and negatives.
+        let allowed = "expected a whole number from 1 to 10000, or null for not set";
+        let x = v.as_f64().ok_or_else(|| Error::invalid(field, v, allowed))?;
+        if x.fract() != 0.0 || !(1.0..=10000.0).contains(&x) {
+            return Err(Error::invalid(field, v, allowed));
+        }
+        Ok(Some(x as u32))
+    }
+    fn to_json(&self) -> Value {
+        self.map(Value::from).unwrap_or(Value::Null)
+    }
+}
+
+/// Implements [`ParamValue`] for a string-valued choice.
+macro_rules! choice_param {
+    ($t:ty) => {
+        impl ParamValue for $t {
+            fn from_json(field: &str, v: &Value) -> Result<Self> {
+                let allowed = format!("expected one of {}", <$t>::NAMES.map(|n| format!("\"{n}\"")).join(", "));
+                let s = v.as_str().ok_or_else(|| Error::invalid(field, v, allowed.clone()))?;
+                <$t>::from_name(s).ok_or_else(|| Error::invalid(field, v, allowed))
+            }
+            fn to_json(&self) -> Value {
+                Value::String(self.name().to_string())
+            }
+        }
+    };
+}
+choice_param!(VehicleModel);
+choice_param!(FlatShape);
+choice_param!(SolverMethod);
+
+/// Declares the case struct, its defaults and name-based access from one list.
+macro_rules! case_params {
+    ($( $(#[doc = $doc:literal])* $name:ident : $t:ty = $default:expr, )*) => {
+        /// One run's parameters, named and defaulted as in MODEL.md.
+        ///
+        /// Invariant: a `Case` may hold any values; [`Case::resolve`] checks them all and is the only
+        /// way to a [`Problem`] and a [`Method`].
+        ///
+        /// ```
+        /// let case = wheelflat_core::Case::from_json_str(r#"{"speed_m_s": 20.0}"#).unwrap();
+        /// assert_eq!(case.speed_m_s, 20.0);
+        /// assert_eq!(case.static_load_n, 100_000.0); // the paper's default
+        /// ```
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct Case {
+            $( $(#[doc = $doc])* pub $name: $t, )*
+        }
+
+        impl Default for Case {
+            fn default() -> Self {
+                Case { $( $name: $default, )* }
+            }
+        }
+
+        impl Case {
+            /// Every parameter name, in MODEL.md's order.
+            pub const NAMES: &'static [&'static str] = &[$( stringify!($name), )*];
+
+            /// Sets one parameter from a JSON value; `null` restores the default.
+            pub fn set(&mut self, name: &str, value: &Value) -> Result<()> {
+                match name {
+                    $( stringify!($name) => {
+                        self.$name = if value.is_null() { $default } else { <$t as ParamValue>::from_json(name, value)? };
+                    } )*
+                    _ => return Err(unknown_parameter(name)),
+                }
+                Ok(())
+            }
+
+            /// One parameter as a JSON value (null for an optional parameter left unset).
+            pub fn get(&self, name: &str) -> Option<Value> {
+                match name {
+                    $( stringify!($name) => Some(self.$name.to_json()), )*
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+case_params! {
+    /// V, the running speed (m/s).
+    speed_m_s: f64 = 15.0,
+    /// `"vehicle"` (body, suspension and wheel) or `"wheel_only"`.
+    vehicle_model: VehicleModel = VehicleModel::Vehicle,
+    /// P0, the static wheel load (N).
+    static_load_n: f64 = 100_000.0,
+    /// Mw, the wheel mass (kg).
+    wheel_mass_kg: f64 = 750.0,
+    /// Mb, the body mass carried by the wheel (kg); `None` means P0/g − Mw.
+    body_mass_kg: Option<f64> = None,
+    /// k, the suspension stiffness (N/m).
+    suspension_stiffness_n_m: f64 = 1.37e6,
+    /// c, the suspension damping (N·s/m).
+    suspension_damping_n_s_m: f64 = 9.0e4,
+    /// R, the wheel radius (m).
+    wheel_radius_m: f64 = 0.42,
+    /// E, the rail's Young's modulus (Pa).
+    rail_youngs_modulus_pa: f64 = 2.1e11,
+    /// I, the rail's second moment of area (m⁴).
+    rail_second_moment_m4: f64 = 23.14e-6,
+    /// mr, the rail mass per metre (kg/m).
+    rail_mass_kg_m: f64 = 56.0,
+    /// kr, the pad stiffness per metre of rail (N/m²).
+    pad_stiffness_n_m2: f64 = 4.0e8,
+    /// cr, the pad damping per metre of rail (N·s/m²).
+    pad_damping_n_s_m2: f64 = 9.0e4,
+    /// ms, the sleeper mass per metre of rail (kg/m).
+    sleeper_mass_kg_m: f64 = 184.0,
+    /// kb, the ballast stiffness per metre of rail (N/m²).
+    ballast_stiffness_n_m2: f64 = 2.57e8,
+    /// cb, the ballast damping per metre of rail (N·s/m²).
+    ballast_damping_n_s_m2: f64 = 1.17e5,
+    /// C_H, the Hertz constant (N/m^1.5).
+    hertz_constant_n_m1_5: f64 = 8.4318e10,
+    /// `"rounded"`, `"fresh"` or `"none"`.
+    flat_shape: FlatShape = FlatShape::Rounded,
+    /// 2l, the flat length (m).
+    flat_length_m: f64 = 0.072,
+    /// e, the flat depth (m); `None` means 0.6 mm for a rounded flat and R − sqrt(R² − l²) for a fresh one.
+    flat_depth_m: Option<f64> = None,
+    /// When the wheel first reaches the flat (s).
+    first_flat_time_s: f64 = 0.1,
+    /// The simulated time (s), unless `flat_passages` is set.
+    duration_s: f64 = 1.5,
+    /// When set, the run lasts until this many flat passages are complete.
+    flat_passages: Option<u32> = None,
+    /// Δt (s).
+    time_step_s: f64 = 4.0e-5,
+    /// T, the track Green's function horizon (s).
+    green_horizon_s: f64 = 0.06,
+    /// Upper limit of the inverse Fourier integral (Hz).
+    green_max_frequency_hz: f64 = 10_000.0,
+    /// Frequency step of the inverse Fourier integral (Hz).
+    green_frequency_step_hz: f64 = 10.0,
+    /// `"fast"` or `"literal"` (the paper's algorithm, kept as the reference).
+    solver_method: SolverMethod = SolverMethod::Fast,
+}
+
+/// The default rounded-flat depth when `flat_depth_m` is left out (m).
+pub const DEFAULT_ROUNDED_FLAT_DEPTH_M: f64 = 0.0006;
+
+fn unknown_parameter(name: &str) -> Error {
+    let suggestion = Case::NAMES
+        .iter()
+        .map(|n| (strsim::jaro_winkler(name, n), *n))
+        .filter(|(score, _)| *score > 0.85)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, n)| n.to_string());
+    Error::UnknownParameter { name: name.to_string(), suggestion }
+}
+
+/// Turns a serde_json error into the core's error, with its line and column.
+pub fn json_error(e: &serde_json::Error) -> Error {
+    let message = e.to_string();
+    // serde_json appends " at line L column C"; keep only the description.
+    let message = message.split(" at line ").next().unwrap_or(&message).to_string();
+    Error::Json { line: e.line(), column: e.column(), message }
+}
+
+impl Case {
+    /// Parses a case from JSON text: one flat object of parameter names.
+    pub fn from_json_str(text: &str) -> Result<Case> {
+        let value: Value = serde_json::from_str(text).map_err(|e| json_error(&e))?;
+        Case::from_json(&value)
+    }
+
+    /// Builds a case from a JSON value: one flat object of parameter names.
+    pub fn from_json(value: &Value) -> Result<Case> {
+        let map = value.as_object().ok_or_else(|| Error::invalid("(case)", value, "expected a JSON object of parameters"))?;
+        let mut case = Case::default();
+        case.apply(map)?;
+        Ok(case)
+    }
+
+    /// Sets every parameter of a JSON object, in order; the first bad one is the error.
+    pub fn apply(&mut self, map: &Map<String, Value>) -> Result<()> {
+        for (name, value) in map {
+            self.set(name, value)?;
+        }
+        Ok(())
+    }
+
+    /// The case as a flat JSON object with every parameter, the derived defaults filled in.
+    pub fn to_json(&self) -> Map<String, Value> {
+        let filled = self.filled();
+        Case::NAMES.iter().map(|n| (n.to_string(), filled.get(n).expect("known name"))).collect()
+    }
+
+    /// The same case with the derived defaults (body mass, flat depth) written in.
+    pub fn filled(&self) -> Case {
+        let mut c = self.clone();
+        c.body_mass_kg = Some(self.body_mass());
+        c.flat_depth_m = Some(self.flat_depth());
+        c
+    }
+
+    /// Mb: the given value, or P0/g − Mw.
+    pub fn body_mass(&self) -> f64 {
+        self.body_mass_kg.unwrap_or(self.static_load_n / GRAVITY_M_S2 - self.wheel_mass_kg)
+    }
+
+    /// e: the given value, or the shape's default.
+    pub fn flat_depth(&self) -> f64 {
+        match (self.flat_depth_m, self.flat_shape) {
+            (Some(e), _) => e,
+            (None, FlatShape::Fresh) => Flat::fresh_depth(self.wheel_radius_m, self.flat_length_m),
+            (None, _) => DEFAULT_ROUNDED_FLAT_DEPTH_M,
+        }
+    }
+
+    /// Checks every parameter and splits the case into the physics and the numerical method.
+    ///
+    /// Errors name the field, the value and the allowed range; nothing is computed before all pass.
+    pub fn resolve(&self) -> Result<(Problem, Method)> {
+        self.validate()?;
+        let c = self.filled();
+        let vehicle = Vehicle {
+            model: c.vehicle_model,
+            static_load_n: c.static_load_n,
+            wheel_mass_kg: c.wheel_mass_kg,
+            body_mass_kg: c.body_mass(),
+            suspension_stiffness_n_m: c.suspension_stiffness_n_m,
+            suspension_damping_n_s_m: c.suspension_damping_n_s_m,
+        };
+        let track = Track {
+            rail_youngs_modulus_pa: c.rail_youngs_modulus_pa,
+            rail_second_moment_m4: c.rail_second_moment_m4,
+            rail_mass_kg_m: c.rail_mass_kg_m,
+            pad_stiffness_n_m2: c.pad_stiffness_n_m2,
+            pad_damping_n_s_m2: c.pad_damping_n_s_m2,
+            sleeper_mass_kg_m: c.sleeper_mass_kg_m,
+            ballast_stiffness_n_m2: c.ballast_stiffness_n_m2,
+            ballast_damping_n_s_m2: c.ballast_damping_n_s_m2,
+        };
+        let flat = Flat {
+            shape: c.flat_shape,
+            length_m: c.flat_length_m,
+            depth_m: c.flat_depth(),
+            wheel_radius_m: c.wheel_radius_m,
+            first_time_s: c.first_flat_time_s,
+        };
+        let run = match c.flat_passages {
+            Some(n) => RunLength::Passages(n),
+            None => RunLength::Duration(c.duration_s),
+        };
+        let problem = Problem { vehicle, track, hertz_constant_n_m1_5: c.hertz_constant_n_m1_5, flat, speed_m_s: c.speed_m_s, run };
+        let method = Method {
+            time_step_s: c.time_step_s,
+            green_horizon_s: c.green_horizon_s,
+            green_max_frequency_hz: c.green_max_frequency_hz,
+            green_frequency_step_hz: c.green_frequency_step_hz,
+            solver: c.solver_method,
+        };
+        Ok((problem, method))
+    }
+
+    /// Checks every parameter against its allowed range (see MODEL.md and the README).
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            ("speed_m_s", self.speed_m_s),
+            ("static_load_n", self.static_load_n),
+            ("wheel_mass_kg", self.wheel_mass_kg),
+            ("suspension_stiffness_n_m", self.suspension_stiffness_n_m),
+            ("wheel_radius_m", self.wheel_radius_m),
+            ("rail_youngs_modulus_pa", self.rail_youngs_modulus_pa),
+            ("rail_second_moment_m4", self.rail_second_moment_m4),
+            ("rail_mass_kg_m", self.rail_mass_kg_m),
+            ("pad_stiffness_n_m2", self.pad_stiffness_n_m2),
+            ("sleeper_mass_kg_m", self.sleeper_mass_kg_m),
+            ("ballast_stiffness_n_m2", self.ballast_stiffness_n_m2),
+            ("hertz_constant_n_m1_5", self.hertz_constant_n_m1_5),
+            ("flat_length_m", self.flat_length_m),
+            ("duration_s", self.duration_s),
+            ("time_step_s", self.time_step_s),
+            ("green_horizon_s", self.green_horizon_s),
+            ("green_max_frequency_hz", self.green_max_frequency_hz),
+            ("green_frequency_step_hz", self.green_frequency_step_hz),
+        ];
+        for (field, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(Error::invalid(field, x, "must be a finite number above 0"));
+            }
+        }
+        let non_negative = [
+            ("suspension_damping_n_s_m", self.suspension_damping_n_s_m),
+            ("pad_damping_n_s_m2", self.pad_damping_n_s_m2),
+            ("ballast_damping_n_s_m2", self.ballast_damping_n_s_m2),
+            ("first_flat_time_s", self.first_flat_time_s),
+        ];
+        for (field, x) in non_negative {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(Error::invalid(field, x, "must be a finite number, 0 or above"));
+            }
+        }
+        if self.pad_damping_n_s_m2 + self.ballast_damping_n_s_m2 <= 0.0 {
+            return Err(Error::invalid(
+                "pad_damping_n_s_m2",
+                self.pad_damping_n_s_m2,
+                "pad and ballast damping cannot both be 0: the track Green's function would never decay",
+            ));
+        }
+        if self.speed_m_s > 150.0 {
+            return Err(Error::invalid("speed_m_s", self.speed_m_s, "must be in (0, 150] m/s"));
+        }
+        if let Some(mb) = self.body_mass_kg {
+            if !(mb.is_finite() && mb > 0.0) {
+                return Err(Error::invalid("body_mass_kg", mb, "must be a finite number above 0, or null for P0/g − Mw"));
+            }
+        } else if self.vehicle_model == VehicleModel::Vehicle && self.body_mass() <= 0.0 {
+            return Err(Error::invalid(
+                "static_load_n",
+                self.static_load_n,
+                format!(
+                    "the default body mass P0/g − Mw = {} kg is not positive; raise the load above {} N or set body_mass_kg",
+                    self.body_mass(),
+                    self.wheel_mass_kg * GRAVITY_M_S2
+                ),
+            ));
+        }
+        self.validate_flat()?;
+        self.validate_numerics()
+    }
+
+    fn validate_flat(&self) -> Result<()> {
+        let r = self.wheel_radius_m;
+        let circumference = 2.0 * std::f64::consts::PI * r;
+        if self.flat_length_m >= circumference {
+            return Err(Error::invalid(
+                "flat_length_m",
+                self.flat_length_m,
+                format!("must be below the wheel circumference 2πR = {circumference:.6} m"),
+            ));
+        }
+        if self.flat_shape == FlatShape::Fresh && self.flat_length_m >= 2.0 * r {
+            return Err(Error::invalid(
+                "flat_length_m",
+                self.flat_length_m,
+                format!("a fresh flat is a chord: its length must be below the wheel diameter 2R = {} m", 2.0 * r),
+            ));
+        }
+        if let Some(e) = self.flat_depth_m {
+            if !(e.is_finite() && e > 0.0 && e < r) {
+                return Err(Error::invalid("flat_depth_m", e, format!("must be above 0 and below the wheel radius {r} m")));
+            }
+            if self.flat_shape == FlatShape::Fresh {
+                let expected = Flat::fresh_depth(r, self.flat_length_m);
+                if (e - expected).abs() > 0.01 * expected {
+                    return Err(Error::invalid(
+                        "flat_depth_m",
+                        e,
+                        format!(
+                            "a fresh flat's depth follows from its length: R − sqrt(R² − l²) = {expected:.6e} m (within 1%); leave it out"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_numerics(&self) -> Result<()> {
+        let dt = self.time_step_s;
+        let f_max = self.green_max_frequency_hz;
+        let df = self.green_frequency_step_hz;
+        if dt >= self.green_horizon_s {
+            return Err(Error::invalid("time_step_s", dt, format!("must be below green_horizon_s = {} s", self.green_horizon_s)));
+        }
+        if df >= f_max {
+            return Err(Error::invalid("green_frequency_step_hz", df, format!("must be below green_max_frequency_hz = {f_max} Hz")));
+        }
+        if f_max / df > 1.0e6 {
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                df,
+                format!("gives {:.0} frequencies; at most 1e6 are allowed (raise the step)", f_max / df),
+            ));
+        }
+        // The discrete inverse transform is periodic with period 1/df: the horizon must fit in it.
+        if self.green_horizon_s >= 1.0 / df {
+            return Err(Error::invalid(
+                "green_horizon_s",
+                self.green_horizon_s,
+                format!("must be below 1/green_frequency_step_hz = {} s, the period of the discrete inverse transform", 1.0 / df),
+            ));
+        }
+        // Δt must resolve the highest frequency of the Green's function (Nyquist).
+        if dt > 0.5 / f_max * (1.0 + 1e-12) {
+            return Err(Error::invalid(
+                "time_step_s",
+                dt,
+                format!("must be at most 1/(2·green_max_frequency_hz) = {:e} s to resolve the Green's function", 0.5 / f_max),
+            ));
+        }
+        if self.flat_passages.is_none() && self.first_flat_time_s >= self.duration_s && self.flat_shape != FlatShape::None {
+            return Err(Error::invalid(
+                "first_flat_time_s",
+                self.first_flat_time_s,
+                format!("must be below duration_s = {} s, or the flat is never reached", self.duration_s),
+            ));
+        }
+        let end = self.end_time_s();
+        if end / dt > MAX_STEPS {
+            return Err(Error::invalid(
+                "time_step_s",
+                dt,
+                format!("the run of {end} s would take {:.3e} steps; at most {MAX_STEPS:e} are allowed", end / dt),
+            ));
+        }
+        if self.flat_shape != FlatShape::None {
+            let per_step = self.speed_m_s * dt;
+            if per_step > self.flat_length_m / 10.0 {
+                return Err(Error::invalid(
+                    "time_step_s",
+                    dt,
+                    format!(
+                        "the wheel rolls {per_step:e} m a step, more than a tenth of the flat ({} m): lower it below {:e} s",
+                        self.flat_length_m,
+                        self.flat_length_m / 10.0 / self.speed_m_s
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// When the run ends (s): `duration_s`, or the end of the last asked passage plus a margin.
+    pub fn end_time_s(&self) -> f64 {
+        let run = match self.flat_passages {
+            Some(n) => RunLength::Passages(n),
+            None => RunLength::Duration(self.duration_s),
+        };
+        let rev = 2.0 * std::f64::consts::PI * self.wheel_radius_m / self.speed_m_s;
+        run.end_time_s(self.first_flat_time_s, rev, self.flat_length_m / self.speed_m_s)
+    }
+}

@@ -1,0 +1,100 @@
+//! The wheel flat: the drop z_r of the wheel centre as the flat rolls over a rigid rail.
+
+/// The flat's profile family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FlatShape {
+    /// z_r = (e/2)(1 − cos(2πs/2l)) over 0 ≤ s ≤ 2l (eq. 9, as MODEL.md fixes it).
+    Rounded,
+    /// The two circular arcs of Fig. 2: the wheel pivots about each edge of the chord in turn.
+    Fresh,
+    /// A perfect wheel.
+    None,
+}
+
+impl FlatShape {
+    /// The names used in case files.
+    pub const NAMES: [&'static str; 3] = ["rounded", "fresh", "none"];
+    /// Parses a case-file name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "rounded" => Some(FlatShape::Rounded),
+            "fresh" => Some(FlatShape::Fresh),
+            "none" => Some(FlatShape::None),
+            _ => None,
+        }
+    }
+    /// The case-file name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FlatShape::Rounded => "rounded",
+            FlatShape::Fresh => "fresh",
+            FlatShape::None => "none",
+        }
+    }
+}
+
+/// A flat on a wheel of radius R, first met at `first_time_s` and then once a revolution.
+///
+/// Invariant: 0 < 2l < 2πR and 0 < e < R (checked by [`crate::Case::resolve`]).
+///
+/// ```
+/// use wheelflat_core::{Flat, FlatShape};
+/// let flat = Flat { shape: FlatShape::Rounded, length_m: 0.072, depth_m: 0.0006, wheel_radius_m: 0.42, first_time_s: 0.1 };
+/// // Mid-flat, the rounded profile reaches its full depth.
+/// assert!((flat.drop_in_passage(0.036) - 0.0006).abs() < 1e-15);
+/// assert_eq!(flat.drop_in_passage(0.08), 0.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flat {
+    /// The profile family.
+    pub shape: FlatShape,
+    /// 2l (m).
+    pub length_m: f64,
+    /// e (m). For a fresh flat this is R − sqrt(R² − l²).
+    pub depth_m: f64,
+    /// R (m).
+    pub wheel_radius_m: f64,
+    /// When the flat first reaches the rail (s).
+    pub first_time_s: f64,
+}
+
+impl Flat {
+    /// The depth of a fresh flat of length 2l on a wheel of radius R: R − sqrt(R² − l²).
+    pub fn fresh_depth(radius_m: f64, length_m: f64) -> f64 {
+        let l = 0.5 * length_m;
+        // Written as l²/(R + sqrt(R² − l²)) to avoid cancellation for short flats.
+        l * l / (radius_m + (radius_m * radius_m - l * l).max(0.0).sqrt())
+    }
+
+    /// The drop z_r (m) at distance `s` (m) rolled from the start of a passage.
+    pub fn drop_in_passage(&self, s: f64) -> f64 {
+        if !(0.0..=self.length_m).contains(&s) {
+            return 0.0;
+        }
+        match self.shape {
+            FlatShape::None => 0.0,
+            FlatShape::Rounded => 0.5 * self.depth_m * (1.0 - (2.0 * std::f64::consts::PI * s / self.length_m).cos()),
+            FlatShape::Fresh => {
+                // Pivot about the leading edge, then about the trailing edge.
+                let u = if s <= 0.5 * self.length_m { s } else { self.length_m - s };
+                let r = self.wheel_radius_m;
+                u * u / (r + (r * r - u * u).max(0.0).sqrt())
+            }
+        }
+    }
+
+    /// The drop z_r (m) at time `t_s` for a wheel rolling at `speed_m_s`: passage k starts at
+    /// `first_time_s + k·2πR/V`.
+    pub fn drop_at(&self, t_s: f64, speed_m_s: f64) -> f64 {
+        if self.shape == FlatShape::None {
+            return 0.0;
+        }
+        let rolled = speed_m_s * (t_s - self.first_time_s);
+        if rolled < 0.0 {
+            return 0.0;
+        }
+        let circumference = 2.0 * std::f64::consts::PI * self.wheel_radius_m;
+        let k = (rolled / circumference).floor();
+        self.drop_in_passage(rolled - k * circumference)
+    }
+}

@@ -1,0 +1,38 @@
+//! The physics and numerics of wheelflat: the wheel-flat/rail impact model of MODEL.md, solved in
+//! the time domain with Green's functions.
+//!
+//! A [`Case`] (the flat JSON object of MODEL.md's parameters) resolves into a [`Problem`] (vehicle,
+//! track, contact, flat, speed) and a [`Method`] (time step, Green's-function horizon, frequency
+//! grid, algorithm); [`solve`] turns the two into a [`Solution`] (history and summary).
+//!
+//! The key design decision: the expensive part of a run, the track's receptance on the frequency
+//! grid, is a separate value, [`TrackGreen`], that depends on the track and the frequency grid
+//! only. Build it once, then [`solve_with`] reuses it for every speed, flat, vehicle and load on
+//! that track, as rustfft reuses a plan. This crate does no I/O, spawns no threads and prints
+//! nothing: the sweep driver and the binary do that.
+//!
+//! The stages are laid out as the physics flows: [`track`] (beam and foundation), [`vehicle`]
+//! (body, suspension, wheel), [`flat`] (the excitation), [`solver`] (contact and time-stepping),
+//! [`solution`] (what a run reports).
+#![deny(missing_docs)]
+
+pub mod case;
+pub mod error;
+pub mod flat;
+pub mod problem;
+pub mod solution;
+pub mod solver;
+pub mod track;
+pub mod vehicle;
+
+pub use case::Case;
+pub use error::{Error, Result};
+pub use flat::{Flat, FlatShape};
+pub use problem::{Method, Problem, RunLength, SolverMethod};
+pub use solution::{History, Solution, Summary};
+pub use solver::{solve, solve_with};
+pub use track::{MovingGreen, Track, TrackGreen};
+pub use vehicle::{Vehicle, VehicleModel};
+
+/// The engine's version, recorded in every output.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

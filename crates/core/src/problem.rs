@@ -1,0 +1,102 @@
+//! The problem (physics) and the method (numerical settings): two separate types, as in SciML.
+
+use crate::flat::Flat;
+use crate::track::Track;
+use crate::vehicle::Vehicle;
+
+/// How long a run lasts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunLength {
+    /// A fixed simulated time from t = 0 (s).
+    Duration(f64),
+    /// Until this many flat passages are complete, plus half a revolution or 50 ms, whichever is shorter.
+    Passages(u32),
+}
+
+impl RunLength {
+    /// The end time of the run (s), given the first flat time, the revolution period and the flat's
+    /// crossing time 2l/V (all in s).
+    pub fn end_time_s(&self, first_flat_time_s: f64, revolution_s: f64, crossing_s: f64) -> f64 {
+        match *self {
+            RunLength::Duration(d) => d,
+            RunLength::Passages(n) => {
+                first_flat_time_s + (n as f64 - 1.0) * revolution_s + crossing_s + (0.5 * revolution_s).min(0.05)
+            }
+        }
+    }
+}
+
+/// The physics of one run: vehicle, track, contact, flat and speed. All SI.
+///
+/// Invariant: built by [`crate::Case::resolve`], so every value is in its allowed range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The vehicle above the contact.
+    pub vehicle: Vehicle,
+    /// The track below it.
+    pub track: Track,
+    /// C_H (N/m^1.5).
+    pub hertz_constant_n_m1_5: f64,
+    /// The wheel flat.
+    pub flat: Flat,
+    /// V (m/s).
+    pub speed_m_s: f64,
+    /// How long the run lasts.
+    pub run: RunLength,
+}
+
+impl Problem {
+    /// One wheel revolution, 2πR/V (s): the time between flat passages.
+    pub fn revolution_s(&self) -> f64 {
+        2.0 * std::f64::consts::PI * self.flat.wheel_radius_m / self.speed_m_s
+    }
+
+    /// When the run ends (s).
+    pub fn end_time_s(&self) -> f64 {
+        self.run.end_time_s(self.flat.first_time_s, self.revolution_s(), self.flat.length_m / self.speed_m_s)
+    }
+}
+
+/// Which time-stepping algorithm to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SolverMethod {
+    /// The time-stepping of eq. 22-23 as the paper describes it: the reference.
+    Literal,
+    /// An equivalent, faster method (the default).
+    Fast,
+}
+
+impl SolverMethod {
+    /// The names used in case files.
+    pub const NAMES: [&'static str; 2] = ["fast", "literal"];
+    /// Parses a case-file name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "fast" => Some(SolverMethod::Fast),
+            "literal" => Some(SolverMethod::Literal),
+            _ => None,
+        }
+    }
+    /// The case-file name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SolverMethod::Fast => "fast",
+            SolverMethod::Literal => "literal",
+        }
+    }
+}
+
+/// The numerical settings: time step, Green's-function horizon and frequency grid, algorithm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Method {
+    /// Δt (s).
+    pub time_step_s: f64,
+    /// T: the track Green's function is zero beyond this lag (s).
+    pub green_horizon_s: f64,
+    /// Upper limit of the inverse Fourier integral (Hz).
+    pub green_max_frequency_hz: f64,
+    /// Its frequency step (Hz).
+    pub green_frequency_step_hz: f64,
+    /// The time-stepping algorithm.
+    pub solver: SolverMethod,
+}

@@ -1,0 +1,159 @@
+//! The solution of one run: its time history and the summary of MODEL.md.
+
+use serde::Serialize;
+
+/// Every step's values, from t = 0. All vectors have the same length.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct History {
+    /// t (s).
+    pub t_s: Vec<f64>,
+    /// P, the contact force (N), positive in compression.
+    pub contact_force_n: Vec<f64>,
+    /// z_w (m), downward.
+    pub wheel_displacement_m: Vec<f64>,
+    /// z_b (m), downward; 0 for the wheel-only model, which has no body.
+    pub body_displacement_m: Vec<f64>,
+    /// w(Vt, t), the rail under the wheel (m), downward.
+    pub rail_displacement_m: Vec<f64>,
+    /// z_r, the wheel's drop due to the flat (m).
+    pub flat_drop_m: Vec<f64>,
+    /// z_δ = z_w − w − z_r, the Hertz deflection (m); negative when contact is lost.
+    pub hertz_deflection_m: Vec<f64>,
+}
+
+/// The summary of a run, named as in MODEL.md.
+///
+/// Peaks and the minimum are refined by a parabola through the three samples around the extreme
+/// sample; the loss of contact is the longest run of P = 0, its ends placed where the linearly
+/// interpolated Hertz deflection crosses zero.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Summary {
+    /// The largest P over the steady passages (N).
+    pub peak_force_n: f64,
+    /// When it occurs (s).
+    pub time_of_peak_s: f64,
+    /// The largest P during the first flat passage (N).
+    pub first_impact_peak_n: f64,
+    /// The largest P from the first flat time to the end of the run (N).
+    pub max_force_n: f64,
+    /// The smallest P over the steady passages (N).
+    pub min_force_n: f64,
+    /// The longest continuous interval with P = 0 over the steady passages (s).
+    pub loss_of_contact_s: f64,
+    /// How many flat passages the run covered.
+    pub flat_passages: u32,
+}
+
+impl Summary {
+    /// The summary's field names, in order (also the Parquet columns of a sweep).
+    pub const NAMES: [&'static str; 7] = [
+        "peak_force_n",
+        "time_of_peak_s",
+        "first_impact_peak_n",
+        "max_force_n",
+        "min_force_n",
+        "loss_of_contact_s",
+        "flat_passages",
+    ];
+
+    /// The summary's values in the order of [`Summary::NAMES`].
+    pub fn values(&self) -> [f64; 7] {
+        [
+            self.peak_force_n,
+            self.time_of_peak_s,
+            self.first_impact_peak_n,
+            self.max_force_n,
+            self.min_force_n,
+            self.loss_of_contact_s,
+            self.flat_passages as f64,
+        ]
+    }
+}
+
+/// The result of [`crate::solve`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// Every step's values.
+    pub history: History,
+    /// The summary of MODEL.md.
+    pub summary: Summary,
+}
+
+/// The windows of a run, by sample index: first passage, steady passages, from the first flat on.
+pub(crate) struct Windows {
+    pub first: std::ops::Range<usize>,
+    pub steady: std::ops::Range<usize>,
+    pub from_flat: std::ops::Range<usize>,
+    pub passages: u32,
+}
+
+impl Windows {
+    pub fn new(n_samples: usize, dt: f64, first_flat_s: f64, revolution_s: f64, crossing_s: f64) -> Windows {
+        let end = (n_samples - 1) as f64 * dt;
+        let index = |t: f64| ((t / dt - 1e-9).ceil().max(0.0) as usize).min(n_samples);
+        // A passage counts when the flat has fully crossed the contact inside the run.
+        let passages = if end + 1e-12 < first_flat_s + crossing_s {
+            0
+        } else {
+            ((end + 1e-9 - first_flat_s - crossing_s) / revolution_s).floor() as u32 + 1
+        };
+        let start = index(first_flat_s);
+        let second = index(first_flat_s + revolution_s);
+        let steady_start = if passages >= 2 { second } else { start };
+        Windows { first: start..second.min(n_samples), steady: steady_start..n_samples, from_flat: start..n_samples, passages }
+    }
+}
+
+/// The refined maximum (or minimum, with `sign` = −1) of `y` over `range`: (value, time).
+pub(crate) fn refined_extreme(t: &[f64], y: &[f64], range: std::ops::Range<usize>, sign: f64) -> (f64, f64) {
+    if range.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut best = range.start;
+    for i in range.clone() {
+        if sign * y[i] > sign * y[best] {
+            best = i;
+        }
+    }
+    if best == 0 || best + 1 >= y.len() || !range.contains(&(best - 1)) || !range.contains(&(best + 1)) {
+        return (y[best], t[best]);
+    }
+    // Parabola through the three samples; the vertex lies within half a step of the middle one.
+    let (ym, y0, yp) = (y[best - 1], y[best], y[best + 1]);
+    let curvature = ym - 2.0 * y0 + yp;
+    if curvature == 0.0 {
+        return (y0, t[best]);
+    }
+    let offset = (0.5 * (ym - yp) / curvature).clamp(-0.5, 0.5);
+    let value = y0 - 0.25 * (ym - yp) * offset;
+    let dt = t[best + 1] - t[best];
+    // A minimum of a force that touches zero is zero, not a negative vertex.
+    let value = if sign < 0.0 { value.max(0.0).min(y0) } else { value.max(y0) };
+    (value, t[best] + offset * dt)
+}
+
+/// The longest run of P = 0 in `range` (s), its ends interpolated on the Hertz deflection.
+pub(crate) fn longest_loss(t: &[f64], p: &[f64], delta: &[f64], range: std::ops::Range<usize>) -> f64 {
+    let mut longest = 0.0_f64;
+    let mut i = range.start;
+    while i < range.end {
+        if p[i] > 0.0 {
+            i += 1;
+            continue;
+        }
+        let first = i;
+        while i < range.end && p[i] <= 0.0 {
+            i += 1;
+        }
+        let last = i - 1;
+        // Zero crossings of δ before `first` and after `last`, where the neighbours are in contact.
+        let cross = |a: usize, b: usize| {
+            let (da, db) = (delta[a], delta[b]);
+            t[a] + (t[b] - t[a]) * da / (da - db)
+        };
+        let start = if first > 0 && p[first - 1] > 0.0 { cross(first - 1, first) } else { t[first] };
+        let end = if last + 1 < p.len() && p[last + 1] > 0.0 { cross(last, last + 1) } else { t[last] };
+        longest = longest.max(end - start);
+    }
+    longest
+}

@@ -1,0 +1,162 @@
+//! Time-stepping of eq. 22-23: at each step the wheel and rail displacements are affine in the new
+//! contact force, and the Hertz law (eq. 8) closes the step with one scalar nonlinear equation.
+//!
+//! The loop is shared; the methods differ only in how the two sides predict their displacement:
+//! - `literal`: the rail by the direct sum of eq. 23 over the horizon, the vehicle by the sum of
+//!   eq. 22 with the closed-form Green's matrix ([`crate::vehicle::GreenSum`]);
+//! - `fast`: the same sampled track Green's function, convolved by a recursive form
+//!   ([`track_fast`]), and the vehicle integrated exactly ([`crate::vehicle::ExactStepper`]).
+
+mod contact;
+mod track_literal;
+pub mod track_fast;
+
+pub use contact::solve_contact;
+
+use crate::error::{Error, Result};
+use crate::problem::{Method, Problem, SolverMethod};
+use crate::solution::{longest_loss, refined_extreme, History, Solution, Summary, Windows};
+use crate::track::{MovingGreen, TrackGreen};
+use crate::vehicle::{ExactStepper, GreenSum};
+
+/// The largest |h(T)|/peak that a run accepts: a horizon too short for the track's decay is refused.
+pub const MAX_TAIL_RATIO: f64 = 0.01;
+
+/// Solves one run, computing the track's Green's function on the way.
+///
+/// ```
+/// let case = wheelflat_core::Case::from_json_str(r#"{"duration_s": 0.2, "speed_m_s": 30}"#).unwrap();
+/// let (problem, method) = case.resolve().unwrap();
+/// let solution = wheelflat_core::solve(&problem, &method).unwrap();
+/// assert!(solution.summary.peak_force_n > problem.vehicle.static_load_n);
+/// ```
+pub fn solve(problem: &Problem, method: &Method) -> Result<Solution> {
+    let green = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
+    solve_with(problem, method, &green)
+}
+
+/// Solves one run on a track whose Green's data is already computed (the sweep's cache).
+///
+/// `green` must be for `problem.track` on `method`'s frequency grid.
+pub fn solve_with(problem: &Problem, method: &Method, green: &TrackGreen) -> Result<Solution> {
+    debug_assert_eq!(green.track(), &problem.track);
+    let moving = green.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+    check_horizon(&moving, method)?;
+    let dt = method.time_step_s;
+    match method.solver {
+        SolverMethod::Literal => {
+            let track = track_literal::LiteralTrack::new(&moving);
+            let vehicle = GreenSum::new(&problem.vehicle, dt);
+            run(problem, dt, track, vehicle)
+        }
+        SolverMethod::Fast => {
+            let track = track_fast::FastTrack::new(&moving);
+            let vehicle = ExactStepper::new(&problem.vehicle, dt);
+            run(problem, dt, track, vehicle)
+        }
+    }
+}
+
+fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
+    let ratio = moving.tail_ratio();
+    if !(ratio <= MAX_TAIL_RATIO) {
+        return Err(Error::invalid(
+            "green_horizon_s",
+            method.green_horizon_s,
+            format!(
+                "too short for the track's decay: |g_w| at the horizon is {:.2}% of its peak (at most {}% is allowed); raise it",
+                100.0 * ratio,
+                100.0 * MAX_TAIL_RATIO
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// One side of the contact whose displacement at the next node is affine in the next force.
+pub(crate) trait Side {
+    /// The displacement at the next node as (a, b): a + b·P for the rail, a − b·P for the wheel.
+    fn predict(&mut self) -> (f64, f64);
+    /// Takes the next node's force; returns the side's displacements there.
+    fn advance(&mut self, p: f64) -> (f64, f64);
+}
+
+impl Side for GreenSum {
+    fn predict(&mut self) -> (f64, f64) {
+        self.predict_wheel()
+    }
+    fn advance(&mut self, p: f64) -> (f64, f64) {
+        GreenSum::advance(self, p)
+    }
+}
+
+impl Side for ExactStepper {
+    fn predict(&mut self) -> (f64, f64) {
+        self.predict_wheel()
+    }
+    fn advance(&mut self, p: f64) -> (f64, f64) {
+        ExactStepper::advance(self, p)
+    }
+}
+
+/// The shared time loop.
+fn run(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side) -> Result<Solution> {
+    let end = problem.end_time_s();
+    let steps = (end / dt - 1e-9).ceil() as usize;
+    let mut h = History::default();
+    let cap = steps + 1;
+    for v in [
+        &mut h.t_s,
+        &mut h.contact_force_n,
+        &mut h.wheel_displacement_m,
+        &mut h.body_displacement_m,
+        &mut h.rail_displacement_m,
+        &mut h.flat_drop_m,
+        &mut h.hertz_deflection_m,
+    ] {
+        v.reserve_exact(cap);
+        v.push(0.0); // eq. 11: everything at rest at t = 0, so P(0) = 0 too
+    }
+    let c_h = problem.hertz_constant_n_m1_5;
+    // Anything above this is no wheel-on-rail force: the response has run away.
+    let bound = 1.0e3 * problem.vehicle.static_load_n;
+    let mut delta = 0.0;
+    for n in 1..=steps {
+        let t = n as f64 * dt;
+        let (zw_a, zw_b) = vehicle.predict();
+        let (w_a, w_b) = track.predict();
+        let zr = problem.flat.drop_at(t, problem.speed_m_s);
+        // δ = z_w − w − z_r = D − c·P.
+        let d = zw_a - w_a - zr;
+        let c = zw_b + w_b;
+        let p = solve_contact(d, c, c_h, delta).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
+        if !(p.is_finite() && p < bound) {
+            return Err(Error::Diverged { time_s: t, what: format!("contact force {p} N") });
+        }
+        delta = d - c * p;
+        let (zb, zw) = vehicle.advance(p);
+        let (w, _) = track.advance(p);
+        h.t_s.push(t);
+        h.contact_force_n.push(p);
+        h.wheel_displacement_m.push(zw);
+        h.body_displacement_m.push(zb);
+        h.rail_displacement_m.push(w);
+        h.flat_drop_m.push(zr);
+        h.hertz_deflection_m.push(delta);
+    }
+    let summary = summarize(problem, dt, &h);
+    Ok(Solution { history: h, summary })
+}
+
+/// The summary of MODEL.md from a history.
+fn summarize(problem: &Problem, dt: f64, h: &History) -> Summary {
+    let flat = &problem.flat;
+    let w = Windows::new(h.t_s.len(), dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s);
+    let p = &h.contact_force_n;
+    let (peak_force_n, time_of_peak_s) = refined_extreme(&h.t_s, p, w.steady.clone(), 1.0);
+    let (first_impact_peak_n, _) = refined_extreme(&h.t_s, p, w.first.clone(), 1.0);
+    let (max_force_n, _) = refined_extreme(&h.t_s, p, w.from_flat.clone(), 1.0);
+    let (min_force_n, _) = refined_extreme(&h.t_s, p, w.steady.clone(), -1.0);
+    let loss_of_contact_s = longest_loss(&h.t_s, p, &h.hertz_deflection_m, w.steady);
+    Summary { peak_force_n, time_of_peak_s, first_impact_peak_n, max_force_n, min_force_n, loss_of_contact_s, flat_passages: w.passages }
+}

@@ -1,0 +1,65 @@
+//! The rail's displacement by the direct sum of eq. 23.
+
+use super::Side;
+use crate::track::MovingGreen;
+
+/// w(tₙ) = Σᵢ ∫ h(tₙ − τ) P(τ) dτ with h and P linear in each step, h = 0 beyond the horizon.
+///
+/// Summing the steps gives w_n = a₀Pₙ + Σ_{j≥1} a_j P_{n−j} with a₀ = Δ(2h₀ + h₁)/6 and
+/// a_j = Δ(h_{j−1} + 4h_j + h_{j+1})/6. (The term of P₀ would differ, but P₀ = 0: eq. 11.)
+#[derive(Debug, Clone)]
+pub struct LiteralTrack {
+    a0: f64,
+    /// a_L, …, a_1: reversed, so that the sum is one dot product with the newest forces.
+    taps_rev: Vec<f64>,
+    forces: Vec<f64>,
+    /// Σ_{j≥1} a_j P_{n−j} for the next node n, once predicted.
+    history: f64,
+}
+
+/// The coefficients a_0..=a_{N+1} of the piecewise-linear product rule for samples h_0..=h_N.
+pub(crate) fn product_rule_taps(moving: &MovingGreen) -> Vec<f64> {
+    let h = &moving.samples;
+    let at = |j: isize| if j < 0 || j as usize >= h.len() { 0.0 } else { h[j as usize] };
+    let d6 = moving.dt_s / 6.0;
+    let mut taps = vec![d6 * (2.0 * at(0) + at(1))];
+    for j in 1..=h.len() as isize {
+        taps.push(d6 * (at(j - 1) + 4.0 * at(j) + at(j + 1)));
+    }
+    taps
+}
+
+impl LiteralTrack {
+    /// The direct sum for one sampled moving Green's function.
+    pub fn new(moving: &MovingGreen) -> LiteralTrack {
+        let taps = product_rule_taps(moving);
+        let taps_rev = taps[1..].iter().rev().copied().collect();
+        LiteralTrack { a0: taps[0], taps_rev, forces: vec![0.0], history: 0.0 }
+    }
+}
+
+/// Σ xᵢyᵢ with four accumulators, so the compiler can vectorise it.
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc.remainder().iter().zip(yc.remainder()).map(|(a, b)| a * b).sum();
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    acc[0] + acc[1] + acc[2] + acc[3] + tail
+}
+
+impl Side for LiteralTrack {
+    fn predict(&mut self) -> (f64, f64) {
+        let n = self.forces.len(); // the next node is n
+        let len = self.taps_rev.len().min(n);
+        self.history = dot(&self.taps_rev[self.taps_rev.len() - len..], &self.forces[n - len..]);
+        (self.history, self.a0)
+    }
+    fn advance(&mut self, p: f64) -> (f64, f64) {
+        self.forces.push(p);
+        (self.history + self.a0 * p, 0.0)
+    }
+}

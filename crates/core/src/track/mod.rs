@@ -1,0 +1,11 @@
+//! The track: an infinite Euler beam on a continuous two-layer foundation (pad, sleeper mass,
+//! ballast), its receptance in closed form (eq. 18) and its Green's functions (eq. 19-21).
+//!
+//! [`TrackGreen`] is the "plan" of this crate: the frequency-domain data of one track on one
+//! frequency grid, computed once and reused for every speed, flat, vehicle and load.
+
+mod green;
+mod receptance;
+
+pub use green::{MovingGreen, TrackGreen};
+pub use receptance::Track;

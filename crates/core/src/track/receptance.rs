@@ -1,0 +1,88 @@
+//! The receptance of the beam on the two-layer foundation, in closed form.
+
+use num_complex::Complex64;
+
+/// The track's parameters, all per metre of rail (MODEL.md).
+///
+/// Invariant: E, I, masses and stiffnesses are positive; dampings are 0 or above, not both 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    /// E (Pa).
+    pub rail_youngs_modulus_pa: f64,
+    /// I (m⁴).
+    pub rail_second_moment_m4: f64,
+    /// mr (kg/m).
+    pub rail_mass_kg_m: f64,
+    /// kr (N/m²).
+    pub pad_stiffness_n_m2: f64,
+    /// cr (N·s/m²).
+    pub pad_damping_n_s_m2: f64,
+    /// ms (kg/m).
+    pub sleeper_mass_kg_m: f64,
+    /// kb (N/m²).
+    pub ballast_stiffness_n_m2: f64,
+    /// cb (N·s/m²).
+    pub ballast_damping_n_s_m2: f64,
+}
+
+impl Track {
+    /// EI (N·m²).
+    pub fn bending_stiffness(&self) -> f64 {
+        self.rail_youngs_modulus_pa * self.rail_second_moment_m4
+    }
+
+    /// The foundation's dynamic stiffness per metre under the rail at ω (rad/s): the pad in series
+    /// with the sleeper mass on the ballast.
+    pub fn foundation_stiffness(&self, omega: f64) -> Complex64 {
+        let j = Complex64::i();
+        let pad = self.pad_stiffness_n_m2 + j * omega * self.pad_damping_n_s_m2;
+        let below = Complex64::new(self.ballast_stiffness_n_m2 - self.sleeper_mass_kg_m * omega * omega, 0.0)
+            + j * omega * self.ballast_damping_n_s_m2;
+        pad * below / (pad + below)
+    }
+
+    /// The two decaying wave terms of the receptance at ω: G(x, ω) = Σ Aₗ·exp(λₗ|x|), Re λₗ < 0.
+    ///
+    /// λ⁴ = −(k_f(ω) − mr ω²)/EI; of its four roots the two with negative real part decay away from
+    /// the load. The amplitudes follow from W'(0) = 0 and EI·[W''']₀ = 1.
+    pub fn wave_terms(&self, omega: f64) -> [(Complex64, Complex64); 2] {
+        let ei = self.bending_stiffness();
+        let d0 = self.foundation_stiffness(omega) - self.rail_mass_kg_m * omega * omega;
+        let q = -d0 / ei;
+        let r = q.sqrt().sqrt();
+        let mut roots = [r, r * Complex64::i(), -r, -r * Complex64::i()];
+        roots.sort_by(|a, b| a.re.total_cmp(&b.re));
+        let (l1, l2) = (roots[0], roots[1]);
+        let a = 1.0 / (2.0 * ei * l1 * (l1 * l1 - l2 * l2));
+        let b = -a * l1 / l2;
+        [(a, l1), (b, l2)]
+    }
+
+    /// The receptance G_w(x, ω) (m/N): the rail's harmonic displacement at distance `x_m` from a
+    /// unit harmonic force at angular frequency `omega` (eq. 18).
+    ///
+    /// ```
+    /// use wheelflat_core::Track;
+    /// let track = wheelflat_core::Case::default().resolve().unwrap().0.track;
+    /// // At ω = 0 the point receptance is the static compliance of the beam on the foundation.
+    /// let g0 = track.receptance(0.0, 0.0);
+    /// assert!((g0.re - track.static_deflection(1.0)).abs() < 1e-9 * g0.re);
+    /// ```
+    pub fn receptance(&self, x_m: f64, omega: f64) -> Complex64 {
+        self.wave_terms(omega).iter().map(|(a, l)| a * (l * x_m.abs()).exp()).sum()
+    }
+
+    /// kr·kb/(kr + kb): the static stiffness per metre of the pad and ballast in series (N/m²).
+    pub fn static_foundation_stiffness(&self) -> f64 {
+        let (kr, kb) = (self.pad_stiffness_n_m2, self.ballast_stiffness_n_m2);
+        kr * kb / (kr + kb)
+    }
+
+    /// The analytic static deflection under a point load `load_n` (m): P·κ/(2k) with
+    /// κ = (k/(4EI))^(1/4), the classical beam on an elastic foundation.
+    pub fn static_deflection(&self, load_n: f64) -> f64 {
+        let k = self.static_foundation_stiffness();
+        let kappa = (k / (4.0 * self.bending_stiffness())).powf(0.25);
+        load_n * kappa / (2.0 * k)
+    }
+}

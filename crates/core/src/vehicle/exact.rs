@@ -1,0 +1,70 @@
+//! The vehicle integrated exactly for a force that is linear inside each step.
+
+use super::{Vehicle, VehicleModel};
+use nalgebra::{Matrix4, Matrix6, Vector4};
+
+/// Steps the vehicle's state x = [z_b, z_w, ż_b, ż_w] exactly over Δt for a wheel force
+/// u = P0 − P that varies linearly inside the step.
+///
+/// The update x⁺ = Φx + Γ₀u + Γ₁u⁺ comes from one 6×6 matrix exponential (Van Loan's method), so
+/// under-, critically and over-damped suspensions need no special cases.
+#[derive(Debug, Clone)]
+pub struct ExactStepper {
+    phi: Matrix4<f64>,
+    gamma_now: Vector4<f64>,
+    gamma_next: Vector4<f64>,
+    state: Vector4<f64>,
+    u_now: f64,
+    static_load_n: f64,
+}
+
+impl ExactStepper {
+    /// A stepper at rest (eq. 11), for steps of `dt_s`.
+    pub fn new(vehicle: &Vehicle, dt_s: f64) -> ExactStepper {
+        let mw = vehicle.wheel_mass_kg;
+        // The wheel-only model is the same system with no suspension and no force on the body.
+        let (mb, k, c) = match vehicle.model {
+            VehicleModel::Vehicle => (vehicle.body_mass_kg, vehicle.suspension_stiffness_n_m, vehicle.suspension_damping_n_s_m),
+            VehicleModel::WheelOnly => (1.0, 0.0, 0.0),
+        };
+        let mut a = Matrix6::<f64>::zeros();
+        a[(0, 2)] = 1.0;
+        a[(1, 3)] = 1.0;
+        a[(2, 0)] = -k / mb;
+        a[(2, 1)] = k / mb;
+        a[(2, 2)] = -c / mb;
+        a[(2, 3)] = c / mb;
+        a[(3, 0)] = k / mw;
+        a[(3, 1)] = -k / mw;
+        a[(3, 2)] = c / mw;
+        a[(3, 3)] = -c / mw;
+        a[(3, 4)] = 1.0 / mw; // B: the force acts on the wheel
+        a[(4, 5)] = 1.0 / dt_s; // the force's slope inside the step
+        let e = (a * dt_s).exp();
+        let phi = e.fixed_view::<4, 4>(0, 0).into_owned();
+        let gamma_a = e.fixed_view::<4, 1>(0, 4).into_owned();
+        let gamma_b = e.fixed_view::<4, 1>(0, 5).into_owned();
+        ExactStepper {
+            phi,
+            gamma_now: gamma_a - gamma_b,
+            gamma_next: gamma_b,
+            state: Vector4::zeros(),
+            u_now: vehicle.static_load_n, // P(0) = 0, so u(0) = P0
+            static_load_n: vehicle.static_load_n,
+        }
+    }
+
+    /// The wheel displacement at the next node as `a − b·P_next`: returns (a, b), b > 0.
+    pub fn predict_wheel(&self) -> (f64, f64) {
+        let base = (self.phi.row(1) * self.state)[0] + self.gamma_now[1] * self.u_now;
+        (base + self.gamma_next[1] * self.static_load_n, self.gamma_next[1])
+    }
+
+    /// Advances one step with the next node's contact force; returns (z_b, z_w) there.
+    pub fn advance(&mut self, p_next: f64) -> (f64, f64) {
+        let u_next = self.static_load_n - p_next;
+        self.state = self.phi * self.state + self.gamma_now * self.u_now + self.gamma_next * u_next;
+        self.u_now = u_next;
+        (self.state[0], self.state[1])
+    }
+}
