@@ -3,3 +3,10 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod table;
+pub mod plot;
+pub mod cache;
+pub mod study;
+pub mod sweep;
+pub mod report;
+pub mod dataset;

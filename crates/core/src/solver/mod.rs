@@ -41,16 +41,22 @@ pub fn solve(problem: &Problem, method: &Method) -> Result<Solution> {
 pub fn solve_with(problem: &Problem, method: &Method, green: &TrackGreen) -> Result<Solution> {
     debug_assert_eq!(green.track(), &problem.track);
     let moving = green.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s);
-    check_horizon(&moving, method)?;
+    solve_moving(problem, method, &moving)
+}
+
+/// Solves one run with the moving-contact Green's function already sampled for its speed, time
+/// step and horizon (as [`TrackGreen::moving`] gives it).
+pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) -> Result<Solution> {
+    check_horizon(moving, method)?;
     let dt = method.time_step_s;
     match method.solver {
         SolverMethod::Literal => {
-            let track = track_literal::LiteralTrack::new(&moving);
+            let track = track_literal::LiteralTrack::new(moving);
             let vehicle = GreenSum::new(&problem.vehicle, dt);
             run(problem, dt, track, vehicle)
         }
         SolverMethod::Fast => {
-            let track = track_fast::FastTrack::new(&moving);
+            let track = track_fast::FastTrack::new(moving);
             let vehicle = ExactStepper::new(&problem.vehicle, dt);
             run(problem, dt, track, vehicle)
         }

@@ -1,0 +1,95 @@
+//! The track Green's-function cache: one [`TrackGreen`] per distinct track configuration, shared
+//! read-only across threads, and the sampled moving-contact Green's function per speed on it.
+//!
+//! The key is the bit pattern of every track parameter and of the frequency grid, so two
+//! configurations share an entry exactly when they would compute the same data. Each entry is
+//! built once even when many threads ask for it at the same moment (a `OnceLock` per key).
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use wheelflat_core::{Method, MovingGreen, Problem, Track, TrackGreen};
+
+/// The most moving-contact Green's functions kept (about 12 kB each at the default settings).
+pub const MAX_MOVING_ENTRIES: usize = 4096;
+
+type TrackKey = [u64; 10];
+type MovingKey = (TrackKey, [u64; 3]);
+
+fn track_key(track: &Track, method: &Method) -> TrackKey {
+    [
+        track.rail_youngs_modulus_pa,
+        track.rail_second_moment_m4,
+        track.rail_mass_kg_m,
+        track.pad_stiffness_n_m2,
+        track.pad_damping_n_s_m2,
+        track.sleeper_mass_kg_m,
+        track.ballast_stiffness_n_m2,
+        track.ballast_damping_n_s_m2,
+        method.green_max_frequency_hz,
+        method.green_frequency_step_hz,
+    ]
+    .map(f64::to_bits)
+}
+
+/// A thread-safe cache of track plans and of their moving-contact Green's functions.
+#[derive(Default)]
+pub struct GreenCache {
+    tracks: Mutex<HashMap<TrackKey, Arc<OnceLock<Arc<TrackGreen>>>>>,
+    moving: Mutex<HashMap<MovingKey, Arc<OnceLock<Arc<MovingGreen>>>>>,
+    track_builds: AtomicUsize,
+    moving_builds: AtomicUsize,
+}
+
+impl GreenCache {
+    /// An empty cache.
+    pub fn new() -> GreenCache {
+        GreenCache::default()
+    }
+
+    /// The plan for this problem's track on this method's frequency grid, built on first use.
+    pub fn track(&self, problem: &Problem, method: &Method) -> Arc<TrackGreen> {
+        let key = track_key(&problem.track, method);
+        let cell = self.tracks.lock().expect("cache lock").entry(key).or_default().clone();
+        cell.get_or_init(|| {
+            self.track_builds.fetch_add(1, Ordering::Relaxed);
+            Arc::new(TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz))
+        })
+        .clone()
+    }
+
+    /// The moving-contact Green's function for this problem's speed, time step and horizon.
+    pub fn moving(&self, problem: &Problem, method: &Method) -> Arc<MovingGreen> {
+        let key = (
+            track_key(&problem.track, method),
+            [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
+        );
+        let cell = {
+            let mut map = self.moving.lock().expect("cache lock");
+            if map.len() >= MAX_MOVING_ENTRIES && !map.contains_key(&key) {
+                None
+            } else {
+                Some(map.entry(key).or_default().clone())
+            }
+        };
+        let build = || {
+            self.moving_builds.fetch_add(1, Ordering::Relaxed);
+            let track = self.track(problem, method);
+            Arc::new(track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s))
+        };
+        match cell {
+            Some(cell) => cell.get_or_init(build).clone(),
+            None => build(),
+        }
+    }
+
+    /// How many track plans were computed.
+    pub fn track_builds(&self) -> usize {
+        self.track_builds.load(Ordering::Relaxed)
+    }
+
+    /// How many moving-contact Green's functions were computed.
+    pub fn moving_builds(&self) -> usize {
+        self.moving_builds.load(Ordering::Relaxed)
+    }
+}

@@ -1,0 +1,671 @@
+//! SVG charts: peak force against speed for a sweep, and the time history of one run.
+//!
+//! Charts are drawn with plotters' SVG backend into a string (text stays `<text>` elements, so no
+//! fonts are needed), then written with [`write_atomic`]. Long histories are thinned for drawing:
+//! per pixel column only the smallest and the largest sample are kept, in time order, so every
+//! local extreme stays visible while the file stays small. Non-finite samples are not drawn; a line
+//! is broken where they occur.
+
+use crate::atomic::write_atomic;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
+
+/// One line of a chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// The legend text.
+    pub label: String,
+    /// The abscissae, in the chart's x unit.
+    pub x: Vec<f64>,
+    /// The ordinates, in the chart's y unit; NaN values are not drawn.
+    pub y: Vec<f64>,
+}
+
+/// Why a chart could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The data cannot be drawn (nothing to draw, mismatched lengths) or the drawing failed.
+    #[error("{path}: {message}")]
+    Draw {
+        /// The chart's output path.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// The chart could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The chart's output path.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Line colours (Tableau 10): distinct, and readable on white.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// The font of every text; SVG viewers substitute their own sans-serif face.
+const FONT: &str = "sans-serif";
+/// Title font size (plotters units; the SVG backend writes 1/1.24 of it as px).
+const TITLE_SIZE: u32 = 24;
+/// Axis-description font size (plotters units).
+const DESC_SIZE: u32 = 18;
+/// Tick-label and legend font size (plotters units).
+const LABEL_SIZE: u32 = 16;
+/// A generous estimate of the width of one legend character at [`LABEL_SIZE`] (px).
+const LEGEND_CHAR_PX: u32 = 8;
+/// Series with more finite points than this are drawn without markers.
+const MAX_MARKERS: usize = 200;
+/// Line width (px).
+const LINE_WIDTH: u32 = 2;
+
+/// The colour of series `i`.
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// The marker shapes, cycled with a period prime to the palette's so series stay distinguishable in
+/// grey print too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Marker {
+    Circle,
+    Triangle,
+    Square,
+    Cross,
+}
+
+/// The marker of series `i`.
+fn marker(i: usize) -> Marker {
+    [Marker::Circle, Marker::Triangle, Marker::Square, Marker::Cross][i % 4]
+}
+
+/// A chart with linear f64 axes.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// How one legend entry is drawn.
+struct LegendEntry {
+    label: String,
+    colour: RGBColor,
+    marker: Option<Marker>,
+    dashed: bool,
+}
+
+/// Peak force against speed: one line with markers per series, legend, axis labels with units.
+///
+/// `x` is the speed (m/s) and `y` the peak force (N), drawn in kN. The y axis starts at 0 (or
+/// lower, if a value is negative). Non-finite points are skipped, breaking the line. The legend
+/// sits to the right of the plot, so it never covers data.
+///
+/// Errors: no series, a series whose `x` and `y` lengths differ, no finite point at all
+/// ([`PlotError::Draw`]); the file cannot be written ([`PlotError::Io`]).
+pub fn peaks_svg(path: &Path, title: &str, series: &[Series]) -> Result<(), PlotError> {
+    let svg = render_peaks(title, series).map_err(|message| draw_error(path, message))?;
+    write(path, &svg)
+}
+
+/// The time history of one run, as the paper's Figs. 4 and 5.
+///
+/// Top panel: the contact force (kN) against time (s). Bottom panel: the wheel, rail (under the
+/// wheel) and body displacements and the flat's drop (mm, downward positive, as given) against time
+/// (s), with a legend. All slices hold SI values sampled at `t_s` and must have its length, except
+/// `body_m`, which may also be empty; an empty or all-zero `body_m` (the wheel-only model, which has
+/// no body) draws no body line and no body legend entry. Histories of any length are
+/// thinned to about two points per pixel column, keeping every local extreme. Non-finite samples are
+/// skipped, breaking the line.
+///
+/// Errors: no samples, mismatched lengths, no finite sample ([`PlotError::Draw`]); the file cannot
+/// be written ([`PlotError::Io`]).
+#[allow(clippy::too_many_arguments)]
+pub fn history_svg(
+    path: &Path,
+    title: &str,
+    t_s: &[f64],
+    contact_force_n: &[f64],
+    wheel_m: &[f64],
+    rail_m: &[f64],
+    body_m: &[f64],
+    flat_drop_m: &[f64],
+) -> Result<(), PlotError> {
+    let svg = render_history(title, t_s, contact_force_n, wheel_m, rail_m, body_m, flat_drop_m)
+        .map_err(|message| draw_error(path, message))?;
+    write(path, &svg)
+}
+
+/// A [`PlotError::Draw`] for `path`.
+fn draw_error(path: &Path, message: String) -> PlotError {
+    PlotError::Draw { path: path.display().to_string(), message }
+}
+
+/// Writes the finished SVG atomically.
+fn write(path: &Path, svg: &str) -> Result<(), PlotError> {
+    write_atomic(path, svg.as_bytes()).map_err(|source| PlotError::Io { path: path.display().to_string(), source })
+}
+
+/// Turns any plotters error into a message.
+fn msg<E: std::fmt::Display>(e: E) -> String {
+    format!("drawing failed: {e}")
+}
+
+/// The smallest and largest finite values, if any.
+fn finite_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    values.into_iter().filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
+}
+
+/// Widens `(lo, hi)` by `fraction` of its span on each side; a zero span gets a unit-scaled one.
+fn padded(lo: f64, hi: f64, fraction: f64) -> (f64, f64) {
+    let span = hi - lo;
+    if span > 0.0 {
+        (lo - fraction * span, hi + fraction * span)
+    } else {
+        let half = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        (lo - half, hi + half)
+    }
+}
+
+/// A value range for a force axis: from 0 (or the lowest value, if negative) to a little above the
+/// highest value.
+fn from_zero(lo: f64, hi: f64) -> (f64, f64) {
+    let lo = lo.min(0.0);
+    let hi = hi.max(0.0);
+    if hi > lo {
+        (lo - if lo < 0.0 { 0.05 * (hi - lo) } else { 0.0 }, hi + 0.08 * (hi - lo))
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// The pixel column being collected by [`thin`]: its number and the (index, value) of its smallest
+/// and largest sample.
+struct Column {
+    col: i64,
+    min: (usize, f64),
+    max: (usize, f64),
+}
+
+/// Splits `(x, y)` into runs of finite points and, when there are more points than twice
+/// `columns`, keeps per column of the `x` range `[x_lo, x_hi]` only the smallest and the largest
+/// `y`, in their original order. Every local extreme wider than a column survives.
+fn thin(x: &[f64], y: &[f64], x_lo: f64, x_hi: f64, columns: usize) -> Vec<Vec<(f64, f64)>> {
+    let columns = columns.max(1);
+    let decimate = x.len() > 2 * columns && x_hi > x_lo;
+    let scale = columns as f64 / (x_hi - x_lo);
+    let mut runs = Vec::new();
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut bucket: Option<Column> = None;
+    let flush = |bucket: &mut Option<Column>, run: &mut Vec<(f64, f64)>| {
+        if let Some(Column { min: (i_min, _), max: (i_max, _), .. }) = bucket.take() {
+            let (a, b) = if i_min <= i_max { (i_min, i_max) } else { (i_max, i_min) };
+            run.push((x[a], y[a]));
+            if b != a {
+                run.push((x[b], y[b]));
+            }
+        }
+    };
+    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
+        if !(xi.is_finite() && yi.is_finite()) {
+            flush(&mut bucket, &mut run);
+            if !run.is_empty() {
+                runs.push(std::mem::take(&mut run));
+            }
+            continue;
+        }
+        if !decimate {
+            run.push((xi, yi));
+            continue;
+        }
+        let col = (((xi - x_lo) * scale).floor() as i64).clamp(0, columns as i64 - 1);
+        match &mut bucket {
+            Some(c) if c.col == col => {
+                if yi < c.min.1 {
+                    c.min = (i, yi);
+                }
+                if yi > c.max.1 {
+                    c.max = (i, yi);
+                }
+            }
+            _ => {
+                flush(&mut bucket, &mut run);
+                bucket = Some(Column { col, min: (i, yi), max: (i, yi) });
+            }
+        }
+    }
+    flush(&mut bucket, &mut run);
+    if !run.is_empty() {
+        runs.push(run);
+    }
+    runs
+}
+
+/// Draws one thinned series: its line runs and, optionally, markers at its points.
+fn draw_runs<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    runs: &[Vec<(f64, f64)>],
+    colour: RGBColor,
+    dashed: bool,
+    marker: Option<Marker>,
+) -> Result<(), String> {
+    let line = colour.stroke_width(LINE_WIDTH);
+    for run in runs {
+        if dashed {
+            chart.draw_series(DashedLineSeries::new(run.iter().copied(), 8, 5, line)).map_err(msg)?;
+        } else {
+            chart.draw_series(LineSeries::new(run.iter().copied(), line)).map_err(msg)?;
+        }
+    }
+    let Some(marker) = marker else { return Ok(()) };
+    let points = runs.iter().flatten().copied();
+    let fill = colour.filled();
+    match marker {
+        Marker::Circle => chart.draw_series(points.map(|p| Circle::new(p, 4, fill))).map(|_| ()),
+        Marker::Triangle => chart.draw_series(points.map(|p| TriangleMarker::new(p, 5, fill))).map(|_| ()),
+        Marker::Square => chart
+            .draw_series(points.map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], fill)))
+            .map(|_| ()),
+        Marker::Cross => chart.draw_series(points.map(|p| Cross::new(p, 4, colour.stroke_width(2)))).map(|_| ()),
+    }
+    .map_err(msg)
+}
+
+/// Draws a marker centred at pixel `(x, y)` of `area`.
+fn draw_marker<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    m: Marker,
+    colour: RGBColor,
+) -> Result<(), String> {
+    let fill = colour.filled();
+    match m {
+        Marker::Circle => area.draw(&Circle::new(at, 4, fill)),
+        Marker::Triangle => area.draw(&TriangleMarker::new(at, 5, fill)),
+        Marker::Square => area.draw(&(EmptyElement::at(at) + Rectangle::new([(-4, -4), (4, 4)], fill))),
+        Marker::Cross => area.draw(&Cross::new(at, 4, colour.stroke_width(2))),
+    }
+    .map_err(msg)
+}
+
+/// Draws a legend in `area`, its first entry at height `top` (px from the area's top).
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    top: i32,
+    entries: &[LegendEntry],
+) -> Result<(), String> {
+    let text = TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    let row = LABEL_SIZE as i32 + 10;
+    for (k, e) in entries.iter().enumerate() {
+        let y = top + row / 2 + k as i32 * row;
+        let line = e.colour.stroke_width(LINE_WIDTH);
+        if e.dashed {
+            area.draw(&PathElement::new(vec![(8, y), (16, y)], line)).map_err(msg)?;
+            area.draw(&PathElement::new(vec![(22, y), (30, y)], line)).map_err(msg)?;
+        } else {
+            area.draw(&PathElement::new(vec![(6, y), (32, y)], line)).map_err(msg)?;
+        }
+        if let Some(m) = e.marker {
+            draw_marker(area, (19, y), m, e.colour)?;
+        }
+        area.draw(&Text::new(e.label.clone(), (40, y), text.clone())).map_err(msg)?;
+    }
+    Ok(())
+}
+
+/// The legend width (px) that fits the longest label.
+fn legend_width(labels: impl IntoIterator<Item = usize>) -> u32 {
+    let longest = labels.into_iter().max().unwrap_or(0) as u32;
+    (50 + longest * LEGEND_CHAR_PX).clamp(130, 900)
+}
+
+/// The peaks chart as SVG text.
+fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
+    if series.is_empty() {
+        return Err("no series to plot".into());
+    }
+    for s in series {
+        if s.x.len() != s.y.len() {
+            return Err(format!("series \"{}\": {} x values but {} y values", s.label, s.x.len(), s.y.len()));
+        }
+    }
+    let finite = || series.iter().flat_map(|s| s.x.iter().zip(&s.y)).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (x_lo, x_hi) = finite_range(finite().map(|(x, _)| *x)).ok_or("no finite point to plot")?;
+    let (y_lo, y_hi) = finite_range(finite().map(|(_, y)| *y / 1000.0)).ok_or("no finite point to plot")?;
+    let (x_lo, x_hi) = padded(x_lo, x_hi, 0.04);
+    let (y_lo, y_hi) = from_zero(y_lo, y_hi);
+
+    let legend_w = legend_width(series.iter().map(|s| s.label.chars().count()));
+    let (plot_w, height) = (900u32, 600u32);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (plot_w + legend_w, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(msg)?;
+        let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
+        let (left, right) = root.split_horizontally(plot_w);
+        let mut chart = ChartBuilder::on(&left)
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
+            .map_err(msg)?;
+        configure_mesh(&mut chart, "speed (m/s)", "peak contact force (kN)")?;
+        let columns = chart.plotting_area().dim_in_pixel().0 as usize;
+        let mut entries = Vec::new();
+        for (i, s) in series.iter().enumerate() {
+            let y_kn: Vec<f64> = s.y.iter().map(|y| y / 1000.0).collect();
+            let runs = thin(&s.x, &y_kn, x_lo, x_hi, columns);
+            let points: usize = runs.iter().map(Vec::len).sum();
+            let m = (points <= MAX_MARKERS).then(|| marker(i));
+            draw_runs(&mut chart, &runs, colour(i), false, m)?;
+            entries.push(LegendEntry {
+                label: s.label.clone(),
+                colour: colour(i),
+                marker: Some(marker(i)),
+                dashed: false,
+            });
+        }
+        let top = chart.plotting_area().get_base_pixel().1 - right.get_base_pixel().1;
+        draw_legend(&right, top, &entries)?;
+        root.present().map_err(msg)?;
+    }
+    Ok(svg)
+}
+
+/// Draws the grid, tick labels and axis descriptions.
+fn configure_mesh<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, x_desc: &str, y_desc: &str) -> Result<(), String> {
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .axis_desc_style((FONT, DESC_SIZE))
+        .label_style((FONT, LABEL_SIZE))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(RGBColor(240, 240, 240))
+        .x_labels(10)
+        .y_labels(8)
+        .draw()
+        .map_err(msg)
+}
+
+/// The history chart as SVG text.
+fn render_history(
+    title: &str,
+    t_s: &[f64],
+    contact_force_n: &[f64],
+    wheel_m: &[f64],
+    rail_m: &[f64],
+    body_m: &[f64],
+    flat_drop_m: &[f64],
+) -> Result<String, String> {
+    let n = t_s.len();
+    if n == 0 {
+        return Err("the history has no samples".into());
+    }
+    let named = [
+        ("contact force", contact_force_n),
+        ("wheel", wheel_m),
+        ("rail", rail_m),
+        ("body", body_m),
+        ("flat drop", flat_drop_m),
+    ];
+    for (name, v) in named {
+        if v.len() != n && !(name == "body" && v.is_empty()) {
+            return Err(format!("{} time samples but {} {name} samples", n, v.len()));
+        }
+    }
+    let (t_lo, t_hi) = finite_range(t_s.iter().copied()).ok_or("no finite time to plot")?;
+    let (t_lo, t_hi) = if t_hi > t_lo { (t_lo, t_hi) } else { padded(t_lo, t_hi, 0.0) };
+    let kn: Vec<f64> = contact_force_n.iter().map(|f| f / 1000.0).collect();
+    let (f_lo, f_hi) =
+        finite_range(t_s.iter().zip(&kn).filter(|(t, _)| t.is_finite()).map(|(_, f)| *f)).unwrap_or((0.0, 1.0));
+    let (f_lo, f_hi) = from_zero(f_lo, f_hi);
+
+    // Wheel, rail, body, flat drop: label, mm values, colour, dashed.
+    let mm = |v: &[f64]| v.iter().map(|m| m * 1000.0).collect::<Vec<f64>>();
+    let mut lines = vec![("wheel", mm(wheel_m), colour(0), false), ("rail under wheel", mm(rail_m), colour(1), true)];
+    if body_m.iter().any(|&b| b != 0.0) {
+        lines.push(("body", mm(body_m), colour(2), false));
+    }
+    lines.push(("flat drop", mm(flat_drop_m), colour(3), false));
+    let (d_lo, d_hi) = finite_range(
+        lines.iter().flat_map(|(_, v, _, _)| t_s.iter().zip(v).filter(|(t, _)| t.is_finite()).map(|(_, d)| *d)),
+    )
+    .ok_or("no finite displacement to plot")?;
+    let (d_lo, d_hi) = padded(d_lo, d_hi, 0.06);
+
+    let entries: Vec<LegendEntry> = lines
+        .iter()
+        .map(|(label, _, c, dashed)| LegendEntry {
+            label: label.to_string(),
+            colour: *c,
+            marker: None,
+            dashed: *dashed,
+        })
+        .collect();
+    let force_entry = [LegendEntry { label: "contact force".into(), colour: BLACK, marker: None, dashed: false }];
+    let legend_w = legend_width(entries.iter().chain(&force_entry).map(|e| e.label.chars().count()));
+    let (plot_w, height) = (1000u32, 860u32);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (plot_w + legend_w, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(msg)?;
+        let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
+        let (left, right) = root.split_horizontally(plot_w);
+        let panel_h = left.dim_in_pixel().1 / 2;
+        let (top_area, bottom_area) = left.split_vertically(panel_h);
+        let (top_legend, bottom_legend) = right.split_vertically(panel_h);
+
+        let mut force = ChartBuilder::on(&top_area)
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(75)
+            .build_cartesian_2d(t_lo..t_hi, f_lo..f_hi)
+            .map_err(msg)?;
+        configure_mesh(&mut force, "time (s)", "contact force (kN)")?;
+        let columns = force.plotting_area().dim_in_pixel().0 as usize;
+        draw_runs(&mut force, &thin(t_s, &kn, t_lo, t_hi, columns), force_entry[0].colour, false, None)?;
+        let top = force.plotting_area().get_base_pixel().1 - top_legend.get_base_pixel().1;
+        draw_legend(&top_legend, top, &force_entry)?;
+
+        let mut disp = ChartBuilder::on(&bottom_area)
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(75)
+            .build_cartesian_2d(t_lo..t_hi, d_lo..d_hi)
+            .map_err(msg)?;
+        configure_mesh(&mut disp, "time (s)", "displacement (mm, downward positive)")?;
+        let columns = disp.plotting_area().dim_in_pixel().0 as usize;
+        for (_, v, c, dashed) in &lines {
+            draw_runs(&mut disp, &thin(t_s, v, t_lo, t_hi, columns), *c, *dashed, None)?;
+        }
+        let top = disp.plotting_area().get_base_pixel().1 - bottom_legend.get_base_pixel().1;
+        draw_legend(&bottom_legend, top, &entries)?;
+        root.present().map_err(msg)?;
+    }
+    Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    /// A fresh folder under the system temp folder.
+    fn temp_folder(name: &str) -> PathBuf {
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+        let dir = std::env::temp_dir().join(format!("wheelflat-plot-{name}-{}-{nanos}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn assert_svg(text: &str) {
+        let head = text.trim_start();
+        assert!(head.starts_with("<svg") || head.starts_with("<?xml"), "not SVG: {}", &head[..head.len().min(80)]);
+        assert!(text.trim_end().ends_with("</svg>"));
+    }
+
+    fn sample_series() -> Vec<Series> {
+        let speeds: Vec<f64> = (1..=12).map(|k| 5.0 * k as f64).collect();
+        let labels = ["vehicle", "wheel_only", "static_load_n=44000, pad_stiffness_n_m2=2e8"];
+        labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| Series {
+                label: l.to_string(),
+                x: speeds.clone(),
+                y: speeds
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| if i == 1 && k == 4 { f64::NAN } else { 100_000.0 + (i as f64 + 1.0) * 4000.0 * v })
+                    .collect(),
+            })
+            .collect()
+    }
+
+    /// A synthetic history of `n` samples: an impact, vibration, a flat drop.
+    fn sample_history(n: usize) -> [Vec<f64>; 6] {
+        let dt = 0.1 / n as f64;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let drop: Vec<f64> = t
+            .iter()
+            .map(|&t| if (0.02..0.025).contains(&t) { 1e-3 * (1.0 - ((t - 0.0225) / 0.0025).powi(2)) } else { 0.0 })
+            .collect();
+        let force: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                let s = t - 0.025;
+                if s < 0.0 {
+                    100e3
+                } else {
+                    (100e3 + 250e3 * (-s / 0.004).exp() * (2.0 * std::f64::consts::PI * 900.0 * s).sin()).max(0.0)
+                }
+            })
+            .collect();
+        let rail: Vec<f64> = force.iter().map(|f| 1.0e-3 * f / 100e3).collect();
+        let wheel: Vec<f64> = rail.iter().zip(&drop).map(|(r, d)| r + d + 5e-5).collect();
+        let body: Vec<f64> = t.iter().map(|&t| 2e-3 + 1e-4 * (2.0 * std::f64::consts::PI * 5.0 * t).sin()).collect();
+        [t, force, wheel, rail, body, drop]
+    }
+
+    #[test]
+    fn peaks_svg_has_labels_and_legend() {
+        let dir = temp_folder("peaks");
+        let path = dir.join("peaks.svg");
+        let series = sample_series();
+        peaks_svg(&path, "Peak force & speed <test>", &series).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_svg(&text);
+        for s in &series {
+            assert!(text.contains(&s.label), "legend label {} missing", s.label);
+        }
+        assert!(text.contains("speed (m/s)"));
+        assert!(text.contains("peak contact force (kN)"));
+        assert!(text.contains("Peak force &amp; speed &lt;test&gt;"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn history_svg_is_small_and_labelled() {
+        let dir = temp_folder("history");
+        let path = dir.join("history.svg");
+        let [t, f, w, r, b, d] = sample_history(400_000);
+        history_svg(&path, "history", &t, &f, &w, &r, &b, &d).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_svg(&text);
+        assert!(text.len() < 2_000_000, "history SVG is {} bytes", text.len());
+        for label in [
+            "contact force",
+            "wheel",
+            "rail under wheel",
+            "body",
+            "flat drop",
+            "time (s)",
+            "contact force (kN)",
+            "displacement (mm, downward positive)",
+        ] {
+            assert!(text.contains(label), "{label} missing");
+        }
+        // Wheel-only: no body line, whether the body is given as empty or as zeros.
+        for body in [vec![], vec![0.0; t.len()]] {
+            history_svg(&path, "wheel only", &t, &f, &w, &r, &body, &d).unwrap();
+            let text = std::fs::read_to_string(&path).unwrap();
+            assert!(text.contains("flat drop") && !text.contains("body"));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn thinning_keeps_extremes_and_breaks_at_nan() {
+        let n = 100_000;
+        let x: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        let mut y = vec![0.0; n];
+        y[12_345] = 7.0;
+        y[54_321] = -3.0;
+        y[80_000] = f64::NAN;
+        let runs = thin(&x, &y, 0.0, (n - 1) as f64, 500);
+        assert_eq!(runs.len(), 2);
+        let points: Vec<(f64, f64)> = runs.concat();
+        assert!(points.len() <= 2 * 500 + 2);
+        assert!(points.contains(&(12_345.0, 7.0)));
+        assert!(points.contains(&(54_321.0, -3.0)));
+        assert!(points.windows(2).all(|w| w[0].0 < w[1].0), "order kept");
+        // Short series are not thinned.
+        let runs = thin(&[1.0, 2.0, 3.0], &[1.0, f64::NAN, 3.0], 1.0, 3.0, 500);
+        assert_eq!(runs, vec![vec![(1.0, 1.0)], vec![(3.0, 3.0)]]);
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let dir = temp_folder("errors");
+        let path = dir.join("x.svg");
+        assert!(matches!(peaks_svg(&path, "t", &[]), Err(PlotError::Draw { .. })));
+        let nan = Series { label: "nan".into(), x: vec![1.0, 2.0], y: vec![f64::NAN, f64::NAN] };
+        assert!(matches!(peaks_svg(&path, "t", &[nan]), Err(PlotError::Draw { .. })));
+        let uneven = Series { label: "uneven".into(), x: vec![1.0, 2.0], y: vec![1.0] };
+        assert!(matches!(peaks_svg(&path, "t", &[uneven]), Err(PlotError::Draw { .. })));
+        assert!(matches!(history_svg(&path, "t", &[], &[], &[], &[], &[], &[]), Err(PlotError::Draw { .. })));
+        assert!(matches!(
+            history_svg(&path, "t", &[0.0, 1.0], &[1.0], &[1.0], &[1.0], &[1.0], &[1.0]),
+            Err(PlotError::Draw { .. })
+        ));
+        assert!(!path.exists());
+
+        // A path whose parent is a regular file cannot be written.
+        let file = dir.join("not-a-folder");
+        std::fs::write(&file, b"x").unwrap();
+        let bad = file.join("peaks.svg");
+        let err = peaks_svg(&bad, "t", &sample_series()).unwrap_err();
+        assert!(matches!(err, PlotError::Io { .. }), "{err}");
+        assert!(err.to_string().contains("peaks.svg"));
+        let [t, f, w, r, b, d] = sample_history(1000);
+        assert!(matches!(history_svg(&bad, "t", &t, &f, &w, &r, &b, &d), Err(PlotError::Io { .. })));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn single_point_and_flat_data_draw() {
+        let dir = temp_folder("degenerate");
+        let path = dir.join("one.svg");
+        let one = Series { label: "one".into(), x: vec![20.0], y: vec![150_000.0] };
+        peaks_svg(&path, "one point", &[one]).unwrap();
+        let zeros = vec![0.0; 10];
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        history_svg(&path, "flat", &t, &zeros, &zeros, &zeros, &zeros, &zeros).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

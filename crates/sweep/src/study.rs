@@ -1,0 +1,370 @@
+//! Study files: a base case, a grid of axes, optional zipped groups, and their expansion into
+//! grid points.
+//!
+//! ```
+//! let study = wheelflat_sweep::study::Study::from_json_str(r#"{
+//!     "name": "demo", "description": "two speeds × two loads",
+//!     "base": {"flat_length_m": 0.072},
+//!     "grid": {"speed_m_s": {"start": 10, "stop": 20, "step": 10}, "static_load_n": [44000, 100000]}
+//! }"#).unwrap();
+//! let points = study.points().unwrap();
+//! assert_eq!(points.len(), 4);
+//! // The first axis varies slowest, as in nested loops written in the file's order.
+//! assert_eq!((points[1].speed_m_s, points[1].static_load_n), (10.0, 100000.0));
+//! ```
+
+use serde_json::{Map, Value};
+use wheelflat_core::{Case, Error, Result};
+
+/// The most points a study may have when it states no `max_points`.
+pub const DEFAULT_MAX_POINTS: usize = 10_000_000;
+
+/// One axis of the Cartesian product: one or more parameters that take their values together.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// The parameter names (one for a grid axis, several for a zip group).
+    pub names: Vec<String>,
+    /// values[k][i] is the value of `names[i]` at the axis' k-th position.
+    pub values: Vec<Vec<Value>>,
+}
+
+/// A parsed study file.
+///
+/// Invariant: every axis is non-empty, every name is a case parameter and appears once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// The study's name; the default output folder is `results/<name>/`.
+    pub name: String,
+    /// What the study is for.
+    pub description: String,
+    /// The base case, as given (parameters left out take MODEL.md's defaults).
+    pub base: Map<String, Value>,
+    /// The axes, slowest first: the grid's in the file's order, then the zip groups.
+    pub axes: Vec<Axis>,
+    /// The stated limit on the number of points, if any.
+    pub max_points: Option<usize>,
+    /// The design question, if any.
+    pub choose: Option<Choose>,
+    /// The study file's JSON, as parsed (recorded in the outputs).
+    pub json: Value,
+}
+
+const STUDY_KEYS: [&str; 7] = ["name", "description", "base", "grid", "zip", "max_points", "choose"];
+
+/// A design question a study answers: which value of `parameter` gives the lowest worst-case
+/// `peak_force_n` in each band of speeds (`{"parameter": …, "speed_bands_m_s": [5, 10, 20, 40]}`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choose {
+    /// The swept parameter to choose, for example `pad_stiffness_n_m2`.
+    pub parameter: String,
+    /// The band edges (m/s), increasing; the last band includes its upper edge.
+    pub speed_bands_m_s: Vec<f64>,
+}
+
+fn field_error(field: &str, value: &Value, allowed: &str) -> Error {
+    Error::invalid(field, value, allowed)
+}
+
+impl Study {
+    /// Parses a study from JSON text.
+    pub fn from_json_str(text: &str) -> Result<Study> {
+        let value: Value = serde_json::from_str(text).map_err(|e| wheelflat_core::case::json_error(&e))?;
+        Study::from_json(value)
+    }
+
+    /// Parses a study from a JSON value, checking names, axes and ranges.
+    pub fn from_json(json: Value) -> Result<Study> {
+        let obj = json.as_object().ok_or_else(|| field_error("(study)", &json, "expected a JSON object"))?;
+        for key in obj.keys() {
+            if !STUDY_KEYS.contains(&key.as_str()) {
+                let suggestion = STUDY_KEYS.iter().find(|k| strsim::jaro_winkler(key, k) > 0.85).map(|k| k.to_string());
+                return Err(Error::UnknownParameter { name: key.clone(), suggestion });
+            }
+        }
+        let text = |key: &str, required: bool| -> Result<String> {
+            match obj.get(key) {
+                Some(Value::String(s)) if !s.is_empty() || !required => Ok(s.clone()),
+                None if !required => Ok(String::new()),
+                other => Err(field_error(key, other.unwrap_or(&Value::Null), "expected a non-empty string")),
+            }
+        };
+        let name = text("name", true)?;
+        if !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) || name.starts_with('.') {
+            return Err(field_error("name", &Value::String(name), "letters, digits, '-', '_' and '.' only (it names a folder)"));
+        }
+        let description = text("description", false)?;
+        let base = match obj.get("base") {
+            None => Map::new(),
+            Some(Value::Object(m)) => m.clone(),
+            Some(v) => return Err(field_error("base", v, "expected an object of case parameters")),
+        };
+        // The base alone must be a valid set of parameter values (names and types).
+        Case::default().apply(&base).map_err(|e| prefix(e, "base."))?;
+        let mut axes = Vec::new();
+        match obj.get("grid") {
+            None => {}
+            Some(Value::Object(grid)) => {
+                for (param, spec) in grid {
+                    let values = axis_values(&format!("grid.{param}"), spec)?;
+                    axes.push(Axis { names: vec![param.clone()], values: values.into_iter().map(|v| vec![v]).collect() });
+                }
+            }
+            Some(v) => return Err(field_error("grid", v, "expected an object mapping parameter names to value lists")),
+        }
+        match obj.get("zip") {
+            None => {}
+            Some(Value::Array(groups)) => {
+                for (g, group) in groups.iter().enumerate() {
+                    axes.push(zip_axis(g, group)?);
+                }
+            }
+            Some(v) => return Err(field_error("zip", v, "expected a list of objects, each mapping parameters to equal-length lists")),
+        }
+        let mut seen = std::collections::HashSet::new();
+        for axis in &axes {
+            for n in &axis.names {
+                if !Case::NAMES.contains(&n.as_str()) {
+                    let mut e = Case::default().set(n, &Value::Null).unwrap_err();
+                    if let Error::UnknownParameter { name, .. } = &mut e {
+                        *name = n.clone();
+                    }
+                    return Err(e);
+                }
+                if !seen.insert(n.clone()) {
+                    return Err(field_error(n, &Value::String(n.clone()), "is swept twice: give each parameter one axis"));
+                }
+            }
+        }
+        let max_points = match obj.get("max_points") {
+            None | Some(Value::Null) => None,
+            Some(v) => match v.as_u64() {
+                Some(n) if n >= 1 => Some(n as usize),
+                _ => return Err(field_error("max_points", v, "expected a whole number of at least 1")),
+            },
+        };
+        let choose = match obj.get("choose") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(parse_choose(v, &axes)?),
+        };
+        let study = Study { name, description, base, axes, max_points, choose, json };
+        let count = study.count();
+        let limit = study.max_points.unwrap_or(DEFAULT_MAX_POINTS);
+        if count > limit {
+            return Err(field_error(
+                "max_points",
+                &Value::from(limit),
+                &format!("the grid has {count} points, more than max_points = {limit}"),
+            ));
+        }
+        Ok(study)
+    }
+
+    /// The number of grid points.
+    pub fn count(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).fold(1usize, |n, k| n.saturating_mul(k))
+    }
+
+    /// The parameter values of point `index` (0-based, grid order), base first, axes over it.
+    pub fn point_json(&self, index: usize) -> Map<String, Value> {
+        let mut map = self.base.clone();
+        let mut rest = index;
+        for axis in self.axes.iter().rev() {
+            let k = rest % axis.values.len();
+            rest /= axis.values.len();
+            for (n, v) in axis.names.iter().zip(&axis.values[k]) {
+                map.insert(n.clone(), v.clone());
+            }
+        }
+        map
+    }
+
+    /// The case of point `index`, not yet checked for ranges.
+    pub fn case(&self, index: usize) -> Result<Case> {
+        let mut case = Case::default();
+        case.apply(&self.point_json(index))?;
+        Ok(case)
+    }
+
+    /// Every point's case, each checked against the allowed ranges; the first bad point is the
+    /// error, named with its index and values.
+    pub fn points(&self) -> Result<Vec<Case>> {
+        (0..self.count())
+            .map(|i| {
+                let case = self.case(i)?;
+                case.resolve().map_err(|e| self.at_point(i, e))?;
+                Ok(case)
+            })
+            .collect()
+    }
+
+    /// The names of the swept parameters, slowest axis first.
+    pub fn swept_names(&self) -> Vec<String> {
+        self.axes.iter().flat_map(|a| a.names.iter().cloned()).collect()
+    }
+
+    fn at_point(&self, index: usize, e: Error) -> Error {
+        let at: Vec<String> =
+            self.axes.iter().flat_map(|a| a.names.iter()).map(|n| format!("{n}={}", self.point_json(index)[n])).collect();
+        match e {
+            Error::InvalidParameter { field, value, allowed } => {
+                Error::InvalidParameter { field, value, allowed: format!("{allowed} (at grid point {index}: {})", at.join(", ")) }
+            }
+            other => other,
+        }
+    }
+}
+
+fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
+    let parameter = v.get("parameter").and_then(Value::as_str).unwrap_or("");
+    if !axes.iter().any(|a| a.names.iter().any(|n| n == parameter)) {
+        return Err(field_error("choose.parameter", v.get("parameter").unwrap_or(&Value::Null), "must name a swept parameter"));
+    }
+    let bands = v.get("speed_bands_m_s").and_then(Value::as_array).cloned().unwrap_or_default();
+    let edges: Vec<f64> = bands.iter().filter_map(Value::as_f64).collect();
+    if edges.len() < 2 || edges.len() != bands.len() || edges.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(field_error(
+            "choose.speed_bands_m_s",
+            v.get("speed_bands_m_s").unwrap_or(&Value::Null),
+            "expected at least two increasing speeds (m/s), the band edges",
+        ));
+    }
+    Ok(Choose { parameter: parameter.to_string(), speed_bands_m_s: edges })
+}
+
+fn prefix(e: Error, p: &str) -> Error {
+    match e {
+        Error::InvalidParameter { field, value, allowed } => Error::InvalidParameter { field: format!("{p}{field}"), value, allowed },
+        other => other,
+    }
+}
+
+/// The values of one axis: a non-empty list, or {"start", "stop", "step"} with stop included when
+/// it falls on the grid.
+fn axis_values(field: &str, spec: &Value) -> Result<Vec<Value>> {
+    let values = match spec {
+        Value::Array(list) => list.clone(),
+        Value::Object(range) => range_values(field, range)?,
+        other => {
+            return Err(field_error(field, other, "expected a list of values or {\"start\": …, \"stop\": …, \"step\": …}"));
+        }
+    };
+    if values.is_empty() {
+        return Err(field_error(field, spec, "the axis is empty: give at least one value"));
+    }
+    // Each value must be of the parameter's type (ranges are checked per point later).
+    let param = field.rsplit(['.']).next().unwrap_or(field);
+    if Case::NAMES.contains(&param) {
+        for v in &values {
+            Case::default().set(param, v).map_err(|e| prefix_field(e, field))?;
+        }
+    }
+    Ok(values)
+}
+
+fn prefix_field(e: Error, field: &str) -> Error {
+    match e {
+        Error::InvalidParameter { value, allowed, .. } => Error::InvalidParameter { field: field.to_string(), value, allowed },
+        other => other,
+    }
+}
+
+fn range_values(field: &str, range: &Map<String, Value>) -> Result<Vec<Value>> {
+    for k in range.keys() {
+        if !["start", "stop", "step"].contains(&k.as_str()) {
+            return Err(field_error(&format!("{field}.{k}"), &range[k], "a range has only start, stop and step"));
+        }
+    }
+    let get = |k: &str| -> Result<f64> {
+        let v = range.get(k).unwrap_or(&Value::Null);
+        v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| field_error(&format!("{field}.{k}"), v, "expected a finite number"))
+    };
+    let (start, stop, step) = (get("start")?, get("stop")?, get("step")?);
+    if step == 0.0 {
+        return Err(field_error(&format!("{field}.step"), &range["step"], "must not be 0"));
+    }
+    if (stop - start) * step < 0.0 {
+        return Err(field_error(
+            &format!("{field}.step"),
+            &range["step"],
+            &format!("has the wrong sign: it must go from start = {start} towards stop = {stop}"),
+        ));
+    }
+    let n = ((stop - start) / step + 1e-9).floor();
+    if n > DEFAULT_MAX_POINTS as f64 {
+        return Err(field_error(&format!("{field}.step"), &range["step"], "gives more values than any study may have"));
+    }
+    Ok((0..=n as usize)
+        .map(|k| {
+            // start + k·step, rounded to 15 significant digits: 0.1·3 is 0.3, not 0.30000000000000004.
+            let x: f64 = format!("{:.14e}", start + k as f64 * step).parse().expect("a formatted float parses");
+            serde_json::Number::from_f64(x).map(Value::Number).expect("finite")
+        })
+        .collect())
+}
+
+fn zip_axis(g: usize, group: &Value) -> Result<Axis> {
+    let field = format!("zip[{g}]");
+    let obj = group.as_object().ok_or_else(|| field_error(&field, group, "expected an object mapping parameters to equal-length lists"))?;
+    if obj.is_empty() {
+        return Err(field_error(&field, group, "the group is empty: give at least one parameter"));
+    }
+    let mut names = Vec::new();
+    let mut columns = Vec::new();
+    for (param, spec) in obj {
+        names.push(param.clone());
+        columns.push(axis_values(&format!("{field}.{param}"), spec)?);
+    }
+    let len = columns[0].len();
+    if let Some((i, c)) = columns.iter().enumerate().find(|(_, c)| c.len() != len) {
+        return Err(field_error(
+            &format!("{field}.{}", names[i]),
+            &Value::from(c.len()),
+            &format!("values; every list of a zip group must have the same length, here {len} (as {})", names[0]),
+        ));
+    }
+    let values = (0..len).map(|k| columns.iter().map(|c| c[k].clone()).collect()).collect();
+    Ok(Axis { names, values })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> Error {
+        Study::from_json_str(text).unwrap_err()
+    }
+
+    #[test]
+    fn ranges_include_stop_on_grid_and_round_cleanly() {
+        let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":{"start":0.1,"stop":0.5,"step":0.1}}}"#).unwrap();
+        let v: Vec<f64> = (0..s.count()).map(|i| s.case(i).unwrap().speed_m_s).collect();
+        assert_eq!(v, vec![0.1, 0.2, 0.3, 0.4, 0.5]);
+        let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":{"start":40,"stop":1,"step":-13}}}"#).unwrap();
+        let v: Vec<f64> = (0..s.count()).map(|i| s.case(i).unwrap().speed_m_s).collect();
+        assert_eq!(v, vec![40.0, 27.0, 14.0, 1.0]);
+    }
+
+    #[test]
+    fn zip_groups_vary_together() {
+        let s = Study::from_json_str(
+            r#"{"name":"a","grid":{"speed_m_s":[5,10]},"zip":[{"flat_length_m":[0.072,0.12],"flat_depth_m":[0.0006,0.0016]}]}"#,
+        )
+        .unwrap();
+        assert_eq!(s.count(), 4);
+        let c = s.case(3).unwrap();
+        assert_eq!((c.speed_m_s, c.flat_length_m, c.flat_depth_m), (10.0, 0.12, Some(0.0016)));
+    }
+
+    #[test]
+    fn bad_studies_name_the_field() {
+        assert_eq!(err(r#"{"name":"a","grid":{"speed_m_s":[]}}"#).field(), Some("grid.speed_m_s"));
+        assert_eq!(err(r#"{"name":"a","grid":{"speed_m_s":{"start":1,"stop":2,"step":0}}}"#).field(), Some("grid.speed_m_s.step"));
+        assert_eq!(err(r#"{"name":"a","grid":{"speed_m_s":{"start":1,"stop":2,"step":-1}}}"#).field(), Some("grid.speed_m_s.step"));
+        assert_eq!(err(r#"{"name":"a","grid":{"pad_stifness_n_m2":[1e8]}}"#).field(), Some("pad_stifness_n_m2"));
+        assert_eq!(err(r#"{"name":"a","max_points":3,"grid":{"speed_m_s":[1,2,3,4]}}"#).field(), Some("max_points"));
+        assert_eq!(err(r#"{"name":"a","grid":{"vehicle_model":["vehicle","bogie"]}}"#).field(), Some("grid.vehicle_model"));
+        assert_eq!(err(r#"{"name":"a","base":{"speed_m_s":"fast"}}"#).field(), Some("base.speed_m_s"));
+        let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":[10,-1]}}"#).unwrap();
+        assert_eq!(s.points().unwrap_err().field(), Some("speed_m_s"));
+    }
+}

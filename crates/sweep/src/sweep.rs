@@ -1,0 +1,362 @@
+//! Running a study: the fan-out over threads, checkpoints, and the assembled `peaks.parquet`.
+//!
+//! The grid is cut into chunks of consecutive points (their size depends only on the number of
+//! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks; each
+//! finished chunk is written at once as a Parquet part file (atomically) under `parts/`, so memory
+//! does not grow with the grid and a killed sweep loses at most the chunks in flight. When all
+//! chunks are there, the parts are streamed, in grid order, into `peaks.parquet`, one row group
+//! each, and removed.
+
+use crate::atomic;
+use crate::cache::GreenCache;
+use crate::study::Study;
+use crate::table::{read_parquet, Column, Kind, ParquetWriter, Table, TableError};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+use wheelflat_core::{solve_moving, Case, Error, Summary};
+
+/// The columns of a sweep's output besides the case parameters: the point index and the status.
+pub const POINT_COLUMN: &str = "point";
+/// `ok`, or the error of that point.
+pub const STATUS_COLUMN: &str = "status";
+
+/// How a sweep runs.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// The output folder.
+    pub out_dir: PathBuf,
+    /// Show a progress bar (the caller decides: only on a terminal, not when quiet).
+    pub progress: bool,
+    /// Continue from the checkpoints of an interrupted run of the same study.
+    pub resume: bool,
+    /// Compute only shard K of N (0-based K).
+    pub shard: Option<(usize, usize)>,
+}
+
+/// What a sweep did.
+#[derive(Debug, Clone)]
+pub struct SweepReport {
+    /// Grid points in this run's share (the whole grid, or the shard's).
+    pub points: usize,
+    /// Points whose status is not `ok`.
+    pub failures: usize,
+    /// Points computed by this run (fewer than `points` when resuming).
+    pub computed: usize,
+    /// Track Green's functions computed by this run.
+    pub track_builds: usize,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// The Parquet file written.
+    pub output: PathBuf,
+}
+
+/// Errors of a sweep run.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// Bad study or bad flag: nothing was computed.
+    #[error("{0}")]
+    Input(String),
+    /// Files could not be read or written.
+    #[error("{0}")]
+    Table(#[from] TableError),
+    /// An I/O error on a named path.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io { path: path.display().to_string(), source }
+}
+
+/// The number of points per chunk: a function of the grid size only.
+pub fn chunk_points(total: usize) -> usize {
+    total.div_ceil(256).clamp(1, 512)
+}
+
+/// The schema of a sweep's table: point, every case parameter (with `flat_passages` as the
+/// summary's count), the remaining summary fields, and status.
+pub fn schema() -> Vec<(String, Kind)> {
+    let mut s = vec![(POINT_COLUMN.to_string(), Kind::F64)];
+    let defaults = Case::default();
+    for name in Case::NAMES {
+        let kind = if defaults.get(name).is_some_and(|v| v.is_string()) { Kind::Str } else { Kind::F64 };
+        s.push((name.to_string(), kind));
+    }
+    for name in Summary::NAMES {
+        if !Case::NAMES.contains(&name) {
+            s.push((name.to_string(), Kind::F64));
+        }
+    }
+    s.push((STATUS_COLUMN.to_string(), Kind::Str));
+    s
+}
+
+/// One point's row: its case (filled) and its summary, or the error.
+fn row(index: usize, case: &Case, outcome: &Result<Summary, Error>) -> Vec<Value> {
+    let filled = case.to_json();
+    let summary = outcome.as_ref().ok();
+    schema()
+        .iter()
+        .map(|(name, _)| match name.as_str() {
+            POINT_COLUMN => json!(index),
+            STATUS_COLUMN => json!(match outcome {
+                Ok(_) => "ok".to_string(),
+                Err(e) => e.to_string(),
+            }),
+            n => {
+                if let Some(i) = Summary::NAMES.iter().position(|s| *s == n) {
+                    if let Some(s) = summary {
+                        return json!(s.values()[i]);
+                    }
+                }
+                filled.get(n).cloned().unwrap_or(Value::Null)
+            }
+        })
+        .collect()
+}
+
+fn rows_to_table(rows: &[Vec<Value>]) -> Table {
+    let mut t = Table::new();
+    for (c, (name, kind)) in schema().iter().enumerate() {
+        match kind {
+            Kind::F64 => t.push_f64(name, rows.iter().map(|r| r[c].as_f64().unwrap_or(f64::NAN)).collect()),
+            Kind::Str => t.push_str(name, rows.iter().map(|r| r[c].as_str().unwrap_or("").to_string()).collect()),
+        }
+    }
+    t
+}
+
+/// Solves one grid point; every failure becomes its status, so one bad point never stops a sweep.
+pub fn solve_point(cache: &GreenCache, case: &Case) -> Result<Summary, Error> {
+    let (problem, method) = case.resolve()?;
+    let moving = cache.moving(&problem, &method);
+    solve_moving(&problem, &method, &moving).map(|s| s.summary)
+}
+
+/// The chunks (ranges of point indices) of a grid.
+pub fn chunks(total: usize) -> Vec<std::ops::Range<usize>> {
+    let size = chunk_points(total);
+    (0..total.div_ceil(size)).map(|c| c * size..((c + 1) * size).min(total)).collect()
+}
+
+/// The chunks of shard `k` of `n`: chunks are dealt to shards by estimated cost (simulated steps),
+/// largest first to the least loaded shard, so shards take about the same time.
+pub fn shard_chunks(study: &Study, k: usize, n: usize) -> Vec<usize> {
+    let all = chunks(study.count());
+    let cost = |r: &std::ops::Range<usize>| -> f64 {
+        r.clone().map(|i| study.case(i).map(|c| c.end_time_s() / c.time_step_s).unwrap_or(1.0)).sum()
+    };
+    let mut order: Vec<(f64, usize)> = all.iter().enumerate().map(|(i, r)| (cost(r), i)).collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut load = vec![0.0_f64; n];
+    let mut mine = Vec::new();
+    for (c, i) in order {
+        let s = (0..n).min_by(|&a, &b| load[a].total_cmp(&load[b]).then(a.cmp(&b))).expect("n >= 1");
+        load[s] += c;
+        if s == k {
+            mine.push(i);
+        }
+    }
+    mine.sort_unstable();
+    mine
+}
+
+/// The output file of a run: `peaks.parquet`, or `shard-K-of-N.parquet`.
+pub fn output_name(shard: Option<(usize, usize)>) -> String {
+    match shard {
+        None => "peaks.parquet".to_string(),
+        Some((k, n)) => format!("shard-{k}-of-{n}.parquet"),
+    }
+}
+
+/// The key-value metadata of every output: the study, the engine version, the method settings.
+pub fn metadata(study: &Study) -> Vec<(String, String)> {
+    let base = study.case(0).unwrap_or_default().to_json();
+    let method: serde_json::Map<String, Value> =
+        ["time_step_s", "green_horizon_s", "green_max_frequency_hz", "green_frequency_step_hz", "solver_method"]
+            .iter()
+            .map(|k| (k.to_string(), base[*k].clone()))
+            .collect();
+    vec![
+        ("wheelflat.study".to_string(), study.json.to_string()),
+        ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
+        ("wheelflat.method".to_string(), Value::Object(method).to_string()),
+        ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
+        ("wheelflat.peak_refinement".to_string(), "parabola through the three samples around the extreme".to_string()),
+    ]
+}
+
+/// The checkpoint manifest: what the parts belong to.
+fn manifest(study: &Study, shard: Option<(usize, usize)>) -> Value {
+    json!({
+        "study": study.json,
+        "engine_version": wheelflat_core::VERSION,
+        "points": study.count(),
+        "chunk_points": chunk_points(study.count()),
+        "shard": shard.map(|(k, n)| json!([k, n])),
+    })
+}
+
+/// Says what differs between a saved manifest and the current one.
+fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
+    if saved == now {
+        return None;
+    }
+    let mut what = Vec::new();
+    for key in ["engine_version", "points", "chunk_points", "shard"] {
+        if saved.get(key) != now.get(key) {
+            what.push(format!("{key}: was {}, now {}", saved.get(key).unwrap_or(&Value::Null), now[key]));
+        }
+    }
+    let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
+    if a != b {
+        let keys: std::collections::BTreeSet<String> = a
+            .as_object()
+            .into_iter()
+            .chain(b.as_object())
+            .flat_map(|m| m.keys().cloned())
+            .collect();
+        for k in keys {
+            if a.get(&k) != b.get(&k) {
+                what.push(format!(
+                    "study `{k}`: was {}, now {}",
+                    a.get(&k).unwrap_or(&Value::Null),
+                    b.get(&k).unwrap_or(&Value::Null)
+                ));
+            }
+        }
+    }
+    Some(what.join("; "))
+}
+
+fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport, SweepError> {
+    let (table, meta) = read_parquet(output)?;
+    let expected = metadata(study);
+    for key in ["wheelflat.study", "wheelflat.engine_version"] {
+        let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
+        if get(&meta) != get(&expected) {
+            return Err(SweepError::Input(format!(
+                "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
+                output.display()
+            )));
+        }
+    }
+    let failures = table.strs(STATUS_COLUMN).map(|s| s.iter().filter(|x| *x != "ok").count()).unwrap_or(0);
+    Ok(SweepReport {
+        points: table.rows(),
+        failures,
+        computed: 0,
+        track_builds: 0,
+        wall_s: start.elapsed().as_secs_f64(),
+        output: output.to_path_buf(),
+    })
+}
+
+/// Runs a study (or one shard of it) and writes its Parquet file; see the module docs.
+pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
+    let start = Instant::now();
+    // Every point is checked before any work starts.
+    study.points().map_err(|e| SweepError::Input(e.to_string()))?;
+    let dir = &opts.out_dir;
+    atomic::check_writable(dir).map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
+    let output = dir.join(output_name(opts.shard));
+    let parts_dir = dir.join(match opts.shard {
+        None => "parts".to_string(),
+        Some((k, n)) => format!("shard-{k}-of-{n}.parts"),
+    });
+    let manifest_path = parts_dir.join("manifest.json");
+    let now = manifest(study, opts.shard);
+    if opts.resume && output.exists() && !manifest_path.exists() {
+        // A finished run: accept it if it is of this study and engine, compute nothing.
+        return finished(study, &output, start);
+    }
+    if manifest_path.exists() {
+        if !opts.resume {
+            return Err(SweepError::Input(format!(
+                "{} holds checkpoints of an unfinished sweep: run again with --resume to continue it, or delete that folder to start over",
+                parts_dir.display()
+            )));
+        }
+        let text = std::fs::read_to_string(&manifest_path).map_err(io_err(&manifest_path))?;
+        let saved: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
+        if let Some(diff) = manifest_difference(&saved, &now) {
+            return Err(SweepError::Input(format!(
+                "cannot resume: the study has changed since the checkpoints in {} were written ({diff}); delete that folder to start over",
+                parts_dir.display()
+            )));
+        }
+    } else {
+        std::fs::create_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
+        atomic::write_atomic(&manifest_path, serde_json::to_string_pretty(&now).expect("json").as_bytes())
+            .map_err(io_err(&manifest_path))?;
+    }
+    let all = chunks(study.count());
+    let mine: Vec<usize> = match opts.shard {
+        None => (0..all.len()).collect(),
+        Some((k, n)) => shard_chunks(study, k, n),
+    };
+    let part_path = |c: usize| parts_dir.join(format!("part-{c:06}.parquet"));
+    let todo: Vec<usize> = mine.iter().copied().filter(|&c| !part_path(c).exists()).collect();
+    let points: usize = mine.iter().map(|&c| all[c].len()).sum();
+    let bar = if opts.progress {
+        let bar = indicatif::ProgressBar::new(points as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}").expect("template"),
+        );
+        bar.set_position((points - todo.iter().map(|&c| all[c].len()).sum::<usize>()) as u64);
+        Some(bar)
+    } else {
+        None
+    };
+    let cache = GreenCache::new();
+    let computed = AtomicUsize::new(0);
+    let meta = metadata(study);
+    todo.par_iter().try_for_each(|&c| -> Result<(), SweepError> {
+        let rows: Vec<Vec<Value>> = all[c]
+            .clone()
+            .map(|i| {
+                let case = study.case(i).expect("checked above");
+                let outcome = solve_point(&cache, &case);
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+                row(i, &case, &outcome)
+            })
+            .collect();
+        computed.fetch_add(rows.len(), Ordering::Relaxed);
+        crate::table::write_parquet(&part_path(c), &rows_to_table(&rows), &meta, rows.len().max(1))?;
+        Ok(())
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    // Stream the parts, in grid order, into the output.
+    let mut writer = ParquetWriter::create(&output, &schema(), &meta)?;
+    let mut failures = 0;
+    for &c in &mine {
+        let (part, _) = read_parquet(&part_path(c))?;
+        if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
+            failures += status.iter().filter(|s| *s != "ok").count();
+        }
+        writer.write(&part)?;
+    }
+    writer.finish()?;
+    std::fs::remove_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
+    Ok(SweepReport {
+        points,
+        failures,
+        computed: computed.load(Ordering::Relaxed),
+        track_builds: cache.track_builds(),
+        wall_s: start.elapsed().as_secs_f64(),
+        output,
+    })
+}
