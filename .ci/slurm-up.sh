@@ -11,7 +11,8 @@
 # Writes:  $SLURM_SCRATCH/slurm.conf   the config (Debian's default /etc/slurm/slurm.conf is not touched)
 #          $SLURM_SCRATCH/env          `export SLURM_CONF=...` for the caller to source
 #          $SLURM_SCRATCH/pids         "PID NAME" lines, in start order, for slurm-down.sh
-#          $SLURM_SCRATCH/log/*.log    daemon logs
+#          $SLURM_SCRATCH/log/*.log    daemon logs (*.out: this start's stderr, shown on failure)
+# On failure it prints why, stops what its pids file lists, and exits 1.
 # Knobs:   SLURM_SCRATCH (default /tmp/wheelflat-slurm), SLURM_UP_TIMEOUT (seconds per wait, default 60),
 #          SLURM_EXTRA_CONF (extra slurm.conf lines appended verbatim, e.g. "MinJobAge=10")
 set -Eeuo pipefail
@@ -22,6 +23,7 @@ HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 CONF="$SCRATCH/slurm.conf"
 PIDS="$SCRATCH/pids"
 LOG="$SCRATCH/log"
+started=()   # slurm daemons started by this run (their *.out is shown on failure)
 
 log() { echo "slurm-up: $*" >&2; }
 
@@ -29,14 +31,16 @@ log() { echo "slurm-up: $*" >&2; }
 # printed before the log file is opened, e.g. slurm.conf parse errors), stop whatever this
 # scratch folder's pids file lists (so a failed start leaves nothing running), exit non-zero.
 die() {
+    # inside $(...) just fail; the outer shell reports and cleans up once
+    if [ "$BASH_SUBSHELL" -gt 0 ]; then exit 1; fi
     trap - ERR
     set +e
     log "FAILED: $*"
-    local f
-    for f in "$LOG/slurmctld.out" "$LOG/slurmd.out"; do
-        if [ -s "$f" ]; then
-            echo "----- tail -n 25 $f -----" >&2
-            tail -n 25 "$f" >&2
+    local d
+    for d in "${started[@]}"; do
+        if [ -s "$LOG/$d.out" ]; then
+            echo "----- tail -n 25 $LOG/$d.out -----" >&2
+            tail -n 25 "$LOG/$d.out" >&2
         fi
     done
     if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1 && [ -s /var/log/munge/munged.log ]; then
@@ -116,6 +120,10 @@ else
     wait_for "munge works" 'munge -n | unmunge' || die "munge -n | unmunge still fails"
     munged_pid="$(cat /run/munge/munged.pid 2>/dev/null || true)"
     log "started munged (pid ${munged_pid:-?})"
+    if [ -n "$munged_pid" ]; then   # record it at once, first line, so it is stopped last
+        { echo "$munged_pid munged"; grep -v ' munged$' "$PIDS" 2>/dev/null || true; } > "$PIDS.tmp"
+        mv "$PIDS.tmp" "$PIDS"
+    fi
 fi
 
 # --- 3. slurm.conf -----------------------------------------------------------------
@@ -169,7 +177,7 @@ if [ -n "$ctld_pid" ] && [ -n "$slurmd_pid" ] \
 fi
 
 # Not reusable: stop whatever an earlier run left (keeping our munged), then start afresh.
-if [ -f "$PIDS" ]; then
+if [ -f "$PIDS" ] && grep -qv ' munged$' "$PIDS"; then
     log "stopping daemons of an earlier run"
     grep -v ' munged$' "$PIDS" > "$PIDS.tmp" || true
     mv "$PIDS.tmp" "$PIDS"
@@ -191,14 +199,18 @@ if [ -n "$munged_pid" ]; then echo "$munged_pid munged" >> "$PIDS"; fi
 slurmctld -D -i </dev/null >"$LOG/slurmctld.out" 2>&1 &
 ctld_pid=$!
 echo "$ctld_pid slurmctld" >> "$PIDS"
+started+=(slurmctld)
 log "started slurmctld (pid $ctld_pid)"
+# shellcheck disable=SC2016  # expanded later by eval
 wait_for "slurmctld UP" 'alive $ctld_pid slurmctld && scontrol ping | grep -q "is UP"' \
     || die "slurmctld not UP within ${TIMEOUT} s ($(scontrol ping 2>&1 | head -n1 || true))"
 
 slurmd -D </dev/null >"$LOG/slurmd.out" 2>&1 &
 slurmd_pid=$!
 echo "$slurmd_pid slurmd" >> "$PIDS"
+started+=(slurmd)
 log "started slurmd (pid $slurmd_pid)"
+# shellcheck disable=SC2016
 wait_for "node idle" 'alive $slurmd_pid slurmd && [ "$(sinfo -h -N -o %T)" = idle ]' \
     || die "node not idle within ${TIMEOUT} s (state: $(sinfo -h -N -o %T 2>&1 | tr '\n' ' ' || true))"
 

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# `make test`: installs the tests' outside tools, starts Slurm, runs every test in release, stops Slurm.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# Python readers that a user's notebook would use, to open our Parquet files in the tests.
+if ! python3 -c "import pyarrow, polars, duckdb" 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check pyarrow polars duckdb
+fi
+# A real single-node Slurm for the scale-out test (tests/slurm.rs); it fails, saying why, without it.
+export SLURM_SCRATCH="${SLURM_SCRATCH:-/tmp/wheelflat-slurm}"
+if bash .ci/slurm-up.sh; then
+    trap 'bash .ci/slurm-down.sh' EXIT
+else
+    echo "slurm-up failed: the Slurm test will fail and say why" >&2
+fi
+cargo test --release --locked --workspace

@@ -1,0 +1,30 @@
+# wheelflat: the two set-up commands are `make run` and `make test`.
+CARGO ?= cargo
+BIN := target/release/wheelflat
+
+.PHONY: run test bench fig7 fig8 pad-design build
+
+build:
+	$(CARGO) build --release --locked
+
+# The main job on the bundled default study: Figs. 7 and 8.
+run: build
+	$(BIN) sweep studies/fig7.json
+	$(BIN) sweep studies/fig8.json
+	@echo "Parquet and SVG files: results/fig7/ and results/fig8/ (peaks.parquet, peaks.svg, dataset/)"
+
+fig7: build
+	$(BIN) sweep studies/fig7.json
+
+fig8: build
+	$(BIN) sweep studies/fig8.json
+
+pad-design: build
+	$(BIN) sweep studies/pad-design.json
+
+# Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
+test:
+	bash .ci/test.sh
+
+bench:
+	$(CARGO) run --release --locked -p wheelflat-bench

@@ -1,0 +1,43 @@
+//! Helpers shared by the integration tests: run the binary as a user does.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn wheelflat(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(args).current_dir(root()).output().expect("run wheelflat")
+}
+
+/// Runs the binary and insists on success; returns stdout.
+pub fn ok(args: &[&str]) -> String {
+    let out = wheelflat(args);
+    assert!(
+        out.status.success(),
+        "wheelflat {args:?} failed: {}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    );
+    String::from_utf8(out.stdout).expect("utf-8")
+}
+
+pub fn study(name: &str) -> String {
+    root().join("studies").join(name).display().to_string()
+}
+
+pub fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// `wheelflat simulate CASE --json` on a bundled case file: the summary object.
+pub fn simulate_json(case_file: &str, out: &Path) -> serde_json::Value {
+    let text = ok(&["simulate", &study(case_file), "--out", &s(out), "--json"]);
+    serde_json::from_str(text.trim()).expect("--json prints one JSON object")
+}
+
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a / b - 1.0).abs()
+}
