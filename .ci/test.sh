@@ -10,6 +10,7 @@ fi
 export SLURM_SCRATCH="${SLURM_SCRATCH:-/tmp/wheelflat-slurm}"
 if bash .ci/slurm-up.sh; then
     trap 'bash .ci/slurm-down.sh' EXIT
+    . "$SLURM_SCRATCH/env" # exports SLURM_CONF for sbatch, squeue and the tests
 else
     echo "slurm-up failed: the Slurm test will fail and say why" >&2
 fi
