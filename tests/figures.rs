@@ -1,0 +1,233 @@
+//! Figs. 7 and 8 reproduced by running the bundled studies, as they are, through the binary; the
+//! features asserted are the paper's, as the independent solver of `../shared/reference/` shows
+//! them. Also: the reference curves point by point, the Parquet file read back (in Rust and in
+//! Python), and bit-identical results whatever the thread count.
+
+mod common;
+use common::*;
+use std::collections::HashMap;
+use std::path::Path;
+use wheelflat_sweep::table::{read_parquet, Kind, Table};
+
+fn sweep(study_file: &str, out: &Path, threads: &str) -> String {
+    ok(&["sweep", study_file, "--out", &s(out), "--threads", threads, "--quiet"])
+}
+
+/// (speed, peak) of the rows matching `filter`, sorted by speed.
+fn curve(t: &Table, filter: impl Fn(usize) -> bool) -> Vec<(f64, f64)> {
+    let (v, p) = (t.f64s("speed_m_s").unwrap(), t.f64s("peak_force_n").unwrap());
+    let mut c: Vec<(f64, f64)> = (0..t.rows()).filter(|&r| filter(r)).map(|r| (v[r], p[r])).collect();
+    c.sort_by(|a, b| a.0.total_cmp(&b.0));
+    c
+}
+
+fn at(c: &[(f64, f64)], v: f64) -> f64 {
+    c.iter().find(|p| (p.0 - v).abs() < 1e-9).unwrap_or_else(|| panic!("no point at {v} m/s")).1
+}
+
+#[test]
+fn fig7_features_and_the_simulate_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let line = sweep(&study("fig7.json"), dir.path(), "2");
+    assert!(line.contains("0 failed"), "{line}");
+    let (t, meta) = read_parquet(&dir.path().join("peaks.parquet")).unwrap();
+    assert!(dir.path().join("peaks.svg").exists());
+    let model = t.strs("vehicle_model").unwrap().to_vec();
+    let vehicle = curve(&t, |r| model[r] == "vehicle");
+    let wheel = curve(&t, |r| model[r] == "wheel_only");
+    // The low-speed maximum of the vehicle curve lies between 5 and 8 m/s ...
+    let low: Vec<_> = vehicle.iter().filter(|p| p.0 <= 10.0).collect();
+    let max = low.iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    assert!((5.0..=8.0).contains(&max.0), "low-speed maximum at {} m/s", max.0);
+    // ... and the curve falls after it to a minimum between 10 and 15 m/s.
+    let after: Vec<_> = vehicle.iter().filter(|p| p.0 > max.0 && p.0 <= 20.0).collect();
+    let min = after.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    assert!((10.0..=15.0).contains(&min.0), "minimum after the maximum at {} m/s", min.0);
+    for w in vehicle.iter().filter(|p| p.0 >= max.0 && p.0 <= min.0).collect::<Vec<_>>().windows(2) {
+        assert!(w[1].1 < w[0].1, "the vehicle curve must fall from {} to {} m/s", w[0].0, w[1].0);
+    }
+    // The wheel alone gives higher peaks than the vehicle from 2 to 19 m/s.
+    for &(v, p) in vehicle.iter().filter(|p| (2.0..=19.0).contains(&p.0)) {
+        assert!(at(&wheel, v) > p, "wheel-only below vehicle at {v} m/s");
+    }
+    // Above 15 m/s the peak rises with speed.
+    for w in vehicle.iter().filter(|p| p.0 >= 15.0).collect::<Vec<_>>().windows(2) {
+        assert!(w[1].1 > w[0].1, "vehicle curve does not rise from {} to {} m/s", w[0].0, w[1].0);
+    }
+    for pair in [15.0, 20.0, 30.0, 40.0].windows(2) {
+        assert!(at(&wheel, pair[1]) > at(&wheel, pair[0]), "wheel-only curve does not rise from {} to {}", pair[0], pair[1]);
+    }
+    // The 15 m/s vehicle point equals `wheelflat simulate` on the same case, to the bit.
+    let study_json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(study("fig7.json")).unwrap()).unwrap();
+    let mut case = study_json["base"].as_object().unwrap().clone();
+    case.insert("vehicle_model".into(), "vehicle".into());
+    case.insert("speed_m_s".into(), 15.0.into());
+    let case_path = dir.path().join("point.json");
+    std::fs::write(&case_path, serde_json::to_string(&case).unwrap()).unwrap();
+    let text = ok(&["simulate", &s(&case_path), "--out", &s(&dir.path().join("point")), "--json"]);
+    let single: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows: Vec<usize> = (0..t.rows()).filter(|&r| model[r] == "vehicle" && t.f64s("speed_m_s").unwrap()[r] == 15.0).collect();
+    assert_eq!(rows.len(), 1);
+    for name in wheelflat_core::Summary::NAMES {
+        let sweep_value = t.f64s(name).unwrap()[rows[0]];
+        let single_value = single[name].as_f64().unwrap();
+        assert_eq!(sweep_value.to_bits(), single_value.to_bits(), "{name}: sweep {sweep_value} vs simulate {single_value}");
+    }
+    // Metadata: the study, the engine version and the method settings.
+    let keys: Vec<&str> = meta.iter().map(|(k, _)| k.as_str()).collect();
+    for k in ["wheelflat.study", "wheelflat.engine_version", "wheelflat.method"] {
+        assert!(keys.contains(&k), "metadata {k} missing: {keys:?}");
+    }
+}
+
+#[test]
+fn fig8_pads_and_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let line = sweep(&study("fig8.json"), dir.path(), "2");
+    // Two pad stiffnesses: the track part is computed exactly twice.
+    assert!(line.contains("2 track Green's functions"), "{line}");
+    let (t, _) = read_parquet(&dir.path().join("peaks.parquet")).unwrap();
+    let (load, pad) = (t.f64s("static_load_n").unwrap().to_vec(), t.f64s("pad_stiffness_n_m2").unwrap().to_vec());
+    let c = |l: f64, k: f64| curve(&t, |r| load[r] == l && pad[r] == k);
+    for l in [44e3, 100e3] {
+        let (soft, stiff) = (c(l, 2e8), c(l, 4e8));
+        // At the low-speed maximum (6-7 m/s) the softer pad gives the lower peak ...
+        for v in [6.0, 6.5, 7.0] {
+            assert!(at(&soft, v) < at(&stiff, v), "P0 = {l}: softer pad not lower at {v} m/s");
+        }
+        // ... and at 40 m/s the higher one.
+        assert!(at(&soft, 40.0) > at(&stiff, 40.0), "P0 = {l}: softer pad not higher at 40 m/s");
+    }
+    // The heavier load gives the higher peak everywhere.
+    for k in [2e8, 4e8] {
+        for (&(v, light), &(_, heavy)) in c(44e3, k).iter().zip(c(100e3, k).iter()) {
+            assert!(heavy > light, "kr = {k}: heavier load not higher at {v} m/s");
+        }
+    }
+}
+
+/// Reads a reference CSV into rows of name → text.
+fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines.filter(|l| !l.trim().is_empty()).map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
+}
+
+#[test]
+fn reference_curves_point_by_point() {
+    let reference = root().join("..").join("shared").join("reference");
+    let mut rows = read_csv(&reference.join("fig7.csv"));
+    rows.extend(read_csv(&reference.join("fig8.csv")));
+    // One zipped axis: every reference run, with its own speed, load, pad, model and passages.
+    let col = |name: &str, number: bool| -> serde_json::Value {
+        rows.iter()
+            .map(|r| if number { serde_json::json!(r[name].parse::<f64>().unwrap()) } else { serde_json::json!(r[name]) })
+            .collect()
+    };
+    let study = serde_json::json!({
+        "name": "reference",
+        "description": "the runs of ../shared/reference",
+        "base": {"flat_shape": "rounded", "flat_length_m": 0.072, "flat_depth_m": 0.0006},
+        "zip": [{
+            "speed_m_s": col("speed_m_s", true),
+            "static_load_n": col("static_load_n", true),
+            "pad_stiffness_n_m2": col("pad_stiffness_n_m2", true),
+            "vehicle_model": col("vehicle_model", false),
+            "flat_passages": col("flat_passages", true),
+        }]
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("reference.json");
+    std::fs::write(&file, study.to_string()).unwrap();
+    sweep(&s(&file), &dir.path().join("out"), "2");
+    let (t, _) = read_parquet(&dir.path().join("out/peaks.parquet")).unwrap();
+    let peaks = t.f64s("peak_force_n").unwrap();
+    let mut worst = (0.0_f64, String::new());
+    for (r, row) in rows.iter().enumerate() {
+        let d = rel(peaks[r], row["peak_force_n"].parse().unwrap());
+        if d > worst.0 {
+            worst = (d, format!("{} at {} m/s, P0 {}, kr {}", row["vehicle_model"], row["speed_m_s"], row["static_load_n"], row["pad_stiffness_n_m2"]));
+        }
+    }
+    println!("largest difference from the reference: {:.3}% ({}), over {} points", 100.0 * worst.0, worst.1, rows.len());
+    assert!(worst.0 < 0.03, "largest difference {:.3}% at {}", 100.0 * worst.0, worst.1);
+}
+
+#[test]
+fn peaks_parquet_schema_threads_and_python_readers() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.json");
+    std::fs::write(
+        &file,
+        r#"{"name": "small", "description": "threads and readers",
+            "base": {"flat_passages": 2},
+            "grid": {"vehicle_model": ["vehicle", "wheel_only"], "speed_m_s": [10, 20, 30], "pad_stiffness_n_m2": [2e8, 4e8]}}"#,
+    )
+    .unwrap();
+    let (one, two) = (dir.path().join("one"), dir.path().join("two"));
+    sweep(&s(&file), &one, "1");
+    sweep(&s(&file), &two, "2");
+    let (a, meta) = read_parquet(&one.join("peaks.parquet")).unwrap();
+    let (b, _) = read_parquet(&two.join("peaks.parquet")).unwrap();
+    assert_eq!(a.rows(), 12);
+    // Bit-identical whatever the thread count (NaN-safe: compare bits).
+    assert_eq!(a.schema(), b.schema());
+    for (name, kind) in a.schema() {
+        match kind {
+            Kind::F64 => {
+                let bits = |t: &Table| t.f64s(&name).unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "column {name}");
+            }
+            Kind::Str => assert_eq!(a.strs(&name), b.strs(&name), "column {name}"),
+        }
+    }
+    // The schema: every case parameter, the summary fields, status; numbers f64, names strings.
+    for name in wheelflat_core::Case::NAMES.iter().chain(wheelflat_core::Summary::NAMES.iter()) {
+        let kind = a.schema().into_iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no column {name}")).1;
+        let expect = if ["vehicle_model", "flat_shape", "solver_method"].contains(name) { Kind::Str } else { Kind::F64 };
+        assert_eq!(kind, expect, "{name}");
+    }
+    assert!(a.strs("status").unwrap().iter().all(|s| s == "ok"));
+    // Rows in grid order: the first axis slowest.
+    let v = a.f64s("speed_m_s").unwrap();
+    assert_eq!(&v[..4], &[10.0, 10.0, 20.0, 20.0]);
+    assert_eq!(a.strs("vehicle_model").unwrap()[6], "wheel_only");
+    assert_eq!(a.f64s("body_mass_kg").unwrap()[0], 9250.0);
+    assert!(meta.iter().any(|(k, v)| k == "wheelflat.study" && v.contains("threads and readers")));
+    // A user's notebook: pyarrow, polars and DuckDB (installed by .ci/run) open the file and the dataset.
+    let script = format!(
+        r#"
+import json, pyarrow.parquet as pq, polars as pl, duckdb
+path = {peaks:?}
+t = pq.read_table(path)
+assert t.num_rows == 12, t.num_rows
+assert str(t.schema.field("peak_force_n").type) == "double"
+assert str(t.schema.field("vehicle_model").type) == "string"
+meta = t.schema.metadata
+assert b"wheelflat.study" in meta
+df = pl.read_parquet(path)
+assert df.height == 12 and df["status"].to_list() == ["ok"] * 12
+assert df["peak_force_n"].to_list() == t.column("peak_force_n").to_pylist()
+hive = pl.read_parquet({dataset:?} + "/**/*.parquet", hive_partitioning=True)
+assert hive.height == 12 and sorted(hive["point"].to_list()) == list(range(12))
+con = duckdb.connect()
+n = con.execute("select count(*) from read_parquet(?, hive_partitioning=true)", [{dataset:?} + "/**/*.parquet"]).fetchone()[0]
+assert n == 12, n
+same = con.execute(
+    "select count(*) from read_parquet(?) a join read_parquet(?, hive_partitioning=true) b "
+    "on a.point = b.point and a.vehicle_model = b.vehicle_model and a.peak_force_n = b.peak_force_n",
+    [path, {dataset:?} + "/**/*.parquet"]).fetchone()[0]
+assert same == 12, same
+print("python readers ok")
+"#,
+        peaks = s(&one.join("peaks.parquet")),
+        dataset = s(&one.join("dataset")),
+    );
+    let out = std::process::Command::new("python3").arg("-c").arg(&script).output().expect("python3");
+    assert!(
+        out.status.success(),
+        "the Python readers failed (make test installs pyarrow, polars and duckdb):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
