@@ -293,13 +293,18 @@ fn range_values(field: &str, range: &Map<String, Value>) -> Result<Vec<Value>> {
     if n > DEFAULT_MAX_POINTS as f64 {
         return Err(field_error(&format!("{field}.step"), &range["step"], "gives more values than any study may have"));
     }
-    Ok((0..=n as usize)
+    (0..=n as usize)
         .map(|k| {
             // start + k·step, rounded to 15 significant digits: 0.1·3 is 0.3, not 0.30000000000000004.
-            let x: f64 = format!("{:.14e}", start + k as f64 * step).parse().expect("a formatted float parses");
-            serde_json::Number::from_f64(x).map(Value::Number).expect("finite")
+            let raw = start + k as f64 * step;
+            let x: f64 = format!("{raw:.14e}").parse().expect("a formatted float parses");
+            // Near ±f64::MAX the rounding can overflow to infinity: keep the unrounded value then.
+            let x = if x.is_finite() { x } else { raw };
+            serde_json::Number::from_f64(x)
+                .map(Value::Number)
+                .ok_or_else(|| field_error(&format!("{field}.stop"), &range["stop"], "the range overflows the largest number"))
         })
-        .collect())
+        .collect()
 }
 
 fn zip_axis(g: usize, group: &Value) -> Result<Axis> {

@@ -106,7 +106,8 @@ fn json() -> impl Strategy<Value = Value> {
 
 /// An object of case parameters: mostly real names with leaf values.
 fn params() -> impl Strategy<Value = Map<String, Value>> {
-    prop::collection::vec((name(), prop_oneof![6 => leaf(), 1 => json()]), 0..6).prop_map(|kv| kv.into_iter().collect())
+    let value = prop_oneof![6 => number(), 2 => prop::sample::select(CHOICES).prop_map(|s| Value::String(s.to_string())), 3 => leaf(), 1 => json()];
+    prop::collection::vec((name(), value), 0..6).prop_map(|kv| kv.into_iter().collect())
 }
 
 /// An axis spec: a list of values, a range (possibly extreme or malformed), or anything.
@@ -119,7 +120,7 @@ fn axis_spec() -> impl Strategy<Value = Value> {
     let small_range = (-5.0..50.0f64, -5.0..50.0f64, prop_oneof![-3.0..3.0f64, Just(0.0)])
         .prop_map(|(a, b, c)| serde_json::json!({"start": a, "stop": b, "step": c}));
     prop_oneof![
-        4 => prop::collection::vec(leaf(), 0..5).prop_map(Value::Array),
+        4 => prop::collection::vec(prop_oneof![4 => number(), 1 => leaf()], 0..5).prop_map(Value::Array),
         2 => range,
         2 => good_range,
         2 => edge_range,
@@ -135,11 +136,12 @@ fn study_like() -> impl Strategy<Value = Value> {
     let zip = prop_oneof![4 => prop::collection::vec(zip_group, 0..3).prop_map(Value::Array), 1 => json()];
     let choose = (prop_oneof![name().prop_map(Value::String), leaf()], prop_oneof![prop::collection::vec(number(), 0..5).prop_map(Value::Array), leaf()])
         .prop_map(|(p, b)| serde_json::json!({"parameter": p, "speed_bands_m_s": b}));
-    let study_name = prop_oneof![4 => "[a-z0-9_.-]{0,8}".prop_map(Value::String), 1 => leaf()];
+    let study_name = prop_oneof![8 => "[a-z0-9][a-z0-9_.-]{0,7}".prop_map(Value::String), 1 => "[a-z0-9_./ -]{0,8}".prop_map(Value::String), 1 => leaf()];
+    let description = prop_oneof![4 => ".{0,10}".prop_map(Value::String), 1 => leaf()];
     (
         study_name,
-        prop::option::weighted(0.3, leaf()),
-        prop::option::weighted(0.7, prop_oneof![5 => params().prop_map(Value::Object), 1 => json()]),
+        prop::option::weighted(0.3, description),
+        prop::option::weighted(0.7, prop_oneof![8 => params().prop_map(Value::Object), 1 => json()]),
         prop::option::weighted(0.8, grid),
         prop::option::weighted(0.4, zip),
         prop::option::weighted(0.3, prop_oneof![number(), leaf()]),
@@ -198,8 +200,23 @@ fn exercise_study(v: Value) {
     let _ = study.swept_names();
 }
 
+/// No regression file is written (failures found are kept below as plain tests instead).
 fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig { cases, max_shrink_iters: 2000, ..ProptestConfig::default() }
+    ProptestConfig { cases, max_shrink_iters: 2000, failure_persistence: None, ..ProptestConfig::default() }
+}
+
+/// Found by `arbitrary_json_never_panics_the_study`: a range value next to f64::MAX, rounded to
+/// 15 digits, became infinite and `range_values` panicked ("finite").
+#[test]
+fn range_next_to_f64_max_does_not_panic() {
+    for x in [f64::MAX, 1.7976931348623155e308, f64::MIN] {
+        let v = serde_json::json!({"name": "-", "grid": {"speed_m_s": {"start": x, "stop": x, "step": 1.0}}});
+        exercise_study(v.clone());
+        let study = Study::from_json(v).expect("the range parses");
+        assert_eq!(study.case(0).unwrap().speed_m_s, x);
+        // Out of the allowed speed range: refused when the points are checked, naming the field.
+        assert_eq!(study.points().unwrap_err().field(), Some("speed_m_s"));
+    }
 }
 
 proptest! {
@@ -316,4 +333,24 @@ proptest! {
         }
         prop_assert_eq!(seen.len(), product);
     }
+}
+
+#[test]
+fn tmp_coverage() {
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::default();
+    let (mut ok, mut pts_ok, mut pts_err, mut resolve_ok) = (0, 0, 0, 0);
+    let mut errs = std::collections::BTreeMap::new();
+    for _ in 0..5000 {
+        let v = study_like().new_tree(&mut runner).unwrap().current();
+        match Study::from_json(v) {
+            Ok(s) => { ok += 1; if s.count() <= 2000 { match s.points() { Ok(_) => pts_ok += 1, Err(e) => { pts_err += 1; *errs.entry(e.field().unwrap_or("-").to_string()).or_insert(0) += 1; } } } }
+            Err(e) => { *errs.entry(format!("parse:{}", e.field().unwrap_or("-").split('.').next().unwrap())).or_insert(0) += 1; }
+        }
+    }
+    for _ in 0..5000 {
+        let v = params().new_tree(&mut runner).unwrap().current();
+        if let Ok(c) = Case::from_json(&Value::Object(v)) { if c.resolve().is_ok() { resolve_ok += 1; } }
+    }
+    eprintln!("ok {ok} pts_ok {pts_ok} pts_err {pts_err} case resolve ok {resolve_ok}\n{errs:?}");
 }

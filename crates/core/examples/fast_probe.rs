@@ -1,0 +1,57 @@
+//! Throwaway probe for the fast track convolution (not for commit).
+use std::time::Instant;
+use wheelflat_core::solver::track_fast::{FastTrack, FitSettings};
+use wheelflat_core::*;
+
+fn moving_for(json: &str) -> (Problem, Method, MovingGreen) {
+    let (p, m) = Case::from_json_str(json).unwrap().resolve().unwrap();
+    let g = TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+    let mv = g.moving(p.speed_m_s, m.time_step_s, m.green_horizon_s);
+    (p, m, mv)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn env(name: &str, d: f64) -> f64 {
+    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(d)
+}
+
+fn main() {
+    let mode = std::env::args().nth(1).unwrap_or("fit".into());
+    let mut s = FitSettings::default();
+    s.head = env("H", s.head as f64) as usize;
+    s.tolerance = env("TOL", s.tolerance);
+    s.max_terms = env("MMAX", s.max_terms as f64) as usize;
+    s.pencil = env("PENCIL", s.pencil as f64) as usize;
+    s.rows = env("ROWS", s.rows as f64) as usize;
+    let speeds = [1.0, 2.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 40.0];
+    let pads = [2e8, 4e8];
+    match mode.as_str() {
+        "fit" => {
+            for &kr in &pads {
+                for &v in &speeds {
+                    let (_, _, mv) = moving_for(&format!(r#"{{"speed_m_s": {v}, "pad_stiffness_n_m2": {kr}}}"#));
+                    let mut times = vec![];
+                    let mut ft = None;
+                    for _ in 0..5 {
+                        let t0 = Instant::now();
+                        ft = Some(FastTrack::with_settings(&mv, &s));
+                        times.push(t0.elapsed().as_secs_f64());
+                    }
+                    let ft = ft.unwrap();
+                    match ft.fit() {
+                        Ok(r) => println!(
+                            "kr {kr:.0e} V {v:>4}: real {:>2} pairs {:>2} l1 {:.2e} max {:.2e} sum {:.2e} |z|max {:.6} D {} tail {:.1e}  fit {:.3} ms",
+                            r.real_poles, r.complex_pairs, r.l1_error, r.max_tap_error, r.sum_error, r.max_modulus, r.stride, mv.tail_ratio(), 1e3 * median(times)
+                        ),
+                        Err(why) => println!("kr {kr:.0e} V {v:>4}: FALLBACK {why}  fit {:.3} ms", 1e3 * median(times)),
+                    }
+                }
+            }
+        }
+        _ => panic!("mode"),
+    }
+}

@@ -1,0 +1,150 @@
+//! A killed sweep resumes and loses nothing; checkpoints refuse a changed study; nothing
+//! half-written ever sits at a final path; the track part is computed once per track.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use wheelflat_sweep::table::{read_parquet, Column, Table};
+
+const STUDY: &str = r#"{
+  "name": "killme",
+  "description": "a sweep long enough to be killed a few times",
+  "base": {"flat_passages": 4, "time_step_s": 4e-5},
+  "grid": {
+    "pad_stiffness_n_m2": [2e8, 4e8],
+    "static_load_n": [44000, 100000],
+    "speed_m_s": {"start": 3, "stop": 40, "step": 1}
+  }
+}"#;
+
+fn same_table(a: &Table, b: &Table) {
+    assert_eq!(a.names, b.names);
+    for (name, (x, y)) in a.names.iter().zip(a.columns.iter().zip(&b.columns)) {
+        match (x, y) {
+            (Column::F64(x), Column::F64(y)) => {
+                let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(x), bits(y), "column {name}");
+            }
+            _ => assert_eq!(x, y, "column {name}"),
+        }
+    }
+}
+
+/// Every file under `dir` is either a complete Parquet file or a temporary `.…tmp` name.
+fn no_half_written_files(dir: &Path) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if path.is_dir() {
+            no_half_written_files(&path);
+        } else if name.ends_with(".parquet") {
+            read_parquet(&path).unwrap_or_else(|e| panic!("{} is at a final path but unreadable: {e}", path.display()));
+        } else {
+            let finished_output = name.ends_with(".json") || name.ends_with(".svg");
+            assert!(finished_output || (name.starts_with('.') && name.ends_with(".tmp")), "unexpected file {name}");
+        }
+    }
+}
+
+#[test]
+fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("killme.json");
+    std::fs::write(&study, STUDY).unwrap();
+    let whole = dir.path().join("whole");
+    ok(&["sweep", &s(&study), "--out", &s(&whole), "--quiet"]);
+    let (expected, _) = read_parquet(&whole.join("peaks.parquet")).unwrap();
+
+    let out = dir.path().join("killed");
+    // A fixed-seed LCG: kill moments spread over the run, reproducible from the printed seed.
+    let mut seed: u64 = 0x5eed_1234;
+    let mut next = move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 33) as f64 / (1u64 << 31) as f64
+    };
+    let mut kills = 0;
+    for attempt in 0..8 {
+        let delay = Duration::from_millis(20 + (next() * 250.0) as u64);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+            .args(["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while start.elapsed() < delay {
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        let status = child.wait().unwrap();
+        println!("attempt {attempt}: delay {delay:?}, {status}");
+        no_half_written_files(&out);
+        if !out.join("peaks.parquet").exists() {
+            continue;
+        }
+        break;
+    }
+    assert!(kills >= 1, "the sweep was never killed: make the study longer");
+    // Finish: only the missing points are computed.
+    let line = ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
+    println!("{line}");
+    let (resumed, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
+    same_table(&expected, &resumed);
+    assert!(!out.join("parts").exists(), "checkpoints are removed once peaks.parquet is written");
+}
+
+#[test]
+fn resume_refuses_a_changed_study_and_a_fresh_run_refuses_old_checkpoints() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("s.json");
+    std::fs::write(&study, STUDY).unwrap();
+    let out = dir.path().join("out");
+    // Leave checkpoints behind: kill a run early.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .args(["sweep", &s(&study), "--out", &s(&out), "--quiet"])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !out.join("parts").join("manifest.json").exists() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(out.join("parts/manifest.json").exists());
+    let again = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+    std::fs::write(&study, STUDY.replace("\"step\": 1", "\"step\": 2")).unwrap();
+    let changed = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
+    assert_eq!(changed.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&changed.stderr);
+    assert!(msg.contains("changed") && msg.contains("grid"), "{msg}");
+    assert!(!out.join("peaks.parquet").exists());
+}
+
+#[test]
+fn the_track_part_is_computed_once_per_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("cache.json");
+    std::fs::write(
+        &study,
+        r#"{"name": "cache", "description": "many speeds, flats and loads on two pads",
+            "base": {"duration_s": 0.15, "first_flat_time_s": 0.05},
+            "grid": {"pad_stiffness_n_m2": [2e8, 4e8], "static_load_n": [44000, 70000, 100000],
+                     "vehicle_model": ["vehicle", "wheel_only"], "speed_m_s": {"start": 10, "stop": 40, "step": 5}},
+            "zip": [{"flat_length_m": [0.04, 0.072, 0.12], "flat_depth_m": [0.0003, 0.0006, 0.0016]}]}"#,
+    )
+    .unwrap();
+    let line = ok(&["sweep", &s(&study), "--out", &s(&dir.path().join("out")), "--quiet"]);
+    assert!(line.contains("252 points, 0 failed"), "{line}");
+    assert!(line.contains(", 2 track Green's functions"), "{line}");
+}
