@@ -36,7 +36,7 @@ fn main() {
                     let (_, _, mv) = moving_for(&format!(r#"{{"speed_m_s": {v}, "pad_stiffness_n_m2": {kr}}}"#));
                     let mut times = vec![];
                     let mut ft = None;
-                    for _ in 0..5 {
+                    for _ in 0..(env("REPS", 5.0) as usize) {
                         let t0 = Instant::now();
                         ft = Some(FastTrack::with_settings(&mv, &s));
                         times.push(t0.elapsed().as_secs_f64());
@@ -52,6 +52,19 @@ fn main() {
                 }
             }
         }
+        "dump" => { for v in [1.0, 15.0, 40.0] { println!("V {v}"); dump(v); } }
         _ => panic!("mode"),
     }
+}
+
+#[allow(dead_code)]
+pub fn dump(v: f64) {
+    let (_, _, mv) = moving_for(&format!(r#"{{"speed_m_s": {v}}}"#));
+    let pk = mv.peak();
+    let n = mv.samples.len();
+    for j in [0usize, 1, 2, 4, 8, 9, 16, 32, 64, 128, 256, 512, 750, 1000, 1200, 1300, 1400, 1450, 1480, 1490, 1495, 1500] {
+        if j < n { println!("h[{j}]/peak = {:.3e}", mv.samples[j] / pk); }
+    }
+    let s: f64 = mv.samples.iter().sum();
+    println!("sum/peak {:.3}", s / pk);
 }

@@ -169,6 +169,14 @@ fn study_like() -> impl Strategy<Value = Value> {
         })
 }
 
+/// A study that parses (a valid grid), over a random base: its points hit the range checks.
+fn valid_study_random_base() -> impl Strategy<Value = Value> {
+    (valid_grid(), params()).prop_map(|((mut study, _), base)| {
+        study["base"] = Value::Object(base);
+        study
+    })
+}
+
 /// Exercises every case entry point; only panics fail.
 fn exercise_case(v: &Value) {
     if let Ok(case) = Case::from_json(v) {
@@ -220,7 +228,7 @@ fn range_next_to_f64_max_does_not_panic() {
 }
 
 proptest! {
-    #![proptest_config(config(5000))]
+    #![proptest_config(config(10_000))]
 
     #[test]
     fn arbitrary_text_never_panics(text in prop_oneof![any::<String>(), "[\\[\\]{}\":, 0-9a-z_.eE+-]{0,80}"]) {
@@ -234,7 +242,7 @@ proptest! {
     }
 
     #[test]
-    fn arbitrary_json_never_panics_the_study(v in prop_oneof![1 => json(), 4 => study_like()]) {
+    fn arbitrary_json_never_panics_the_study(v in prop_oneof![1 => json(), 4 => study_like(), 2 => valid_study_random_base()]) {
         exercise_study(v);
     }
 }
@@ -293,7 +301,7 @@ fn valid_grid() -> impl Strategy<Value = (Value, Vec<(Vec<String>, Vec<Vec<f64>>
 }
 
 proptest! {
-    #![proptest_config(config(500))]
+    #![proptest_config(config(1000))]
 
     #[test]
     fn valid_grids_expand_to_the_cartesian_product((json, axes) in valid_grid()) {
@@ -335,22 +343,3 @@ proptest! {
     }
 }
 
-#[test]
-fn tmp_coverage() {
-    use proptest::strategy::ValueTree;
-    let mut runner = proptest::test_runner::TestRunner::default();
-    let (mut ok, mut pts_ok, mut pts_err, mut resolve_ok) = (0, 0, 0, 0);
-    let mut errs = std::collections::BTreeMap::new();
-    for _ in 0..5000 {
-        let v = study_like().new_tree(&mut runner).unwrap().current();
-        match Study::from_json(v) {
-            Ok(s) => { ok += 1; if s.count() <= 2000 { match s.points() { Ok(_) => pts_ok += 1, Err(e) => { pts_err += 1; *errs.entry(e.field().unwrap_or("-").to_string()).or_insert(0) += 1; } } } }
-            Err(e) => { *errs.entry(format!("parse:{}", e.field().unwrap_or("-").split('.').next().unwrap())).or_insert(0) += 1; }
-        }
-    }
-    for _ in 0..5000 {
-        let v = params().new_tree(&mut runner).unwrap().current();
-        if let Ok(c) = Case::from_json(&Value::Object(v)) { if c.resolve().is_ok() { resolve_ok += 1; } }
-    }
-    eprintln!("ok {ok} pts_ok {pts_ok} pts_err {pts_err} case resolve ok {resolve_ok}\n{errs:?}");
-}

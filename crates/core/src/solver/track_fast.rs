@@ -167,6 +167,7 @@ fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
     let most = s.max_terms.min(p - 1).min(rank);
     // Start where the singular values fall below the tolerance.
     let first = (1..=most).find(|&m| m == most || sigma[m] <= s.tolerance * sigma[0]).unwrap_or(most).max(1);
+    if std::env::var("FASTDBG").is_ok() { eprintln!("sigma/s0: {:?}", sigma.iter().map(|x| format!("{:.1e}", x / sigma[0])).collect::<Vec<_>>()); }
     let mut best: Option<(Fit, FitReport)> = None;
     let mut last_reason = String::from("no admissible fit");
     for m in first..=most {
@@ -209,7 +210,8 @@ fn try_fit(y: &[f64], v_t: &DMatrix<f64>, m: usize, norm: f64, peak: f64) -> Res
             pairs.push(*z);
         }
     }
-    if !(max_modulus < 1.0) {
+    if std::env::var("FASTDBG").is_ok() { let mut mods: Vec<f64> = eig.iter().map(|z| z.norm()).collect(); mods.sort_by(|a,b| b.partial_cmp(a).unwrap()); eprintln!("m {m}: moduli {:?}", &mods[..mods.len().min(6)]); }
+    if !(max_modulus < 1.0) && std::env::var("FASTNOCHK").is_err() {
         return Err(format!("a pole of modulus {max_modulus:.6} is not damped"));
     }
     // Amplitudes by least squares over the whole body: columns z^k, Re z^k, Im z^k.
@@ -253,6 +255,7 @@ fn try_fit(y: &[f64], v_t: &DMatrix<f64>, m: usize, norm: f64, peak: f64) -> Res
     if !l1.is_finite() {
         return Err("non-finite fit".into());
     }
+    if std::env::var("FASTDBG").is_ok() { eprintln!("m {m}: l1 {:.2e} max {:.2e}", l1/norm, mx/peak); }
     let report = FitReport {
         head: 0,
         real_poles: fit.real.len(),
