@@ -240,6 +240,11 @@ proptest! {
     fn arbitrary_json_never_panics_the_case(v in prop_oneof![1 => json(), 3 => params().prop_map(Value::Object)]) {
         exercise_case(&v);
     }
+}
+
+proptest! {
+    // Fewer cases: some draws are ranges of up to 1e7 values, which the parser materialises.
+    #![proptest_config(config(4000))]
 
     #[test]
     fn arbitrary_json_never_panics_the_study(v in prop_oneof![1 => json(), 4 => study_like(), 2 => valid_study_random_base()]) {

@@ -166,7 +166,7 @@ fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
     let rank = sigma.len();
     let most = s.max_terms.min(p - 1).min(rank);
     // Start where the singular values fall below the tolerance.
-    let first = (1..=most).find(|&m| m == most || sigma[m] <= s.tolerance * sigma[0]).unwrap_or(most).max(1);
+    let first = if std::env::var("FASTALL").is_ok() { 1 } else { (1..=most).find(|&m| m == most || sigma[m] <= s.tolerance * sigma[0]).unwrap_or(most).max(1) };
     if std::env::var("FASTDBG").is_ok() { eprintln!("sigma/s0: {:?}", sigma.iter().map(|x| format!("{:.1e}", x / sigma[0])).collect::<Vec<_>>()); }
     let mut best: Option<(Fit, FitReport)> = None;
     let mut last_reason = String::from("no admissible fit");
