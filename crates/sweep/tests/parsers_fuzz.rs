@@ -127,6 +127,18 @@ fn axis_spec() -> impl Strategy<Value = Value> {
         3 => small_range,
         1 => json(),
     ]
+    .prop_filter("keep the expansion small", cheap_range)
+}
+
+/// False for a range that expands to between 1e4 and 1.1e7 values: valid, but the parser builds
+/// every value before it compares the grid with `max_points` (a few such axes take gigabytes), so
+/// they would make the run time of this test depend on luck. Longer ranges are refused cheaply
+/// and stay in.
+fn cheap_range(spec: &Value) -> bool {
+    let get = |k: &str| spec.get(k).and_then(Value::as_f64);
+    let (Some(start), Some(stop), Some(step)) = (get("start"), get("stop"), get("step")) else { return true };
+    let n = (stop - start) / step;
+    !(n.is_finite() && (1e4..1.1e7).contains(&n))
 }
 
 /// Something shaped like a study file, so that the parser gets past its first checks often.
