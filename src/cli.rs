@@ -179,7 +179,15 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
     let dir = default_dir(out, &stem(path));
     writable(&dir)?;
     let (problem, method) = case.resolve()?;
-    let solution = wheelflat_core::solve(&problem, &method).with_context(|| format!("{}: the run failed", path.display()))?;
+    // A horizon too short for this track's decay is known only once its Green's function is
+    // computed; it is still bad input (exit 2), refused before the time-stepping.
+    let solution = wheelflat_core::solve(&problem, &method).map_err(|e| {
+        if e.is_input_error() {
+            anyhow::Error::new(InputError(format!("{}: {e}", path.display())))
+        } else {
+            anyhow::Error::new(e).context(format!("{}: the run failed", path.display()))
+        }
+    })?;
     let h = &solution.history;
     let mut table = Table::new();
     table.push_f64("t_s", h.t_s.clone());

@@ -148,3 +148,36 @@ fn the_track_part_is_computed_once_per_track() {
     assert!(line.contains("252 points, 0 failed"), "{line}");
     assert!(line.contains(", 2 track Green's functions"), "{line}");
 }
+
+#[test]
+fn a_failing_point_becomes_its_status_and_the_others_go_on() {
+    // A 5 ms horizon is too short for the soft pad's decay (|g_w(T)| above 1% of the peak), so
+    // that point is refused when it runs; the stiff one is fine.
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("guard.json");
+    std::fs::write(
+        &study,
+        r#"{"name": "guard", "base": {"duration_s": 0.3, "green_horizon_s": 0.02},
+            "grid": {"ballast_damping_n_s_m2": [1.17e5, 2.0e3], "speed_m_s": [10, 20]}}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let line = ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
+    let (t, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
+    let status = t.strs("status").unwrap();
+    let peaks = t.f64s("peak_force_n").unwrap();
+    println!("{line}\n{status:?}");
+    assert_eq!(&status[..2], &["ok", "ok"]);
+    for r in 2..4 {
+        assert!(status[r].contains("green_horizon_s") && status[r].contains("decay"), "{}", status[r]);
+        assert!(peaks[r].is_nan());
+    }
+    assert!(line.contains("2 failed"), "{line}");
+    // The same case alone: refused as bad input (exit code 2), nothing written.
+    let case = dir.path().join("case.json");
+    std::fs::write(&case, r#"{"duration_s": 0.3, "green_horizon_s": 0.02, "ballast_damping_n_s_m2": 2.0e3}"#).unwrap();
+    let r = wheelflat(&["simulate", &s(&case), "--out", &s(&dir.path().join("single"))]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("green_horizon_s"));
+    assert!(std::fs::read_dir(dir.path().join("single")).map(|d| d.count()).unwrap_or(0) == 0);
+}

@@ -25,7 +25,8 @@ fn main() {
     s.head = env("H", s.head as f64) as usize;
     s.tolerance = env("TOL", s.tolerance);
     s.max_terms = env("MMAX", s.max_terms as f64) as usize;
-    s.pencil = env("PENCIL", s.pencil as f64) as usize;
+    s.lag_pairs = env("PAIRS", s.lag_pairs as f64) as usize;
+    s.ls_stride = env("LSS", s.ls_stride as f64) as usize;
     s.rows = env("ROWS", s.rows as f64) as usize;
     let speeds = [1.0, 2.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 40.0];
     let pads = [2e8, 4e8];
@@ -44,8 +45,8 @@ fn main() {
                     let ft = ft.unwrap();
                     match ft.fit() {
                         Ok(r) => println!(
-                            "kr {kr:.0e} V {v:>4}: real {:>2} pairs {:>2} l1 {:.2e} max {:.2e} sum {:.2e} |z|max {:.6} D {} tail {:.1e}  fit {:.3} ms",
-                            r.real_poles, r.complex_pairs, r.l1_error, r.max_tap_error, r.sum_error, r.max_modulus, r.stride, mv.tail_ratio(), 1e3 * median(times)
+                            "kr {kr:.0e} V {v:>4}: real {:>2} pairs {:>2} grow {} l1 {:.2e} round {:.1e} max {:.2e} sum {:.2e} |z|max {:.6} sv {:.1e} trials {} fit {:.3} ms",
+                            r.real_poles, r.complex_pairs, r.growing_poles, r.l1_error, r.rounding_bound, r.max_tap_error, r.sum_error, r.max_modulus, r.singular_ratio, r.trials, 1e3 * median(times)
                         ),
                         Err(why) => println!("kr {kr:.0e} V {v:>4}: FALLBACK {why}  fit {:.3} ms", 1e3 * median(times)),
                     }

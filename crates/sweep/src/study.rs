@@ -197,6 +197,14 @@ impl Study {
             .collect()
     }
 
+    /// Checks every point against the allowed ranges, keeping none of them in memory.
+    pub fn check_points(&self) -> Result<()> {
+        (0..self.count()).try_for_each(|i| {
+            let case = self.case(i)?;
+            case.resolve().map(|_| ()).map_err(|e| self.at_point(i, e))
+        })
+    }
+
     /// The names of the swept parameters, slowest axis first.
     pub fn swept_names(&self) -> Vec<String> {
         self.axes.iter().flat_map(|a| a.names.iter().cloned()).collect()

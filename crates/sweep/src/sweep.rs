@@ -265,7 +265,7 @@ fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport,
 pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
     // Every point is checked before any work starts.
-    study.points().map_err(|e| SweepError::Input(e.to_string()))?;
+    study.check_points().map_err(|e| SweepError::Input(e.to_string()))?;
     let dir = &opts.out_dir;
     atomic::check_writable(dir).map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
     let output = dir.join(output_name(opts.shard));
