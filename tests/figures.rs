@@ -195,6 +195,11 @@ fn peaks_parquet_schema_threads_and_python_readers() {
     assert_eq!(a.strs("vehicle_model").unwrap()[6], "wheel_only");
     assert_eq!(a.f64s("body_mass_kg").unwrap()[0], 9250.0);
     assert!(meta.iter().any(|(k, v)| k == "wheelflat.study" && v.contains("threads and readers")));
+    // `wheelflat plot` redraws the chart from the Parquet file: one line per model × pad.
+    let svg = dir.path().join("redrawn.svg");
+    ok(&["plot", &s(&one.join("peaks.parquet")), "--out", &s(&svg)]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("vehicle_model=wheel_only, pad_stiffness_n_m2=400000000") && text.contains("speed (m/s)"));
     // A user's notebook: pyarrow, polars and DuckDB (installed by .ci/run) open the file and the dataset.
     let script = format!(
         r#"

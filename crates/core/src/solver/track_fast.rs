@@ -283,6 +283,10 @@ fn try_fit(y: &[f64], v_t: &DMatrix<f64>, m: usize, norm: f64, peak: f64, ls_str
         return Err("non-finite fit".into());
     }
     let (rounding, growing, max_modulus) = fit.rounding_bound(k);
+    if std::env::var("FASTPROF").is_ok() {
+        let prof: Vec<String> = f.chunks(100).zip(y.chunks(100)).map(|(a, b)| format!("{:.0e}", a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f64>() / norm)).collect();
+        eprintln!("m {m} profile {}", prof.join(" "));
+    }
     let report = FitReport {
         head: 0,
         real_poles: fit.real.len(),
