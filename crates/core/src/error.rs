@@ -54,10 +54,42 @@ pub enum Error {
     },
 }
 
+/// A value as an error message shows it: numbers as JSON writes them (`1e308`, not 309 digits).
+pub trait Shown {
+    /// The value as text.
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        serde_json::Number::from_f64(*self).map(|n| n.to_string()).unwrap_or_else(|| self.to_string())
+    }
+}
+impl Shown for serde_json::Value {
+    fn shown(&self) -> String {
+        self.to_string()
+    }
+}
+impl Shown for &serde_json::Value {
+    fn shown(&self) -> String {
+        self.to_string()
+    }
+}
+impl Shown for &str {
+    fn shown(&self) -> String {
+        self.to_string()
+    }
+}
+impl Shown for String {
+    fn shown(&self) -> String {
+        self.clone()
+    }
+}
+
 impl Error {
     /// Shorthand for [`Error::InvalidParameter`].
-    pub fn invalid(field: &str, value: impl ToString, allowed: impl Into<String>) -> Error {
-        Error::InvalidParameter { field: field.to_string(), value: value.to_string(), allowed: allowed.into() }
+    pub fn invalid(field: &str, value: impl Shown, allowed: impl Into<String>) -> Error {
+        Error::InvalidParameter { field: field.to_string(), value: value.shown(), allowed: allowed.into() }
     }
 
     /// The parameter that the error is about, if it is about one.

@@ -19,13 +19,73 @@ use wheelflat_core::{Case, Error, Result};
 /// The most points a study may have when it states no `max_points`.
 pub const DEFAULT_MAX_POINTS: usize = 10_000_000;
 
+/// One parameter's values along an axis: a list, or a range kept as start, step and length (so a
+/// long range takes no memory).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Values {
+    /// The values as listed.
+    List(Vec<Value>),
+    /// start + k·step for k = 0..len, rounded to 15 significant digits.
+    Range {
+        /// The first value.
+        start: f64,
+        /// The step, not 0.
+        step: f64,
+        /// The number of values, at least 1.
+        len: usize,
+    },
+}
+
+impl Values {
+    /// The number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            Values::List(v) => v.len(),
+            Values::Range { len, .. } => *len,
+        }
+    }
+
+    /// True when there are no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The k-th value.
+    pub fn get(&self, k: usize) -> Value {
+        match self {
+            Values::List(v) => v[k].clone(),
+            Values::Range { start, step, .. } => {
+                let raw = start + k as f64 * step;
+                // 0.1·3 is 0.3, not 0.30000000000000004; near ±f64::MAX keep the unrounded value.
+                let x: f64 = format!("{raw:.14e}").parse().unwrap_or(raw);
+                let x = if x.is_finite() { x } else { raw };
+                serde_json::Number::from_f64(x).map(Value::Number).unwrap_or(Value::Null)
+            }
+        }
+    }
+}
+
 /// One axis of the Cartesian product: one or more parameters that take their values together.
+///
+/// Invariant: every column has the same, non-zero length.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
     /// The parameter names (one for a grid axis, several for a zip group).
     pub names: Vec<String>,
-    /// values[k][i] is the value of `names[i]` at the axis' k-th position.
-    pub values: Vec<Vec<Value>>,
+    /// columns[i] holds the values of `names[i]`.
+    pub columns: Vec<Values>,
+}
+
+impl Axis {
+    /// The number of positions along the axis.
+    pub fn len(&self) -> usize {
+        self.columns[0].len()
+    }
+
+    /// True when the axis has no positions (never, for a parsed study).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// A parsed study file.
@@ -100,13 +160,25 @@ impl Study {
         };
         // The base alone must be a valid set of parameter values (names and types).
         Case::default().apply(&base).map_err(|e| prefix(e, "base."))?;
+        let max_points = match obj.get("max_points") {
+            None | Some(Value::Null) => None,
+            Some(v) => match v.as_u64() {
+                Some(n) if n >= 1 => Some(n as usize),
+                _ => return Err(field_error("max_points", v, "expected a whole number of at least 1")),
+            },
+        };
+        // The product of the axes is checked against the limit as the axes are built, so a huge
+        // grid is refused before its values take any memory.
+        let mut budget = Budget { limit: max_points.unwrap_or(DEFAULT_MAX_POINTS), stated: max_points.is_some(), points: 1 };
         let mut axes = Vec::new();
         match obj.get("grid") {
             None => {}
             Some(Value::Object(grid)) => {
                 for (param, spec) in grid {
-                    let values = axis_values(&format!("grid.{param}"), spec)?;
-                    axes.push(Axis { names: vec![param.clone()], values: values.into_iter().map(|v| vec![v]).collect() });
+                    let field = format!("grid.{param}");
+                    let values = axis_values(&field, spec, &budget)?;
+                    budget.take(&field, values.len())?;
+                    axes.push(Axis { names: vec![param.clone()], columns: vec![values] });
                 }
             }
             Some(v) => return Err(field_error("grid", v, "expected an object mapping parameter names to value lists")),
@@ -115,7 +187,9 @@ impl Study {
             None => {}
             Some(Value::Array(groups)) => {
                 for (g, group) in groups.iter().enumerate() {
-                    axes.push(zip_axis(g, group)?);
+                    let axis = zip_axis(g, group, &budget)?;
+                    budget.take(&format!("zip[{g}]"), axis.len())?;
+                    axes.push(axis);
                 }
             }
             Some(v) => return Err(field_error("zip", v, "expected a list of objects, each mapping parameters to equal-length lists")),
@@ -135,33 +209,16 @@ impl Study {
                 }
             }
         }
-        let max_points = match obj.get("max_points") {
-            None | Some(Value::Null) => None,
-            Some(v) => match v.as_u64() {
-                Some(n) if n >= 1 => Some(n as usize),
-                _ => return Err(field_error("max_points", v, "expected a whole number of at least 1")),
-            },
-        };
         let choose = match obj.get("choose") {
             None | Some(Value::Null) => None,
             Some(v) => Some(parse_choose(v, &axes)?),
         };
-        let study = Study { name, description, base, axes, max_points, choose, json };
-        let count = study.count();
-        let limit = study.max_points.unwrap_or(DEFAULT_MAX_POINTS);
-        if count > limit {
-            return Err(field_error(
-                "max_points",
-                &Value::from(limit),
-                &format!("the grid has {count} points, more than max_points = {limit}"),
-            ));
-        }
-        Ok(study)
+        Ok(Study { name, description, base, axes, max_points, choose, json })
     }
 
     /// The number of grid points.
     pub fn count(&self) -> usize {
-        self.axes.iter().map(|a| a.values.len()).fold(1usize, |n, k| n.saturating_mul(k))
+        self.axes.iter().map(Axis::len).fold(1usize, |n, k| n.saturating_mul(k))
     }
 
     /// The parameter values of point `index` (0-based, grid order), base first, axes over it.
@@ -169,10 +226,10 @@ impl Study {
         let mut map = self.base.clone();
         let mut rest = index;
         for axis in self.axes.iter().rev() {
-            let k = rest % axis.values.len();
-            rest /= axis.values.len();
-            for (n, v) in axis.names.iter().zip(&axis.values[k]) {
-                map.insert(n.clone(), v.clone());
+            let k = rest % axis.len();
+            rest /= axis.len();
+            for (n, v) in axis.names.iter().zip(&axis.columns) {
+                map.insert(n.clone(), v.get(k));
             }
         }
         map
@@ -215,9 +272,45 @@ impl Study {
             self.axes.iter().flat_map(|a| a.names.iter()).map(|n| format!("{n}={}", self.point_json(index)[n])).collect();
         match e {
             Error::InvalidParameter { field, value, allowed } => {
-                Error::InvalidParameter { field, value, allowed: format!("{allowed} (at grid point {index}: {})", at.join(", ")) }
+                let at = if at.is_empty() { String::new() } else { format!(": {}", at.join(", ")) };
+                Error::InvalidParameter { field, value, allowed: format!("{allowed} (at grid point {index}{at})") }
             }
             other => other,
+        }
+    }
+}
+
+/// The running count of grid points against the study's limit.
+struct Budget {
+    limit: usize,
+    stated: bool,
+    points: usize,
+}
+
+impl Budget {
+    /// How many values the next axis may have.
+    fn room(&self) -> usize {
+        self.limit / self.points
+    }
+
+    /// Counts an axis of `len` values in.
+    fn take(&mut self, field: &str, len: usize) -> Result<()> {
+        if len > self.room() {
+            return Err(self.over(field, len as f64));
+        }
+        self.points *= len;
+        Ok(())
+    }
+
+    /// The error for an axis of `len` values that does not fit.
+    fn over(&self, field: &str, len: f64) -> Error {
+        let points = len * self.points as f64;
+        if self.stated {
+            let allowed = format!("the grid has {points:.0} points ({field} has {len:.0} values), more than max_points = {}", self.limit);
+            field_error("max_points", &Value::from(self.limit), &allowed)
+        } else {
+            let allowed = format!("{len:.0} values: more values than a study may have ({} points in all)", self.limit);
+            field_error(field, &Value::from(points), &allowed)
         }
     }
 }
@@ -248,10 +341,10 @@ fn prefix(e: Error, p: &str) -> Error {
 
 /// The values of one axis: a non-empty list, or {"start", "stop", "step"} with stop included when
 /// it falls on the grid.
-fn axis_values(field: &str, spec: &Value) -> Result<Vec<Value>> {
+fn axis_values(field: &str, spec: &Value, budget: &Budget) -> Result<Values> {
     let values = match spec {
-        Value::Array(list) => list.clone(),
-        Value::Object(range) => range_values(field, range)?,
+        Value::Array(list) => Values::List(list.clone()),
+        Value::Object(range) => range_values(field, range, budget)?,
         other => {
             return Err(field_error(field, other, "expected a list of values or {\"start\": …, \"stop\": …, \"step\": …}"));
         }
@@ -259,11 +352,16 @@ fn axis_values(field: &str, spec: &Value) -> Result<Vec<Value>> {
     if values.is_empty() {
         return Err(field_error(field, spec, "the axis is empty: give at least one value"));
     }
-    // Each value must be of the parameter's type (ranges are checked per point later).
+    // Each value must be of the parameter's type (ranges are checked per point later): a list's
+    // every value, a range's first and last.
     let param = field.rsplit(['.']).next().unwrap_or(field);
     if Case::NAMES.contains(&param) {
-        for v in &values {
-            Case::default().set(param, v).map_err(|e| prefix_field(e, field))?;
+        let check: Vec<usize> = match &values {
+            Values::List(v) => (0..v.len()).collect(),
+            Values::Range { len, .. } => vec![0, len - 1],
+        };
+        for k in check {
+            Case::default().set(param, &values.get(k)).map_err(|e| prefix_field(e, field))?;
         }
     }
     Ok(values)
@@ -276,7 +374,7 @@ fn prefix_field(e: Error, field: &str) -> Error {
     }
 }
 
-fn range_values(field: &str, range: &Map<String, Value>) -> Result<Vec<Value>> {
+fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Result<Values> {
     for k in range.keys() {
         if !["start", "stop", "step"].contains(&k.as_str()) {
             return Err(field_error(&format!("{field}.{k}"), &range[k], "a range has only start, stop and step"));
@@ -298,24 +396,22 @@ fn range_values(field: &str, range: &Map<String, Value>) -> Result<Vec<Value>> {
         ));
     }
     let n = ((stop - start) / step + 1e-9).floor();
-    if n > DEFAULT_MAX_POINTS as f64 {
-        return Err(field_error(&format!("{field}.step"), &range["step"], "gives more values than any study may have"));
+    if !(n < budget.room() as f64) {
+        if budget.stated {
+            return Err(budget.over(field, n + 1.0));
+        }
+        let allowed = format!("gives {:.0} values: more values than a study may have ({} points in all)", n + 1.0, budget.limit);
+        return Err(field_error(&format!("{field}.step"), &range["step"], &allowed));
     }
-    (0..=n as usize)
-        .map(|k| {
-            // start + k·step, rounded to 15 significant digits: 0.1·3 is 0.3, not 0.30000000000000004.
-            let raw = start + k as f64 * step;
-            let x: f64 = format!("{raw:.14e}").parse().expect("a formatted float parses");
-            // Near ±f64::MAX the rounding can overflow to infinity: keep the unrounded value then.
-            let x = if x.is_finite() { x } else { raw };
-            serde_json::Number::from_f64(x)
-                .map(Value::Number)
-                .ok_or_else(|| field_error(&format!("{field}.stop"), &range["stop"], "the range overflows the largest number"))
-        })
-        .collect()
+    let len = n as usize + 1;
+    let last = start + n * step;
+    if !last.is_finite() {
+        return Err(field_error(&format!("{field}.stop"), &range["stop"], "the range overflows the largest number"));
+    }
+    Ok(Values::Range { start, step, len })
 }
 
-fn zip_axis(g: usize, group: &Value) -> Result<Axis> {
+fn zip_axis(g: usize, group: &Value, budget: &Budget) -> Result<Axis> {
     let field = format!("zip[{g}]");
     let obj = group.as_object().ok_or_else(|| field_error(&field, group, "expected an object mapping parameters to equal-length lists"))?;
     if obj.is_empty() {
@@ -325,18 +421,17 @@ fn zip_axis(g: usize, group: &Value) -> Result<Axis> {
     let mut columns = Vec::new();
     for (param, spec) in obj {
         names.push(param.clone());
-        columns.push(axis_values(&format!("{field}.{param}"), spec)?);
+        columns.push(axis_values(&format!("{field}.{param}"), spec, budget)?);
     }
     let len = columns[0].len();
     if let Some((i, c)) = columns.iter().enumerate().find(|(_, c)| c.len() != len) {
         return Err(field_error(
             &format!("{field}.{}", names[i]),
-            &Value::from(c.len()),
-            &format!("values; every list of a zip group must have the same length, here {len} (as {})", names[0]),
+            &obj[&names[i]],
+            &format!("has {} values, but every list of a zip group must have the same length: {} has {len}", c.len(), names[0]),
         ));
     }
-    let values = (0..len).map(|k| columns.iter().map(|c| c[k].clone()).collect()).collect();
-    Ok(Axis { names, values })
+    Ok(Axis { names, columns })
 }
 
 #[cfg(test)]

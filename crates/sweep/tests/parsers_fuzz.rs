@@ -127,18 +127,6 @@ fn axis_spec() -> impl Strategy<Value = Value> {
         3 => small_range,
         1 => json(),
     ]
-    .prop_filter("keep the expansion small", cheap_range)
-}
-
-/// False for a range that expands to between 1e4 and 1.1e7 values: valid, but the parser builds
-/// every value before it compares the grid with `max_points` (a few such axes take gigabytes), so
-/// they would make the run time of this test depend on luck. Longer ranges are refused cheaply
-/// and stay in.
-fn cheap_range(spec: &Value) -> bool {
-    let get = |k: &str| spec.get(k).and_then(Value::as_f64);
-    let (Some(start), Some(stop), Some(step)) = (get("start"), get("stop"), get("step")) else { return true };
-    let n = (stop - start) / step;
-    !(n.is_finite() && (1e4..1.1e7).contains(&n))
 }
 
 /// Something shaped like a study file, so that the parser gets past its first checks often.
@@ -207,7 +195,9 @@ fn exercise_study(v: Value) {
     let n = study.count();
     assert!(n >= 1, "a parsed study has at least one point");
     if n <= 2000 {
-        let _ = study.points();
+        let all = study.points();
+        // The two checks agree: the first bad point is the same error.
+        assert_eq!(study.check_points().err(), all.err());
     }
     for i in [0, 1, n / 2, n - 1] {
         if i < n {
@@ -287,8 +277,11 @@ fn valid_axis() -> impl Strategy<Value = (Value, Vec<f64>)> {
     prop_oneof![list, range]
 }
 
+/// The axes a study must expand to: each axis' names, and its values at every position.
+type ExpectedAxes = Vec<(Vec<String>, Vec<Vec<f64>>)>;
+
 /// A valid grid: 1 to 3 axes on distinct parameters, and maybe one zip group of two more.
-fn valid_grid() -> impl Strategy<Value = (Value, Vec<(Vec<String>, Vec<Vec<f64>>)>)> {
+fn valid_grid() -> impl Strategy<Value = (Value, ExpectedAxes)> {
     let names = numeric_names();
     let k = names.len();
     (
