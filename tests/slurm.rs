@@ -80,4 +80,17 @@ fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
         .map(|e| std::fs::read_to_string(e.path()).unwrap_or_default())
         .collect();
     assert!(resumed_logs.contains("0 computed"), "{resumed_logs}");
+
+    // `--submit`: wheelflat submits the array and the dependent merge itself, and prints both ids.
+    let submitted = dir.path().join("submitted");
+    let text = ok(&["slurm", &s(&study), "--shards", "3", "--out", &s(&submitted), "--submit"]);
+    assert!(text.contains("submitted array job") && text.contains("merge job"), "{text}");
+    let peaks = submitted.join("peaks.parquet");
+    let t0 = Instant::now();
+    while !peaks.exists() && t0.elapsed() < Duration::from_secs(180) {
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    assert!(peaks.exists(), "the --submit merge did not write peaks.parquet within 180 s");
+    let (merged, _) = read_parquet(&peaks).unwrap();
+    assert_eq!(merged, expected);
 }
