@@ -1,20 +1,30 @@
-//! The rail's displacement for the fast method.
+//! The rail's displacement for the fast method: the literal convolution of eq. 23 with its long,
+//! smooth part replaced by a few damped exponentials, each convolved recursively.
 //!
-//! The literal method (eq. 23) sums w_n = a₀Pₙ + Σ_{j=1}^{L} a_j P_{n−j} over the whole horizon,
-//! L ≈ T/Δt taps per step. Here the same taps are split in three:
-//! - the head a_1..=a_H, where h is sharp, summed directly;
-//! - the body a_{H+1}..=a_E (E = L − 2), replaced by a sum of damped exponentials
-//!   f_j = Σ_m Re(c_m z_m^{j−H−1}) fitted to the taps (ESPRIT on a Hankel matrix of the taps,
-//!   then linear least squares for the c_m). Each term is convolved recursively,
-//!   u_m ← z_m u_m + P_{n−H} − z_m^{E−H} P_{n−E}: the last term stops the exponential at E exactly,
-//!   as the literal truncation at the horizon does, so no continuation beyond the horizon remains;
-//! - the two last taps a_{E+1}, a_L (where the product rule meets the truncation of h) summed directly.
+//! The literal method sums w_n = a₀Pₙ + Σ_{j=1}^{L} a_j P_{n−j} over the whole horizon (L = N + 1
+//! taps, N = T/Δt). Here the same taps are split in three:
+//! - the head a_1..=a_H (H = 128 by default, 5 ms at the default Δt), where h is sharp: summed
+//!   directly;
+//! - the body a_{H+1}..=a_E, E = L − 2, replaced by f_j = Σ_m Re(c_m z_m^{j−H−1}): the poles z_m
+//!   by ESPRIT on a Hankel-like matrix of the body's taps, the amplitudes c_m by linear least squares
+//!   over the whole body. Each term is convolved by the recursion u ← z·u + P_{n−H} − z^{E−H}·P_{n−E},
+//!   whose last term stops the exponential at E exactly (the forces come from a ring buffer of the
+//!   last L + 1): the literal truncation of h at the horizon is kept, no continuation remains;
+//! - the two last taps a_{L−1}, a_L, where the product rule meets that truncation: summed directly.
 //!
-//! The fit is checked against the exact taps before it is used. Its error bound is
-//! ε₁ = Σ_j |f_j − a_j| / Σ_j a_j; then |w_fast − w_literal| ≤ ε₁ · Σ_j a_j · max|P| at every step
-//! (up to rounding), i.e. ε₁ times the static deflection under the largest force. If no fit with at
-//! most [`FitSettings::max_terms`] terms reaches [`FitSettings::tolerance`], the track falls back to
-//! the literal direct sum, which it then reproduces bit for bit.
+//! Per step that is H + 2 multiply-adds and one complex update per term (about 20 terms at the
+//! defaults) instead of L ≈ 1500 multiply-adds.
+//!
+//! **Error bound.** The fit is checked against the exact taps before it is used:
+//! ε₁ = Σ_j |f_j − a_j| / Σ_j a_j, and ε_round bounds the rounding of the recursions. Then at every
+//! step |w_fast − w_literal| ≤ (ε₁ + ε_round)·Σ_j a_j·max|P|, for any force history: the bound,
+//! relative to the static deflection under the largest force, is ε₁ + ε_round, at most
+//! [`FitSettings::tolerance`] (10⁻⁶ by default). The fit is accepted only then; if no fit with at
+//! most [`FitSettings::max_terms`] terms meets it, the track falls back to the literal direct sum,
+//! which it then reproduces bit for bit. [`FastTrack::fit`] says which, with the errors measured.
+//!
+//! The fit is deterministic (no randomness, no threads, no state kept between calls): the same
+//! taps give bit-identical results.
 
 use super::track_literal::{dot, product_rule_taps, LiteralTrack};
 use super::Side;
@@ -27,25 +37,24 @@ use num_complex::Complex64;
 pub struct FitSettings {
     /// H: the taps a_1..=a_H are summed directly.
     pub head: usize,
-    /// The largest accepted bound ε₁ + ε_round, with ε₁ = Σ_j |f_j − a_j| / Σ_j a_j and ε_round
-    /// a bound on the rounding of the recursions, both relative to Σ_j a_j: the bound on the rail
-    /// displacement error relative to the static deflection under the largest force.
+    /// The largest accepted error bound ε₁ + ε_round, relative to Σ_j a_j: ε₁ = Σ_j |f_j − a_j| / Σ_j a_j
+    /// and ε_round bounds the rounding of the recursions. It bounds the rail displacement error
+    /// relative to the static deflection under the largest force.
     pub tolerance: f64,
     /// The most exponential terms tried (a complex-conjugate pair counts two).
     pub max_terms: usize,
-    /// C: the Hankel matrix has 2C columns, lags c·D and c·D + 1 for c < C (D set so the lags
-    /// span half the body); the pairs give the unit shift that ESPRIT needs.
+    /// c: the Hankel matrix has the lags 0..c, then c/2 pairs (l, l + 1) spread over half the body.
     pub lag_pairs: usize,
-    /// The number of rows of the Hankel matrix; rows start every D′ taps, D′ set so they span the
-    /// other half of the body.
+    /// The number of rows of the Hankel matrix, their starts spread over the other half of the body.
     pub rows: usize,
-    /// The amplitudes are fitted by least squares on every this-many-th tap of the body.
-    pub ls_stride: usize,
+    /// The first term count tried keeps the singular values above this fraction of the largest;
+    /// each further try lowers the cut by √10.
+    pub first_cut: f64,
 }
 
 impl Default for FitSettings {
     fn default() -> FitSettings {
-        FitSettings { head: 32, tolerance: 1.0e-7, max_terms: 40, lag_pairs: 64, rows: 96, ls_stride: 2 }
+        FitSettings { head: 128, tolerance: 1.0e-6, max_terms: 40, lag_pairs: 64, rows: 64, first_cut: 1e-7 }
     }
 }
 
@@ -58,7 +67,8 @@ pub struct FitReport {
     pub real_poles: usize,
     /// The number of complex-conjugate pole pairs.
     pub complex_pairs: usize,
-    /// How many of the poles have |z| ≥ 1 (run as two alternating truncated recursions).
+    /// How many of the poles do not decay (|z| ≥ 1 − 1/2K, K the body's length): their states
+    /// are recomputed from the stored forces every K steps.
     pub growing_poles: usize,
     /// Σ|f_j − a_j| / Σ a_j.
     pub l1_error: f64,
@@ -70,7 +80,7 @@ pub struct FitReport {
     pub sum_error: f64,
     /// The largest pole modulus.
     pub max_modulus: f64,
-    /// σ_M/σ_0 of the Hankel matrix at the accepted M.
+    /// σ_M/σ₀: the largest singular value of the Hankel matrix left out, relative to the largest.
     pub singular_ratio: f64,
     /// How many term counts were tried.
     pub trials: usize,
@@ -101,7 +111,9 @@ impl FastTrack {
     pub fn with_settings(moving: &MovingGreen, settings: &FitSettings) -> FastTrack {
         let taps = product_rule_taps(moving);
         match fit(&taps, settings) {
-            Ok((fit, report)) => FastTrack { imp: Imp::Recursive(Box::new(Recursive::new(&taps, settings.head, &fit))), fit: Ok(report) },
+            Ok((fit, report)) => {
+                FastTrack { imp: Imp::Recursive(Box::new(Recursive::new(&taps, report.head, &fit))), fit: Ok(report) }
+            }
             Err(why) => FastTrack { imp: Imp::Direct(LiteralTrack::new(moving)), fit: Err(why) },
         }
     }
@@ -149,13 +161,87 @@ struct Fit {
     pairs: Vec<(Complex64, Complex64)>,
 }
 
-fn dbg() -> bool {
-    std::env::var("FASTDBG").is_ok()
+/// The right singular vectors of a Hankel-like matrix of the body, its singular values, and the
+/// column pairs (l, l + 1) that ESPRIT needs.
+struct Subspace {
+    v_t: DMatrix<f64>,
+    sigma: DVector<f64>,
+    shifts: Vec<(usize, usize)>,
+}
+
+/// The Hankel matrix's lags: 0..c (consecutive), then c/2 pairs (l, l + 1) spread evenly up to
+/// about `span`. The consecutive lags resolve the poles' angles without aliasing, the spread pairs
+/// the slow decays; every pair (l, l + 1) gives ESPRIT one row of its shift equation.
+fn lag_set(c: usize, span: usize) -> Vec<usize> {
+    let mut lags: Vec<usize> = (0..c).collect();
+    let npairs = c / 2;
+    if span > 2 * c && npairs > 0 {
+        let stride = ((span - c) / npairs).max(2);
+        let mut l = c - 1 + stride;
+        for _ in 0..npairs {
+            lags.push(l);
+            lags.push(l + 1);
+            l += stride;
+        }
+    }
+    lags
+}
+
+/// The matrix Y[r][q] = y[o_r + l_q] for the lags l_q and `rows` row starts o_r spread evenly over
+/// what the lags leave of y. Y = Σ_m (c_m z_m^{o_r}) z_m^{l_q}: its row space is spanned by the
+/// vectors (z_m^{l_q})_q of the dominant terms.
+fn subspace(y: &[f64], lags: &[usize], rows: usize) -> Subspace {
+    let k = y.len();
+    let lag_span = *lags.last().unwrap();
+    let free = k - 1 - lag_span;
+    let rows = rows.min(free + 1).max(1);
+    let offsets: Vec<usize> =
+        (0..rows).map(|r| if rows == 1 { 0 } else { (r * free + (rows - 1) / 2) / (rows - 1) }).collect();
+    let hankel = DMatrix::from_fn(rows, lags.len(), |r, q| y[offsets[r] + lags[q]]);
+    let shifts: Vec<(usize, usize)> =
+        (0..lags.len()).filter_map(|i| lags.iter().position(|&l| l == lags[i] + 1).map(|j| (i, j))).collect();
+    // The transpose is tall: nalgebra is faster on it, and its U is the V wanted here.
+    let svd = hankel.transpose().svd(true, false);
+    Subspace { v_t: svd.u.expect("u computed").transpose(), sigma: svd.singular_values, shifts }
+}
+
+/// ESPRIT with m terms: the poles, those with Im z ≥ 0 only.
+fn esprit(sub: &Subspace, m: usize) -> Result<Vec<Complex64>, String> {
+    let c = sub.shifts.len();
+    if m == 0 {
+        return Ok(Vec::new());
+    }
+    if m >= c || m > sub.v_t.nrows() {
+        return Err(format!("{m} terms need more lags"));
+    }
+    // W0: the singular vectors at lags l, W1: at lags l + 1, so W1 = W0·Φ with Φ ~ diag(z).
+    let w0 = DMatrix::from_fn(c, m, |q, i| sub.v_t[(i, sub.shifts[q].0)]);
+    let w1 = DMatrix::from_fn(c, m, |q, i| sub.v_t[(i, sub.shifts[q].1)]);
+    let g = w0.transpose() * &w0;
+    let rhs = w0.transpose() * &w1;
+    let phi = g.lu().solve(&rhs).ok_or("singular pencil")?;
+    let eig = phi.complex_eigenvalues();
+    let mut out = Vec::new();
+    for z in eig.iter() {
+        if !(z.re.is_finite() && z.im.is_finite()) || z.norm() == 0.0 {
+            return Err("degenerate pole".into());
+        }
+        if z.im.abs() <= 1e-13 * z.norm() {
+            out.push(Complex64::new(z.re, 0.0));
+        } else if z.im > 0.0 {
+            out.push(*z);
+        }
+    }
+    Ok(out)
 }
 
 /// Fits the body of the taps; Err says why no fit is accepted.
+///
+/// One SVD of the Hankel-like matrix of the body; then term counts M from its singular values
+/// (the number above first_cut·σ₀, then above ever lower cuts), each tried by ESPRIT and least
+/// squares and verified against the exact taps, the first that meets the tolerance taken. So M
+/// is the smallest of the tried counts that meets it.
 fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
-    let t0 = std::time::Instant::now();
     let l = taps.len() - 1;
     let h = s.head.max(1);
     if l < h + 3 {
@@ -165,48 +251,58 @@ fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
     let y = &taps[h + 1..=e];
     let k = y.len();
     let c = s.lag_pairs;
-    if c < 2 || s.rows < 2 || s.max_terms == 0 || k < 2 * (c + s.rows) {
+    if c < 2 || s.rows < 2 || s.max_terms == 0 || k < 4 * c + s.rows {
         return Err(format!("too few taps in the body ({k}) for the Hankel matrix"));
     }
     let norm: f64 = taps.iter().sum();
     let peak = taps.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    if !(norm > 0.0) {
+    if !(norm > 0.0 && norm.is_finite()) {
         return Err("the taps do not sum to a positive compliance".into());
     }
-    // Lags c·D, c·D + 1 over about half the body; row starts r·D′ over the rest.
-    let lag_stride = ((k / 2 - 1) / (c - 1)).max(1);
-    let lag_span = (c - 1) * lag_stride + 1; // the largest lag
-    let row_stride = ((k - 1 - lag_span) / (s.rows - 1)).max(1);
-    let rows = ((k - 1 - lag_span) / row_stride + 1).min(s.rows);
-    let hankel = DMatrix::from_fn(rows, 2 * c, |r, q| y[row_stride * r + (q / 2) * lag_stride + q % 2]);
-    let svd = hankel.svd(false, true);
-    let v_t = svd.v_t.as_ref().expect("v computed");
-    let sigma = &svd.singular_values;
-    let most = s.max_terms.min(c - 1).min(sigma.len() - 1);
-    if dbg() {
-        eprintln!("strides lag {lag_stride} row {row_stride} rows {rows}; svd {:?}", t0.elapsed());
-        eprintln!("sigma/s0: {:?}", sigma.iter().take(most + 2).map(|x| format!("{:.1e}", x / sigma[0])).collect::<Vec<_>>());
+    let sub = subspace(y, &lag_set(c, k / 2), s.rows);
+    let sigma = &sub.sigma;
+    if !(sigma[0] > 0.0 && sigma[0].is_finite()) {
+        return Err("the body of the taps is zero or not finite".into());
     }
-    // Start where the singular values fall below the tolerance.
-    let first = if std::env::var("FASTALL").is_ok() {
-        1
-    } else {
-        (1..=most).find(|&m| m == most || sigma[m] <= s.tolerance * sigma[0]).unwrap_or(most)
-    };
+    let most = s.max_terms.min(sub.shifts.len() - 1).min(sigma.len() - 1);
     let mut last_reason = String::from("no admissible fit");
-    for m in first..=most {
-        match try_fit(y, v_t, m, norm, peak, s.ls_stride.max(1)) {
+    let mut trials = 0;
+    let mut previous = 0;
+    // Term counts from the singular values: cut at first_cut·σ₀, then ever lower by √10.
+    let mut cut = s.first_cut;
+    while cut >= 1e-15 {
+        let m = (1..sigma.len()).find(|&m| sigma[m] <= cut * sigma[0]).unwrap_or(sigma.len() - 1);
+        cut /= 10f64.sqrt();
+        if m <= previous {
+            continue;
+        }
+        if m > most {
+            break;
+        }
+        previous = m;
+        trials += 1;
+        let mut poles = match esprit(&sub, m) {
+            Ok(p) => p,
+            Err(why) => {
+                last_reason = format!("{m} terms: {why}");
+                continue;
+            }
+        };
+        // A pole that grows by more than 1e4 over the body fits nothing real: drop it.
+        poles.retain(|z| k as f64 * z.norm().ln() <= 1e4_f64.ln());
+        match amplitudes(y, &poles, norm, peak) {
             Ok((fit, mut report)) => {
                 report.head = h;
                 report.singular_ratio = sigma[m] / sigma[0];
-                report.trials = m - first + 1;
-                if dbg() {
-                    eprintln!("m {m}: l1 {:.2e} round {:.1e} max {:.2e} |z| {:.5} grow {} at {:?}", report.l1_error, report.rounding_bound, report.max_tap_error, report.max_modulus, report.growing_poles, t0.elapsed());
-                }
+                report.trials = trials;
                 if report.l1_error + report.rounding_bound <= s.tolerance {
                     return Ok((fit, report));
                 }
-                last_reason = format!("{m} terms: error bound {:.3e} above {:.1e}", report.l1_error + report.rounding_bound, s.tolerance);
+                last_reason = format!(
+                    "{m} terms: error bound {:.3e} above {:.1e}",
+                    report.l1_error + report.rounding_bound,
+                    s.tolerance
+                );
             }
             Err(why) => last_reason = format!("{m} terms: {why}"),
         }
@@ -214,62 +310,25 @@ fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
     Err(last_reason)
 }
 
-/// ESPRIT with m terms on the right singular vectors, then least squares for the amplitudes.
-fn try_fit(y: &[f64], v_t: &DMatrix<f64>, m: usize, norm: f64, peak: f64, ls_stride: usize) -> Result<(Fit, FitReport), String> {
-    let c = v_t.ncols() / 2;
-    // W0: the singular vectors at lags c·D, W1: at lags c·D + 1, so W1 = W0·Φ with Φ ~ diag(z).
-    let w0 = DMatrix::from_fn(c, m, |q, i| v_t[(i, 2 * q)]);
-    let w1 = DMatrix::from_fn(c, m, |q, i| v_t[(i, 2 * q + 1)]);
-    let g = w0.transpose() * &w0;
-    let rhs = w0.transpose() * &w1;
-    let phi = g.lu().solve(&rhs).ok_or("singular pencil")?;
-    let eig = phi.complex_eigenvalues();
-    let mut real = Vec::new();
-    let mut pairs = Vec::new();
-    for z in eig.iter() {
-        if !(z.re.is_finite() && z.im.is_finite()) || z.norm() == 0.0 {
-            return Err("degenerate pole".into());
-        }
-        if z.im.abs() <= 1e-13 * z.norm() {
-            real.push(z.re);
-        } else if z.im > 0.0 {
-            pairs.push(*z);
-        }
-    }
-    // Amplitudes by least squares on every ls_stride-th tap: columns z^k, Re z^k, Im z^k.
+/// Least squares for the amplitudes of the given poles (Im z ≥ 0; a complex one stands for its
+/// conjugate pair too), then the errors against the exact taps.
+fn amplitudes(y: &[f64], poles: &[Complex64], norm: f64, peak: f64) -> Result<(Fit, FitReport), String> {
+    let real: Vec<f64> = poles.iter().filter(|z| z.im == 0.0).map(|z| z.re).collect();
+    let pairs: Vec<Complex64> = poles.iter().filter(|z| z.im != 0.0).copied().collect();
     let k = y.len();
     let nb = real.len() + 2 * pairs.len();
-    let picks: Vec<usize> = (0..k).step_by(ls_stride).collect();
-    if picks.len() < 2 * nb {
+    if k < 2 * nb {
         return Err("too few taps for the amplitudes".into());
     }
-    let mut a = DMatrix::<f64>::zeros(picks.len(), nb);
-    for (col, &z) in real.iter().enumerate() {
-        let zs = z.powi(ls_stride as i32);
-        let mut pw = 1.0;
-        for r in 0..picks.len() {
-            a[(r, col)] = pw;
-            pw *= zs;
-        }
-    }
-    for (i, &z) in pairs.iter().enumerate() {
-        let col = real.len() + 2 * i;
-        let zs = z.powu(ls_stride as u32);
-        let mut pw = Complex64::new(1.0, 0.0);
-        for r in 0..picks.len() {
-            a[(r, col)] = pw.re;
-            a[(r, col + 1)] = pw.im;
-            pw *= zs;
-        }
-    }
-    let qr = a.qr();
-    let mut b = DVector::from_iterator(picks.len(), picks.iter().map(|&i| y[i]));
-    qr.q_tr_mul(&mut b);
-    let x = qr.r().solve_upper_triangular(&b.rows(0, nb)).ok_or("rank-deficient amplitudes")?;
+    let x = normal_equations(y, &real, &pairs).ok_or("singular normal equations")?;
     let fit = Fit {
         real: real.iter().enumerate().map(|(col, &z)| (z, x[col])).collect(),
         // α Re z^k + β Im z^k = Re((α − iβ) z^k).
-        pairs: pairs.iter().enumerate().map(|(i, &z)| (z, Complex64::new(x[real.len() + 2 * i], -x[real.len() + 2 * i + 1]))).collect(),
+        pairs: pairs
+            .iter()
+            .enumerate()
+            .map(|(i, &z)| (z, Complex64::new(x[real.len() + 2 * i], -x[real.len() + 2 * i + 1])))
+            .collect(),
     };
     let f = fit.eval(k);
     let (mut l1, mut mx, mut sum) = (0.0_f64, 0.0_f64, 0.0_f64);
@@ -283,10 +342,6 @@ fn try_fit(y: &[f64], v_t: &DMatrix<f64>, m: usize, norm: f64, peak: f64, ls_str
         return Err("non-finite fit".into());
     }
     let (rounding, growing, max_modulus) = fit.rounding_bound(k);
-    if std::env::var("FASTPROF").is_ok() {
-        let prof: Vec<String> = f.chunks(100).zip(y.chunks(100)).map(|(a, b)| format!("{:.0e}", a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f64>() / norm)).collect();
-        eprintln!("m {m} profile {}", prof.join(" "));
-    }
     let report = FitReport {
         head: 0,
         real_poles: fit.real.len(),
@@ -303,51 +358,172 @@ fn try_fit(y: &[f64], v_t: &DMatrix<f64>, m: usize, norm: f64, peak: f64, ls_str
     Ok((fit, report))
 }
 
-/// Whether a term of modulus r over a body of k taps runs as two alternating copies: when it does
-/// not decay (a recursion would amplify its rounding without bound), or so slowly that the copies,
-/// which live 2k steps, amplify less.
-fn copied(r: f64, k: usize) -> bool {
+/// Sets to zero the powers that have decayed below 1e-200, before they become subnormal (slow).
+fn flush_tiny(re: &mut [f64], im: &mut [f64]) {
+    for (a, b) in re.iter_mut().zip(im.iter_mut()) {
+        if a.abs() + b.abs() < 1e-200 {
+            *a = 0.0;
+            *b = 0.0;
+        }
+    }
+}
+
+/// (Σ_k y_k Re z^k, Σ_k y_k Im z^k) for each pole z.
+fn power_sums(poles: &[Complex64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = poles.len();
+    let zr: Vec<f64> = poles.iter().map(|z| z.re).collect();
+    let zi: Vec<f64> = poles.iter().map(|z| z.im).collect();
+    let (mut pr, mut pi) = (vec![1.0; n], vec![0.0; n]);
+    let (mut sr, mut si) = (vec![0.0; n], vec![0.0; n]);
+    for (k, &yk) in y.iter().enumerate() {
+        if k % 64 == 63 {
+            flush_tiny(&mut pr, &mut pi);
+        }
+        for m in 0..n {
+            sr[m] += pr[m] * yk;
+            si[m] += pi[m] * yk;
+            let (a, b) = (pr[m], pi[m]);
+            pr[m] = a * zr[m] - b * zi[m];
+            pi[m] = a * zi[m] + b * zr[m];
+        }
+    }
+    (sr, si)
+}
+
+/// Σ_{k<n} x^k.
+fn geometric_sum(x: Complex64, n: usize) -> Complex64 {
+    let one = Complex64::new(1.0, 0.0);
+    if (one - x).norm() > 1e-3 {
+        (one - x.powu(n as u32)) / (one - x)
+    } else {
+        let mut s = Complex64::new(0.0, 0.0);
+        let mut p = one;
+        for _ in 0..n {
+            s += p;
+            p *= x;
+        }
+        s
+    }
+}
+
+/// The least-squares amplitudes over all of y from the normal equations, whose Gram matrix of the
+/// geometric columns is a closed form: O(n²) for it and O(K·n) for the right side, instead of
+/// O(K·n²) for a QR. Columns scaled to a unit diagonal; Cholesky.
+fn normal_equations(y: &[f64], real: &[f64], pairs: &[Complex64]) -> Option<DVector<f64>> {
+    let k = y.len();
+    // Basis functions: (pole, imaginary part?).
+    let mut basis: Vec<(Complex64, bool)> = real.iter().map(|&z| (Complex64::new(z, 0.0), false)).collect();
+    for &z in pairs {
+        basis.push((z, false));
+        basis.push((z, true));
+    }
+    let nb = basis.len();
+    let mut g = DMatrix::<f64>::zeros(nb, nb);
+    for a in 0..nb {
+        for b in 0..=a {
+            let (p, pim) = basis[a];
+            let (q, qim) = basis[b];
+            let s1 = geometric_sum(p * q, k);
+            let s2 = geometric_sum(p * q.conj(), k);
+            let v = match (pim, qim) {
+                (false, false) => 0.5 * (s1.re + s2.re),
+                (true, true) => 0.5 * (s2.re - s1.re),
+                (false, true) => 0.5 * (s1.im - s2.im),
+                (true, false) => 0.5 * (s1.im + s2.im),
+            };
+            g[(a, b)] = v;
+            g[(b, a)] = v;
+        }
+    }
+    // Right side: Σ_k y_k Re z^k and Σ_k y_k Im z^k, all poles at once (independent chains).
+    let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs.iter().copied()).collect();
+    let (sr, si) = power_sums(&poles, y);
+    let mut rhs = DVector::<f64>::zeros(nb);
+    for (i, _) in real.iter().enumerate() {
+        rhs[i] = sr[i];
+    }
+    for (i, _) in pairs.iter().enumerate() {
+        rhs[real.len() + 2 * i] = sr[real.len() + i];
+        rhs[real.len() + 2 * i + 1] = si[real.len() + i];
+    }
+    let d: Vec<f64> = (0..nb).map(|i| 1.0 / g[(i, i)].sqrt()).collect();
+    if d.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let gs = DMatrix::from_fn(nb, nb, |i, j| g[(i, j)] * d[i] * d[j]);
+    let rs = DVector::from_fn(nb, |i, _| rhs[i] * d[i]);
+    let x = match gs.clone().cholesky() {
+        Some(ch) => ch.solve(&rs),
+        None => gs.lu().solve(&rs)?,
+    };
+    Some(DVector::from_fn(nb, |i, _| x[i] * d[i]))
+}
+
+/// Whether a term of modulus r over a body of k taps has its state recomputed every k steps: when
+/// it does not decay (the recursion would amplify its rounding without bound), or so slowly that
+/// the recomputation amplifies it less.
+fn recomputed(r: f64, k: usize) -> bool {
     r >= 1.0 - 0.5 / k as f64
 }
 
 impl Fit {
     /// f_0..f_{k−1}.
     fn eval(&self, k: usize) -> Vec<f64> {
-        let mut f = vec![0.0; k];
+        let n = self.real.len() + self.pairs.len();
+        let (mut zr, mut zi, mut vr, mut vi) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
         for &(z, c) in &self.real {
-            let mut v = c;
-            for fi in f.iter_mut() {
-                *fi += v;
-                v *= z;
-            }
+            zr.push(z);
+            zi.push(0.0);
+            vr.push(c);
+            vi.push(0.0);
         }
         for &(z, c) in &self.pairs {
-            let mut v = c;
-            for fi in f.iter_mut() {
-                *fi += v.re;
-                v *= z;
+            zr.push(z.re);
+            zi.push(z.im);
+            vr.push(c.re);
+            vi.push(c.im);
+        }
+        let mut f = vec![0.0; k];
+        for (j, fi) in f.iter_mut().enumerate() {
+            if j % 64 == 63 {
+                flush_tiny(&mut vr, &mut vi);
             }
+            let mut acc = 0.0;
+            for m in 0..n {
+                acc += vr[m];
+                let (a, b) = (vr[m], vi[m]);
+                vr[m] = a * zr[m] - b * zi[m];
+                vi[m] = a * zi[m] + b * zr[m];
+            }
+            *fi = acc;
         }
         f
     }
 
-    /// A bound on the rounding of the recursions per unit force, the number of poles with |z| ≥ 1
-    /// and the largest |z|.
+    /// A bound on the rounding of the recursions per unit force and per unit of max|P|, the number
+    /// of recomputed poles and the largest |z|.
     ///
-    /// A term's state u = Σ_{k<K} z^k P is at most S = Σ_{k<K}|z|^k·max|P|; each step adds at most
-    /// a few ε·S of rounding. A decaying term (|z| < 1) forgets it at the rate |z|, so its error stays
-    /// below ~K·ε·S; a growing term runs in copies that live 2K steps at most, which amplify it by at
-    /// most 2K·|z|^{2K}. The bound is Σ|c|·S·(that factor)·4ε.
+    /// A term's state c·u, u = Σ_{k<K} z^k P, is at most |c|·S·max|P| with S = Σ_{k<K}|z|^k; each
+    /// step adds a few ε of that in rounding (the exit term z^K·P, computed by powers rather than by
+    /// repeated products, adds about K·ε·|z|^K ≤ K·ε·S more once). A decaying term forgets an error at
+    /// the rate |z|: the sum stays below 1/(1 − |z|) times one step's. A recomputed term restarts
+    /// every K steps from Horner's sum (K roundings) and then grows errors by at most |z|^K: at most
+    /// 2K·max(1, |z|^K). The bound is Σ|c|·S·(that factor)·4ε, generous by the "few".
     fn rounding_bound(&self, k: usize) -> (f64, usize, f64) {
-        let terms = self.real.iter().map(|&(z, c)| (z.abs(), c.abs())).chain(self.pairs.iter().map(|&(z, c)| (z.norm(), c.norm())));
+        let terms = self
+            .real
+            .iter()
+            .map(|&(z, c)| (z.abs(), c.abs()))
+            .chain(self.pairs.iter().map(|&(z, c)| (z.norm(), c.norm())));
         let (mut bound, mut growing, mut max_modulus) = (0.0, 0, 0.0_f64);
         let kf = k as f64;
         for (r, c) in terms {
             max_modulus = max_modulus.max(r);
             let s = if r == 1.0 { kf } else { (1.0 - r.powf(kf)) / (1.0 - r) };
-            let amp = if copied(r, k) {
+            let amp = if recomputed(r, k) {
                 growing += 1;
-                2.0 * kf * r.powf(2.0 * kf).max(1.0)
+                2.0 * kf * r.powf(kf).max(1.0)
             } else {
                 1.0 / (1.0 - r)
             };
@@ -360,9 +536,10 @@ impl Fit {
 /// The recursive form: direct head and end, exponential body.
 ///
 /// With K = E − H taps in the body and u(n) = Σ_{k<K} z^k P_{n−H−1−k}, each term obeys
-/// u(n+1) = z·u(n) + P_{n−H} − z^K P_{n−E}, which stops the exponential at E exactly. A term that
-/// does not decay runs as two copies, each reset to zero every 2K inputs, K apart; the older one
-/// holds the whole window and is read.
+/// u(n+1) = z·u(n) + P_{n−H} − z^K P_{n−E}, which stops the exponential at E exactly. The state
+/// kept is v = c·u, so the body is Σ Re v. A term that does not decay (|z| ≥ 1 − 1/2K) would let
+/// the recursion amplify its rounding without bound: its state is recomputed exactly from the
+/// stored forces every K steps, so the amplification stays below 2K·max(1, |z|^K).
 #[derive(Debug, Clone)]
 struct Recursive {
     a0: f64,
@@ -374,39 +551,93 @@ struct Recursive {
     /// K, the taps in the body.
     k: usize,
     l: usize,
-    // Decaying real poles: z, c, z^K, state.
-    rz: Vec<f64>,
-    rc: Vec<f64>,
-    rq: Vec<f64>,
-    ru: Vec<f64>,
-    // Decaying complex pairs, split into real and imaginary parts.
-    pzr: Vec<f64>,
-    pzi: Vec<f64>,
-    pcr: Vec<f64>,
-    pci: Vec<f64>,
-    pqr: Vec<f64>,
-    pqi: Vec<f64>,
-    pur: Vec<f64>,
-    pui: Vec<f64>,
-    /// The other terms (as complex: a real pole has im = 0), with two states each.
-    g: Vec<Copied>,
-    /// The input index (n − H) at which copy 0 and copy 1 were last reset.
-    g_start: [i64; 2],
+    /// The terms (a real pole has Im z = Im c = 0), padded with zero terms to a multiple of 4.
+    terms: Terms,
+    /// The terms whose state is recomputed every K steps.
+    slow: Vec<usize>,
+    /// Steps since the last recomputation.
+    since: usize,
     /// The forces, each written twice (at i and i + cap) so that the last L + 1 are contiguous.
     ring: Vec<f64>,
     cap: usize,
     /// The index of the next node n (forces P_0..P_{n−1} are stored; P_0 = 0).
     n: usize,
+    /// The body's part of the prediction for node n.
+    body: f64,
     /// The history part of the prediction for node n.
     history: f64,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Copied {
-    z: Complex64,
-    c: Complex64,
-    q: Complex64,
-    u: [Complex64; 2],
+/// Terms in structure-of-arrays form: z, c, d = c·z^K and the state v = c·u.
+#[derive(Debug, Clone, Default)]
+struct Terms {
+    zr: Vec<f64>,
+    zi: Vec<f64>,
+    cr: Vec<f64>,
+    ci: Vec<f64>,
+    dr: Vec<f64>,
+    di: Vec<f64>,
+    vr: Vec<f64>,
+    vi: Vec<f64>,
+}
+
+impl Terms {
+    fn push(&mut self, z: Complex64, c: Complex64, k: usize) {
+        // z^K below 1e-200 is dropped: it would only put subnormal numbers into the loop.
+        let zk = z.powu(k as u32);
+        let d = if zk.norm() < 1e-200 { Complex64::new(0.0, 0.0) } else { c * zk };
+        self.zr.push(z.re);
+        self.zi.push(z.im);
+        self.cr.push(c.re);
+        self.ci.push(c.im);
+        self.dr.push(d.re);
+        self.di.push(d.im);
+        self.vr.push(0.0);
+        self.vi.push(0.0);
+    }
+
+    fn pad(&mut self) {
+        while self.zr.len() % 4 != 0 {
+            self.push(Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0), 1);
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.zr.len()
+    }
+
+    /// v ← z·v + c·p_in − d·p_out; returns Σ Re v.
+    #[inline]
+    fn step(&mut self, p_in: f64, p_out: f64) -> f64 {
+        #[inline(always)]
+        fn lanes(x: &[f64]) -> [f64; 4] {
+            [x[0], x[1], x[2], x[3]]
+        }
+        let mut acc = [0.0; 4];
+        let n = self.zr.len();
+        let mut i = 0;
+        while i + 4 <= n {
+            let (zr, zi) = (lanes(&self.zr[i..i + 4]), lanes(&self.zi[i..i + 4]));
+            let (cr, ci) = (lanes(&self.cr[i..i + 4]), lanes(&self.ci[i..i + 4]));
+            let (dr, di) = (lanes(&self.dr[i..i + 4]), lanes(&self.di[i..i + 4]));
+            let (vr, vi) = (lanes(&self.vr[i..i + 4]), lanes(&self.vi[i..i + 4]));
+            let mut nr = [0.0; 4];
+            let mut ni = [0.0; 4];
+            for j in 0..4 {
+                nr[j] = zr[j] * vr[j] - zi[j] * vi[j] + (cr[j] * p_in - dr[j] * p_out);
+            }
+            for j in 0..4 {
+                ni[j] = zr[j] * vi[j] + zi[j] * vr[j] + (ci[j] * p_in - di[j] * p_out);
+            }
+            self.vr[i..i + 4].copy_from_slice(&nr);
+            self.vi[i..i + 4].copy_from_slice(&ni);
+            for j in 0..4 {
+                acc[j] += nr[j];
+            }
+            i += 4;
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
 }
 
 impl Recursive {
@@ -414,28 +645,20 @@ impl Recursive {
         let l = taps.len() - 1;
         let k = l - 2 - h;
         let cap = (l + 1).next_power_of_two();
-        let zero = Complex64::new(0.0, 0.0);
-        let mut g = Vec::new();
-        let (mut rz, mut rc) = (Vec::new(), Vec::new());
-        for &(z, c) in &fit.real {
-            if copied(z.abs(), k) {
-                let z = Complex64::new(z, 0.0);
-                g.push(Copied { z, c: Complex64::new(c, 0.0), q: z.powu(k as u32), u: [zero; 2] });
-            } else {
-                rz.push(z);
-                rc.push(c);
+        let mut terms = Terms::default();
+        let mut slow = Vec::new();
+        let all = fit
+            .real
+            .iter()
+            .map(|&(z, c)| (Complex64::new(z, 0.0), Complex64::new(c, 0.0)))
+            .chain(fit.pairs.iter().copied());
+        for (z, c) in all {
+            if recomputed(z.norm(), k) {
+                slow.push(terms.len());
             }
+            terms.push(z, c, k);
         }
-        let (mut pz, mut pc) = (Vec::new(), Vec::new());
-        for &(z, c) in &fit.pairs {
-            if copied(z.norm(), k) {
-                g.push(Copied { z, c, q: z.powu(k as u32), u: [zero; 2] });
-            } else {
-                pz.push(z);
-                pc.push(c);
-            }
-        }
-        let pq: Vec<Complex64> = pz.iter().map(|z| z.powu(k as u32)).collect();
+        terms.pad();
         Recursive {
             a0: taps[0],
             head_rev: taps[1..=h].iter().rev().copied().collect(),
@@ -443,25 +666,13 @@ impl Recursive {
             h,
             k,
             l,
-            rq: rz.iter().map(|z| z.powi(k as i32)).collect(),
-            ru: vec![0.0; rz.len()],
-            rc,
-            rz,
-            pzr: pz.iter().map(|z| z.re).collect(),
-            pzi: pz.iter().map(|z| z.im).collect(),
-            pcr: pc.iter().map(|c| c.re).collect(),
-            pci: pc.iter().map(|c| c.im).collect(),
-            pqr: pq.iter().map(|z| z.re).collect(),
-            pqi: pq.iter().map(|z| z.im).collect(),
-            pur: vec![0.0; pz.len()],
-            pui: vec![0.0; pz.len()],
-            g,
-            // Copy 0 holds everything from the start (the forces before P_1 are zero); copy 1
-            // starts K inputs later.
-            g_start: [i64::MIN / 2, k as i64],
+            terms,
+            slow,
+            since: 0,
             ring: vec![0.0; 2 * cap],
             cap,
             n: 1,
+            body: 0.0,
             history: 0.0,
         }
     }
@@ -477,18 +688,7 @@ impl Recursive {
         let head = dot(&self.head_rev, self.last(self.h));
         let end_window = &self.last(self.l)[..2];
         let end = self.end_rev[0] * end_window[0] + self.end_rev[1] * end_window[1];
-        let mut body = 0.0;
-        for i in 0..self.rc.len() {
-            body += self.rc[i] * self.ru[i];
-        }
-        for i in 0..self.pcr.len() {
-            body += self.pcr[i] * self.pur[i] - self.pci[i] * self.pui[i];
-        }
-        let older = if self.g_start[0] <= self.g_start[1] { 0 } else { 1 };
-        for t in &self.g {
-            body += (t.c * t.u[older]).re;
-        }
-        self.history = head + body + end;
+        self.history = head + self.body + end;
         (self.history, self.a0)
     }
 
@@ -497,39 +697,261 @@ impl Recursive {
         self.ring[slot] = p;
         self.ring[slot + self.cap] = p;
         // With n the node just taken: u(n+1) = z u(n) + P_{n−H} − z^K P_{n−E}.
-        let n = self.n;
         self.n += 1;
         let window = self.last(self.k + self.h + 1); // P_{n−E}..=P_n
-        let p_in = window[self.k]; // P_{n−H}
-        let p_out = window[0]; // P_{n−E}
-        for j in 0..self.rz.len() {
-            self.ru[j] = self.rz[j] * self.ru[j] + p_in - self.rq[j] * p_out;
+        let (p_in, p_out) = (window[self.k], window[0]); // P_{n−H}, P_{n−E}
+        let mut body = self.terms.step(p_in, p_out);
+        if !self.slow.is_empty() {
+            self.since += 1;
+            if self.since == self.k {
+                self.since = 0;
+                // u(n+1) = Σ_{k<K} z^k P_{n−H−k} by Horner, oldest force first.
+                let end = (self.n - 1) % self.cap + self.cap + 1 - self.h; // just after P_{n−H}
+                let window = &self.ring[end - self.k..end];
+                let t = &mut self.terms;
+                for &i in &self.slow {
+                    let z = Complex64::new(t.zr[i], t.zi[i]);
+                    let mut u = Complex64::new(0.0, 0.0);
+                    for &f in window {
+                        u = u * z + f;
+                    }
+                    let v = Complex64::new(t.cr[i], t.ci[i]) * u;
+                    body += v.re - t.vr[i];
+                    t.vr[i] = v.re;
+                    t.vi[i] = v.im;
+                }
+            }
         }
-        for j in 0..self.pzr.len() {
-            let (ur, ui) = (self.pur[j], self.pui[j]);
-            self.pur[j] = self.pzr[j] * ur - self.pzi[j] * ui + p_in - self.pqr[j] * p_out;
-            self.pui[j] = self.pzr[j] * ui + self.pzi[j] * ur - self.pqi[j] * p_out;
+        self.body = body;
+        self.history + self.a0 * p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::track_literal::LiteralTrack;
+    use super::super::{run, Side};
+    use super::*;
+    use crate::problem::{Method, Problem};
+    use crate::track::TrackGreen;
+    use crate::vehicle::GreenSum;
+    use crate::Case;
+
+    fn setup(json: &str) -> (Problem, Method, MovingGreen) {
+        let (problem, method) = Case::from_json_str(json).unwrap().resolve().unwrap();
+        let green = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
+        let moving = green.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+        (problem, method, moving)
+    }
+
+    /// A random-ish force history (N): a slow swing, noise, impacts and spells of lost contact.
+    fn forces(n: usize) -> Vec<f64> {
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        (0..n)
+            .map(|i| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+                let t = i as f64;
+                let impact =
+                    if i % 4000 < 60 { 1.5e5 * (std::f64::consts::PI * (i % 4000) as f64 / 60.0).sin() } else { 0.0 };
+                let p = 1.0e5 * (1.0 + 0.3 * (0.013 * t).sin() + 0.2 * (u - 0.5)) + impact;
+                if i % 4000 > 60 && i % 4000 < 110 {
+                    0.0
+                } else {
+                    p
+                }
+            })
+            .collect()
+    }
+
+    /// (max |w_a − w_b|, the outputs of a) over the forces, predictions included.
+    fn compare(a: &mut impl Side, b: &mut impl Side, f: &[f64]) -> (f64, Vec<u64>) {
+        let mut worst = 0.0_f64;
+        let mut bits = Vec::new();
+        for &p in f {
+            let (ha, ca) = a.predict();
+            let (hb, cb) = b.predict();
+            assert_eq!(ca.to_bits(), cb.to_bits());
+            worst = worst.max((ha - hb).abs());
+            let (wa, _) = a.advance(p);
+            let (wb, _) = b.advance(p);
+            worst = worst.max((wa - wb).abs());
+            bits.push(ha.to_bits());
+            bits.push(wa.to_bits());
         }
-        if !self.g.is_empty() {
-            let i_in = n as i64 - self.h as i64;
-            let k = self.k as i64;
-            // A copy restarts every 2K inputs, the two K apart.
-            for c in 0..2 {
-                if i_in >= k && (i_in - k * c as i64) % (2 * k) == 0 && i_in > self.g_start[c] {
-                    self.g_start[c] = i_in;
-                    for t in self.g.iter_mut() {
-                        t.u[c] = Complex64::new(0.0, 0.0);
+        (worst, bits)
+    }
+
+    #[test]
+    fn the_fit_reproduces_the_literal_convolution_within_its_bound() {
+        let f = forces(30_000);
+        let max_p = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        for json in [r#"{"speed_m_s": 1}"#, r#"{"speed_m_s": 15}"#, r#"{"speed_m_s": 40, "pad_stiffness_n_m2": 2e8}"#] {
+            let (_, _, moving) = setup(json);
+            let taps = product_rule_taps(&moving);
+            let norm: f64 = taps.iter().sum();
+            let mut fast = FastTrack::new(&moving);
+            let report = fast.fit().expect("the default case fits").clone();
+            assert!(!fast.is_direct());
+            let bound = report.l1_error + report.rounding_bound;
+            assert!(bound <= FitSettings::default().tolerance, "{json}: {report:?}");
+            // The literal sum rounds too: a few ε per tap.
+            let slack = 1e-13 * taps.iter().map(|a| a.abs()).sum::<f64>() * max_p;
+            let (worst, _) = compare(&mut fast, &mut LiteralTrack::new(&moving), &f);
+            println!(
+                "{json}: {} terms, bound {bound:.2e}, |Δw|/(Σa·max P) = {:.2e}",
+                report.real_poles + 2 * report.complex_pairs,
+                worst / (norm * max_p)
+            );
+            assert!(
+                worst <= bound * norm * max_p + slack,
+                "{json}: {worst:e} above the bound {:e}",
+                bound * norm * max_p
+            );
+        }
+    }
+
+    #[test]
+    fn the_impulse_response_is_the_taps_and_stops_at_the_horizon() {
+        let (_, _, moving) = setup("{}");
+        let taps = product_rule_taps(&moving);
+        let norm: f64 = taps.iter().sum();
+        let peak = taps.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let mut fast = FastTrack::new(&moving);
+        let report = fast.fit().unwrap().clone();
+        // The default case has one slowly growing pole pair, so the recomputation runs here too.
+        assert!(report.growing_poles > 0);
+        // A unit force at node 1 (P_0 = 0): w_n = a_{n−1}, and 0 once n − 1 is beyond L.
+        let l = taps.len() - 1;
+        let (mut l1, mut sum, mut after) = (0.0_f64, 0.0_f64, 0.0_f64);
+        for n in 1..=3 * l {
+            fast.predict();
+            let w = fast.advance(if n == 1 { 1.0 } else { 0.0 });
+            let exact = if n - 1 <= l { taps[n - 1] } else { 0.0 };
+            if n - 1 <= l {
+                l1 += (w - exact).abs();
+                sum += w - exact;
+            } else {
+                after = after.max(w.abs());
+            }
+        }
+        assert!(l1 / norm <= report.l1_error + report.rounding_bound + 1e-12, "{} vs {report:?}", l1 / norm);
+        assert!((sum / norm).abs() <= report.sum_error + 1e-12);
+        assert!(after <= 1e-12 * peak, "the exponentials go on beyond the horizon: {after:e}");
+    }
+
+    #[test]
+    fn in_the_time_loop_the_fast_track_matches_the_literal_track() {
+        for json in [r#"{"duration_s": 0.6}"#, r#"{"duration_s": 0.45, "flat_length_m": 0.12, "flat_depth_m": 0.0016}"#]
+        {
+            let (problem, method, moving) = setup(json);
+            let dt = method.time_step_s;
+            let a = run(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let b = run(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
+            let dw = a
+                .history
+                .rail_displacement_m
+                .iter()
+                .zip(&b.history.rail_displacement_m)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            let dp = (a.summary.peak_force_n - b.summary.peak_force_n).abs() / a.summary.peak_force_n;
+            println!(
+                "{json}: peak {:.1} N, relative difference {dp:.1e}; max |Δw| / static deflection {:.1e}",
+                a.summary.peak_force_n,
+                dw / static_w
+            );
+            assert!(dp < 1e-6, "{json}: {dp:e}");
+            assert!(dw < 1e-5 * static_w, "{json}: {:e}", dw / static_w);
+            assert!(
+                a.summary.loss_of_contact_s == 0.0
+                    || (a.summary.loss_of_contact_s - b.summary.loss_of_contact_s).abs() < 1e-6
+            );
+        }
+    }
+
+    /// The acceptance matrix with the literal vehicle on both sides, so that only the tracks differ:
+    /// `cargo test --release -p wheelflat-core -- --ignored --nocapture track_only`.
+    #[test]
+    #[ignore = "a measurement over 73 runs (3 s); the same check on two runs always runs"]
+    fn track_only_agreement_over_the_acceptance_matrix() {
+        let mut cases: Vec<String> = vec!["{}".into(), r#"{"flat_length_m": 0.12, "flat_depth_m": 0.0016}"#.into()];
+        for v in [1.0, 2.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 40.0] {
+            for model in ["vehicle", "wheel_only"] {
+                for kr in [2e8, 4e8] {
+                    for p0 in [44000.0, 100000.0] {
+                        if v == 15.0 && model == "vehicle" && kr == 4e8 && p0 == 100000.0 {
+                            continue;
+                        }
+                        cases.push(format!(r#"{{"speed_m_s": {v}, "flat_passages": 4, "vehicle_model": "{model}", "pad_stiffness_n_m2": {kr}, "static_load_n": {p0}}}"#));
                     }
                 }
             }
-            let drop = [i_in - k >= self.g_start[0], i_in - k >= self.g_start[1]];
-            for t in self.g.iter_mut() {
-                for c in 0..2 {
-                    let out = if drop[c] { t.q * p_out } else { Complex64::new(0.0, 0.0) };
-                    t.u[c] = t.z * t.u[c] + p_in - out;
-                }
-            }
         }
-        self.history + self.a0 * p
+        let (mut worst_p, mut worst_w) = (0.0_f64, 0.0_f64);
+        for json in &cases {
+            let (problem, method, moving) = setup(json);
+            let dt = method.time_step_s;
+            let a = run(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let b = run(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
+            let dw = a
+                .history
+                .rail_displacement_m
+                .iter()
+                .zip(&b.history.rail_displacement_m)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+                / static_w;
+            let dp = (a.summary.peak_force_n - b.summary.peak_force_n).abs() / a.summary.peak_force_n;
+            println!("{json:<120} dPeak {dp:.1e} dw/static {dw:.1e}");
+            worst_p = worst_p.max(dp);
+            worst_w = worst_w.max(dw);
+        }
+        println!("{} cases: worst |dPeak|/peak {worst_p:.2e}, worst max|dw|/static {worst_w:.2e}", cases.len());
+        assert!(worst_p < 1e-6 && worst_w < 1e-5);
+    }
+
+    #[test]
+    fn an_impossible_tolerance_falls_back_to_the_literal_sum_bit_for_bit() {
+        let (problem, method, moving) = setup(r#"{"duration_s": 0.3}"#);
+        let strict = FitSettings { tolerance: 0.0, ..FitSettings::default() };
+        let mut fast = FastTrack::with_settings(&moving, &strict);
+        assert!(fast.is_direct());
+        assert!(fast.fit().is_err());
+        let (worst, _) = compare(&mut fast, &mut LiteralTrack::new(&moving), &forces(5000));
+        assert_eq!(worst, 0.0);
+        // And so does the whole time loop.
+        let dt = method.time_step_s;
+        let a = run(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+        let b =
+            run(&problem, dt, FastTrack::with_settings(&moving, &strict), GreenSum::new(&problem.vehicle, dt)).unwrap();
+        assert!(a.history == b.history && a.summary == b.summary);
+    }
+
+    #[test]
+    fn a_horizon_too_short_for_a_fit_falls_back() {
+        let (_, _, moving) = setup(r#"{"green_horizon_s": 0.004}"#);
+        let mut fast = FastTrack::new(&moving);
+        assert!(fast.is_direct());
+        let (worst, _) = compare(&mut fast, &mut LiteralTrack::new(&moving), &forces(500));
+        assert_eq!(worst, 0.0);
+    }
+
+    #[test]
+    fn the_fit_is_deterministic() {
+        let (_, _, m1) = setup(r#"{"speed_m_s": 7}"#);
+        let (_, _, m2) = setup(r#"{"speed_m_s": 7}"#);
+        assert_eq!(m1, m2);
+        let mut a = FastTrack::new(&m1);
+        let mut b = FastTrack::new(&m2);
+        assert!(!a.is_direct());
+        assert_eq!(a.fit(), b.fit());
+        let f = forces(8000);
+        let (worst, bits_a) = compare(&mut a, &mut b, &f);
+        assert_eq!(worst, 0.0);
+        let (_, bits_c) = compare(&mut FastTrack::new(&m1), &mut LiteralTrack::new(&m1), &f);
+        assert_eq!(bits_a, bits_c);
     }
 }
