@@ -22,11 +22,11 @@ pub fn solve_contact(d: f64, c: f64, c_h: f64, guess: f64) -> Result<f64, usize>
         return if d.is_nan() { Err(0) } else { Ok(0.0) };
     }
     let kappa = c * c_h;
-    let f = |s: f64| s * s * (1.0 + kappa * s) - d;
-    let (mut lo, mut hi) = (0.0_f64, d.sqrt().min((d / kappa).cbrt()));
-    let mut s = guess.max(0.0).sqrt().clamp(lo, hi);
-    for i in 0..MAX_ITERATIONS {
-        let fs = f(s);
+    let top = d.sqrt(); // f(√D) = κD^(3/2) > 0
+    let (mut lo, mut hi) = (0.0_f64, top);
+    let mut s = if guess > 0.0 { guess.sqrt().min(top) } else { top };
+    for i in 1..=MAX_ITERATIONS {
+        let fs = s * s * (1.0 + kappa * s) - d;
         if fs == 0.0 {
             return Ok(c_h * s * s * s);
         }
@@ -35,16 +35,23 @@ pub fn solve_contact(d: f64, c: f64, c_h: f64, guess: f64) -> Result<f64, usize>
         } else {
             hi = s;
         }
-        let slope = s * (2.0 + 3.0 * kappa * s);
-        let mut next = if slope > 0.0 { s - fs / slope } else { f64::NAN };
-        if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
+        let step = fs / (s * (2.0 + 3.0 * kappa * s));
+        let next = s - step;
+        if next > lo && next < hi {
+            // Newton converges quadratically here: a step below 1e-9 leaves an error near 1e-18.
+            if step.abs() <= 1e-9 * next {
+                return Ok(c_h * next * next * next);
+            }
+            s = next;
+        } else {
+            s = 0.5 * (lo + hi);
+            if hi - lo <= 4.0 * f64::EPSILON * hi {
+                return Ok(c_h * s * s * s);
+            }
         }
-        if (next - s).abs() <= 4.0 * f64::EPSILON * s || hi - lo <= 4.0 * f64::EPSILON * hi {
-            let _ = i;
-            return Ok(c_h * next * next * next);
+        if i == MAX_ITERATIONS {
+            break;
         }
-        s = next;
     }
     Err(MAX_ITERATIONS)
 }

@@ -126,7 +126,7 @@ fn run(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side)
     let c_h = problem.hertz_constant_n_m1_5;
     // Anything above this is no wheel-on-rail force: the response has run away.
     let bound = 1.0e3 * problem.vehicle.static_load_n;
-    let mut delta = 0.0;
+    let (mut delta, mut delta_before) = (0.0, 0.0);
     for n in 1..=steps {
         let t = n as f64 * dt;
         let (zw_a, zw_b) = vehicle.predict();
@@ -135,10 +135,13 @@ fn run(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side)
         // δ = z_w − w − z_r = D − c·P.
         let d = zw_a - w_a - zr;
         let c = zw_b + w_b;
-        let p = solve_contact(d, c, c_h, delta).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
+        // The Hertz deflection is smooth in time: extrapolate it to start Newton close to the root.
+        let guess = if delta_before > 0.0 { 2.0 * delta - delta_before } else { delta };
+        let p = solve_contact(d, c, c_h, guess).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
         if !(p.is_finite() && p < bound) {
             return Err(Error::Diverged { time_s: t, what: format!("contact force {p} N") });
         }
+        delta_before = delta;
         delta = d - c * p;
         let (zb, zw) = vehicle.advance(p);
         let (w, _) = track.advance(p);

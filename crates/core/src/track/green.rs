@@ -89,26 +89,94 @@ impl TrackGreen {
             let z = ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s).exp();
             (cr[i], ci[i], zr[i], zi[i]) = (self.coef[i].re, self.coef[i].im, z.re, z.im);
         }
-        let mut samples = Vec::with_capacity(n + 1);
-        for j in 0..=n {
-            samples.push(cr.iter().sum());
-            // Re-anchor every 256 steps to keep the rounding of the powers from accumulating.
-            if j % 256 == 255 {
-                let s = (j + 1) as f64 * dt_s;
-                for i in 0..k {
-                    let c = self.coef[i] * ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * s).exp();
-                    (cr[i], ci[i]) = (c.re, c.im);
+        // Blocks of terms small enough to stay in the L1 cache while all lags are swept.
+        let mut samples = vec![0.0; n + 1];
+        for start in (0..k).step_by(BLOCK) {
+            let end = (start + BLOCK).min(k);
+            let (cr, ci, zr, zi) = (&mut cr[start..end], &mut ci[start..end], &zr[start..end], &zi[start..end]);
+            for (j, sample) in samples.iter_mut().enumerate() {
+                // Re-anchor every 256 steps to keep the rounding of the powers from accumulating.
+                if j % 256 == 255 {
+                    *sample += lane_sum(cr);
+                    let s = (j + 1) as f64 * dt_s;
+                    for (i, g) in (start..end).enumerate() {
+                        let c = self.coef[g] * ((self.lambda[g] * speed_m_s + Complex64::new(0.0, self.omega[g])) * s).exp();
+                        (cr[i], ci[i]) = (c.re, c.im);
+                    }
+                    continue;
                 }
-                continue;
-            }
-            for i in 0..k {
-                let (a, b) = (cr[i], ci[i]);
-                cr[i] = a * zr[i] - b * zi[i];
-                ci[i] = a * zi[i] + b * zr[i];
+                *sample += sum_and_advance(cr, ci, zr, zi);
             }
         }
         MovingGreen { dt_s, samples }
     }
+}
+
+/// Lanes of the sums below: a fixed summation order (so results do not depend on the machine), wide
+/// enough for the compiler to vectorise.
+const LANES: usize = 8;
+
+/// Terms per cache block in [`TrackGreen::moving`] (4 arrays of 256 f64: 8 KiB).
+const BLOCK: usize = 256;
+
+/// Σ x, in [`LANES`] interleaved partial sums.
+fn lane_sum(x: &[f64]) -> f64 {
+    let mut acc = [0.0; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for l in 0..LANES {
+            acc[l] += c[l];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
+/// Returns Σ Re c (as [`lane_sum`] adds them) and multiplies every c by its z.
+///
+/// On x86-64 with AVX2 the same code runs in 4-wide registers: the same IEEE operations in the same
+/// order (no fused multiply-add), so the results are bit-identical with or without it.
+fn sum_and_advance(cr: &mut [f64], ci: &mut [f64], zr: &[f64], zi: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { sum_and_advance_avx2(cr, ci, zr, zi) };
+        }
+    }
+    sum_and_advance_plain(cr, ci, zr, zi)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sum_and_advance_avx2(cr: &mut [f64], ci: &mut [f64], zr: &[f64], zi: &[f64]) -> f64 {
+    sum_and_advance_plain(cr, ci, zr, zi)
+}
+
+#[inline(always)]
+fn sum_and_advance_plain(cr: &mut [f64], ci: &mut [f64], zr: &[f64], zi: &[f64]) -> f64 {
+    let mut acc = [0.0; LANES];
+    let n = cr.len() / LANES * LANES;
+    let (cr, cr_tail) = cr.split_at_mut(n);
+    let (ci, ci_tail) = ci.split_at_mut(n);
+    // Fixed-length chunks: no bounds checks, so the lanes vectorise.
+    let chunks = cr.chunks_exact_mut(LANES).zip(ci.chunks_exact_mut(LANES)).zip(zr.chunks_exact(LANES).zip(zi.chunks_exact(LANES)));
+    for ((a, b), (x, y)) in chunks {
+        for l in 0..LANES {
+            let (p, q) = (a[l], b[l]);
+            acc[l] += p;
+            a[l] = p * x[l] - q * y[l];
+            b[l] = p * y[l] + q * x[l];
+        }
+    }
+    let mut tail = 0.0;
+    for (i, (a, b)) in cr_tail.iter_mut().zip(ci_tail.iter_mut()).enumerate() {
+        let (p, q) = (*a, *b);
+        tail += p;
+        *a = p * zr[n + i] - q * zi[n + i];
+        *b = p * zi[n + i] + q * zr[n + i];
+    }
+    acc.iter().sum::<f64>() + tail
 }
 
 impl MovingGreen {
