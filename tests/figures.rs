@@ -236,3 +236,24 @@ print("python readers ok")
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() {
+    for name in ["fig7.json", "fig8.json"] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(study(name)).unwrap()).unwrap();
+        sweep(&study(name), &dir.path().join("fast"), "2");
+        json["base"]["solver_method"] = "literal".into();
+        let literal_file = dir.path().join(name);
+        std::fs::write(&literal_file, json.to_string()).unwrap();
+        sweep(&s(&literal_file), &dir.path().join("literal"), "2");
+        let (fast, _) = read_parquet(&dir.path().join("fast/peaks.parquet")).unwrap();
+        let (literal, _) = read_parquet(&dir.path().join("literal/peaks.parquet")).unwrap();
+        assert!(literal.strs("solver_method").unwrap().iter().all(|m| m == "literal"));
+        let (a, b) = (fast.f64s("peak_force_n").unwrap(), literal.f64s("peak_force_n").unwrap());
+        assert_eq!(a.len(), b.len());
+        let worst = a.iter().zip(b).map(|(x, y)| rel(*x, *y)).fold(0.0_f64, f64::max);
+        println!("{name}: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
+        assert!(worst < 1e-3, "{name}: {worst}");
+    }
+}
