@@ -1,1 +1,849 @@
-fn main() {}
+//! wheelflat's benchmark (`make bench`): how fast the engine is on this machine, against the
+//! project's performance targets.
+//!
+//! What it measures (wall clock, `std::time::Instant`; a short run is repeated and its median
+//! kept, the repetitions are recorded in the JSON):
+//! 1. one paper case (`Case::default()`: 15 m/s, 1.5 s, Δt = 40 µs) by the fast and by the literal
+//!    method: the whole `wheelflat_core::solve` (which builds the track's Green's data on the way),
+//!    and the stepping alone, `solve_moving` on an already sampled `MovingGreen`; their ratios;
+//! 2. building one track's Green's data, `TrackGreen::new`, and the extra cost of one new speed on
+//!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
+//!    per-speed setup of the track convolution (`solver::track_fast::FastTrack::new`, the
+//!    exponential fit); as an API-independent cross-check, `solve_moving` of a 10-step run at a
+//!    new speed (all the per-run setup, almost no stepping);
+//! 3. the bundled studies `studies/fig7.json`, `fig8.json` and `pad-design.json` through
+//!    `wheelflat_sweep::sweep::run_sweep` in a rayon pool of 1 and of 2 threads (interleaved,
+//!    each into a fresh temporary folder, median of 5), points per second and the 2-thread
+//!    speed-up, per study and for fig7 + fig8 together (the sum of the two medians);
+//! 4. the peak resident memory, wall time and points per second of a generated 100 000-point
+//!    sweep (pad stiffness × static load × speed, 0.5 s simulated each) run by the release binary
+//!    as a child process, `wheelflat sweep STUDY --out DIR --threads 2 --quiet`, read with
+//!    `wait4`'s rusage for that child and `getrusage(RUSAGE_CHILDREN)` (ru_maxrss, KiB on Linux;
+//!    the latter also covers the earlier `cargo build` child, so the table says which it is), and
+//!    the child's VmHWM while its `parts/` folder exists (the peak before the output phase).
+//!    `--quick` runs 10 000 points instead (fewer loads, same tracks and speeds).
+//!
+//! It prints a plain table on stdout, progress on stderr, and writes `results/bench/bench.json`
+//! (atomically) with the machine, the engine version, the date, every figure with its unit and
+//! samples, each target with met/missed, and per section the load average, any concurrent
+//! `rustc`/`cargo`, and the CPU that other processes used meanwhile (from /proc/stat; above 0.15
+//! cores the section is flagged as disturbed, in the table too).
+//!
+//! Reproduce: from the workspace root, `make bench` (about 4 minutes on 2 cores, most of it the
+//! 100 000-point sweep), or `cargo run --release -p wheelflat-bench -- --quick` (about 1.5). The
+//! wheelflat binary is rebuilt first (`cargo build --release -p wheelflat`) so that part 4 runs
+//! the same engine; if that build fails, an existing binary is used and that is recorded.
+//! Run on an idle machine: a concurrent build inflates every figure (see `load` in the JSON).
+//!
+//! `--profile-one [N]` runs only the paper case by the fast method N times (default 20) and prints
+//! the times, for a profiler: `valgrind --tool=callgrind target/release/wheelflat-bench
+//! --profile-one 3`, or `perf record -e cpu-clock -g target/release/wheelflat-bench --profile-one`.
+
+use serde_json::{json, Map, Value};
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use wheelflat_core::{Case, Method, MovingGreen, Problem, SolverMethod, TrackGreen};
+use wheelflat_sweep::study::Study;
+use wheelflat_sweep::sweep::{chunk_points, run_sweep, SweepOptions};
+
+/// Repetitions of the single-case timings (fast, cheap ones).
+const REPS_FAST: usize = 15;
+/// Repetitions of the literal method (about 50× slower).
+const REPS_LITERAL: usize = 7;
+/// Repetitions of each study configuration.
+const REPS_STUDY: usize = 5;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut quick = false;
+    let mut profile: Option<usize> = None;
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--quick" => quick = true,
+            "--profile-one" => {
+                let n = args.get(i + 1).and_then(|s| s.parse::<usize>().ok());
+                if n.is_some() {
+                    i += 1;
+                }
+                profile = Some(n.unwrap_or(20).max(1));
+            }
+            "-h" | "--help" => {
+                println!("usage: wheelflat-bench [--quick] | --profile-one [N]\n  --quick          the memory sweep with 10 000 points instead of 100 000\n  --profile-one N  only run the paper case by the fast method N times (for a profiler)");
+                return;
+            }
+            other => {
+                eprintln!("wheelflat-bench: unknown argument `{other}` (try --help)");
+                std::process::exit(2);
+            }
+        }
+        i += 1;
+    }
+    if let Some(n) = profile {
+        profile_one(n);
+        return;
+    }
+    if let Err(e) = run(quick) {
+        eprintln!("wheelflat-bench: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// Only the paper case by the fast method, N times: the profiler's workload.
+fn profile_one(n: usize) {
+    let (problem, method) = paper_case(SolverMethod::Fast);
+    let mut times = Vec::new();
+    for _ in 0..n {
+        let t = Instant::now();
+        let s = wheelflat_core::solve(&problem, &method).expect("the paper case solves");
+        times.push(t.elapsed().as_secs_f64());
+        black_box(s.summary.peak_force_n);
+    }
+    let s = wheelflat_core::solve(&problem, &method).expect("the paper case solves");
+    println!(
+        "paper case, fast, {n} runs: median {:.3} ms (min {:.3}, max {:.3}); peak {:.2} kN",
+        1e3 * median(&times),
+        1e3 * min(&times),
+        1e3 * max(&times),
+        s.summary.peak_force_n / 1e3
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Statistics and bookkeeping.
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+fn min(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+fn max(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Runs `f` `warmup` times untimed, then `reps` times timed; seconds.
+fn time_reps(reps: usize, warmup: usize, mut f: impl FnMut()) -> Vec<f64> {
+    for _ in 0..warmup {
+        f();
+    }
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .collect()
+}
+
+/// One reported figure.
+struct Figure {
+    key: &'static str,
+    label: String,
+    value: f64,
+    unit: &'static str,
+    /// How the value was obtained ("median of 15", "single run", "ratio", ...).
+    how: String,
+    samples: Vec<f64>,
+}
+
+/// One performance target.
+struct Target {
+    key: &'static str,
+    label: String,
+    measured: f64,
+    unit: &'static str,
+    /// "<=", "<", ">=", ">".
+    op: &'static str,
+    limit: f64,
+    note: Option<String>,
+}
+
+impl Target {
+    fn met(&self) -> bool {
+        match self.op {
+            "<=" => self.measured <= self.limit,
+            "<" => self.measured < self.limit,
+            ">=" => self.measured >= self.limit,
+            ">" => self.measured > self.limit,
+            _ => false,
+        }
+    }
+}
+
+#[derive(Default)]
+struct Report {
+    figures: Vec<Figure>,
+    targets: Vec<Target>,
+    load: Map<String, Value>,
+    extra: Map<String, Value>,
+    /// The running section and the CPU sample at its start.
+    open: Option<(String, CpuSample)>,
+}
+
+impl Report {
+    /// Records a figure; `scale` converts the samples (seconds) to `unit`.
+    fn timed(&mut self, key: &'static str, label: &str, samples: &[f64], scale: f64, unit: &'static str) -> f64 {
+        let scaled: Vec<f64> = samples.iter().map(|x| x * scale).collect();
+        let value = median(&scaled);
+        let how = if scaled.len() == 1 { "single run".to_string() } else { format!("median of {}", scaled.len()) };
+        self.figures.push(Figure { key, label: label.to_string(), value, unit, how, samples: scaled });
+        value
+    }
+
+    fn derived(&mut self, key: &'static str, label: &str, value: f64, unit: &'static str, how: &str) -> f64 {
+        self.figures.push(Figure { key, label: label.to_string(), value, unit, how: how.to_string(), samples: vec![] });
+        value
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn target(&mut self, key: &'static str, label: &str, measured: f64, unit: &'static str, op: &'static str, limit: f64, note: Option<String>) {
+        self.targets.push(Target { key, label: label.to_string(), measured, unit, op, limit, note });
+    }
+
+    /// Closes the running section (if any) and starts `name` (`None`: only close).
+    ///
+    /// Per section it records the load average and the concurrent compilers at its start, and
+    /// the CPU that other processes used during it (cores, from /proc/stat less our own usage).
+    fn section(&mut self, name: Option<&str>) {
+        let now = CpuSample::take();
+        if let Some((prev, start)) = self.open.take() {
+            let other = now.other_cores_since(&start);
+            if let Some(Value::Object(m)) = self.load.get_mut(&prev) {
+                m.insert("other_processes_cpu_cores".into(), json!(other));
+            }
+            eprintln!("[bench] {prev}: other processes used {other:.2} CPU cores on average");
+            if other > DISTURBED_CORES {
+                eprintln!("[bench] warning: `{prev}` ran beside other work ({other:.2} cores); its figures may be inflated");
+            }
+        }
+        if let Some(name) = name {
+            let l = machine_load();
+            eprintln!("[bench] {name}: load average {}, other rustc/cargo processes: {}", l["loadavg_1m"], l["compilers"]);
+            self.load.insert(name.to_string(), l);
+            self.open = Some((name.to_string(), now));
+        }
+    }
+
+    /// The sections during which other processes used more than [`DISTURBED_CORES`].
+    fn disturbed(&self) -> Vec<(String, f64)> {
+        self.load
+            .iter()
+            .filter_map(|(k, v)| v["other_processes_cpu_cores"].as_f64().filter(|&c| c > DISTURBED_CORES).map(|c| (k.clone(), c)))
+            .collect()
+    }
+}
+
+/// Above this average CPU use by other processes (cores) a section counts as disturbed.
+const DISTURBED_CORES: f64 = 0.15;
+
+/// The machine's busy CPU time and our own (with reaped children), in clock ticks.
+struct CpuSample {
+    at: Instant,
+    busy: u64,
+    own: u64,
+}
+
+impl CpuSample {
+    fn take() -> CpuSample {
+        let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+        // cpu user nice system idle iowait irq softirq steal ...: all but idle and iowait are busy.
+        let f: Vec<u64> = stat.lines().next().unwrap_or("").split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
+        let busy = [0usize, 1, 2, 5, 6, 7].iter().filter_map(|&i| f.get(i)).sum();
+        let me = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+        // After the ")" that ends the name: fields 3.. of proc(5); utime, stime, cutime, cstime are 14-17.
+        let rest: Vec<u64> = me.rsplit_once(')').map(|(_, r)| r.split_whitespace().map(|x| x.parse().unwrap_or(0)).collect()).unwrap_or_default();
+        let own = (11..15).filter_map(|i| rest.get(i)).sum();
+        CpuSample { at: Instant::now(), busy, own }
+    }
+
+    /// The average number of cores other processes kept busy since `start`.
+    fn other_cores_since(&self, start: &CpuSample) -> f64 {
+        // SAFETY: sysconf has no preconditions.
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+        let dt = (self.at - start.at).as_secs_f64().max(1e-3);
+        let other = self.busy.saturating_sub(start.busy) as f64 - self.own.saturating_sub(start.own) as f64;
+        (other / hz / dt).max(0.0)
+    }
+}
+
+/// The 1-minute load average and the number of rustc/cargo processes other than our ancestors.
+fn machine_load() -> Value {
+    let loadavg = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let one: f64 = loadavg.split_whitespace().next().and_then(|s| s.parse().ok()).unwrap_or(f64::NAN);
+    let ancestors = ancestors();
+    let mut compilers = 0u64;
+    if let Ok(dir) = std::fs::read_dir("/proc") {
+        for e in dir.flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+            if ancestors.contains(&pid) {
+                continue;
+            }
+            let comm = std::fs::read_to_string(e.path().join("comm")).unwrap_or_default();
+            let comm = comm.trim();
+            if comm == "rustc" || comm == "cargo" {
+                compilers += 1;
+            }
+        }
+    }
+    json!({"loadavg_1m": one, "compilers": compilers})
+}
+
+/// Our own pid and its ancestors (the `cargo run` that started us is no concurrent build).
+fn ancestors() -> Vec<u32> {
+    let mut out = vec![std::process::id()];
+    let mut pid = std::process::id();
+    for _ in 0..32 {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        // The field after the ")" that ends the command name: state, then ppid.
+        let ppid = stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().nth(1)).and_then(|s| s.parse::<u32>().ok());
+        match ppid {
+            Some(p) if p > 1 => {
+                out.push(p);
+                pid = p;
+            }
+            _ => break,
+        }
+    }
+    out
+}
+
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .unwrap_or_default()
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, v)| v.trim().to_string())
+        .unwrap_or_else(|| "unknown".to_string())
+}
+
+/// Now in UTC, ISO 8601, from the system clock (days-to-civil, proleptic Gregorian).
+fn utc_now() -> String {
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+/// The workspace root: two levels above this crate, or the current folder.
+fn workspace_root() -> PathBuf {
+    let compiled = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    if compiled.join("studies").is_dir() {
+        compiled.canonicalize().unwrap_or(compiled)
+    } else {
+        std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The measurements.
+
+fn paper_case(solver: SolverMethod) -> (Problem, Method) {
+    let case = Case { solver_method: solver, ..Case::default() };
+    case.resolve().expect("the default case is valid")
+}
+
+/// The fast method's per-speed setup of the track convolution, as the public API has it now:
+/// `wheelflat_core::solver::track_fast::FastTrack::new(&MovingGreen)`. This is the only place
+/// that names it; if that API changes, change this function (part 2 also has an API-independent
+/// cross-check, the 10-step run).
+fn fast_track_setup(moving: &MovingGreen) -> bool {
+    let track = wheelflat_core::solver::track_fast::FastTrack::new(moving);
+    let direct = track.is_direct();
+    black_box(track);
+    direct
+}
+
+fn run(quick: bool) -> Result<(), String> {
+    let root = workspace_root();
+    let started = Instant::now();
+    let date = utc_now();
+    let mut r = Report::default();
+    eprintln!("[bench] wheelflat {} on {} × {}, workspace {}", wheelflat_core::VERSION, nproc(), cpu_model(), root.display());
+
+    // The binary for part 4, built (or found) first, so that its build does not disturb the timings.
+    let binary = find_binary(&mut r)?;
+
+    // 1. One paper case.
+    r.section(Some("paper_case"));
+    let (problem, fast) = paper_case(SolverMethod::Fast);
+    let (_, literal) = paper_case(SolverMethod::Literal);
+    let steps = (problem.end_time_s() / fast.time_step_s - 1e-9).ceil();
+    let check = wheelflat_core::solve(&problem, &fast).map_err(|e| format!("the paper case fails by the fast method: {e}"))?;
+    let check_lit = wheelflat_core::solve(&problem, &literal).map_err(|e| format!("the paper case fails by the literal method: {e}"))?;
+    let peak_diff = (check.summary.peak_force_n - check_lit.summary.peak_force_n).abs();
+    r.extra.insert(
+        "paper_case".into(),
+        json!({
+            "steps": steps,
+            "peak_force_n_fast": check.summary.peak_force_n,
+            "peak_force_n_literal": check_lit.summary.peak_force_n,
+            "peak_force_difference_n": peak_diff,
+        }),
+    );
+    eprintln!(
+        "[bench] paper case: {steps} steps; peak {:.3} kN fast, {:.3} kN literal (difference {:.3e} N)",
+        check.summary.peak_force_n / 1e3,
+        check_lit.summary.peak_force_n / 1e3,
+        peak_diff
+    );
+    let t = time_reps(REPS_FAST, 2, || {
+        black_box(wheelflat_core::solve(&problem, &fast).unwrap());
+    });
+    let solve_fast = r.timed("paper_case_fast_solve", "paper case, fast: solve (incl. track Green's data)", &t, 1e3, "ms");
+    let t = time_reps(REPS_LITERAL, 1, || {
+        black_box(wheelflat_core::solve(&problem, &literal).unwrap());
+    });
+    let solve_lit = r.timed("paper_case_literal_solve", "paper case, literal: solve (incl. track Green's data)", &t, 1e3, "ms");
+    let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
+    let moving = green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s);
+    let t = time_reps(REPS_FAST, 2, || {
+        black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
+    });
+    let step_fast = r.timed("paper_case_fast_stepping", "paper case, fast: solve_moving (cached MovingGreen)", &t, 1e3, "ms");
+    let t = time_reps(REPS_LITERAL, 1, || {
+        black_box(wheelflat_core::solve_moving(&problem, &literal, &moving).unwrap());
+    });
+    let step_lit = r.timed("paper_case_literal_stepping", "paper case, literal: solve_moving (cached MovingGreen)", &t, 1e3, "ms");
+    let ratio = r.derived("paper_case_speedup_solve", "paper case: literal/fast, whole solve", solve_lit / solve_fast, "x", "ratio of medians");
+    r.derived("paper_case_speedup_stepping", "paper case: literal/fast, stepping alone", step_lit / step_fast, "x", "ratio of medians");
+    r.derived("paper_case_fast_ns_per_step", "paper case, fast: stepping per time step", step_fast * 1e6 / steps, "ns", "stepping median / steps");
+    r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
+    r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, None);
+
+    // 2. The track's Green's data and one new speed on it.
+    r.section(Some("track_green"));
+    let t = time_reps(REPS_FAST, 1, || {
+        black_box(TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz));
+    });
+    r.timed("track_green_new", "TrackGreen::new (one track, 0-10 kHz step 10 Hz)", &t, 1e3, "ms");
+    let new_speed = |k: usize| 15.0 + 0.0173 * (k + 1) as f64; // never the same speed twice
+    let (mut t_moving, mut t_setup, mut t_total) = (Vec::new(), Vec::new(), Vec::new());
+    let mut fallbacks = 0;
+    for k in 0..REPS_FAST + 1 {
+        let t0 = Instant::now();
+        let m = green.moving(new_speed(k), fast.time_step_s, fast.green_horizon_s);
+        let t1 = Instant::now();
+        let direct = fast_track_setup(&m);
+        let t2 = Instant::now();
+        black_box(&m);
+        if k == 0 {
+            continue; // warm-up
+        }
+        fallbacks += direct as usize;
+        t_moving.push((t1 - t0).as_secs_f64());
+        t_setup.push((t2 - t1).as_secs_f64());
+        t_total.push((t2 - t0).as_secs_f64());
+    }
+    r.timed("new_speed_moving", "new speed: TrackGreen::moving", &t_moving, 1e3, "ms");
+    r.timed("new_speed_fast_track_new", "new speed: FastTrack::new (exponential fit)", &t_setup, 1e3, "ms");
+    let new_speed_ms = r.timed("new_speed_total", "new speed on a cached track: moving + FastTrack::new", &t_total, 1e3, "ms");
+    r.extra.insert("fast_track_fallbacks_to_direct".into(), json!({"count": fallbacks, "of": REPS_FAST}));
+    if fallbacks > 0 {
+        eprintln!("[bench] warning: {fallbacks} of {REPS_FAST} new speeds fell back to the literal direct sum (no fit met the tolerance)");
+    }
+    // Cross-check independent of track_fast's API: a 10-step run at a new speed.
+    let short = Case { speed_m_s: 15.5, flat_shape: wheelflat_core::FlatShape::None, duration_s: 10.0 * fast.time_step_s, ..Case::default() };
+    let (short_p, short_m) = short.resolve().map_err(|e| format!("the 10-step case: {e}"))?;
+    let short_moving = green.moving(short_p.speed_m_s, short_m.time_step_s, short_m.green_horizon_s);
+    let t = time_reps(REPS_FAST, 1, || {
+        black_box(wheelflat_core::solve_moving(&short_p, &short_m, &short_moving).unwrap());
+    });
+    r.timed("per_run_setup_10_steps", "per-run setup: solve_moving of a 10-step run (fast)", &t, 1e3, "ms");
+    r.target("new_speed_ms", "a new speed on a cached track", new_speed_ms, "ms", "<", 1.0, None);
+
+    // 3. The bundled studies at 1 and 2 threads.
+    r.section(Some("studies"));
+    let tmp = std::env::temp_dir().join(format!("wheelflat-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let pools: Vec<(usize, rayon::ThreadPool)> = [1usize, 2]
+        .iter()
+        .map(|&n| (n, rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("thread pool")))
+        .collect();
+    let mut walls: Map<String, Value> = Map::new();
+    let mut medians = std::collections::HashMap::new();
+    for name in ["fig7", "fig8", "pad-design"] {
+        let path = root.join("studies").join(format!("{name}.json"));
+        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let study = Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let points = study.count();
+        let mut times: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        for rep in 0..REPS_STUDY {
+            for (slot, (threads, pool)) in pools.iter().enumerate() {
+                let out_dir = tmp.join(format!("{name}-{threads}t-{rep}"));
+                let _ = std::fs::remove_dir_all(&out_dir);
+                let opts = SweepOptions { out_dir: out_dir.clone(), progress: false, resume: false, shard: None };
+                let t0 = Instant::now();
+                let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| format!("{name}: {e}"))?;
+                let wall = t0.elapsed().as_secs_f64();
+                let _ = std::fs::remove_dir_all(&out_dir);
+                if report.failures > 0 {
+                    eprintln!("[bench] warning: {name}: {} of {} points failed", report.failures, report.points);
+                }
+                eprintln!("[bench] {name}: {threads} thread(s), run {}: {wall:.3} s ({points} points)", rep + 1);
+                times[slot].push(wall);
+            }
+        }
+        let (k1, k2, kp1, kp2, ks): (&'static str, &'static str, &'static str, &'static str, &'static str) = match name {
+            "fig7" => ("fig7_wall_1t", "fig7_wall_2t", "fig7_pps_1t", "fig7_pps_2t", "fig7_speedup"),
+            "fig8" => ("fig8_wall_1t", "fig8_wall_2t", "fig8_pps_1t", "fig8_pps_2t", "fig8_speedup"),
+            _ => ("pad_design_wall_1t", "pad_design_wall_2t", "pad_design_pps_1t", "pad_design_pps_2t", "pad_design_speedup"),
+        };
+        let w1 = r.timed(k1, &format!("{name} ({points} points), 1 thread: wall"), &times[0], 1.0, "s");
+        let w2 = r.timed(k2, &format!("{name} ({points} points), 2 threads: wall"), &times[1], 1.0, "s");
+        r.derived(kp1, &format!("{name}, 1 thread: points per second"), points as f64 / w1, "points/s", "points / median wall");
+        r.derived(kp2, &format!("{name}, 2 threads: points per second"), points as f64 / w2, "points/s", "points / median wall");
+        r.derived(ks, &format!("{name}: 2-thread speed-up"), w1 / w2, "x", "ratio of medians");
+        medians.insert(name, (w1, w2));
+        walls.insert(name.to_string(), json!({"points": points}));
+    }
+    let (a1, a2) = medians["fig7"];
+    let (b1, b2) = medians["fig8"];
+    r.derived("fig7_fig8_wall_1t", "fig7 + fig8, 1 thread: wall", a1 + b1, "s", "sum of the two medians");
+    let both2 = r.derived("fig7_fig8_wall_2t", "fig7 + fig8, 2 threads: wall", a2 + b2, "s", "sum of the two medians");
+    let both_speedup = r.derived("fig7_fig8_speedup", "fig7 + fig8: 2-thread speed-up", (a1 + b1) / (a2 + b2), "x", "ratio of the sums");
+    r.target("fig7_fig8_wall_2t", "fig7 + fig8 at 2 threads", both2, "s", "<", 3.0, None);
+    r.target("fig7_fig8_speedup", "fig7 + fig8 2-thread speed-up", both_speedup, "x", ">=", 1.8, None);
+    r.extra.insert("studies".into(), Value::Object(walls));
+
+    // 4. Peak memory of a large sweep, as a child process.
+    r.section(Some("memory_sweep"));
+    let n_points = if quick { 10_000 } else { 100_000 };
+    let mem = memory_sweep(&binary, &tmp, n_points)?;
+    let _ = std::fs::remove_dir_all(&tmp);
+    let label = format!("{n_points}-point sweep, 2 threads (binary)");
+    let rss_mb = mem.rss_kib as f64 * 1024.0 / 1e6;
+    r.derived("sweep_peak_rss", &format!("{label}: peak RSS"), rss_mb, "MB", "single run, wait4 ru_maxrss");
+    // RUSAGE_CHILDREN is the largest of all our reaped children, the cargo build included: it
+    // stands for the sweep only when it rose during the sweep.
+    let children_how = if mem.rss_children_kib > mem.rss_children_before_kib {
+        "getrusage, rose during the sweep: it is the sweep's"
+    } else {
+        "getrusage, max over all children (an earlier child, e.g. the cargo build, was larger)"
+    };
+    r.derived("sweep_peak_rss_rusage_children", &format!("{label}: RUSAGE_CHILDREN ru_maxrss"), mem.rss_children_kib as f64 * 1024.0 / 1e6, "MB", children_how);
+    r.derived(
+        "sweep_peak_rss_compute_phase",
+        &format!("{label}: peak RSS before the outputs"),
+        mem.compute_hwm_kib as f64 * 1024.0 / 1e6,
+        "MB",
+        "VmHWM while parts/ existed (solve + merge)",
+    );
+    r.derived("sweep_wall", &format!("{label}: wall"), mem.wall_s, "s", "single run");
+    let pps = r.derived("sweep_pps", &format!("{label}: points per second"), n_points as f64 / mem.wall_s, "points/s", "points / wall");
+    r.derived("sweep_cpu", &format!("{label}: CPU time (user + system)"), mem.cpu_s, "s", "single run, rusage");
+    let note = if quick { Some(format!("--quick: measured on {n_points} points; the target is for 100 000")) } else { None };
+    r.target("sweep_rss_mb", "100 000-point sweep peak RSS", rss_mb, "MB", "<", 300.0, note.clone());
+    r.target("sweep_pps", "100 000-point sweep at 2 threads", pps, "points/s", ">", 1000.0, note);
+    r.extra.insert(
+        "memory_sweep".into(),
+        json!({
+            "points": n_points,
+            "quick": quick,
+            "grid": mem.grid,
+            "command": mem.command,
+            "child_stdout": mem.stdout,
+        }),
+    );
+    r.section(None);
+
+    // Output.
+    print_table(&r, quick, n_points, &date);
+    let json = to_json(&r, quick, n_points, &date, started.elapsed());
+    let dir = root.join("results").join("bench");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let path = dir.join("bench.json");
+    let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
+    wheelflat_sweep::atomic::write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    eprintln!("[bench] wrote {} ({:.0} s in all)", path.display(), started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn nproc() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+/// The release `wheelflat` binary next to this executable, rebuilt when cargo is at hand.
+fn find_binary(r: &mut Report) -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
+    let dir = exe.parent().ok_or("this executable has no folder")?.to_path_buf();
+    let binary = dir.join(format!("wheelflat{}", std::env::consts::EXE_SUFFIX));
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+    let root = workspace_root();
+    eprintln!("[bench] building the wheelflat binary: {cargo} build --release --locked -p wheelflat");
+    let built = Command::new(&cargo)
+        .args(["build", "--release", "--locked", "--quiet", "-p", "wheelflat"])
+        .current_dir(&root)
+        .stdin(Stdio::null())
+        .status();
+    let fresh = matches!(built, Ok(s) if s.success());
+    if !binary.is_file() {
+        return Err(format!(
+            "{} is missing and `cargo build --release -p wheelflat` {}; build it, then run the benchmark again",
+            binary.display(),
+            match built {
+                Ok(s) => format!("failed ({s})"),
+                Err(e) => format!("could not start ({e})"),
+            }
+        ));
+    }
+    if !fresh {
+        eprintln!("[bench] warning: the build failed; using the existing {} (it may be older than the sources)", binary.display());
+    }
+    r.extra.insert("binary".into(), json!({"path": binary.display().to_string(), "rebuilt": fresh}));
+    Ok(binary)
+}
+
+struct MemoryRun {
+    rss_kib: i64,
+    rss_children_kib: i64,
+    rss_children_before_kib: i64,
+    /// VmHWM of the child at the last look while its `parts/` folder still existed.
+    compute_hwm_kib: i64,
+    wall_s: f64,
+    cpu_s: f64,
+    grid: Value,
+    command: String,
+    stdout: String,
+}
+
+/// The generated study: pad stiffness (10 tracks) × static load × speed (100), 0.5 s each.
+fn memory_study(n_points: usize) -> (Value, Value) {
+    let pads: Vec<f64> = (1..=10).map(|k| k as f64 * 1.0e8).collect();
+    let speeds: Vec<f64> = (0..100).map(|k| 10.0 + 0.3 * k as f64).collect();
+    let n_loads = n_points / (pads.len() * speeds.len());
+    let loads: Vec<f64> = (0..n_loads).map(|k| 40_000.0 + k as f64 * (100_000.0 / n_loads as f64)).collect();
+    let grid = json!({
+        "pad_stiffness_n_m2": pads,
+        "static_load_n": loads,
+        "speed_m_s": speeds,
+    });
+    let study = json!({
+        "name": format!("bench-memory-{n_points}"),
+        "description": "wheelflat-bench: peak memory of a large sweep (pad stiffness x static load x speed, 0.5 s each)",
+        "base": {"vehicle_model": "vehicle", "flat_shape": "rounded", "flat_length_m": 0.072, "flat_depth_m": 0.0006,
+                 "duration_s": 0.5, "first_flat_time_s": 0.1},
+        "grid": grid,
+        "max_points": n_points,
+    });
+    let summary = json!({
+        "pad_stiffness_n_m2": {"from": pads[0], "to": pads[pads.len() - 1], "count": pads.len()},
+        "static_load_n": {"from": loads[0], "to": loads[loads.len() - 1], "count": loads.len()},
+        "speed_m_s": {"from": speeds[0], "to": speeds[speeds.len() - 1], "count": speeds.len()},
+        "duration_s": 0.5,
+    });
+    (study, summary)
+}
+
+/// The peak resident set so far of a live process (KiB), from /proc/PID/status.
+fn vm_hwm_kib(pid: libc::pid_t) -> Option<i64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn memory_sweep(binary: &Path, tmp: &Path, n_points: usize) -> Result<MemoryRun, String> {
+    let (study, grid) = memory_study(n_points);
+    let parsed = Study::from_json(study.clone()).map_err(|e| format!("the generated study: {e}"))?;
+    assert_eq!(parsed.count(), n_points, "the generated grid has the asked size");
+    let study_path = tmp.join(format!("bench-memory-{n_points}.json"));
+    std::fs::write(&study_path, serde_json::to_string_pretty(&study).expect("json")).map_err(|e| format!("{}: {e}", study_path.display()))?;
+    let out = tmp.join(format!("bench-memory-{n_points}-out"));
+    let _ = std::fs::remove_dir_all(&out);
+    let stdout_path = tmp.join("memory-sweep.stdout");
+    let stderr_path = tmp.join("memory-sweep.stderr");
+    let file = |p: &Path| std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()));
+    let args = ["sweep".to_string(), study_path.display().to_string(), "--out".into(), out.display().to_string(), "--threads".into(), "2".into(), "--quiet".into()];
+    let command = format!("{} {}", binary.display(), args.join(" "));
+    eprintln!("[bench] memory sweep: {n_points} points: {command}");
+    // SAFETY: rusage is plain data; zeroed is a valid value, and getrusage only writes it.
+    let mut before: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut before) };
+    let t0 = Instant::now();
+    let child = Command::new(binary)
+        .args(&args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(file(&stdout_path)?))
+        .stderr(Stdio::from(file(&stderr_path)?))
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", binary.display()))?;
+    let pid = child.id() as libc::pid_t;
+    let chunk = chunk_points(n_points);
+    let mut status: libc::c_int = 0;
+    // SAFETY: rusage is plain data; zeroed is a valid value.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let mut last_report = Instant::now();
+    let mut compute_hwm_kib: i64 = 0;
+    loop {
+        // SAFETY: pid is our child, not yet reaped; status and usage are valid for writes.
+        let got = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut usage) };
+        if got == pid {
+            break;
+        }
+        if got < 0 {
+            return Err(format!("wait4 on the sweep: {}", std::io::Error::last_os_error()));
+        }
+        // The peak so far while the parts are there: the compute (and merge) phase's peak. The
+        // rest of the run (the chart, the partitioned dataset) is the output phase.
+        if out.join("parts").is_dir() {
+            if let Some(kib) = vm_hwm_kib(pid) {
+                compute_hwm_kib = compute_hwm_kib.max(kib);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(50));
+        if last_report.elapsed() >= Duration::from_secs(10) {
+            last_report = Instant::now();
+            let parts = std::fs::read_dir(out.join("parts"))
+                .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with("part-")).count())
+                .ok();
+            match parts {
+                Some(p) => eprintln!(
+                    "[bench] memory sweep: {:.0} s, about {} of {n_points} points done",
+                    t0.elapsed().as_secs_f64(),
+                    (p * chunk).min(n_points)
+                ),
+                None => eprintln!("[bench] memory sweep: {:.0} s, writing the outputs", t0.elapsed().as_secs_f64()),
+            }
+        }
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    drop(child); // already reaped by wait4
+    let stdout = std::fs::read_to_string(&stdout_path).unwrap_or_default();
+    let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
+    if !(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0) {
+        return Err(format!("the memory sweep failed (wait status {status}): {}{}", stdout, stderr));
+    }
+    // SAFETY: as above.
+    let mut children: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut children) };
+    let _ = std::fs::remove_dir_all(&out);
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    eprintln!("[bench] memory sweep: done in {wall_s:.1} s, peak RSS {} KiB; {}", usage.ru_maxrss, stdout.trim());
+    Ok(MemoryRun {
+        rss_kib: usage.ru_maxrss,
+        rss_children_kib: children.ru_maxrss,
+        rss_children_before_kib: before.ru_maxrss,
+        compute_hwm_kib,
+        wall_s,
+        cpu_s: tv(usage.ru_utime) + tv(usage.ru_stime),
+        grid,
+        command,
+        stdout: stdout.trim().to_string(),
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output.
+
+fn fmt_value(v: f64) -> String {
+    let a = v.abs();
+    if !v.is_finite() {
+        format!("{v}")
+    } else if a >= 10_000.0 {
+        format!("{v:.0}")
+    } else if a >= 100.0 {
+        format!("{v:.1}")
+    } else if a >= 10.0 {
+        format!("{v:.2}")
+    } else if a >= 0.1 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+fn print_table(r: &Report, quick: bool, n_points: usize, date: &str) {
+    println!(
+        "wheelflat-bench: engine {}, {} CPU(s), {}, {}{}",
+        wheelflat_core::VERSION,
+        nproc(),
+        cpu_model(),
+        date,
+        if quick { format!(", --quick ({n_points}-point memory sweep)") } else { String::new() }
+    );
+    println!();
+    let w = r.figures.iter().map(|f| f.label.chars().count()).max().unwrap_or(10).max(11);
+    println!("{:<w$}  {:>10}  {:<8}  how", "measurement", "value", "unit");
+    println!("{}", "-".repeat(w + 40));
+    for f in &r.figures {
+        let spread = if f.samples.len() > 1 { format!(" (min {}, max {})", fmt_value(min(&f.samples)), fmt_value(max(&f.samples))) } else { String::new() };
+        println!("{:<w$}  {:>10}  {:<8}  {}{}", f.label, fmt_value(f.value), f.unit, f.how, spread);
+    }
+    println!();
+    let w = r.targets.iter().map(|t| t.label.chars().count()).max().unwrap_or(6).max(6);
+    println!("{:<w$}  {:>10}  {:<8}  {:<10}  status", "target", "measured", "unit", "goal");
+    println!("{}", "-".repeat(w + 46));
+    for t in &r.targets {
+        let goal = format!("{} {}", t.op, fmt_value(t.limit));
+        let status = if t.met() { "met" } else { "MISSED" };
+        let note = t.note.as_ref().map(|n| format!("  ({n})")).unwrap_or_default();
+        println!("{:<w$}  {:>10}  {:<8}  {:<10}  {status}{note}", t.label, fmt_value(t.measured), t.unit, goal);
+    }
+    let busy = r.disturbed();
+    if !busy.is_empty() {
+        println!();
+        let list: Vec<String> = busy.iter().map(|(k, c)| format!("{k} ({c:.2} cores)")).collect();
+        println!("warning: other processes used CPU during: {}; those figures may be inflated, rerun on an idle machine", list.join(", "));
+    }
+}
+
+fn to_json(r: &Report, quick: bool, n_points: usize, date: &str, elapsed: Duration) -> Value {
+    let figures: Map<String, Value> = r
+        .figures
+        .iter()
+        .map(|f| {
+            (
+                f.key.to_string(),
+                json!({"label": f.label, "value": f.value, "unit": f.unit, "how": f.how, "samples": f.samples}),
+            )
+        })
+        .collect();
+    let targets: Map<String, Value> = r
+        .targets
+        .iter()
+        .map(|t| {
+            (
+                t.key.to_string(),
+                json!({
+                    "label": t.label, "measured": t.measured, "unit": t.unit,
+                    "target": format!("{} {}", t.op, t.limit), "op": t.op, "limit": t.limit,
+                    "met": t.met(), "status": if t.met() { "met" } else { "missed" }, "note": t.note,
+                }),
+            )
+        })
+        .collect();
+    json!({
+        "benchmark": "wheelflat-bench",
+        "engine_version": wheelflat_core::VERSION,
+        "date_utc": date,
+        "machine": {"nproc": nproc(), "cpu_model": cpu_model(), "os": std::env::consts::OS, "arch": std::env::consts::ARCH},
+        "mode": {"quick": quick, "memory_sweep_points": n_points,
+                 "repetitions": {"single_case_fast": REPS_FAST, "single_case_literal": REPS_LITERAL, "study": REPS_STUDY}},
+        "figures": figures,
+        "targets": targets,
+        "details": r.extra,
+        "load": r.load,
+        "bench_wall_s": elapsed.as_secs_f64(),
+    })
+}
