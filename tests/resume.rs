@@ -15,7 +15,7 @@ const STUDY: &str = r#"{
   "grid": {
     "pad_stiffness_n_m2": [2e8, 4e8],
     "static_load_n": [44000, 100000],
-    "speed_m_s": {"start": 3, "stop": 40, "step": 1}
+    "speed_m_s": {"start": 3, "stop": 40, "step": 0.5}
   }
 }"#;
 
@@ -54,7 +54,9 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
     let study = dir.path().join("killme.json");
     std::fs::write(&study, STUDY).unwrap();
     let whole = dir.path().join("whole");
+    let t_whole = Instant::now();
     ok(&["sweep", &s(&study), "--out", &s(&whole), "--quiet"]);
+    let t_whole = t_whole.elapsed();
     let (expected, _) = read_parquet(&whole.join("peaks.parquet")).unwrap();
 
     let out = dir.path().join("killed");
@@ -65,8 +67,9 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         (seed >> 33) as f64 / (1u64 << 31) as f64
     };
     let mut kills = 0;
-    for attempt in 0..8 {
-        let delay = Duration::from_millis(20 + (next() * 250.0) as u64);
+    // Kill moments spread over the first half of an uninterrupted run's wall time.
+    for attempt in 0..12 {
+        let delay = t_whole.mul_f64(0.05 + 0.3 * next());
         let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
             .args(["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"])
             .stdout(Stdio::null())
@@ -92,7 +95,7 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         }
         break;
     }
-    assert!(kills >= 1, "the sweep was never killed: make the study longer");
+    assert!(kills >= 3, "the sweep was killed only {kills} times: make the study longer");
     // Finish: only the missing points are computed.
     let line = ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
     println!("{line}");
@@ -123,7 +126,7 @@ fn resume_refuses_a_changed_study_and_a_fresh_run_refuses_old_checkpoints() {
     let again = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
     assert_eq!(again.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
-    std::fs::write(&study, STUDY.replace("\"step\": 1", "\"step\": 2")).unwrap();
+    std::fs::write(&study, STUDY.replace("\"step\": 0.5", "\"step\": 2")).unwrap();
     let changed = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
     assert_eq!(changed.status.code(), Some(2));
     let msg = String::from_utf8_lossy(&changed.stderr);

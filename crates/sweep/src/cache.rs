@@ -1,5 +1,6 @@
 //! The track Green's-function cache: one [`TrackGreen`] per distinct track configuration, shared
-//! read-only across threads, and the sampled moving-contact Green's function per speed on it.
+//! read-only across threads, and per speed on it a [`SpeedPlan`]: the sampled moving-contact
+//! Green's function and the fast method's fitted convolution.
 //!
 //! The key is the bit pattern of every track parameter and of the frequency grid, so two
 //! configurations share an entry exactly when they would compute the same data. Each entry is
@@ -8,9 +9,9 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use wheelflat_core::{Method, MovingGreen, Problem, Track, TrackGreen};
+use wheelflat_core::{Method, Problem, SpeedPlan, Track, TrackGreen};
 
-/// The most moving-contact Green's functions kept (about 12 kB each at the default settings).
+/// The most speed plans kept (about 50 kB each at the default settings).
 pub const MAX_MOVING_ENTRIES: usize = 4096;
 
 type TrackKey = [u64; 10];
@@ -36,7 +37,7 @@ fn track_key(track: &Track, method: &Method) -> TrackKey {
 #[derive(Default)]
 pub struct GreenCache {
     tracks: Mutex<HashMap<TrackKey, Arc<OnceLock<Arc<TrackGreen>>>>>,
-    moving: Mutex<HashMap<MovingKey, Arc<OnceLock<Arc<MovingGreen>>>>>,
+    moving: Mutex<HashMap<MovingKey, Arc<OnceLock<Arc<SpeedPlan>>>>>,
     track_builds: AtomicUsize,
     moving_builds: AtomicUsize,
 }
@@ -58,8 +59,8 @@ impl GreenCache {
         .clone()
     }
 
-    /// The moving-contact Green's function for this problem's speed, time step and horizon.
-    pub fn moving(&self, problem: &Problem, method: &Method) -> Arc<MovingGreen> {
+    /// The plan for this problem's speed, time step and horizon on its track.
+    pub fn plan(&self, problem: &Problem, method: &Method) -> Arc<SpeedPlan> {
         let key = (
             track_key(&problem.track, method),
             [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
@@ -75,7 +76,7 @@ impl GreenCache {
         let build = || {
             self.moving_builds.fetch_add(1, Ordering::Relaxed);
             let track = self.track(problem, method);
-            Arc::new(track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s))
+            Arc::new(SpeedPlan::new(track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s)))
         };
         match cell {
             Some(cell) => cell.get_or_init(build).clone(),
@@ -88,7 +89,7 @@ impl GreenCache {
         self.track_builds.load(Ordering::Relaxed)
     }
 
-    /// How many moving-contact Green's functions were computed.
+    /// How many speed plans (moving-contact Green's functions) were computed.
     pub fn moving_builds(&self) -> usize {
         self.moving_builds.load(Ordering::Relaxed)
     }

@@ -16,10 +16,8 @@ pub fn write_dataset(table: &Table, dir: &Path, metadata: &[(String, String)]) -
         let path = path.display().to_string();
         move |source| TableError::Io { path, source }
     };
+    crate::atomic::remove_stale_temps(dir);
     let tmp = crate::atomic::temp_path(dir);
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
-    }
     let keys = table.strs(PARTITION_COLUMN).ok_or_else(|| TableError::Schema(format!("no {PARTITION_COLUMN} column")))?;
     let mut values: Vec<&String> = Vec::new();
     for k in keys {

@@ -16,7 +16,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-use wheelflat_core::{solve_moving, Case, Error, Summary};
+use wheelflat_core::{solve_planned, Case, Error, Summary};
 
 /// The columns of a sweep's output besides the case parameters: the point index and the status.
 pub const POINT_COLUMN: &str = "point";
@@ -79,7 +79,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
 
 /// The number of points per chunk: a function of the grid size only.
 pub fn chunk_points(total: usize) -> usize {
-    total.div_ceil(256).clamp(1, 512)
+    total.div_ceil(128).clamp(1, 512)
 }
 
 /// The schema of a sweep's table: point, every case parameter (with `flat_passages` as the
@@ -138,8 +138,8 @@ fn rows_to_table(rows: &[Vec<Value>]) -> Table {
 /// Solves one grid point; every failure becomes its status, so one bad point never stops a sweep.
 pub fn solve_point(cache: &GreenCache, case: &Case) -> Result<Summary, Error> {
     let (problem, method) = case.resolve()?;
-    let moving = cache.moving(&problem, &method);
-    solve_moving(&problem, &method, &moving).map(|s| s.summary)
+    let plan = cache.plan(&problem, &method);
+    solve_planned(&problem, &method, &plan).map(|s| s.summary)
 }
 
 /// The chunks (ranges of point indices) of a grid.
@@ -275,6 +275,8 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     });
     let manifest_path = parts_dir.join("manifest.json");
     let now = manifest(study, opts.shard);
+    // Checkpoint folders retired by a run killed while deleting them.
+    atomic::remove_stale_temps(&parts_dir);
     if opts.resume && output.exists() && !manifest_path.exists() {
         // A finished run: accept it if it is of this study and engine, compute nothing.
         return finished(study, &output, start);
@@ -350,7 +352,11 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
         writer.write(&part)?;
     }
     writer.finish()?;
-    std::fs::remove_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
+    // Retire the checkpoints in one atomic step (a rename), then delete them: a kill in between
+    // leaves only a temporary folder, which the next run removes.
+    let retired = atomic::temp_path(&parts_dir);
+    std::fs::rename(&parts_dir, &retired).map_err(io_err(&parts_dir))?;
+    std::fs::remove_dir_all(&retired).map_err(io_err(&retired))?;
     Ok(SweepReport {
         points,
         failures,

@@ -47,16 +47,48 @@ pub fn solve_with(problem: &Problem, method: &Method, green: &TrackGreen) -> Res
 /// Solves one run with the moving-contact Green's function already sampled for its speed, time
 /// step and horizon (as [`TrackGreen::moving`] gives it).
 pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) -> Result<Solution> {
-    check_horizon(moving, method)?;
+    solve_planned(problem, method, &SpeedPlan::new(moving.clone()))
+}
+
+/// Everything a run needs that depends on the track and the speed (with Δt and the horizon) but
+/// not on the vehicle, the flat or the load: the sampled moving-contact Green's function and, made
+/// on first use by the fast method, its fitted recursive convolution. A sweep keeps one per speed
+/// and shares it across threads; every run starts from a fresh copy of the convolution at rest.
+#[derive(Debug)]
+pub struct SpeedPlan {
+    moving: MovingGreen,
+    fast: std::sync::OnceLock<track_fast::FastTrack>,
+}
+
+impl SpeedPlan {
+    /// A plan around one sampled moving-contact Green's function.
+    pub fn new(moving: MovingGreen) -> SpeedPlan {
+        SpeedPlan { moving, fast: std::sync::OnceLock::new() }
+    }
+
+    /// The sampled moving-contact Green's function.
+    pub fn moving(&self) -> &MovingGreen {
+        &self.moving
+    }
+
+    /// The fast method's convolution at rest, fitted on first use.
+    pub fn fast_track(&self) -> &track_fast::FastTrack {
+        self.fast.get_or_init(|| track_fast::FastTrack::new(&self.moving))
+    }
+}
+
+/// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
+pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
+    check_horizon(&plan.moving, method)?;
     let dt = method.time_step_s;
     match method.solver {
         SolverMethod::Literal => {
-            let track = track_literal::LiteralTrack::new(moving);
+            let track = track_literal::LiteralTrack::new(&plan.moving);
             let vehicle = GreenSum::new(&problem.vehicle, dt);
             run(problem, dt, track, vehicle)
         }
         SolverMethod::Fast => {
-            let track = track_fast::FastTrack::new(moving);
+            let track = plan.fast_track().clone();
             let vehicle = ExactStepper::new(&problem.vehicle, dt);
             run(problem, dt, track, vehicle)
         }
