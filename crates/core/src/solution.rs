@@ -21,6 +21,21 @@ pub struct History {
     pub hertz_deflection_m: Vec<f64>,
 }
 
+impl History {
+    /// The columns in the order t, P, z_w, z_b, w, z_r, δ.
+    pub(crate) fn columns_mut(&mut self) -> [&mut Vec<f64>; 7] {
+        [
+            &mut self.t_s,
+            &mut self.contact_force_n,
+            &mut self.wheel_displacement_m,
+            &mut self.body_displacement_m,
+            &mut self.rail_displacement_m,
+            &mut self.flat_drop_m,
+            &mut self.hertz_deflection_m,
+        ]
+    }
+}
+
 /// The summary of a run, named as in MODEL.md.
 ///
 /// Peaks and the minimum are refined by a parabola through the three samples around the extreme
@@ -104,8 +119,10 @@ impl Windows {
     }
 }
 
-/// The refined maximum (or minimum, with `sign` = −1) of `y` over `range`: (value, time).
-pub(crate) fn refined_extreme(t: &[f64], y: &[f64], range: std::ops::Range<usize>, sign: f64) -> (f64, f64) {
+/// The refined maximum (or minimum, with `sign` = −1) of `y`, sampled at t = i·dt, over `range`:
+/// (value, time).
+pub(crate) fn refined_extreme(dt: f64, y: &[f64], range: std::ops::Range<usize>, sign: f64) -> (f64, f64) {
+    let t = |i: usize| i as f64 * dt;
     if range.is_empty() {
         return (f64::NAN, f64::NAN);
     }
@@ -116,24 +133,26 @@ pub(crate) fn refined_extreme(t: &[f64], y: &[f64], range: std::ops::Range<usize
         }
     }
     if best == 0 || best + 1 >= y.len() || !range.contains(&(best - 1)) || !range.contains(&(best + 1)) {
-        return (y[best], t[best]);
+        return (y[best], t(best));
     }
     // Parabola through the three samples; the vertex lies within half a step of the middle one.
     let (ym, y0, yp) = (y[best - 1], y[best], y[best + 1]);
     let curvature = ym - 2.0 * y0 + yp;
     if curvature == 0.0 {
-        return (y0, t[best]);
+        return (y0, t(best));
     }
     let offset = (0.5 * (ym - yp) / curvature).clamp(-0.5, 0.5);
     let value = y0 - 0.25 * (ym - yp) * offset;
-    let dt = t[best + 1] - t[best];
+    let step = t(best + 1) - t(best);
     // A minimum of a force that touches zero is zero, not a negative vertex.
     let value = if sign < 0.0 { value.max(0.0).min(y0) } else { value.max(y0) };
-    (value, t[best] + offset * dt)
+    (value, t(best) + offset * step)
 }
 
-/// The longest run of P = 0 in `range` (s), its ends interpolated on the Hertz deflection.
-pub(crate) fn longest_loss(t: &[f64], p: &[f64], delta: &[f64], range: std::ops::Range<usize>) -> f64 {
+/// The longest run of P = 0 in `range` (s), its ends interpolated on the Hertz deflection; the
+/// samples are at t = i·dt.
+pub(crate) fn longest_loss(dt: f64, p: &[f64], delta: &[f64], range: std::ops::Range<usize>) -> f64 {
+    let t = |i: usize| i as f64 * dt;
     let mut longest = 0.0_f64;
     let mut i = range.start;
     while i < range.end {
@@ -149,10 +168,10 @@ pub(crate) fn longest_loss(t: &[f64], p: &[f64], delta: &[f64], range: std::ops:
         // Zero crossings of δ before `first` and after `last`, where the neighbours are in contact.
         let cross = |a: usize, b: usize| {
             let (da, db) = (delta[a], delta[b]);
-            t[a] + (t[b] - t[a]) * da / (da - db)
+            t(a) + (t(b) - t(a)) * da / (da - db)
         };
-        let start = if first > 0 && p[first - 1] > 0.0 { cross(first - 1, first) } else { t[first] };
-        let end = if last + 1 < p.len() && p[last + 1] > 0.0 { cross(last, last + 1) } else { t[last] };
+        let start = if first > 0 && p[first - 1] > 0.0 { cross(first - 1, first) } else { t(first) };
+        let end = if last + 1 < p.len() && p[last + 1] > 0.0 { cross(last, last + 1) } else { t(last) };
         longest = longest.max(end - start);
     }
     longest

@@ -12,10 +12,16 @@ use std::sync::{Arc, Mutex, OnceLock};
 use wheelflat_core::{Method, Problem, SpeedPlan, Track, TrackGreen};
 
 /// The most speed plans kept (about 50 kB each at the default settings).
-pub const MAX_MOVING_ENTRIES: usize = 4096;
+pub const MAX_MOVING_ENTRIES: usize = 2048;
 
 type TrackKey = [u64; 10];
-type MovingKey = (TrackKey, [u64; 3]);
+/// What a speed plan depends on: the track, the frequency grid, the speed, Δt and the horizon.
+pub type MovingKey = (TrackKey, [u64; 3]);
+
+/// The cache key of this problem's speed plan.
+pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
+    (track_key(&problem.track, method), [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits))
+}
 
 fn track_key(track: &Track, method: &Method) -> TrackKey {
     [
@@ -61,10 +67,7 @@ impl GreenCache {
 
     /// The plan for this problem's speed, time step and horizon on its track.
     pub fn plan(&self, problem: &Problem, method: &Method) -> Arc<SpeedPlan> {
-        let key = (
-            track_key(&problem.track, method),
-            [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
-        );
+        let key = plan_key(problem, method);
         let cell = {
             let mut map = self.moving.lock().expect("cache lock");
             if map.len() >= MAX_MOVING_ENTRIES && !map.contains_key(&key) {

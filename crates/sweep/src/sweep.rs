@@ -16,7 +16,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-use wheelflat_core::{solve_planned, Case, Error, Summary};
+use wheelflat_core::{solve_summary, Case, Error, Summary};
 
 /// The columns of a sweep's output besides the case parameters: the point index and the status.
 pub const POINT_COLUMN: &str = "point";
@@ -139,7 +139,7 @@ fn rows_to_table(rows: &[Vec<Value>]) -> Table {
 pub fn solve_point(cache: &GreenCache, case: &Case) -> Result<Summary, Error> {
     let (problem, method) = case.resolve()?;
     let plan = cache.plan(&problem, &method);
-    solve_planned(&problem, &method, &plan).map(|s| s.summary)
+    solve_summary(&problem, &method, &plan)
 }
 
 /// The chunks (ranges of point indices) of a grid.
@@ -168,6 +168,31 @@ pub fn shard_chunks(study: &Study, k: usize, n: usize) -> Vec<usize> {
     }
     mine.sort_unstable();
     mine
+}
+
+/// Builds the speed plans of the points to compute, in parallel, before the points run: otherwise
+/// threads that reach the same speed at the same moment wait for one another's plan, and plan
+/// building becomes serial. Plans past the cache's capacity are left to be built on demand.
+fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], cache: &GreenCache) {
+    let mut seen = std::collections::HashSet::new();
+    let mut first_points = Vec::new();
+    for &c in todo {
+        for i in all[c].clone() {
+            let Ok((problem, method)) = study.case(i).and_then(|case| case.resolve()) else { continue };
+            if seen.insert(crate::cache::plan_key(&problem, &method)) {
+                first_points.push((problem, method));
+                if first_points.len() >= crate::cache::MAX_MOVING_ENTRIES {
+                    break;
+                }
+            }
+        }
+    }
+    first_points.par_iter().for_each(|(problem, method)| {
+        let plan = cache.plan(problem, method);
+        if method.solver == wheelflat_core::SolverMethod::Fast {
+            plan.fast_track();
+        }
+    });
 }
 
 /// The output file of a run: `peaks.parquet`, or `shard-K-of-N.parquet`.
@@ -320,6 +345,7 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
         None
     };
     let cache = GreenCache::new();
+    prepare_plans(study, &todo, &all, &cache);
     let computed = AtomicUsize::new(0);
     let meta = metadata(study);
     todo.par_iter().try_for_each(|&c| -> Result<(), SweepError> {

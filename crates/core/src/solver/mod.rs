@@ -79,6 +79,17 @@ impl SpeedPlan {
 
 /// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
 pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
+    let (history, summary) = dispatch::<History>(problem, method, plan)?;
+    Ok(Solution { history, summary })
+}
+
+/// The summary alone, as [`solve_planned`] gives it, bit for bit, without keeping the whole
+/// history (what a sweep needs: less memory, fewer page faults).
+pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Summary> {
+    dispatch::<ForSummary>(problem, method, plan).map(|(_, summary)| summary)
+}
+
+fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<(R, Summary)> {
     check_horizon(&plan.moving, method)?;
     let dt = method.time_step_s;
     match method.solver {
@@ -137,24 +148,62 @@ impl Side for ExactStepper {
     }
 }
 
+/// Where the time loop puts each step's values.
+pub(crate) trait Record {
+    /// Room for `n` steps, holding the state at t = 0 (eq. 11: all at rest, so P(0) = 0).
+    fn at_rest(n: usize) -> Self;
+    /// One step's values (t, P, z_w, z_b, w, z_r, δ).
+    fn push(&mut self, step: [f64; 7]);
+    /// P and δ at every step, for the summary.
+    fn force_and_deflection(&self) -> (&[f64], &[f64]);
+}
+
+impl Record for History {
+    fn at_rest(n: usize) -> Self {
+        let mut h = History::default();
+        for v in h.columns_mut() {
+            v.reserve_exact(n);
+            v.push(0.0);
+        }
+        h
+    }
+    fn push(&mut self, step: [f64; 7]) {
+        for (v, x) in self.columns_mut().into_iter().zip(step) {
+            v.push(x);
+        }
+    }
+    fn force_and_deflection(&self) -> (&[f64], &[f64]) {
+        (&self.contact_force_n, &self.hertz_deflection_m)
+    }
+}
+
+/// Only what the summary reads: P and δ.
+struct ForSummary {
+    force: Vec<f64>,
+    deflection: Vec<f64>,
+}
+
+impl Record for ForSummary {
+    fn at_rest(n: usize) -> Self {
+        let mut r = ForSummary { force: Vec::with_capacity(n), deflection: Vec::with_capacity(n) };
+        r.force.push(0.0);
+        r.deflection.push(0.0);
+        r
+    }
+    fn push(&mut self, step: [f64; 7]) {
+        self.force.push(step[1]);
+        self.deflection.push(step[6]);
+    }
+    fn force_and_deflection(&self) -> (&[f64], &[f64]) {
+        (&self.force, &self.deflection)
+    }
+}
+
 /// The shared time loop.
-fn run(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side) -> Result<Solution> {
+fn run<R: Record>(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side) -> Result<(R, Summary)> {
     let end = problem.end_time_s();
     let steps = (end / dt - 1e-9).ceil() as usize;
-    let mut h = History::default();
-    let cap = steps + 1;
-    for v in [
-        &mut h.t_s,
-        &mut h.contact_force_n,
-        &mut h.wheel_displacement_m,
-        &mut h.body_displacement_m,
-        &mut h.rail_displacement_m,
-        &mut h.flat_drop_m,
-        &mut h.hertz_deflection_m,
-    ] {
-        v.reserve_exact(cap);
-        v.push(0.0); // eq. 11: everything at rest at t = 0, so P(0) = 0 too
-    }
+    let mut record = R::at_rest(steps + 1);
     let c_h = problem.hertz_constant_n_m1_5;
     // Anything above this is no wheel-on-rail force: the response has run away.
     let bound = 1.0e3 * problem.vehicle.static_load_n;
@@ -177,27 +226,28 @@ fn run(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side)
         delta = d - c * p;
         let (zb, zw) = vehicle.advance(p);
         let (w, _) = track.advance(p);
-        h.t_s.push(t);
-        h.contact_force_n.push(p);
-        h.wheel_displacement_m.push(zw);
-        h.body_displacement_m.push(zb);
-        h.rail_displacement_m.push(w);
-        h.flat_drop_m.push(zr);
-        h.hertz_deflection_m.push(delta);
+        record.push([t, p, zw, zb, w, zr, delta]);
     }
-    let summary = summarize(problem, dt, &h);
-    Ok(Solution { history: h, summary })
+    let (p, delta) = record.force_and_deflection();
+    let summary = summarize(problem, dt, p, delta);
+    Ok((record, summary))
 }
 
-/// The summary of MODEL.md from a history.
-fn summarize(problem: &Problem, dt: f64, h: &History) -> Summary {
+/// The summary of MODEL.md from the contact force and the Hertz deflection at t = i·Δt.
+fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64]) -> Summary {
     let flat = &problem.flat;
-    let w = Windows::new(h.t_s.len(), dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s);
-    let p = &h.contact_force_n;
-    let (peak_force_n, time_of_peak_s) = refined_extreme(&h.t_s, p, w.steady.clone(), 1.0);
-    let (first_impact_peak_n, _) = refined_extreme(&h.t_s, p, w.first.clone(), 1.0);
-    let (max_force_n, _) = refined_extreme(&h.t_s, p, w.from_flat.clone(), 1.0);
-    let (min_force_n, _) = refined_extreme(&h.t_s, p, w.steady.clone(), -1.0);
-    let loss_of_contact_s = longest_loss(&h.t_s, p, &h.hertz_deflection_m, w.steady);
+    let w = Windows::new(p.len(), dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s);
+    let (peak_force_n, time_of_peak_s) = refined_extreme(dt, p, w.steady.clone(), 1.0);
+    let (first_impact_peak_n, _) = refined_extreme(dt, p, w.first.clone(), 1.0);
+    let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
+    let (min_force_n, _) = refined_extreme(dt, p, w.steady.clone(), -1.0);
+    let loss_of_contact_s = longest_loss(dt, p, delta, w.steady);
     Summary { peak_force_n, time_of_peak_s, first_impact_peak_n, max_force_n, min_force_n, loss_of_contact_s, flat_passages: w.passages }
+}
+
+/// The time loop with the whole history, for tests that compare sides.
+#[cfg(test)]
+pub(crate) fn run_solution(problem: &Problem, dt: f64, track: impl Side, vehicle: impl Side) -> Result<Solution> {
+    let (history, summary) = run::<History>(problem, dt, track, vehicle)?;
+    Ok(Solution { history, summary })
 }

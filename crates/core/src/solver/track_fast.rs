@@ -730,7 +730,7 @@ impl Recursive {
 #[cfg(test)]
 mod tests {
     use super::super::track_literal::LiteralTrack;
-    use super::super::{run, Side};
+    use super::super::{run_solution, Side};
     use super::*;
     use crate::problem::{Method, Problem};
     use crate::track::TrackGreen;
@@ -846,8 +846,8 @@ mod tests {
         {
             let (problem, method, moving) = setup(json);
             let dt = method.time_step_s;
-            let a = run(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
-            let b = run(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let b = run_solution(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
             let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
             let dw = a
                 .history
@@ -893,8 +893,8 @@ mod tests {
         for json in &cases {
             let (problem, method, moving) = setup(json);
             let dt = method.time_step_s;
-            let a = run(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
-            let b = run(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            let b = run_solution(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
             let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
             let dw = a
                 .history
@@ -924,9 +924,9 @@ mod tests {
         assert_eq!(worst, 0.0);
         // And so does the whole time loop.
         let dt = method.time_step_s;
-        let a = run(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+        let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
         let b =
-            run(&problem, dt, FastTrack::with_settings(&moving, &strict), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            run_solution(&problem, dt, FastTrack::with_settings(&moving, &strict), GreenSum::new(&problem.vehicle, dt)).unwrap();
         assert!(a.history == b.history && a.summary == b.summary);
     }
 
