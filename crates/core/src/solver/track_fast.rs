@@ -735,7 +735,7 @@ mod tests {
     use crate::problem::{Method, Problem};
     use crate::track::TrackGreen;
     use crate::vehicle::GreenSum;
-    use crate::Case;
+    use crate::{Case, Solution};
 
     fn setup(json: &str) -> (Problem, Method, MovingGreen) {
         let (problem, method) = Case::from_json_str(json).unwrap().resolve().unwrap();
@@ -840,30 +840,31 @@ mod tests {
         assert!(after <= 1e-12 * peak, "the exponentials go on beyond the horizon: {after:e}");
     }
 
+    /// The time loop with the literal vehicle and each track: both solutions, the relative peak
+    /// difference and the largest rail displacement difference relative to the static deflection.
+    fn literal_and_fast_tracks(json: &str) -> (Solution, Solution, f64, f64) {
+        let (problem, method, moving) = setup(json);
+        let dt = method.time_step_s;
+        let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+        let b = run_solution(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
+        let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
+        let (wa, wb) = (&a.history.rail_displacement_m, &b.history.rail_displacement_m);
+        let dw = wa.iter().zip(wb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / static_w;
+        let dp = (a.summary.peak_force_n - b.summary.peak_force_n).abs() / a.summary.peak_force_n;
+        (a, b, dp, dw)
+    }
+
     #[test]
     fn in_the_time_loop_the_fast_track_matches_the_literal_track() {
         for json in [r#"{"duration_s": 0.6}"#, r#"{"duration_s": 0.45, "flat_length_m": 0.12, "flat_depth_m": 0.0016}"#]
         {
-            let (problem, method, moving) = setup(json);
-            let dt = method.time_step_s;
-            let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
-            let b = run_solution(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
-            let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
-            let dw = a
-                .history
-                .rail_displacement_m
-                .iter()
-                .zip(&b.history.rail_displacement_m)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max);
-            let dp = (a.summary.peak_force_n - b.summary.peak_force_n).abs() / a.summary.peak_force_n;
+            let (a, b, dp, dw) = literal_and_fast_tracks(json);
             println!(
-                "{json}: peak {:.1} N, relative difference {dp:.1e}; max |Δw| / static deflection {:.1e}",
-                a.summary.peak_force_n,
-                dw / static_w
+                "{json}: peak {:.1} N, relative difference {dp:.1e}; max |Δw| / static deflection {dw:.1e}",
+                a.summary.peak_force_n
             );
             assert!(dp < 1e-6, "{json}: {dp:e}");
-            assert!(dw < 1e-5 * static_w, "{json}: {:e}", dw / static_w);
+            assert!(dw < 1e-5, "{json}: {dw:e}");
             assert!(
                 a.summary.loss_of_contact_s == 0.0
                     || (a.summary.loss_of_contact_s - b.summary.loss_of_contact_s).abs() < 1e-6
@@ -891,20 +892,7 @@ mod tests {
         }
         let (mut worst_p, mut worst_w) = (0.0_f64, 0.0_f64);
         for json in &cases {
-            let (problem, method, moving) = setup(json);
-            let dt = method.time_step_s;
-            let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
-            let b = run_solution(&problem, dt, FastTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
-            let static_w = problem.track.static_deflection(problem.vehicle.static_load_n);
-            let dw = a
-                .history
-                .rail_displacement_m
-                .iter()
-                .zip(&b.history.rail_displacement_m)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max)
-                / static_w;
-            let dp = (a.summary.peak_force_n - b.summary.peak_force_n).abs() / a.summary.peak_force_n;
+            let (_, _, dp, dw) = literal_and_fast_tracks(json);
             println!("{json:<120} dPeak {dp:.1e} dw/static {dw:.1e}");
             worst_p = worst_p.max(dp);
             worst_w = worst_w.max(dw);
