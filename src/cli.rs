@@ -188,15 +188,23 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
             anyhow::Error::new(e).context(format!("{}: the run failed", path.display()))
         }
     })?;
-    let h = &solution.history;
+    let wheelflat_core::History {
+        t_s,
+        contact_force_n,
+        wheel_displacement_m,
+        body_displacement_m,
+        rail_displacement_m,
+        flat_drop_m,
+        hertz_deflection_m,
+    } = solution.history;
     let mut table = Table::new();
-    table.push_f64("t_s", h.t_s.clone());
-    table.push_f64("contact_force_n", h.contact_force_n.clone());
-    table.push_f64("wheel_displacement_m", h.wheel_displacement_m.clone());
-    table.push_f64("body_displacement_m", h.body_displacement_m.clone());
-    table.push_f64("rail_displacement_m", h.rail_displacement_m.clone());
-    table.push_f64("flat_drop_m", h.flat_drop_m.clone());
-    table.push_f64("hertz_deflection_m", h.hertz_deflection_m.clone());
+    table.push_f64("t_s", t_s);
+    table.push_f64("contact_force_n", contact_force_n);
+    table.push_f64("wheel_displacement_m", wheel_displacement_m);
+    table.push_f64("body_displacement_m", body_displacement_m);
+    table.push_f64("rail_displacement_m", rail_displacement_m);
+    table.push_f64("flat_drop_m", flat_drop_m);
+    table.push_f64("hertz_deflection_m", hertz_deflection_m);
     let summary = summary_json(&case, &solution.summary);
     let meta = vec![
         ("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string()),
@@ -207,15 +215,16 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
     let text = serde_json::to_string_pretty(&summary)? + "\n";
     atomic::write_atomic(&dir.join("summary.json"), text.as_bytes()).with_context(|| format!("{}", dir.display()))?;
     let title = format!("{}: V = {} m/s, 2l = {} mm, e = {} mm", stem(path), case.speed_m_s, case.flat_length_m * 1e3, case.flat_depth() * 1e3);
+    let col = |name: &str| table.f64s(name).expect("written above");
     plot::history_svg(
         &dir.join("history.svg"),
         &title,
-        &h.t_s,
-        &h.contact_force_n,
-        &h.wheel_displacement_m,
-        &h.rail_displacement_m,
-        &h.body_displacement_m,
-        &h.flat_drop_m,
+        col("t_s"),
+        col("contact_force_n"),
+        col("wheel_displacement_m"),
+        col("rail_displacement_m"),
+        col("body_displacement_m"),
+        col("flat_drop_m"),
     )?;
     if print_json {
         println!("{summary}");
@@ -314,8 +323,8 @@ fn sweep(path: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: bool,
 pub fn finish_outputs(study: &Study, dir: &Path) -> Result<()> {
     let peaks = dir.join("peaks.parquet");
     let (table, _) = read_parquet(&peaks)?;
-    draw_peaks(&table, &study.swept_names(), &study.name, &dir.join("peaks.svg"))?;
     wheelflat_sweep::dataset::write_dataset(&table, &dir.join("dataset"), &wheelflat_sweep::sweep::metadata(study))?;
+    draw_peaks(&table, &study.swept_names(), &study.name, &dir.join("peaks.svg"))?;
     if let Some(choose) = &study.choose {
         let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
         let lines: Vec<Value> = best
@@ -331,10 +340,16 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<()> {
+/// Draws the chart; a sweep with nothing to draw (no numeric axis, or no successful point) says so
+/// on stderr and leaves the chart out, since its table is complete all the same.
+fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<bool> {
     let series = report::series(table, swept, "peak_force_n");
+    if series.iter().all(|s| s.x.is_empty()) {
+        eprintln!("wheelflat: note: no chart: the sweep has no numeric swept parameter or no successful point");
+        return Ok(false);
+    }
     plot::peaks_svg(path, &format!("{title}: maximum contact force"), &series)?;
-    Ok(())
+    Ok(true)
 }
 
 fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
@@ -351,7 +366,8 @@ fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
         .and_then(|v| v.get("name").and_then(Value::as_str).map(String::from))
         .unwrap_or_else(|| stem(peaks));
     let path = out.unwrap_or_else(|| peaks.with_extension("svg"));
-    draw_peaks(&table, &swept, &title, &path)?;
-    println!("wrote {}", path.display());
+    if draw_peaks(&table, &swept, &title, &path)? {
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }

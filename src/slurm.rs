@@ -8,6 +8,11 @@ use wheelflat_sweep::study::Study;
 use wheelflat_sweep::sweep::{metadata, schema, POINT_COLUMN};
 use wheelflat_sweep::table::{read_parquet, ParquetWriter, Table};
 
+/// `s` as one shell word: single-quoted, with each `'` written as `'\''`.
+fn shell_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
 fn meta_get<'a>(meta: &'a [(String, String)], key: &str) -> Option<&'a str> {
     meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
 }
@@ -57,6 +62,15 @@ pub fn merge(dir: &Path) -> Result<()> {
         all.append(&table)?;
     }
     let meta = reference.expect("at least one shard");
+    let version = meta_get(&meta, "wheelflat.engine_version").unwrap_or("unknown");
+    if version != wheelflat_core::VERSION {
+        return Err(InputError(format!(
+            "{}: the shards were computed by engine version {version}, this is {}: merge them with that version",
+            dir.display(),
+            wheelflat_core::VERSION
+        ))
+        .into());
+    }
     let study_json: Value = serde_json::from_str(meta_get(&meta, "wheelflat.study").unwrap_or("null"))?;
     let study = Study::from_json(study_json).map_err(|e| InputError(format!("{}: the shards' study: {e}", dir.display())))?;
     let index = all.f64s(POINT_COLUMN).context("no point column")?;
@@ -100,6 +114,15 @@ pub fn slurm(
     submit: bool,
 ) -> Result<()> {
     let study = load_study(study_path)?;
+    // Every point is checked here, not on the cluster.
+    study.check_points().map_err(|e| InputError(format!("{}: {e}", study_path.display())))?;
+    for (flag, value) in [("--partition", &partition), ("--time", &time)] {
+        if let Some(v) = value {
+            if v.is_empty() || !v.chars().all(|c| c.is_ascii_alphanumeric() || "-_:.,".contains(c)) {
+                return Err(InputError(format!("{flag} {v:?}: letters, digits and - _ : . , only")).into());
+            }
+        }
+    }
     if shards == 0 {
         return Err(InputError("--shards 0: expected at least 1".into()).into());
     }
@@ -111,7 +134,7 @@ pub fn slurm(
         .map_err(|e| InputError(format!("output folder {} is not writable: {e}", dir.display())))?;
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let (exe, study_abs, dir_abs) = (std::env::current_exe()?, abs(study_path), abs(&dir));
-    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', r"'\''"));
+    let q = |p: &Path| shell_quote(&p.display().to_string());
     let mut s = String::from("#!/bin/bash\n");
     s += &format!("#SBATCH --job-name=wheelflat-{}\n", study.name);
     s += &format!("#SBATCH --array=0-{}\n", shards - 1);
@@ -130,7 +153,7 @@ pub fn slurm(
     s += &format!("exe={}\nstudy={}\nout={}\n", q(&exe), q(&study_abs), q(&dir_abs));
     s += "if [ \"${SLURM_ARRAY_TASK_ID}\" = \"0\" ] && [ -z \"${WHEELFLAT_NO_MERGE_JOB:-}\" ]; then\n";
     s += &format!(
-        "  sbatch --parsable --dependency=afterok:${{SLURM_ARRAY_JOB_ID}} --kill-on-invalid-dep=yes --job-name=wheelflat-{}-merge \\\n    --output=\"$out/slurm-merge-%j.out\"{} --wrap \"'$exe' merge '$out'\" > \"$out/merge-job-id\"\n",
+        "  sbatch --parsable --dependency=afterok:${{SLURM_ARRAY_JOB_ID}} --kill-on-invalid-dep=yes --job-name=wheelflat-{}-merge \\\n    --output=\"$out/slurm-merge-%j.out\"{} --wrap \"$(printf '%q merge %q' \"$exe\" \"$out\")\" > \"$out/merge-job-id\"\n",
         study.name,
         partition.as_ref().map(|p| format!(" --partition={p}")).unwrap_or_default()
     );
@@ -151,7 +174,7 @@ pub fn slurm(
         };
         let script_s = script.display().to_string();
         let array = run(&["--parsable", "--export=ALL,WHEELFLAT_NO_MERGE_JOB=1", &script_s])?;
-        let wrap = format!("'{}' merge '{}'", exe.display(), dir_abs.display());
+        let wrap = format!("{} merge {}", shell_quote(&exe.display().to_string()), shell_quote(&dir_abs.display().to_string()));
         let dep = format!("--dependency=afterok:{array}");
         let log = format!("--output={}/slurm-merge-%j.out", dir_abs.display());
         let mut args = vec!["--parsable", &dep, "--kill-on-invalid-dep=yes", &log];

@@ -89,7 +89,10 @@ fn rows() -> Vec<Row> {
         ),
         case("fresh flat longer than the diameter", r#"{"flat_shape": "fresh", "flat_length_m": 0.9}"#, "`flat_length_m`", Some("diameter")),
         case("negative first flat time", r#"{"first_flat_time_s": -0.1}"#, "`first_flat_time_s`", Some("0 or above")),
-        case("first flat after the end", r#"{"first_flat_time_s": 2.0, "duration_s": 1.5}"#, "`first_flat_time_s`", Some("duration_s")),
+        case("first flat after the end", r#"{"first_flat_time_s": 2.0, "duration_s": 1.5}"#, "`duration_s`", Some("first_flat_time_s")),
+        case("no flat, first passage after the end", r#"{"flat_shape": "none", "first_flat_time_s": 0.5, "duration_s": 0.2}"#, "`duration_s`", Some("crosses")),
+        case("f_max not a multiple of df", r#"{"green_frequency_step_hz": 3}"#, "`green_frequency_step_hz`", Some("whole number")),
+        case("Green's function too costly", r#"{"green_frequency_step_hz": 0.1, "green_horizon_s": 0.5, "time_step_s": 2e-5, "green_max_frequency_hz": 10000}"#, "`green_frequency_step_hz`", Some("at most")),
         // ---- case files: the numerics ----------------------------------------------------------
         case("time step equal to the horizon", r#"{"time_step_s": 0.06}"#, "`time_step_s`", Some("green_horizon_s")),
         case("time step above the horizon", r#"{"time_step_s": 0.1, "green_horizon_s": 0.06}"#, "`time_step_s`", Some("green_horizon_s")),

@@ -143,10 +143,12 @@ fn reference_curves_point_by_point() {
     sweep(&s(&file), &dir.path().join("out"), "2");
     let (t, _) = read_parquet(&dir.path().join("out/peaks.parquet")).unwrap();
     let peaks = t.f64s("peak_force_n").unwrap();
+    assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"), "every reference run must succeed");
     let mut worst = (0.0_f64, String::new());
     for (r, row) in rows.iter().enumerate() {
         let d = rel(peaks[r], row["peak_force_n"].parse().unwrap());
-        if d > worst.0 {
+        // NaN counts as the worst difference of all.
+        if !(d <= worst.0) {
             worst = (d, format!("{} at {} m/s, P0 {}, kr {}", row["vehicle_model"], row["speed_m_s"], row["static_load_n"], row["pad_stiffness_n_m2"]));
         }
     }
@@ -252,7 +254,11 @@ fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() 
         assert!(literal.strs("solver_method").unwrap().iter().all(|m| m == "literal"));
         let (a, b) = (fast.f64s("peak_force_n").unwrap(), literal.f64s("peak_force_n").unwrap());
         assert_eq!(a.len(), b.len());
-        let worst = a.iter().zip(b).map(|(x, y)| rel(*x, *y)).fold(0.0_f64, f64::max);
+        for t in [&fast, &literal] {
+            assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
+        }
+        // NaN-safe: a NaN difference becomes infinite and fails.
+        let worst = a.iter().zip(b).map(|(x, y)| rel(*x, *y)).map(|d| if d.is_nan() { f64::INFINITY } else { d }).fold(0.0_f64, f64::max);
         println!("{name}: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
         assert!(worst < 1e-3, "{name}: {worst}");
     }

@@ -132,6 +132,20 @@ fn resume_refuses_a_changed_study_and_a_fresh_run_refuses_old_checkpoints() {
     let msg = String::from_utf8_lossy(&changed.stderr);
     assert!(msg.contains("changed") && msg.contains("grid"), "{msg}");
     assert!(!out.join("peaks.parquet").exists());
+    // The same axes in another order are another grid order: refused too, and said so.
+    let reordered = STUDY.replace(
+        r#""pad_stiffness_n_m2": [2e8, 4e8],
+    "static_load_n": [44000, 100000],"#,
+        r#""static_load_n": [44000, 100000],
+    "pad_stiffness_n_m2": [2e8, 4e8],"#,
+    );
+    assert_ne!(reordered, STUDY);
+    std::fs::write(&study, reordered).unwrap();
+    let swapped = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
+    assert_eq!(swapped.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&swapped.stderr);
+    assert!(msg.contains("another order"), "{msg}");
+    assert!(!out.join("peaks.parquet").exists());
 }
 
 #[test]

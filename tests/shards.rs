@@ -85,3 +85,19 @@ fn shards_are_balanced_in_cost() {
         assert!(hi / lo < 1.35, "N = {n}: shard costs {costs:?}");
     }
 }
+
+#[test]
+fn merge_refuses_shards_of_different_studies() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    std::fs::write(&a, SMALL).unwrap();
+    std::fs::write(&b, SMALL.replace("\"step\": 5", "\"step\": 7")).unwrap();
+    let out = dir.path().join("out");
+    ok(&["sweep", &s(&a), "--out", &s(&out), "--quiet", "--shard", "0/2"]);
+    ok(&["sweep", &s(&b), "--out", &s(&out), "--quiet", "--shard", "1/2"]);
+    let r = wheelflat(&["merge", &s(&out)]);
+    assert_eq!(r.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&r.stderr);
+    assert!(msg.contains("shard 1") && msg.contains("wheelflat.study"), "{msg}");
+    assert!(!out.join("peaks.parquet").exists());
+}

@@ -18,6 +18,10 @@ pub const GRAVITY_M_S2: f64 = 10.0;
 /// The largest number of time steps one run may take (it bounds the memory of one history).
 pub const MAX_STEPS: f64 = 2.0e7;
 
+/// The most frequency × lag products one speed's moving Green's function may take: 100 times the
+/// default (1001 frequencies × 1501 lags), about a tenth of a second.
+pub const MAX_GREEN_WORK: f64 = 1.6e8;
+
 /// A parameter value as the JSON files hold it: a number, a name, or null for "use the default".
 trait ParamValue: Sized {
     fn from_json(field: &str, v: &Value) -> Result<Self>;
@@ -194,14 +198,19 @@ case_params! {
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
 pub const DEFAULT_ROUNDED_FLAT_DEPTH_M: f64 = 0.0006;
 
-fn unknown_parameter(name: &str) -> Error {
-    let suggestion = Case::NAMES
+/// The closest of `known` to a misspelt `name`, when one is close.
+pub fn suggest(name: &str, known: &[&str]) -> Option<String> {
+    known
         .iter()
         .map(|n| (strsim::jaro_winkler(name, n), *n))
         .filter(|(score, _)| *score > 0.85)
         .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, n)| n.to_string());
-    Error::UnknownParameter { name: name.to_string(), suggestion }
+        .map(|(_, n)| n.to_string())
+}
+
+/// The error for a name that is not a case parameter, with a suggestion when one is close.
+pub fn unknown_parameter(name: &str) -> Error {
+    Error::UnknownParameter { name: name.to_string(), suggestion: suggest(name, Case::NAMES) }
 }
 
 /// Turns a serde_json error into the core's error, with its line and column.
@@ -244,7 +253,9 @@ impl Case {
     /// The same case with the derived defaults (body mass, flat depth) written in.
     pub fn filled(&self) -> Case {
         let mut c = self.clone();
-        c.body_mass_kg = Some(self.body_mass());
+        // The wheel-only model has no body: its default mass is shown only where it is a mass.
+        let mb = self.body_mass();
+        c.body_mass_kg = if mb > 0.0 || self.vehicle_model == VehicleModel::Vehicle { Some(mb) } else { None };
         c.flat_depth_m = Some(self.flat_depth());
         c
     }
@@ -294,10 +305,7 @@ impl Case {
             wheel_radius_m: c.wheel_radius_m,
             first_time_s: c.first_flat_time_s,
         };
-        let run = match c.flat_passages {
-            Some(n) => RunLength::Passages(n),
-            None => RunLength::Duration(c.duration_s),
-        };
+        let run = c.run_length();
         let problem = Problem { vehicle, track, hertz_constant_n_m1_5: c.hertz_constant_n_m1_5, flat, speed_m_s: c.speed_m_s, run };
         let method = Method {
             time_step_s: c.time_step_s,
@@ -446,11 +454,22 @@ impl Case {
                 format!("must be at most 1/(2·green_max_frequency_hz) = {:e} s to resolve the Green's function", 0.5 / f_max),
             ));
         }
-        if self.flat_passages.is_none() && self.first_flat_time_s >= self.duration_s && self.flat_shape != FlatShape::None {
+        // The summary's windows start at the first passage: the run must see the flat cross once.
+        let first_crossing = self.first_flat_time_s + self.flat_length_m / self.speed_m_s;
+        if self.flat_passages.is_none() && first_crossing > self.duration_s {
             return Err(Error::invalid(
-                "first_flat_time_s",
-                self.first_flat_time_s,
-                format!("must be below duration_s = {} s, or the flat is never reached", self.duration_s),
+                "duration_s",
+                self.duration_s,
+                format!(
+                    "must be at least first_flat_time_s + flat_length_m/speed_m_s = {first_crossing} s, so that the flat crosses the contact once"
+                ),
+            ));
+        }
+        if (f_max / df - (f_max / df).round()).abs() > 1e-9 * (f_max / df) {
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                df,
+                format!("must divide green_max_frequency_hz = {f_max} Hz a whole number of times"),
             ));
         }
         let end = self.end_time_s();
@@ -459,6 +478,19 @@ impl Case {
                 "time_step_s",
                 dt,
                 format!("the run of {end} s would take {:.3e} steps; at most {MAX_STEPS:e} are allowed", end / dt),
+            ));
+        }
+        // The moving Green's function costs (frequencies) × (lags) complex products.
+        let work = (f_max / df + 1.0) * (self.green_horizon_s / dt + 1.0);
+        if work > MAX_GREEN_WORK {
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                df,
+                format!(
+                    "with green_horizon_s / time_step_s = {:.0} lags, {:.0} frequencies need {work:.2e} products per speed; at most {MAX_GREEN_WORK:e} are allowed (100 times the default): raise the frequency step or the time step",
+                    self.green_horizon_s / dt,
+                    f_max / df
+                ),
             ));
         }
         if self.flat_shape != FlatShape::None {
@@ -480,11 +512,15 @@ impl Case {
 
     /// When the run ends (s): `duration_s`, or the end of the last asked passage plus a margin.
     pub fn end_time_s(&self) -> f64 {
-        let run = match self.flat_passages {
+        let rev = 2.0 * std::f64::consts::PI * self.wheel_radius_m / self.speed_m_s;
+        self.run_length().end_time_s(self.first_flat_time_s, rev, self.flat_length_m / self.speed_m_s)
+    }
+
+    /// A number of flat passages when `flat_passages` is set, else `duration_s`.
+    pub fn run_length(&self) -> RunLength {
+        match self.flat_passages {
             Some(n) => RunLength::Passages(n),
             None => RunLength::Duration(self.duration_s),
-        };
-        let rev = 2.0 * std::f64::consts::PI * self.wheel_radius_m / self.speed_m_s;
-        run.end_time_s(self.first_flat_time_s, rev, self.flat_length_m / self.speed_m_s)
+        }
     }
 }

@@ -137,7 +137,7 @@ impl Study {
         let obj = json.as_object().ok_or_else(|| field_error("(study)", &json, "expected a JSON object"))?;
         for key in obj.keys() {
             if !STUDY_KEYS.contains(&key.as_str()) {
-                let suggestion = STUDY_KEYS.iter().find(|k| strsim::jaro_winkler(key, k) > 0.85).map(|k| k.to_string());
+                let suggestion = wheelflat_core::case::suggest(key, &STUDY_KEYS);
                 return Err(Error::UnknownParameter { name: key.clone(), suggestion });
             }
         }
@@ -159,7 +159,7 @@ impl Study {
             Some(v) => return Err(field_error("base", v, "expected an object of case parameters")),
         };
         // The base alone must be a valid set of parameter values (names and types).
-        Case::default().apply(&base).map_err(|e| prefix(e, "base."))?;
+        Case::default().apply(&base).map_err(|e| renamed(e, |f| format!("base.{f}")))?;
         let max_points = match obj.get("max_points") {
             None | Some(Value::Null) => None,
             Some(v) => match v.as_u64() {
@@ -198,11 +198,7 @@ impl Study {
         for axis in &axes {
             for n in &axis.names {
                 if !Case::NAMES.contains(&n.as_str()) {
-                    let mut e = Case::default().set(n, &Value::Null).unwrap_err();
-                    if let Error::UnknownParameter { name, .. } = &mut e {
-                        *name = n.clone();
-                    }
-                    return Err(e);
+                    return Err(wheelflat_core::case::unknown_parameter(n));
                 }
                 if !seen.insert(n.clone()) {
                     return Err(field_error(n, &Value::String(n.clone()), "is swept twice: give each parameter one axis"));
@@ -332,9 +328,10 @@ fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
     Ok(Choose { parameter: parameter.to_string(), speed_bands_m_s: edges })
 }
 
-fn prefix(e: Error, p: &str) -> Error {
+/// The same error about a field renamed by `rename` (for example into `base.…` or `grid.…`).
+fn renamed(e: Error, rename: impl Fn(&str) -> String) -> Error {
     match e {
-        Error::InvalidParameter { field, value, allowed } => Error::InvalidParameter { field: format!("{p}{field}"), value, allowed },
+        Error::InvalidParameter { field, value, allowed } => Error::InvalidParameter { field: rename(&field), value, allowed },
         other => other,
     }
 }
@@ -361,17 +358,10 @@ fn axis_values(field: &str, spec: &Value, budget: &Budget) -> Result<Values> {
             Values::Range { len, .. } => vec![0, len - 1],
         };
         for k in check {
-            Case::default().set(param, &values.get(k)).map_err(|e| prefix_field(e, field))?;
+            Case::default().set(param, &values.get(k)).map_err(|e| renamed(e, |_| field.to_string()))?;
         }
     }
     Ok(values)
-}
-
-fn prefix_field(e: Error, field: &str) -> Error {
-    match e {
-        Error::InvalidParameter { value, allowed, .. } => Error::InvalidParameter { field: field.to_string(), value, allowed },
-        other => other,
-    }
 }
 
 fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Result<Values> {

@@ -22,6 +22,9 @@ use wheelflat_core::{solve_summary, Case, Error, Summary};
 pub const POINT_COLUMN: &str = "point";
 /// `ok`, or the error of that point.
 pub const STATUS_COLUMN: &str = "status";
+/// The `flat_passages` parameter as the case gave it (NaN when the run was set by `duration_s`):
+/// the `flat_passages` column holds the summary's count of the passages covered.
+pub const REQUESTED_PASSAGES_COLUMN: &str = "flat_passages_requested";
 
 /// How a sweep runs.
 #[derive(Debug, Clone)]
@@ -96,37 +99,38 @@ pub fn schema() -> Vec<(String, Kind)> {
             s.push((name.to_string(), Kind::F64));
         }
     }
+    s.push((REQUESTED_PASSAGES_COLUMN.to_string(), Kind::F64));
     s.push((STATUS_COLUMN.to_string(), Kind::Str));
     s
 }
 
 /// One point's row: its case (filled) and its summary, or the error.
-fn row(index: usize, case: &Case, outcome: &Result<Summary, Error>) -> Vec<Value> {
+fn row(schema: &[(String, Kind)], index: usize, case: &Case, outcome: &Result<Summary, Error>) -> Vec<Value> {
     let filled = case.to_json();
     let summary = outcome.as_ref().ok();
-    schema()
+    schema
         .iter()
         .map(|(name, _)| match name.as_str() {
             POINT_COLUMN => json!(index),
+            REQUESTED_PASSAGES_COLUMN => json!(case.flat_passages),
             STATUS_COLUMN => json!(match outcome {
                 Ok(_) => "ok".to_string(),
                 Err(e) => e.to_string(),
             }),
             n => {
-                if let Some(i) = Summary::NAMES.iter().position(|s| *s == n) {
-                    if let Some(s) = summary {
-                        return json!(s.values()[i]);
-                    }
+                match (Summary::NAMES.iter().position(|s| *s == n), summary) {
+                    (Some(i), Some(s)) => json!(s.values()[i]),
+                    (Some(_), None) => Value::Null, // a failed point has no summary
+                    (None, _) => filled.get(n).cloned().unwrap_or(Value::Null),
                 }
-                filled.get(n).cloned().unwrap_or(Value::Null)
             }
         })
         .collect()
 }
 
-fn rows_to_table(rows: &[Vec<Value>]) -> Table {
+fn rows_to_table(schema: &[(String, Kind)], rows: &[Vec<Value>]) -> Table {
     let mut t = Table::new();
-    for (c, (name, kind)) in schema().iter().enumerate() {
+    for (c, (name, kind)) in schema.iter().enumerate() {
         match kind {
             Kind::F64 => t.push_f64(name, rows.iter().map(|r| r[c].as_f64().unwrap_or(f64::NAN)).collect()),
             Kind::Str => t.push_str(name, rows.iter().map(|r| r[c].as_str().unwrap_or("").to_string()).collect()),
@@ -205,7 +209,9 @@ pub fn output_name(shard: Option<(usize, usize)>) -> String {
 
 /// The key-value metadata of every output: the study, the engine version, the method settings.
 pub fn metadata(study: &Study) -> Vec<(String, String)> {
-    let base = study.case(0).unwrap_or_default().to_json();
+    let mut base = Case::default();
+    let _ = base.apply(&study.base); // checked when the study was parsed
+    let base = base.to_json();
     let method: serde_json::Map<String, Value> =
         ["time_step_s", "green_horizon_s", "green_max_frequency_hz", "green_frequency_step_hz", "solver_method"]
             .iter()
@@ -233,7 +239,9 @@ fn manifest(study: &Study, shard: Option<(usize, usize)>) -> Value {
 
 /// Says what differs between a saved manifest and the current one.
 fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
-    if saved == now {
+    // Compared as text: key order matters (the grid's order is the order of the points), and
+    // serde_json's maps compare equal whatever their order.
+    if saved.to_string() == now.to_string() {
         return None;
     }
     let mut what = Vec::new();
@@ -243,7 +251,7 @@ fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
         }
     }
     let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
-    if a != b {
+    if a.to_string() != b.to_string() {
         let keys: std::collections::BTreeSet<String> = a
             .as_object()
             .into_iter()
@@ -251,11 +259,13 @@ fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
             .flat_map(|m| m.keys().cloned())
             .collect();
         for k in keys {
-            if a.get(&k) != b.get(&k) {
+            let (x, y) = (a.get(&k).map(Value::to_string), b.get(&k).map(Value::to_string));
+            if x != y {
+                let order = if a.get(&k) == b.get(&k) { " (the same entries in another order)" } else { "" };
                 what.push(format!(
-                    "study `{k}`: was {}, now {}",
-                    a.get(&k).unwrap_or(&Value::Null),
-                    b.get(&k).unwrap_or(&Value::Null)
+                    "study `{k}`{order}: was {}, now {}",
+                    x.unwrap_or_else(|| "absent".into()),
+                    y.unwrap_or_else(|| "absent".into())
                 ));
             }
         }
@@ -302,6 +312,8 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     let now = manifest(study, opts.shard);
     // Checkpoint folders retired by a run killed while deleting them.
     atomic::remove_stale_temps(&parts_dir);
+    // What a run killed while writing the output left behind.
+    atomic::remove_stale_temps(&output);
     if opts.resume && output.exists() && !manifest_path.exists() {
         // A finished run: accept it if it is of this study and engine, compute nothing.
         return finished(study, &output, start);
@@ -322,6 +334,10 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
             )));
         }
     } else {
+        // A fresh start: parts without a manifest cannot be trusted to belong to this study.
+        if parts_dir.exists() {
+            std::fs::remove_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
+        }
         std::fs::create_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
         atomic::write_atomic(&manifest_path, serde_json::to_string_pretty(&now).expect("json").as_bytes())
             .map_err(io_err(&manifest_path))?;
@@ -348,6 +364,7 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     prepare_plans(study, &todo, &all, &cache);
     let computed = AtomicUsize::new(0);
     let meta = metadata(study);
+    let columns = schema();
     todo.par_iter().try_for_each(|&c| -> Result<(), SweepError> {
         let rows: Vec<Vec<Value>> = all[c]
             .clone()
@@ -357,11 +374,11 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
-                row(i, &case, &outcome)
+                row(&columns, i, &case, &outcome)
             })
             .collect();
         computed.fetch_add(rows.len(), Ordering::Relaxed);
-        crate::table::write_parquet(&part_path(c), &rows_to_table(&rows), &meta, rows.len().max(1))?;
+        crate::table::write_parquet(&part_path(c), &rows_to_table(&columns, &rows), &meta, rows.len().max(1))?;
         Ok(())
     })?;
     if let Some(b) = &bar {

@@ -19,7 +19,8 @@ use crate::solution::{longest_loss, refined_extreme, History, Solution, Summary,
 use crate::track::{MovingGreen, TrackGreen};
 use crate::vehicle::{ExactStepper, GreenSum};
 
-/// The largest |h(T)|/peak that a run accepts: a horizon too short for the track's decay is refused.
+/// The largest |h| near the horizon, relative to its peak, that a run accepts (see
+/// [`MovingGreen::tail_ratio`]): a horizon too short for the track's decay is refused.
 pub const MAX_TAIL_RATIO: f64 = 0.01;
 
 /// Solves one run, computing the track's Green's function on the way.
@@ -216,6 +217,9 @@ fn run<R: Record>(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle:
         // δ = z_w − w − z_r = D − c·P.
         let d = zw_a - w_a - zr;
         let c = zw_b + w_b;
+        if !(d.is_finite() && c.is_finite() && c > 0.0) {
+            return Err(Error::Diverged { time_s: t, what: format!("the contact equation's terms are {d} m and {c} m/N") });
+        }
         // The Hertz deflection is smooth in time: extrapolate it to start Newton close to the root.
         let guess = if delta_before > 0.0 { 2.0 * delta - delta_before } else { delta };
         let p = solve_contact(d, c, c_h, guess).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;

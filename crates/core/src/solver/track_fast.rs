@@ -9,7 +9,7 @@
 //!   by ESPRIT on a Hankel-like matrix of the body's taps, the amplitudes c_m by linear least squares
 //!   over the whole body. Each term is convolved by the recursion u ← z·u + P_{n−H} − z^{E−H}·P_{n−E},
 //!   whose last term stops the exponential at E exactly (the forces come from a ring buffer of the
-//!   last L + 1): the literal truncation of h at the horizon is kept, no continuation remains;
+//!   last L + 1): the fast taps end exactly where the literal ones do, no continuation remains;
 //! - the two last taps a_{L−1}, a_L, where the product rule meets that truncation: summed directly.
 //!
 //! Per step that is H + 2 multiply-adds and one complex update per term (about 20 terms at the

@@ -3,7 +3,8 @@
 use super::Side;
 use crate::track::MovingGreen;
 
-/// w(tₙ) = Σᵢ ∫ h(tₙ − τ) P(τ) dτ with h and P linear in each step, h = 0 beyond the horizon.
+/// w(tₙ) = Σᵢ ∫ h(tₙ − τ) P(τ) dτ with h and P linear in each step, and h zero at every node
+/// beyond the horizon (eq. 21 on the nodes: h falls linearly from h(T) to 0 over the step after T).
 ///
 /// Summing the steps gives w_n = a₀Pₙ + Σ_{j≥1} a_j P_{n−j} with a₀ = Δ(2h₀ + h₁)/6 and
 /// a_j = Δ(h_{j−1} + 4h_j + h_{j+1})/6. (The term of P₀ would differ, but P₀ = 0: eq. 11.)

@@ -185,8 +185,12 @@ impl MovingGreen {
         self.samples.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
     }
 
-    /// |h(T)| relative to the peak: how far the Green's function has decayed at the horizon.
+    /// How far the Green's function has decayed at the horizon: the largest |h| over the last tenth
+    /// of the horizon (its envelope there, whatever the phase of its oscillation at T), relative to
+    /// the peak.
     pub fn tail_ratio(&self) -> f64 {
-        self.samples.last().map(|x| x.abs()).unwrap_or(0.0) / self.peak()
+        let n = self.samples.len();
+        let tail = &self.samples[n - (n / 10).max(1)..];
+        tail.iter().fold(0.0_f64, |m, x| m.max(x.abs())) / self.peak()
     }
 }
