@@ -201,7 +201,7 @@ fn peaks_parquet_schema_threads_and_python_readers() {
     let svg = dir.path().join("redrawn.svg");
     ok(&["plot", &s(&one.join("peaks.parquet")), "--out", &s(&svg)]);
     let text = std::fs::read_to_string(&svg).unwrap();
-    assert!(text.contains("vehicle_model=wheel_only, pad_stiffness_n_m2=400000000") && text.contains("speed (m/s)"));
+    assert!(text.contains("vehicle_model=wheel_only, pad_stiffness_n_m2=4e8") && text.contains("speed (m/s)"));
     // A user's notebook: pyarrow, polars and DuckDB (installed by .ci/run) open the file and the dataset.
     let script = format!(
         r#"

@@ -25,8 +25,10 @@ fn paper_15ms_72mm_case() {
     for c in ["t_s", "contact_force_n", "wheel_displacement_m", "body_displacement_m", "rail_displacement_m", "flat_drop_m"] {
         assert_eq!(h.f64s(c).unwrap_or_else(|| panic!("column {c}")).len(), 37501, "{c}");
     }
+    // The history's largest sample is the summary's refined maximum, less at most the refinement.
     let p = h.f64s("contact_force_n").unwrap();
-    assert_eq!(p.iter().cloned().fold(0.0, f64::max) <= f("max_force_n"), true);
+    let sampled = p.iter().cloned().fold(0.0, f64::max);
+    assert!(sampled <= f("max_force_n") && sampled > f("max_force_n") * (1.0 - 1e-3), "{sampled} vs {}", f("max_force_n"));
     assert!(dir.path().join("history.svg").exists());
 }
 

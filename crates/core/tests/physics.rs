@@ -110,12 +110,12 @@ fn convergence_in_time_step_and_frequency_grid() {
 
 #[test]
 fn fresh_flat_depth_and_growth_with_length() {
-    let r = 0.42;
+    let r: f64 = 0.42;
     let mut last = 0.0;
     for length in [0.03, 0.05, 0.072] {
         let (p, m) = case(&format!(r#"{{"flat_shape": "fresh", "flat_length_m": {length}, "duration_s": 0.5}}"#)).resolve().unwrap();
         let l = length / 2.0;
-        let e = r - (r * r - l * l as f64).sqrt();
+        let e = r - (r * r - l * l).sqrt();
         assert!((p.flat.depth_m - e).abs() < 1e-12 * e);
         assert!((p.flat.drop_in_passage(l) - e).abs() < 1e-12 * e, "mid-chord drop");
         assert_eq!(p.flat.drop_in_passage(0.0), 0.0);

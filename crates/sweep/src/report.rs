@@ -16,6 +16,8 @@ pub fn x_axis(table: &Table, swept: &[String]) -> Option<String> {
 
 fn cell(table: &Table, name: &str, row: usize) -> String {
     match table.column(name) {
+        // 44000 stays 44000; 200000000 reads better as 2e8.
+        Some(Column::F64(v)) if v[row] != 0.0 && !(1e-3..1e5).contains(&v[row].abs()) => format!("{:e}", v[row]),
         Some(Column::F64(v)) => format!("{}", v[row]),
         Some(Column::Str(v)) => v[row].clone(),
         None => String::new(),

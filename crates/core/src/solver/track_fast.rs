@@ -597,7 +597,7 @@ impl Terms {
     }
 
     fn pad(&mut self) {
-        while self.zr.len() % 4 != 0 {
+        while !self.zr.len().is_multiple_of(4) {
             self.push(Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0), 1);
         }
     }
