@@ -357,13 +357,7 @@ fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
         root.fill(&WHITE).map_err(msg)?;
         let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
         let (left, right) = root.split_horizontally(plot_w);
-        let mut chart = ChartBuilder::on(&left)
-            .margin(12)
-            .x_label_area_size(50)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
-            .map_err(msg)?;
-        configure_mesh(&mut chart, "speed (m/s)", "peak contact force (kN)")?;
+        let mut chart = chart(&left, (x_lo..x_hi, "speed (m/s)"), (y_lo..y_hi, "peak contact force (kN)"), 70)?;
         let columns = chart.plotting_area().dim_in_pixel().0 as usize;
         let mut entries = Vec::new();
         for (i, s) in series.iter().enumerate() {
@@ -386,8 +380,16 @@ fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
     Ok(svg)
 }
 
-/// Draws the grid, tick labels and axis descriptions.
-fn configure_mesh<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, x_desc: &str, y_desc: &str) -> Result<(), String> {
+/// A chart on `area` with the x and y ranges and descriptions, its grid and tick labels drawn;
+/// `y_label_px` is the room for the y tick labels.
+fn chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    (x, x_desc): (std::ops::Range<f64>, &str),
+    (y, y_desc): (std::ops::Range<f64>, &str),
+    y_label_px: u32,
+) -> Result<Chart<'a, DB>, String> {
+    let mut chart =
+        ChartBuilder::on(area).margin(12).x_label_area_size(50).y_label_area_size(y_label_px).build_cartesian_2d(x, y).map_err(msg)?;
     chart
         .configure_mesh()
         .x_desc(x_desc)
@@ -399,7 +401,8 @@ fn configure_mesh<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, x_desc: &str, y
         .x_labels(10)
         .y_labels(8)
         .draw()
-        .map_err(msg)
+        .map_err(msg)?;
+    Ok(chart)
 }
 
 /// The history chart as SVG text.
@@ -470,25 +473,13 @@ fn render_history(
         let (top_area, bottom_area) = left.split_vertically(panel_h);
         let (top_legend, bottom_legend) = right.split_vertically(panel_h);
 
-        let mut force = ChartBuilder::on(&top_area)
-            .margin(12)
-            .x_label_area_size(50)
-            .y_label_area_size(75)
-            .build_cartesian_2d(t_lo..t_hi, f_lo..f_hi)
-            .map_err(msg)?;
-        configure_mesh(&mut force, "time (s)", "contact force (kN)")?;
+        let mut force = chart(&top_area, (t_lo..t_hi, "time (s)"), (f_lo..f_hi, "contact force (kN)"), 75)?;
         let columns = force.plotting_area().dim_in_pixel().0 as usize;
         draw_runs(&mut force, &thin(t_s, &kn, t_lo, t_hi, columns), force_entry[0].colour, false, None)?;
         let top = force.plotting_area().get_base_pixel().1 - top_legend.get_base_pixel().1;
         draw_legend(&top_legend, top, &force_entry)?;
 
-        let mut disp = ChartBuilder::on(&bottom_area)
-            .margin(12)
-            .x_label_area_size(50)
-            .y_label_area_size(75)
-            .build_cartesian_2d(t_lo..t_hi, d_lo..d_hi)
-            .map_err(msg)?;
-        configure_mesh(&mut disp, "time (s)", "displacement (mm, downward positive)")?;
+        let mut disp = chart(&bottom_area, (t_lo..t_hi, "time (s)"), (d_lo..d_hi, "displacement (mm, downward positive)"), 75)?;
         let columns = disp.plotting_area().dim_in_pixel().0 as usize;
         for (_, v, c, dashed) in &lines {
             draw_runs(&mut disp, &thin(t_s, v, t_lo, t_hi, columns), *c, *dashed, None)?;
