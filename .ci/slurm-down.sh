@@ -9,15 +9,8 @@ PIDS="$SCRATCH/pids"
 
 log() { echo "slurm-down: $*" >&2; }
 
-# True if PID is a live (non-zombie) process whose command name is NAME.
-alive() {
-    local pid="$1" name="$2" stat
-    [ -r "/proc/$pid/stat" ] || return 1
-    stat="$(cat "/proc/$pid/stat" 2>/dev/null)" || return 1
-    stat="${stat##*) }"
-    [ "${stat%% *}" != Z ] || return 1
-    [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$name" ]
-}
+# alive PID NAME: a live (non-zombie) process of that name.
+. "$(cd "$(dirname "$0")" && pwd)/slurm-lib.sh"
 
 if [ ! -s "$PIDS" ]; then
     log "nothing to stop ($PIDS missing or empty)"

@@ -54,16 +54,8 @@ trap 'die "command failed (line $LINENO): $BASH_COMMAND"' ERR
 
 [ "$(id -u)" -eq 0 ] || die "must run as root"
 
-# True if PID is a live (non-zombie) process whose command name is NAME.
-alive() {
-    local pid="$1" name="$2" stat
-    [ -r "/proc/$pid/stat" ] || return 1
-    stat="$(cat "/proc/$pid/stat" 2>/dev/null)" || return 1
-    # field 3 (after the parenthesised comm) is the state; Z = zombie, i.e. gone
-    stat="${stat##*) }"
-    [ "${stat%% *}" != Z ] || return 1
-    [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$name" ]
-}
+# alive PID NAME: from slurm-lib.sh
+. "$HERE/slurm-lib.sh"
 
 # PIDs of live (non-zombie) processes named NAME, space-separated.
 procs_named() {
