@@ -39,17 +39,48 @@ impl LiteralTrack {
     }
 }
 
-/// Σ xᵢyᵢ with four accumulators, so the compiler can vectorise it.
+/// Partial sums of [`dot`]: enough independent chains to hide the latency of vector additions.
+const DOT_LANES: usize = 16;
+
+/// Σ xᵢyᵢ in [`DOT_LANES`] interleaved partial sums added in a fixed order, so the compiler can
+/// vectorise it and the result does not depend on the machine. With AVX2 the same operations run
+/// 4 wide (no fused multiply-add): bit-identical either way.
 pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { dot_avx2(x, y) };
+        }
+    }
+    dot_plain(x, y)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dot_avx2(x: &[f64], y: &[f64]) -> f64 {
+    dot_plain(x, y)
+}
+
+#[inline(always)]
+fn dot_plain(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; DOT_LANES];
+    let (xc, yc) = (x.chunks_exact(DOT_LANES), y.chunks_exact(DOT_LANES));
     let tail: f64 = xc.remainder().iter().zip(yc.remainder()).map(|(a, b)| a * b).sum();
     for (a, b) in xc.zip(yc) {
-        for k in 0..4 {
+        for k in 0..DOT_LANES {
             acc[k] += a[k] * b[k];
         }
     }
-    acc[0] + acc[1] + acc[2] + acc[3] + tail
+    // A fixed pairwise tree.
+    let mut width = DOT_LANES;
+    while width > 1 {
+        width /= 2;
+        for k in 0..width {
+            acc[k] += acc[k + width];
+        }
+    }
+    acc[0] + tail
 }
 
 impl Side for LiteralTrack {
