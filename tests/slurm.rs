@@ -21,12 +21,19 @@ fn slurm_ready() -> Result<(), String> {
     if std::env::var_os("SLURM_CONF").is_none() {
         return Err("SLURM_CONF is not set: run the tests with `make test`, which starts a single-node Slurm (.ci/slurm-up.sh)".into());
     }
-    let out = Command::new("sinfo").args(["-h", "-N", "-o", "%T"]).output().map_err(|e| format!("cannot run sinfo: {e}"))?;
-    let state = String::from_utf8_lossy(&out.stdout).trim().to_string();
-    if !out.status.success() || !(state.contains("idle") || state.contains("mix") || state.contains("alloc")) {
-        return Err(format!("Slurm is not up: sinfo said {state:?} {}", String::from_utf8_lossy(&out.stderr)));
+    // The node may still be finishing an earlier job ("completing"): wait, bounded, for it.
+    let t0 = Instant::now();
+    loop {
+        let out = Command::new("sinfo").args(["-h", "-N", "-o", "%T"]).output().map_err(|e| format!("cannot run sinfo: {e}"))?;
+        let state = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        if out.status.success() && ["idle", "mix", "alloc"].iter().any(|s| state.contains(s)) {
+            return Ok(());
+        }
+        if t0.elapsed() > Duration::from_secs(60) {
+            return Err(format!("Slurm is not up after 60 s: sinfo said {state:?} {}", String::from_utf8_lossy(&out.stderr)));
+        }
+        std::thread::sleep(Duration::from_millis(500));
     }
-    Ok(())
 }
 
 #[test]

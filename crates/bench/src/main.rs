@@ -465,7 +465,15 @@ fn run(quick: bool) -> Result<(), String> {
         eprintln!("[bench] warning: {fallbacks} of {REPS_FAST} new speeds fell back to the literal direct sum (no fit met the tolerance)");
     }
     // Cross-check independent of track_fast's API: a 10-step run at a new speed.
-    let short = Case { speed_m_s: 15.5, flat_shape: wheelflat_core::FlatShape::None, duration_s: 10.0 * fast.time_step_s, ..Case::default() };
+    // A 6 mm flat from t = 0, so that it crosses within the 10 steps (0.62 mm a step).
+    let short = Case {
+        speed_m_s: 15.5,
+        flat_shape: wheelflat_core::FlatShape::None,
+        flat_length_m: 0.0062,
+        first_flat_time_s: 0.0,
+        duration_s: 10.0 * fast.time_step_s,
+        ..Case::default()
+    };
     let (short_p, short_m) = short.resolve().map_err(|e| format!("the 10-step case: {e}"))?;
     let short_moving = green.moving(short_p.speed_m_s, short_m.time_step_s, short_m.green_horizon_s);
     let t = time_reps(REPS_FAST, 1, || {
