@@ -500,7 +500,7 @@ impl Case {
                     "time_step_s",
                     dt,
                     format!(
-                        "the wheel rolls {per_step:e} m a step, more than a tenth of the flat ({} m): lower it below {:e} s",
+                        "the wheel rolls {per_step:.3e} m a step, more than a tenth of the flat ({} m): lower it below {:.3e} s",
                         self.flat_length_m,
                         self.flat_length_m / 10.0 / self.speed_m_s
                     ),
