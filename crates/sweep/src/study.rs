@@ -72,7 +72,7 @@ impl Values {
 pub struct Axis {
     /// The parameter names (one for a grid axis, several for a zip group).
     pub names: Vec<String>,
-    /// columns[i] holds the values of `names[i]`.
+    /// `columns[i]` holds the values of `names[i]`.
     pub columns: Vec<Values>,
 }
 
