@@ -45,7 +45,6 @@ pub struct GreenCache {
     tracks: Mutex<HashMap<TrackKey, Arc<OnceLock<Arc<TrackGreen>>>>>,
     moving: Mutex<HashMap<MovingKey, Arc<OnceLock<Arc<SpeedPlan>>>>>,
     track_builds: AtomicUsize,
-    moving_builds: AtomicUsize,
 }
 
 impl GreenCache {
@@ -77,7 +76,6 @@ impl GreenCache {
             }
         };
         let build = || {
-            self.moving_builds.fetch_add(1, Ordering::Relaxed);
             let track = self.track(problem, method);
             Arc::new(SpeedPlan::new(track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s)))
         };
@@ -90,10 +88,5 @@ impl GreenCache {
     /// How many track plans were computed.
     pub fn track_builds(&self) -> usize {
         self.track_builds.load(Ordering::Relaxed)
-    }
-
-    /// How many speed plans (moving-contact Green's functions) were computed.
-    pub fn moving_builds(&self) -> usize {
-        self.moving_builds.load(Ordering::Relaxed)
     }
 }

@@ -241,21 +241,19 @@ impl Study {
     /// Every point's case, each checked against the allowed ranges; the first bad point is the
     /// error, named with its index and values.
     pub fn points(&self) -> Result<Vec<Case>> {
-        (0..self.count())
-            .map(|i| {
-                let case = self.case(i)?;
-                case.resolve().map_err(|e| self.at_point(i, e))?;
-                Ok(case)
-            })
-            .collect()
+        (0..self.count()).map(|i| self.checked_case(i)).collect()
     }
 
     /// Checks every point against the allowed ranges, keeping none of them in memory.
     pub fn check_points(&self) -> Result<()> {
-        (0..self.count()).try_for_each(|i| {
-            let case = self.case(i)?;
-            case.resolve().map(|_| ()).map_err(|e| self.at_point(i, e))
-        })
+        (0..self.count()).try_for_each(|i| self.checked_case(i).map(|_| ()))
+    }
+
+    /// The case of point `index`, checked against the allowed ranges; an error names the point.
+    fn checked_case(&self, index: usize) -> Result<Case> {
+        let case = self.case(index)?;
+        case.resolve().map_err(|e| self.at_point(index, e))?;
+        Ok(case)
     }
 
     /// The names of the swept parameters, slowest axis first.
