@@ -83,6 +83,35 @@ impl Flat {
         }
     }
 
+    /// Whether z_r is zero all through [`t0_s`, `t1_s`]: no passage of the flat meets it.
+    ///
+    /// ```
+    /// use wheelflat_core::{Flat, FlatShape};
+    /// let flat = Flat { shape: FlatShape::Rounded, length_m: 0.072, depth_m: 0.0006, wheel_radius_m: 0.42, first_time_s: 0.1 };
+    /// assert!(flat.clear_between(0.0, 0.099, 15.0));
+    /// assert!(!flat.clear_between(0.09, 0.101, 15.0));
+    /// // The passage ends 4.8 ms later; the next begins one revolution (175.9 ms) after the first.
+    /// assert!(flat.clear_between(0.105, 0.27, 15.0));
+    /// assert!(!flat.clear_between(0.105, 0.28, 15.0));
+    /// ```
+    pub fn clear_between(&self, t0_s: f64, t1_s: f64, speed_m_s: f64) -> bool {
+        if self.shape == FlatShape::None {
+            return true;
+        }
+        let (s0, s1) = (speed_m_s * (t0_s - self.first_time_s), speed_m_s * (t1_s - self.first_time_s));
+        if s1 < 0.0 {
+            return true;
+        }
+        let circumference = 2.0 * std::f64::consts::PI * self.wheel_radius_m;
+        if s1 - s0 >= circumference {
+            return false;
+        }
+        // Only the passage at or before s0 and the next one, [kC, kC + 2l], can meet the interval.
+        let k = (s0 / circumference).floor().max(0.0);
+        let meets = |k: f64| s1 >= k * circumference && s0 <= k * circumference + self.length_m;
+        !(meets(k) || meets(k + 1.0))
+    }
+
     /// The drop z_r (m) at time `t_s` for a wheel rolling at `speed_m_s`: passage k starts at
     /// `first_time_s + k·2πR/V`.
     pub fn drop_at(&self, t_s: f64, speed_m_s: f64) -> f64 {

@@ -92,6 +92,10 @@ pub struct Solution {
     pub history: History,
     /// The summary of MODEL.md.
     pub summary: Summary,
+    /// At how many steps the contact equation was solved: all of them by the literal method; by
+    /// the fast method, those outside the spans of idle rolling, plus one per span (the steps
+    /// inside a span are linear between its ends).
+    pub solved_steps: usize,
 }
 
 /// The windows of a run, by sample index: first passage, steady passages, from the first flat on.

@@ -6,6 +6,9 @@
 //!   eq. 22 with the closed-form Green's matrix ([`crate::vehicle::GreenSum`]);
 //! - `fast`: the same sampled track Green's function, convolved by a recursive form
 //!   ([`track_fast`]), and the vehicle integrated exactly ([`crate::vehicle::ExactStepper`]).
+//!   Idle rolling, once the response has settled and while no flat is near, is stepped in spans of
+//!   m steps ([`Idle`]): the contact is solved at the span's end only, the forces in between taken
+//!   linear, which both sides convolve exactly.
 
 mod contact;
 mod track_literal;
@@ -80,29 +83,32 @@ impl SpeedPlan {
 
 /// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
 pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
-    let (history, summary) = dispatch::<History>(problem, method, plan)?;
-    Ok(Solution { history, summary })
+    let run = dispatch::<History>(problem, method, plan)?;
+    Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }
 
 /// The summary alone, as [`solve_planned`] gives it, bit for bit, without keeping the whole
 /// history (what a sweep needs: less memory, fewer page faults).
 pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Summary> {
-    dispatch::<ForSummary>(problem, method, plan).map(|(_, summary)| summary)
+    dispatch::<ForSummary>(problem, method, plan).map(|run| run.summary)
 }
 
-fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<(R, Summary)> {
+fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
     check_horizon(&plan.moving, method)?;
     let dt = method.time_step_s;
     match method.solver {
         SolverMethod::Literal => {
             let track = track_literal::LiteralTrack::new(&plan.moving);
             let vehicle = GreenSum::new(&problem.vehicle, dt);
-            run(problem, dt, track, vehicle)
+            run(problem, dt, track, vehicle, None)
         }
         SolverMethod::Fast => {
-            let track = plan.fast_track().clone();
-            let vehicle = ExactStepper::new(&problem.vehicle, dt);
-            run(problem, dt, track, vehicle)
+            let idle = Idle::DEFAULT;
+            let mut track = plan.fast_track().clone();
+            let spans = track.enable_span(idle.span_steps);
+            let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
+            vehicle.enable_span(dt, idle.span_steps);
+            run(problem, dt, track, vehicle, spans.then_some(idle))
         }
     }
 }
@@ -129,6 +135,16 @@ pub(crate) trait Side {
     fn predict(&mut self) -> (f64, f64);
     /// Takes the next node's force; returns the side's displacements there.
     fn advance(&mut self, p: f64) -> (f64, f64);
+    /// As `predict`, for the node one span of m steps ahead, the forces at the nodes in between
+    /// linear from the last node's to the new one's. Only the fast method's sides step spans, once
+    /// enabled; `predict_span` then `advance_span`, as `predict` then `advance`.
+    fn predict_span(&mut self) -> (f64, f64) {
+        unreachable!("this side steps no spans")
+    }
+    /// As `advance`, over one span.
+    fn advance_span(&mut self, _p: f64) -> (f64, f64) {
+        unreachable!("this side steps no spans")
+    }
 }
 
 impl Side for GreenSum {
@@ -146,6 +162,12 @@ impl Side for ExactStepper {
     }
     fn advance(&mut self, p: f64) -> (f64, f64) {
         ExactStepper::advance(self, p)
+    }
+    fn predict_span(&mut self) -> (f64, f64) {
+        ExactStepper::predict_span(self)
+    }
+    fn advance_span(&mut self, p: f64) -> (f64, f64) {
+        ExactStepper::advance_span(self, p)
     }
 }
 
@@ -200,20 +222,63 @@ impl Record for ForSummary {
     }
 }
 
-/// The shared time loop.
-fn run<R: Record>(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle: impl Side) -> Result<(R, Summary)> {
+/// How the fast method steps idle rolling: in spans of m steps, the contact solved at the span's
+/// end only and the forces in between taken linear (the sides are exact for such forces, so the
+/// only error is that of the linear interpolation of P).
+///
+/// A span is taken only when no flat reaches the contact in it or in the span after, and when P is
+/// so smooth that linear interpolation over a span misses it by at most `tolerance` (relative to
+/// P0). That estimate is h²|P''|/8 over the span h = mΔt: from the last 2m steps' second
+/// differences before the first span, from the last three span nodes after. So the impact and its
+/// ringing are stepped at every Δt, and the spans start once the response has settled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Idle {
+    /// m, the steps in a span (at most the fast track's head, H).
+    pub span_steps: usize,
+    /// The largest estimated interpolation error of P over a span, relative to P0.
+    pub tolerance: f64,
+}
+
+impl Idle {
+    /// The fast method's setting: spans of 8 steps (320 µs at the default Δt), 10⁻⁵·P0.
+    pub const DEFAULT: Idle = Idle { span_steps: 8, tolerance: 1.0e-5 };
+}
+
+/// The shared time loop: every node solved when `idle` is `None` (the literal method), spans of
+/// idle rolling otherwise.
+fn run<R: Record>(
+    problem: &Problem,
+    dt: f64,
+    mut track: impl Side,
+    mut vehicle: impl Side,
+    idle: Option<Idle>,
+) -> Result<Run<R>> {
     let end = problem.end_time_s();
     let steps = (end / dt - 1e-9).ceil() as usize;
     let mut record = R::at_rest(steps + 1);
     let c_h = problem.hertz_constant_n_m1_5;
+    let v = problem.speed_m_s;
     // Anything above this is no wheel-on-rail force: the response has run away.
     let bound = 1.0e3 * problem.vehicle.static_load_n;
     let (mut delta, mut delta_before) = (0.0, 0.0);
-    for n in 1..=steps {
-        let t = n as f64 * dt;
-        let (zw_a, zw_b) = vehicle.predict();
-        let (w_a, w_b) = track.predict();
-        let zr = problem.flat.drop_at(t, problem.speed_m_s);
+    // The steps between the last two nodes taken, and the values at the last one.
+    let mut last_len = 1;
+    let mut last = [0.0; 7];
+    // Consecutive steps whose second difference of P is below the span's tolerance.
+    let mut quiet = 0;
+    let mut solved = 0;
+    let mut n = 1;
+    while n <= steps {
+        let len = match idle {
+            Some(idle) if n + idle.span_steps <= steps + 1 && span_fits(problem, &record, idle, n - 1, quiet, dt) => {
+                idle.span_steps
+            }
+            _ => 1,
+        };
+        let t = (n - 1 + len) as f64 * dt;
+        let ((zw_a, zw_b), (w_a, w_b)) =
+            if len == 1 { (vehicle.predict(), track.predict()) } else { (vehicle.predict_span(), track.predict_span()) };
+        let zr = problem.flat.drop_at(t, v);
         // δ = z_w − w − z_r = D − c·P.
         let d = zw_a - w_a - zr;
         let c = zw_b + w_b;
@@ -221,20 +286,69 @@ fn run<R: Record>(problem: &Problem, dt: f64, mut track: impl Side, mut vehicle:
             return Err(Error::Diverged { time_s: t, what: format!("the contact equation's terms are {d} m and {c} m/N") });
         }
         // The Hertz deflection is smooth in time: extrapolate it to start Newton close to the root.
-        let guess = if delta_before > 0.0 { 2.0 * delta - delta_before } else { delta };
+        let guess = if delta_before > 0.0 {
+            delta + (delta - delta_before) * (len as f64 / last_len as f64)
+        } else {
+            delta
+        };
         let p = solve_contact(d, c, c_h, guess).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
         if !(p.is_finite() && p < bound) {
             return Err(Error::Diverged { time_s: t, what: format!("contact force {p} N") });
         }
         delta_before = delta;
         delta = d - c * p;
-        let (zb, zw) = vehicle.advance(p);
-        let (w, _) = track.advance(p);
-        record.push([t, p, zw, zb, w, zr, delta]);
+        let ((zb, zw), (w, _)) =
+            if len == 1 { (vehicle.advance(p), track.advance(p)) } else { (vehicle.advance_span(p), track.advance_span(p)) };
+        let now = [t, p, zw, zb, w, zr, delta];
+        // The nodes inside a span: linear between its ends, as the sides took them.
+        for i in 1..len {
+            let f = i as f64 / len as f64;
+            let mut mid: [f64; 7] = std::array::from_fn(|q| last[q] + f * (now[q] - last[q]));
+            mid[0] = (n - 1 + i) as f64 * dt;
+            mid[5] = problem.flat.drop_at(mid[0], v);
+            record.push(mid);
+        }
+        record.push(now);
+        if let (Some(idle), 1) = (idle, len) {
+            // h²|P''|/8 over a span, from this step's second difference.
+            let m = idle.span_steps as f64;
+            let p_all = record.force_and_deflection().0;
+            let second = if n >= 2 { (p_all[n] - 2.0 * p_all[n - 1] + p_all[n - 2]).abs() } else { f64::INFINITY };
+            let smooth = second * m * m / 8.0 <= idle.tolerance * problem.vehicle.static_load_n;
+            quiet = if smooth && p > 0.0 { quiet + 1 } else { 0 };
+        }
+        solved += 1;
+        last = now;
+        last_len = len;
+        n += len;
     }
     let (p, delta) = record.force_and_deflection();
     let summary = summarize(problem, dt, p, delta);
-    Ok((record, summary))
+    Ok(Run { record, summary, solved_steps: solved })
+}
+
+/// What the time loop gives: the record, its summary and how many nodes it solved.
+struct Run<R> {
+    record: R,
+    summary: Summary,
+    solved_steps: usize,
+}
+
+/// Whether the span of `idle` from node `c` can be taken (see [`Idle`]).
+fn span_fits<R: Record>(problem: &Problem, record: &R, idle: Idle, c: usize, quiet: usize, dt: f64) -> bool {
+    let m = idle.span_steps;
+    let p = record.force_and_deflection().0;
+    if quiet < 2 * m || c < 2 * m || !(p[c] > 0.0) {
+        return false;
+    }
+    // h²|P''|/8 from the last three nodes a span apart (before the first span, the steps' own
+    // second differences, counted in `quiet`, have checked the scale of one step).
+    let estimate = (p[c] - 2.0 * p[c - m] + p[c - 2 * m]).abs() / 8.0;
+    if !(estimate <= idle.tolerance * problem.vehicle.static_load_n) {
+        return false;
+    }
+    let t = c as f64 * dt;
+    problem.flat.clear_between(t, t + (2 * m) as f64 * dt, problem.speed_m_s)
 }
 
 /// The summary of MODEL.md from the contact force and the Hertz deflection at t = i·Δt.
@@ -252,6 +366,18 @@ fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64]) -> Summary {
 /// The time loop with the whole history, for tests that compare sides.
 #[cfg(test)]
 pub(crate) fn run_solution(problem: &Problem, dt: f64, track: impl Side, vehicle: impl Side) -> Result<Solution> {
-    let (history, summary) = run::<History>(problem, dt, track, vehicle)?;
-    Ok(Solution { history, summary })
+    run_solution_idle(problem, dt, track, vehicle, None)
+}
+
+/// As [`run_solution`], with spans of idle rolling when `idle` is set (sides enabled for them).
+#[cfg(test)]
+pub(crate) fn run_solution_idle(
+    problem: &Problem,
+    dt: f64,
+    track: impl Side,
+    vehicle: impl Side,
+    idle: Option<Idle>,
+) -> Result<Solution> {
+    let run = run::<History>(problem, dt, track, vehicle, idle)?;
+    Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }

@@ -26,7 +26,7 @@
 //! The fit is deterministic (no randomness, no threads, no state kept between calls): the same
 //! taps give bit-identical results.
 
-use super::track_literal::{dot, product_rule_taps, LiteralTrack};
+use super::track_literal::{dot, product_rule_taps, LiteralTrack, SpanWeights};
 use super::Side;
 use crate::track::MovingGreen;
 use nalgebra::{DMatrix, DVector};
@@ -143,6 +143,22 @@ impl FastTrack {
             Imp::Recursive(t) => t.advance(p),
         }
     }
+
+    /// Makes spans of `m` steps available (see [`Side::predict_span`]), when the direct taps
+    /// reach beyond a span (m ≤ H, or L > m for the direct sum); says whether they do.
+    pub fn enable_span(&mut self, m: usize) -> bool {
+        match &mut self.imp {
+            Imp::Direct(t) => t.enable_span(m),
+            Imp::Recursive(t) => {
+                if m == 0 || m > t.h {
+                    return false;
+                }
+                let taps: Vec<f64> = std::iter::once(t.a0).chain(t.head_rev.iter().rev().copied()).take(m).collect();
+                t.span = Some(SpanWeights::new(&taps, m));
+                true
+            }
+        }
+    }
 }
 
 impl Side for FastTrack {
@@ -151,6 +167,18 @@ impl Side for FastTrack {
     }
     fn advance(&mut self, p: f64) -> (f64, f64) {
         (FastTrack::advance(self, p), 0.0)
+    }
+    fn predict_span(&mut self) -> (f64, f64) {
+        match &mut self.imp {
+            Imp::Direct(t) => t.predict_span(),
+            Imp::Recursive(t) => t.predict_span(),
+        }
+    }
+    fn advance_span(&mut self, x: f64) -> (f64, f64) {
+        match &mut self.imp {
+            Imp::Direct(t) => t.advance_span(x),
+            Imp::Recursive(t) => (t.advance_span(x), 0.0),
+        }
     }
 }
 
@@ -566,6 +594,8 @@ struct Recursive {
     body: f64,
     /// The history part of the prediction for node n.
     history: f64,
+    /// The span's weights, once enabled.
+    span: Option<SpanWeights>,
 }
 
 /// Terms in structure-of-arrays form: z, c, d = c·z^K and the state v = c·u.
@@ -674,14 +704,14 @@ impl Recursive {
             n: 1,
             body: 0.0,
             history: 0.0,
+            span: None,
         }
     }
 
     /// The forces P_{n−len}..=P_{n−1} (zeros before P_0).
     #[inline]
     fn last(&self, len: usize) -> &[f64] {
-        let end = (self.n - 1) % self.cap + self.cap + 1;
-        &self.ring[end - len..end]
+        self.before(self.n, len)
     }
 
     fn predict(&mut self) -> (f64, f64) {
@@ -693,20 +723,38 @@ impl Recursive {
     }
 
     fn advance(&mut self, p: f64) -> f64 {
-        let slot = self.n % self.cap;
+        self.store(self.n, p);
+        self.n += 1;
+        self.body = self.body_step(self.n - 1);
+        self.history + self.a0 * p
+    }
+
+    fn store(&mut self, node: usize, p: f64) {
+        let slot = node % self.cap;
         self.ring[slot] = p;
         self.ring[slot + self.cap] = p;
-        // With n the node just taken: u(n+1) = z u(n) + P_{n−H} − z^K P_{n−E}.
-        self.n += 1;
-        let window = self.last(self.k + self.h + 1); // P_{n−E}..=P_n
-        let (p_in, p_out) = (window[self.k], window[0]); // P_{n−H}, P_{n−E}
+    }
+
+    /// The forces P_{end−len}..P_{end−1} (zeros before P_0).
+    #[inline]
+    fn before(&self, end: usize, len: usize) -> &[f64] {
+        let end = (end - 1) % self.cap + self.cap + 1;
+        &self.ring[end - len..end]
+    }
+
+    /// Moves the body's terms on once `node` is taken, returning the body's part of the prediction
+    /// for node + 1: u(node+1) = z u(node) + P_{node−H} − z^K P_{node−E}. It reads no force newer
+    /// than P_{node−H}, so a span of up to H steps can run it before its forces are known.
+    fn body_step(&mut self, node: usize) -> f64 {
+        let window = self.before(node + 1, self.k + self.h + 1); // P_{node−E}..=P_node
+        let (p_in, p_out) = (window[self.k], window[0]); // P_{node−H}, P_{node−E}
         let mut body = self.terms.step(p_in, p_out);
         if !self.slow.is_empty() {
             self.since += 1;
             if self.since == self.k {
                 self.since = 0;
-                // u(n+1) = Σ_{k<K} z^k P_{n−H−k} by Horner, oldest force first.
-                let end = (self.n - 1) % self.cap + self.cap + 1 - self.h; // just after P_{n−H}
+                // u(node+1) = Σ_{k<K} z^k P_{node−H−k} by Horner, oldest force first.
+                let end = node % self.cap + self.cap + 1 - self.h; // just after P_{node−H}
                 let window = &self.ring[end - self.k..end];
                 let t = &mut self.terms;
                 for &i in &self.slow {
@@ -722,15 +770,45 @@ impl Recursive {
                 }
             }
         }
-        self.body = body;
-        self.history + self.a0 * p
+        body
+    }
+
+    /// The rail displacement at the node one span ahead, c + m (c = n − 1 the last node taken),
+    /// for forces interpolated linearly over the span, as (a, b): a + b·X.
+    fn predict_span(&mut self) -> (f64, f64) {
+        let span = self.span.expect("span enabled");
+        let m = span.steps;
+        // The body's terms for nodes n + 1 ..= c + m: they read forces up to P_{c+m−1−H}, all stored.
+        for node in self.n..self.n + m - 1 {
+            self.body = self.body_step(node);
+        }
+        let known = self.h + 1 - m; // a_m..=a_H meet P_{c+m−H}..=P_c
+        let head = dot(&self.head_rev[..known], self.last(known));
+        let end_window = &self.last(self.l)[m - 1..m + 1];
+        let end = self.end_rev[0] * end_window[0] + self.end_rev[1] * end_window[1];
+        let p_last = self.last(1)[0];
+        self.history = head + self.body + end + span.last * p_last;
+        (self.history, span.next)
+    }
+
+    /// Takes the span's new force X, storing the interpolated ones before it.
+    fn advance_span(&mut self, x: f64) -> f64 {
+        let span = self.span.expect("span enabled");
+        let p_last = self.last(1)[0];
+        for p in span.forces(p_last, x) {
+            self.store(self.n, p);
+            self.n += 1;
+        }
+        self.body = self.body_step(self.n - 1);
+        self.history + span.next * x
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::track_literal::LiteralTrack;
-    use super::super::{run_solution, Side};
+    use super::super::{run_solution, run_solution_idle, Idle, Side};
+    use crate::vehicle::ExactStepper;
     use super::*;
     use crate::problem::{Method, Problem};
     use crate::track::TrackGreen;
@@ -941,5 +1019,127 @@ mod tests {
         assert_eq!(worst, 0.0);
         let (_, bits_c) = compare(&mut FastTrack::new(&m1), &mut LiteralTrack::new(&m1), &f);
         assert_eq!(bits_a, bits_c);
+    }
+
+    /// Drives `a` by spans of m steps and single steps in turn, and `b` by single steps only, given
+    /// the forces a span interpolates: the largest difference of their outputs at a's nodes,
+    /// relative to the largest output.
+    fn spans_against_steps(a: &mut impl Side, b: &mut impl Side, m: usize, f: &[f64]) -> f64 {
+        let (mut worst, mut largest, mut last) = (0.0_f64, 0.0_f64, 0.0);
+        let mut i = 0;
+        while i + m < f.len() {
+            let (wa, wb) = if i % 3 == 0 {
+                a.predict();
+                b.predict();
+                i += 1;
+                (a.advance(f[i]), b.advance(f[i]))
+            } else {
+                a.predict_span();
+                i += m;
+                let x = f[i];
+                let mut wb = (0.0, 0.0);
+                for j in 1..=m {
+                    b.predict();
+                    wb = b.advance(if j == m { x } else { last + (j as f64 / m as f64) * (x - last) });
+                }
+                (a.advance_span(x), wb)
+            };
+            last = f[i];
+            for (x, y) in [(wa.0, wb.0), (wa.1, wb.1)] {
+                worst = worst.max((x - y).abs());
+                largest = largest.max(y.abs());
+            }
+        }
+        worst / largest
+    }
+
+    #[test]
+    fn a_span_is_its_steps_with_the_forces_interpolated() {
+        let f = forces(12_000);
+        let (problem, method, moving) = setup(r#"{"speed_m_s": 20}"#);
+        for m in [1, 8, 16, 128] {
+            let mut fast = FastTrack::new(&moving);
+            assert!(fast.enable_span(m));
+            let d = spans_against_steps(&mut fast, &mut FastTrack::new(&moving), m, &f);
+            assert!(d < 1e-12, "fast track, m = {m}: {d:e}");
+            let mut literal = LiteralTrack::new(&moving);
+            assert!(literal.enable_span(m));
+            let d = spans_against_steps(&mut literal, &mut LiteralTrack::new(&moving), m, &f);
+            assert!(d < 1e-12, "literal track, m = {m}: {d:e}");
+            // The vehicle's span is one exact step over mΔt: the same as m steps for a linear force.
+            let dt = method.time_step_s;
+            let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
+            vehicle.enable_span(dt, m);
+            let d = spans_against_steps(&mut vehicle, &mut ExactStepper::new(&problem.vehicle, dt), m, &f);
+            assert!(d < 1e-9, "vehicle, m = {m}: {d:e}");
+        }
+        // No span longer than the head, and none for a direct sum that does not reach beyond it.
+        assert!(!FastTrack::new(&moving).enable_span(129));
+        let (_, _, short) = setup(r#"{"green_horizon_s": 0.0002}"#);
+        assert!(!LiteralTrack::new(&short).enable_span(8));
+    }
+
+    /// The fast sides in the time loop with and without spans of idle rolling.
+    fn with_and_without_spans(json: &str, idle: Idle) -> (Solution, Solution) {
+        let (problem, method, moving) = setup(json);
+        let dt = method.time_step_s;
+        let sides = |span: bool| {
+            let mut track = FastTrack::new(&moving);
+            let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
+            if span {
+                assert!(track.enable_span(idle.span_steps));
+                vehicle.enable_span(dt, idle.span_steps);
+            }
+            (track, vehicle)
+        };
+        let (t, v) = sides(false);
+        let steps = run_solution(&problem, dt, t, v).unwrap();
+        let (t, v) = sides(true);
+        let spans = run_solution_idle(&problem, dt, t, v, Some(idle)).unwrap();
+        (steps, spans)
+    }
+
+    #[test]
+    fn spans_of_idle_rolling_move_the_summary_by_less_than_their_tolerance() {
+        let cases = [
+            "{}",
+            r#"{"speed_m_s": 3, "flat_passages": 3, "vehicle_model": "wheel_only"}"#,
+            r#"{"speed_m_s": 40, "duration_s": 0.5, "flat_length_m": 0.12, "flat_depth_m": 0.0016, "pad_stiffness_n_m2": 2e8}"#,
+        ];
+        for json in cases {
+            let mut previous = f64::INFINITY;
+            for tolerance in [1e-4, 1e-5, 1e-6] {
+                let (steps, spans) = with_and_without_spans(json, Idle { tolerance, ..Idle::DEFAULT });
+                let (a, b) = (steps.summary, spans.summary);
+                let p0 = 1e5;
+                let moved = [
+                    a.peak_force_n - b.peak_force_n,
+                    a.first_impact_peak_n - b.first_impact_peak_n,
+                    a.max_force_n - b.max_force_n,
+                    a.min_force_n - b.min_force_n,
+                ]
+                .iter()
+                .fold(0.0_f64, |m, d| m.max(d.abs()))
+                    / p0;
+                let n = steps.history.t_s.len() - 1;
+                println!(
+                    "{json}: tolerance {tolerance:.0e}: solved {} of {n} steps, largest change {moved:.1e}·P0",
+                    spans.solved_steps
+                );
+                assert_eq!(steps.solved_steps, n);
+                assert_eq!(spans.history.t_s.len(), n + 1);
+                assert!(moved <= tolerance, "{json}: {moved:e} at {tolerance:e}");
+                assert!((a.loss_of_contact_s - b.loss_of_contact_s).abs() <= 1e-6);
+                assert_eq!(a.flat_passages, b.flat_passages);
+                // Spans engage; in the paper case, at the default tolerance, over half the steps.
+                assert!(spans.solved_steps < n, "{json}: {} of {n}", spans.solved_steps);
+                if json == "{}" && tolerance == Idle::DEFAULT.tolerance {
+                    assert!(spans.solved_steps < n / 2, "{} of {n}", spans.solved_steps);
+                }
+                // And the change shrinks with the tolerance (to rounding).
+                assert!(moved <= previous.max(1e-9), "{json}: {moved:e} after {previous:e}");
+                previous = moved;
+            }
+        }
     }
 }

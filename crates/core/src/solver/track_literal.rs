@@ -16,6 +16,40 @@ pub struct LiteralTrack {
     forces: Vec<f64>,
     /// Σ_{j≥1} a_j P_{n−j} for the next node n, once predicted.
     history: f64,
+    /// The span's weights, once enabled.
+    span: Option<SpanWeights>,
+}
+
+/// How the taps a_0..a_{m−1} weigh a span of m steps whose forces are interpolated linearly from
+/// the last node's P_c to the new node's X: P_{c+m−j} = (j/m)·P_c + ((m−j)/m)·X.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SpanWeights {
+    /// m.
+    pub steps: usize,
+    /// Σ_{j=1}^{m−1} a_j·j/m: the weight of P_c.
+    pub last: f64,
+    /// a_0 + Σ_{j=1}^{m−1} a_j·(m−j)/m: the weight of X.
+    pub next: f64,
+}
+
+impl SpanWeights {
+    /// The weights for spans of `m` steps from the taps a_0, a_1, …, a_{m−1} at least.
+    pub fn new(taps: &[f64], m: usize) -> SpanWeights {
+        assert!(m >= 1 && m <= taps.len(), "a span of {m} steps needs {m} taps");
+        let mf = m as f64;
+        let (mut last, mut next) = (0.0, taps[0]);
+        for (j, a) in taps.iter().enumerate().take(m).skip(1) {
+            last += a * (j as f64 / mf);
+            next += a * ((m - j) as f64 / mf);
+        }
+        SpanWeights { steps: m, last, next }
+    }
+
+    /// The forces at the span's m nodes, the last one X.
+    pub fn forces(&self, p_last: f64, x: f64) -> impl Iterator<Item = f64> {
+        let m = self.steps;
+        (1..=m).map(move |i| if i == m { x } else { p_last + (i as f64 / m as f64) * (x - p_last) })
+    }
 }
 
 /// The coefficients a_0..=a_{N+1} of the piecewise-linear product rule for samples h_0..=h_N.
@@ -35,7 +69,18 @@ impl LiteralTrack {
     pub fn new(moving: &MovingGreen) -> LiteralTrack {
         let taps = product_rule_taps(moving);
         let taps_rev = taps[1..].iter().rev().copied().collect();
-        LiteralTrack { a0: taps[0], taps_rev, forces: vec![0.0], history: 0.0 }
+        LiteralTrack { a0: taps[0], taps_rev, forces: vec![0.0], history: 0.0, span: None }
+    }
+
+    /// Makes spans of `m` steps available (see [`Side::predict_span`]), when the taps reach
+    /// beyond a span (L > m); says whether they do.
+    pub fn enable_span(&mut self, m: usize) -> bool {
+        if m == 0 || self.taps_rev.len() <= m {
+            return false;
+        }
+        let taps: Vec<f64> = std::iter::once(self.a0).chain(self.taps_rev.iter().rev().copied()).take(m).collect();
+        self.span = Some(SpanWeights::new(&taps, m));
+        true
     }
 }
 
@@ -93,5 +138,22 @@ impl Side for LiteralTrack {
     fn advance(&mut self, p: f64) -> (f64, f64) {
         self.forces.push(p);
         (self.history + self.a0 * p, 0.0)
+    }
+    fn predict_span(&mut self) -> (f64, f64) {
+        let span = self.span.expect("span enabled");
+        let m = span.steps;
+        // The new node is c + m, c = n − 1 the last one taken: the taps a_m..=a_L meet stored forces.
+        let n = self.forces.len();
+        let known = &self.taps_rev[..self.taps_rev.len() + 1 - m];
+        let len = known.len().min(n);
+        let p_last = self.forces[n - 1];
+        self.history = dot(&known[known.len() - len..], &self.forces[n - len..]) + span.last * p_last;
+        (self.history, span.next)
+    }
+    fn advance_span(&mut self, x: f64) -> (f64, f64) {
+        let span = self.span.expect("span enabled");
+        let p_last = *self.forces.last().expect("P_0 is stored");
+        self.forces.extend(span.forces(p_last, x));
+        (self.history + span.next * x, 0.0)
     }
 }

@@ -7,15 +7,38 @@ use nalgebra::{Matrix4, Matrix6, Vector4};
 /// u = P0 − P that varies linearly inside the step.
 ///
 /// The update x⁺ = Φx + Γ₀u + Γ₁u⁺ comes from one 6×6 matrix exponential (Van Loan's method), so
-/// under-, critically and over-damped suspensions need no special cases.
+/// under-, critically and over-damped suspensions need no special cases. A second update over
+/// m·Δt, made by [`ExactStepper::enable_span`], steps idle rolling: for a force linear over the
+/// span it is the same as m steps of Δt, with no further error.
 #[derive(Debug, Clone)]
 pub struct ExactStepper {
-    phi: Matrix4<f64>,
-    gamma_now: Vector4<f64>,
-    gamma_next: Vector4<f64>,
+    step: Step,
+    span: Option<Step>,
     state: Vector4<f64>,
     u_now: f64,
     static_load_n: f64,
+    /// The system matrix, kept to make the span's update.
+    a: Matrix6<f64>,
+}
+
+/// x⁺ = Φx + Γ₀u + Γ₁u⁺ over one interval.
+#[derive(Debug, Clone)]
+struct Step {
+    phi: Matrix4<f64>,
+    gamma_now: Vector4<f64>,
+    gamma_next: Vector4<f64>,
+}
+
+impl Step {
+    /// Van Loan: exp of [[A, B, 0], [0, 0, 1/h], [0, 0, 0]]·h holds Φ and the two input columns.
+    fn new(a: &Matrix6<f64>, h: f64) -> Step {
+        let mut a = *a;
+        a[(4, 5)] = 1.0 / h; // the force's slope inside the interval
+        let e = (a * h).exp();
+        let gamma_a = e.fixed_view::<4, 1>(0, 4).into_owned();
+        let gamma_b = e.fixed_view::<4, 1>(0, 5).into_owned();
+        Step { phi: e.fixed_view::<4, 4>(0, 0).into_owned(), gamma_now: gamma_a - gamma_b, gamma_next: gamma_b }
+    }
 }
 
 impl ExactStepper {
@@ -39,31 +62,51 @@ impl ExactStepper {
         a[(3, 2)] = c / mw;
         a[(3, 3)] = -c / mw;
         a[(3, 4)] = 1.0 / mw; // B: the force acts on the wheel
-        a[(4, 5)] = 1.0 / dt_s; // the force's slope inside the step
-        let e = (a * dt_s).exp();
-        let phi = e.fixed_view::<4, 4>(0, 0).into_owned();
-        let gamma_a = e.fixed_view::<4, 1>(0, 4).into_owned();
-        let gamma_b = e.fixed_view::<4, 1>(0, 5).into_owned();
         ExactStepper {
-            phi,
-            gamma_now: gamma_a - gamma_b,
-            gamma_next: gamma_b,
+            step: Step::new(&a, dt_s),
+            span: None,
             state: Vector4::zeros(),
             u_now: vehicle.static_load_n, // P(0) = 0, so u(0) = P0
             static_load_n: vehicle.static_load_n,
+            a,
         }
+    }
+
+    /// Makes the update over spans of `m_steps`·`dt_s`, for [`ExactStepper::predict_span`].
+    pub fn enable_span(&mut self, dt_s: f64, m_steps: usize) {
+        self.span = Some(Step::new(&self.a, dt_s * m_steps as f64));
     }
 
     /// The wheel displacement at the next node as `a − b·P_next`: returns (a, b), b > 0.
     pub fn predict_wheel(&self) -> (f64, f64) {
-        let base = (self.phi.row(1) * self.state)[0] + self.gamma_now[1] * self.u_now;
-        (base + self.gamma_next[1] * self.static_load_n, self.gamma_next[1])
+        self.predict_with(&self.step)
     }
 
     /// Advances one step with the next node's contact force; returns (z_b, z_w) there.
     pub fn advance(&mut self, p_next: f64) -> (f64, f64) {
+        self.state_after(false, p_next)
+    }
+
+    /// As [`ExactStepper::predict_wheel`], for the node one span ahead, the force linear over the
+    /// span. Panics unless [`ExactStepper::enable_span`] was called.
+    pub fn predict_span(&self) -> (f64, f64) {
+        self.predict_with(self.span.as_ref().expect("span enabled"))
+    }
+
+    /// As [`ExactStepper::advance`], over one span.
+    pub fn advance_span(&mut self, p_next: f64) -> (f64, f64) {
+        self.state_after(true, p_next)
+    }
+
+    fn predict_with(&self, s: &Step) -> (f64, f64) {
+        let base = (s.phi.row(1) * self.state)[0] + s.gamma_now[1] * self.u_now;
+        (base + s.gamma_next[1] * self.static_load_n, s.gamma_next[1])
+    }
+
+    fn state_after(&mut self, span: bool, p_next: f64) -> (f64, f64) {
+        let s = if span { self.span.as_ref().expect("span enabled") } else { &self.step };
         let u_next = self.static_load_n - p_next;
-        self.state = self.phi * self.state + self.gamma_now * self.u_now + self.gamma_next * u_next;
+        self.state = s.phi * self.state + s.gamma_now * self.u_now + s.gamma_next * u_next;
         self.u_now = u_next;
         (self.state[0], self.state[1])
     }
