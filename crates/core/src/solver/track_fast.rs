@@ -144,7 +144,7 @@ impl FastTrack {
         }
     }
 
-    /// Makes spans of `m` steps available (see [`Side::predict_span`]), when the direct taps
+    /// Makes spans of `m` steps available (see [`super::Idle`]), when the direct taps
     /// reach beyond a span (m ≤ H, or L > m for the direct sum); says whether they do.
     pub fn enable_span(&mut self, m: usize) -> bool {
         match &mut self.imp {
