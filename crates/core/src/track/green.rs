@@ -79,104 +79,197 @@ impl TrackGreen {
     /// The moving-contact Green's function at `speed_m_s`, sampled every `dt_s` up to the horizon
     /// `horizon_s` (eq. 20-21).
     ///
-    /// Each term is a geometric sequence in j, c·zʲ with z = exp((λV + iω)Δt), summed by repeated
-    /// multiplication: 2(M+1)(N+1) complex products, in arrays the compiler vectorises.
+    /// Each term is x_j = Re(c·zʲ), z = exp((λV + iω)Δt): a real sequence with the second-order
+    /// recurrence x_{j+1} = 2Re(z)·x_j − |z|²·x_{j−1}, two products per term and sample (a complex
+    /// product would take four). The recurrence carries a rounding error at most ~j/sin(arg z)
+    /// times ε, so every [`ANCHOR`] samples each term restarts from c·zʲ, carried by products with
+    /// z^ANCHOR (a few roundings in all). The terms are swept in cache blocks, [`PASS`] samples per
+    /// pass, so that each term's state is loaded and stored once per pass, not once per sample.
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let k = self.coef.len();
-        let (mut cr, mut ci, mut zr, mut zi) = (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+        let mut t = Terms::with_capacity(k);
         for i in 0..k {
-            let z = ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s).exp();
-            (cr[i], ci[i], zr[i], zi[i]) = (self.coef[i].re, self.coef[i].im, z.re, z.im);
+            let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
+            t.push(self.coef[i], e.exp(), (e * ANCHOR as f64).exp());
         }
-        // Blocks of terms small enough to stay in the L1 cache while all lags are swept.
         let mut samples = vec![0.0; n + 1];
         for start in (0..k).step_by(BLOCK) {
             let end = (start + BLOCK).min(k);
-            let (cr, ci, zr, zi) = (&mut cr[start..end], &mut ci[start..end], &zr[start..end], &zi[start..end]);
-            for (j, sample) in samples.iter_mut().enumerate() {
-                // Re-anchor every 256 steps to keep the rounding of the powers from accumulating.
-                if j % 256 == 255 {
-                    *sample += lane_sum(cr);
-                    let s = (j + 1) as f64 * dt_s;
-                    for (i, g) in (start..end).enumerate() {
-                        let c = self.coef[g] * ((self.lambda[g] * speed_m_s + Complex64::new(0.0, self.omega[g])) * s).exp();
-                        (cr[i], ci[i]) = (c.re, c.im);
-                    }
-                    continue;
+            let mut block = t.block(start..end);
+            for (segment, out) in samples.chunks_mut(ANCHOR).enumerate() {
+                if segment > 0 {
+                    block.anchor_next();
                 }
-                *sample += sum_and_advance(cr, ci, zr, zi);
+                block.start_segment();
+                let mut quads = out.chunks_exact_mut(PASS);
+                for quad in &mut quads {
+                    let sums = block.sum_and_advance::<PASS>();
+                    for (o, s) in quad.iter_mut().zip(sums) {
+                        *o += s;
+                    }
+                }
+                for o in quads.into_remainder() {
+                    *o += block.sum_and_advance::<1>()[0];
+                }
             }
         }
         MovingGreen { dt_s, samples }
     }
 }
 
+/// Samples between restarts of the recurrence from c·zʲ (see [`TrackGreen::moving`]).
+const ANCHOR: usize = 256;
+
+/// Samples per pass over a block of terms (measured fastest of 2 to 64 on the bench machine:
+/// 0.47 ms for the default track, against 0.78 ms at 8).
+const PASS: usize = 16;
+
 /// Lanes of the sums below: a fixed summation order (so results do not depend on the machine), wide
 /// enough for the compiler to vectorise.
-const LANES: usize = 8;
+const LANES: usize = 4;
 
-/// Terms per cache block in [`TrackGreen::moving`] (4 arrays of 256 f64: 8 KiB).
+/// Terms per cache block in [`TrackGreen::moving`] (6 arrays of 256 f64: 12 KiB).
 const BLOCK: usize = 256;
 
-/// Σ x, in [`LANES`] interleaved partial sums.
-fn lane_sum(x: &[f64]) -> f64 {
-    let mut acc = [0.0; LANES];
-    let chunks = x.chunks_exact(LANES);
-    let tail: f64 = chunks.remainder().iter().sum();
-    for c in chunks {
-        for l in 0..LANES {
-            acc[l] += c[l];
-        }
-    }
-    acc.iter().sum::<f64>() + tail
+/// The terms of [`TrackGreen::moving`]: c·zʲ at the current anchor, z, z^ANCHOR, as real arrays.
+struct Terms {
+    cr: Vec<f64>,
+    ci: Vec<f64>,
+    zr: Vec<f64>,
+    zi: Vec<f64>,
+    wr: Vec<f64>,
+    wi: Vec<f64>,
 }
 
-/// Returns Σ Re c (as [`lane_sum`] adds them) and multiplies every c by its z.
-///
+impl Terms {
+    fn with_capacity(k: usize) -> Terms {
+        let v = || Vec::with_capacity(k);
+        Terms { cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v() }
+    }
+
+    fn push(&mut self, c: Complex64, z: Complex64, w: Complex64) {
+        self.cr.push(c.re);
+        self.ci.push(c.im);
+        self.zr.push(z.re);
+        self.zi.push(z.im);
+        self.wr.push(w.re);
+        self.wi.push(w.im);
+    }
+
+    /// The terms in `range`, their recurrences not yet started.
+    fn block(&self, range: std::ops::Range<usize>) -> Block {
+        let len = range.len();
+        let (zr, zi) = (&self.zr[range.clone()], &self.zi[range.clone()]);
+        Block {
+            cr: self.cr[range.clone()].to_vec(),
+            ci: self.ci[range.clone()].to_vec(),
+            zr: zr.to_vec(),
+            zi: zi.to_vec(),
+            wr: self.wr[range.clone()].to_vec(),
+            wi: self.wi[range].to_vec(),
+            two_re: zr.iter().map(|a| 2.0 * a).collect(),
+            norm: zr.iter().zip(zi).map(|(a, b)| a * a + b * b).collect(),
+            x0: vec![0.0; len],
+            x1: vec![0.0; len],
+        }
+    }
+}
+
+/// One cache block of terms: the anchor c·zʲ, z and z^ANCHOR, the recurrence's coefficients
+/// 2Re z and |z|², and its state (x_j, x_{j+1}).
+struct Block {
+    cr: Vec<f64>,
+    ci: Vec<f64>,
+    zr: Vec<f64>,
+    zi: Vec<f64>,
+    wr: Vec<f64>,
+    wi: Vec<f64>,
+    two_re: Vec<f64>,
+    norm: Vec<f64>,
+    x0: Vec<f64>,
+    x1: Vec<f64>,
+}
+
+impl Block {
+    /// Moves the anchors on by ANCHOR samples: c ← c·z^ANCHOR.
+    fn anchor_next(&mut self) {
+        for i in 0..self.cr.len() {
+            let (a, b) = (self.cr[i], self.ci[i]);
+            self.cr[i] = a * self.wr[i] - b * self.wi[i];
+            self.ci[i] = a * self.wi[i] + b * self.wr[i];
+        }
+    }
+
+    /// Starts the recurrences at the anchor: x_j = Re c, x_{j+1} = Re(c·z).
+    fn start_segment(&mut self) {
+        for i in 0..self.cr.len() {
+            self.x0[i] = self.cr[i];
+            self.x1[i] = self.cr[i] * self.zr[i] - self.ci[i] * self.zi[i];
+        }
+    }
+
+    /// Returns Σ x over the terms for the next `J` samples, and moves the recurrences on by J.
+    fn sum_and_advance<const J: usize>(&mut self) -> [f64; J] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { sum_and_advance_avx2::<J>(&mut self.x0, &mut self.x1, &self.two_re, &self.norm) };
+            }
+        }
+        sum_and_advance_plain::<J>(&mut self.x0, &mut self.x1, &self.two_re, &self.norm)
+    }
+}
+
 /// On x86-64 with AVX2 the same code runs in 4-wide registers: the same IEEE operations in the same
 /// order (no fused multiply-add), so the results are bit-identical with or without it.
-fn sum_and_advance(cr: &mut [f64], ci: &mut [f64], zr: &[f64], zi: &[f64]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { sum_and_advance_avx2(cr, ci, zr, zi) };
-        }
-    }
-    sum_and_advance_plain(cr, ci, zr, zi)
-}
-
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn sum_and_advance_avx2(cr: &mut [f64], ci: &mut [f64], zr: &[f64], zi: &[f64]) -> f64 {
-    sum_and_advance_plain(cr, ci, zr, zi)
+unsafe fn sum_and_advance_avx2<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
+    sum_and_advance_plain::<J>(x0, x1, a, b)
 }
 
+/// For each of J samples, Σ x_j in [`LANES`] interleaved partial sums added in a fixed order; each
+/// term moves on by x_{j+2} = a·x_{j+1} − b·x_j.
 #[inline(always)]
-fn sum_and_advance_plain(cr: &mut [f64], ci: &mut [f64], zr: &[f64], zi: &[f64]) -> f64 {
-    let mut acc = [0.0; LANES];
-    let n = cr.len() / LANES * LANES;
-    let (cr, cr_tail) = cr.split_at_mut(n);
-    let (ci, ci_tail) = ci.split_at_mut(n);
-    // Fixed-length chunks: no bounds checks, so the lanes vectorise.
-    let chunks = cr.chunks_exact_mut(LANES).zip(ci.chunks_exact_mut(LANES)).zip(zr.chunks_exact(LANES).zip(zi.chunks_exact(LANES)));
-    for ((a, b), (x, y)) in chunks {
-        for l in 0..LANES {
-            let (p, q) = (a[l], b[l]);
-            acc[l] += p;
-            a[l] = p * x[l] - q * y[l];
-            b[l] = p * y[l] + q * x[l];
+fn sum_and_advance_plain<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
+    type V = [f64; LANES];
+    #[inline(always)]
+    fn load(x: &[f64]) -> V {
+        std::array::from_fn(|l| x[l])
+    }
+    let mut acc = [[0.0; LANES]; J];
+    let n = x0.len() / LANES * LANES;
+    let mut i = 0;
+    while i < n {
+        let (u, v) = (load(&a[i..i + LANES]), load(&b[i..i + LANES]));
+        let (mut p0, mut p1) = (load(&x0[i..i + LANES]), load(&x1[i..i + LANES]));
+        for sum in acc.iter_mut() {
+            let next: V = std::array::from_fn(|l| u[l] * p1[l] - v[l] * p0[l]);
+            for l in 0..LANES {
+                sum[l] += p0[l];
+            }
+            p0 = p1;
+            p1 = next;
+        }
+        x0[i..i + LANES].copy_from_slice(&p0);
+        x1[i..i + LANES].copy_from_slice(&p1);
+        i += LANES;
+    }
+    let mut out = [0.0; J];
+    for (o, sum) in out.iter_mut().zip(&acc) {
+        *o = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+    }
+    for i in n..x0.len() {
+        for o in out.iter_mut() {
+            *o += x0[i];
+            let next = a[i] * x1[i] - b[i] * x0[i];
+            x0[i] = x1[i];
+            x1[i] = next;
         }
     }
-    let mut tail = 0.0;
-    for (i, (a, b)) in cr_tail.iter_mut().zip(ci_tail.iter_mut()).enumerate() {
-        let (p, q) = (*a, *b);
-        tail += p;
-        *a = p * zr[n + i] - q * zi[n + i];
-        *b = p * zi[n + i] + q * zr[n + i];
-    }
-    acc.iter().sum::<f64>() + tail
+    out
 }
 
 impl MovingGreen {
@@ -192,5 +285,60 @@ impl MovingGreen {
         let n = self.samples.len();
         let tail = &self.samples[n - (n / 10).max(1)..];
         tail.iter().fold(0.0_f64, |m, x| m.max(x.abs())) / self.peak()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Case;
+
+    #[test]
+    fn the_recurrence_matches_each_terms_own_exponential() {
+        let track = Case::default().resolve().unwrap().0.track;
+        let green = super::TrackGreen::new(&track, 10_000.0, 10.0);
+        let dt = 4e-5;
+        for v in [0.5, 15.0, 40.0] {
+            let moving = green.moving(v, dt, 0.06);
+            assert_eq!(moving.samples.len(), 1501);
+            let peak = moving.peak();
+            let worst = moving
+                .samples
+                .iter()
+                .enumerate()
+                .map(|(j, h)| (h - green.green(v * j as f64 * dt, j as f64 * dt)).abs())
+                .fold(0.0_f64, f64::max);
+            println!("{v} m/s: max |recurrence − direct| = {:.1e} of the peak", worst / peak);
+            assert!(worst < 1e-11 * peak, "{v} m/s: {:e}", worst / peak);
+        }
+    }
+
+    #[test]
+    fn with_or_without_avx2_the_sums_are_bit_identical() {
+        let n = 203; // not a multiple of the lanes: the tail too
+        let a: Vec<f64> = (0..n).map(|i| 1.9 * (0.01 * i as f64).cos()).collect();
+        let b: Vec<f64> = (0..n).map(|i| 0.999 - 1e-4 * i as f64).collect();
+        let x0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let x1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37 + 0.1).sin()).collect();
+        let (mut p0, mut p1) = (x0.clone(), x1.clone());
+        let plain = super::sum_and_advance_plain::<16>(&mut p0, &mut p1, &a, &b);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let (mut q0, mut q1) = (x0.clone(), x1.clone());
+            // SAFETY: the CPU supports AVX2, checked just above.
+            let wide = unsafe { super::sum_and_advance_avx2::<16>(&mut q0, &mut q1, &a, &b) };
+            assert_eq!(plain.map(f64::to_bits), wide.map(f64::to_bits));
+            assert_eq!((p0.clone(), p1.clone()), (q0, q1));
+        }
+        // And the sums are the sequences' own: x_j summed over the terms, for each j.
+        let (mut r0, mut r1) = (x0, x1);
+        for (j, s) in plain.iter().enumerate() {
+            let direct: f64 = r0.iter().sum();
+            assert!((s - direct).abs() <= 1e-12 * r0.iter().map(|x| x.abs()).sum::<f64>(), "sample {j}");
+            for i in 0..n {
+                let next = a[i] * r1[i] - b[i] * r0[i];
+                r0[i] = r1[i];
+                r1[i] = next;
+            }
+        }
     }
 }
