@@ -1,11 +1,12 @@
 //! Running a study: the fan-out over threads, checkpoints, and the assembled `peaks.parquet`.
 //!
 //! The grid is cut into chunks of consecutive points (their size depends only on the number of
-//! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks; each
-//! finished chunk is written at once as a Parquet part file (atomically) under `parts/`, so memory
-//! does not grow with the grid and a killed sweep loses at most the chunks in flight. When all
-//! chunks are there, the parts are streamed, in grid order, into `peaks.parquet`, one row group
-//! each, and removed.
+//! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks, in grid
+//! order; each finished chunk is written at once as a Parquet part file (atomically) under
+//! `parts/`, so a killed sweep loses at most the chunks in flight. An assembler thread appends the
+//! chunks to `peaks.parquet` (a temporary name until it is whole), one row group each, in grid
+//! order as they arrive: the output is written while the points run, and memory holds at most a
+//! few chunks whatever the grid's size. The parts are removed once the output is in place.
 
 use crate::atomic;
 use crate::cache::GreenCache;
@@ -199,6 +200,56 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
     });
 }
 
+/// Chunks that arrived before their turn and are kept in memory; beyond that many they are read
+/// back from their part files when their turn comes, so memory stays bounded whatever the order.
+const MAX_PENDING_CHUNKS: usize = 16;
+
+/// Appends the chunks `mine` to `output` in grid order: those computed by this run (`todo`) as
+/// their rows arrive, the others from the part files a killed run left. Returns the number of
+/// failed points.
+fn assemble(
+    output: &Path,
+    meta: &[(String, String)],
+    mine: &[usize],
+    todo: &[usize],
+    part_path: &dyn Fn(usize) -> PathBuf,
+    rx: std::sync::mpsc::Receiver<(usize, Table)>,
+) -> Result<usize, SweepError> {
+    let mut writer = ParquetWriter::create(output, &schema(), meta)?;
+    let computed_here: std::collections::HashSet<usize> = todo.iter().copied().collect();
+    // Chunks that arrived before their turn: their rows (`held` of them), or None once too many are.
+    let mut pending: std::collections::BTreeMap<usize, Option<Table>> = std::collections::BTreeMap::new();
+    let mut held = 0;
+    let mut failures = 0;
+    for &c in mine {
+        let part = if computed_here.contains(&c) {
+            while !pending.contains_key(&c) {
+                let Ok((k, table)) = rx.recv() else {
+                    return Err(SweepError::Input("the sweep stopped before every point was computed".into()));
+                };
+                let keep = k == c || held < MAX_PENDING_CHUNKS;
+                held += usize::from(keep);
+                pending.insert(k, keep.then_some(table));
+            }
+            match pending.remove(&c).expect("arrived") {
+                Some(table) => {
+                    held -= 1;
+                    table
+                }
+                None => read_parquet(&part_path(c))?.0,
+            }
+        } else {
+            read_parquet(&part_path(c))?.0
+        };
+        if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
+            failures += status.iter().filter(|s| *s != "ok").count();
+        }
+        writer.write(&part)?;
+    }
+    writer.finish()?;
+    Ok(failures)
+}
+
 /// The output file of a run: `peaks.parquet`, or `shard-K-of-N.parquet`.
 pub fn output_name(shard: Option<(usize, usize)>) -> String {
     match shard {
@@ -365,36 +416,65 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     let computed = AtomicUsize::new(0);
     let meta = metadata(study);
     let columns = schema();
-    todo.par_iter().try_for_each(|&c| -> Result<(), SweepError> {
-        let rows: Vec<Vec<Value>> = all[c]
-            .clone()
-            .map(|i| {
-                let case = study.case(i).expect("checked above");
-                let outcome = solve_point(&cache, &case);
-                if let Some(b) = &bar {
-                    b.inc(1);
-                }
-                row(&columns, i, &case, &outcome)
-            })
-            .collect();
-        computed.fetch_add(rows.len(), Ordering::Relaxed);
-        crate::table::write_parquet(&part_path(c), &rows_to_table(&columns, &rows), &meta, rows.len().max(1))?;
-        Ok(())
-    })?;
+    // Workers take the chunks to compute in grid order, each writes its part (the checkpoint) and
+    // hands the rows to the assembler, which appends the chunks to the output in grid order as
+    // they come: the output is written while the points run, not after them.
+    let next = AtomicUsize::new(0);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let worker_error = std::sync::Mutex::new(None::<SweepError>);
+    let threads = rayon::current_num_threads();
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Table)>(2 * threads);
+    let assembled = std::thread::scope(|scope| {
+        let assembler = scope.spawn(|| assemble(&output, &meta, &mine, &todo, &part_path, rx));
+        rayon::scope(|s| {
+            for _ in 0..threads {
+                let tx = tx.clone();
+                let (next, stop, worker_error) = (&next, &stop, &worker_error);
+                let (all, todo, columns, meta, cache, bar, computed, part_path) =
+                    (&all, &todo, &columns, &meta, &cache, &bar, &computed, &part_path);
+                s.spawn(move |_| {
+                    while !stop.load(Ordering::Relaxed) {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&c) = todo.get(k) else { break };
+                        let rows: Vec<Vec<Value>> = all[c]
+                            .clone()
+                            .map(|i| {
+                                let case = study.case(i).expect("checked above");
+                                let outcome = solve_point(cache, &case);
+                                if let Some(b) = bar {
+                                    b.inc(1);
+                                }
+                                row(columns, i, &case, &outcome)
+                            })
+                            .collect();
+                        computed.fetch_add(rows.len(), Ordering::Relaxed);
+                        let table = rows_to_table(columns, &rows);
+                        let written = crate::table::write_parquet(&part_path(c), &table, meta, rows.len().max(1));
+                        if let Err(e) = written {
+                            stop.store(true, Ordering::Relaxed);
+                            worker_error.lock().expect("error slot").get_or_insert(e.into());
+                            break;
+                        }
+                        if tx.send((c, table)).is_err() {
+                            // The assembler has stopped on an error of its own.
+                            stop.store(true, Ordering::Relaxed);
+                            break;
+                        }
+                    }
+                });
+            }
+        });
+        drop(tx);
+        assembler.join().expect("the assembler does not panic")
+    });
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    // Stream the parts, in grid order, into the output.
-    let mut writer = ParquetWriter::create(&output, &schema(), &meta)?;
-    let mut failures = 0;
-    for &c in &mine {
-        let (part, _) = read_parquet(&part_path(c))?;
-        if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
-            failures += status.iter().filter(|s| *s != "ok").count();
-        }
-        writer.write(&part)?;
+    // A worker's error is the cause; the assembler then only saw the workers stop.
+    if let Some(e) = worker_error.into_inner().expect("error slot") {
+        return Err(e);
     }
-    writer.finish()?;
+    let failures = assembled?;
     // Retire the checkpoints in one atomic step (a rename), then delete them: a kill in between
     // leaves only a temporary folder, which the next run removes.
     let retired = atomic::temp_path(&parts_dir);
@@ -408,4 +488,69 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
         wall_s: start.elapsed().as_secs_f64(),
         output,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chunk's rows for the test: every column of the schema, the point index in each number.
+    fn chunk_table(c: usize, rows: usize) -> Table {
+        let columns = schema();
+        let rows: Vec<Vec<Value>> = (0..rows)
+            .map(|r| {
+                columns
+                    .iter()
+                    .map(|(name, kind)| match (name.as_str(), kind) {
+                        (STATUS_COLUMN, _) => json!(if (c + r) % 5 == 0 { "failed" } else { "ok" }),
+                        (_, Kind::Str) => json!("x"),
+                        (_, Kind::F64) => json!((c * 10 + r) as f64),
+                    })
+                    .collect()
+            })
+            .collect();
+        rows_to_table(&columns, &rows)
+    }
+
+    /// The assembler writes the chunks in grid order whatever order they arrive in, holding at
+    /// most MAX_PENDING_CHUNKS of them and reading the rest back from their parts; chunks not
+    /// computed by this run come from their parts.
+    #[test]
+    fn the_assembler_writes_grid_order_from_any_arrival_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = 3 * MAX_PENDING_CHUNKS;
+        let part = |c: usize| dir.path().join(format!("part-{c}.parquet"));
+        let meta = vec![("k".to_string(), "v".to_string())];
+        for c in 0..n {
+            crate::table::write_parquet(&part(c), &chunk_table(c, 3), &meta, 3).unwrap();
+        }
+        let mine: Vec<usize> = (0..n).collect();
+        let expected = dir.path().join("expected.parquet");
+        {
+            let (tx, rx) = std::sync::mpsc::sync_channel(n);
+            for c in 0..n {
+                tx.send((c, chunk_table(c, 3))).unwrap();
+            }
+            drop(tx);
+            assemble(&expected, &meta, &mine, &mine, &part, rx).unwrap();
+        }
+        // The last chunk first: all others arrive before their turn. Two chunks "resumed".
+        let todo: Vec<usize> = mine.iter().copied().filter(|&c| c != 1 && c != 7).collect();
+        let out = dir.path().join("out.parquet");
+        let (tx, rx) = std::sync::mpsc::sync_channel(n);
+        for &c in todo.iter().rev() {
+            tx.send((c, chunk_table(c, 3))).unwrap();
+        }
+        drop(tx);
+        let failures = assemble(&out, &meta, &mine, &todo, &part, rx).unwrap();
+        assert_eq!(failures, (0..n).map(|c| (0..3).filter(|r| (c + r) % 5 == 0).count()).sum::<usize>());
+        assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&expected).unwrap());
+        // A chunk that never arrives is an error, and no output is left.
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        tx.send((0, chunk_table(0, 3))).unwrap();
+        drop(tx);
+        let short = dir.path().join("short.parquet");
+        assert!(assemble(&short, &meta, &mine, &mine, &part, rx).is_err());
+        assert!(!short.exists());
+    }
 }
