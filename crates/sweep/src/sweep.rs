@@ -502,7 +502,7 @@ mod tests {
                 columns
                     .iter()
                     .map(|(name, kind)| match (name.as_str(), kind) {
-                        (STATUS_COLUMN, _) => json!(if (c + r) % 5 == 0 { "failed" } else { "ok" }),
+                        (STATUS_COLUMN, _) => json!(if (c + r).is_multiple_of(5) { "failed" } else { "ok" }),
                         (_, Kind::Str) => json!("x"),
                         (_, Kind::F64) => json!((c * 10 + r) as f64),
                     })
@@ -543,7 +543,7 @@ mod tests {
         }
         drop(tx);
         let failures = assemble(&out, &meta, &mine, &todo, &part, rx).unwrap();
-        assert_eq!(failures, (0..n).map(|c| (0..3).filter(|r| (c + r) % 5 == 0).count()).sum::<usize>());
+        assert_eq!(failures, (0..n).map(|c| (0..3).filter(|r| (c + r).is_multiple_of(5)).count()).sum::<usize>());
         assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&expected).unwrap());
         // A chunk that never arrives is an error, and no output is left.
         let (tx, rx) = std::sync::mpsc::sync_channel(1);
