@@ -5,7 +5,9 @@
 //! kept, the repetitions are recorded in the JSON):
 //! 1. one paper case (`Case::default()`: 15 m/s, 1.5 s, Δt = 40 µs) by the fast and by the literal
 //!    method: the whole `wheelflat_core::solve` (which builds the track's Green's data on the way),
-//!    and the stepping alone, `solve_moving` on an already sampled `MovingGreen`; their ratios;
+//!    `solve_moving` on an already sampled `MovingGreen` (the stepping plus, for the fast method,
+//!    its fit), their ratios, and the fast method's time loop alone (`solve_planned` on a fitted
+//!    `SpeedPlan`) per step;
 //! 2. building one track's Green's data, `TrackGreen::new`, and the extra cost of one new speed on
 //!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
 //!    per-speed setup of the track convolution (`solver::track_fast::FastTrack::new`, the
@@ -401,10 +403,13 @@ fn run(quick: bool) -> Result<(), String> {
             "peak_force_n_fast": check.summary.peak_force_n,
             "peak_force_n_literal": check_lit.summary.peak_force_n,
             "peak_force_difference_n": peak_diff,
+            "contact_solves_fast": check.solved_steps,
+            "contact_solves_literal": check_lit.solved_steps,
         }),
     );
     eprintln!(
-        "[bench] paper case: {steps} steps; peak {:.3} kN fast, {:.3} kN literal (difference {:.3e} N)",
+        "[bench] paper case: {steps} steps ({} contact solves fast, the rest in spans of idle rolling); peak {:.3} kN fast, {:.3} kN literal (difference {:.3e} N)",
+        check.solved_steps,
         check.summary.peak_force_n / 1e3,
         check_lit.summary.peak_force_n / 1e3,
         peak_diff
@@ -422,14 +427,21 @@ fn run(quick: bool) -> Result<(), String> {
     let t = time_reps(REPS_FAST, 2, || {
         black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
     });
-    let step_fast = r.timed("paper_case_fast_stepping", "paper case, fast: solve_moving (cached MovingGreen)", &t, 1e3, "ms");
+    let step_fast = r.timed("paper_case_fast_stepping", "paper case, fast: solve_moving (cached MovingGreen, fit included)", &t, 1e3, "ms");
+    let plan = wheelflat_core::SpeedPlan::new(moving.clone());
+    plan.fast_track();
+    let t = time_reps(REPS_FAST, 2, || {
+        black_box(wheelflat_core::solve_planned(&problem, &fast, &plan).unwrap());
+    });
+    let time_loop =
+        r.timed("paper_case_fast_time_loop", "paper case, fast: solve_planned (cached plan: the time loop alone)", &t, 1e3, "ms");
     let t = time_reps(REPS_LITERAL, 1, || {
         black_box(wheelflat_core::solve_moving(&problem, &literal, &moving).unwrap());
     });
     let step_lit = r.timed("paper_case_literal_stepping", "paper case, literal: solve_moving (cached MovingGreen)", &t, 1e3, "ms");
     let ratio = r.derived("paper_case_speedup_solve", "paper case: literal/fast, whole solve", solve_lit / solve_fast, "x", "ratio of medians");
-    r.derived("paper_case_speedup_stepping", "paper case: literal/fast, stepping alone", step_lit / step_fast, "x", "ratio of medians");
-    r.derived("paper_case_fast_ns_per_step", "paper case, fast: stepping per time step", step_fast * 1e6 / steps, "ns", "stepping median / steps");
+    r.derived("paper_case_speedup_stepping", "paper case: literal/fast, solve_moving", step_lit / step_fast, "x", "ratio of medians");
+    r.derived("paper_case_fast_ns_per_step", "paper case, fast: time loop per time step", time_loop * 1e6 / steps, "ns", "time-loop median / steps");
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
     r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, None);
 
