@@ -2,11 +2,12 @@
 //!
 //! The grid is cut into chunks of consecutive points (their size depends only on the number of
 //! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks, in grid
-//! order; each finished chunk is written at once as a Parquet part file (atomically) under
-//! `parts/`, so a killed sweep loses at most the chunks in flight. An assembler thread appends the
-//! chunks to `peaks.parquet` (a temporary name until it is whole), one row group each, in grid
-//! order as they arrive: the output is written while the points run, and memory holds at most a
-//! few chunks whatever the grid's size. The parts are removed once the output is in place.
+//! order, and hand each finished one to an assembler thread, which does all the file I/O: it writes
+//! the chunk at once as a Parquet part file (atomically) under `parts/`, so a killed sweep loses at
+//! most the chunks in flight, and appends the chunks to `peaks.parquet` (a temporary name until it
+//! is whole), one row group each, in grid order as they arrive. So the output is written while the
+//! points run, no compute thread waits on the disk, and memory holds at most a few chunks whatever
+//! the grid's size. The parts are removed once the output is in place.
 
 use crate::atomic;
 use crate::cache::GreenCache;
@@ -204,9 +205,9 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
 /// back from their part files when their turn comes, so memory stays bounded whatever the order.
 const MAX_PENDING_CHUNKS: usize = 16;
 
-/// Appends the chunks `mine` to `output` in grid order: those computed by this run (`todo`) as
-/// their rows arrive, the others from the part files a killed run left. Returns the number of
-/// failed points.
+/// Writes each chunk computed by this run (`todo`) to its part file as its rows arrive, and
+/// appends the chunks `mine` to `output` in grid order: those of this run from memory, the others
+/// from the part files a killed run left. Returns the number of failed points.
 fn assemble(
     output: &Path,
     meta: &[(String, String)],
@@ -227,6 +228,7 @@ fn assemble(
                 let Ok((k, table)) = rx.recv() else {
                     return Err(SweepError::Input("the sweep stopped before every point was computed".into()));
                 };
+                crate::table::write_parquet(&part_path(k), &table, meta, table.rows().max(1))?;
                 let keep = k == c || held < MAX_PENDING_CHUNKS;
                 held += usize::from(keep);
                 pending.insert(k, keep.then_some(table));
@@ -416,12 +418,10 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     let computed = AtomicUsize::new(0);
     let meta = metadata(study);
     let columns = schema();
-    // Workers take the chunks to compute in grid order, each writes its part (the checkpoint) and
-    // hands the rows to the assembler, which appends the chunks to the output in grid order as
-    // they come: the output is written while the points run, not after them.
+    // Workers take the chunks to compute in grid order and hand their rows to the assembler, which
+    // writes each chunk's part (the checkpoint) at once and appends the chunks to the output in
+    // grid order as they come. All the file I/O is on that thread: no worker waits on the disk.
     let next = AtomicUsize::new(0);
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let worker_error = std::sync::Mutex::new(None::<SweepError>);
     let threads = rayon::current_num_threads();
     let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Table)>(2 * threads);
     let assembled = std::thread::scope(|scope| {
@@ -429,13 +429,9 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
         rayon::scope(|s| {
             for _ in 0..threads {
                 let tx = tx.clone();
-                let (next, stop, worker_error) = (&next, &stop, &worker_error);
-                let (all, todo, columns, meta, cache, bar, computed, part_path) =
-                    (&all, &todo, &columns, &meta, &cache, &bar, &computed, &part_path);
+                let (next, all, todo, columns, cache, bar, computed) = (&next, &all, &todo, &columns, &cache, &bar, &computed);
                 s.spawn(move |_| {
-                    while !stop.load(Ordering::Relaxed) {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(&c) = todo.get(k) else { break };
+                    while let Some(&c) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
                         let rows: Vec<Vec<Value>> = all[c]
                             .clone()
                             .map(|i| {
@@ -448,17 +444,8 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
                             })
                             .collect();
                         computed.fetch_add(rows.len(), Ordering::Relaxed);
-                        let table = rows_to_table(columns, &rows);
-                        let written = crate::table::write_parquet(&part_path(c), &table, meta, rows.len().max(1));
-                        if let Err(e) = written {
-                            stop.store(true, Ordering::Relaxed);
-                            worker_error.lock().expect("error slot").get_or_insert(e.into());
-                            break;
-                        }
-                        if tx.send((c, table)).is_err() {
-                            // The assembler has stopped on an error of its own.
-                            stop.store(true, Ordering::Relaxed);
-                            break;
+                        if tx.send((c, rows_to_table(columns, &rows))).is_err() {
+                            break; // the assembler has stopped on an error
                         }
                     }
                 });
@@ -469,10 +456,6 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     });
     if let Some(b) = &bar {
         b.finish_and_clear();
-    }
-    // A worker's error is the cause; the assembler then only saw the workers stop.
-    if let Some(e) = worker_error.into_inner().expect("error slot") {
-        return Err(e);
     }
     let failures = assembled?;
     // Retire the checkpoints in one atomic step (a rename), then delete them: a kill in between
