@@ -88,15 +88,12 @@ impl TrackGreen {
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let k = self.coef.len();
-        let mut t = Terms::with_capacity(k);
-        for i in 0..k {
-            let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
-            t.push(self.coef[i], e.exp(), (e * ANCHOR as f64).exp());
-        }
         let mut samples = vec![0.0; n + 1];
         for start in (0..k).step_by(BLOCK) {
-            let end = (start + BLOCK).min(k);
-            let mut block = t.block(start..end);
+            let mut block = Block::new((start..(start + BLOCK).min(k)).map(|i| {
+                let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
+                (self.coef[i], e.exp(), (e * ANCHOR as f64).exp())
+            }));
             for (segment, out) in samples.chunks_mut(ANCHOR).enumerate() {
                 if segment > 0 {
                     block.anchor_next();
@@ -132,50 +129,6 @@ const LANES: usize = 4;
 /// Terms per cache block in [`TrackGreen::moving`] (6 arrays of 256 f64: 12 KiB).
 const BLOCK: usize = 256;
 
-/// The terms of [`TrackGreen::moving`]: c·zʲ at the current anchor, z, z^ANCHOR, as real arrays.
-struct Terms {
-    cr: Vec<f64>,
-    ci: Vec<f64>,
-    zr: Vec<f64>,
-    zi: Vec<f64>,
-    wr: Vec<f64>,
-    wi: Vec<f64>,
-}
-
-impl Terms {
-    fn with_capacity(k: usize) -> Terms {
-        let v = || Vec::with_capacity(k);
-        Terms { cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v() }
-    }
-
-    fn push(&mut self, c: Complex64, z: Complex64, w: Complex64) {
-        self.cr.push(c.re);
-        self.ci.push(c.im);
-        self.zr.push(z.re);
-        self.zi.push(z.im);
-        self.wr.push(w.re);
-        self.wi.push(w.im);
-    }
-
-    /// The terms in `range`, their recurrences not yet started.
-    fn block(&self, range: std::ops::Range<usize>) -> Block {
-        let len = range.len();
-        let (zr, zi) = (&self.zr[range.clone()], &self.zi[range.clone()]);
-        Block {
-            cr: self.cr[range.clone()].to_vec(),
-            ci: self.ci[range.clone()].to_vec(),
-            zr: zr.to_vec(),
-            zi: zi.to_vec(),
-            wr: self.wr[range.clone()].to_vec(),
-            wi: self.wi[range].to_vec(),
-            two_re: zr.iter().map(|a| 2.0 * a).collect(),
-            norm: zr.iter().zip(zi).map(|(a, b)| a * a + b * b).collect(),
-            x0: vec![0.0; len],
-            x1: vec![0.0; len],
-        }
-    }
-}
-
 /// One cache block of terms: the anchor c·zʲ, z and z^ANCHOR, the recurrence's coefficients
 /// 2Re z and |z|², and its state (x_j, x_{j+1}).
 struct Block {
@@ -192,6 +145,22 @@ struct Block {
 }
 
 impl Block {
+    /// A block of terms (c, z, z^ANCHOR), their recurrences not yet started.
+    fn new(terms: impl ExactSizeIterator<Item = (Complex64, Complex64, Complex64)>) -> Block {
+        let len = terms.len();
+        let v = || Vec::with_capacity(len);
+        let (x0, x1) = (vec![0.0; len], vec![0.0; len]);
+        let mut b = Block { cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
+        for (c, z, w) in terms {
+            for (v, x) in [(&mut b.cr, c.re), (&mut b.ci, c.im), (&mut b.zr, z.re), (&mut b.zi, z.im), (&mut b.wr, w.re), (&mut b.wi, w.im)] {
+                v.push(x);
+            }
+            b.two_re.push(2.0 * z.re);
+            b.norm.push(z.re * z.re + z.im * z.im);
+        }
+        b
+    }
+
     /// Moves the anchors on by ANCHOR samples: c ← c·z^ANCHOR.
     fn anchor_next(&mut self) {
         for i in 0..self.cr.len() {
