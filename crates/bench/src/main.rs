@@ -17,8 +17,9 @@
 //!    `wheelflat_sweep::sweep::run_sweep` in a rayon pool of 1 and of 2 threads, and of 1 thread
 //!    confined to one core with the sweep's I/O thread (interleaved, each into a fresh temporary
 //!    folder, median of 5), points per second and the speed-ups, per study and for fig7 + fig8
-//!    together (the sum of the two medians). The target's speed-up is from one core to two: an
-//!    unconfined 1-thread sweep already runs its file I/O on the second core;
+//!    together (the sum of the two medians). The target's speed-up is 2 threads over 1 thread;
+//!    since a 1-thread sweep runs its file I/O on a second core, the ratio over 1 thread confined
+//!    to one core is given beside it;
 //! 4. the peak resident memory, wall time and points per second of a generated 100 000-point
 //!    sweep (pad stiffness × static load × speed, 0.5 s simulated each) run by the release binary
 //!    as a child process, `wheelflat sweep STUDY --out DIR --threads 2 --quiet`, read with
@@ -504,7 +505,7 @@ fn run(quick: bool) -> Result<(), String> {
     // I/O thread, which inherits the worker's CPU mask) confined to one core: the baseline of the
     // speed-up from one core to two, since an unconfined 1-thread run already does its file I/O on
     // the second core.
-    let one_core = first_allowed_cpu();
+    let one_core = last_allowed_cpu();
     let pools: Vec<(&str, rayon::ThreadPool)> = [("1 thread", 1usize, false), ("2 threads", 2, false), ("1 thread on one core", 1, true)]
         .iter()
         .map(|&(label, n, pin)| {
@@ -546,7 +547,7 @@ fn run(quick: bool) -> Result<(), String> {
         r.derived(&key("pps_1t"), &format!("{name}, 1 thread: points per second"), points as f64 / w1, "points/s", "points / median wall");
         r.derived(&key("pps_2t"), &format!("{name}, 2 threads: points per second"), points as f64 / w2, "points/s", "points / median wall");
         r.derived(&key("speedup"), &format!("{name}: 2 threads over 1 thread"), w1 / w2, "x", "ratio of medians");
-        r.derived(&key("speedup_over_1core"), &format!("{name}: 2 cores over one core"), wc / w2, "x", "ratio of medians");
+        r.derived(&key("speedup_over_1core"), &format!("{name}: 2 threads over 1 thread on one core"), wc / w2, "x", "ratio of medians");
         medians.insert(name, (w1, w2, wc));
         walls.insert(name.to_string(), json!({"points": points}));
     }
@@ -555,15 +556,15 @@ fn run(quick: bool) -> Result<(), String> {
     r.derived("fig7_fig8_wall_1t", "fig7 + fig8, 1 thread: wall", a1 + b1, "s", "sum of the two medians");
     let both2 = r.derived("fig7_fig8_wall_2t", "fig7 + fig8, 2 threads: wall", a2 + b2, "s", "sum of the two medians");
     r.derived("fig7_fig8_wall_1core", "fig7 + fig8, 1 thread on one core: wall", ac + bc, "s", "sum of the two medians");
-    r.derived("fig7_fig8_speedup", "fig7 + fig8: 2 threads over 1 thread", (a1 + b1) / (a2 + b2), "x", "ratio of the sums");
+    let both_speedup =
+        r.derived("fig7_fig8_speedup", "fig7 + fig8: 2 threads over 1 thread", (a1 + b1) / (a2 + b2), "x", "ratio of the sums");
     let over_core =
-        r.derived("fig7_fig8_speedup_over_1core", "fig7 + fig8: 2 cores over one core", (ac + bc) / (a2 + b2), "x", "ratio of the sums");
+        r.derived("fig7_fig8_speedup_over_1core", "fig7 + fig8: 2 threads over 1 thread on one core", (ac + bc) / (a2 + b2), "x", "ratio of the sums");
     r.target("fig7_fig8_wall_2t", "fig7 + fig8 at 2 threads", both2, "s", "<", 3.0, None);
     let note = Some(format!(
-        "2 threads over 1 thread on one core; over an unconfined 1-thread run, whose I/O thread uses the second core: {:.3}",
-        (a1 + b1) / (a2 + b2)
+        "2 threads over 1 thread; the 1-thread sweep's I/O thread uses the second core. Over 1 thread confined to one core: {over_core:.3}"
     ));
-    r.target("fig7_fig8_speedup", "fig7 + fig8 2-thread speed-up", over_core, "x", ">=", 1.8, note);
+    r.target("fig7_fig8_speedup", "fig7 + fig8 2-thread speed-up", both_speedup, "x", ">=", 1.8, note);
     r.extra.insert("studies".into(), Value::Object(walls));
 
     // 4. Peak memory of a large sweep, as a child process.
@@ -695,13 +696,12 @@ fn memory_study(n_points: usize) -> (Value, Value) {
     (study, summary)
 }
 
-/// The peak resident set so far of a live process (KiB), from /proc/PID/status.
-/// The first CPU this process may run on.
-fn first_allowed_cpu() -> usize {
+/// The last CPU this process may run on (CPU 0 is where the system's own work tends to land).
+fn last_allowed_cpu() -> usize {
     // SAFETY: cpu_set_t is plain data; sched_getaffinity only writes it.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     if unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) } == 0 {
-        if let Some(cpu) = (0..libc::CPU_SETSIZE as usize).find(|&c| unsafe { libc::CPU_ISSET(c, &set) }) {
+        if let Some(cpu) = (0..libc::CPU_SETSIZE as usize).rev().find(|&c| unsafe { libc::CPU_ISSET(c, &set) }) {
             return cpu;
         }
     }
@@ -720,6 +720,7 @@ fn pin_to_cpu(cpu: usize) {
     }
 }
 
+/// The peak resident set so far of a live process (KiB), from /proc/PID/status.
 fn vm_hwm_kib(pid: libc::pid_t) -> Option<i64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     status.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()

@@ -4,10 +4,11 @@
 //! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks, in grid
 //! order, and hand each finished one to an assembler thread, which does all the file I/O: it writes
 //! the chunk at once as a Parquet part file (atomically) under `parts/`, so a killed sweep loses at
-//! most the chunks in flight, and appends the chunks to `peaks.parquet` (a temporary name until it
-//! is whole), one row group each, in grid order as they arrive. So the output is written while the
-//! points run, no compute thread waits on the disk, and memory holds at most a few chunks whatever
-//! the grid's size. The parts are removed once the output is in place.
+//! most the chunks in flight (being computed, or computed and queued for the assembler: up to 3 per
+//! thread), and appends the chunks to `peaks.parquet` (a temporary name until it is whole), one row
+//! group each, in grid order as they arrive. So the output is written while the points run, no
+//! compute thread waits on the disk, and memory holds a bounded number of chunks whatever the
+//! grid's size. The parts are removed once the output is in place.
 
 use crate::atomic;
 use crate::cache::GreenCache;
@@ -202,7 +203,8 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
 }
 
 /// Chunks that arrived before their turn and are kept in memory; beyond that many they are read
-/// back from their part files when their turn comes, so memory stays bounded whatever the order.
+/// back from their part files when their turn comes. With the channel's 2 per thread and one being
+/// computed per thread, memory holds at most this many plus 3 per thread, whatever the grid.
 const MAX_PENDING_CHUNKS: usize = 16;
 
 /// Writes each chunk computed by this run (`todo`) to its part file as its rows arrive, and
@@ -495,45 +497,46 @@ mod tests {
         rows_to_table(&columns, &rows)
     }
 
-    /// The assembler writes the chunks in grid order whatever order they arrive in, holding at
-    /// most MAX_PENDING_CHUNKS of them and reading the rest back from their parts; chunks not
-    /// computed by this run come from their parts.
+    /// The assembler writes the parts of the chunks it is sent and the output in grid order,
+    /// whatever order they arrive in, holding at most MAX_PENDING_CHUNKS of them and reading the
+    /// rest back from the parts it wrote; chunks not computed by this run come from their parts.
     #[test]
     fn the_assembler_writes_grid_order_from_any_arrival_order() {
         let dir = tempfile::tempdir().unwrap();
         let n = 3 * MAX_PENDING_CHUNKS;
         let part = |c: usize| dir.path().join(format!("part-{c}.parquet"));
         let meta = vec![("k".to_string(), "v".to_string())];
-        for c in 0..n {
-            crate::table::write_parquet(&part(c), &chunk_table(c, 3), &meta, 3).unwrap();
-        }
         let mine: Vec<usize> = (0..n).collect();
-        let expected = dir.path().join("expected.parquet");
-        {
+        let send = |order: &[usize]| {
             let (tx, rx) = std::sync::mpsc::sync_channel(n);
-            for c in 0..n {
+            for &c in order {
                 tx.send((c, chunk_table(c, 3))).unwrap();
             }
-            drop(tx);
-            assemble(&expected, &meta, &mine, &mine, &part, rx).unwrap();
+            rx
+        };
+        // In order, from nothing on disk: every part is written.
+        let expected = dir.path().join("expected.parquet");
+        assemble(&expected, &meta, &mine, &mine, &part, send(&mine)).unwrap();
+        for c in 0..n {
+            assert_eq!(read_parquet(&part(c)).unwrap().0, chunk_table(c, 3), "part {c}");
         }
-        // The last chunk first: all others arrive before their turn. Two chunks "resumed".
+        // Chunks 1 and 7 "resumed": their parts are all that is left of them. The others arrive
+        // last first, so all but one arrive before their turn and most are read back.
+        for c in 0..n {
+            if c != 1 && c != 7 {
+                std::fs::remove_file(part(c)).unwrap();
+            }
+        }
         let todo: Vec<usize> = mine.iter().copied().filter(|&c| c != 1 && c != 7).collect();
+        let reversed: Vec<usize> = todo.iter().rev().copied().collect();
         let out = dir.path().join("out.parquet");
-        let (tx, rx) = std::sync::mpsc::sync_channel(n);
-        for &c in todo.iter().rev() {
-            tx.send((c, chunk_table(c, 3))).unwrap();
-        }
-        drop(tx);
-        let failures = assemble(&out, &meta, &mine, &todo, &part, rx).unwrap();
+        let failures = assemble(&out, &meta, &mine, &todo, &part, send(&reversed)).unwrap();
         assert_eq!(failures, (0..n).map(|c| (0..3).filter(|r| (c + r).is_multiple_of(5)).count()).sum::<usize>());
         assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&expected).unwrap());
+        assert!(todo.iter().all(|&c| part(c).exists()));
         // A chunk that never arrives is an error, and no output is left.
-        let (tx, rx) = std::sync::mpsc::sync_channel(1);
-        tx.send((0, chunk_table(0, 3))).unwrap();
-        drop(tx);
         let short = dir.path().join("short.parquet");
-        assert!(assemble(&short, &meta, &mine, &mine, &part, rx).is_err());
+        assert!(assemble(&short, &meta, &mine, &mine, &part, send(&[0])).is_err());
         assert!(!short.exists());
     }
 }

@@ -107,7 +107,7 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
             let mut track = plan.fast_track().clone();
             let spans = track.enable_span(idle.span_steps);
             let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
-            vehicle.enable_span(dt, idle.span_steps);
+            vehicle.enable_span(idle.span_steps);
             run(problem, dt, track, vehicle, spans.then_some(idle))
         }
     }
@@ -137,7 +137,8 @@ pub(crate) trait Side {
     fn advance(&mut self, p: f64) -> (f64, f64);
     /// As `predict`, for the node one span of m steps ahead, the forces at the nodes in between
     /// linear from the last node's to the new one's. Only the fast method's sides step spans, once
-    /// enabled; `predict_span` then `advance_span`, as `predict` then `advance`.
+    /// enabled. Unlike `predict`, it may move the side's state on (the track's recursions take the
+    /// span's steps here): call it exactly once, then `advance_span`.
     fn predict_span(&mut self) -> (f64, f64) {
         unreachable!("this side steps no spans")
     }
@@ -223,14 +224,18 @@ impl Record for ForSummary {
 }
 
 /// How the fast method steps idle rolling: in spans of m steps, the contact solved at the span's
-/// end only and the forces in between taken linear (the sides are exact for such forces, so the
-/// only error is that of the linear interpolation of P).
+/// end only and the forces in between taken linear. Both sides convolve such forces exactly, so the
+/// error made is that of the linear interpolation of P inside each span, carried forward by the
+/// two sides' responses.
 ///
-/// A span is taken only when no flat reaches the contact in it or in the span after, and when P is
-/// so smooth that linear interpolation over a span misses it by at most `tolerance` (relative to
-/// P0). That estimate is h²|P''|/8 over the span h = mΔt: from the last 2m steps' second
+/// A span is taken only when no flat reaches the contact in it or in the span after, when P is
+/// above P0/2, and when P is so smooth that the local estimate of the interpolation error,
+/// h²|P''|/8 over the span h = mΔt, is at most `tolerance`·P0: from the last 2m steps' second
 /// differences before the first span, from the last three span nodes after. So the impact and its
-/// ringing are stepped at every Δt, and the spans start once the response has settled.
+/// ringing are stepped at every Δt, and the spans start once the response has settled. The
+/// estimate is local, not a bound on the carried error: measured over whole histories, P moves by
+/// about 1-4 times the tolerance during idle rolling, and the summary, whose extremes fall in the
+/// impacts, by far less (the `track_fast` tests).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Idle {
     /// m, the steps in a span (at most the fast track's head, H).
@@ -286,10 +291,12 @@ fn run<R: Record>(
             return Err(Error::Diverged { time_s: t, what: format!("the contact equation's terms are {d} m and {c} m/N") });
         }
         // The Hertz deflection is smooth in time: extrapolate it to start Newton close to the root.
-        let guess = if delta_before > 0.0 {
-            delta + (delta - delta_before) * (len as f64 / last_len as f64)
-        } else {
+        let guess = if !(delta_before > 0.0) {
             delta
+        } else if len == last_len {
+            2.0 * delta - delta_before
+        } else {
+            delta + (delta - delta_before) * (len as f64 / last_len as f64)
         };
         let p = solve_contact(d, c, c_h, guess).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
         if !(p.is_finite() && p < bound) {
@@ -300,7 +307,9 @@ fn run<R: Record>(
         let ((zb, zw), (w, _)) =
             if len == 1 { (vehicle.advance(p), track.advance(p)) } else { (vehicle.advance_span(p), track.advance_span(p)) };
         let now = [t, p, zw, zb, w, zr, delta];
-        // The nodes inside a span: linear between its ends, as the sides took them.
+        // The nodes inside a span: P linear between its ends, as both sides took it; δ and the
+        // displacements recorded as the straight line too (the vehicle's exact response to a
+        // linear force is not quite linear, but those nodes were never solved).
         for i in 1..len {
             let f = i as f64 / len as f64;
             let mut mid: [f64; 7] = std::array::from_fn(|q| last[q] + f * (now[q] - last[q]));
@@ -338,7 +347,8 @@ struct Run<R> {
 fn span_fits<R: Record>(problem: &Problem, record: &R, idle: Idle, c: usize, quiet: usize, dt: f64) -> bool {
     let m = idle.span_steps;
     let p = record.force_and_deflection().0;
-    if quiet < 2 * m || c < 2 * m || !(p[c] > 0.0) {
+    // Well in contact: a span cannot see the contact lost inside it, nor be undone.
+    if quiet < 2 * m || !(p[c] > 0.5 * problem.vehicle.static_load_n) {
         return false;
     }
     // h²|P''|/8 from the last three nodes a span apart (before the first span, the steps' own

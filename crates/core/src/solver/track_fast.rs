@@ -153,8 +153,7 @@ impl FastTrack {
                 if m == 0 || m > t.h {
                     return false;
                 }
-                let taps: Vec<f64> = std::iter::once(t.a0).chain(t.head_rev.iter().rev().copied()).take(m).collect();
-                t.span = Some(SpanWeights::new(&taps, m));
+                t.span = Some(SpanWeights::new(t.a0, t.head_rev.iter().rev().copied(), m));
                 true
             }
         }
@@ -1069,7 +1068,7 @@ mod tests {
             // The vehicle's span is one exact step over mΔt: the same as m steps for a linear force.
             let dt = method.time_step_s;
             let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
-            vehicle.enable_span(dt, m);
+            vehicle.enable_span(m);
             let d = spans_against_steps(&mut vehicle, &mut ExactStepper::new(&problem.vehicle, dt), m, &f);
             assert!(d < 1e-9, "vehicle, m = {m}: {d:e}");
         }
@@ -1088,7 +1087,7 @@ mod tests {
             let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
             if span {
                 assert!(track.enable_span(idle.span_steps));
-                vehicle.enable_span(dt, idle.span_steps);
+                vehicle.enable_span(idle.span_steps);
             }
             (track, vehicle)
         };
@@ -1100,19 +1099,20 @@ mod tests {
     }
 
     #[test]
-    fn spans_of_idle_rolling_move_the_summary_by_less_than_their_tolerance() {
+    fn spans_of_idle_rolling_move_the_force_by_a_few_tolerances_and_the_summary_by_less() {
         let cases = [
             "{}",
             r#"{"speed_m_s": 3, "flat_passages": 3, "vehicle_model": "wheel_only"}"#,
+            r#"{"speed_m_s": 30, "duration_s": 0.6, "flat_shape": "fresh", "flat_length_m": 0.05, "flat_depth_m": null}"#,
             r#"{"speed_m_s": 40, "duration_s": 0.5, "flat_length_m": 0.12, "flat_depth_m": 0.0016, "pad_stiffness_n_m2": 2e8}"#,
         ];
         for json in cases {
-            let mut previous = f64::INFINITY;
+            let mut previous = (f64::INFINITY, f64::INFINITY);
             for tolerance in [1e-4, 1e-5, 1e-6] {
                 let (steps, spans) = with_and_without_spans(json, Idle { tolerance, ..Idle::DEFAULT });
                 let (a, b) = (steps.summary, spans.summary);
-                let p0 = 1e5;
-                let moved = [
+                let p0 = Case::from_json_str(json).unwrap().static_load_n;
+                let summary = [
                     a.peak_force_n - b.peak_force_n,
                     a.first_impact_peak_n - b.first_impact_peak_n,
                     a.max_force_n - b.max_force_n,
@@ -1121,14 +1121,21 @@ mod tests {
                 .iter()
                 .fold(0.0_f64, |m, d| m.max(d.abs()))
                     / p0;
+                // The whole force history: the error the spans carry forward.
+                let (pa, pb) = (&steps.history.contact_force_n, &spans.history.contact_force_n);
+                let history = pa.iter().zip(pb).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / p0;
                 let n = steps.history.t_s.len() - 1;
                 println!(
-                    "{json}: tolerance {tolerance:.0e}: solved {} of {n} steps, largest change {moved:.1e}·P0",
+                    "{json}: tolerance {tolerance:.0e}: solved {} of {n} steps; largest change of P {history:.1e}·P0, of the summary {summary:.1e}·P0",
                     spans.solved_steps
                 );
                 assert_eq!(steps.solved_steps, n);
                 assert_eq!(spans.history.t_s.len(), n + 1);
-                assert!(moved <= tolerance, "{json}: {moved:e} at {tolerance:e}");
+                // The tolerance is a local estimate per span; carried through both sides'
+                // responses, P moves by a few times it, the summary's extremes (in the impacts,
+                // stepped at every Δt) by less than it.
+                assert!(history <= 10.0 * tolerance, "{json}: P moved by {history:e}·P0 at {tolerance:e}");
+                assert!(summary <= tolerance, "{json}: summary moved by {summary:e}·P0 at {tolerance:e}");
                 assert!((a.loss_of_contact_s - b.loss_of_contact_s).abs() <= 1e-6);
                 assert_eq!(a.flat_passages, b.flat_passages);
                 // Spans engage; in the paper case, at the default tolerance, over half the steps.
@@ -1136,9 +1143,10 @@ mod tests {
                 if json == "{}" && tolerance == Idle::DEFAULT.tolerance {
                     assert!(spans.solved_steps < n / 2, "{} of {n}", spans.solved_steps);
                 }
-                // And the change shrinks with the tolerance (to rounding).
-                assert!(moved <= previous.max(1e-9), "{json}: {moved:e} after {previous:e}");
-                previous = moved;
+                // And both shrink with the tolerance (to rounding).
+                assert!(history <= previous.0.max(1e-9), "{json}: P moved by {history:e} after {:e}", previous.0);
+                assert!(summary <= previous.1.max(1e-9), "{json}: summary moved by {summary:e} after {:e}", previous.1);
+                previous = (history, summary);
             }
         }
     }

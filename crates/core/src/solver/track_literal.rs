@@ -33,15 +33,17 @@ pub(crate) struct SpanWeights {
 }
 
 impl SpanWeights {
-    /// The weights for spans of `m` steps from the taps a_0, a_1, …, a_{m−1} at least.
-    pub fn new(taps: &[f64], m: usize) -> SpanWeights {
-        assert!(m >= 1 && m <= taps.len(), "a span of {m} steps needs {m} taps");
+    /// The weights for spans of `m` ≥ 1 steps from a_0 and the taps after it, a_1, a_2, … (at
+    /// least m − 1 of them).
+    pub fn new(a0: f64, after: impl Iterator<Item = f64>, m: usize) -> SpanWeights {
         let mf = m as f64;
-        let (mut last, mut next) = (0.0, taps[0]);
-        for (j, a) in taps.iter().enumerate().take(m).skip(1) {
+        let (mut last, mut next, mut seen) = (0.0, a0, 1);
+        for (j, a) in (1..m).zip(after) {
             last += a * (j as f64 / mf);
             next += a * ((m - j) as f64 / mf);
+            seen += 1;
         }
+        assert!(m >= 1 && seen == m, "a span of {m} steps needs {m} taps");
         SpanWeights { steps: m, last, next }
     }
 
@@ -78,8 +80,7 @@ impl LiteralTrack {
         if m == 0 || self.taps_rev.len() <= m {
             return false;
         }
-        let taps: Vec<f64> = std::iter::once(self.a0).chain(self.taps_rev.iter().rev().copied()).take(m).collect();
-        self.span = Some(SpanWeights::new(&taps, m));
+        self.span = Some(SpanWeights::new(self.a0, self.taps_rev.iter().rev().copied(), m));
         true
     }
 }

@@ -81,9 +81,10 @@ impl TrackGreen {
     ///
     /// Each term is x_j = Re(c·zʲ), z = exp((λV + iω)Δt): a real sequence with the second-order
     /// recurrence x_{j+1} = 2Re(z)·x_j − |z|²·x_{j−1}, two products per term and sample (a complex
-    /// product would take four). The recurrence carries a rounding error at most ~j/sin(arg z)
-    /// times ε, so every [`ANCHOR`] samples each term restarts from c·zʲ, carried by products with
-    /// z^ANCHOR (a few roundings in all). The terms are swept in cache blocks, [`PASS`] samples per
+    /// product would take four). Its rounding error after j steps is about ε·j·min(j, 1/sin(arg z))
+    /// of the term, largest for the ω = 0 terms at low speed (arg z ≈ 2·10⁻⁵ at 1 m/s), so every
+    /// [`ANCHOR`] samples each term restarts from c·zʲ, carried by products with z^ANCHOR (about 2ε
+    /// more per restart: 6 restarts at the default horizon). The terms are swept in cache blocks, [`PASS`] samples per
     /// pass, so that each term's state is loaded and stored once per pass, not once per sample.
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
@@ -126,7 +127,7 @@ const PASS: usize = 16;
 /// enough for the compiler to vectorise.
 const LANES: usize = 4;
 
-/// Terms per cache block in [`TrackGreen::moving`] (6 arrays of 256 f64: 12 KiB).
+/// Terms per cache block in [`TrackGreen::moving`] (the hot loop reads 4 arrays of 256 f64: 8 KiB).
 const BLOCK: usize = 256;
 
 /// One cache block of terms: the anchor c·zʲ, z and z^ANCHOR, the recurrence's coefficients

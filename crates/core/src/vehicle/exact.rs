@@ -17,8 +17,9 @@ pub struct ExactStepper {
     state: Vector4<f64>,
     u_now: f64,
     static_load_n: f64,
-    /// The system matrix, kept to make the span's update.
+    /// The system matrix and Δt, kept to make the span's update.
     a: Matrix6<f64>,
+    dt_s: f64,
 }
 
 /// x⁺ = Φx + Γ₀u + Γ₁u⁺ over one interval.
@@ -69,12 +70,13 @@ impl ExactStepper {
             u_now: vehicle.static_load_n, // P(0) = 0, so u(0) = P0
             static_load_n: vehicle.static_load_n,
             a,
+            dt_s,
         }
     }
 
-    /// Makes the update over spans of `m_steps`·`dt_s`, for [`ExactStepper::predict_span`].
-    pub fn enable_span(&mut self, dt_s: f64, m_steps: usize) {
-        self.span = Some(Step::new(&self.a, dt_s * m_steps as f64));
+    /// Makes the update over spans of `m_steps`·Δt, for [`ExactStepper::predict_span`].
+    pub fn enable_span(&mut self, m_steps: usize) {
+        self.span = Some(Step::new(&self.a, self.dt_s * m_steps as f64));
     }
 
     /// The wheel displacement at the next node as `a − b·P_next`: returns (a, b), b > 0.
