@@ -183,8 +183,8 @@ impl Block {
     fn sum_and_advance<const J: usize>(&mut self) -> [f64; J] {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
                 return unsafe { sum_and_advance_avx2::<J>(&mut self.x0, &mut self.x1, &self.two_re, &self.norm) };
             }
         }
@@ -192,16 +192,17 @@ impl Block {
     }
 }
 
-/// On x86-64 with AVX2 the same code runs in 4-wide registers: the same IEEE operations in the same
-/// order (no fused multiply-add), so the results are bit-identical with or without it.
+/// On x86-64 with AVX2 and FMA the same code runs in 4-wide registers, its fused multiply-adds in
+/// hardware: the same IEEE operations in the same order (a fused multiply-add is correctly rounded
+/// however it is computed), so the results are bit-identical with or without them.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn sum_and_advance_avx2<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
     sum_and_advance_plain::<J>(x0, x1, a, b)
 }
 
 /// For each of J samples, Σ x_j in [`LANES`] interleaved partial sums added in a fixed order; each
-/// term moves on by x_{j+2} = a·x_{j+1} − b·x_j.
+/// term moves on by x_{j+2} = a·x_{j+1} − b·x_j, as one product and one fused multiply-add.
 #[inline(always)]
 fn sum_and_advance_plain<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
     type V = [f64; LANES];
@@ -216,7 +217,7 @@ fn sum_and_advance_plain<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f6
         let (u, v) = (load(&a[i..i + LANES]), load(&b[i..i + LANES]));
         let (mut p0, mut p1) = (load(&x0[i..i + LANES]), load(&x1[i..i + LANES]));
         for sum in acc.iter_mut() {
-            let next: V = std::array::from_fn(|l| u[l] * p1[l] - v[l] * p0[l]);
+            let next: V = std::array::from_fn(|l| u[l].mul_add(p1[l], -(v[l] * p0[l])));
             for l in 0..LANES {
                 sum[l] += p0[l];
             }
@@ -234,7 +235,7 @@ fn sum_and_advance_plain<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f6
     for i in n..x0.len() {
         for o in out.iter_mut() {
             *o += x0[i];
-            let next = a[i] * x1[i] - b[i] * x0[i];
+            let next = a[i].mul_add(x1[i], -(b[i] * x0[i]));
             x0[i] = x1[i];
             x1[i] = next;
         }
@@ -292,9 +293,9 @@ mod tests {
         let (mut p0, mut p1) = (x0.clone(), x1.clone());
         let plain = super::sum_and_advance_plain::<16>(&mut p0, &mut p1, &a, &b);
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             let (mut q0, mut q1) = (x0.clone(), x1.clone());
-            // SAFETY: the CPU supports AVX2, checked just above.
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
             let wide = unsafe { super::sum_and_advance_avx2::<16>(&mut q0, &mut q1, &a, &b) };
             assert_eq!(plain.map(f64::to_bits), wide.map(f64::to_bits));
             assert_eq!((p0.clone(), p1.clone()), (q0, q1));
