@@ -2,13 +2,14 @@
 //!
 //! The grid is cut into chunks of consecutive points (their size depends only on the number of
 //! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks, in grid
-//! order, and hand each finished one to an assembler thread, which does all the file I/O: it writes
-//! the chunk at once as a Parquet part file (atomically) under `parts/`, so a killed sweep loses at
-//! most the chunks in flight (being computed, or computed and queued for the assembler: up to 3 per
-//! thread), and appends the chunks to `peaks.parquet` (a temporary name until it is whole), one row
-//! group each, in grid order as they arrive. So the output is written while the points run, no
-//! compute thread waits on the disk, and memory holds a bounded number of chunks whatever the
-//! grid's size. The parts are removed once the output is in place.
+//! order, and hand each finished one to an assembler thread, which does all the file I/O. It saves
+//! the chunks as they come in checkpoint parts under `parts/` (atomically; small chunks several to
+//! a part, at least [`PART_POINTS`] points each), so a killed sweep loses at most the chunks in
+//! flight (being computed, or queued for the assembler: up to 3 per thread) and fewer than
+//! [`PART_POINTS`] points not yet saved. And it appends the chunks to `peaks.parquet` (a temporary
+//! name until it is whole), one row group each, in grid order. So the output is written while the
+//! points run, no compute thread waits on the disk, and memory holds a bounded number of chunks
+//! whatever the grid's size. The parts are removed once the output is in place.
 
 use crate::atomic;
 use crate::cache::GreenCache;
@@ -202,54 +203,152 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
     });
 }
 
-/// Chunks that arrived before their turn and are kept in memory; beyond that many they are read
-/// back from their part files when their turn comes. With the channel's 2 per thread and one being
-/// computed per thread, memory holds at most this many plus 3 per thread, whatever the grid.
+/// Points a checkpoint part holds at least (the last one of a run may hold fewer): small chunks
+/// are saved several to a part. Every part costs a file, its fsyncs and a Parquet encoding on the
+/// assembler thread; with one part per 3-point chunk, fig8's assembler used about a sixth of a core
+/// and cut the 2-thread speed-up. The chunks themselves (what threads take, what shards are dealt,
+/// one row group each in the output) stay as small as they are.
+pub const PART_POINTS: usize = 8;
+
+/// Chunks that arrived before their turn and are kept in memory; beyond that many, saved ones are
+/// read back from their parts when their turn comes. With the channel's 2 per thread, one being
+/// computed per thread and fewer than [`PART_POINTS`] rows not yet saved, memory holds a bounded
+/// number of chunks whatever the grid.
 const MAX_PENDING_CHUNKS: usize = 16;
 
-/// Writes each chunk computed by this run (`todo`) to its part file as its rows arrive, and
-/// appends the chunks `mine` to `output` in grid order: those of this run from memory, the others
-/// from the part files a killed run left. Returns the number of failed points.
+/// The checkpoint parts of a run: files `part-NNNNNN.parquet` in one folder, each holding whole
+/// chunks (NNNNNN the first), their rows in point order.
+pub struct Parts<'a> {
+    dir: &'a Path,
+    chunks: &'a [std::ops::Range<usize>],
+    meta: &'a [(String, String)],
+}
+
+impl<'a> Parts<'a> {
+    /// The parts in `dir` of a grid cut into `chunks`.
+    pub fn new(dir: &'a Path, chunks: &'a [std::ops::Range<usize>], meta: &'a [(String, String)]) -> Parts<'a> {
+        Parts { dir, chunks, meta }
+    }
+
+    /// Which chunks the parts already in the folder hold, and where.
+    pub fn saved(&self) -> Result<std::collections::HashMap<usize, PathBuf>, SweepError> {
+        let mut saved = std::collections::HashMap::new();
+        let size = self.chunks.first().map_or(1, |r| r.len().max(1));
+        for entry in std::fs::read_dir(self.dir).map_err(io_err(self.dir))? {
+            let path = entry.map_err(io_err(self.dir))?.path();
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            if !(name.starts_with("part-") && name.ends_with(".parquet")) {
+                continue;
+            }
+            let (table, _) = read_parquet(&path)?;
+            for &p in table.f64s(POINT_COLUMN).unwrap_or(&[]) {
+                saved.insert(p as usize / size, path.clone());
+            }
+        }
+        Ok(saved)
+    }
+
+    /// Saves chunks (their index and rows) as one part, atomically; returns its path.
+    fn save(&self, chunks: &mut [(usize, &Table)]) -> Result<PathBuf, SweepError> {
+        chunks.sort_by_key(|(c, _)| *c);
+        let path = self.dir.join(format!("part-{:06}.parquet", chunks[0].0));
+        let tables: Vec<&Table> = chunks.iter().map(|(_, t)| *t).collect();
+        let table = Table::concat(&tables)?;
+        crate::table::write_parquet(&path, &table, self.meta, table.rows().max(1))?;
+        Ok(path)
+    }
+
+    /// Chunk `c`'s rows, from the part at `path`.
+    fn read(&self, path: &Path, c: usize) -> Result<Table, SweepError> {
+        let (table, _) = read_parquet(path)?;
+        let points = table.f64s(POINT_COLUMN).unwrap_or(&[]);
+        let range = &self.chunks[c];
+        let start = points.iter().position(|&p| p as usize == range.start);
+        match start {
+            Some(s) if s + range.len() <= points.len() => Ok(table.slice(s..s + range.len())),
+            _ => Err(SweepError::Input(format!("{} does not hold chunk {c}; delete its folder to start over", path.display()))),
+        }
+    }
+}
+
+/// Appends the chunks `mine` to `output` in grid order, and saves the chunks computed by this run
+/// (`todo`, arriving on `rx` in any order) in parts of at least [`PART_POINTS`] points as they
+/// come. The other chunks are read from the parts a killed run left (`saved`). Returns the number
+/// of failed points.
 fn assemble(
     output: &Path,
-    meta: &[(String, String)],
+    parts: &Parts,
     mine: &[usize],
     todo: &[usize],
-    part_path: &dyn Fn(usize) -> PathBuf,
+    saved: &std::collections::HashMap<usize, PathBuf>,
     rx: std::sync::mpsc::Receiver<(usize, Table)>,
 ) -> Result<usize, SweepError> {
-    let mut writer = ParquetWriter::create(output, &schema(), meta)?;
-    let computed_here: std::collections::HashSet<usize> = todo.iter().copied().collect();
-    // Chunks that arrived before their turn: their rows (`held` of them), or None once too many are.
-    let mut pending: std::collections::BTreeMap<usize, Option<Table>> = std::collections::BTreeMap::new();
-    let mut held = 0;
+    use std::collections::{BTreeMap, HashMap, HashSet};
+    let mut writer = ParquetWriter::create(output, &schema(), parts.meta)?;
+    let computed_here: HashSet<usize> = todo.iter().copied().collect();
+    // Received chunks still needed in memory: not yet written to the output, or not yet saved.
+    let mut held: BTreeMap<usize, Table> = BTreeMap::new();
+    // Received chunks not yet saved, and their rows; where each saved chunk is.
+    let (mut unsaved, mut unsaved_rows) = (Vec::<usize>::new(), 0);
+    let mut on_disk: HashMap<usize, PathBuf> = saved.clone();
+    let mut appended: HashSet<usize> = HashSet::new();
     let mut failures = 0;
+    // Saves the unsaved chunks as one part, and lets go of those already in the output.
+    let save = |held: &mut BTreeMap<usize, Table>,
+                unsaved: &mut Vec<usize>,
+                on_disk: &mut HashMap<usize, PathBuf>,
+                appended: &HashSet<usize>|
+     -> Result<(), SweepError> {
+        if unsaved.is_empty() {
+            return Ok(());
+        }
+        let mut chunks: Vec<(usize, &Table)> = unsaved.iter().map(|c| (*c, &held[c])).collect();
+        let path = parts.save(&mut chunks)?;
+        for c in unsaved.drain(..) {
+            on_disk.insert(c, path.clone());
+            if appended.contains(&c) {
+                held.remove(&c);
+            }
+        }
+        Ok(())
+    };
     for &c in mine {
         let part = if computed_here.contains(&c) {
-            while !pending.contains_key(&c) {
+            while !held.contains_key(&c) && !on_disk.contains_key(&c) {
                 let Ok((k, table)) = rx.recv() else {
                     return Err(SweepError::Input("the sweep stopped before every point was computed".into()));
                 };
-                crate::table::write_parquet(&part_path(k), &table, meta, table.rows().max(1))?;
-                let keep = k == c || held < MAX_PENDING_CHUNKS;
-                held += usize::from(keep);
-                pending.insert(k, keep.then_some(table));
-            }
-            match pending.remove(&c).expect("arrived") {
-                Some(table) => {
-                    held -= 1;
-                    table
+                unsaved_rows += table.rows();
+                held.insert(k, table);
+                unsaved.push(k);
+                if unsaved_rows >= PART_POINTS {
+                    save(&mut held, &mut unsaved, &mut on_disk, &appended)?;
+                    unsaved_rows = 0;
                 }
-                None => read_parquet(&part_path(c))?.0,
+                // Too many early chunks: let go of the saved ones furthest ahead.
+                while held.len() > MAX_PENDING_CHUNKS {
+                    let Some(&far) = held.keys().rev().find(|k| **k != c && on_disk.contains_key(k)) else { break };
+                    held.remove(&far);
+                }
+            }
+            match held.get(&c) {
+                Some(table) => table.clone(),
+                None => parts.read(&on_disk[&c], c)?,
             }
         } else {
-            read_parquet(&part_path(c))?.0
+            parts.read(&saved[&c], c)?
         };
         if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
             failures += status.iter().filter(|s| *s != "ok").count();
         }
         writer.write(&part)?;
+        appended.insert(c);
+        if on_disk.contains_key(&c) {
+            held.remove(&c);
+        }
     }
+    // The last chunks are saved too before the output is complete: a kill now loses nothing.
+    save(&mut held, &mut unsaved, &mut on_disk, &appended)?;
     writer.finish()?;
     Ok(failures)
 }
@@ -402,8 +501,10 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
         None => (0..all.len()).collect(),
         Some((k, n)) => shard_chunks(study, k, n),
     };
-    let part_path = |c: usize| parts_dir.join(format!("part-{c:06}.parquet"));
-    let todo: Vec<usize> = mine.iter().copied().filter(|&c| !part_path(c).exists()).collect();
+    let meta = metadata(study);
+    let parts = Parts::new(&parts_dir, &all, &meta);
+    let saved = parts.saved()?;
+    let todo: Vec<usize> = mine.iter().copied().filter(|c| !saved.contains_key(c)).collect();
     let points: usize = mine.iter().map(|&c| all[c].len()).sum();
     let bar = if opts.progress {
         let bar = indicatif::ProgressBar::new(points as u64);
@@ -418,16 +519,15 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     let cache = GreenCache::new();
     prepare_plans(study, &todo, &all, &cache);
     let computed = AtomicUsize::new(0);
-    let meta = metadata(study);
     let columns = schema();
     // Workers take the chunks to compute in grid order and hand their rows to the assembler, which
-    // writes each chunk's part (the checkpoint) at once and appends the chunks to the output in
-    // grid order as they come. All the file I/O is on that thread: no worker waits on the disk.
+    // saves them in parts (the checkpoints) as they come and appends the chunks to the output in
+    // grid order. All the file I/O is on that thread: no worker waits on the disk.
     let next = AtomicUsize::new(0);
     let threads = rayon::current_num_threads();
     let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Table)>(2 * threads);
     let assembled = std::thread::scope(|scope| {
-        let assembler = scope.spawn(|| assemble(&output, &meta, &mine, &todo, &part_path, rx));
+        let assembler = scope.spawn(|| assemble(&output, &parts, &mine, &todo, &saved, rx));
         rayon::scope(|s| {
             for _ in 0..threads {
                 let tx = tx.clone();
@@ -479,14 +579,16 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
 mod tests {
     use super::*;
 
-    /// A chunk's rows for the test: every column of the schema, the point index in each number.
-    fn chunk_table(c: usize, rows: usize) -> Table {
+    /// Chunk `c` (points 3c..3c+3) of the test: every column of the schema, the point index in
+    /// `point`, some failures in `status`.
+    fn chunk_table(c: usize) -> Table {
         let columns = schema();
-        let rows: Vec<Vec<Value>> = (0..rows)
+        let rows: Vec<Vec<Value>> = (0..3)
             .map(|r| {
                 columns
                     .iter()
                     .map(|(name, kind)| match (name.as_str(), kind) {
+                        (POINT_COLUMN, _) => json!((3 * c + r) as f64),
                         (STATUS_COLUMN, _) => json!(if (c + r).is_multiple_of(5) { "failed" } else { "ok" }),
                         (_, Kind::Str) => json!("x"),
                         (_, Kind::F64) => json!((c * 10 + r) as f64),
@@ -497,46 +599,62 @@ mod tests {
         rows_to_table(&columns, &rows)
     }
 
-    /// The assembler writes the parts of the chunks it is sent and the output in grid order,
-    /// whatever order they arrive in, holding at most MAX_PENDING_CHUNKS of them and reading the
-    /// rest back from the parts it wrote; chunks not computed by this run come from their parts.
+    /// The assembler saves the chunks it is sent in parts of at least PART_POINTS points, and
+    /// writes the output in grid order whatever order they arrive in (holding at most
+    /// MAX_PENDING_CHUNKS, reading the rest back); chunks a killed run saved come from its parts.
     #[test]
-    fn the_assembler_writes_grid_order_from_any_arrival_order() {
-        let dir = tempfile::tempdir().unwrap();
+    fn the_assembler_saves_parts_and_writes_grid_order_from_any_arrival_order() {
+        let root = tempfile::tempdir().unwrap();
         let n = 3 * MAX_PENDING_CHUNKS;
-        let part = |c: usize| dir.path().join(format!("part-{c}.parquet"));
+        let all: Vec<std::ops::Range<usize>> = (0..n).map(|c| 3 * c..3 * c + 3).collect();
         let meta = vec![("k".to_string(), "v".to_string())];
         let mine: Vec<usize> = (0..n).collect();
+        let none = std::collections::HashMap::new();
         let send = |order: &[usize]| {
             let (tx, rx) = std::sync::mpsc::sync_channel(n);
             for &c in order {
-                tx.send((c, chunk_table(c, 3))).unwrap();
+                tx.send((c, chunk_table(c))).unwrap();
             }
             rx
         };
-        // In order, from nothing on disk: every part is written.
-        let expected = dir.path().join("expected.parquet");
-        assemble(&expected, &meta, &mine, &mine, &part, send(&mine)).unwrap();
+        let fresh = |name: &str| {
+            let dir = root.path().join(name);
+            std::fs::create_dir_all(&dir).unwrap();
+            dir
+        };
+        let part_files = |dir: &Path| std::fs::read_dir(dir).unwrap().count();
+        // In order, from nothing on disk: every chunk saved, three 3-point chunks a part.
+        let dir_a = fresh("a");
+        let parts = Parts::new(&dir_a, &all, &meta);
+        let expected = root.path().join("expected.parquet");
+        assemble(&expected, &parts, &mine, &mine, &none, send(&mine)).unwrap();
+        let saved = parts.saved().unwrap();
+        assert_eq!(saved.len(), n);
+        assert_eq!(part_files(&dir_a), n.div_ceil(3));
         for c in 0..n {
-            assert_eq!(read_parquet(&part(c)).unwrap().0, chunk_table(c, 3), "part {c}");
+            assert_eq!(parts.read(&saved[&c], c).unwrap(), chunk_table(c), "chunk {c}");
         }
-        // Chunks 1 and 7 "resumed": their parts are all that is left of them. The others arrive
-        // last first, so all but one arrive before their turn and most are read back.
-        for c in 0..n {
-            if c != 1 && c != 7 {
-                std::fs::remove_file(part(c)).unwrap();
-            }
+        // Chunks 1 and 7 saved by a killed run; the others arrive last first, so all but one
+        // arrive before their turn and many are read back.
+        let dir_b = fresh("b");
+        let parts = Parts::new(&dir_b, &all, &meta);
+        for c in [1, 7] {
+            parts.save(&mut [(c, &chunk_table(c))]).unwrap();
         }
-        let todo: Vec<usize> = mine.iter().copied().filter(|&c| c != 1 && c != 7).collect();
+        let saved = parts.saved().unwrap();
+        assert_eq!(saved.keys().copied().collect::<std::collections::BTreeSet<_>>(), [1, 7].into());
+        let todo: Vec<usize> = mine.iter().copied().filter(|c| !saved.contains_key(c)).collect();
         let reversed: Vec<usize> = todo.iter().rev().copied().collect();
-        let out = dir.path().join("out.parquet");
-        let failures = assemble(&out, &meta, &mine, &todo, &part, send(&reversed)).unwrap();
+        let out = root.path().join("out.parquet");
+        let failures = assemble(&out, &parts, &mine, &todo, &saved, send(&reversed)).unwrap();
         assert_eq!(failures, (0..n).map(|c| (0..3).filter(|r| (c + r).is_multiple_of(5)).count()).sum::<usize>());
         assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&expected).unwrap());
-        assert!(todo.iter().all(|&c| part(c).exists()));
+        assert_eq!(parts.saved().unwrap().len(), n);
         // A chunk that never arrives is an error, and no output is left.
-        let short = dir.path().join("short.parquet");
-        assert!(assemble(&short, &meta, &mine, &mine, &part, send(&[0])).is_err());
+        let dir_c = fresh("c");
+        let parts = Parts::new(&dir_c, &all, &meta);
+        let short = root.path().join("short.parquet");
+        assert!(assemble(&short, &parts, &mine, &mine, &none, send(&[0])).is_err());
         assert!(!short.exists());
     }
 }

@@ -124,6 +124,44 @@ impl Table {
         }
     }
 
+    /// Rows `range` of the table, every column.
+    pub fn slice(&self, range: Range<usize>) -> Table {
+        let columns = self
+            .columns
+            .iter()
+            .map(|c| match c {
+                Column::F64(v) => Column::F64(v[range.clone()].to_vec()),
+                Column::Str(v) => Column::Str(v[range.clone()].to_vec()),
+            })
+            .collect();
+        Table { names: self.names.clone(), columns }
+    }
+
+    /// The rows of `tables`, one after another. They must have the same columns (checked).
+    pub fn concat(tables: &[&Table]) -> Result<Table, TableError> {
+        let Some(first) = tables.first() else { return Ok(Table::new()) };
+        let differ = || TableError::Schema("tables to join have different columns".into());
+        let mut out = Table { names: first.names.clone(), columns: Vec::new() };
+        for (i, c) in first.columns.iter().enumerate() {
+            let mut joined = match c {
+                Column::F64(_) => Column::F64(Vec::new()),
+                Column::Str(_) => Column::Str(Vec::new()),
+            };
+            for t in tables {
+                if t.names != first.names {
+                    return Err(differ());
+                }
+                match (&mut joined, &t.columns[i]) {
+                    (Column::F64(a), Column::F64(b)) => a.extend_from_slice(b),
+                    (Column::Str(a), Column::Str(b)) => a.extend(b.iter().cloned()),
+                    _ => return Err(differ()),
+                }
+            }
+            out.columns.push(joined);
+        }
+        Ok(out)
+    }
+
     /// The names and kinds of the columns, in order.
     pub fn schema(&self) -> Vec<(String, Kind)> {
         self.names.iter().cloned().zip(self.columns.iter().map(Column::kind)).collect()
