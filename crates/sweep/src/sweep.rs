@@ -312,43 +312,50 @@ fn assemble(
         }
         Ok(())
     };
-    for &c in mine {
-        let part = if computed_here.contains(&c) {
-            while !held.contains_key(&c) && !on_disk.contains_key(&c) {
-                let Ok((k, table)) = rx.recv() else {
-                    return Err(SweepError::Input("the sweep stopped before every point was computed".into()));
-                };
-                unsaved_rows += table.rows();
-                held.insert(k, table);
-                unsaved.push(k);
-                if unsaved_rows >= PART_POINTS {
-                    save(&mut held, &mut unsaved, &mut on_disk, &appended)?;
-                    unsaved_rows = 0;
+    let mut run = || -> Result<(), SweepError> {
+        for &c in mine {
+            let part = if computed_here.contains(&c) {
+                while !held.contains_key(&c) && !on_disk.contains_key(&c) {
+                    let Ok((k, table)) = rx.recv() else {
+                        return Err(SweepError::Input("the sweep stopped before every point was computed".into()));
+                    };
+                    unsaved_rows += table.rows();
+                    held.insert(k, table);
+                    unsaved.push(k);
+                    if unsaved_rows >= PART_POINTS {
+                        save(&mut held, &mut unsaved, &mut on_disk, &appended)?;
+                        unsaved_rows = 0;
+                    }
+                    // Too many early chunks: let go of the saved ones furthest ahead.
+                    while held.len() > MAX_PENDING_CHUNKS {
+                        let Some(&far) = held.keys().rev().find(|k| **k != c && on_disk.contains_key(k)) else { break };
+                        held.remove(&far);
+                    }
                 }
-                // Too many early chunks: let go of the saved ones furthest ahead.
-                while held.len() > MAX_PENDING_CHUNKS {
-                    let Some(&far) = held.keys().rev().find(|k| **k != c && on_disk.contains_key(k)) else { break };
-                    held.remove(&far);
+                match held.get(&c) {
+                    Some(table) => table.clone(),
+                    None => parts.read(&on_disk[&c], c)?,
                 }
+            } else {
+                parts.read(&saved[&c], c)?
+            };
+            if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
+                failures += status.iter().filter(|s| *s != "ok").count();
             }
-            match held.get(&c) {
-                Some(table) => table.clone(),
-                None => parts.read(&on_disk[&c], c)?,
+            writer.write(&part)?;
+            appended.insert(c);
+            if on_disk.contains_key(&c) {
+                held.remove(&c);
             }
-        } else {
-            parts.read(&saved[&c], c)?
-        };
-        if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
-            failures += status.iter().filter(|s| *s != "ok").count();
         }
-        writer.write(&part)?;
-        appended.insert(c);
-        if on_disk.contains_key(&c) {
-            held.remove(&c);
-        }
-    }
-    // The last chunks are saved too before the output is complete: a kill now loses nothing.
-    save(&mut held, &mut unsaved, &mut on_disk, &appended)?;
+        Ok(())
+    };
+    let looped = run();
+    // What is not saved yet is saved, whether the loop ended or failed: before the output is
+    // complete a kill loses nothing, and an error throws no computed point away.
+    let saved_rest = save(&mut held, &mut unsaved, &mut on_disk, &appended);
+    looped?;
+    saved_rest?;
     writer.finish()?;
     Ok(failures)
 }
