@@ -586,16 +586,17 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
 mod tests {
     use super::*;
 
-    /// Chunk `c` (points 3c..3c+3) of the test: every column of the schema, the point index in
+    /// Rows for the points `range` of chunk `c`: every column of the schema, the point index in
     /// `point`, some failures in `status`.
-    fn chunk_table(c: usize) -> Table {
+    fn rows_of(c: usize, range: std::ops::Range<usize>) -> Table {
         let columns = schema();
-        let rows: Vec<Vec<Value>> = (0..3)
-            .map(|r| {
+        let rows: Vec<Vec<Value>> = range
+            .enumerate()
+            .map(|(r, point)| {
                 columns
                     .iter()
                     .map(|(name, kind)| match (name.as_str(), kind) {
-                        (POINT_COLUMN, _) => json!((3 * c + r) as f64),
+                        (POINT_COLUMN, _) => json!(point as f64),
                         (STATUS_COLUMN, _) => json!(if (c + r).is_multiple_of(5) { "failed" } else { "ok" }),
                         (_, Kind::Str) => json!("x"),
                         (_, Kind::F64) => json!((c * 10 + r) as f64),
@@ -604,6 +605,36 @@ mod tests {
             })
             .collect();
         rows_to_table(&columns, &rows)
+    }
+
+    /// Chunk `c` of a grid of 3-point chunks.
+    fn chunk_table(c: usize) -> Table {
+        rows_of(c, 3 * c..3 * c + 3)
+    }
+
+    /// A part may hold chunks that are not neighbours (a shard's), and the grid's last chunk may
+    /// be shorter: `saved` and `read` find each of them.
+    #[test]
+    fn parts_find_short_and_scattered_chunks() {
+        let dir = tempfile::tempdir().unwrap();
+        let all = chunks(301); // 3-point chunks, the last (100) of 1 point
+        assert_eq!((all.len(), all[100].clone()), (101, 300..301));
+        let meta = vec![];
+        let parts = Parts::new(dir.path(), &all, &meta);
+        let table = |c: usize| rows_of(c, all[c].clone());
+        let (t3, t50, t99, t100) = (table(3), table(50), table(99), table(100));
+        parts.save(&mut [(50, &t50), (3, &t3)]).unwrap();
+        parts.save(&mut [(100, &t100), (99, &t99)]).unwrap();
+        let saved = parts.saved().unwrap();
+        assert_eq!(saved.len(), 4);
+        assert_eq!(saved[&3], saved[&50]);
+        assert_eq!(saved[&3], dir.path().join("part-000003.parquet"));
+        assert_eq!(saved[&100], dir.path().join("part-000099.parquet"));
+        for (c, t) in [(3, &t3), (50, &t50), (99, &t99), (100, &t100)] {
+            assert_eq!(&parts.read(&saved[&c], c).unwrap(), t, "chunk {c}");
+        }
+        // A part that does not hold the chunk asked for is an error, not wrong rows.
+        assert!(parts.read(&saved[&3], 4).is_err());
     }
 
     /// The assembler saves the chunks it is sent in parts of at least PART_POINTS points, and
