@@ -247,6 +247,12 @@ pub struct Idle {
 impl Idle {
     /// The fast method's setting: spans of 8 steps (320 µs at the default Δt), 10⁻⁵·P0.
     pub const DEFAULT: Idle = Idle { span_steps: 8, tolerance: 1.0e-5 };
+
+    /// Whether an estimated interpolation error (N) is within the tolerance for a load of
+    /// `static_load_n` (false for NaN).
+    fn within(&self, estimate_n: f64, static_load_n: f64) -> bool {
+        estimate_n <= self.tolerance * static_load_n
+    }
 }
 
 /// The shared time loop: every node solved when `idle` is `None` (the literal method), spans of
@@ -309,12 +315,12 @@ fn run<R: Record>(
         let now = [t, p, zw, zb, w, zr, delta];
         // The nodes inside a span: P linear between its ends, as both sides took it; δ and the
         // displacements recorded as the straight line too (the vehicle's exact response to a
-        // linear force is not quite linear, but those nodes were never solved).
+        // linear force is not quite linear, but those nodes were never solved). z_r is 0 at both
+        // ends and in between (`span_fits`), so the line holds it exactly.
         for i in 1..len {
             let f = i as f64 / len as f64;
             let mut mid: [f64; 7] = std::array::from_fn(|q| last[q] + f * (now[q] - last[q]));
             mid[0] = (n - 1 + i) as f64 * dt;
-            mid[5] = problem.flat.drop_at(mid[0], v);
             record.push(mid);
         }
         record.push(now);
@@ -323,7 +329,7 @@ fn run<R: Record>(
             let m = idle.span_steps as f64;
             let p_all = record.force_and_deflection().0;
             let second = if n >= 2 { (p_all[n] - 2.0 * p_all[n - 1] + p_all[n - 2]).abs() } else { f64::INFINITY };
-            let smooth = second * m * m / 8.0 <= idle.tolerance * problem.vehicle.static_load_n;
+            let smooth = idle.within(second * m * m / 8.0, problem.vehicle.static_load_n);
             quiet = if smooth && p > 0.0 { quiet + 1 } else { 0 };
         }
         solved += 1;
@@ -354,7 +360,7 @@ fn span_fits<R: Record>(problem: &Problem, record: &R, idle: Idle, c: usize, qui
     // h²|P''|/8 from the last three nodes a span apart (before the first span, the steps' own
     // second differences, counted in `quiet`, have checked the scale of one step).
     let estimate = (p[c] - 2.0 * p[c - m] + p[c - 2 * m]).abs() / 8.0;
-    if !(estimate <= idle.tolerance * problem.vehicle.static_load_n) {
+    if !idle.within(estimate, problem.vehicle.static_load_n) {
         return false;
     }
     let t = c as f64 * dt;

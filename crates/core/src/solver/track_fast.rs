@@ -721,11 +721,19 @@ impl Recursive {
     }
 
     fn predict(&mut self) -> (f64, f64) {
-        let head = dot(&self.head_rev, self.last(self.h));
-        let end_window = &self.last(self.l)[..2];
-        let end = self.end_rev[0] * end_window[0] + self.end_rev[1] * end_window[1];
-        self.history = head + self.body + end;
+        self.history = self.stored_part(1);
         (self.history, self.a0)
+    }
+
+    /// The part of the rail displacement at node c + m (c = n − 1 the last node taken) that the
+    /// stored forces make: the head's taps a_m..=a_H, the body (already moved on to that node) and
+    /// the two end taps.
+    fn stored_part(&self, m: usize) -> f64 {
+        let known = self.h + 1 - m; // a_m..=a_H meet P_{c+m−H}..=P_c
+        let head = dot(&self.head_rev[..known], self.last(known));
+        let end_window = &self.last(self.l)[m - 1..m + 1];
+        let end = self.end_rev[0] * end_window[0] + self.end_rev[1] * end_window[1];
+        head + self.body + end
     }
 
     fn advance(&mut self, p: f64) -> f64 {
@@ -788,12 +796,7 @@ impl Recursive {
         for node in self.n..self.n + m - 1 {
             self.body = self.body_step(node);
         }
-        let known = self.h + 1 - m; // a_m..=a_H meet P_{c+m−H}..=P_c
-        let head = dot(&self.head_rev[..known], self.last(known));
-        let end_window = &self.last(self.l)[m - 1..m + 1];
-        let end = self.end_rev[0] * end_window[0] + self.end_rev[1] * end_window[1];
-        let p_last = self.last(1)[0];
-        self.history = head + self.body + end + span.last * p_last;
+        self.history = self.stored_part(m) + span.last * self.last(1)[0];
         (self.history, span.next)
     }
 

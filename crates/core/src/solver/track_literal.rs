@@ -74,6 +74,15 @@ impl LiteralTrack {
         LiteralTrack { a0: taps[0], taps_rev, forces: vec![0.0], history: 0.0, span: None }
     }
 
+    /// The part of the displacement at node c + m (c = n − 1 the last node taken) that the stored
+    /// forces make: the taps a_m..=a_L against P_{c+m−L}..=P_c.
+    fn stored_part(&self, m: usize) -> f64 {
+        let n = self.forces.len();
+        let known = &self.taps_rev[..self.taps_rev.len() + 1 - m];
+        let len = known.len().min(n);
+        dot(&known[known.len() - len..], &self.forces[n - len..])
+    }
+
     /// Makes spans of `m` steps available (see [`Side::predict_span`]), when the taps reach
     /// beyond a span (L > m); says whether they do.
     pub fn enable_span(&mut self, m: usize) -> bool {
@@ -131,9 +140,7 @@ fn dot_plain(x: &[f64], y: &[f64]) -> f64 {
 
 impl Side for LiteralTrack {
     fn predict(&mut self) -> (f64, f64) {
-        let n = self.forces.len(); // the next node is n
-        let len = self.taps_rev.len().min(n);
-        self.history = dot(&self.taps_rev[self.taps_rev.len() - len..], &self.forces[n - len..]);
+        self.history = self.stored_part(1);
         (self.history, self.a0)
     }
     fn advance(&mut self, p: f64) -> (f64, f64) {
@@ -142,13 +149,8 @@ impl Side for LiteralTrack {
     }
     fn predict_span(&mut self) -> (f64, f64) {
         let span = self.span.expect("span enabled");
-        let m = span.steps;
-        // The new node is c + m, c = n − 1 the last one taken: the taps a_m..=a_L meet stored forces.
-        let n = self.forces.len();
-        let known = &self.taps_rev[..self.taps_rev.len() + 1 - m];
-        let len = known.len().min(n);
-        let p_last = self.forces[n - 1];
-        self.history = dot(&known[known.len() - len..], &self.forces[n - len..]) + span.last * p_last;
+        let p_last = *self.forces.last().expect("P_0 is stored");
+        self.history = self.stored_part(span.steps) + span.last * p_last;
         (self.history, span.next)
     }
     fn advance_span(&mut self, x: f64) -> (f64, f64) {
