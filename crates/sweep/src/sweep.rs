@@ -271,33 +271,33 @@ impl<'a> Parts<'a> {
     }
 }
 
-/// Appends the chunks `mine` to `output` in grid order, and saves the chunks computed by this run
-/// (`todo`, arriving on `rx` in any order) in parts of at least [`PART_POINTS`] points as they
-/// come. The other chunks are read from the parts a killed run left (`saved`). Returns the number
-/// of failed points.
+/// Appends the chunks `mine` (in increasing order) to `output`, and saves the chunks computed by
+/// this run (all but those a killed run left in `saved`, arriving on `rx` in any order) in parts of
+/// at least [`PART_POINTS`] points as they come. The others are read back from their parts.
+/// Returns the number of failed points.
 fn assemble(
     output: &Path,
     parts: &Parts,
     mine: &[usize],
-    todo: &[usize],
     saved: &std::collections::HashMap<usize, PathBuf>,
     rx: std::sync::mpsc::Receiver<(usize, Table)>,
 ) -> Result<usize, SweepError> {
-    use std::collections::{BTreeMap, HashMap, HashSet};
+    use std::collections::{BTreeMap, HashMap};
+    debug_assert!(mine.windows(2).all(|w| w[0] < w[1]));
     let mut writer = ParquetWriter::create(output, &schema(), parts.meta)?;
-    let computed_here: HashSet<usize> = todo.iter().copied().collect();
     // Received chunks still needed in memory: not yet written to the output, or not yet saved.
     let mut held: BTreeMap<usize, Table> = BTreeMap::new();
     // Received chunks not yet saved, and their rows; where each saved chunk is.
     let (mut unsaved, mut unsaved_rows) = (Vec::<usize>::new(), 0);
     let mut on_disk: HashMap<usize, PathBuf> = saved.clone();
-    let mut appended: HashSet<usize> = HashSet::new();
+    // The chunks below this one are in the output (`mine` increases).
+    let mut written_below = 0;
     let mut failures = 0;
     // Saves the unsaved chunks as one part, and lets go of those already in the output.
     let save = |held: &mut BTreeMap<usize, Table>,
                 unsaved: &mut Vec<usize>,
                 on_disk: &mut HashMap<usize, PathBuf>,
-                appended: &HashSet<usize>|
+                written_below: usize|
      -> Result<(), SweepError> {
         if unsaved.is_empty() {
             return Ok(());
@@ -306,7 +306,7 @@ fn assemble(
         let path = parts.save(&mut chunks)?;
         for c in unsaved.drain(..) {
             on_disk.insert(c, path.clone());
-            if appended.contains(&c) {
+            if c < written_below {
                 held.remove(&c);
             }
         }
@@ -314,7 +314,9 @@ fn assemble(
     };
     let mut run = || -> Result<(), SweepError> {
         for &c in mine {
-            let part = if computed_here.contains(&c) {
+            let part = if saved.contains_key(&c) {
+                parts.read(&saved[&c], c)?
+            } else {
                 while !held.contains_key(&c) && !on_disk.contains_key(&c) {
                     let Ok((k, table)) = rx.recv() else {
                         return Err(SweepError::Input("the sweep stopped before every point was computed".into()));
@@ -323,7 +325,7 @@ fn assemble(
                     held.insert(k, table);
                     unsaved.push(k);
                     if unsaved_rows >= PART_POINTS {
-                        save(&mut held, &mut unsaved, &mut on_disk, &appended)?;
+                        save(&mut held, &mut unsaved, &mut on_disk, written_below)?;
                         unsaved_rows = 0;
                     }
                     // Too many early chunks: let go of the saved ones furthest ahead.
@@ -336,14 +338,12 @@ fn assemble(
                     Some(table) => table.clone(),
                     None => parts.read(&on_disk[&c], c)?,
                 }
-            } else {
-                parts.read(&saved[&c], c)?
             };
             if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
                 failures += status.iter().filter(|s| *s != "ok").count();
             }
             writer.write(&part)?;
-            appended.insert(c);
+            written_below = c + 1;
             if on_disk.contains_key(&c) {
                 held.remove(&c);
             }
@@ -353,7 +353,7 @@ fn assemble(
     let looped = run();
     // What is not saved yet is saved, whether the loop ended or failed: before the output is
     // complete a kill loses nothing, and an error throws no computed point away.
-    let saved_rest = save(&mut held, &mut unsaved, &mut on_disk, &appended);
+    let saved_rest = save(&mut held, &mut unsaved, &mut on_disk, written_below);
     looped?;
     saved_rest?;
     writer.finish()?;
@@ -534,7 +534,7 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     let threads = rayon::current_num_threads();
     let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Table)>(2 * threads);
     let assembled = std::thread::scope(|scope| {
-        let assembler = scope.spawn(|| assemble(&output, &parts, &mine, &todo, &saved, rx));
+        let assembler = scope.spawn(|| assemble(&output, &parts, &mine, &saved, rx));
         rayon::scope(|s| {
             for _ in 0..threads {
                 let tx = tx.clone();
@@ -665,7 +665,7 @@ mod tests {
         let dir_a = fresh("a");
         let parts = Parts::new(&dir_a, &all, &meta);
         let expected = root.path().join("expected.parquet");
-        assemble(&expected, &parts, &mine, &mine, &none, send(&mine)).unwrap();
+        assemble(&expected, &parts, &mine, &none, send(&mine)).unwrap();
         let saved = parts.saved().unwrap();
         assert_eq!(saved.len(), n);
         assert_eq!(part_files(&dir_a), n.div_ceil(3));
@@ -684,7 +684,7 @@ mod tests {
         let todo: Vec<usize> = mine.iter().copied().filter(|c| !saved.contains_key(c)).collect();
         let reversed: Vec<usize> = todo.iter().rev().copied().collect();
         let out = root.path().join("out.parquet");
-        let failures = assemble(&out, &parts, &mine, &todo, &saved, send(&reversed)).unwrap();
+        let failures = assemble(&out, &parts, &mine, &saved, send(&reversed)).unwrap();
         assert_eq!(failures, (0..n).map(|c| (0..3).filter(|r| (c + r).is_multiple_of(5)).count()).sum::<usize>());
         assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&expected).unwrap());
         assert_eq!(parts.saved().unwrap().len(), n);
@@ -692,7 +692,7 @@ mod tests {
         let dir_c = fresh("c");
         let parts = Parts::new(&dir_c, &all, &meta);
         let short = root.path().join("short.parquet");
-        assert!(assemble(&short, &parts, &mine, &mine, &none, send(&[0])).is_err());
+        assert!(assemble(&short, &parts, &mine, &none, send(&[0])).is_err());
         assert!(!short.exists());
     }
 }
