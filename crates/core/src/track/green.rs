@@ -84,8 +84,9 @@ impl TrackGreen {
     /// product would take four). Its rounding error after j steps is about ε·j·min(j, 1/sin(arg z))
     /// of the term, largest for the ω = 0 terms at low speed (arg z ≈ 2·10⁻⁵ at 1 m/s), so every
     /// [`ANCHOR`] samples each term restarts from c·zʲ, carried by products with z^ANCHOR (about 2ε
-    /// more per restart: 6 restarts at the default horizon). The terms are swept in cache blocks, [`PASS`] samples per
-    /// pass, so that each term's state is loaded and stored once per pass, not once per sample.
+    /// more per restart: 6 restarts at the default horizon). The terms are swept in cache blocks,
+    /// [`PASS`] or [`WIDE_PASS`] samples per pass, so that each term's state is loaded and stored
+    /// once per pass, not once per sample.
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let k = self.coef.len();
@@ -100,15 +101,9 @@ impl TrackGreen {
                     block.anchor_next();
                 }
                 block.start_segment();
-                let mut quads = out.chunks_exact_mut(PASS);
-                for quad in &mut quads {
-                    let sums = block.sum_and_advance::<PASS>();
-                    for (o, s) in quad.iter_mut().zip(sums) {
-                        *o += s;
-                    }
-                }
-                for o in quads.into_remainder() {
-                    *o += block.sum_and_advance::<1>()[0];
+                match block.kernel {
+                    Kernel::Wide => block.add_sums::<WIDE_PASS>(out),
+                    Kernel::Fma | Kernel::Plain => block.add_sums::<PASS>(out),
                 }
             }
         }
@@ -116,23 +111,58 @@ impl TrackGreen {
     }
 }
 
-/// Samples between restarts of the recurrence from c·zʲ (see [`TrackGreen::moving`]).
-const ANCHOR: usize = 256;
+/// Samples between restarts of the recurrence from c·zʲ (see [`TrackGreen::moving`]): a multiple
+/// of both passes below.
+const ANCHOR: usize = 240;
 
-/// Samples per pass over a block of terms (measured fastest of 2 to 64 on the bench machine:
-/// 0.47 ms for the default track, against 0.78 ms at 8).
+/// Samples per pass over a block of terms, 4 lanes at a time (measured fastest of 2 to 64 on the
+/// bench machine without AVX-512: 0.40 ms for the default track, against 0.78 ms at 8).
 const PASS: usize = 16;
 
-/// Lanes of the sums below: a fixed summation order (so results do not depend on the machine), wide
-/// enough for the compiler to vectorise.
-const LANES: usize = 4;
+/// Samples per pass with AVX-512, 8 lanes at a time (measured fastest of 8, 12, 16, 24 and 32:
+/// 0.29 ms, against 0.31 at 16 and 0.56 at 32, which spills the sums out of the 32 registers).
+const WIDE_PASS: usize = 12;
 
-/// Terms per cache block in [`TrackGreen::moving`] (the hot loop reads 4 arrays of 256 f64: 8 KiB).
-const BLOCK: usize = 256;
+/// Lanes of the sums below: a fixed summation order (so results do not depend on the machine), as
+/// wide as AVX-512.
+const LANES: usize = 8;
+
+/// Terms per cache block in [`TrackGreen::moving`] (the hot loop reads 4 arrays of 512 f64: 16 KiB;
+/// measured 0.29 ms against 0.30 at 256 and 0.30 at 2048).
+const BLOCK: usize = 512;
+
+/// How [`Block::sum_and_advance`] runs on this CPU. All three do the same IEEE operations in the same
+/// order (a fused multiply-add is correctly rounded however it is computed), so their results are
+/// bit-identical.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kernel {
+    /// AVX-512F: all [`LANES`] lanes in one register.
+    Wide,
+    /// AVX2 and FMA: half the lanes in one register, each half in its own pass.
+    Fma,
+    /// Anything else: the same code, as the compiler makes it.
+    Plain,
+}
+
+impl Kernel {
+    fn detect() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Kernel::Wide;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Kernel::Fma;
+            }
+        }
+        Kernel::Plain
+    }
+}
 
 /// One cache block of terms: the anchor c·zʲ, z and z^ANCHOR, the recurrence's coefficients
 /// 2Re z and |z|², and its state (x_j, x_{j+1}).
 struct Block {
+    kernel: Kernel,
     cr: Vec<f64>,
     ci: Vec<f64>,
     zr: Vec<f64>,
@@ -151,7 +181,7 @@ impl Block {
         let len = terms.len();
         let v = || Vec::with_capacity(len);
         let (x0, x1) = (vec![0.0; len], vec![0.0; len]);
-        let mut b = Block { cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
+        let mut b = Block { kernel: Kernel::detect(), cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
         for (c, z, w) in terms {
             for (v, x) in [(&mut b.cr, c.re), (&mut b.ci, c.im), (&mut b.zr, z.re), (&mut b.zi, z.im), (&mut b.wr, w.re), (&mut b.wi, w.im)] {
                 v.push(x);
@@ -179,60 +209,109 @@ impl Block {
         }
     }
 
-    /// Returns Σ x over the terms for the next `J` samples, and moves the recurrences on by J.
-    fn sum_and_advance<const J: usize>(&mut self) -> [f64; J] {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-                return unsafe { sum_and_advance_avx2::<J>(&mut self.x0, &mut self.x1, &self.two_re, &self.norm) };
+    /// Adds Σ x over the terms to each of `out`'s samples, moving the recurrences on, `P` samples
+    /// per pass over the terms.
+    fn add_sums<const P: usize>(&mut self, out: &mut [f64]) {
+        let mut passes = out.chunks_exact_mut(P);
+        for pass in &mut passes {
+            for (o, s) in pass.iter_mut().zip(self.sum_and_advance::<P>()) {
+                *o += s;
             }
         }
-        sum_and_advance_plain::<J>(&mut self.x0, &mut self.x1, &self.two_re, &self.norm)
+        for o in passes.into_remainder() {
+            *o += self.sum_and_advance::<1>()[0];
+        }
+    }
+
+    /// Returns Σ x over the terms for the next `J` samples, and moves the recurrences on by J.
+    fn sum_and_advance<const J: usize>(&mut self) -> [f64; J] {
+        let (x0, x1, a, b) = (&mut self.x0, &mut self.x1, &self.two_re, &self.norm);
+        #[cfg(target_arch = "x86_64")]
+        match self.kernel {
+            // SAFETY: `Kernel::detect` found the CPU features these need.
+            Kernel::Wide => return unsafe { sum_and_advance_avx512::<J>(x0, x1, a, b) },
+            Kernel::Fma => return unsafe { sum_and_advance_avx2::<J>(x0, x1, a, b) },
+            Kernel::Plain => {}
+        }
+        sum_and_advance_halves::<J>(x0, x1, a, b)
     }
 }
 
-/// On x86-64 with AVX2 and FMA the same code runs in 4-wide registers, its fused multiply-adds in
-/// hardware: the same IEEE operations in the same order (a fused multiply-add is correctly rounded
-/// however it is computed), so the results are bit-identical with or without them.
+/// With AVX-512F: all the lanes at once.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn sum_and_advance_avx512<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
+    let sums = lane_sums::<J, LANES>(x0, x1, a, b, 0);
+    finish(x0, x1, a, b, sums.map(|s| std::array::from_fn(|l| s[l])), sums.map(|s| std::array::from_fn(|l| s[l + 4])))
+}
+
+/// With AVX2 and FMA: the same code, in 4-wide registers, its fused multiply-adds in hardware.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn sum_and_advance_avx2<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
-    sum_and_advance_plain::<J>(x0, x1, a, b)
+    sum_and_advance_halves::<J>(x0, x1, a, b)
 }
 
-/// For each of J samples, Σ x_j in [`LANES`] interleaved partial sums added in a fixed order; each
-/// term moves on by x_{j+2} = a·x_{j+1} − b·x_j, as one product and one fused multiply-add.
+/// The lanes in two halves of four, each in its own pass over the terms.
 #[inline(always)]
-fn sum_and_advance_plain<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
-    type V = [f64; LANES];
+fn sum_and_advance_halves<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
+    let low = lane_sums::<J, 4>(x0, x1, a, b, 0);
+    let high = lane_sums::<J, 4>(x0, x1, a, b, 4);
+    finish(x0, x1, a, b, low, high)
+}
+
+/// For each of J samples, the partial sums of lanes `first..first + W` of the [`LANES`]: lane l sums
+/// the terms i ≡ l (mod LANES), in order, over the whole groups of LANES terms. Each term moves on
+/// by x_{j+2} = a·x_{j+1} − b·x_j, as one product and one fused multiply-add.
+#[inline(always)]
+fn lane_sums<const J: usize, const W: usize>(
+    x0: &mut [f64],
+    x1: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    first: usize,
+) -> [[f64; W]; J] {
+    type V<const W: usize> = [f64; W];
     #[inline(always)]
-    fn load(x: &[f64]) -> V {
+    fn load<const W: usize>(x: &[f64]) -> V<W> {
         std::array::from_fn(|l| x[l])
     }
-    let mut acc = [[0.0; LANES]; J];
+    let mut acc = [[0.0; W]; J];
     let n = x0.len() / LANES * LANES;
-    let mut i = 0;
+    let mut i = first;
     while i < n {
-        let (u, v) = (load(&a[i..i + LANES]), load(&b[i..i + LANES]));
-        let (mut p0, mut p1) = (load(&x0[i..i + LANES]), load(&x1[i..i + LANES]));
+        let (u, v) = (load::<W>(&a[i..i + W]), load::<W>(&b[i..i + W]));
+        let (mut p0, mut p1) = (load::<W>(&x0[i..i + W]), load::<W>(&x1[i..i + W]));
         for sum in acc.iter_mut() {
-            let next: V = std::array::from_fn(|l| u[l].mul_add(p1[l], -(v[l] * p0[l])));
-            for l in 0..LANES {
+            let next: V<W> = std::array::from_fn(|l| u[l].mul_add(p1[l], -(v[l] * p0[l])));
+            for l in 0..W {
                 sum[l] += p0[l];
             }
             p0 = p1;
             p1 = next;
         }
-        x0[i..i + LANES].copy_from_slice(&p0);
-        x1[i..i + LANES].copy_from_slice(&p1);
+        x0[i..i + W].copy_from_slice(&p0);
+        x1[i..i + W].copy_from_slice(&p1);
         i += LANES;
     }
+    acc
+}
+
+/// Adds the lanes in a fixed order, then the terms left over after the whole groups one by one.
+#[inline(always)]
+fn finish<const J: usize>(
+    x0: &mut [f64],
+    x1: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    low: [[f64; 4]; J],
+    high: [[f64; 4]; J],
+) -> [f64; J] {
     let mut out = [0.0; J];
-    for (o, sum) in out.iter_mut().zip(&acc) {
-        *o = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+    for ((o, l), h) in out.iter_mut().zip(&low).zip(&high) {
+        *o = ((l[0] + l[1]) + (l[2] + l[3])) + ((h[0] + h[1]) + (h[2] + h[3]));
     }
-    for i in n..x0.len() {
+    for i in x0.len() / LANES * LANES..x0.len() {
         for o in out.iter_mut() {
             *o += x0[i];
             let next = a[i].mul_add(x1[i], -(b[i] * x0[i]));
@@ -284,21 +363,34 @@ mod tests {
     }
 
     #[test]
-    fn with_or_without_avx2_the_sums_are_bit_identical() {
+    fn with_or_without_avx2_or_avx512_the_sums_are_bit_identical() {
         let n = 203; // not a multiple of the lanes: the tail too
         let a: Vec<f64> = (0..n).map(|i| 1.9 * (0.01 * i as f64).cos()).collect();
         let b: Vec<f64> = (0..n).map(|i| 0.999 - 1e-4 * i as f64).collect();
         let x0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
         let x1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37 + 0.1).sin()).collect();
         let (mut p0, mut p1) = (x0.clone(), x1.clone());
-        let plain = super::sum_and_advance_plain::<16>(&mut p0, &mut p1, &a, &b);
+        let plain = super::sum_and_advance_halves::<16>(&mut p0, &mut p1, &a, &b);
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            let (mut q0, mut q1) = (x0.clone(), x1.clone());
-            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-            let wide = unsafe { super::sum_and_advance_avx2::<16>(&mut q0, &mut q1, &a, &b) };
-            assert_eq!(plain.map(f64::to_bits), wide.map(f64::to_bits));
-            assert_eq!((p0.clone(), p1.clone()), (q0, q1));
+        {
+            let mut checked = 0;
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                let (mut q0, mut q1) = (x0.clone(), x1.clone());
+                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+                let fma = unsafe { super::sum_and_advance_avx2::<16>(&mut q0, &mut q1, &a, &b) };
+                assert_eq!(plain.map(f64::to_bits), fma.map(f64::to_bits));
+                assert_eq!((&p0, &p1), (&q0, &q1));
+                checked += 1;
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                let (mut q0, mut q1) = (x0.clone(), x1.clone());
+                // SAFETY: the CPU supports AVX-512F, checked just above.
+                let wide = unsafe { super::sum_and_advance_avx512::<16>(&mut q0, &mut q1, &a, &b) };
+                assert_eq!(plain.map(f64::to_bits), wide.map(f64::to_bits));
+                assert_eq!((&p0, &p1), (&q0, &q1));
+                checked += 1;
+            }
+            println!("{checked} vector kernels checked against the plain one");
         }
         // And the sums are the sequences' own: x_j summed over the terms, for each j.
         let (mut r0, mut r1) = (x0, x1);
