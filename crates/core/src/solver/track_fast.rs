@@ -392,43 +392,90 @@ fn amplitudes(y: &[f64], poles: &[Complex64], norm: f64, peak: f64) -> Result<(F
     Ok((fit, report))
 }
 
-/// Sets to zero the powers that have decayed below 1e-200, before they become subnormal (slow).
-fn flush_tiny(re: &mut [f64], im: &mut [f64]) {
-    for (a, b) in re.iter_mut().zip(im.iter_mut()) {
-        if a.abs() + b.abs() < 1e-200 {
-            *a = 0.0;
-            *b = 0.0;
+/// Poles per group in the sums over powers below: four lanes, a fixed summation order.
+const LANES: usize = 4;
+type Lanes = [f64; LANES];
+
+/// Independent chains of products in [`Powers::sweep`]: one chain of complex products is bound by
+/// the latency of each product, four interleaved ones by the throughput.
+const CHAINS: usize = 4;
+
+/// Up to [`LANES`] poles z and the values c·zʲ that start their sums. Unused lanes hold zero poles
+/// and values.
+struct Powers {
+    z: [Complex64; LANES],
+    c: [Complex64; LANES],
+}
+
+impl Powers {
+    /// The poles `z` (at most [`LANES`]), c(i) for z_i at j = 0.
+    fn new(z: &[Complex64], c: impl Fn(usize) -> Complex64) -> Powers {
+        let zero = Complex64::new(0.0, 0.0);
+        Powers {
+            z: std::array::from_fn(|i| if i < z.len() { z[i] } else { zero }),
+            c: std::array::from_fn(|i| if i < z.len() { c(i) } else { zero }),
+        }
+    }
+
+    /// Calls `visit(j, Re v, Im v)` once for each j in 0..k, with v = c·zʲ, in an order of its own.
+    ///
+    /// The range is cut in [`CHAINS`] pieces, each started from c·z^{j₀} and moved on by products.
+    /// Values that have decayed below 1e-200 are set to zero (checked every 64 steps) before they
+    /// become subnormal (slow).
+    #[inline(always)]
+    fn sweep(self, k: usize, mut visit: impl FnMut(usize, &Lanes, &Lanes)) {
+        let piece = k.div_ceil(CHAINS);
+        let zr: Lanes = self.z.map(|z| z.re);
+        let zi: Lanes = self.z.map(|z| z.im);
+        let start = |chain: usize| -> [Complex64; LANES] {
+            std::array::from_fn(|i| self.c[i] * self.z[i].powu((chain * piece) as u32))
+        };
+        let mut vr: [Lanes; CHAINS] = std::array::from_fn(|chain| start(chain).map(|v| v.re));
+        let mut vi: [Lanes; CHAINS] = std::array::from_fn(|chain| start(chain).map(|v| v.im));
+        for t in 0..piece {
+            if t % 64 == 63 {
+                for (r, m) in vr.iter_mut().flatten().zip(vi.iter_mut().flatten()) {
+                    if r.abs() + m.abs() < 1e-200 {
+                        *r = 0.0;
+                        *m = 0.0;
+                    }
+                }
+            }
+            for chain in 0..CHAINS {
+                let j = chain * piece + t;
+                if j < k {
+                    visit(j, &vr[chain], &vi[chain]);
+                }
+                let (a, b) = (vr[chain], vi[chain]);
+                vr[chain] = std::array::from_fn(|i| a[i] * zr[i] - b[i] * zi[i]);
+                vi[chain] = std::array::from_fn(|i| a[i] * zi[i] + b[i] * zr[i]);
+            }
         }
     }
 }
 
 /// (Σ_k y_k Re z^k, Σ_k y_k Im z^k) for each pole z.
 fn power_sums(poles: &[Complex64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let n = poles.len();
-    let zr: Vec<f64> = poles.iter().map(|z| z.re).collect();
-    let zi: Vec<f64> = poles.iter().map(|z| z.im).collect();
-    let (mut pr, mut pi) = (vec![1.0; n], vec![0.0; n]);
-    let (mut sr, mut si) = (vec![0.0; n], vec![0.0; n]);
-    for (k, &yk) in y.iter().enumerate() {
-        if k % 64 == 63 {
-            flush_tiny(&mut pr, &mut pi);
-        }
-        for m in 0..n {
-            sr[m] += pr[m] * yk;
-            si[m] += pi[m] * yk;
-            let (a, b) = (pr[m], pi[m]);
-            pr[m] = a * zr[m] - b * zi[m];
-            pi[m] = a * zi[m] + b * zr[m];
-        }
+    let (mut sr, mut si) = (Vec::with_capacity(poles.len()), Vec::with_capacity(poles.len()));
+    for group in poles.chunks(LANES) {
+        let (mut ar, mut ai) = ([0.0; LANES], [0.0; LANES]);
+        Powers::new(group, |_| Complex64::new(1.0, 0.0)).sweep(y.len(), |j, re, im| {
+            for i in 0..LANES {
+                ar[i] += re[i] * y[j];
+                ai[i] += im[i] * y[j];
+            }
+        });
+        sr.extend_from_slice(&ar[..group.len()]);
+        si.extend_from_slice(&ai[..group.len()]);
     }
     (sr, si)
 }
 
-/// Σ_{k<n} x^k.
-fn geometric_sum(x: Complex64, n: usize) -> Complex64 {
+/// Σ_{k<n} x^k, given xⁿ.
+fn geometric_sum(x: Complex64, x_n: Complex64, n: usize) -> Complex64 {
     let one = Complex64::new(1.0, 0.0);
     if (one - x).norm() > 1e-3 {
-        (one - x.powu(n as u32)) / (one - x)
+        (one - x_n) / (one - x)
     } else {
         let mut s = Complex64::new(0.0, 0.0);
         let mut p = one;
@@ -443,42 +490,50 @@ fn geometric_sum(x: Complex64, n: usize) -> Complex64 {
 /// The least-squares amplitudes over all of y from the normal equations, whose Gram matrix of the
 /// geometric columns is a closed form: O(n²) for it and O(K·n) for the right side, instead of
 /// O(K·n²) for a QR. Columns scaled to a unit diagonal; Cholesky.
+///
+/// The columns are Re zᵏ for a real pole z and Re zᵏ, Im zᵏ for a complex one. For two poles p, q
+/// every product of such columns summed over k is a combination of s₁ = Σ(pq)ᵏ and s₂ = Σ(pq̄)ᵏ,
+/// so each pair of poles needs those two sums once, from pᴷ and qᴷ computed once per pole.
 fn normal_equations(y: &[f64], real: &[f64], pairs: &[Complex64]) -> Option<DVector<f64>> {
     let k = y.len();
-    // Basis functions: (pole, imaginary part?).
-    let mut basis: Vec<(Complex64, bool)> = real.iter().map(|&z| (Complex64::new(z, 0.0), false)).collect();
-    for &z in pairs {
-        basis.push((z, false));
-        basis.push((z, true));
-    }
-    let nb = basis.len();
+    let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs.iter().copied()).collect();
+    let nr = real.len();
+    // The first column of pole i; a complex pole's Im column follows it.
+    let column = |i: usize| if i < nr { i } else { nr + 2 * (i - nr) };
+    let power_k: Vec<Complex64> = poles.iter().map(|z| z.powu(k as u32)).collect();
+    let nb = nr + 2 * pairs.len();
     let mut g = DMatrix::<f64>::zeros(nb, nb);
-    for a in 0..nb {
+    let mut set = |i: usize, j: usize, v: f64| {
+        g[(i, j)] = v;
+        g[(j, i)] = v;
+    };
+    for a in 0..poles.len() {
         for b in 0..=a {
-            let (p, pim) = basis[a];
-            let (q, qim) = basis[b];
-            let s1 = geometric_sum(p * q, k);
-            let s2 = geometric_sum(p * q.conj(), k);
-            let v = match (pim, qim) {
-                (false, false) => 0.5 * (s1.re + s2.re),
-                (true, true) => 0.5 * (s2.re - s1.re),
-                (false, true) => 0.5 * (s1.im - s2.im),
-                (true, false) => 0.5 * (s1.im + s2.im),
-            };
-            g[(a, b)] = v;
-            g[(b, a)] = v;
+            let (p, q) = (poles[a], poles[b]);
+            let s1 = geometric_sum(p * q, power_k[a] * power_k[b], k);
+            let s2 = geometric_sum(p * q.conj(), power_k[a] * power_k[b].conj(), k);
+            let (i, j) = (column(a), column(b));
+            // Re pᵏ Re qᵏ, Re pᵏ Im qᵏ, Im pᵏ Re qᵏ, Im pᵏ Im qᵏ.
+            set(i, j, 0.5 * (s1.re + s2.re));
+            if b >= nr {
+                set(i, j + 1, 0.5 * (s1.im - s2.im));
+            }
+            if a >= nr {
+                set(i + 1, j, 0.5 * (s1.im + s2.im));
+                if b >= nr {
+                    set(i + 1, j + 1, 0.5 * (s2.re - s1.re));
+                }
+            }
         }
     }
-    // Right side: Σ_k y_k Re z^k and Σ_k y_k Im z^k, all poles at once (independent chains).
-    let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs.iter().copied()).collect();
+    // Right side: Σ_k y_k Re z^k and Σ_k y_k Im z^k.
     let (sr, si) = power_sums(&poles, y);
     let mut rhs = DVector::<f64>::zeros(nb);
-    for (i, _) in real.iter().enumerate() {
-        rhs[i] = sr[i];
-    }
-    for (i, _) in pairs.iter().enumerate() {
-        rhs[real.len() + 2 * i] = sr[real.len() + i];
-        rhs[real.len() + 2 * i + 1] = si[real.len() + i];
+    for i in 0..poles.len() {
+        rhs[column(i)] = sr[i];
+        if i >= nr {
+            rhs[column(i) + 1] = si[i];
+        }
     }
     let d: Vec<f64> = (0..nb).map(|i| 1.0 / g[(i, i)].sqrt()).collect();
     if d.iter().any(|x| !x.is_finite()) {
@@ -503,34 +558,16 @@ fn recomputed(r: f64, k: usize) -> bool {
 impl Fit {
     /// f_0..f_{k−1}.
     fn eval(&self, k: usize) -> Vec<f64> {
-        let n = self.real.len() + self.pairs.len();
-        let (mut zr, mut zi, mut vr, mut vi) =
-            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for &(z, c) in &self.real {
-            zr.push(z);
-            zi.push(0.0);
-            vr.push(c);
-            vi.push(0.0);
-        }
-        for &(z, c) in &self.pairs {
-            zr.push(z.re);
-            zi.push(z.im);
-            vr.push(c.re);
-            vi.push(c.im);
-        }
+        let terms: Vec<(Complex64, Complex64)> = self
+            .real
+            .iter()
+            .map(|&(z, c)| (Complex64::new(z, 0.0), Complex64::new(c, 0.0)))
+            .chain(self.pairs.iter().copied())
+            .collect();
         let mut f = vec![0.0; k];
-        for (j, fi) in f.iter_mut().enumerate() {
-            if j % 64 == 63 {
-                flush_tiny(&mut vr, &mut vi);
-            }
-            let mut acc = 0.0;
-            for m in 0..n {
-                acc += vr[m];
-                let (a, b) = (vr[m], vi[m]);
-                vr[m] = a * zr[m] - b * zi[m];
-                vi[m] = a * zi[m] + b * zr[m];
-            }
-            *fi = acc;
+        for group in terms.chunks(LANES) {
+            let z: Vec<Complex64> = group.iter().map(|t| t.0).collect();
+            Powers::new(&z, |i| group[i].1).sweep(k, |j, re, _| f[j] += (re[0] + re[1]) + (re[2] + re[3]));
         }
         f
     }
