@@ -446,7 +446,20 @@ fn run(quick: bool) -> Result<(), String> {
     r.derived("paper_case_speedup_stepping", "paper case: literal/fast, solve_moving", step_lit / step_fast, "x", "ratio of medians");
     r.derived("paper_case_fast_ns_per_step", "paper case, fast: time loop per time step", time_loop * 1e6 / steps, "ns", "time-loop median / steps");
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
-    r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, None);
+    // What the fast method does before its first step (the track's Green's data, the moving Green's
+    // function and the fit) bounds the ratio whatever its time loop costs.
+    let setup = solve_fast - time_loop;
+    let bound = r.derived(
+        "paper_case_speedup_bound",
+        "paper case: literal whole solve / fast setup (whole solve − time loop)",
+        solve_lit / setup,
+        "x",
+        "the ratio with a zero-cost time loop",
+    );
+    let note = (bound < 20.0).then(|| {
+        format!("cannot be met: the fast setup before the first step takes {setup:.2} ms, so even a zero-cost time loop gives at most {bound:.1}x")
+    });
+    r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, note);
 
     // 2. The track's Green's data and one new speed on it.
     r.section(Some("track_green"));

@@ -1052,6 +1052,41 @@ mod tests {
     }
 
     #[test]
+    fn the_least_squares_amplitudes_recover_a_known_sum_of_exponentials() {
+        // Real poles and complex ones, one so slow that the Gram sums take the near-1 branch.
+        let real: [f64; 3] = [0.9998, 0.95, -0.5];
+        let pairs = [Complex64::from_polar(0.99, 0.1), Complex64::from_polar(0.9, 1.0), Complex64::from_polar(0.997, 0.02)];
+        let amp = [2.0, -1.0, 0.5, 1.5, -0.7, 0.3, 0.8, -2.5, 0.4];
+        let k = 1371;
+        let y: Vec<f64> = (0..k)
+            .map(|j| {
+                let r: f64 = real.iter().zip(&amp).map(|(z, a)| a * z.powi(j as i32)).sum();
+                let c: f64 = pairs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, z)| {
+                        let p = z.powu(j as u32);
+                        amp[3 + 2 * i] * p.re + amp[4 + 2 * i] * p.im
+                    })
+                    .sum();
+                r + c
+            })
+            .collect();
+        let x = normal_equations(&y, &real, &pairs).expect("well-posed");
+        let worst = x.iter().zip(&amp).map(|(x, a)| (x - a).abs()).fold(0.0_f64, f64::max);
+        println!("worst amplitude error {worst:.1e}");
+        assert!(worst < 1e-10, "{x:?}");
+        // And the power sums are the sums of the powers, whatever order they are taken in.
+        let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs).collect();
+        let (sr, si) = power_sums(&poles, &y);
+        for (m, z) in poles.iter().enumerate() {
+            let direct = y.iter().enumerate().fold(Complex64::new(0.0, 0.0), |s, (j, yj)| s + z.powu(j as u32) * yj);
+            let scale: f64 = y.iter().map(|v| v.abs()).sum();
+            assert!((Complex64::new(sr[m], si[m]) - direct).norm() < 1e-12 * scale, "pole {m}");
+        }
+    }
+
+    #[test]
     fn the_fit_is_deterministic() {
         let (_, _, m1) = setup(r#"{"speed_m_s": 7}"#);
         let (_, _, m2) = setup(r#"{"speed_m_s": 7}"#);
