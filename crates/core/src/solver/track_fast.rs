@@ -679,9 +679,28 @@ impl Terms {
         self.zr.len()
     }
 
-    /// v ← z·v + c·p_in − d·p_out; returns Σ Re v.
+    /// v ← z·v + c·p_in − d·p_out; returns Σ Re v. With AVX2 the same operations in 4-wide
+    /// registers (no fused multiply-adds): bit-identical results.
     #[inline]
     fn step(&mut self, p_in: f64, p_out: f64) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.step_avx2(p_in, p_out) };
+            }
+        }
+        self.step_plain(p_in, p_out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self, p_in: f64, p_out: f64) -> f64 {
+        self.step_plain(p_in, p_out)
+    }
+
+    #[inline(always)]
+    fn step_plain(&mut self, p_in: f64, p_out: f64) -> f64 {
         #[inline(always)]
         fn lanes(x: &[f64]) -> [f64; 4] {
             [x[0], x[1], x[2], x[3]]
