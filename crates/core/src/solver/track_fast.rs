@@ -1106,6 +1106,30 @@ mod tests {
     }
 
     #[test]
+    fn with_or_without_avx2_the_recursions_step_bit_identically() {
+        let mut terms = Terms::default();
+        for m in 0..11 {
+            let z = Complex64::from_polar(0.999 - 0.01 * m as f64, 0.3 * m as f64);
+            terms.push(z, Complex64::new(1.0 + m as f64, -0.5 * m as f64), 1370);
+        }
+        terms.pad();
+        let forces: Vec<f64> = (0..500).map(|j| 1e5 * (1.0 + (0.05 * j as f64).sin())).collect();
+        let mut plain = terms.clone();
+        let sums: Vec<u64> = forces.windows(2).map(|p| plain.step_plain(p[1], p[0]).to_bits()).collect();
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut wide = terms.clone();
+            // SAFETY: the CPU supports AVX2, checked just above.
+            let wide_sums: Vec<u64> = forces.windows(2).map(|p| unsafe { wide.step_avx2(p[1], p[0]) }.to_bits()).collect();
+            assert_eq!(sums, wide_sums);
+            assert_eq!((plain.vr.clone(), plain.vi.clone()), (wide.vr, wide.vi));
+        }
+        // And the sum is Re Σ v of the states it leaves.
+        let direct: f64 = plain.vr.iter().sum();
+        assert!((f64::from_bits(*sums.last().unwrap()) - direct).abs() <= 1e-12 * plain.vr.iter().map(|v| v.abs()).sum::<f64>());
+    }
+
+    #[test]
     fn the_fit_is_deterministic() {
         let (_, _, m1) = setup(r#"{"speed_m_s": 7}"#);
         let (_, _, m2) = setup(r#"{"speed_m_s": 7}"#);
