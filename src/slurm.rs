@@ -5,8 +5,8 @@ use anyhow::{Context, Result};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use wheelflat_sweep::study::Study;
-use wheelflat_sweep::sweep::{metadata, schema, POINT_COLUMN};
-use wheelflat_sweep::table::{read_parquet, ParquetWriter, Table};
+use wheelflat_sweep::sweep::{metadata, OutputWriter, POINT_COLUMN};
+use wheelflat_sweep::table::{read_parquet, Table};
 
 /// `s` as one shell word: single-quoted, with each `'` written as `'\''`.
 fn shell_quote(s: &str) -> String {
@@ -91,10 +91,10 @@ pub fn merge(dir: &Path) -> Result<()> {
     }
     let sorted = all.take(&row_of);
     let output = dir.join("peaks.parquet");
-    let mut writer = ParquetWriter::create(&output, &schema(), &metadata(&study))?;
-    // One row group per chunk, as a single-machine run writes it.
+    let mut writer = OutputWriter::create(&output, &metadata(&study))?;
+    // Every chunk of the grid in order, gathered into row groups as a single-machine run does.
     for chunk in wheelflat_sweep::sweep::chunks(count) {
-        writer.write(&sorted.take(&chunk.collect::<Vec<_>>()))?;
+        writer.push(&sorted.take(&chunk.collect::<Vec<_>>()))?;
     }
     writer.finish()?;
     finish_outputs(&study, dir)?;

@@ -7,7 +7,8 @@
 //! a part, at least [`PART_POINTS`] points each), so a killed sweep loses at most the chunks in
 //! flight (being computed, or queued for the assembler: up to 3 per thread) and fewer than
 //! [`PART_POINTS`] points not yet saved. And it appends the chunks to `peaks.parquet` (a temporary
-//! name until it is whole), one row group each, in grid order. So the output is written while the
+//! name until it is whole) in grid order, consecutive chunks gathered into row groups of at least
+//! [`ROW_GROUP_POINTS`] points ([`OutputWriter`]). So the output is written while the
 //! points run, no compute thread waits on the disk, and memory holds a bounded number of chunks
 //! whatever the grid's size. The parts are removed once the output is in place.
 
@@ -205,10 +206,57 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
 
 /// Points a checkpoint part holds at least (the last one of a run may hold fewer): small chunks
 /// are saved several to a part. Every part costs a file, its fsyncs and a Parquet encoding on the
-/// assembler thread; with one part per 3-point chunk, fig8's assembler used about a sixth of a core
-/// and cut the 2-thread speed-up. The chunks themselves (what threads take, what shards are dealt,
-/// one row group each in the output) stay as small as they are.
-pub const PART_POINTS: usize = 8;
+/// assembler thread, which shares the cores with the workers: fig8's 316 points cost it 13 ms of
+/// CPU in parts of 8 points, 4 ms in parts of 32. The chunks themselves (what threads take, what
+/// shards are dealt) stay as small as they are.
+pub const PART_POINTS: usize = 32;
+
+/// Points a row group of the output holds at least (the last may hold fewer): consecutive chunks
+/// are gathered into one. A row group costs the assembler about 0.13 ms whatever its size: one per
+/// 2-point chunk cost fig8's 21 ms of CPU (158 row groups), and made the footer long.
+pub const ROW_GROUP_POINTS: usize = 64;
+
+/// The output file of a run or a merge: whole chunks appended in grid order, gathered into row
+/// groups of at least [`ROW_GROUP_POINTS`] points. The grouping depends only on the sequence of
+/// chunks, so a merge of shards, which appends every chunk of the grid in order, writes the same
+/// file as a single run, byte for byte.
+pub struct OutputWriter {
+    writer: ParquetWriter,
+    /// Chunks appended and not yet written, fewer than ROW_GROUP_POINTS rows.
+    pending: Option<Table>,
+}
+
+impl OutputWriter {
+    /// Starts the output at a temporary name beside `path` (see [`ParquetWriter::create`]).
+    pub fn create(path: &Path, metadata: &[(String, String)]) -> Result<OutputWriter, TableError> {
+        Ok(OutputWriter { writer: ParquetWriter::create(path, &schema(), metadata)?, pending: None })
+    }
+
+    /// Appends the next chunk, writing a row group once the chunks appended hold enough points.
+    pub fn push(&mut self, chunk: &Table) -> Result<(), TableError> {
+        let group = match self.pending.take() {
+            Some(mut group) => {
+                group.append(chunk)?;
+                group
+            }
+            None => chunk.clone(),
+        };
+        if group.rows() >= ROW_GROUP_POINTS {
+            self.writer.write(&group)
+        } else {
+            self.pending = Some(group);
+            Ok(())
+        }
+    }
+
+    /// Writes what is left, then puts the file in place (see [`ParquetWriter::finish`]).
+    pub fn finish(mut self) -> Result<(), TableError> {
+        if let Some(group) = self.pending.take() {
+            self.writer.write(&group)?;
+        }
+        self.writer.finish()
+    }
+}
 
 /// Chunks that arrived before their turn and are kept in memory; beyond that many, saved ones are
 /// read back from their parts when their turn comes. With the channel's 2 per thread, one being
@@ -284,7 +332,7 @@ fn assemble(
 ) -> Result<usize, SweepError> {
     use std::collections::{BTreeMap, HashMap};
     debug_assert!(mine.windows(2).all(|w| w[0] < w[1]));
-    let mut writer = ParquetWriter::create(output, &schema(), parts.meta)?;
+    let mut writer = OutputWriter::create(output, parts.meta)?;
     // Received chunks still needed in memory: not yet written to the output, or not yet saved.
     let mut held: BTreeMap<usize, Table> = BTreeMap::new();
     // Received chunks not yet saved, and their rows; where each saved chunk is.
@@ -342,7 +390,7 @@ fn assemble(
             if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
                 failures += status.iter().filter(|s| *s != "ok").count();
             }
-            writer.write(&part)?;
+            writer.push(&part)?;
             written_below = c + 1;
             if on_disk.contains_key(&c) {
                 held.remove(&c);
@@ -661,17 +709,27 @@ mod tests {
             dir
         };
         let part_files = |dir: &Path| std::fs::read_dir(dir).unwrap().count();
-        // In order, from nothing on disk: every chunk saved, three 3-point chunks a part.
+        // In order, from nothing on disk: every chunk saved, as few 3-point chunks a part as make
+        // PART_POINTS.
         let dir_a = fresh("a");
         let parts = Parts::new(&dir_a, &all, &meta);
         let expected = root.path().join("expected.parquet");
         assemble(&expected, &parts, &mine, &none, send(&mine)).unwrap();
         let saved = parts.saved().unwrap();
         assert_eq!(saved.len(), n);
-        assert_eq!(part_files(&dir_a), n.div_ceil(3));
+        assert_eq!(part_files(&dir_a), n.div_ceil(PART_POINTS.div_ceil(3)));
         for c in 0..n {
             assert_eq!(parts.read(&saved[&c], c).unwrap(), chunk_table(c), "chunk {c}");
         }
+        // The output's row groups: whole 3-point chunks, as few as make ROW_GROUP_POINTS, the last
+        // one shorter.
+        use parquet::file::reader::FileReader;
+        let reader = parquet::file::reader::SerializedFileReader::new(std::fs::File::open(&expected).unwrap()).unwrap();
+        let rows: Vec<i64> = reader.metadata().row_groups().iter().map(|g| g.num_rows()).collect();
+        let group = 3 * ROW_GROUP_POINTS.div_ceil(3) as i64;
+        let mut want = vec![group; 3 * n / group as usize];
+        want.push(3 * n as i64 % group);
+        assert_eq!(rows, want);
         // Chunks 1 and 7 saved by a killed run; the others arrive last first, so all but one
         // arrive before their turn and many are read back.
         let dir_b = fresh("b");
