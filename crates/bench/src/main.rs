@@ -12,7 +12,8 @@
 //!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
 //!    per-speed setup of the track convolution (`solver::track_fast::FastTrack::new`, the
 //!    exponential fit); as an API-independent cross-check, `solve_moving` of a 10-step run at a
-//!    new speed (all the per-run setup, almost no stepping);
+//!    new speed (all the per-run setup, almost no stepping). The literal whole solve over that
+//!    setup (track data + new speed) is the largest fast/literal ratio any time loop could give;
 //! 3. the bundled studies `studies/fig7.json`, `fig8.json` and `pad-design.json` through
 //!    `wheelflat_sweep::sweep::run_sweep` in a rayon pool of 1 and of 2 threads, and of 1 thread
 //!    confined to one core with the sweep's I/O thread (interleaved, each into a fresh temporary
@@ -34,8 +35,8 @@
 //! `rustc`/`cargo`, and the CPU that other processes used meanwhile (from /proc/stat; above 0.15
 //! cores the section is flagged as disturbed, in the table too).
 //!
-//! Reproduce: from the workspace root, `make bench` (about 4 minutes on 2 cores, most of it the
-//! 100 000-point sweep), or `cargo run --release -p wheelflat-bench -- --quick` (about 1.5). The
+//! Reproduce: from the workspace root, `make bench` (about 1 minute on 2 cores, most of it the
+//! 100 000-point sweep), or `cargo run --release -p wheelflat-bench -- --quick` (about 20 s). The
 //! wheelflat binary is rebuilt first (`cargo build --release -p wheelflat`) so that part 4 runs
 //! the same engine; if that build fails, an existing binary is used and that is recorded.
 //! Run on an idle machine: a concurrent build inflates every figure (see `load` in the JSON).
@@ -446,27 +447,14 @@ fn run(quick: bool) -> Result<(), String> {
     r.derived("paper_case_speedup_stepping", "paper case: literal/fast, solve_moving", step_lit / step_fast, "x", "ratio of medians");
     r.derived("paper_case_fast_ns_per_step", "paper case, fast: time loop per time step", time_loop * 1e6 / steps, "ns", "time-loop median / steps");
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
-    // What the fast method does before its first step (the track's Green's data, the moving Green's
-    // function and the fit) bounds the ratio whatever its time loop costs.
-    let setup = solve_fast - time_loop;
-    let bound = r.derived(
-        "paper_case_speedup_bound",
-        "paper case: literal whole solve / fast setup (whole solve − time loop)",
-        solve_lit / setup,
-        "x",
-        "the ratio with a zero-cost time loop",
-    );
-    let note = (bound < 20.0).then(|| {
-        format!("cannot be met: the fast setup before the first step takes {setup:.2} ms, so even a zero-cost time loop gives at most {bound:.1}x")
-    });
-    r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, note);
+
 
     // 2. The track's Green's data and one new speed on it.
     r.section(Some("track_green"));
     let t = time_reps(REPS_FAST, 1, || {
         black_box(TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz));
     });
-    r.timed("track_green_new", "TrackGreen::new (one track, 0-10 kHz step 10 Hz)", &t, 1e3, "ms");
+    let track_green_ms = r.timed("track_green_new", "TrackGreen::new (one track, 0-10 kHz step 10 Hz)", &t, 1e3, "ms");
     let new_speed = |k: usize| 15.0 + 0.0173 * (k + 1) as f64; // never the same speed twice
     let (mut t_moving, mut t_setup, mut t_total) = (Vec::new(), Vec::new(), Vec::new());
     let mut fallbacks = 0;
@@ -509,6 +497,20 @@ fn run(quick: bool) -> Result<(), String> {
     });
     r.timed("per_run_setup_10_steps", "per-run setup: solve_moving of a 10-step run (fast)", &t, 1e3, "ms");
     r.target("new_speed_ms", "a new speed on a cached track", new_speed_ms, "ms", "<", 1.0, None);
+    // What the fast method does before its first step (the track's Green's data, the moving Green's
+    // function and the fit) bounds the fast/literal ratio whatever its time loop costs.
+    let setup = track_green_ms + new_speed_ms;
+    let bound = r.derived(
+        "paper_case_speedup_bound",
+        "paper case: literal whole solve / fast setup (track data + new speed)",
+        solve_lit / setup,
+        "x",
+        "the ratio with a zero-cost time loop",
+    );
+    let note = (bound < 20.0).then(|| {
+        format!("cannot be met: the fast setup before the first step takes {setup:.2} ms, so even a zero-cost time loop gives at most {bound:.1}x")
+    });
+    r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, note);
 
     // 3. The bundled studies at 1 and 2 threads.
     r.section(Some("studies"));
