@@ -41,7 +41,10 @@ pub struct FitSettings {
     /// and ε_round bounds the rounding of the recursions. It bounds the rail displacement error
     /// relative to the static deflection under the largest force.
     pub tolerance: f64,
-    /// The most exponential terms tried (a complex-conjugate pair counts two).
+    /// The most exponential terms tried (a complex-conjugate pair counts two). At 40, 3 of 320
+    /// tracks × speeds (the stiffest pad with a low damping, at 29.5, 38.5 and 39.5 m/s) missed the
+    /// tolerance by 2-14% and fell back to the direct sum; at 48 none does (42-44 terms), and the
+    /// others fit as before.
     pub max_terms: usize,
     /// c: the Hankel matrix has the lags 0..c, then c/2 pairs (l, l + 1) spread over half the body.
     pub lag_pairs: usize,
@@ -54,7 +57,7 @@ pub struct FitSettings {
 
 impl Default for FitSettings {
     fn default() -> FitSettings {
-        FitSettings { head: 128, tolerance: 1.0e-6, max_terms: 40, lag_pairs: 64, rows: 64, first_cut: 1e-7 }
+        FitSettings { head: 128, tolerance: 1.0e-6, max_terms: 48, lag_pairs: 64, rows: 64, first_cut: 1e-7 }
     }
 }
 
