@@ -12,7 +12,7 @@ pub const SMALL: &str = r#"{
   "grid": {
     "vehicle_model": ["vehicle", "wheel_only"],
     "pad_stiffness_n_m2": [2e8, 4e8],
-    "speed_m_s": {"start": 5, "stop": 40, "step": 5}
+    "speed_m_s": {"start": 5, "stop": 40, "step": 1}
   }
 }"#;
 
@@ -28,6 +28,18 @@ fn shards_merged_equal_the_single_machine_run() {
     let single = dir.path().join("single");
     ok(&["sweep", &s(&study), "--out", &s(&single), "--quiet"]);
     let (expected, expected_meta) = read_parquet(&single.join("peaks.parquet")).unwrap();
+    // 144 points in 2-point chunks: several row groups of whole chunks, which merge must gather
+    // as the single run did.
+    use parquet::file::reader::FileReader;
+    let file = std::fs::File::open(single.join("peaks.parquet")).unwrap();
+    let groups: Vec<i64> = parquet::file::reader::SerializedFileReader::new(file)
+        .unwrap()
+        .metadata()
+        .row_groups()
+        .iter()
+        .map(|g| g.num_rows())
+        .collect();
+    assert_eq!(groups, [64, 64, 16]);
     for n in [1usize, 3, 7] {
         let out = dir.path().join(format!("n{n}"));
         let mut seen = 0;
@@ -91,7 +103,7 @@ fn merge_refuses_shards_of_different_studies() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
     std::fs::write(&a, SMALL).unwrap();
-    std::fs::write(&b, SMALL.replace("\"step\": 5", "\"step\": 7")).unwrap();
+    std::fs::write(&b, SMALL.replace("\"step\": 1", "\"step\": 7")).unwrap();
     let out = dir.path().join("out");
     ok(&["sweep", &s(&a), "--out", &s(&out), "--quiet", "--shard", "0/2"]);
     ok(&["sweep", &s(&b), "--out", &s(&out), "--quiet", "--shard", "1/2"]);

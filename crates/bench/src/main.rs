@@ -448,7 +448,6 @@ fn run(quick: bool) -> Result<(), String> {
     r.derived("paper_case_fast_ns_per_step", "paper case, fast: time loop per time step", time_loop * 1e6 / steps, "ns", "time-loop median / steps");
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
 
-
     // 2. The track's Green's data and one new speed on it.
     r.section(Some("track_green"));
     let t = time_reps(REPS_FAST, 1, || {

@@ -212,8 +212,8 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
 pub const PART_POINTS: usize = 32;
 
 /// Points a row group of the output holds at least (the last may hold fewer): consecutive chunks
-/// are gathered into one. A row group costs the assembler about 0.13 ms whatever its size: one per
-/// 2-point chunk cost fig8's 21 ms of CPU (158 row groups), and made the footer long.
+/// are gathered into one. A row group costs the assembler about 0.15 ms whatever its size: one per
+/// 3-point chunk cost fig8's about 16 ms of CPU (106 row groups), and made the footer long.
 pub const ROW_GROUP_POINTS: usize = 64;
 
 /// The output file of a run or a merge: whole chunks appended in grid order, gathered into row
@@ -234,18 +234,21 @@ impl OutputWriter {
 
     /// Appends the next chunk, writing a row group once the chunks appended hold enough points.
     pub fn push(&mut self, chunk: &Table) -> Result<(), TableError> {
-        let group = match self.pending.take() {
+        match self.pending.take() {
+            None if chunk.rows() >= ROW_GROUP_POINTS => self.writer.write(chunk),
+            None => {
+                self.pending = Some(chunk.clone());
+                Ok(())
+            }
             Some(mut group) => {
                 group.append(chunk)?;
-                group
+                if group.rows() >= ROW_GROUP_POINTS {
+                    self.writer.write(&group)
+                } else {
+                    self.pending = Some(group);
+                    Ok(())
+                }
             }
-            None => chunk.clone(),
-        };
-        if group.rows() >= ROW_GROUP_POINTS {
-            self.writer.write(&group)
-        } else {
-            self.pending = Some(group);
-            Ok(())
         }
     }
 
@@ -728,7 +731,7 @@ mod tests {
         let rows: Vec<i64> = reader.metadata().row_groups().iter().map(|g| g.num_rows()).collect();
         let group = 3 * ROW_GROUP_POINTS.div_ceil(3) as i64;
         let mut want = vec![group; 3 * n / group as usize];
-        want.push(3 * n as i64 % group);
+        want.extend(Some(3 * n as i64 % group).filter(|&r| r > 0));
         assert_eq!(rows, want);
         // Chunks 1 and 7 saved by a killed run; the others arrive last first, so all but one
         // arrive before their turn and many are read back.

@@ -88,11 +88,16 @@ impl TrackGreen {
     /// [`PASS`] or [`WIDE_PASS`] samples per pass, so that each term's state is loaded and stored
     /// once per pass, not once per sample.
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
+        self.moving_with(Kernel::detect(), speed_m_s, dt_s, horizon_s)
+    }
+
+    /// [`TrackGreen::moving`] by the given kernel (which the CPU must support).
+    fn moving_with(&self, kernel: Kernel, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let k = self.coef.len();
         let mut samples = vec![0.0; n + 1];
         for start in (0..k).step_by(BLOCK) {
-            let mut block = Block::new((start..(start + BLOCK).min(k)).map(|i| {
+            let mut block = Block::new(kernel, (start..(start + BLOCK).min(k)).map(|i| {
                 let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
                 (self.coef[i], e.exp(), (e * ANCHOR as f64).exp())
             }));
@@ -116,7 +121,7 @@ impl TrackGreen {
 const ANCHOR: usize = 240;
 
 /// Samples per pass over a block of terms, 4 lanes at a time (measured fastest of 2 to 64 on the
-/// bench machine without AVX-512: 0.40 ms for the default track, against 0.78 ms at 8).
+/// bench machine with the AVX2 kernel: 0.40 ms for the default track, against 0.78 ms at 8).
 const PASS: usize = 16;
 
 /// Samples per pass with AVX-512, 8 lanes at a time (measured fastest of 8, 12, 16, 24 and 32:
@@ -137,8 +142,10 @@ const BLOCK: usize = 512;
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Kernel {
     /// AVX-512F: all [`LANES`] lanes in one register.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Wide,
     /// AVX2 and FMA: half the lanes in one register, each half in its own pass.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Fma,
     /// Anything else: the same code, as the compiler makes it.
     Plain,
@@ -176,12 +183,12 @@ struct Block {
 }
 
 impl Block {
-    /// A block of terms (c, z, z^ANCHOR), their recurrences not yet started.
-    fn new(terms: impl ExactSizeIterator<Item = (Complex64, Complex64, Complex64)>) -> Block {
+    /// A block of terms (c, z, z^ANCHOR), their recurrences not yet started, summed by `kernel`.
+    fn new(kernel: Kernel, terms: impl ExactSizeIterator<Item = (Complex64, Complex64, Complex64)>) -> Block {
         let len = terms.len();
         let v = || Vec::with_capacity(len);
         let (x0, x1) = (vec![0.0; len], vec![0.0; len]);
-        let mut b = Block { kernel: Kernel::detect(), cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
+        let mut b = Block { kernel, cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
         for (c, z, w) in terms {
             for (v, x) in [(&mut b.cr, c.re), (&mut b.ci, c.im), (&mut b.zr, z.re), (&mut b.zi, z.im), (&mut b.wr, w.re), (&mut b.wi, w.im)] {
                 v.push(x);
@@ -358,7 +365,7 @@ mod tests {
                 .map(|(j, h)| (h - green.green(v * j as f64 * dt, j as f64 * dt)).abs())
                 .fold(0.0_f64, f64::max);
             println!("{v} m/s: max |recurrence − direct| = {:.1e} of the peak", worst / peak);
-            assert!(worst < 1e-11 * peak, "{v} m/s: {:e}", worst / peak);
+            assert!(worst < 1e-12 * peak, "{v} m/s: {:e}", worst / peak);
         }
     }
 
@@ -391,6 +398,18 @@ mod tests {
                 checked += 1;
             }
             println!("{checked} vector kernels checked against the plain one");
+            // And whole moving Green's functions (passes of 12 or 16 samples, the last segment
+            // shorter), by every kernel this CPU has.
+            let track = Case::default().resolve().unwrap().0.track;
+            let green = super::TrackGreen::new(&track, 10_000.0, 10.0);
+            let bits = |kernel| green.moving_with(kernel, 15.0, 4e-5, 0.06).samples.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let plain = bits(super::Kernel::Plain);
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                assert_eq!(bits(super::Kernel::Fma), plain);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                assert_eq!(bits(super::Kernel::Wide), plain);
+            }
         }
         // And the sums are the sequences' own: x_j summed over the terms, for each j.
         let (mut r0, mut r1) = (x0, x1);
