@@ -187,21 +187,26 @@ printf '%s\n' "$new_conf" > "$CONF"
 if [ -n "$munged_pid" ]; then echo "$munged_pid munged" >> "$PIDS"; fi
 
 # --- 5. start the daemons ------------------------------------------------------------
-# Detached from the caller's stdio so a CI pipe is not held open; *.out is this start's output.
-slurmctld -D -i </dev/null >"$LOG/slurmctld.out" 2>&1 &
-ctld_pid=$!
-echo "$ctld_pid slurmctld" >> "$PIDS"
-started+=(slurmctld)
-log "started slurmctld (pid $ctld_pid)"
+# start NAME ARGS...: runs the daemon NAME in the background, detached from the caller's stdio so a
+# CI pipe is not held open (*.out is this start's output), records its pid in $PIDS and in $pid.
+start() {
+    local name=$1
+    shift
+    "$name" "$@" </dev/null >"$LOG/$name.out" 2>&1 &
+    pid=$!
+    echo "$pid $name" >> "$PIDS"
+    started+=("$name")
+    log "started $name (pid $pid)"
+}
+
+start slurmctld -D -i
+ctld_pid=$pid
 # shellcheck disable=SC2016  # expanded later by eval
 wait_for "slurmctld UP" 'alive $ctld_pid slurmctld && scontrol ping | grep -q "is UP"' \
     || die "slurmctld not UP within ${TIMEOUT} s ($(scontrol ping 2>&1 | head -n1 || true))"
 
-slurmd -D </dev/null >"$LOG/slurmd.out" 2>&1 &
-slurmd_pid=$!
-echo "$slurmd_pid slurmd" >> "$PIDS"
-started+=(slurmd)
-log "started slurmd (pid $slurmd_pid)"
+start slurmd -D
+slurmd_pid=$pid
 # shellcheck disable=SC2016
 wait_for "node idle" 'alive $slurmd_pid slurmd && [ "$(sinfo -h -N -o %T)" = idle ]' \
     || die "node not idle within ${TIMEOUT} s (state: $(sinfo -h -N -o %T 2>&1 | tr '\n' ' ' || true))"
