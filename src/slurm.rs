@@ -94,7 +94,7 @@ pub fn merge(dir: &Path) -> Result<()> {
     let mut writer = OutputWriter::create(&output, &metadata(&study))?;
     // Every chunk of the grid in order, gathered into row groups as a single-machine run does.
     for chunk in wheelflat_sweep::sweep::chunks(count) {
-        writer.push(&sorted.take(&chunk.collect::<Vec<_>>()))?;
+        writer.push(sorted.take(&chunk.collect::<Vec<_>>()))?;
     }
     writer.finish()?;
     finish_outputs(&study, dir)?;

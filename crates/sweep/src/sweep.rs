@@ -233,22 +233,19 @@ impl OutputWriter {
     }
 
     /// Appends the next chunk, writing a row group once the chunks appended hold enough points.
-    pub fn push(&mut self, chunk: &Table) -> Result<(), TableError> {
-        match self.pending.take() {
-            None if chunk.rows() >= ROW_GROUP_POINTS => self.writer.write(chunk),
-            None => {
-                self.pending = Some(chunk.clone());
-                Ok(())
-            }
+    pub fn push(&mut self, chunk: Table) -> Result<(), TableError> {
+        let group = match self.pending.take() {
             Some(mut group) => {
-                group.append(chunk)?;
-                if group.rows() >= ROW_GROUP_POINTS {
-                    self.writer.write(&group)
-                } else {
-                    self.pending = Some(group);
-                    Ok(())
-                }
+                group.append(&chunk)?;
+                group
             }
+            None => chunk,
+        };
+        if group.rows() >= ROW_GROUP_POINTS {
+            self.writer.write(&group)
+        } else {
+            self.pending = Some(group);
+            Ok(())
         }
     }
 
@@ -393,7 +390,7 @@ fn assemble(
             if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
                 failures += status.iter().filter(|s| *s != "ok").count();
             }
-            writer.push(&part)?;
+            writer.push(part)?;
             written_below = c + 1;
             if on_disk.contains_key(&c) {
                 held.remove(&c);
