@@ -12,7 +12,11 @@ use wheelflat_sweep::table::{read_parquet, write_parquet, Table};
 use wheelflat_sweep::{atomic, plot, report};
 
 #[derive(Parser)]
-#[command(name = "wheelflat", version, about = "Impact force of a railway wheel flat on the rail (Green's-function model)")]
+#[command(
+    name = "wheelflat",
+    version,
+    about = "Impact force of a railway wheel flat on the rail (Green's-function model)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -135,7 +139,9 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate { case, out, json } => simulate(&case, out, json),
         Command::Green { case, out } => green(&case, out),
-        Command::Sweep { study, out, threads, quiet, resume, shard } => sweep(&study, out, threads, quiet, resume, shard),
+        Command::Sweep { study, out, threads, quiet, resume, shard } => {
+            sweep(&study, out, threads, quiet, resume, shard)
+        }
         Command::Plot { peaks, out } => plot_cmd(&peaks, out),
         Command::Merge { dir } => crate::slurm::merge(&dir),
         Command::Slurm { study, shards, partition, time, cpus_per_task, out, submit } => {
@@ -171,7 +177,8 @@ fn stem(path: &Path) -> String {
 }
 
 fn writable(dir: &Path) -> Result<()> {
-    atomic::check_writable(dir).map_err(|e| InputError(format!("output folder {} is not writable: {e}", dir.display())).into())
+    atomic::check_writable(dir)
+        .map_err(|e| InputError(format!("output folder {} is not writable: {e}", dir.display())).into())
 }
 
 fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
@@ -214,7 +221,13 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
     write_parquet(&dir.join("history.parquet"), &table, &meta, 1 << 16)?;
     let text = serde_json::to_string_pretty(&summary)? + "\n";
     atomic::write_atomic(&dir.join("summary.json"), text.as_bytes()).with_context(|| format!("{}", dir.display()))?;
-    let title = format!("{}: V = {} m/s, 2l = {} mm, e = {} mm", stem(path), case.speed_m_s, case.flat_length_m * 1e3, case.flat_depth() * 1e3);
+    let title = format!(
+        "{}: V = {} m/s, 2l = {} mm, e = {} mm",
+        stem(path),
+        case.speed_m_s,
+        case.flat_length_m * 1e3,
+        case.flat_depth() * 1e3
+    );
     let col = |name: &str| table.f64s(name).expect("written above");
     plot::history_svg(
         &dir.join("history.svg"),
@@ -266,7 +279,8 @@ fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
     let g: Vec<f64> = t.iter().map(|&t| plan.green(0.0, t)).collect();
     let moving: Vec<f64> = t.iter().map(|&t| plan.green(problem.speed_m_s * t, t)).collect();
-    let (k, peak) = g.iter().enumerate().fold((0, 0.0_f64), |(bk, b), (k, &v)| if v.abs() > b { (k, v.abs()) } else { (bk, b) });
+    let (k, peak) =
+        g.iter().enumerate().fold((0, 0.0_f64), |(bk, b), (k, &v)| if v.abs() > b { (k, v.abs()) } else { (bk, b) });
     let mut table = Table::new();
     table.push_f64("t_s", t.clone());
     table.push_f64("green_m_n_s", g);
@@ -289,14 +303,22 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn sweep(path: &Path, out: Option<PathBuf>, threads: Option<usize>, quiet: bool, resume: bool, shard: Option<String>) -> Result<()> {
+fn sweep(
+    path: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+    resume: bool,
+    shard: Option<String>,
+) -> Result<()> {
     let study = load_study(path)?;
     let shard = shard.as_deref().map(parse_shard).transpose()?;
     if threads == Some(0) {
         return Err(InputError("--threads 0: expected at least 1 thread".into()).into());
     }
     let dir = default_dir(out, &study.name);
-    let opts = SweepOptions { out_dir: dir.clone(), progress: !quiet && std::io::stderr().is_terminal(), resume, shard };
+    let opts =
+        SweepOptions { out_dir: dir.clone(), progress: !quiet && std::io::stderr().is_terminal(), resume, shard };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
     let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| match e {
         SweepError::Input(m) => anyhow::Error::new(InputError(format!("{}: {m}", path.display()))),
@@ -354,11 +376,15 @@ fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Resu
 
 fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
     let (table, meta) = read_parquet(peaks).map_err(|e| InputError(e.to_string()))?;
-    let swept: Vec<String> = meta
-        .iter()
-        .find(|(k, _)| k == "wheelflat.swept")
-        .and_then(|(_, v)| serde_json::from_str(v).ok())
-        .ok_or_else(|| InputError(format!("{}: no wheelflat.swept metadata: not a file written by wheelflat sweep", peaks.display())))?;
+    let swept: Vec<String> =
+        meta.iter().find(|(k, _)| k == "wheelflat.swept").and_then(|(_, v)| serde_json::from_str(v).ok()).ok_or_else(
+            || {
+                InputError(format!(
+                    "{}: no wheelflat.swept metadata: not a file written by wheelflat sweep",
+                    peaks.display()
+                ))
+            },
+        )?;
     let title = meta
         .iter()
         .find(|(k, _)| k == "wheelflat.study")

@@ -21,7 +21,8 @@ fn meta_get<'a>(meta: &'a [(String, String)], key: &str) -> Option<&'a str> {
 /// study and engine version, and writes the peaks.parquet a single-machine run would have written.
 pub fn merge(dir: &Path) -> Result<()> {
     let mut shards: Vec<(usize, usize, PathBuf)> = Vec::new();
-    let entries = std::fs::read_dir(dir).map_err(|e| InputError(format!("{}: cannot read the folder: {e}", dir.display())))?;
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| InputError(format!("{}: cannot read the folder: {e}", dir.display())))?;
     for entry in entries {
         let path = entry?.path();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -39,9 +40,12 @@ pub fn merge(dir: &Path) -> Result<()> {
     }
     let n = shards[0].1;
     if let Some((_, other, _)) = shards.iter().find(|s| s.1 != n) {
-        return Err(InputError(format!("{}: shard files of different shard counts ({n} and {other})", dir.display())).into());
+        return Err(
+            InputError(format!("{}: shard files of different shard counts ({n} and {other})", dir.display())).into()
+        );
     }
-    let missing: Vec<String> = (0..n).filter(|k| !shards.iter().any(|s| s.0 == *k)).map(|k| format!("{k}/{n}")).collect();
+    let missing: Vec<String> =
+        (0..n).filter(|k| !shards.iter().any(|s| s.0 == *k)).map(|k| format!("{k}/{n}")).collect();
     if !missing.is_empty() {
         return Err(InputError(format!("{}: missing shards {} (of {n})", dir.display(), missing.join(", "))).into());
     }
@@ -53,7 +57,9 @@ pub fn merge(dir: &Path) -> Result<()> {
         if let Some(r) = &reference {
             for key in ["wheelflat.study", "wheelflat.engine_version"] {
                 if meta_get(&meta, key) != meta_get(r, key) {
-                    return Err(InputError(format!("{}: shard {k} has another {key} than shard 0", path.display())).into());
+                    return Err(
+                        InputError(format!("{}: shard {k} has another {key} than shard 0", path.display())).into()
+                    );
                 }
             }
         } else {
@@ -72,14 +78,17 @@ pub fn merge(dir: &Path) -> Result<()> {
         .into());
     }
     let study_json: Value = serde_json::from_str(meta_get(&meta, "wheelflat.study").unwrap_or("null"))?;
-    let study = Study::from_json(study_json).map_err(|e| InputError(format!("{}: the shards' study: {e}", dir.display())))?;
+    let study =
+        Study::from_json(study_json).map_err(|e| InputError(format!("{}: the shards' study: {e}", dir.display())))?;
     let index = all.f64s(POINT_COLUMN).context("no point column")?;
     let count = study.count();
     let mut row_of = vec![usize::MAX; count];
     for (r, &i) in index.iter().enumerate() {
         let i = i as usize;
         if i >= count {
-            return Err(InputError(format!("{}: point {i} is outside the study's {count} points", dir.display())).into());
+            return Err(
+                InputError(format!("{}: point {i} is outside the study's {count} points", dir.display())).into()
+            );
         }
         if row_of[i] != usize::MAX {
             return Err(InputError(format!("{}: point {i} appears in more than one shard", dir.display())).into());
@@ -174,7 +183,11 @@ pub fn slurm(
         };
         let script_s = script.display().to_string();
         let array = run(&["--parsable", "--export=ALL,WHEELFLAT_NO_MERGE_JOB=1", &script_s])?;
-        let wrap = format!("{} merge {}", shell_quote(&exe.display().to_string()), shell_quote(&dir_abs.display().to_string()));
+        let wrap = format!(
+            "{} merge {}",
+            shell_quote(&exe.display().to_string()),
+            shell_quote(&dir_abs.display().to_string())
+        );
         let dep = format!("--dependency=afterok:{array}");
         let log = format!("--output={}/slurm-merge-%j.out", dir_abs.display());
         let mut args = vec!["--parsable", &dep, "--kill-on-invalid-dep=yes", &log];

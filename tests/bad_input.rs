@@ -29,7 +29,8 @@ const SIMULATE: &[&str] = &["simulate", "{file}", "--out", "{out}", "--json"];
 const SWEEP: &[&str] = &["sweep", "{file}", "--out", "{out}", "--quiet"];
 /// A valid, one-point, short study: rows that break only a flag use it, so that a flag that is not
 /// checked shows as a computed run with outputs.
-const GOOD_STUDY: &str = r#"{"name": "good", "base": {"duration_s": 0.15, "flat_passages": 1}, "grid": {"speed_m_s": [20]}}"#;
+const GOOD_STUDY: &str =
+    r#"{"name": "good", "base": {"duration_s": 0.15, "flat_passages": 1}, "grid": {"speed_m_s": [20]}}"#;
 /// A valid, short case.
 const GOOD_CASE: &str = r#"{"duration_s": 0.15, "speed_m_s": 20}"#;
 
@@ -57,11 +58,26 @@ fn rows() -> Vec<Row> {
         case("speed above 150 m/s", r#"{"speed_m_s": 200}"#, "`speed_m_s`", Some("(0, 150]")),
         case("speed 1e308", r#"{"speed_m_s": 1e308}"#, "`speed_m_s`", Some("(0, 150]")),
         case("negative static load", r#"{"static_load_n": -100000}"#, "`static_load_n`", Some("above 0")),
-        case("load too small for the default body mass", r#"{"static_load_n": 1000}"#, "`static_load_n`", Some("body_mass_kg")),
+        case(
+            "load too small for the default body mass",
+            r#"{"static_load_n": 1000}"#,
+            "`static_load_n`",
+            Some("body_mass_kg"),
+        ),
         case("zero wheel mass", r#"{"wheel_mass_kg": 0}"#, "`wheel_mass_kg`", Some("above 0")),
         case("negative body mass", r#"{"body_mass_kg": -1}"#, "`body_mass_kg`", Some("-1")),
-        case("negative suspension stiffness", r#"{"suspension_stiffness_n_m": -1.37e6}"#, "`suspension_stiffness_n_m`", None),
-        case("negative suspension damping", r#"{"suspension_damping_n_s_m": -1}"#, "`suspension_damping_n_s_m`", Some("0 or above")),
+        case(
+            "negative suspension stiffness",
+            r#"{"suspension_stiffness_n_m": -1.37e6}"#,
+            "`suspension_stiffness_n_m`",
+            None,
+        ),
+        case(
+            "negative suspension damping",
+            r#"{"suspension_damping_n_s_m": -1}"#,
+            "`suspension_damping_n_s_m`",
+            Some("0 or above"),
+        ),
         case("zero wheel radius", r#"{"wheel_radius_m": 0}"#, "`wheel_radius_m`", Some("above 0")),
         case("zero pad stiffness", r#"{"pad_stiffness_n_m2": 0}"#, "`pad_stiffness_n_m2`", Some("above 0")),
         case("negative ballast stiffness", r#"{"ballast_stiffness_n_m2": -2.57e8}"#, "`ballast_stiffness_n_m2`", None),
@@ -76,38 +92,103 @@ fn rows() -> Vec<Row> {
             Some("cannot both be 0"),
         ),
         // ---- case files: the flat --------------------------------------------------------------
-        case("flat depth equal to the radius", r#"{"flat_depth_m": 0.42}"#, "`flat_depth_m`", Some("below the wheel radius")),
+        case(
+            "flat depth equal to the radius",
+            r#"{"flat_depth_m": 0.42}"#,
+            "`flat_depth_m`",
+            Some("below the wheel radius"),
+        ),
         case("flat depth above the radius", r#"{"flat_depth_m": 1.0}"#, "`flat_depth_m`", Some("0.42")),
         case("zero flat depth", r#"{"flat_depth_m": 0}"#, "`flat_depth_m`", Some("above 0")),
-        case("flat longer than the circumference", r#"{"flat_length_m": 2.7}"#, "`flat_length_m`", Some("circumference")),
-        case("flat as long as the circumference", r#"{"flat_length_m": 2.6389378290154264}"#, "`flat_length_m`", Some("circumference")),
+        case(
+            "flat longer than the circumference",
+            r#"{"flat_length_m": 2.7}"#,
+            "`flat_length_m`",
+            Some("circumference"),
+        ),
+        case(
+            "flat as long as the circumference",
+            r#"{"flat_length_m": 2.6389378290154264}"#,
+            "`flat_length_m`",
+            Some("circumference"),
+        ),
         case(
             "fresh flat with an inconsistent depth",
             r#"{"flat_shape": "fresh", "flat_length_m": 0.072, "flat_depth_m": 0.0006}"#,
             "`flat_depth_m`",
             Some("R − sqrt(R² − l²)"),
         ),
-        case("fresh flat longer than the diameter", r#"{"flat_shape": "fresh", "flat_length_m": 0.9}"#, "`flat_length_m`", Some("diameter")),
+        case(
+            "fresh flat longer than the diameter",
+            r#"{"flat_shape": "fresh", "flat_length_m": 0.9}"#,
+            "`flat_length_m`",
+            Some("diameter"),
+        ),
         case("negative first flat time", r#"{"first_flat_time_s": -0.1}"#, "`first_flat_time_s`", Some("0 or above")),
-        case("first flat after the end", r#"{"first_flat_time_s": 2.0, "duration_s": 1.5}"#, "`duration_s`", Some("first_flat_time_s")),
-        case("no flat, first passage after the end", r#"{"flat_shape": "none", "first_flat_time_s": 0.5, "duration_s": 0.2}"#, "`duration_s`", Some("crosses")),
-        case("f_max not a multiple of df", r#"{"green_frequency_step_hz": 3}"#, "`green_frequency_step_hz`", Some("whole number")),
-        case("Green's function too costly", r#"{"green_frequency_step_hz": 0.1, "green_horizon_s": 0.5, "time_step_s": 2e-5, "green_max_frequency_hz": 10000}"#, "`green_frequency_step_hz`", Some("at most")),
+        case(
+            "first flat after the end",
+            r#"{"first_flat_time_s": 2.0, "duration_s": 1.5}"#,
+            "`duration_s`",
+            Some("first_flat_time_s"),
+        ),
+        case(
+            "no flat, first passage after the end",
+            r#"{"flat_shape": "none", "first_flat_time_s": 0.5, "duration_s": 0.2}"#,
+            "`duration_s`",
+            Some("crosses"),
+        ),
+        case(
+            "f_max not a multiple of df",
+            r#"{"green_frequency_step_hz": 3}"#,
+            "`green_frequency_step_hz`",
+            Some("whole number"),
+        ),
+        case(
+            "Green's function too costly",
+            r#"{"green_frequency_step_hz": 0.1, "green_horizon_s": 0.5, "time_step_s": 2e-5, "green_max_frequency_hz": 10000}"#,
+            "`green_frequency_step_hz`",
+            Some("at most"),
+        ),
         // ---- case files: the numerics ----------------------------------------------------------
         case("time step equal to the horizon", r#"{"time_step_s": 0.06}"#, "`time_step_s`", Some("green_horizon_s")),
-        case("time step above the horizon", r#"{"time_step_s": 0.1, "green_horizon_s": 0.06}"#, "`time_step_s`", Some("green_horizon_s")),
+        case(
+            "time step above the horizon",
+            r#"{"time_step_s": 0.1, "green_horizon_s": 0.06}"#,
+            "`time_step_s`",
+            Some("green_horizon_s"),
+        ),
         case(
             "time step too coarse for the frequency range",
             r#"{"time_step_s": 6e-5, "green_max_frequency_hz": 10000}"#,
             "`time_step_s`",
             Some("1/(2·green_max_frequency_hz)"),
         ),
-        case("horizon equal to 1/df", r#"{"green_horizon_s": 0.1, "green_frequency_step_hz": 10}"#, "`green_horizon_s`", Some("1/green_frequency_step_hz")),
+        case(
+            "horizon equal to 1/df",
+            r#"{"green_horizon_s": 0.1, "green_frequency_step_hz": 10}"#,
+            "`green_horizon_s`",
+            Some("1/green_frequency_step_hz"),
+        ),
         case("horizon above 1/df", r#"{"green_horizon_s": 0.5}"#, "`green_horizon_s`", Some("period")),
-        case("frequency step above the maximum", r#"{"green_frequency_step_hz": 20000}"#, "`green_frequency_step_hz`", Some("green_max_frequency_hz")),
-        case("too many frequencies", r#"{"green_frequency_step_hz": 0.001, "green_horizon_s": 0.06}"#, "`green_frequency_step_hz`", Some("1e6")),
+        case(
+            "frequency step above the maximum",
+            r#"{"green_frequency_step_hz": 20000}"#,
+            "`green_frequency_step_hz`",
+            Some("green_max_frequency_hz"),
+        ),
+        case(
+            "too many frequencies",
+            r#"{"green_frequency_step_hz": 0.001, "green_horizon_s": 0.06}"#,
+            "`green_frequency_step_hz`",
+            Some("1e6"),
+        ),
         case("too many time steps", r#"{"time_step_s": 1e-9}"#, "`time_step_s`", Some("steps")),
-        case("time step too coarse for the flat", r#"{"speed_m_s": 150, "time_step_s": 5e-5, "flat_length_m": 0.02}"#, "`time_step_s`", Some("tenth of the flat")),
+        case(
+            "time step too coarse for the flat",
+            r#"{"speed_m_s": 150, "time_step_s": 5e-5, "flat_length_m": 0.02}"#,
+            "`time_step_s`",
+            Some("tenth of the flat"),
+        ),
         case("negative duration", r#"{"duration_s": -1}"#, "`duration_s`", Some("above 0")),
         case("zero flat passages", r#"{"flat_passages": 0}"#, "`flat_passages`", Some("whole number")),
         case("fractional flat passages", r#"{"flat_passages": 2.5}"#, "`flat_passages`", Some("2.5")),
@@ -116,20 +197,45 @@ fn rows() -> Vec<Row> {
         case("speed as a string", r#"{"speed_m_s": "fast"}"#, "`speed_m_s`", Some("expected a number")),
         case("NaN as a string", r#"{"speed_m_s": "NaN"}"#, "`speed_m_s`", Some("expected a number")),
         case("mass as a boolean", r#"{"wheel_mass_kg": true}"#, "`wheel_mass_kg`", Some("expected a number")),
-        case("stiffness as a list", r#"{"pad_stiffness_n_m2": [4e8]}"#, "`pad_stiffness_n_m2`", Some("expected a number")),
+        case(
+            "stiffness as a list",
+            r#"{"pad_stiffness_n_m2": [4e8]}"#,
+            "`pad_stiffness_n_m2`",
+            Some("expected a number"),
+        ),
         case("body mass as a string", r#"{"body_mass_kg": "heavy"}"#, "`body_mass_kg`", Some("or null")),
         case("number for vehicle_model", r#"{"vehicle_model": 1}"#, "`vehicle_model`", Some(r#""wheel_only""#)),
-        case("unknown vehicle_model", r#"{"vehicle_model": "bogie"}"#, "`vehicle_model`", Some(r#"expected one of "vehicle", "wheel_only""#)),
+        case(
+            "unknown vehicle_model",
+            r#"{"vehicle_model": "bogie"}"#,
+            "`vehicle_model`",
+            Some(r#"expected one of "vehicle", "wheel_only""#),
+        ),
         case("unknown flat_shape", r#"{"flat_shape": "square"}"#, "`flat_shape`", Some(r#""rounded""#)),
         case("unknown solver_method", r#"{"solver_method": "quick"}"#, "`solver_method`", Some(r#""literal""#)),
-        case("misspelt parameter", r#"{"pad_stifness_n_m2": 4e8}"#, "`pad_stifness_n_m2`", Some("did you mean `pad_stiffness_n_m2`?")),
+        case(
+            "misspelt parameter",
+            r#"{"pad_stifness_n_m2": 4e8}"#,
+            "`pad_stifness_n_m2`",
+            Some("did you mean `pad_stiffness_n_m2`?"),
+        ),
         case("misspelt speed", r#"{"sped_m_s": 15}"#, "`sped_m_s`", Some("did you mean `speed_m_s`?")),
         case("unknown parameter", r#"{"colour": "red"}"#, "unknown parameter `colour`", None),
         // ---- case files: not JSON, not an object -----------------------------------------------
         case("number out of range (1e400)", r#"{"speed_m_s": 1e400}"#, "JSON syntax error", Some("line 1, column")),
         case("NaN literal", r#"{"speed_m_s": NaN}"#, "JSON syntax error", Some("line 1, column")),
-        case("trailing comma", "{\n  \"speed_m_s\": 15,\n  \"flat_length_m\": 0.072,\n}\n", "JSON syntax error", Some("line 4")),
-        case("missing comma", "{\n  \"speed_m_s\": 15\n  \"flat_length_m\": 0.072\n}\n", "JSON syntax error", Some("line 3, column 3")),
+        case(
+            "trailing comma",
+            "{\n  \"speed_m_s\": 15,\n  \"flat_length_m\": 0.072,\n}\n",
+            "JSON syntax error",
+            Some("line 4"),
+        ),
+        case(
+            "missing comma",
+            "{\n  \"speed_m_s\": 15\n  \"flat_length_m\": 0.072\n}\n",
+            "JSON syntax error",
+            Some("line 3, column 3"),
+        ),
         case("unterminated object", "{\n  \"speed_m_s\": 15\n", "JSON syntax error", Some("line 3")),
         case("empty file", "", "JSON syntax error", Some("line 1, column 0")),
         case("a list, not an object", "[1, 2]", "expected a JSON object", None),
@@ -174,7 +280,12 @@ fn rows() -> Vec<Row> {
         // ---- study files -----------------------------------------------------------------------
         study("study: missing name", r#"{"grid": {"speed_m_s": [10]}}"#, "`name`", Some("non-empty string")),
         study("study: empty name", r#"{"name": "", "grid": {"speed_m_s": [10]}}"#, "`name`", Some("non-empty string")),
-        study("study: name as a number", r#"{"name": 7, "grid": {"speed_m_s": [10]}}"#, "`name`", Some("non-empty string")),
+        study(
+            "study: name as a number",
+            r#"{"name": 7, "grid": {"speed_m_s": [10]}}"#,
+            "`name`",
+            Some("non-empty string"),
+        ),
         study("study: name with a slash", r#"{"name": "a/b", "grid": {"speed_m_s": [10]}}"#, "`name`", Some("folder")),
         study("study: empty axis", r#"{"name": "a", "grid": {"speed_m_s": []}}"#, "`grid.speed_m_s`", Some("empty")),
         study(
@@ -213,15 +324,30 @@ fn rows() -> Vec<Row> {
             "`grid.speed_m_s.step`",
             Some("more values"),
         ),
-        study("study: axis not a list", r#"{"name": "a", "grid": {"speed_m_s": 10}}"#, "`grid.speed_m_s`", Some("list of values")),
-        study("study: unknown grid name", r#"{"name": "a", "grid": {"sped_m_s": [10]}}"#, "`sped_m_s`", Some("did you mean `speed_m_s`?")),
+        study(
+            "study: axis not a list",
+            r#"{"name": "a", "grid": {"speed_m_s": 10}}"#,
+            "`grid.speed_m_s`",
+            Some("list of values"),
+        ),
+        study(
+            "study: unknown grid name",
+            r#"{"name": "a", "grid": {"sped_m_s": [10]}}"#,
+            "`sped_m_s`",
+            Some("did you mean `speed_m_s`?"),
+        ),
         study(
             "study: grid over max_points",
             r#"{"name": "a", "max_points": 10, "grid": {"speed_m_s": {"start": 1, "stop": 40, "step": 0.5}}}"#,
             "`max_points`",
             Some("79 points"),
         ),
-        study("study: max_points 0", r#"{"name": "a", "max_points": 0, "grid": {"speed_m_s": [10]}}"#, "`max_points`", Some("at least 1")),
+        study(
+            "study: max_points 0",
+            r#"{"name": "a", "max_points": 0, "grid": {"speed_m_s": [10]}}"#,
+            "`max_points`",
+            Some("at least 1"),
+        ),
         study(
             "study: zip lists of unequal length",
             r#"{"name": "a", "zip": [{"flat_length_m": [0.072, 0.12], "flat_depth_m": [0.0006]}]}"#,
@@ -229,9 +355,19 @@ fn rows() -> Vec<Row> {
             Some("= [0.0006]: has 1 values, but every list of a zip group must have the same length"),
         ),
         study("study: empty zip group", r#"{"name": "a", "zip": [{}]}"#, "`zip[0]`", Some("empty")),
-        study("study: zip not a list", r#"{"name": "a", "zip": {"speed_m_s": [1, 2]}}"#, "`zip`", Some("list of objects")),
+        study(
+            "study: zip not a list",
+            r#"{"name": "a", "zip": {"speed_m_s": [1, 2]}}"#,
+            "`zip`",
+            Some("list of objects"),
+        ),
         study("study: grid not an object", r#"{"name": "a", "grid": [10, 20]}"#, "`grid`", Some("expected an object")),
-        study("study: speed -1 in a list", r#"{"name": "a", "grid": {"speed_m_s": [10, -1, 20]}}"#, "`speed_m_s`", Some("grid point 1")),
+        study(
+            "study: speed -1 in a list",
+            r#"{"name": "a", "grid": {"speed_m_s": [10, -1, 20]}}"#,
+            "`speed_m_s`",
+            Some("grid point 1"),
+        ),
         study(
             "study: zip value out of range",
             r#"{"name": "a", "zip": [{"flat_length_m": [0.072, 0.12], "flat_depth_m": [0.0006, 0.5]}]}"#,
@@ -244,21 +380,56 @@ fn rows() -> Vec<Row> {
             "`time_step_s`",
             Some("1/(2·green_max_frequency_hz)"),
         ),
-        study("study: string in a speed list", r#"{"name": "a", "grid": {"speed_m_s": [10, "x"]}}"#, "`grid.speed_m_s`", Some("expected a number")),
+        study(
+            "study: string in a speed list",
+            r#"{"name": "a", "grid": {"speed_m_s": [10, "x"]}}"#,
+            "`grid.speed_m_s`",
+            Some("expected a number"),
+        ),
         study(
             "study: unknown enum value in a grid",
             r#"{"name": "a", "grid": {"vehicle_model": ["vehicle", "bogie"]}}"#,
             "`grid.vehicle_model`",
             Some(r#""bogie""#),
         ),
-        study("study: swept twice", r#"{"name": "a", "grid": {"speed_m_s": [10]}, "zip": [{"speed_m_s": [5]}]}"#, "`speed_m_s`", Some("swept twice")),
+        study(
+            "study: swept twice",
+            r#"{"name": "a", "grid": {"speed_m_s": [10]}, "zip": [{"speed_m_s": [5]}]}"#,
+            "`speed_m_s`",
+            Some("swept twice"),
+        ),
         study("study: base out of range", r#"{"name": "a", "base": {"speed_m_s": -5}}"#, "`speed_m_s`", Some("-5")),
-        study("study: base of the wrong type", r#"{"name": "a", "base": {"speed_m_s": "x"}}"#, "`base.speed_m_s`", Some("expected a number")),
-        study("study: unknown base parameter", r#"{"name": "a", "base": {"sped_m_s": 5}}"#, "`sped_m_s`", Some("did you mean `speed_m_s`?")),
+        study(
+            "study: base of the wrong type",
+            r#"{"name": "a", "base": {"speed_m_s": "x"}}"#,
+            "`base.speed_m_s`",
+            Some("expected a number"),
+        ),
+        study(
+            "study: unknown base parameter",
+            r#"{"name": "a", "base": {"sped_m_s": 5}}"#,
+            "`sped_m_s`",
+            Some("did you mean `speed_m_s`?"),
+        ),
         study("study: base not an object", r#"{"name": "a", "base": [1]}"#, "`base`", Some("expected an object")),
-        study("study: unknown top-level key", r#"{"name": "a", "gird": {"speed_m_s": [10]}}"#, "`gird`", Some("did you mean `grid`?")),
-        study("study: misspelt max_points", r#"{"name": "a", "max_point": 5, "grid": {"speed_m_s": [10]}}"#, "`max_point`", Some("did you mean `max_points`?")),
-        study("study: null range start", r#"{"name": "a", "grid": {"speed_m_s": {"start": null, "stop": 5, "step": 1}}}"#, "`grid.speed_m_s.start`", Some("null")),
+        study(
+            "study: unknown top-level key",
+            r#"{"name": "a", "gird": {"speed_m_s": [10]}}"#,
+            "`gird`",
+            Some("did you mean `grid`?"),
+        ),
+        study(
+            "study: misspelt max_points",
+            r#"{"name": "a", "max_point": 5, "grid": {"speed_m_s": [10]}}"#,
+            "`max_point`",
+            Some("did you mean `max_points`?"),
+        ),
+        study(
+            "study: null range start",
+            r#"{"name": "a", "grid": {"speed_m_s": {"start": null, "stop": 5, "step": 1}}}"#,
+            "`grid.speed_m_s.start`",
+            Some("null"),
+        ),
         study("study: null base", r#"{"name": "a", "base": null}"#, "`base`", Some("null")),
         study(
             "study: choose an unswept parameter",
@@ -272,7 +443,12 @@ fn rows() -> Vec<Row> {
             "`choose.speed_bands_m_s`",
             Some("increasing"),
         ),
-        study("study: JSON syntax error", "{\n  \"name\": \"a\",\n  \"grid\": {\"speed_m_s\": [10,]}\n}\n", "JSON syntax error", Some("line 3")),
+        study(
+            "study: JSON syntax error",
+            "{\n  \"name\": \"a\",\n  \"grid\": {\"speed_m_s\": [10,]}\n}\n",
+            "JSON syntax error",
+            Some("line 3"),
+        ),
         study("study: not an object", "[1]", "expected a JSON object", None),
         // ---- flags -----------------------------------------------------------------------------
         flag("--threads 0", &["--threads", "0"], "--threads 0", Some("at least 1")),
@@ -328,7 +504,9 @@ fn rows() -> Vec<Row> {
 }
 
 fn fill(s: &str, tmp: &Path, file: &Path) -> String {
-    s.replace("{file}", &file.display().to_string()).replace("{out}", &tmp.join("out").display().to_string()).replace("{tmp}", &tmp.display().to_string())
+    s.replace("{file}", &file.display().to_string())
+        .replace("{out}", &tmp.join("out").display().to_string())
+        .replace("{tmp}", &tmp.display().to_string())
 }
 
 /// Every file (not folder) under `dir`, recursively; none if it does not exist.
@@ -360,7 +538,8 @@ fn check(row: &Row) -> Result<(), String> {
     let inputs = [file.clone(), afile.clone()];
     let args: Vec<String> = row.args.iter().map(|a| fill(a, tmp, &file)).collect();
     // Run inside the temporary folder, so that a default output folder (results/…) would show too.
-    let out = Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(&args).current_dir(tmp).output().expect("run wheelflat");
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(&args).current_dir(tmp).output().expect("run wheelflat");
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     let mut problems = Vec::new();
@@ -398,7 +577,13 @@ fn check(row: &Row) -> Result<(), String> {
     if problems.is_empty() {
         Ok(())
     } else {
-        Err(format!("{}: wheelflat {}\n    {}\n    stderr: {}", row.id, args.join(" "), problems.join("\n    "), stderr.trim()))
+        Err(format!(
+            "{}: wheelflat {}\n    {}\n    stderr: {}",
+            row.id,
+            args.join(" "),
+            problems.join("\n    "),
+            stderr.trim()
+        ))
     }
 }
 
@@ -413,11 +598,18 @@ fn every_bad_input_is_refused_with_one_clear_message_and_no_output() {
     // The binary starts in milliseconds on these: run the rows on a few threads anyway.
     let results: Vec<Result<(), String>> = std::thread::scope(|s| {
         let chunks: Vec<&[Row]> = rows.chunks(rows.len().div_ceil(8)).collect();
-        let handles: Vec<_> = chunks.into_iter().map(|c| s.spawn(move || c.iter().map(check).collect::<Vec<_>>())).collect();
+        let handles: Vec<_> =
+            chunks.into_iter().map(|c| s.spawn(move || c.iter().map(check).collect::<Vec<_>>())).collect();
         handles.into_iter().flat_map(|h| h.join().expect("a checker thread")).collect()
     });
     let failures: Vec<&String> = results.iter().filter_map(|r| r.as_ref().err()).collect();
-    assert!(failures.is_empty(), "{} of {} rows failed:\n\n{}", failures.len(), rows.len(), failures.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} rows failed:\n\n{}",
+        failures.len(),
+        rows.len(),
+        failures.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("\n\n")
+    );
     eprintln!("{} bad inputs refused as required", rows.len());
 }
 
@@ -433,7 +625,8 @@ fn the_good_inputs_of_the_flag_rows_do_run() {
         (vec!["sweep", "study.json", "--out", "sweep", "--quiet", "--threads", "1"], "sweep/peaks.parquet"),
         (vec!["simulate", "case.json", "--out", "case", "--json"], "case/summary.json"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(&args).current_dir(dir).output().expect("run wheelflat");
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(&args).current_dir(dir).output().expect("run wheelflat");
         assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
         assert!(dir.join(expect).is_file(), "{args:?} did not write {expect}");
     }

@@ -55,10 +55,16 @@ fn fig7_features_and_the_simulate_point() {
         assert!(w[1].1 > w[0].1, "vehicle curve does not rise from {} to {} m/s", w[0].0, w[1].0);
     }
     for pair in [15.0, 20.0, 30.0, 40.0].windows(2) {
-        assert!(at(&wheel, pair[1]) > at(&wheel, pair[0]), "wheel-only curve does not rise from {} to {}", pair[0], pair[1]);
+        assert!(
+            at(&wheel, pair[1]) > at(&wheel, pair[0]),
+            "wheel-only curve does not rise from {} to {}",
+            pair[0],
+            pair[1]
+        );
     }
     // The 15 m/s vehicle point equals `wheelflat simulate` on the same case, to the bit.
-    let study_json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(study("fig7.json")).unwrap()).unwrap();
+    let study_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study("fig7.json")).unwrap()).unwrap();
     let mut case = study_json["base"].as_object().unwrap().clone();
     case.insert("vehicle_model".into(), "vehicle".into());
     case.insert("speed_m_s".into(), 15.0.into());
@@ -66,12 +72,17 @@ fn fig7_features_and_the_simulate_point() {
     std::fs::write(&case_path, serde_json::to_string(&case).unwrap()).unwrap();
     let text = ok(&["simulate", &s(&case_path), "--out", &s(&dir.path().join("point")), "--json"]);
     let single: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let rows: Vec<usize> = (0..t.rows()).filter(|&r| model[r] == "vehicle" && t.f64s("speed_m_s").unwrap()[r] == 15.0).collect();
+    let rows: Vec<usize> =
+        (0..t.rows()).filter(|&r| model[r] == "vehicle" && t.f64s("speed_m_s").unwrap()[r] == 15.0).collect();
     assert_eq!(rows.len(), 1);
     for name in wheelflat_core::Summary::NAMES {
         let sweep_value = t.f64s(name).unwrap()[rows[0]];
         let single_value = single[name].as_f64().unwrap();
-        assert_eq!(sweep_value.to_bits(), single_value.to_bits(), "{name}: sweep {sweep_value} vs simulate {single_value}");
+        assert_eq!(
+            sweep_value.to_bits(),
+            single_value.to_bits(),
+            "{name}: sweep {sweep_value} vs simulate {single_value}"
+        );
     }
     // Metadata: the study, the engine version and the method settings.
     let keys: Vec<&str> = meta.iter().map(|(k, _)| k.as_str()).collect();
@@ -108,10 +119,14 @@ fn fig8_pads_and_loads() {
 
 /// Reads a reference CSV into rows of name → text.
 fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
     let mut lines = text.lines();
     let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines.filter(|l| !l.trim().is_empty()).map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
+        .collect()
 }
 
 #[test]
@@ -120,11 +135,18 @@ fn reference_curves_point_by_point() {
     let mut rows = read_csv(&reference.join("fig7.csv"));
     rows.extend(read_csv(&reference.join("fig8.csv")));
     // One zipped axis: every reference run, with its own speed, load, pad, model and passages.
-    let col = |name: &str, number: bool| -> serde_json::Value {
-        rows.iter()
-            .map(|r| if number { serde_json::json!(r[name].parse::<f64>().unwrap()) } else { serde_json::json!(r[name]) })
-            .collect()
-    };
+    let col =
+        |name: &str, number: bool| -> serde_json::Value {
+            rows.iter()
+                .map(|r| {
+                    if number {
+                        serde_json::json!(r[name].parse::<f64>().unwrap())
+                    } else {
+                        serde_json::json!(r[name])
+                    }
+                })
+                .collect()
+        };
     let study = serde_json::json!({
         "name": "reference",
         "description": "the runs of ../shared/reference",
@@ -149,10 +171,21 @@ fn reference_curves_point_by_point() {
         let d = rel(peaks[r], row["peak_force_n"].parse().unwrap());
         // NaN counts as the worst difference of all.
         if !(d <= worst.0) {
-            worst = (d, format!("{} at {} m/s, P0 {}, kr {}", row["vehicle_model"], row["speed_m_s"], row["static_load_n"], row["pad_stiffness_n_m2"]));
+            worst = (
+                d,
+                format!(
+                    "{} at {} m/s, P0 {}, kr {}",
+                    row["vehicle_model"], row["speed_m_s"], row["static_load_n"], row["pad_stiffness_n_m2"]
+                ),
+            );
         }
     }
-    println!("largest difference from the reference: {:.3}% ({}), over {} points", 100.0 * worst.0, worst.1, rows.len());
+    println!(
+        "largest difference from the reference: {:.3}% ({}), over {} points",
+        100.0 * worst.0,
+        worst.1,
+        rows.len()
+    );
     assert!(worst.0 < 0.03, "largest difference {:.3}% at {}", 100.0 * worst.0, worst.1);
 }
 
@@ -187,7 +220,8 @@ fn peaks_parquet_schema_threads_and_python_readers() {
     // The schema: every case parameter, the summary fields, status; numbers f64, names strings.
     for name in wheelflat_core::Case::NAMES.iter().chain(wheelflat_core::Summary::NAMES.iter()) {
         let kind = a.schema().into_iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no column {name}")).1;
-        let expect = if ["vehicle_model", "flat_shape", "solver_method"].contains(name) { Kind::Str } else { Kind::F64 };
+        let expect =
+            if ["vehicle_model", "flat_shape", "solver_method"].contains(name) { Kind::Str } else { Kind::F64 };
         assert_eq!(kind, expect, "{name}");
     }
     assert!(a.strs("status").unwrap().iter().all(|s| s == "ok"));
@@ -258,7 +292,12 @@ fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() 
             assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
         }
         // NaN-safe: a NaN difference becomes infinite and fails.
-        let worst = a.iter().zip(b).map(|(x, y)| rel(*x, *y)).map(|d| if d.is_nan() { f64::INFINITY } else { d }).fold(0.0_f64, f64::max);
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| rel(*x, *y))
+            .map(|d| if d.is_nan() { f64::INFINITY } else { d })
+            .fold(0.0_f64, f64::max);
         println!("{name}: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
         assert!(worst < 1e-3, "{name}: {worst}");
     }

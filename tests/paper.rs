@@ -19,16 +19,23 @@ fn paper_15ms_72mm_case() {
     assert_eq!(s["case"]["hertz_constant_n_m1_5"], 8.4318e10);
     assert_eq!(s["case"]["solver_method"], "fast");
     // The files, and the same summary in summary.json.
-    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
     assert_eq!(saved, s);
     let (h, _) = read_parquet(&dir.path().join("history.parquet")).unwrap();
-    for c in ["t_s", "contact_force_n", "wheel_displacement_m", "body_displacement_m", "rail_displacement_m", "flat_drop_m"] {
+    for c in
+        ["t_s", "contact_force_n", "wheel_displacement_m", "body_displacement_m", "rail_displacement_m", "flat_drop_m"]
+    {
         assert_eq!(h.f64s(c).unwrap_or_else(|| panic!("column {c}")).len(), 37501, "{c}");
     }
     // The history's largest sample is the summary's refined maximum, less at most the refinement.
     let p = h.f64s("contact_force_n").unwrap();
     let sampled = p.iter().cloned().fold(0.0, f64::max);
-    assert!(sampled <= f("max_force_n") && sampled > f("max_force_n") * (1.0 - 1e-3), "{sampled} vs {}", f("max_force_n"));
+    assert!(
+        sampled <= f("max_force_n") && sampled > f("max_force_n") * (1.0 - 1e-3),
+        "{sampled} vs {}",
+        f("max_force_n")
+    );
     assert!(dir.path().join("history.svg").exists());
 }
 

@@ -204,7 +204,11 @@ fn a_sweep_with_nothing_to_plot_still_succeeds() {
     // No numeric axis: the table and the dataset are complete, the chart is left out (exit 0).
     let dir = tempfile::tempdir().unwrap();
     let study = dir.path().join("models.json");
-    std::fs::write(&study, r#"{"name": "models", "base": {"duration_s": 0.2}, "grid": {"vehicle_model": ["vehicle", "wheel_only"]}}"#).unwrap();
+    std::fs::write(
+        &study,
+        r#"{"name": "models", "base": {"duration_s": 0.2}, "grid": {"vehicle_model": ["vehicle", "wheel_only"]}}"#,
+    )
+    .unwrap();
     let out = dir.path().join("out");
     let r = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
@@ -226,7 +230,8 @@ fn a_write_failure_while_running_is_exit_code_1_and_leaves_no_partial_file() {
     let r = wheelflat(&["simulate", &s(&case), "--out", &s(&out)]);
     assert_eq!(r.status.code(), Some(1), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(String::from_utf8_lossy(&r.stderr).contains("history.parquet"));
-    let names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert_eq!(names, vec!["history.parquet".to_string()], "no temporary or partial file is left: {names:?}");
     assert!(out.join("history.parquet").is_dir());
 }

@@ -53,7 +53,11 @@ fn shards_merged_equal_the_single_machine_run() {
         let (merged, meta) = read_parquet(&out.join("peaks.parquet")).unwrap();
         assert_eq!(merged, expected, "N = {n}"); // no NaN in an all-ok sweep, so == is bitwise here
         assert_eq!(meta, expected_meta);
-        assert_eq!(bytes(&out.join("peaks.parquet")), bytes(&single.join("peaks.parquet")), "N = {n}: same file, byte for byte");
+        assert_eq!(
+            bytes(&out.join("peaks.parquet")),
+            bytes(&single.join("peaks.parquet")),
+            "N = {n}: same file, byte for byte"
+        );
         let (dataset_rows, _) = read_parquet(&out.join("dataset/vehicle_model=vehicle/part-0.parquet")).unwrap();
         assert_eq!(dataset_rows.rows(), expected.rows() / 2);
     }

@@ -19,18 +19,27 @@ const STUDY: &str = r#"{
 
 fn slurm_ready() -> Result<(), String> {
     if std::env::var_os("SLURM_CONF").is_none() {
-        return Err("SLURM_CONF is not set: run the tests with `make test`, which starts a single-node Slurm (.ci/slurm-up.sh)".into());
+        return Err(
+            "SLURM_CONF is not set: run the tests with `make test`, which starts a single-node Slurm (.ci/slurm-up.sh)"
+                .into(),
+        );
     }
     // The node may still be finishing an earlier job ("completing"): wait, bounded, for it.
     let t0 = Instant::now();
     loop {
-        let out = Command::new("sinfo").args(["-h", "-N", "-o", "%T"]).output().map_err(|e| format!("cannot run sinfo: {e}"))?;
+        let out = Command::new("sinfo")
+            .args(["-h", "-N", "-o", "%T"])
+            .output()
+            .map_err(|e| format!("cannot run sinfo: {e}"))?;
         let state = String::from_utf8_lossy(&out.stdout).trim().to_string();
         if out.status.success() && ["idle", "mix", "alloc"].iter().any(|s| state.contains(s)) {
             return Ok(());
         }
         if t0.elapsed() > Duration::from_secs(60) {
-            return Err(format!("Slurm is not up after 60 s: sinfo said {state:?} {}", String::from_utf8_lossy(&out.stderr)));
+            return Err(format!(
+                "Slurm is not up after 60 s: sinfo said {state:?} {}",
+                String::from_utf8_lossy(&out.stderr)
+            ));
         }
         std::thread::sleep(Duration::from_millis(500));
     }
@@ -48,7 +57,8 @@ fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
     ok(&["sweep", &s(&study), "--out", &s(&single), "--quiet"]);
 
     let out = dir.path().join("cluster");
-    let printed = ok(&["slurm", &s(&study), "--shards", "4", "--out", &s(&out), "--cpus-per-task", "1", "--time", "00:10:00"]);
+    let printed =
+        ok(&["slurm", &s(&study), "--shards", "4", "--out", &s(&out), "--cpus-per-task", "1", "--time", "00:10:00"]);
     let script = out.join("slurmy.sbatch");
     assert_eq!(printed.trim(), s(&script));
     let text = std::fs::read_to_string(&script).unwrap();
@@ -56,7 +66,12 @@ fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
     assert!(text.contains("--threads \"${SLURM_CPUS_PER_TASK"), "{text}");
 
     let run = Command::new("sbatch").args(["--wait", &s(&script)]).output().expect("sbatch");
-    assert!(run.status.success(), "the array failed: {}{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "the array failed: {}{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
     // The merge job depends on the array; wait for its output (bounded).
     let peaks = out.join("peaks.parquet");
     let t0 = Instant::now();
@@ -78,12 +93,17 @@ fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
     }
 
     // A re-submitted array resumes: the finished shards compute nothing.
-    let again = Command::new("sbatch").args(["--wait", "--export=ALL,WHEELFLAT_NO_MERGE_JOB=1", &s(&script)]).output().expect("sbatch");
+    let again = Command::new("sbatch")
+        .args(["--wait", "--export=ALL,WHEELFLAT_NO_MERGE_JOB=1", &s(&script)])
+        .output()
+        .expect("sbatch");
     assert!(again.status.success());
     let resumed_logs: String = std::fs::read_dir(&out)
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().starts_with("slurm-") && !e.file_name().to_string_lossy().contains("merge"))
+        .filter(|e| {
+            e.file_name().to_string_lossy().starts_with("slurm-") && !e.file_name().to_string_lossy().contains("merge")
+        })
         .map(|e| std::fs::read_to_string(e.path()).unwrap_or_default())
         .collect();
     assert!(resumed_logs.contains("0 computed"), "{resumed_logs}");

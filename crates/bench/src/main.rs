@@ -211,12 +211,28 @@ impl Report {
     }
 
     fn derived(&mut self, key: &str, label: &str, value: f64, unit: &'static str, how: &str) -> f64 {
-        self.figures.push(Figure { key: key.to_string(), label: label.to_string(), value, unit, how: how.to_string(), samples: vec![] });
+        self.figures.push(Figure {
+            key: key.to_string(),
+            label: label.to_string(),
+            value,
+            unit,
+            how: how.to_string(),
+            samples: vec![],
+        });
         value
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn target(&mut self, key: &str, label: &str, measured: f64, unit: &'static str, op: &'static str, limit: f64, note: Option<String>) {
+    fn target(
+        &mut self,
+        key: &str,
+        label: &str,
+        measured: f64,
+        unit: &'static str,
+        op: &'static str,
+        limit: f64,
+        note: Option<String>,
+    ) {
         self.targets.push(Target { key: key.to_string(), label: label.to_string(), measured, unit, op, limit, note });
     }
 
@@ -233,12 +249,17 @@ impl Report {
             }
             eprintln!("[bench] {prev}: other processes used {other:.2} CPU cores on average");
             if other > DISTURBED_CORES {
-                eprintln!("[bench] warning: `{prev}` ran beside other work ({other:.2} cores); its figures may be inflated");
+                eprintln!(
+                    "[bench] warning: `{prev}` ran beside other work ({other:.2} cores); its figures may be inflated"
+                );
             }
         }
         if let Some(name) = name {
             let l = machine_load();
-            eprintln!("[bench] {name}: load average {}, other rustc/cargo processes: {}", l["loadavg_1m"], l["compilers"]);
+            eprintln!(
+                "[bench] {name}: load average {}, other rustc/cargo processes: {}",
+                l["loadavg_1m"], l["compilers"]
+            );
             self.load.insert(name.to_string(), l);
             self.open = Some((name.to_string(), now));
         }
@@ -248,7 +269,9 @@ impl Report {
     fn disturbed(&self) -> Vec<(String, f64)> {
         self.load
             .iter()
-            .filter_map(|(k, v)| v["other_processes_cpu_cores"].as_f64().filter(|&c| c > DISTURBED_CORES).map(|c| (k.clone(), c)))
+            .filter_map(|(k, v)| {
+                v["other_processes_cpu_cores"].as_f64().filter(|&c| c > DISTURBED_CORES).map(|c| (k.clone(), c))
+            })
             .collect()
     }
 }
@@ -267,11 +290,15 @@ impl CpuSample {
     fn take() -> CpuSample {
         let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
         // cpu user nice system idle iowait irq softirq steal ...: all but idle and iowait are busy.
-        let f: Vec<u64> = stat.lines().next().unwrap_or("").split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
+        let f: Vec<u64> =
+            stat.lines().next().unwrap_or("").split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
         let busy = [0usize, 1, 2, 5, 6, 7].iter().filter_map(|&i| f.get(i)).sum();
         let me = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
         // After the ")" that ends the name: fields 3.. of proc(5); utime, stime, cutime, cstime are 14-17.
-        let rest: Vec<u64> = me.rsplit_once(')').map(|(_, r)| r.split_whitespace().map(|x| x.parse().unwrap_or(0)).collect()).unwrap_or_default();
+        let rest: Vec<u64> = me
+            .rsplit_once(')')
+            .map(|(_, r)| r.split_whitespace().map(|x| x.parse().unwrap_or(0)).collect())
+            .unwrap_or_default();
         let own = (11..15).filter_map(|i| rest.get(i)).sum();
         CpuSample { at: Instant::now(), busy, own }
     }
@@ -315,7 +342,10 @@ fn ancestors() -> Vec<u32> {
     for _ in 0..32 {
         let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
         // The field after the ")" that ends the command name: state, then ppid.
-        let ppid = stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().nth(1)).and_then(|s| s.parse::<u32>().ok());
+        let ppid = stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().nth(1))
+            .and_then(|s| s.parse::<u32>().ok());
         match ppid {
             Some(p) if p > 1 => {
                 out.push(p);
@@ -387,7 +417,13 @@ fn run(quick: bool) -> Result<(), String> {
     let started = Instant::now();
     let date = utc_now();
     let mut r = Report::default();
-    eprintln!("[bench] wheelflat {} on {} × {}, workspace {}", wheelflat_core::VERSION, nproc(), cpu_model(), root.display());
+    eprintln!(
+        "[bench] wheelflat {} on {} × {}, workspace {}",
+        wheelflat_core::VERSION,
+        nproc(),
+        cpu_model(),
+        root.display()
+    );
 
     // The binary for part 4, built (or found) first, so that its build does not disturb the timings.
     let binary = find_binary(&mut r)?;
@@ -397,8 +433,10 @@ fn run(quick: bool) -> Result<(), String> {
     let (problem, fast) = paper_case(SolverMethod::Fast);
     let (_, literal) = paper_case(SolverMethod::Literal);
     let steps = (problem.end_time_s() / fast.time_step_s - 1e-9).ceil();
-    let check = wheelflat_core::solve(&problem, &fast).map_err(|e| format!("the paper case fails by the fast method: {e}"))?;
-    let check_lit = wheelflat_core::solve(&problem, &literal).map_err(|e| format!("the paper case fails by the literal method: {e}"))?;
+    let check =
+        wheelflat_core::solve(&problem, &fast).map_err(|e| format!("the paper case fails by the fast method: {e}"))?;
+    let check_lit = wheelflat_core::solve(&problem, &literal)
+        .map_err(|e| format!("the paper case fails by the literal method: {e}"))?;
     let peak_diff = (check.summary.peak_force_n - check_lit.summary.peak_force_n).abs();
     r.extra.insert(
         "paper_case".into(),
@@ -421,31 +459,63 @@ fn run(quick: bool) -> Result<(), String> {
     let t = time_reps(REPS_FAST, 2, || {
         black_box(wheelflat_core::solve(&problem, &fast).unwrap());
     });
-    let solve_fast = r.timed("paper_case_fast_solve", "paper case, fast: solve (incl. track Green's data)", &t, 1e3, "ms");
+    let solve_fast =
+        r.timed("paper_case_fast_solve", "paper case, fast: solve (incl. track Green's data)", &t, 1e3, "ms");
     let t = time_reps(REPS_LITERAL, 1, || {
         black_box(wheelflat_core::solve(&problem, &literal).unwrap());
     });
-    let solve_lit = r.timed("paper_case_literal_solve", "paper case, literal: solve (incl. track Green's data)", &t, 1e3, "ms");
+    let solve_lit =
+        r.timed("paper_case_literal_solve", "paper case, literal: solve (incl. track Green's data)", &t, 1e3, "ms");
     let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
     let moving = green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s);
     let t = time_reps(REPS_FAST, 2, || {
         black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
     });
-    let step_fast = r.timed("paper_case_fast_stepping", "paper case, fast: solve_moving (cached MovingGreen, fit included)", &t, 1e3, "ms");
+    let step_fast = r.timed(
+        "paper_case_fast_stepping",
+        "paper case, fast: solve_moving (cached MovingGreen, fit included)",
+        &t,
+        1e3,
+        "ms",
+    );
     let plan = wheelflat_core::SpeedPlan::new(moving.clone());
     plan.fast_track();
     let t = time_reps(REPS_FAST, 2, || {
         black_box(wheelflat_core::solve_planned(&problem, &fast, &plan).unwrap());
     });
-    let time_loop =
-        r.timed("paper_case_fast_time_loop", "paper case, fast: solve_planned (cached plan: the time loop alone)", &t, 1e3, "ms");
+    let time_loop = r.timed(
+        "paper_case_fast_time_loop",
+        "paper case, fast: solve_planned (cached plan: the time loop alone)",
+        &t,
+        1e3,
+        "ms",
+    );
     let t = time_reps(REPS_LITERAL, 1, || {
         black_box(wheelflat_core::solve_moving(&problem, &literal, &moving).unwrap());
     });
-    let step_lit = r.timed("paper_case_literal_stepping", "paper case, literal: solve_moving (cached MovingGreen)", &t, 1e3, "ms");
-    let ratio = r.derived("paper_case_speedup_solve", "paper case: literal/fast, whole solve", solve_lit / solve_fast, "x", "ratio of medians");
-    r.derived("paper_case_speedup_stepping", "paper case: literal/fast, solve_moving", step_lit / step_fast, "x", "ratio of medians");
-    r.derived("paper_case_fast_ns_per_step", "paper case, fast: time loop per time step", time_loop * 1e6 / steps, "ns", "time-loop median / steps");
+    let step_lit =
+        r.timed("paper_case_literal_stepping", "paper case, literal: solve_moving (cached MovingGreen)", &t, 1e3, "ms");
+    let ratio = r.derived(
+        "paper_case_speedup_solve",
+        "paper case: literal/fast, whole solve",
+        solve_lit / solve_fast,
+        "x",
+        "ratio of medians",
+    );
+    r.derived(
+        "paper_case_speedup_stepping",
+        "paper case: literal/fast, solve_moving",
+        step_lit / step_fast,
+        "x",
+        "ratio of medians",
+    );
+    r.derived(
+        "paper_case_fast_ns_per_step",
+        "paper case, fast: time loop per time step",
+        time_loop * 1e6 / steps,
+        "ns",
+        "time-loop median / steps",
+    );
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
 
     // 2. The track's Green's data and one new speed on it.
@@ -474,7 +544,8 @@ fn run(quick: bool) -> Result<(), String> {
     }
     r.timed("new_speed_moving", "new speed: TrackGreen::moving", &t_moving, 1e3, "ms");
     r.timed("new_speed_fast_track_new", "new speed: FastTrack::new (exponential fit)", &t_setup, 1e3, "ms");
-    let new_speed_ms = r.timed("new_speed_total", "new speed on a cached track: moving + FastTrack::new", &t_total, 1e3, "ms");
+    let new_speed_ms =
+        r.timed("new_speed_total", "new speed on a cached track: moving + FastTrack::new", &t_total, 1e3, "ms");
     r.extra.insert("fast_track_fallbacks_to_direct".into(), json!({"count": fallbacks, "of": REPS_FAST}));
     if fallbacks > 0 {
         eprintln!("[bench] warning: {fallbacks} of {REPS_FAST} new speeds fell back to the literal direct sum (no fit met the tolerance)");
@@ -520,16 +591,17 @@ fn run(quick: bool) -> Result<(), String> {
     // speed-up from one core to two, since an unconfined 1-thread run already does its file I/O on
     // the second core.
     let one_core = last_allowed_cpu();
-    let pools: Vec<(&str, rayon::ThreadPool)> = [("1 thread", 1usize, false), ("2 threads", 2, false), ("1 thread on one core", 1, true)]
-        .iter()
-        .map(|&(label, n, pin)| {
-            let mut b = rayon::ThreadPoolBuilder::new().num_threads(n);
-            if pin {
-                b = b.start_handler(move |_| pin_to_cpu(one_core));
-            }
-            (label, b.build().expect("thread pool"))
-        })
-        .collect();
+    let pools: Vec<(&str, rayon::ThreadPool)> =
+        [("1 thread", 1usize, false), ("2 threads", 2, false), ("1 thread on one core", 1, true)]
+            .iter()
+            .map(|&(label, n, pin)| {
+                let mut b = rayon::ThreadPoolBuilder::new().num_threads(n);
+                if pin {
+                    b = b.start_handler(move |_| pin_to_cpu(one_core));
+                }
+                (label, b.build().expect("thread pool"))
+            })
+            .collect();
     let mut walls: Map<String, Value> = Map::new();
     let mut medians = std::collections::HashMap::new();
     for name in ["fig7", "fig8", "pad-design"] {
@@ -557,11 +629,35 @@ fn run(quick: bool) -> Result<(), String> {
         let key = |what: &str| format!("{}_{what}", name.replace('-', "_"));
         let w1 = r.timed(&key("wall_1t"), &format!("{name} ({points} points), 1 thread: wall"), &times[0], 1.0, "s");
         let w2 = r.timed(&key("wall_2t"), &format!("{name} ({points} points), 2 threads: wall"), &times[1], 1.0, "s");
-        let wc = r.timed(&key("wall_1core"), &format!("{name} ({points} points), 1 thread on one core: wall"), &times[2], 1.0, "s");
-        r.derived(&key("pps_1t"), &format!("{name}, 1 thread: points per second"), points as f64 / w1, "points/s", "points / median wall");
-        r.derived(&key("pps_2t"), &format!("{name}, 2 threads: points per second"), points as f64 / w2, "points/s", "points / median wall");
+        let wc = r.timed(
+            &key("wall_1core"),
+            &format!("{name} ({points} points), 1 thread on one core: wall"),
+            &times[2],
+            1.0,
+            "s",
+        );
+        r.derived(
+            &key("pps_1t"),
+            &format!("{name}, 1 thread: points per second"),
+            points as f64 / w1,
+            "points/s",
+            "points / median wall",
+        );
+        r.derived(
+            &key("pps_2t"),
+            &format!("{name}, 2 threads: points per second"),
+            points as f64 / w2,
+            "points/s",
+            "points / median wall",
+        );
         r.derived(&key("speedup"), &format!("{name}: 2 threads over 1 thread"), w1 / w2, "x", "ratio of medians");
-        r.derived(&key("speedup_over_1core"), &format!("{name}: 2 threads over 1 thread on one core"), wc / w2, "x", "ratio of medians");
+        r.derived(
+            &key("speedup_over_1core"),
+            &format!("{name}: 2 threads over 1 thread on one core"),
+            wc / w2,
+            "x",
+            "ratio of medians",
+        );
         medians.insert(name, (w1, w2, wc));
         walls.insert(name.to_string(), json!({"points": points}));
     }
@@ -569,11 +665,27 @@ fn run(quick: bool) -> Result<(), String> {
     let (b1, b2, bc) = medians["fig8"];
     r.derived("fig7_fig8_wall_1t", "fig7 + fig8, 1 thread: wall", a1 + b1, "s", "sum of the two medians");
     let both2 = r.derived("fig7_fig8_wall_2t", "fig7 + fig8, 2 threads: wall", a2 + b2, "s", "sum of the two medians");
-    r.derived("fig7_fig8_wall_1core", "fig7 + fig8, 1 thread on one core: wall", ac + bc, "s", "sum of the two medians");
-    let both_speedup =
-        r.derived("fig7_fig8_speedup", "fig7 + fig8: 2 threads over 1 thread", (a1 + b1) / (a2 + b2), "x", "ratio of the sums");
-    let over_core =
-        r.derived("fig7_fig8_speedup_over_1core", "fig7 + fig8: 2 threads over 1 thread on one core", (ac + bc) / (a2 + b2), "x", "ratio of the sums");
+    r.derived(
+        "fig7_fig8_wall_1core",
+        "fig7 + fig8, 1 thread on one core: wall",
+        ac + bc,
+        "s",
+        "sum of the two medians",
+    );
+    let both_speedup = r.derived(
+        "fig7_fig8_speedup",
+        "fig7 + fig8: 2 threads over 1 thread",
+        (a1 + b1) / (a2 + b2),
+        "x",
+        "ratio of the sums",
+    );
+    let over_core = r.derived(
+        "fig7_fig8_speedup_over_1core",
+        "fig7 + fig8: 2 threads over 1 thread on one core",
+        (ac + bc) / (a2 + b2),
+        "x",
+        "ratio of the sums",
+    );
     r.target("fig7_fig8_wall_2t", "fig7 + fig8 at 2 threads", both2, "s", "<", 3.0, None);
     let note = Some(format!(
         "2 threads over 1 thread; the 1-thread sweep's I/O thread uses the second core. Over 1 thread confined to one core: {over_core:.3}"
@@ -596,7 +708,13 @@ fn run(quick: bool) -> Result<(), String> {
     } else {
         "getrusage, max over all children (an earlier child, e.g. the cargo build, was larger)"
     };
-    r.derived("sweep_peak_rss_rusage_children", &format!("{label}: RUSAGE_CHILDREN ru_maxrss"), mem.rss_children_kib as f64 * 1024.0 / 1e6, "MB", children_how);
+    r.derived(
+        "sweep_peak_rss_rusage_children",
+        &format!("{label}: RUSAGE_CHILDREN ru_maxrss"),
+        mem.rss_children_kib as f64 * 1024.0 / 1e6,
+        "MB",
+        children_how,
+    );
     r.derived(
         "sweep_peak_rss_compute_phase",
         &format!("{label}: peak RSS before the outputs"),
@@ -605,9 +723,16 @@ fn run(quick: bool) -> Result<(), String> {
         "VmHWM while parts/ existed (solve + merge)",
     );
     r.derived("sweep_wall", &format!("{label}: wall"), mem.wall_s, "s", "single run");
-    let pps = r.derived("sweep_pps", &format!("{label}: points per second"), n_points as f64 / mem.wall_s, "points/s", "points / wall");
+    let pps = r.derived(
+        "sweep_pps",
+        &format!("{label}: points per second"),
+        n_points as f64 / mem.wall_s,
+        "points/s",
+        "points / wall",
+    );
     r.derived("sweep_cpu", &format!("{label}: CPU time (user + system)"), mem.cpu_s, "s", "single run, rusage");
-    let note = if quick { Some(format!("--quick: measured on {n_points} points; the target is for 100 000")) } else { None };
+    let note =
+        if quick { Some(format!("--quick: measured on {n_points} points; the target is for 100 000")) } else { None };
     r.target("sweep_rss_mb", "100 000-point sweep peak RSS", rss_mb, "MB", "<", 300.0, note.clone());
     r.target("sweep_pps", "100 000-point sweep at 2 threads", pps, "points/s", ">", 1000.0, note);
     r.extra.insert(
@@ -663,7 +788,10 @@ fn find_binary(r: &mut Report) -> Result<PathBuf, String> {
         ));
     }
     if !fresh {
-        eprintln!("[bench] warning: the build failed; using the existing {} (it may be older than the sources)", binary.display());
+        eprintln!(
+            "[bench] warning: the build failed; using the existing {} (it may be older than the sources)",
+            binary.display()
+        );
     }
     r.extra.insert("binary".into(), json!({"path": binary.display().to_string(), "rebuilt": fresh}));
     Ok(binary)
@@ -745,13 +873,22 @@ fn memory_sweep(binary: &Path, tmp: &Path, n_points: usize) -> Result<MemoryRun,
     let parsed = Study::from_json(study.clone()).map_err(|e| format!("the generated study: {e}"))?;
     assert_eq!(parsed.count(), n_points, "the generated grid has the asked size");
     let study_path = tmp.join(format!("bench-memory-{n_points}.json"));
-    std::fs::write(&study_path, serde_json::to_string_pretty(&study).expect("json")).map_err(|e| format!("{}: {e}", study_path.display()))?;
+    std::fs::write(&study_path, serde_json::to_string_pretty(&study).expect("json"))
+        .map_err(|e| format!("{}: {e}", study_path.display()))?;
     let out = tmp.join(format!("bench-memory-{n_points}-out"));
     let _ = std::fs::remove_dir_all(&out);
     let stdout_path = tmp.join("memory-sweep.stdout");
     let stderr_path = tmp.join("memory-sweep.stderr");
     let file = |p: &Path| std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()));
-    let args = ["sweep".to_string(), study_path.display().to_string(), "--out".into(), out.display().to_string(), "--threads".into(), "2".into(), "--quiet".into()];
+    let args = [
+        "sweep".to_string(),
+        study_path.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+        "--threads".into(),
+        "2".into(),
+        "--quiet".into(),
+    ];
     let command = format!("{} {}", binary.display(), args.join(" "));
     eprintln!("[bench] memory sweep: {n_points} points: {command}");
     // SAFETY: rusage is plain data; zeroed is a valid value, and getrusage only writes it.
@@ -864,7 +1001,11 @@ fn print_table(r: &Report, quick: bool, n_points: usize, date: &str) {
     println!("{:<w$}  {:>10}  {:<8}  how", "measurement", "value", "unit");
     println!("{}", "-".repeat(w + 40));
     for f in &r.figures {
-        let spread = if f.samples.len() > 1 { format!(" (min {}, max {})", fmt_value(min(&f.samples)), fmt_value(max(&f.samples))) } else { String::new() };
+        let spread = if f.samples.len() > 1 {
+            format!(" (min {}, max {})", fmt_value(min(&f.samples)), fmt_value(max(&f.samples)))
+        } else {
+            String::new()
+        };
         println!("{:<w$}  {:>10}  {:<8}  {}{}", f.label, fmt_value(f.value), f.unit, f.how, spread);
     }
     println!();
@@ -881,7 +1022,10 @@ fn print_table(r: &Report, quick: bool, n_points: usize, date: &str) {
     if !busy.is_empty() {
         println!();
         let list: Vec<String> = busy.iter().map(|(k, c)| format!("{k} ({c:.2} cores)")).collect();
-        println!("warning: other processes used CPU during: {}; those figures may be inflated, rerun on an idle machine", list.join(", "));
+        println!(
+            "warning: other processes used CPU during: {}; those figures may be inflated, rerun on an idle machine",
+            list.join(", ")
+        );
     }
 }
 

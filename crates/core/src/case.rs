@@ -230,7 +230,8 @@ impl Case {
 
     /// Builds a case from a JSON value: one flat object of parameter names.
     pub fn from_json(value: &Value) -> Result<Case> {
-        let map = value.as_object().ok_or_else(|| Error::invalid("(case)", value, "expected a JSON object of parameters"))?;
+        let map =
+            value.as_object().ok_or_else(|| Error::invalid("(case)", value, "expected a JSON object of parameters"))?;
         let mut case = Case::default();
         case.apply(map)?;
         Ok(case)
@@ -306,7 +307,14 @@ impl Case {
             first_time_s: c.first_flat_time_s,
         };
         let run = c.run_length();
-        let problem = Problem { vehicle, track, hertz_constant_n_m1_5: c.hertz_constant_n_m1_5, flat, speed_m_s: c.speed_m_s, run };
+        let problem = Problem {
+            vehicle,
+            track,
+            hertz_constant_n_m1_5: c.hertz_constant_n_m1_5,
+            flat,
+            speed_m_s: c.speed_m_s,
+            run,
+        };
         let method = Method {
             time_step_s: c.time_step_s,
             green_horizon_s: c.green_horizon_s,
@@ -367,7 +375,11 @@ impl Case {
         }
         if let Some(mb) = self.body_mass_kg {
             if !(mb.is_finite() && mb > 0.0) {
-                return Err(Error::invalid("body_mass_kg", mb, "must be a finite number above 0, or null for P0/g − Mw"));
+                return Err(Error::invalid(
+                    "body_mass_kg",
+                    mb,
+                    "must be a finite number above 0, or null for P0/g − Mw",
+                ));
             }
         } else if self.vehicle_model == VehicleModel::Vehicle && self.body_mass() <= 0.0 {
             return Err(Error::invalid(
@@ -403,7 +415,11 @@ impl Case {
         }
         if let Some(e) = self.flat_depth_m {
             if !(e.is_finite() && e > 0.0 && e < r) {
-                return Err(Error::invalid("flat_depth_m", e, format!("must be above 0 and below the wheel radius {r} m")));
+                return Err(Error::invalid(
+                    "flat_depth_m",
+                    e,
+                    format!("must be above 0 and below the wheel radius {r} m"),
+                ));
             }
             if self.flat_shape == FlatShape::Fresh {
                 let expected = Flat::fresh_depth(r, self.flat_length_m);
@@ -426,10 +442,18 @@ impl Case {
         let f_max = self.green_max_frequency_hz;
         let df = self.green_frequency_step_hz;
         if dt >= self.green_horizon_s {
-            return Err(Error::invalid("time_step_s", dt, format!("must be below green_horizon_s = {} s", self.green_horizon_s)));
+            return Err(Error::invalid(
+                "time_step_s",
+                dt,
+                format!("must be below green_horizon_s = {} s", self.green_horizon_s),
+            ));
         }
         if df >= f_max {
-            return Err(Error::invalid("green_frequency_step_hz", df, format!("must be below green_max_frequency_hz = {f_max} Hz")));
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                df,
+                format!("must be below green_max_frequency_hz = {f_max} Hz"),
+            ));
         }
         if f_max / df > 1.0e6 {
             return Err(Error::invalid(
@@ -443,7 +467,10 @@ impl Case {
             return Err(Error::invalid(
                 "green_horizon_s",
                 self.green_horizon_s,
-                format!("must be below 1/green_frequency_step_hz = {} s, the period of the discrete inverse transform", 1.0 / df),
+                format!(
+                    "must be below 1/green_frequency_step_hz = {} s, the period of the discrete inverse transform",
+                    1.0 / df
+                ),
             ));
         }
         // Δt must resolve the highest frequency of the Green's function (Nyquist).
@@ -451,7 +478,10 @@ impl Case {
             return Err(Error::invalid(
                 "time_step_s",
                 dt,
-                format!("must be at most 1/(2·green_max_frequency_hz) = {:e} s to resolve the Green's function", 0.5 / f_max),
+                format!(
+                    "must be at most 1/(2·green_max_frequency_hz) = {:e} s to resolve the Green's function",
+                    0.5 / f_max
+                ),
             ));
         }
         // The summary's windows start at the first passage: the run must see the flat cross once.

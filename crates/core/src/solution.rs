@@ -119,7 +119,12 @@ impl Windows {
         let start = index(first_flat_s);
         let second = index(first_flat_s + revolution_s);
         let steady_start = if passages >= 2 { second } else { start };
-        Windows { first: start..second.min(n_samples), steady: steady_start..n_samples, from_flat: start..n_samples, passages }
+        Windows {
+            first: start..second.min(n_samples),
+            steady: steady_start..n_samples,
+            from_flat: start..n_samples,
+            passages,
+        }
     }
 }
 

@@ -83,7 +83,10 @@ fn flat_passages_start_at_first_flat_time_and_recur_every_revolution() {
     let (p, m) = Case::default().resolve().unwrap();
     let s = solve(&p, &m).unwrap();
     let h = &s.history;
-    let starts: Vec<f64> = (1..h.t_s.len()).filter(|&i| h.flat_drop_m[i - 1] == 0.0 && h.flat_drop_m[i] > 0.0).map(|i| h.t_s[i - 1]).collect();
+    let starts: Vec<f64> = (1..h.t_s.len())
+        .filter(|&i| h.flat_drop_m[i - 1] == 0.0 && h.flat_drop_m[i] > 0.0)
+        .map(|i| h.t_s[i - 1])
+        .collect();
     assert!((starts[0] - 0.1).abs() < m.time_step_s, "first passage at {}", starts[0]);
     for w in starts.windows(2) {
         assert!((w[1] - w[0] - 0.1759).abs() < 1e-4, "passage interval {}", w[1] - w[0]);
@@ -113,7 +116,9 @@ fn fresh_flat_depth_and_growth_with_length() {
     let r: f64 = 0.42;
     let mut last = 0.0;
     for length in [0.03, 0.05, 0.072] {
-        let (p, m) = case(&format!(r#"{{"flat_shape": "fresh", "flat_length_m": {length}, "duration_s": 0.5}}"#)).resolve().unwrap();
+        let (p, m) = case(&format!(r#"{{"flat_shape": "fresh", "flat_length_m": {length}, "duration_s": 0.5}}"#))
+            .resolve()
+            .unwrap();
         let l = length / 2.0;
         let e = r - (r * r - l * l).sqrt();
         assert!((p.flat.depth_m - e).abs() < 1e-12 * e);
@@ -146,7 +151,9 @@ fn vehicles() -> Vec<Vehicle> {
 
 /// A force history with a step, a ramp and oscillation, as a contact force looks.
 fn force(n: usize) -> Vec<f64> {
-    (0..=n).map(|i| if i == 0 { 0.0 } else { 1.0e5 + 4.0e4 * ((i as f64) * 0.05).sin() - 2.0e4 * (i % 37) as f64 / 37.0 }).collect()
+    (0..=n)
+        .map(|i| if i == 0 { 0.0 } else { 1.0e5 + 4.0e4 * ((i as f64) * 0.05).sin() - 2.0e4 * (i % 37) as f64 / 37.0 })
+        .collect()
 }
 
 #[test]
@@ -164,7 +171,10 @@ fn vehicle_green_sum_equals_the_direct_sum_of_eq22() {
             let (mut db, mut dw) = (0.0, 0.0);
             for i in 1..=step {
                 let (ga, gb) = (g(step - i + 1), g(step - i));
-                let w = |r: usize| dt / 6.0 * (2.0 * ga[r][1] * u(i - 1) + ga[r][1] * u(i) + gb[r][1] * u(i - 1) + 2.0 * gb[r][1] * u(i));
+                let w = |r: usize| {
+                    dt / 6.0
+                        * (2.0 * ga[r][1] * u(i - 1) + ga[r][1] * u(i) + gb[r][1] * u(i - 1) + 2.0 * gb[r][1] * u(i))
+                };
                 db += w(0);
                 dw += w(1);
             }

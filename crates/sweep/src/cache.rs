@@ -20,7 +20,10 @@ pub type MovingKey = (TrackKey, [u64; 3]);
 
 /// The cache key of this problem's speed plan.
 pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
-    (track_key(&problem.track, method), [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits))
+    (
+        track_key(&problem.track, method),
+        [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
+    )
 }
 
 fn track_key(track: &Track, method: &Method) -> TrackKey {

@@ -18,7 +18,8 @@ pub fn write_dataset(table: &Table, dir: &Path, metadata: &[(String, String)]) -
     };
     crate::atomic::remove_stale_temps(dir);
     let tmp = crate::atomic::temp_path(dir);
-    let keys = table.strs(PARTITION_COLUMN).ok_or_else(|| TableError::Schema(format!("no {PARTITION_COLUMN} column")))?;
+    let keys =
+        table.strs(PARTITION_COLUMN).ok_or_else(|| TableError::Schema(format!("no {PARTITION_COLUMN} column")))?;
     let mut values: Vec<&String> = Vec::new();
     for k in keys {
         if !values.contains(&k) {

@@ -388,8 +388,12 @@ fn chart<'a, DB: DrawingBackend>(
     (y, y_desc): (std::ops::Range<f64>, &str),
     y_label_px: u32,
 ) -> Result<Chart<'a, DB>, String> {
-    let mut chart =
-        ChartBuilder::on(area).margin(12).x_label_area_size(50).y_label_area_size(y_label_px).build_cartesian_2d(x, y).map_err(msg)?;
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(50)
+        .y_label_area_size(y_label_px)
+        .build_cartesian_2d(x, y)
+        .map_err(msg)?;
     chart
         .configure_mesh()
         .x_desc(x_desc)
@@ -479,7 +483,8 @@ fn render_history(
         let top = force.plotting_area().get_base_pixel().1 - top_legend.get_base_pixel().1;
         draw_legend(&top_legend, top, &force_entry)?;
 
-        let mut disp = chart(&bottom_area, (t_lo..t_hi, "time (s)"), (d_lo..d_hi, "displacement (mm, downward positive)"), 75)?;
+        let mut disp =
+            chart(&bottom_area, (t_lo..t_hi, "time (s)"), (d_lo..d_hi, "displacement (mm, downward positive)"), 75)?;
         let columns = disp.plotting_area().dim_in_pixel().0 as usize;
         for (_, v, c, dashed) in &lines {
             draw_runs(&mut disp, &thin(t_s, v, t_lo, t_hi, columns), *c, *dashed, None)?;

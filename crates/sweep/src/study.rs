@@ -150,7 +150,11 @@ impl Study {
         };
         let name = text("name", true)?;
         if !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) || name.starts_with('.') {
-            return Err(field_error("name", &Value::String(name), "letters, digits, '-', '_' and '.' only (it names a folder)"));
+            return Err(field_error(
+                "name",
+                &Value::String(name),
+                "letters, digits, '-', '_' and '.' only (it names a folder)",
+            ));
         }
         let description = text("description", false)?;
         let base = match obj.get("base") {
@@ -169,7 +173,8 @@ impl Study {
         };
         // The product of the axes is checked against the limit as the axes are built, so a huge
         // grid is refused before its values take any memory.
-        let mut budget = Budget { limit: max_points.unwrap_or(DEFAULT_MAX_POINTS), stated: max_points.is_some(), points: 1 };
+        let mut budget =
+            Budget { limit: max_points.unwrap_or(DEFAULT_MAX_POINTS), stated: max_points.is_some(), points: 1 };
         let mut axes = Vec::new();
         match obj.get("grid") {
             None => {}
@@ -192,7 +197,13 @@ impl Study {
                     axes.push(axis);
                 }
             }
-            Some(v) => return Err(field_error("zip", v, "expected a list of objects, each mapping parameters to equal-length lists")),
+            Some(v) => {
+                return Err(field_error(
+                    "zip",
+                    v,
+                    "expected a list of objects, each mapping parameters to equal-length lists",
+                ))
+            }
         }
         let mut seen = std::collections::HashSet::new();
         for axis in &axes {
@@ -201,7 +212,11 @@ impl Study {
                     return Err(wheelflat_core::case::unknown_parameter(n));
                 }
                 if !seen.insert(n.clone()) {
-                    return Err(field_error(n, &Value::String(n.clone()), "is swept twice: give each parameter one axis"));
+                    return Err(field_error(
+                        n,
+                        &Value::String(n.clone()),
+                        "is swept twice: give each parameter one axis",
+                    ));
                 }
             }
         }
@@ -262,8 +277,12 @@ impl Study {
     }
 
     fn at_point(&self, index: usize, e: Error) -> Error {
-        let at: Vec<String> =
-            self.axes.iter().flat_map(|a| a.names.iter()).map(|n| format!("{n}={}", self.point_json(index)[n])).collect();
+        let at: Vec<String> = self
+            .axes
+            .iter()
+            .flat_map(|a| a.names.iter())
+            .map(|n| format!("{n}={}", self.point_json(index)[n]))
+            .collect();
         match e {
             Error::InvalidParameter { field, value, allowed } => {
                 let at = if at.is_empty() { String::new() } else { format!(": {}", at.join(", ")) };
@@ -300,7 +319,10 @@ impl Budget {
     fn over(&self, field: &str, len: f64) -> Error {
         let points = len * self.points as f64;
         if self.stated {
-            let allowed = format!("the grid has {points:.0} points ({field} has {len:.0} values), more than max_points = {}", self.limit);
+            let allowed = format!(
+                "the grid has {points:.0} points ({field} has {len:.0} values), more than max_points = {}",
+                self.limit
+            );
             field_error("max_points", &Value::from(self.limit), &allowed)
         } else {
             let allowed = format!("{len:.0} values: more values than a study may have ({} points in all)", self.limit);
@@ -312,7 +334,11 @@ impl Budget {
 fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
     let parameter = v.get("parameter").and_then(Value::as_str).unwrap_or("");
     if !axes.iter().any(|a| a.names.iter().any(|n| n == parameter)) {
-        return Err(field_error("choose.parameter", v.get("parameter").unwrap_or(&Value::Null), "must name a swept parameter"));
+        return Err(field_error(
+            "choose.parameter",
+            v.get("parameter").unwrap_or(&Value::Null),
+            "must name a swept parameter",
+        ));
     }
     let bands = v.get("speed_bands_m_s").and_then(Value::as_array).cloned().unwrap_or_default();
     let edges: Vec<f64> = bands.iter().filter_map(Value::as_f64).collect();
@@ -329,7 +355,9 @@ fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
 /// The same error about a field renamed by `rename` (for example into `base.…` or `grid.…`).
 fn renamed(e: Error, rename: impl Fn(&str) -> String) -> Error {
     match e {
-        Error::InvalidParameter { field, value, allowed } => Error::InvalidParameter { field: rename(&field), value, allowed },
+        Error::InvalidParameter { field, value, allowed } => {
+            Error::InvalidParameter { field: rename(&field), value, allowed }
+        }
         other => other,
     }
 }
@@ -341,7 +369,11 @@ fn axis_values(field: &str, spec: &Value, budget: &Budget) -> Result<Values> {
         Value::Array(list) => Values::List(list.clone()),
         Value::Object(range) => range_values(field, range, budget)?,
         other => {
-            return Err(field_error(field, other, "expected a list of values or {\"start\": …, \"stop\": …, \"step\": …}"));
+            return Err(field_error(
+                field,
+                other,
+                "expected a list of values or {\"start\": …, \"stop\": …, \"step\": …}",
+            ));
         }
     };
     if values.is_empty() {
@@ -370,7 +402,9 @@ fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Res
     }
     let get = |k: &str| -> Result<f64> {
         let v = range.get(k).unwrap_or(&Value::Null);
-        v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| field_error(&format!("{field}.{k}"), v, "expected a finite number"))
+        v.as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| field_error(&format!("{field}.{k}"), v, "expected a finite number"))
     };
     let (start, stop, step) = (get("start")?, get("stop")?, get("step")?);
     if step == 0.0 {
@@ -388,7 +422,8 @@ fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Res
         if budget.stated {
             return Err(budget.over(field, n + 1.0));
         }
-        let allowed = format!("gives {:.0} values: more values than a study may have ({} points in all)", n + 1.0, budget.limit);
+        let allowed =
+            format!("gives {:.0} values: more values than a study may have ({} points in all)", n + 1.0, budget.limit);
         return Err(field_error(&format!("{field}.step"), &range["step"], &allowed));
     }
     let len = n as usize + 1;
@@ -401,7 +436,9 @@ fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Res
 
 fn zip_axis(g: usize, group: &Value, budget: &Budget) -> Result<Axis> {
     let field = format!("zip[{g}]");
-    let obj = group.as_object().ok_or_else(|| field_error(&field, group, "expected an object mapping parameters to equal-length lists"))?;
+    let obj = group
+        .as_object()
+        .ok_or_else(|| field_error(&field, group, "expected an object mapping parameters to equal-length lists"))?;
     if obj.is_empty() {
         return Err(field_error(&field, group, "the group is empty: give at least one parameter"));
     }
@@ -416,7 +453,11 @@ fn zip_axis(g: usize, group: &Value, budget: &Budget) -> Result<Axis> {
         return Err(field_error(
             &format!("{field}.{}", names[i]),
             &obj[&names[i]],
-            &format!("has {} values, but every list of a zip group must have the same length: {} has {len}", c.len(), names[0]),
+            &format!(
+                "has {} values, but every list of a zip group must have the same length: {} has {len}",
+                c.len(),
+                names[0]
+            ),
         ));
     }
     Ok(Axis { names, columns })
@@ -432,7 +473,8 @@ mod tests {
 
     #[test]
     fn ranges_include_stop_on_grid_and_round_cleanly() {
-        let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":{"start":0.1,"stop":0.5,"step":0.1}}}"#).unwrap();
+        let s =
+            Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":{"start":0.1,"stop":0.5,"step":0.1}}}"#).unwrap();
         let v: Vec<f64> = (0..s.count()).map(|i| s.case(i).unwrap().speed_m_s).collect();
         assert_eq!(v, vec![0.1, 0.2, 0.3, 0.4, 0.5]);
         let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":{"start":40,"stop":1,"step":-13}}}"#).unwrap();
@@ -454,11 +496,20 @@ mod tests {
     #[test]
     fn bad_studies_name_the_field() {
         assert_eq!(err(r#"{"name":"a","grid":{"speed_m_s":[]}}"#).field(), Some("grid.speed_m_s"));
-        assert_eq!(err(r#"{"name":"a","grid":{"speed_m_s":{"start":1,"stop":2,"step":0}}}"#).field(), Some("grid.speed_m_s.step"));
-        assert_eq!(err(r#"{"name":"a","grid":{"speed_m_s":{"start":1,"stop":2,"step":-1}}}"#).field(), Some("grid.speed_m_s.step"));
+        assert_eq!(
+            err(r#"{"name":"a","grid":{"speed_m_s":{"start":1,"stop":2,"step":0}}}"#).field(),
+            Some("grid.speed_m_s.step")
+        );
+        assert_eq!(
+            err(r#"{"name":"a","grid":{"speed_m_s":{"start":1,"stop":2,"step":-1}}}"#).field(),
+            Some("grid.speed_m_s.step")
+        );
         assert_eq!(err(r#"{"name":"a","grid":{"pad_stifness_n_m2":[1e8]}}"#).field(), Some("pad_stifness_n_m2"));
         assert_eq!(err(r#"{"name":"a","max_points":3,"grid":{"speed_m_s":[1,2,3,4]}}"#).field(), Some("max_points"));
-        assert_eq!(err(r#"{"name":"a","grid":{"vehicle_model":["vehicle","bogie"]}}"#).field(), Some("grid.vehicle_model"));
+        assert_eq!(
+            err(r#"{"name":"a","grid":{"vehicle_model":["vehicle","bogie"]}}"#).field(),
+            Some("grid.vehicle_model")
+        );
         assert_eq!(err(r#"{"name":"a","base":{"speed_m_s":"fast"}}"#).field(), Some("base.speed_m_s"));
         let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":[10,-1]}}"#).unwrap();
         assert_eq!(s.points().unwrap_err().field(), Some("speed_m_s"));

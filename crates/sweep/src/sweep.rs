@@ -314,7 +314,10 @@ impl<'a> Parts<'a> {
         let start = points.iter().position(|&p| p as usize == range.start);
         match start {
             Some(s) if s + range.len() <= points.len() => Ok(table.slice(s..s + range.len())),
-            _ => Err(SweepError::Input(format!("{} does not hold chunk {c}; delete its folder to start over", path.display()))),
+            _ => Err(SweepError::Input(format!(
+                "{} does not hold chunk {c}; delete its folder to start over",
+                path.display()
+            ))),
         }
     }
 }
@@ -461,12 +464,8 @@ fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
     }
     let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
     if a.to_string() != b.to_string() {
-        let keys: std::collections::BTreeSet<String> = a
-            .as_object()
-            .into_iter()
-            .chain(b.as_object())
-            .flat_map(|m| m.keys().cloned())
-            .collect();
+        let keys: std::collections::BTreeSet<String> =
+            a.as_object().into_iter().chain(b.as_object()).flat_map(|m| m.keys().cloned()).collect();
         for k in keys {
             let (x, y) = (a.get(&k).map(Value::to_string), b.get(&k).map(Value::to_string));
             if x != y {
@@ -511,7 +510,8 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     // Every point is checked before any work starts.
     study.check_points().map_err(|e| SweepError::Input(e.to_string()))?;
     let dir = &opts.out_dir;
-    atomic::check_writable(dir).map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
+    atomic::check_writable(dir)
+        .map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
     let output = dir.join(output_name(opts.shard));
     let parts_dir = dir.join(match opts.shard {
         None => "parts".to_string(),
@@ -564,7 +564,8 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
     let bar = if opts.progress {
         let bar = indicatif::ProgressBar::new(points as u64);
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}").expect("template"),
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}")
+                .expect("template"),
         );
         bar.set_position((points - todo.iter().map(|&c| all[c].len()).sum::<usize>()) as u64);
         Some(bar)
@@ -586,7 +587,8 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
         rayon::scope(|s| {
             for _ in 0..threads {
                 let tx = tx.clone();
-                let (next, all, todo, columns, cache, bar, computed) = (&next, &all, &todo, &columns, &cache, &bar, &computed);
+                let (next, all, todo, columns, cache, bar, computed) =
+                    (&next, &all, &todo, &columns, &cache, &bar, &computed);
                 s.spawn(move |_| {
                     while let Some(&c) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
                         let rows: Vec<Vec<Value>> = all[c]

@@ -246,14 +246,8 @@ fn check_schema(schema: &[(String, Kind)], table: &Table) -> Result<(), TableErr
     }
     let got = table.schema();
     if got != schema {
-        let show = |s: &[(String, Kind)]| {
-            s.iter().map(|(n, k)| format!("{n}: {k:?}")).collect::<Vec<_>>().join(", ")
-        };
-        return Err(TableError::Schema(format!(
-            "schema mismatch: expected [{}], got [{}]",
-            show(schema),
-            show(&got)
-        )));
+        let show = |s: &[(String, Kind)]| s.iter().map(|(n, k)| format!("{n}: {k:?}")).collect::<Vec<_>>().join(", ");
+        return Err(TableError::Schema(format!("schema mismatch: expected [{}], got [{}]", show(schema), show(&got))));
     }
     let rows = table.rows();
     if let Some((name, _)) = table.names.iter().zip(&table.columns).find(|(_, c)| c.len() != rows) {
@@ -274,11 +268,7 @@ pub struct ParquetWriter {
 
 impl ParquetWriter {
     /// Creates the temporary file (use crate::atomic::temp_path(path)) and writes nothing final yet.
-    pub fn create(
-        path: &Path,
-        schema: &[(String, Kind)],
-        metadata: &[(String, String)],
-    ) -> Result<Self, TableError> {
+    pub fn create(path: &Path, schema: &[(String, Kind)], metadata: &[(String, String)]) -> Result<Self, TableError> {
         let fields = schema
             .iter()
             .map(|(name, kind)| {
@@ -291,8 +281,7 @@ impl ParquetWriter {
             })
             .collect::<Result<Vec<_>, _>>()
             .map_err(pq_err(path))?;
-        let root =
-            Type::group_type_builder("schema").with_fields(fields).build().map_err(pq_err(path))?;
+        let root = Type::group_type_builder("schema").with_fields(fields).build().map_err(pq_err(path))?;
         let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
         let props = WriterProperties::builder()
             .set_compression(Compression::UNCOMPRESSED)
@@ -308,13 +297,7 @@ impl ParquetWriter {
                 return Err(pq_err(path)(e));
             }
         };
-        Ok(Self {
-            path: path.to_path_buf(),
-            tmp,
-            schema: schema.to_vec(),
-            writer: Some(writer),
-            committed: false,
-        })
+        Ok(Self { path: path.to_path_buf(), tmp, schema: schema.to_vec(), writer: Some(writer), committed: false })
     }
 
     /// Writes one row group (schema must match: same names and kinds in order).
@@ -330,9 +313,8 @@ impl ParquetWriter {
         let result = (|| {
             let mut group = writer.next_row_group()?;
             for column in &table.columns {
-                let mut col = group
-                    .next_column()?
-                    .ok_or_else(|| ParquetError::General("more columns than the schema".into()))?;
+                let mut col =
+                    group.next_column()?.ok_or_else(|| ParquetError::General("more columns than the schema".into()))?;
                 match column {
                     Column::F64(v) => {
                         col.typed::<DoubleType>().write_batch(&v[range.clone()], None, None)?;
@@ -400,10 +382,7 @@ pub fn write_parquet(
 }
 
 /// Reads all remaining values of a REQUIRED, non-repeated column chunk of `rows` rows.
-fn read_values<T: DataType>(
-    reader: &mut ColumnReaderImpl<T>,
-    rows: usize,
-) -> Result<Vec<T::T>, ParquetError> {
+fn read_values<T: DataType>(reader: &mut ColumnReaderImpl<T>, rows: usize) -> Result<Vec<T::T>, ParquetError> {
     let mut out = Vec::with_capacity(rows);
     while out.len() < rows {
         let (records, _, _) = reader.read_records(rows - out.len(), None, None, &mut out)?;
@@ -412,10 +391,7 @@ fn read_values<T: DataType>(
         }
     }
     if out.len() != rows {
-        return Err(ParquetError::General(format!(
-            "column chunk has {} values for {rows} rows",
-            out.len()
-        )));
+        return Err(ParquetError::General(format!("column chunk has {} values for {rows} rows", out.len())));
     }
     Ok(out)
 }
@@ -430,15 +406,11 @@ pub fn read_parquet(path: &Path) -> Result<(Table, Vec<(String, String)>), Table
         .map(|kv| kv.iter().map(|e| (e.key.clone(), e.value.clone().unwrap_or_default())).collect())
         .unwrap_or_default();
 
-    let unsupported =
-        |message: String| TableError::Parquet { path: path.display().to_string(), message };
+    let unsupported = |message: String| TableError::Parquet { path: path.display().to_string(), message };
     let mut table = Table::new();
     for col in meta.schema_descr().columns() {
         if col.max_def_level() != 0 || col.max_rep_level() != 0 {
-            return Err(unsupported(format!(
-                "column {:?} is nullable, repeated or nested",
-                col.name()
-            )));
+            return Err(unsupported(format!("column {:?} is nullable, repeated or nested", col.name())));
         }
         let column = match col.physical_type() {
             PhysicalType::DOUBLE => Column::F64(Vec::new()),
@@ -457,14 +429,13 @@ pub fn read_parquet(path: &Path) -> Result<(Table, Vec<(String, String)>), Table
                 (Ok(ColumnReader::DoubleColumnReader(mut r)), Column::F64(out)) => {
                     read_values(&mut r, rows).map(|v| out.extend(v))
                 }
-                (Ok(ColumnReader::ByteArrayColumnReader(mut r)), Column::Str(out)) => {
-                    read_values(&mut r, rows).and_then(|v| {
+                (Ok(ColumnReader::ByteArrayColumnReader(mut r)), Column::Str(out)) => read_values(&mut r, rows)
+                    .and_then(|v| {
                         for b in v {
                             out.push(b.as_utf8()?.to_string());
                         }
                         Ok(())
-                    })
-                }
+                    }),
                 (Ok(_), _) => Err(ParquetError::General("unexpected column reader".into())),
                 (Err(e), _) => Err(e),
             };
@@ -480,18 +451,15 @@ mod tests {
 
     /// A fresh, empty folder for one test.
     fn test_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir()
-            .join(format!("wheelflat-table-test-{}-{name}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("wheelflat-table-test-{}-{name}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir
     }
 
     fn names_in(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
+        let mut v: Vec<String> =
+            fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         v.sort();
         v
     }
@@ -499,10 +467,7 @@ mod tests {
     fn sample(n: usize) -> Table {
         let mut t = Table::new();
         t.push_f64("speed", (0..n).map(|i| i as f64 * 0.5).collect());
-        t.push_str(
-            "label",
-            (0..n).map(|i| if i % 3 == 0 { String::new() } else { format!("ré-{i}") }).collect(),
-        );
+        t.push_str("label", (0..n).map(|i| if i % 3 == 0 { String::new() } else { format!("ré-{i}") }).collect());
         t.push_f64("force", (0..n).map(|i| (i as f64).sqrt()).collect());
         t
     }
@@ -517,11 +482,7 @@ mod tests {
         assert!(t.column("nope").is_none());
         assert_eq!(
             t.schema(),
-            vec![
-                ("speed".into(), Kind::F64),
-                ("label".into(), Kind::Str),
-                ("force".into(), Kind::F64)
-            ]
+            vec![("speed".into(), Kind::F64), ("label".into(), Kind::Str), ("force".into(), Kind::F64)]
         );
         let sub = t.take(&[4, 1]);
         assert_eq!(sub.f64s("speed").unwrap(), &[2.0, 0.5]);
@@ -542,8 +503,7 @@ mod tests {
         let dir = test_dir("round-trip");
         let path = dir.join("out.parquet");
         let t = sample(10);
-        let meta =
-            vec![("study".to_string(), "{\"a\": 1}".to_string()), ("version".into(), "0.1".into())];
+        let meta = vec![("study".to_string(), "{\"a\": 1}".to_string()), ("version".into(), "0.1".into())];
         write_parquet(&path, &t, &meta, 3).unwrap();
         assert_eq!(names_in(&dir), vec!["out.parquet"]);
 

@@ -8,10 +8,24 @@ use wheelflat_core::Case;
 use wheelflat_sweep::study::Study;
 
 /// The keys of a study file and of a range, besides the case parameters.
-const STUDY_KEYS: &[&str] = &["name", "description", "base", "grid", "zip", "max_points", "choose", "start", "stop", "step", "parameter", "speed_bands_m_s"];
+const STUDY_KEYS: &[&str] = &[
+    "name",
+    "description",
+    "base",
+    "grid",
+    "zip",
+    "max_points",
+    "choose",
+    "start",
+    "stop",
+    "step",
+    "parameter",
+    "speed_bands_m_s",
+];
 
 /// The names of the enum parameters' values (and a few near misses).
-const CHOICES: &[&str] = &["vehicle", "wheel_only", "rounded", "fresh", "none", "fast", "literal", "Vehicle", "car", ""];
+const CHOICES: &[&str] =
+    &["vehicle", "wheel_only", "rounded", "fresh", "none", "fast", "literal", "Vehicle", "car", ""];
 
 /// Floats at the edges: the range limits, subnormals, signed zero, values that round to infinity
 /// when printed with 15 digits, and the thresholds of the checks.
@@ -112,11 +126,16 @@ fn params() -> impl Strategy<Value = Map<String, Value>> {
 
 /// An axis spec: a list of values, a range (possibly extreme or malformed), or anything.
 fn axis_spec() -> impl Strategy<Value = Value> {
-    let range = prop::collection::vec((prop::sample::select(&["start", "stop", "step", "stpe"][..]), prop_oneof![4 => number(), 1 => leaf()]), 0..4)
-        .prop_map(|kv| Value::Object(kv.into_iter().map(|(k, v)| (k.to_string(), v)).collect()));
+    let range = prop::collection::vec(
+        (prop::sample::select(&["start", "stop", "step", "stpe"][..]), prop_oneof![4 => number(), 1 => leaf()]),
+        0..4,
+    )
+    .prop_map(|kv| Value::Object(kv.into_iter().map(|(k, v)| (k.to_string(), v)).collect()));
     let edge = || prop::sample::select(EXTREME);
-    let edge_range = (edge(), edge(), edge()).prop_map(|(a, b, c)| serde_json::json!({"start": a, "stop": b, "step": c}));
-    let good_range = (float(), float(), float()).prop_map(|(a, b, c)| serde_json::json!({"start": a, "stop": b, "step": c}));
+    let edge_range =
+        (edge(), edge(), edge()).prop_map(|(a, b, c)| serde_json::json!({"start": a, "stop": b, "step": c}));
+    let good_range =
+        (float(), float(), float()).prop_map(|(a, b, c)| serde_json::json!({"start": a, "stop": b, "step": c}));
     let small_range = (-5.0..50.0f64, -5.0..50.0f64, prop_oneof![-3.0..3.0f64, Just(0.0)])
         .prop_map(|(a, b, c)| serde_json::json!({"start": a, "stop": b, "step": c}));
     prop_oneof![
@@ -131,10 +150,15 @@ fn axis_spec() -> impl Strategy<Value = Value> {
 
 /// Something shaped like a study file, so that the parser gets past its first checks often.
 fn study_like() -> impl Strategy<Value = Value> {
-    let grid = prop::collection::vec((name(), axis_spec()), 0..4).prop_map(|kv| Value::Object(kv.into_iter().collect()));
-    let zip_group = prop::collection::vec((name(), axis_spec()), 0..3).prop_map(|kv| Value::Object(kv.into_iter().collect()));
+    let grid =
+        prop::collection::vec((name(), axis_spec()), 0..4).prop_map(|kv| Value::Object(kv.into_iter().collect()));
+    let zip_group =
+        prop::collection::vec((name(), axis_spec()), 0..3).prop_map(|kv| Value::Object(kv.into_iter().collect()));
     let zip = prop_oneof![4 => prop::collection::vec(zip_group, 0..3).prop_map(Value::Array), 1 => json()];
-    let choose = (prop_oneof![name().prop_map(Value::String), leaf()], prop_oneof![prop::collection::vec(number(), 0..5).prop_map(Value::Array), leaf()])
+    let choose = (
+        prop_oneof![name().prop_map(Value::String), leaf()],
+        prop_oneof![prop::collection::vec(number(), 0..5).prop_map(Value::Array), leaf()],
+    )
         .prop_map(|(p, b)| serde_json::json!({"parameter": p, "speed_bands_m_s": b}));
     let study_name = prop_oneof![8 => "[a-z0-9][a-z0-9_.-]{0,7}".prop_map(Value::String), 1 => "[a-z0-9_./ -]{0,8}".prop_map(Value::String), 1 => leaf()];
     let description = prop_oneof![4 => ".{0,10}".prop_map(Value::String), 1 => leaf()];
@@ -267,13 +291,14 @@ fn valid_axis() -> impl Strategy<Value = (Value, Vec<f64>)> {
         (Value::from(xs.clone()), xs)
     });
     // Integer start and step, `n + 1` values; stop sometimes falls between two grid values.
-    let range = (-20i32..20, 1i32..6, 0usize..5, any::<bool>(), any::<bool>()).prop_map(|(start, step, n, off_grid, down)| {
-        let step = if down { -step } else { step } as f64;
-        let start = start as f64;
-        let stop = start + n as f64 * step + if off_grid { 0.5 * step } else { 0.0 };
-        let xs: Vec<f64> = (0..=n).map(|k| start + k as f64 * step).collect();
-        (serde_json::json!({"start": start, "stop": stop, "step": step}), xs)
-    });
+    let range =
+        (-20i32..20, 1i32..6, 0usize..5, any::<bool>(), any::<bool>()).prop_map(|(start, step, n, off_grid, down)| {
+            let step = if down { -step } else { step } as f64;
+            let start = start as f64;
+            let stop = start + n as f64 * step + if off_grid { 0.5 * step } else { 0.0 };
+            let xs: Vec<f64> = (0..=n).map(|k| start + k as f64 * step).collect();
+            (serde_json::json!({"start": start, "stop": stop, "step": step}), xs)
+        });
     prop_oneof![list, range]
 }
 
@@ -287,9 +312,11 @@ fn valid_grid() -> impl Strategy<Value = (Value, ExpectedAxes)> {
     (
         prop::sample::subsequence(names, 5..=5).prop_shuffle(),
         prop::collection::vec(valid_axis(), 1..=3),
-        prop::option::of((1usize..4).prop_flat_map(|len| {
-            (prop::collection::vec(-100i32..100, len), prop::collection::vec(-100i32..100, len))
-        })),
+        prop::option::of(
+            (1usize..4).prop_flat_map(|len| {
+                (prop::collection::vec(-100i32..100, len), prop::collection::vec(-100i32..100, len))
+            }),
+        ),
     )
         .prop_map(move |(names, axes, zip)| {
             assert!(k >= 5);
@@ -302,7 +329,8 @@ fn valid_grid() -> impl Strategy<Value = (Value, ExpectedAxes)> {
             let mut study = serde_json::json!({"name": "grid", "grid": grid});
             if let Some((a, b)) = zip {
                 let (na, nb) = (names[3].to_string(), names[4].to_string());
-                let (a, b): (Vec<f64>, Vec<f64>) = (a.iter().map(|&x| x as f64).collect(), b.iter().map(|&x| x as f64).collect());
+                let (a, b): (Vec<f64>, Vec<f64>) =
+                    (a.iter().map(|&x| x as f64).collect(), b.iter().map(|&x| x as f64).collect());
                 study["zip"] = serde_json::json!([{na.clone(): a, nb.clone(): b}]);
                 expected.push((vec![na, nb], a.into_iter().zip(b).map(|(x, y)| vec![x, y]).collect()));
             }
@@ -352,4 +380,3 @@ proptest! {
         prop_assert_eq!(seen.len(), product);
     }
 }
-

@@ -11,8 +11,8 @@
 //!   linear, which both sides convolve exactly.
 
 mod contact;
-mod track_literal;
 pub mod track_fast;
+mod track_literal;
 
 pub use contact::solve_contact;
 
@@ -287,14 +287,20 @@ fn run<R: Record>(
             _ => 1,
         };
         let t = (n - 1 + len) as f64 * dt;
-        let ((zw_a, zw_b), (w_a, w_b)) =
-            if len == 1 { (vehicle.predict(), track.predict()) } else { (vehicle.predict_span(), track.predict_span()) };
+        let ((zw_a, zw_b), (w_a, w_b)) = if len == 1 {
+            (vehicle.predict(), track.predict())
+        } else {
+            (vehicle.predict_span(), track.predict_span())
+        };
         let zr = problem.flat.drop_at(t, v);
         // δ = z_w − w − z_r = D − c·P.
         let d = zw_a - w_a - zr;
         let c = zw_b + w_b;
         if !(d.is_finite() && c.is_finite() && c > 0.0) {
-            return Err(Error::Diverged { time_s: t, what: format!("the contact equation's terms are {d} m and {c} m/N") });
+            return Err(Error::Diverged {
+                time_s: t,
+                what: format!("the contact equation's terms are {d} m and {c} m/N"),
+            });
         }
         // The Hertz deflection is smooth in time: extrapolate it to start Newton close to the root.
         let guess = if !(delta_before > 0.0) {
@@ -310,8 +316,11 @@ fn run<R: Record>(
         }
         delta_before = delta;
         delta = d - c * p;
-        let ((zb, zw), (w, _)) =
-            if len == 1 { (vehicle.advance(p), track.advance(p)) } else { (vehicle.advance_span(p), track.advance_span(p)) };
+        let ((zb, zw), (w, _)) = if len == 1 {
+            (vehicle.advance(p), track.advance(p))
+        } else {
+            (vehicle.advance_span(p), track.advance_span(p))
+        };
         let now = [t, p, zw, zb, w, zr, delta];
         // The nodes inside a span: P linear between its ends, as both sides took it; δ and the
         // displacements recorded as the straight line too (the vehicle's exact response to a
@@ -376,7 +385,15 @@ fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64]) -> Summary {
     let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
     let (min_force_n, _) = refined_extreme(dt, p, w.steady.clone(), -1.0);
     let loss_of_contact_s = longest_loss(dt, p, delta, w.steady);
-    Summary { peak_force_n, time_of_peak_s, first_impact_peak_n, max_force_n, min_force_n, loss_of_contact_s, flat_passages: w.passages }
+    Summary {
+        peak_force_n,
+        time_of_peak_s,
+        first_impact_peak_n,
+        max_force_n,
+        min_force_n,
+        loss_of_contact_s,
+        flat_passages: w.passages,
+    }
 }
 
 /// The time loop with the whole history, for tests that compare sides.

@@ -878,10 +878,10 @@ impl Recursive {
 mod tests {
     use super::super::track_literal::LiteralTrack;
     use super::super::{run_solution, run_solution_idle, Idle, Side};
-    use crate::vehicle::ExactStepper;
     use super::*;
     use crate::problem::{Method, Problem};
     use crate::track::TrackGreen;
+    use crate::vehicle::ExactStepper;
     use crate::vehicle::GreenSum;
     use crate::{Case, Solution};
 
@@ -1062,7 +1062,8 @@ mod tests {
         let dt = method.time_step_s;
         let a = run_solution(&problem, dt, LiteralTrack::new(&moving), GreenSum::new(&problem.vehicle, dt)).unwrap();
         let b =
-            run_solution(&problem, dt, FastTrack::with_settings(&moving, &strict), GreenSum::new(&problem.vehicle, dt)).unwrap();
+            run_solution(&problem, dt, FastTrack::with_settings(&moving, &strict), GreenSum::new(&problem.vehicle, dt))
+                .unwrap();
         assert!(a.history == b.history && a.summary == b.summary);
     }
 
@@ -1079,7 +1080,8 @@ mod tests {
     fn the_least_squares_amplitudes_recover_a_known_sum_of_exponentials() {
         // Real poles and complex ones, one so slow that the Gram sums take the near-1 branch.
         let real: [f64; 3] = [0.9998, 0.95, -0.5];
-        let pairs = [Complex64::from_polar(0.99, 0.1), Complex64::from_polar(0.9, 1.0), Complex64::from_polar(0.997, 0.02)];
+        let pairs =
+            [Complex64::from_polar(0.99, 0.1), Complex64::from_polar(0.9, 1.0), Complex64::from_polar(0.997, 0.02)];
         let amp = [2.0, -1.0, 0.5, 1.5, -0.7, 0.3, 0.8, -2.5, 0.4];
         let k = 1371;
         let y: Vec<f64> = (0..k)
@@ -1125,13 +1127,17 @@ mod tests {
         if std::arch::is_x86_feature_detected!("avx2") {
             let mut wide = terms.clone();
             // SAFETY: the CPU supports AVX2, checked just above.
-            let wide_sums: Vec<u64> = forces.windows(2).map(|p| unsafe { wide.step_avx2(p[1], p[0]) }.to_bits()).collect();
+            let wide_sums: Vec<u64> =
+                forces.windows(2).map(|p| unsafe { wide.step_avx2(p[1], p[0]) }.to_bits()).collect();
             assert_eq!(sums, wide_sums);
             assert_eq!((plain.vr.clone(), plain.vi.clone()), (wide.vr, wide.vi));
         }
         // And the sum is Re Σ v of the states it leaves.
         let direct: f64 = plain.vr.iter().sum();
-        assert!((f64::from_bits(*sums.last().unwrap()) - direct).abs() <= 1e-12 * plain.vr.iter().map(|v| v.abs()).sum::<f64>());
+        assert!(
+            (f64::from_bits(*sums.last().unwrap()) - direct).abs()
+                <= 1e-12 * plain.vr.iter().map(|v| v.abs()).sum::<f64>()
+        );
     }
 
     #[test]

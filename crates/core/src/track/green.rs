@@ -97,10 +97,13 @@ impl TrackGreen {
         let k = self.coef.len();
         let mut samples = vec![0.0; n + 1];
         for start in (0..k).step_by(BLOCK) {
-            let mut block = Block::new(kernel, (start..(start + BLOCK).min(k)).map(|i| {
-                let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
-                (self.coef[i], e.exp(), (e * ANCHOR as f64).exp())
-            }));
+            let mut block = Block::new(
+                kernel,
+                (start..(start + BLOCK).min(k)).map(|i| {
+                    let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
+                    (self.coef[i], e.exp(), (e * ANCHOR as f64).exp())
+                }),
+            );
             for (segment, out) in samples.chunks_mut(ANCHOR).enumerate() {
                 if segment > 0 {
                     block.anchor_next();
@@ -188,9 +191,17 @@ impl Block {
         let len = terms.len();
         let v = || Vec::with_capacity(len);
         let (x0, x1) = (vec![0.0; len], vec![0.0; len]);
-        let mut b = Block { kernel, cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
+        let mut b =
+            Block { kernel, cr: v(), ci: v(), zr: v(), zi: v(), wr: v(), wi: v(), two_re: v(), norm: v(), x0, x1 };
         for (c, z, w) in terms {
-            for (v, x) in [(&mut b.cr, c.re), (&mut b.ci, c.im), (&mut b.zr, z.re), (&mut b.zi, z.im), (&mut b.wr, w.re), (&mut b.wi, w.im)] {
+            for (v, x) in [
+                (&mut b.cr, c.re),
+                (&mut b.ci, c.im),
+                (&mut b.zr, z.re),
+                (&mut b.zi, z.im),
+                (&mut b.wr, w.re),
+                (&mut b.wi, w.im),
+            ] {
                 v.push(x);
             }
             b.two_re.push(2.0 * z.re);
@@ -402,7 +413,9 @@ mod tests {
             // shorter), by every kernel this CPU has.
             let track = Case::default().resolve().unwrap().0.track;
             let green = super::TrackGreen::new(&track, 10_000.0, 10.0);
-            let bits = |kernel| green.moving_with(kernel, 15.0, 4e-5, 0.06).samples.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let bits = |kernel| {
+                green.moving_with(kernel, 15.0, 4e-5, 0.06).samples.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            };
             let plain = bits(super::Kernel::Plain);
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 assert_eq!(bits(super::Kernel::Fma), plain);
