@@ -1086,7 +1086,7 @@ mod tests {
         let k = 1371;
         let y: Vec<f64> = (0..k)
             .map(|j| {
-                let r: f64 = real.iter().zip(&amp).map(|(z, a)| a * z.powi(j as i32)).sum();
+                let r: f64 = real.iter().zip(&amp).map(|(z, a)| a * z.powi(j)).sum();
                 let c: f64 = pairs
                     .iter()
                     .enumerate()
