@@ -195,23 +195,10 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
             anyhow::Error::new(e).context(format!("{}: the run failed", path.display()))
         }
     })?;
-    let wheelflat_core::History {
-        t_s,
-        contact_force_n,
-        wheel_displacement_m,
-        body_displacement_m,
-        rail_displacement_m,
-        flat_drop_m,
-        hertz_deflection_m,
-    } = solution.history;
     let mut table = Table::new();
-    table.push_f64("t_s", t_s);
-    table.push_f64("contact_force_n", contact_force_n);
-    table.push_f64("wheel_displacement_m", wheel_displacement_m);
-    table.push_f64("body_displacement_m", body_displacement_m);
-    table.push_f64("rail_displacement_m", rail_displacement_m);
-    table.push_f64("flat_drop_m", flat_drop_m);
-    table.push_f64("hertz_deflection_m", hertz_deflection_m);
+    for (name, values) in solution.history.columns() {
+        table.push_f64(name, values.to_vec());
+    }
     let summary = summary_json(&case, &solution.summary);
     let meta = vec![
         ("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string()),

@@ -22,6 +22,20 @@ pub struct History {
 }
 
 impl History {
+    /// The columns with their public names (the `history.parquet` columns), in order. A new
+    /// column added here reaches every output that writes a history.
+    pub fn columns(&self) -> Vec<(&'static str, &[f64])> {
+        vec![
+            ("t_s", &self.t_s),
+            ("contact_force_n", &self.contact_force_n),
+            ("wheel_displacement_m", &self.wheel_displacement_m),
+            ("body_displacement_m", &self.body_displacement_m),
+            ("rail_displacement_m", &self.rail_displacement_m),
+            ("flat_drop_m", &self.flat_drop_m),
+            ("hertz_deflection_m", &self.hertz_deflection_m),
+        ]
+    }
+
     /// The columns in the order t, P, z_w, z_b, w, z_r, δ.
     pub(crate) fn columns_mut(&mut self) -> [&mut Vec<f64>; 7] {
         [
