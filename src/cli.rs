@@ -215,17 +215,7 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
         case.flat_length_m * 1e3,
         case.flat_depth() * 1e3
     );
-    let col = |name: &str| table.f64s(name).expect("written above");
-    plot::history_svg(
-        &dir.join("history.svg"),
-        &title,
-        col("t_s"),
-        col("contact_force_n"),
-        col("wheel_displacement_m"),
-        col("rail_displacement_m"),
-        col("body_displacement_m"),
-        col("flat_drop_m"),
-    )?;
+    plot::history_svg(&dir.join("history.svg"), &title, &solution.history)?;
     if print_json {
         println!("{summary}");
     } else {

@@ -12,6 +12,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
+use wheelflat_core::History;
 
 /// One line of a chart.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,27 +124,16 @@ pub fn peaks_svg(path: &Path, title: &str, series: &[Series]) -> Result<(), Plot
 ///
 /// Top panel: the contact force (kN) against time (s). Bottom panel: the wheel, rail (under the
 /// wheel) and body displacements and the flat's drop (mm, downward positive, as given) against time
-/// (s), with a legend. All slices hold SI values sampled at `t_s` and must have its length, except
-/// `body_m`, which may also be empty; an empty or all-zero `body_m` (the wheel-only model, which has
-/// no body) draws no body line and no body legend entry. Histories of any length are
+/// (s), with a legend. Every column drawn must have the length of `t_s`, except
+/// `body_displacement_m`, which may also be empty; an empty or all-zero body (the wheel-only model,
+/// which has no body) draws no body line and no body legend entry. Histories of any length are
 /// thinned to about two points per pixel column, keeping every local extreme. Non-finite samples are
 /// skipped, breaking the line.
 ///
 /// Errors: no samples, mismatched lengths, no finite sample ([`PlotError::Draw`]); the file cannot
 /// be written ([`PlotError::Io`]).
-#[allow(clippy::too_many_arguments)]
-pub fn history_svg(
-    path: &Path,
-    title: &str,
-    t_s: &[f64],
-    contact_force_n: &[f64],
-    wheel_m: &[f64],
-    rail_m: &[f64],
-    body_m: &[f64],
-    flat_drop_m: &[f64],
-) -> Result<(), PlotError> {
-    let svg = render_history(title, t_s, contact_force_n, wheel_m, rail_m, body_m, flat_drop_m)
-        .map_err(|message| draw_error(path, message))?;
+pub fn history_svg(path: &Path, title: &str, history: &History) -> Result<(), PlotError> {
+    let svg = render_history(title, history).map_err(|message| draw_error(path, message))?;
     write(path, &svg)
 }
 
@@ -410,15 +400,16 @@ fn chart<'a, DB: DrawingBackend>(
 }
 
 /// The history chart as SVG text.
-fn render_history(
-    title: &str,
-    t_s: &[f64],
-    contact_force_n: &[f64],
-    wheel_m: &[f64],
-    rail_m: &[f64],
-    body_m: &[f64],
-    flat_drop_m: &[f64],
-) -> Result<String, String> {
+fn render_history(title: &str, history: &History) -> Result<String, String> {
+    let History {
+        t_s,
+        contact_force_n,
+        wheel_displacement_m: wheel_m,
+        rail_displacement_m: rail_m,
+        body_displacement_m: body_m,
+        flat_drop_m,
+        ..
+    } = history;
     let n = t_s.len();
     if n == 0 {
         return Err("the history has no samples".into());
@@ -534,7 +525,7 @@ mod tests {
     }
 
     /// A synthetic history of `n` samples: an impact, vibration, a flat drop.
-    fn sample_history(n: usize) -> [Vec<f64>; 6] {
+    fn sample_history(n: usize) -> History {
         let dt = 0.1 / n as f64;
         let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
         let drop: Vec<f64> = t
@@ -555,7 +546,27 @@ mod tests {
         let rail: Vec<f64> = force.iter().map(|f| 1.0e-3 * f / 100e3).collect();
         let wheel: Vec<f64> = rail.iter().zip(&drop).map(|(r, d)| r + d + 5e-5).collect();
         let body: Vec<f64> = t.iter().map(|&t| 2e-3 + 1e-4 * (2.0 * std::f64::consts::PI * 5.0 * t).sin()).collect();
-        [t, force, wheel, rail, body, drop]
+        history(t, force, wheel, rail, body, drop)
+    }
+
+    /// A history of the columns the chart draws.
+    fn history(
+        t: Vec<f64>,
+        force: Vec<f64>,
+        wheel: Vec<f64>,
+        rail: Vec<f64>,
+        body: Vec<f64>,
+        drop: Vec<f64>,
+    ) -> History {
+        History {
+            t_s: t,
+            contact_force_n: force,
+            wheel_displacement_m: wheel,
+            rail_displacement_m: rail,
+            body_displacement_m: body,
+            flat_drop_m: drop,
+            ..History::default()
+        }
     }
 
     #[test]
@@ -579,8 +590,8 @@ mod tests {
     fn history_svg_is_small_and_labelled() {
         let dir = temp_folder("history");
         let path = dir.join("history.svg");
-        let [t, f, w, r, b, d] = sample_history(400_000);
-        history_svg(&path, "history", &t, &f, &w, &r, &b, &d).unwrap();
+        let h = sample_history(400_000);
+        history_svg(&path, "history", &h).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert_svg(&text);
         assert!(text.len() < 2_000_000, "history SVG is {} bytes", text.len());
@@ -597,8 +608,9 @@ mod tests {
             assert!(text.contains(label), "{label} missing");
         }
         // Wheel-only: no body line, whether the body is given as empty or as zeros.
-        for body in [vec![], vec![0.0; t.len()]] {
-            history_svg(&path, "wheel only", &t, &f, &w, &r, &body, &d).unwrap();
+        for body in [vec![], vec![0.0; h.t_s.len()]] {
+            let wheel_only = History { body_displacement_m: body, ..h.clone() };
+            history_svg(&path, "wheel only", &wheel_only).unwrap();
             let text = std::fs::read_to_string(&path).unwrap();
             assert!(text.contains("flat drop") && !text.contains("body"));
         }
@@ -634,11 +646,9 @@ mod tests {
         assert!(matches!(peaks_svg(&path, "t", &[nan]), Err(PlotError::Draw { .. })));
         let uneven = Series { label: "uneven".into(), x: vec![1.0, 2.0], y: vec![1.0] };
         assert!(matches!(peaks_svg(&path, "t", &[uneven]), Err(PlotError::Draw { .. })));
-        assert!(matches!(history_svg(&path, "t", &[], &[], &[], &[], &[], &[]), Err(PlotError::Draw { .. })));
-        assert!(matches!(
-            history_svg(&path, "t", &[0.0, 1.0], &[1.0], &[1.0], &[1.0], &[1.0], &[1.0]),
-            Err(PlotError::Draw { .. })
-        ));
+        assert!(matches!(history_svg(&path, "t", &History::default()), Err(PlotError::Draw { .. })));
+        let uneven = history(vec![0.0, 1.0], vec![1.0], vec![1.0], vec![1.0], vec![1.0], vec![1.0]);
+        assert!(matches!(history_svg(&path, "t", &uneven), Err(PlotError::Draw { .. })));
         assert!(!path.exists());
 
         // A path whose parent is a regular file cannot be written.
@@ -648,8 +658,7 @@ mod tests {
         let err = peaks_svg(&bad, "t", &sample_series()).unwrap_err();
         assert!(matches!(err, PlotError::Io { .. }), "{err}");
         assert!(err.to_string().contains("peaks.svg"));
-        let [t, f, w, r, b, d] = sample_history(1000);
-        assert!(matches!(history_svg(&bad, "t", &t, &f, &w, &r, &b, &d), Err(PlotError::Io { .. })));
+        assert!(matches!(history_svg(&bad, "t", &sample_history(1000)), Err(PlotError::Io { .. })));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -661,7 +670,8 @@ mod tests {
         peaks_svg(&path, "one point", &[one]).unwrap();
         let zeros = vec![0.0; 10];
         let t: Vec<f64> = (0..10).map(f64::from).collect();
-        history_svg(&path, "flat", &t, &zeros, &zeros, &zeros, &zeros, &zeros).unwrap();
+        let flat = history(t, zeros.clone(), zeros.clone(), zeros.clone(), zeros.clone(), zeros);
+        history_svg(&path, "flat", &flat).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
