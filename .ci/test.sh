@@ -14,4 +14,9 @@ if bash .ci/slurm-up.sh; then
 else
     echo "slurm-up failed: the Slurm test will fail and say why" >&2
 fi
-cargo test --release --locked --workspace
+# The code stays formatted and lint-free: either failing fails the run.
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --release --locked -- -D warnings
+# Every test, those marked #[ignore] for needing an outside tool (Slurm, the Python readers) too:
+# they fail, saying why, when their tool is missing.
+cargo test --release --locked --workspace -- --include-ignored

@@ -190,7 +190,7 @@ fn reference_curves_point_by_point() {
 }
 
 #[test]
-fn peaks_parquet_schema_threads_and_python_readers() {
+fn peaks_parquet_schema_and_threads() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("small.json");
     std::fs::write(
@@ -236,45 +236,10 @@ fn peaks_parquet_schema_threads_and_python_readers() {
     ok(&["plot", &s(&one.join("peaks.parquet")), "--out", &s(&svg)]);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("vehicle_model=wheel_only, pad_stiffness_n_m2=4e8") && text.contains("speed (m/s)"));
-    // A user's notebook: pyarrow, polars and DuckDB (installed by .ci/run) open the file and the dataset.
-    let script = format!(
-        r#"
-import json, pyarrow.parquet as pq, polars as pl, duckdb
-path = {peaks:?}
-t = pq.read_table(path)
-assert t.num_rows == 12, t.num_rows
-assert str(t.schema.field("peak_force_n").type) == "double"
-assert str(t.schema.field("vehicle_model").type) == "string"
-meta = t.schema.metadata
-assert b"wheelflat.study" in meta
-df = pl.read_parquet(path)
-assert df.height == 12 and df["status"].to_list() == ["ok"] * 12
-assert df["peak_force_n"].to_list() == t.column("peak_force_n").to_pylist()
-hive = pl.read_parquet({dataset:?} + "/**/*.parquet", hive_partitioning=True)
-assert hive.height == 12 and sorted(hive["point"].to_list()) == list(range(12))
-con = duckdb.connect()
-n = con.execute("select count(*) from read_parquet(?, hive_partitioning=true)", [{dataset:?} + "/**/*.parquet"]).fetchone()[0]
-assert n == 12, n
-same = con.execute(
-    "select count(*) from read_parquet(?) a join read_parquet(?, hive_partitioning=true) b "
-    "on a.point = b.point and a.vehicle_model = b.vehicle_model and a.peak_force_n = b.peak_force_n",
-    [path, {dataset:?} + "/**/*.parquet"]).fetchone()[0]
-assert same == 12, same
-print("python readers ok")
-"#,
-        peaks = s(&one.join("peaks.parquet")),
-        dataset = s(&one.join("dataset")),
-    );
-    let out = std::process::Command::new("python3").arg("-c").arg(&script).output().expect("python3");
-    assert!(
-        out.status.success(),
-        "the Python readers failed (make test installs pyarrow, polars and duckdb):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]
-fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() {
+fn fast_method_within_5e_5_of_literal_on_every_point_of_fig7_and_fig8() {
     for name in ["fig7.json", "fig8.json"] {
         let dir = tempfile::tempdir().unwrap();
         let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(study(name)).unwrap()).unwrap();
@@ -299,6 +264,79 @@ fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() 
             .map(|d| if d.is_nan() { f64::INFINITY } else { d })
             .fold(0.0_f64, f64::max);
         println!("{name}: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
-        assert!(worst < 1e-3, "{name}: {worst}");
+        // Measured 3.9e-6 (fig7) and 4.7e-6 (fig8): about 10 times that.
+        assert!(worst < 5e-5, "{name}: {worst}");
+    }
+}
+
+/// A user's notebook: pyarrow, polars and DuckDB (installed by `make test`) open a sweep's
+/// `peaks.parquet`, its dataset and a run's `history.parquet`, and read the same values, bit for
+/// bit, as wheelflat wrote.
+#[test]
+#[ignore = "needs pyarrow, polars and duckdb: make test installs and runs it"]
+fn python_readers_open_peaks_dataset_and_history() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.json");
+    std::fs::write(
+        &file,
+        r#"{"name": "small", "description": "threads and readers",
+            "base": {"flat_passages": 2},
+            "grid": {"vehicle_model": ["vehicle", "wheel_only"], "speed_m_s": [10, 20, 30], "pad_stiffness_n_m2": [2e8, 4e8]}}"#,
+    )
+    .unwrap();
+    let one = dir.path().join("one");
+    sweep(&s(&file), &one, "2");
+    let run = dir.path().join("run");
+    ok(&["simulate", &study("paper-15ms-72mm.json"), "--out", &s(&run)]);
+    let (history, _) = read_parquet(&run.join("history.parquet")).unwrap();
+    let script = format!(
+        r#"
+import json, sys, pyarrow.parquet as pq, polars as pl, duckdb
+path = {peaks:?}
+t = pq.read_table(path)
+assert t.num_rows == 12, t.num_rows
+assert str(t.schema.field("peak_force_n").type) == "double"
+assert str(t.schema.field("vehicle_model").type) == "string"
+meta = t.schema.metadata
+assert b"wheelflat.study" in meta
+df = pl.read_parquet(path)
+assert df.height == 12 and df["status"].to_list() == ["ok"] * 12
+assert df["peak_force_n"].to_list() == t.column("peak_force_n").to_pylist()
+hive = pl.read_parquet({dataset:?} + "/**/*.parquet", hive_partitioning=True)
+assert hive.height == 12 and sorted(hive["point"].to_list()) == list(range(12))
+con = duckdb.connect()
+n = con.execute("select count(*) from read_parquet(?, hive_partitioning=true)", [{dataset:?} + "/**/*.parquet"]).fetchone()[0]
+assert n == 12, n
+same = con.execute(
+    "select count(*) from read_parquet(?) a join read_parquet(?, hive_partitioning=true) b "
+    "on a.point = b.point and a.vehicle_model = b.vehicle_model and a.peak_force_n = b.peak_force_n",
+    [path, {dataset:?} + "/**/*.parquet"]).fetchone()[0]
+assert same == 12, same
+h = pq.read_table({history:?})
+columns = {{name: h.column(name).to_pylist() for name in h.column_names}}
+hp = pl.read_parquet({history:?})
+hd = con.execute("select * from read_parquet(?)", [{history:?}]).fetchall()
+for k, name in enumerate(h.column_names):
+    assert hp[name].to_list() == columns[name], "polars: " + name
+    assert [row[k] for row in hd] == columns[name], "duckdb: " + name
+json.dump(columns, sys.stdout)
+"#,
+        peaks = s(&one.join("peaks.parquet")),
+        dataset = s(&one.join("dataset")),
+        history = s(&run.join("history.parquet")),
+    );
+    let out = std::process::Command::new("python3").arg("-c").arg(&script).output().expect("python3");
+    assert!(
+        out.status.success(),
+        "the Python readers failed (make test installs pyarrow, polars and duckdb):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The history as pyarrow read it, every value's bits as written (JSON floats round-trip).
+    let read: serde_json::Map<String, serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(read.len(), history.schema().len());
+    for (name, values) in &read {
+        let ours = history.f64s(name).unwrap_or_else(|| panic!("no column {name}"));
+        let theirs: Vec<u64> = values.as_array().unwrap().iter().map(|v| v.as_f64().unwrap().to_bits()).collect();
+        assert_eq!(theirs, ours.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "{name}");
     }
 }

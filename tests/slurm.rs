@@ -2,7 +2,8 @@
 //! array, the dependent job merges, and the result equals a single-machine run.
 //!
 //! `make test` (and so CI) starts a single-node Slurm first (.ci/slurm-up.sh) and exports
-//! SLURM_CONF. Without a working Slurm this test fails and says why: it never skips.
+//! SLURM_CONF. Plain `cargo test` leaves it out (it is `#[ignore]`d); `make test` runs it with
+//! `--include-ignored`, and without a working Slurm it fails and says why: it never skips.
 
 mod common;
 use common::*;
@@ -46,6 +47,7 @@ fn slurm_ready() -> Result<(), String> {
 }
 
 #[test]
+#[ignore = "needs Slurm: make test runs it"]
 fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
     if let Err(why) = slurm_ready() {
         panic!("{why}");
