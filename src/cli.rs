@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use wheelflat_core::{Case, TrackGreen};
 use wheelflat_sweep::study::Study;
 use wheelflat_sweep::sweep::{run_sweep, SweepError, SweepOptions};
-use wheelflat_sweep::table::{read_parquet, write_parquet, Table};
+use wheelflat_sweep::table::{read_parquet, write_parquet_with, FloatEncoding, Table};
 use wheelflat_sweep::{atomic, plot, report};
 
 #[derive(Parser)]
@@ -205,7 +205,7 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
         ("wheelflat.summary".to_string(), summary.to_string()),
         ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
     ];
-    write_parquet(&dir.join("history.parquet"), &table, &meta, 1 << 16)?;
+    write_parquet_with(&dir.join("history.parquet"), &table, &meta, 1 << 16, FloatEncoding::ByteStreamSplit)?;
     let text = serde_json::to_string_pretty(&summary)? + "\n";
     atomic::write_atomic(&dir.join("summary.json"), text.as_bytes()).with_context(|| format!("{}", dir.display()))?;
     let title = format!(
@@ -263,7 +263,7 @@ fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
     table.push_f64("green_m_n_s", g);
     table.push_f64("moving_green_m_n_s", moving);
     let meta = vec![("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string())];
-    write_parquet(&dir.join("green.parquet"), &table, &meta, 1 << 16)?;
+    write_parquet_with(&dir.join("green.parquet"), &table, &meta, 1 << 16, FloatEncoding::ByteStreamSplit)?;
     println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak * 1e6, t[k] * 1e3);
     println!("wrote {}/green.parquet", dir.display());
     Ok(())
@@ -352,7 +352,7 @@ fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Resu
 }
 
 fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
-    let (table, meta) = read_parquet(peaks).map_err(|e| InputError(e.to_string()))?;
+    let (table, meta) = read_parquet(peaks).map_err(|e| InputError(wheelflat_sweep::error_chain(&e)))?;
     let swept: Vec<String> =
         meta.iter().find(|(k, _)| k == "wheelflat.swept").and_then(|(_, v)| serde_json::from_str(v).ok()).ok_or_else(
             || {

@@ -20,3 +20,16 @@ pub mod report;
 pub mod study;
 pub mod sweep;
 pub mod table;
+
+/// An error and its causes, each once, joined by `: ` (what anyhow's `{:#}` prints): errors of
+/// this crate name their file in their own message and leave the cause to [`std::error::Error::source`].
+pub fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(e) = cause {
+        text += ": ";
+        text += &e.to_string();
+        cause = e.source();
+    }
+    text
+}

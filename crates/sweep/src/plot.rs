@@ -36,8 +36,9 @@ pub enum PlotError {
         /// What went wrong.
         message: String,
     },
-    /// The chart could not be written.
-    #[error("{path}: {source}")]
+    /// The chart could not be written. The message names the file; the cause is the source, so
+    /// that a printed chain of causes says each once.
+    #[error("{path}")]
     Io {
         /// The chart's output path.
         path: String,

@@ -67,11 +67,11 @@ pub enum SweepError {
     /// Bad study or bad flag: nothing was computed.
     #[error("{0}")]
     Input(String),
-    /// Files could not be read or written.
-    #[error("{0}")]
+    /// Files could not be read or written (the table error itself, not wrapped in a second message).
+    #[error(transparent)]
     Table(#[from] TableError),
-    /// An I/O error on a named path.
-    #[error("{path}: {source}")]
+    /// An I/O error on a named path: the message names the path, the cause is the source.
+    #[error("{path}")]
     Io {
         /// The path.
         path: String,

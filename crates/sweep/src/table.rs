@@ -2,7 +2,9 @@
 //!
 //! Files are plain Parquet: flat schema, REQUIRED columns, `DOUBLE` for [`Kind::F64`] and
 //! `BYTE_ARRAY` with the `String` (UTF8) logical type for [`Kind::Str`], no compression, and the
-//! caller's key-value metadata in the footer. Files are written through [`crate::atomic`], so the
+//! caller's key-value metadata in the footer. Floats are dictionary-encoded, which suits a sweep's
+//! table (few distinct parameter values), or, for long series of distinct values (a time history),
+//! written with [`FloatEncoding::ByteStreamSplit`] and no dictionary. Files are written through [`crate::atomic`], so the
 //! final path holds either nothing (or the old file) or the whole new file.
 
 use std::fs::{self, File};
@@ -10,7 +12,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use parquet::basic::{Compression, LogicalType, Repetition, Type as PhysicalType};
+use parquet::basic::{Compression, Encoding, LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::{ByteArray, ByteArrayType, DataType, DoubleType};
 use parquet::errors::ParquetError;
@@ -18,7 +20,7 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
-use parquet::schema::types::Type;
+use parquet::schema::types::{ColumnPath, Type};
 
 use crate::atomic;
 
@@ -205,8 +207,9 @@ impl Table {
 /// Errors
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
-    /// A file system error on `path`.
-    #[error("{path}: {source}")]
+    /// A file system error on `path`. The message names the file; the cause is the source, so
+    /// that a printed chain of causes (`{:#}` of anyhow, or [`crate::error_chain`]) says each once.
+    #[error("{path}")]
     Io {
         /// The file concerned.
         path: String,
@@ -256,6 +259,19 @@ fn check_schema(schema: &[(String, Kind)], table: &Table) -> Result<(), TableErr
     Ok(())
 }
 
+/// How the `f64` columns of a file are encoded. Either way the values read back bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FloatEncoding {
+    /// Parquet's default: a dictionary of the distinct values (plain once it grows too large).
+    /// Small and fast for a sweep's columns, which hold few distinct values.
+    #[default]
+    Dictionary,
+    /// No dictionary; the bytes of the values grouped by significance (`BYTE_STREAM_SPLIT`).
+    /// For series of distinct values, such as a time history, where building a dictionary costs
+    /// more than the solve and saves nothing.
+    ByteStreamSplit,
+}
+
 /// Streaming writer: rows are appended as row groups; the file appears at its final path only on finish().
 pub struct ParquetWriter {
     path: PathBuf,
@@ -269,6 +285,16 @@ pub struct ParquetWriter {
 impl ParquetWriter {
     /// Creates the temporary file (use crate::atomic::temp_path(path)) and writes nothing final yet.
     pub fn create(path: &Path, schema: &[(String, Kind)], metadata: &[(String, String)]) -> Result<Self, TableError> {
+        Self::create_with(path, schema, metadata, FloatEncoding::Dictionary)
+    }
+
+    /// [`ParquetWriter::create`], with the `f64` columns encoded as `floats` says.
+    pub fn create_with(
+        path: &Path,
+        schema: &[(String, Kind)],
+        metadata: &[(String, String)],
+        floats: FloatEncoding,
+    ) -> Result<Self, TableError> {
         let fields = schema
             .iter()
             .map(|(name, kind)| {
@@ -283,10 +309,17 @@ impl ParquetWriter {
             .map_err(pq_err(path))?;
         let root = Type::group_type_builder("schema").with_fields(fields).build().map_err(pq_err(path))?;
         let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
-        let props = WriterProperties::builder()
-            .set_compression(Compression::UNCOMPRESSED)
-            .set_key_value_metadata(Some(kv))
-            .build();
+        let mut props =
+            WriterProperties::builder().set_compression(Compression::UNCOMPRESSED).set_key_value_metadata(Some(kv));
+        if floats == FloatEncoding::ByteStreamSplit {
+            for (name, _) in schema.iter().filter(|(_, kind)| *kind == Kind::F64) {
+                let column = ColumnPath::from(name.as_str());
+                props = props
+                    .set_column_dictionary_enabled(column.clone(), false)
+                    .set_column_encoding(column, Encoding::BYTE_STREAM_SPLIT);
+            }
+        }
+        let props = props.build();
 
         let tmp = atomic::temp_path(path);
         let file = File::create(&tmp).map_err(io_err(&tmp))?;
@@ -364,9 +397,20 @@ pub fn write_parquet(
     metadata: &[(String, String)],
     row_group_rows: usize,
 ) -> Result<(), TableError> {
+    write_parquet_with(path, table, metadata, row_group_rows, FloatEncoding::Dictionary)
+}
+
+/// [`write_parquet`], with the `f64` columns encoded as `floats` says.
+pub fn write_parquet_with(
+    path: &Path,
+    table: &Table,
+    metadata: &[(String, String)],
+    row_group_rows: usize,
+    floats: FloatEncoding,
+) -> Result<(), TableError> {
     let schema = table.schema();
     check_schema(&schema, table)?;
-    let mut writer = ParquetWriter::create(path, &schema, metadata)?;
+    let mut writer = ParquetWriter::create_with(path, &schema, metadata, floats)?;
     let rows = table.rows();
     let step = row_group_rows.max(1);
     let mut start = 0;

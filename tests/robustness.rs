@@ -1,0 +1,64 @@
+//! What a user meets when things go wrong around a run: a full disk (each cause said once, and a
+//! resume that ends byte-identical), two writers on one output (the second refused at once), a
+//! duplicate key in a case or a study (bad input, naming the key and its line).
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// 300 points, about half a second on 2 threads: long enough to start a second writer beside it.
+const STUDY: &str = r#"{
+  "name": "robust",
+  "description": "a sweep for the robustness tests",
+  "base": {"flat_passages": 4, "time_step_s": 4e-5},
+  "grid": {
+    "pad_stiffness_n_m2": [2e8, 4e8],
+    "static_load_n": [44000, 100000],
+    "speed_m_s": {"start": 3, "stop": 40, "step": 0.5}
+  }
+}"#;
+
+/// Runs `wheelflat args` with files limited to `kib` KiB (`ulimit -f`, SIGXFSZ ignored), so that a
+/// write past it fails with EFBIG as a full disk fails with ENOSPC.
+fn wheelflat_limited(kib: u64, args: &[&str]) -> Output {
+    Command::new("bash")
+        .arg("-c")
+        .arg(format!("trap '' XFSZ; ulimit -f {kib}; exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_wheelflat"))
+        .args(args)
+        .output()
+        .expect("run bash")
+}
+
+fn write_study(dir: &Path) -> String {
+    let path = dir.join("robust.json");
+    std::fs::write(&path, STUDY).unwrap();
+    s(&path)
+}
+
+/// A write that fails mid-sweep says so once: the file once, each cause once. Once the disk has
+/// room again, `--resume` finishes from the checkpoints and writes the same bytes as a run that
+/// never failed.
+#[test]
+fn a_failed_write_is_said_once_and_resume_after_it_is_byte_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path());
+    let whole = dir.path().join("whole");
+    ok(&["sweep", &study, "--out", &s(&whole), "--quiet"]);
+    let expected = std::fs::read(whole.join("peaks.parquet")).unwrap();
+    // The checkpoint parts (32 points) fit in 40 KiB, the output (300 points, about 55 kB) does not.
+    assert!(expected.len() > 45 << 10, "the output is {} bytes: make the study larger", expected.len());
+    let out = dir.path().join("out");
+    let failed = wheelflat_limited(40, &["sweep", &study, "--out", &s(&out), "--quiet"]);
+    let msg = String::from_utf8_lossy(&failed.stderr);
+    assert_eq!(failed.status.code(), Some(1), "{msg}");
+    assert_eq!(msg.lines().count(), 1, "{msg}");
+    assert_eq!(msg.matches("peaks.parquet").count(), 1, "the file named once: {msg}");
+    assert_eq!(msg.matches("File too large").count(), 1, "the cause said once: {msg}");
+    assert_eq!(msg.matches("os error").count(), 1, "{msg}");
+    assert!(!out.join("peaks.parquet").exists());
+    assert!(out.join("parts").exists(), "the computed points are kept as checkpoints");
+    ok(&["sweep", &study, "--out", &s(&out), "--quiet", "--resume"]);
+    assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), expected);
+}
