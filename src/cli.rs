@@ -1,15 +1,18 @@
-//! Commands and flags, and how errors become messages and exit codes.
+//! Commands and flags, and how errors become messages and exit codes. The work is the library's
+//! (`wheelflat_sweep`): each command reads its input, calls it, and says what it did.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use wheelflat_core::{Case, TrackGreen};
+use wheelflat_core::Case;
+use wheelflat_sweep::outputs::{self, Finished, GreenSamples};
+use wheelflat_sweep::slurm::SlurmJob;
 use wheelflat_sweep::study::Study;
-use wheelflat_sweep::sweep::{run_sweep, SweepError, SweepOptions};
-use wheelflat_sweep::table::{read_parquet, write_parquet_with, FloatEncoding, Table};
-use wheelflat_sweep::{atomic, plot, report};
+use wheelflat_sweep::sweep::{run_sweep_and_finish, SweepError, SweepOptions};
+use wheelflat_sweep::table::read_parquet;
+use wheelflat_sweep::{atomic, merge};
 
 #[derive(Parser)]
 #[command(
@@ -143,9 +146,9 @@ fn run(cli: Cli) -> Result<()> {
             sweep(&study, out, threads, quiet, resume, shard)
         }
         Command::Plot { peaks, out } => plot_cmd(&peaks, out),
-        Command::Merge { dir } => crate::slurm::merge(&dir),
+        Command::Merge { dir } => merge_cmd(&dir),
         Command::Slurm { study, shards, partition, time, cpus_per_task, out, submit } => {
-            crate::slurm::slurm(&study, shards, partition, time, cpus_per_task, out, submit)
+            slurm_cmd(&study, SlurmJob { shards, partition, time, cpus_per_task }, out, submit)
         }
     }
 }
@@ -195,19 +198,6 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
             anyhow::Error::new(e).context(format!("{}: the run failed", path.display()))
         }
     })?;
-    let mut table = Table::new();
-    for (name, values) in solution.history.columns() {
-        table.push_f64(name, values.to_vec());
-    }
-    let summary = summary_json(&case, &solution.summary);
-    let meta = vec![
-        ("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string()),
-        ("wheelflat.summary".to_string(), summary.to_string()),
-        ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
-    ];
-    write_parquet_with(&dir.join("history.parquet"), &table, &meta, 1 << 16, FloatEncoding::ByteStreamSplit)?;
-    let text = serde_json::to_string_pretty(&summary)? + "\n";
-    atomic::write_atomic(&dir.join("summary.json"), text.as_bytes()).with_context(|| format!("{}", dir.display()))?;
     let title = format!(
         "{}: V = {} m/s, 2l = {} mm, e = {} mm",
         stem(path),
@@ -215,9 +205,9 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
         case.flat_length_m * 1e3,
         case.flat_depth() * 1e3
     );
-    plot::history_svg(&dir.join("history.svg"), &title, &solution.history)?;
+    outputs::write_simulation(&dir, &title, &case, &solution).map_err(sweep_error)?;
     if print_json {
-        println!("{summary}");
+        println!("{}", outputs::summary_json(&case, &solution.summary));
     } else {
         let s = &solution.summary;
         println!(
@@ -234,37 +224,15 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
     Ok(())
 }
 
-/// The summary fields of MODEL.md, then the full case with its defaults filled in.
-fn summary_json(case: &Case, s: &wheelflat_core::Summary) -> Value {
-    let mut m = serde_json::to_value(s).expect("summary serialises");
-    let obj = m.as_object_mut().expect("object");
-    obj.insert("case".into(), Value::Object(case.to_json()));
-    obj.insert("engine_version".into(), json!(wheelflat_core::VERSION));
-    obj.insert("peak_refinement".into(), json!("parabola through the three samples around the extreme"));
-    m
-}
-
 fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let case = load_case(path)?;
     let dir = default_dir(out, &stem(path));
     writable(&dir)?;
     let (problem, method) = case.resolve()?;
-    let plan = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
-    // The discrete transform has period 1/df; its last tenth shows the image of t < 0, so stop before.
-    let dt = method.time_step_s;
-    let n = (0.9 / method.green_frequency_step_hz / dt).floor() as usize;
-    let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
-    let g: Vec<f64> = t.iter().map(|&t| plan.green(0.0, t)).collect();
-    let moving: Vec<f64> = t.iter().map(|&t| plan.green(problem.speed_m_s * t, t)).collect();
-    let (k, peak) =
-        g.iter().enumerate().fold((0, 0.0_f64), |(bk, b), (k, &v)| if v.abs() > b { (k, v.abs()) } else { (bk, b) });
-    let mut table = Table::new();
-    table.push_f64("t_s", t.clone());
-    table.push_f64("green_m_n_s", g);
-    table.push_f64("moving_green_m_n_s", moving);
-    let meta = vec![("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string())];
-    write_parquet_with(&dir.join("green.parquet"), &table, &meta, 1 << 16, FloatEncoding::ByteStreamSplit)?;
-    println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak * 1e6, t[k] * 1e3);
+    let samples = GreenSamples::new(&problem, &method);
+    outputs::write_green(&dir, &case, &samples).map_err(sweep_error)?;
+    let (peak, t) = samples.peak();
+    println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak * 1e6, t * 1e3);
     println!("wrote {}/green.parquet", dir.display());
     Ok(())
 }
@@ -297,12 +265,14 @@ fn sweep(
     let opts =
         SweepOptions { out_dir: dir.clone(), progress: !quiet && std::io::stderr().is_terminal(), resume, shard };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-    let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| match e {
+    let (report, finished) = pool.install(|| run_sweep_and_finish(&study, &opts)).map_err(|e| match e {
         SweepError::Input(m) => anyhow::Error::new(InputError(format!("{}: {m}", path.display()))),
+        // Another run holds the output: the message names the folder and its PID.
+        e if e.is_input_error() => anyhow::Error::new(InputError(wheelflat_sweep::error_chain(&e))),
         other => anyhow::Error::new(other).context(format!("{}: the sweep failed", path.display())),
     })?;
-    if shard.is_none() {
-        finish_outputs(&study, &dir)?;
+    if let Some(finished) = &finished {
+        say_finished(finished);
     }
     println!(
         "{}: {} points, {} failed, {} computed, {} track Green's functions, {:.2} s wall; wrote {}{}",
@@ -318,37 +288,53 @@ fn sweep(
     Ok(())
 }
 
-/// After peaks.parquet: the chart, the partitioned dataset, and the design answer if asked.
-pub fn finish_outputs(study: &Study, dir: &Path) -> Result<()> {
-    let peaks = dir.join("peaks.parquet");
-    let (table, _) = read_parquet(&peaks)?;
-    wheelflat_sweep::dataset::write_dataset(&table, &dir.join("dataset"), &wheelflat_sweep::sweep::metadata(study))?;
-    draw_peaks(&table, &study.swept_names(), &study.name, &dir.join("peaks.svg"))?;
-    if let Some(choose) = &study.choose {
-        let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
-        let lines: Vec<Value> = best
-            .iter()
-            .map(|(lo, hi, v, p)| json!({"speed_from_m_s": lo, "speed_to_m_s": hi, choose.parameter.clone(): v, "worst_peak_force_n": p}))
-            .collect();
-        for (lo, hi, v, p) in &best {
-            println!("{lo}-{hi} m/s: lowest peak with {} = {v} (worst peak {:.1} kN)", choose.parameter, p / 1e3);
-        }
-        let text = serde_json::to_string_pretty(&json!({"parameter": choose.parameter, "bands": lines}))? + "\n";
-        atomic::write_atomic(&dir.join("choice.json"), text.as_bytes())?;
+/// A library error as the command's error: the input's (exit 2) or the run's (exit 1).
+fn sweep_error(e: SweepError) -> anyhow::Error {
+    if e.is_input_error() {
+        anyhow::Error::new(InputError(wheelflat_sweep::error_chain(&e)))
+    } else {
+        anyhow::Error::new(e)
     }
+}
+
+/// Says what a finished sweep or merge wrote besides its table: the design answer, or that there
+/// is no chart.
+fn say_finished(finished: &Finished) {
+    if finished.chart.is_none() {
+        no_chart_note();
+    }
+    for line in &finished.choice_lines {
+        println!("{line}");
+    }
+}
+
+fn no_chart_note() {
+    eprintln!("wheelflat: note: no chart: the sweep has no numeric swept parameter or no successful point");
+}
+
+fn merge_cmd(dir: &Path) -> Result<()> {
+    let report = merge::merge(dir).map_err(sweep_error)?;
+    say_finished(&report.finished);
+    println!("merged {} shards, {} points: wrote {}", report.shards, report.points, report.output.display());
     Ok(())
 }
 
-/// Draws the chart; a sweep with nothing to draw (no numeric axis, or no successful point) says so
-/// on stderr and leaves the chart out, since its table is complete all the same.
-fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<bool> {
-    let series = report::series(table, swept, "peak_force_n");
-    if series.iter().all(|s| s.x.is_empty()) {
-        eprintln!("wheelflat: note: no chart: the sweep has no numeric swept parameter or no successful point");
-        return Ok(false);
+fn slurm_cmd(study_path: &Path, job: SlurmJob, out: Option<PathBuf>, submit: bool) -> Result<()> {
+    let study = load_study(study_path)?;
+    // Every point is checked here, not on the cluster.
+    study.check_points().map_err(|e| InputError(format!("{}: {e}", study_path.display())))?;
+    job.check().map_err(sweep_error)?;
+    let dir = default_dir(out, &study.name);
+    writable(&dir)?;
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let (exe, study_abs, dir_abs) = (std::env::current_exe()?, abs(study_path), abs(&dir));
+    let script = job.write_script(&dir, &study, &exe, &study_abs, &dir_abs).map_err(sweep_error)?;
+    println!("{}", script.display());
+    if submit {
+        let ids = job.submit(&script, &exe, &dir_abs).map_err(sweep_error)?;
+        println!("submitted array job {} and merge job {}", ids.array, ids.merge);
     }
-    plot::peaks_svg(path, &format!("{title}: maximum contact force"), &series)?;
-    Ok(true)
+    Ok(())
 }
 
 fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
@@ -369,8 +355,10 @@ fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
         .and_then(|v| v.get("name").and_then(Value::as_str).map(String::from))
         .unwrap_or_else(|| stem(peaks));
     let path = out.unwrap_or_else(|| peaks.with_extension("svg"));
-    if draw_peaks(&table, &swept, &title, &path)? {
+    if outputs::draw_peaks(&table, &swept, &title, &path)? {
         println!("wrote {}", path.display());
+    } else {
+        no_chart_note();
     }
     Ok(())
 }

@@ -5,7 +5,6 @@
 //! flag), reported before any work starts.
 
 mod cli;
-mod slurm;
 
 fn main() {
     std::process::exit(cli::main());

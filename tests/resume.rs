@@ -43,7 +43,12 @@ fn no_half_written_files(dir: &Path) {
             read_parquet(&path).unwrap_or_else(|e| panic!("{} is at a final path but unreadable: {e}", path.display()));
         } else {
             let finished_output = name.ends_with(".json") || name.ends_with(".svg");
-            assert!(finished_output || (name.starts_with('.') && name.ends_with(".tmp")), "unexpected file {name}");
+            // The output's lock file (wheelflat_sweep::lock) stays, empty or holding a PID.
+            let lock = name.starts_with(".lock-");
+            assert!(
+                finished_output || lock || (name.starts_with('.') && name.ends_with(".tmp")),
+                "unexpected file {name}"
+            );
         }
     }
 }

@@ -62,3 +62,74 @@ fn a_failed_write_is_said_once_and_resume_after_it_is_byte_identical() {
     ok(&["sweep", &study, "--out", &s(&out), "--quiet", "--resume"]);
     assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), expected);
 }
+
+/// Waits until the run writing `dir`'s output `lock` has taken its lock and written its PID.
+fn wait_for_lock(dir: &Path, lock: &str, child: &mut std::process::Child) -> String {
+    let t0 = std::time::Instant::now();
+    loop {
+        let pid = std::fs::read_to_string(dir.join(lock)).unwrap_or_default();
+        if !pid.trim().is_empty() {
+            return pid.trim().to_string();
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the first run ended before it was seen running");
+        assert!(t0.elapsed() < std::time::Duration::from_secs(30), "no lock file after 30 s");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+/// A second writer on a running sweep's output (a requeued Slurm task, a second `--resume`) is
+/// refused at once, exit 2, naming the folder and the first one's PID; the first runs on untouched
+/// and writes what a lone run writes. Shards share a folder: each locks its own output.
+#[test]
+fn a_second_writer_is_refused_at_once_and_the_first_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path());
+    let whole = dir.path().join("whole");
+    ok(&["sweep", &study, "--out", &s(&whole), "--quiet", "--threads", "1"]);
+    let expected = std::fs::read(whole.join("peaks.parquet")).unwrap();
+
+    let out = dir.path().join("out");
+    let mut first = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .args(["sweep", &study, "--out", &s(&out), "--quiet", "--threads", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = wait_for_lock(&out, ".lock-peaks", &mut first);
+    assert_eq!(pid, first.id().to_string());
+    let t0 = std::time::Instant::now();
+    let second = wheelflat(&["sweep", &study, "--out", &s(&out), "--quiet", "--resume"]);
+    let refused_after = t0.elapsed();
+    let msg = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{msg}");
+    assert!(msg.contains(&s(&out)) && msg.contains(&format!("PID {pid}")), "{msg}");
+    assert!(first.try_wait().unwrap().is_none(), "the second was refused while the first ran");
+    assert!(refused_after < std::time::Duration::from_secs(2), "refused at once, not after {refused_after:?}");
+    let first = first.wait_with_output().unwrap();
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), expected);
+
+    // Shards run side by side into one folder; a merge beside a run holding peaks.parquet's lock
+    // (here this test's own) is refused, naming this PID.
+    let shared = dir.path().join("shared");
+    let both: Vec<_> = ["0/2", "1/2"]
+        .iter()
+        .map(|k| {
+            Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+                .args(["sweep", &study, "--out", &s(&shared), "--quiet", "--threads", "1", "--shard", k])
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for mut child in both {
+        assert!(child.wait().unwrap().success());
+    }
+    let held = wheelflat_sweep::lock::OutputLock::acquire(&shared, "peaks.parquet").unwrap();
+    let refused = wheelflat(&["merge", &s(&shared)]);
+    let msg = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{msg}");
+    assert!(msg.contains(&format!("PID {}", std::process::id())), "{msg}");
+    drop(held);
+    ok(&["merge", &s(&shared)]);
+    assert_eq!(std::fs::read(shared.join("peaks.parquet")).unwrap(), expected);
+}

@@ -1,7 +1,10 @@
 //! The sweep driver of wheelflat: study files and their grids ([`study`]), the track
-//! Green's-function cache ([`cache`]), the parallel fan-out with checkpoints ([`sweep`]), and the
-//! outputs: Parquet ([`table`], [`dataset`]), SVG ([`plot`]) and what a finished sweep tells
-//! ([`report`]), all written atomically ([`atomic`]).
+//! Green's-function cache ([`cache`]), the parallel fan-out with checkpoints ([`sweep`]), the
+//! merge of shards ([`merge`]) and the Slurm job array ([`slurm`]), and the outputs: Parquet
+//! ([`table`], [`dataset`]), SVG ([`plot`]), what a finished sweep tells ([`report`]) and the
+//! files of every command ([`outputs`]), all written atomically ([`atomic`]) by one writer at a
+//! time ([`lock`]). Everything the `wheelflat` binary does is here; the binary parses the command
+//! line and turns errors into messages and exit codes.
 //!
 //! The key design decision: a sweep is cut into chunks of consecutive grid points, whose size
 //! depends only on the number of points, and every finished chunk goes to disk at once as its own
@@ -15,8 +18,12 @@
 pub mod atomic;
 pub mod cache;
 pub mod dataset;
+pub mod lock;
+pub mod merge;
+pub mod outputs;
 pub mod plot;
 pub mod report;
+pub mod slurm;
 pub mod study;
 pub mod sweep;
 pub mod table;

@@ -139,12 +139,12 @@ pub fn history_svg(path: &Path, title: &str, history: &History) -> Result<(), Pl
 }
 
 /// A [`PlotError::Draw`] for `path`.
-fn draw_error(path: &Path, message: String) -> PlotError {
+pub(crate) fn draw_error(path: &Path, message: String) -> PlotError {
     PlotError::Draw { path: path.display().to_string(), message }
 }
 
 /// Writes the finished SVG atomically.
-fn write(path: &Path, svg: &str) -> Result<(), PlotError> {
+pub(crate) fn write(path: &Path, svg: &str) -> Result<(), PlotError> {
     write_atomic(path, svg.as_bytes()).map_err(|source| PlotError::Io { path: path.display().to_string(), source })
 }
 
@@ -401,7 +401,7 @@ fn chart<'a, DB: DrawingBackend>(
 }
 
 /// The history chart as SVG text.
-fn render_history(title: &str, history: &History) -> Result<String, String> {
+pub(crate) fn render_history(title: &str, history: &History) -> Result<String, String> {
     let History {
         t_s,
         contact_force_n,

@@ -14,6 +14,9 @@
 
 use crate::atomic;
 use crate::cache::GreenCache;
+use crate::lock::{LockError, OutputLock};
+use crate::outputs::{finish_outputs, Finished};
+use crate::plot::PlotError;
 use crate::study::Study;
 use crate::table::{read_parquet, Column, Kind, ParquetWriter, Table, TableError};
 use rayon::prelude::*;
@@ -79,9 +82,28 @@ pub enum SweepError {
         #[source]
         source: std::io::Error,
     },
+    /// The output is locked by another run ([`LockError::Held`], bad input: nothing was
+    /// written), or its lock file could not be made.
+    #[error(transparent)]
+    Lock(#[from] LockError),
+    /// A chart could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// Something the run needed failed, not tied to one file (such as running `sbatch`).
+    #[error("{0}")]
+    Run(String),
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+impl SweepError {
+    /// Whether the error is the input's (a bad study, flag or folder, an output another run
+    /// holds): the binary's exit code 2.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, SweepError::Input(_) | SweepError::Lock(LockError::Held { .. }))
+    }
+}
+
+/// Turns an I/O error on `path` into a [`SweepError::Io`].
+pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     move |source| SweepError::Io { path: path.display().to_string(), source }
 }
 
@@ -434,7 +456,7 @@ pub fn metadata(study: &Study) -> Vec<(String, String)> {
         ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
         ("wheelflat.method".to_string(), Value::Object(method).to_string()),
         ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
-        ("wheelflat.peak_refinement".to_string(), "parabola through the three samples around the extreme".to_string()),
+        ("wheelflat.peak_refinement".to_string(), crate::outputs::PEAK_REFINEMENT.to_string()),
     ]
 }
 
@@ -509,14 +531,41 @@ fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport,
     })
 }
 
-/// Runs a study (or one shard of it) and writes its Parquet file; see the module docs.
+/// Runs a study (or one shard of it) and writes its Parquet file; see the module docs. Holds the
+/// lock of its output ([`crate::lock`]) while it runs: a second run on the same output is refused.
 pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
-    // Every point is checked before any work starts.
+    let _lock = check_and_lock(study, opts)?;
+    run_locked(study, opts, start)
+}
+
+/// [`run_sweep`], then, for a whole study (not a shard), the files after `peaks.parquet`: its
+/// chart, dataset and design answer ([`finish_outputs`]), all under the output's lock. What
+/// `wheelflat sweep` does.
+pub fn run_sweep_and_finish(study: &Study, opts: &SweepOptions) -> Result<(SweepReport, Option<Finished>), SweepError> {
+    let start = Instant::now();
+    let _lock = check_and_lock(study, opts)?;
+    let report = run_locked(study, opts, start)?;
+    let finished = match opts.shard {
+        None => Some(finish_outputs(study, &opts.out_dir)?),
+        Some(_) => None,
+    };
+    Ok((report, finished))
+}
+
+/// Checks every point and the output folder before any work starts, then takes the output's lock
+/// before the folder is touched.
+fn check_and_lock(study: &Study, opts: &SweepOptions) -> Result<OutputLock, SweepError> {
     study.check_points().map_err(|e| SweepError::Input(e.to_string()))?;
     let dir = &opts.out_dir;
     atomic::check_writable(dir)
         .map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
+    Ok(OutputLock::acquire(dir, &output_name(opts.shard))?)
+}
+
+/// The sweep itself, its output's lock held.
+fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<SweepReport, SweepError> {
+    let dir = &opts.out_dir;
     let output = dir.join(output_name(opts.shard));
     let parts_dir = dir.join(match opts.shard {
         None => "parts".to_string(),

@@ -1,0 +1,178 @@
+//! The files a command leaves, beside the computation: a finished sweep's chart, dataset and
+//! design answer; one run's history, summary and chart; the track's Green's function.
+//!
+//! These are what the `wheelflat` binary writes, as library functions, so that a program that
+//! embeds the engine writes the same files.
+
+use crate::plot::{self, PlotError};
+use crate::study::Study;
+use crate::sweep::SweepError;
+use crate::table::{read_parquet, write_parquet_with, FloatEncoding, Table, TableError};
+use crate::{atomic, report};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use wheelflat_core::{Case, History, Method, Problem, Solution, Summary, TrackGreen};
+
+/// How peaks and the minimum are refined, as every output's metadata states it.
+pub const PEAK_REFINEMENT: &str = "parabola through the three samples around the extreme";
+
+/// Rows per row group of a history or a Green's function file.
+const SERIES_ROW_GROUP: usize = 1 << 16;
+
+/// What [`finish_outputs`] wrote besides the dataset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finished {
+    /// `peaks.svg`, or `None` when there is nothing to draw (no numeric swept parameter, or no
+    /// successful point): the table is complete all the same.
+    pub chart: Option<PathBuf>,
+    /// `choice.json`, when the study has `choose`.
+    pub choice: Option<PathBuf>,
+    /// The design answer, one line per speed band, for a person to read.
+    pub choice_lines: Vec<String>,
+}
+
+/// After `peaks.parquet`: the partitioned dataset, the chart, and the design answer if asked.
+pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError> {
+    let peaks = dir.join("peaks.parquet");
+    let (table, _) = read_parquet(&peaks)?;
+    crate::dataset::write_dataset(&table, &dir.join("dataset"), &crate::sweep::metadata(study))?;
+    let chart_path = dir.join("peaks.svg");
+    let chart = draw_peaks(&table, &study.swept_names(), &study.name, &chart_path)?.then_some(chart_path);
+    let mut finished = Finished { chart, choice: None, choice_lines: Vec::new() };
+    if let Some(choose) = &study.choose {
+        let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
+        let lines: Vec<Value> = best
+            .iter()
+            .map(|(lo, hi, v, p)| json!({"speed_from_m_s": lo, "speed_to_m_s": hi, choose.parameter.clone(): v, "worst_peak_force_n": p}))
+            .collect();
+        for (lo, hi, v, p) in &best {
+            finished.choice_lines.push(format!(
+                "{lo}-{hi} m/s: lowest peak with {} = {v} (worst peak {:.1} kN)",
+                choose.parameter,
+                p / 1e3
+            ));
+        }
+        let text = serde_json::to_string_pretty(&json!({"parameter": choose.parameter, "bands": lines}))
+            .expect("JSON values serialise")
+            + "\n";
+        let path = dir.join("choice.json");
+        atomic::write_atomic(&path, text.as_bytes()).map_err(crate::sweep::io_err(&path))?;
+        finished.choice = Some(path);
+    }
+    Ok(finished)
+}
+
+/// Draws the peaks chart of a sweep's table at `path`; returns false, writing nothing, when there
+/// is nothing to draw (no numeric swept parameter, or no successful point).
+pub fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<bool, PlotError> {
+    let series = report::series(table, swept, "peak_force_n");
+    if series.iter().all(|s| s.x.is_empty()) {
+        return Ok(false);
+    }
+    plot::peaks_svg(path, &format!("{title}: maximum contact force"), &series)?;
+    Ok(true)
+}
+
+/// The history as a table: its columns, with their public names, in order.
+pub fn history_table(history: &History) -> Table {
+    let mut table = Table::new();
+    for (name, values) in history.columns() {
+        table.push_f64(name, values.to_vec());
+    }
+    table
+}
+
+/// The summary fields of MODEL.md, then the full case with its defaults filled in, the engine's
+/// version and how peaks are refined: `summary.json`.
+pub fn summary_json(case: &Case, summary: &Summary) -> Value {
+    let mut m = serde_json::to_value(summary).expect("summary serialises");
+    let obj = m.as_object_mut().expect("object");
+    obj.insert("case".into(), Value::Object(case.to_json()));
+    obj.insert("engine_version".into(), json!(wheelflat_core::VERSION));
+    obj.insert("peak_refinement".into(), json!(PEAK_REFINEMENT));
+    m
+}
+
+/// Writes one run's files in `dir`: `history.parquet`, then `summary.json` and `history.svg`
+/// (titled `title`), each atomically; if the history cannot be written, neither is the rest. The
+/// history goes to disk on its own thread while the chart is drawn: a paper case's history is
+/// 37 500 rows, and writing it would otherwise take about as long as the solve.
+pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solution) -> Result<(), SweepError> {
+    let summary = summary_json(case, &solution.summary);
+    let meta = vec![
+        ("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string()),
+        ("wheelflat.summary".to_string(), summary.to_string()),
+        ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
+    ];
+    let history_path = dir.join("history.parquet");
+    let write_history = || -> Result<(), TableError> {
+        let table = history_table(&solution.history);
+        write_parquet_with(&history_path, &table, &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)
+    };
+    let chart_path = dir.join("history.svg");
+    let (written, chart) = std::thread::scope(|scope| {
+        let writer = scope.spawn(write_history);
+        let chart = plot::render_history(title, &solution.history);
+        (writer.join().expect("the history writer does not panic"), chart)
+    });
+    written?;
+    let chart = chart.map_err(|message| plot::draw_error(&chart_path, message))?;
+    let text = serde_json::to_string_pretty(&summary).expect("JSON values serialise") + "\n";
+    let path = dir.join("summary.json");
+    atomic::write_atomic(&path, text.as_bytes()).map_err(crate::sweep::io_err(&path))?;
+    plot::write(&chart_path, &chart)?;
+    Ok(())
+}
+
+/// The track's point Green's function g_w(0, 0, t) and the moving-contact one g_w(Vt, 0, t) at the
+/// case's speed, sampled at the time step up to 0.9/df (the discrete transform has period 1/df;
+/// its last tenth shows the image of t < 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GreenSamples {
+    /// t (s).
+    pub t_s: Vec<f64>,
+    /// g_w(0, 0, t) (m/(N·s)).
+    pub green_m_n_s: Vec<f64>,
+    /// g_w(Vt, 0, t) (m/(N·s)).
+    pub moving_green_m_n_s: Vec<f64>,
+}
+
+impl GreenSamples {
+    /// Computes the samples of `problem`'s track on `method`'s frequency grid and time step.
+    pub fn new(problem: &Problem, method: &Method) -> GreenSamples {
+        let plan = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
+        let dt = method.time_step_s;
+        let n = (0.9 / method.green_frequency_step_hz / dt).floor() as usize;
+        let t_s: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
+        let green_m_n_s = t_s.iter().map(|&t| plan.green(0.0, t)).collect();
+        let moving_green_m_n_s = t_s.iter().map(|&t| plan.green(problem.speed_m_s * t, t)).collect();
+        GreenSamples { t_s, green_m_n_s, moving_green_m_n_s }
+    }
+
+    /// The largest |g_w(0, 0, t)| and its time (s): Fig. 3's peak.
+    pub fn peak(&self) -> (f64, f64) {
+        let (k, peak) =
+            self.green_m_n_s
+                .iter()
+                .enumerate()
+                .fold((0, 0.0_f64), |(bk, b), (k, &v)| if v.abs() > b { (k, v.abs()) } else { (bk, b) });
+        (peak, self.t_s[k])
+    }
+
+    /// The samples as `green.parquet`'s table: `t_s`, `green_m_n_s`, `moving_green_m_n_s`.
+    pub fn table(&self) -> Table {
+        let mut table = Table::new();
+        table.push_f64("t_s", self.t_s.clone());
+        table.push_f64("green_m_n_s", self.green_m_n_s.clone());
+        table.push_f64("moving_green_m_n_s", self.moving_green_m_n_s.clone());
+        table
+    }
+}
+
+/// Writes `green.parquet` in `dir`, with the case in its metadata.
+pub fn write_green(dir: &Path, case: &Case, samples: &GreenSamples) -> Result<(), SweepError> {
+    let meta = vec![("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string())];
+    let path = dir.join("green.parquet");
+    write_parquet_with(&path, &samples.table(), &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)?;
+    Ok(())
+}

@@ -1,0 +1,134 @@
+//! Scale-out on Slurm: the job-array script that runs a study one shard per task and then merges
+//! it, and its submission.
+
+use crate::study::Study;
+use crate::sweep::{io_err, SweepError};
+use std::path::{Path, PathBuf};
+
+/// A study's Slurm job: what `wheelflat slurm` is asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlurmJob {
+    /// Number of shards (array tasks), at least 1.
+    pub shards: usize,
+    /// Slurm partition.
+    pub partition: Option<String>,
+    /// Time limit per task, in Slurm's format (e.g. 01:00:00).
+    pub time: Option<String>,
+    /// CPUs per task, at least 1.
+    pub cpus_per_task: usize,
+}
+
+/// The ids of a submitted job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Submitted {
+    /// The job array's id.
+    pub array: String,
+    /// The dependent merge job's id.
+    pub merge: String,
+}
+
+/// `s` as one shell word: single-quoted, with each `'` written as `'\''`.
+pub fn shell_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+impl SlurmJob {
+    /// Checks the job's settings: they go into a shell script, so partition and time are limited
+    /// to letters, digits and `- _ : . ,`.
+    pub fn check(&self) -> Result<(), SweepError> {
+        for (flag, value) in [("--partition", &self.partition), ("--time", &self.time)] {
+            if let Some(v) = value {
+                if v.is_empty() || !v.chars().all(|c| c.is_ascii_alphanumeric() || "-_:.,".contains(c)) {
+                    return Err(SweepError::Input(format!("{flag} {v:?}: letters, digits and - _ : . , only")));
+                }
+            }
+        }
+        if self.shards == 0 {
+            return Err(SweepError::Input("--shards 0: expected at least 1".into()));
+        }
+        if self.cpus_per_task == 0 {
+            return Err(SweepError::Input("--cpus-per-task 0: expected at least 1".into()));
+        }
+        Ok(())
+    }
+
+    /// The batch script: a job array `--array=0-(N-1)`, each task running `exe sweep STUDY --shard
+    /// $SLURM_ARRAY_TASK_ID/N --resume` into `dir`; task 0 submits the merge as a dependent job.
+    /// `exe`, `study_file` and `dir` should be absolute: the tasks run elsewhere.
+    pub fn script(&self, study: &Study, exe: &Path, study_file: &Path, dir: &Path) -> String {
+        let q = |p: &Path| shell_quote(&p.display().to_string());
+        let (shards, cpus) = (self.shards, self.cpus_per_task);
+        let mut s = String::from("#!/bin/bash\n");
+        s += &format!("#SBATCH --job-name=wheelflat-{}\n", study.name);
+        s += &format!("#SBATCH --array=0-{}\n", shards - 1);
+        s += &format!("#SBATCH --cpus-per-task={cpus}\n");
+        if let Some(p) = &self.partition {
+            s += &format!("#SBATCH --partition={p}\n");
+        }
+        if let Some(t) = &self.time {
+            s += &format!("#SBATCH --time={t}\n");
+        }
+        s += &format!("#SBATCH --output={}/slurm-%A_%a.out\n", dir.display());
+        s += "# One shard of the study per array task. --resume makes a re-submitted array finish only\n";
+        s += "# the shards (and chunks) that did not complete. Task 0 submits the merge, to run after\n";
+        s += "# every task has succeeded (unless WHEELFLAT_NO_MERGE_JOB is set: `wheelflat slurm --submit`\n";
+        s += "# submits the merge itself).\nset -euo pipefail\n";
+        s += &format!("exe={}\nstudy={}\nout={}\n", q(exe), q(study_file), q(dir));
+        s += "if [ \"${SLURM_ARRAY_TASK_ID}\" = \"0\" ] && [ -z \"${WHEELFLAT_NO_MERGE_JOB:-}\" ]; then\n";
+        s += &format!(
+            "  sbatch --parsable --dependency=afterok:${{SLURM_ARRAY_JOB_ID}} --kill-on-invalid-dep=yes --job-name=wheelflat-{}-merge \\\n    --output=\"$out/slurm-merge-%j.out\"{} --wrap \"$(printf '%q merge %q' \"$exe\" \"$out\")\" > \"$out/merge-job-id\"\n",
+            study.name,
+            self.partition.as_ref().map(|p| format!(" --partition={p}")).unwrap_or_default()
+        );
+        s += "fi\n";
+        s += &format!(
+            "\"$exe\" sweep \"$study\" --out \"$out\" --shard \"${{SLURM_ARRAY_TASK_ID}}/{shards}\" --threads \"${{SLURM_CPUS_PER_TASK:-{cpus}}}\" --quiet --resume\n"
+        );
+        s
+    }
+
+    /// Writes the [`SlurmJob::script`] as `<study name>.sbatch` in the folder `into` (atomically)
+    /// and returns its path.
+    pub fn write_script(
+        &self,
+        into: &Path,
+        study: &Study,
+        exe: &Path,
+        study_file: &Path,
+        dir: &Path,
+    ) -> Result<PathBuf, SweepError> {
+        let path = into.join(format!("{}.sbatch", study.name));
+        crate::atomic::write_atomic(&path, self.script(study, exe, study_file, dir).as_bytes())
+            .map_err(io_err(&path))?;
+        Ok(path)
+    }
+
+    /// Submits the array of `script` with `sbatch` (telling task 0 not to submit the merge), then
+    /// the merge of `dir` by `exe` as a job that depends on the array's success.
+    pub fn submit(&self, script: &Path, exe: &Path, dir: &Path) -> Result<Submitted, SweepError> {
+        let run = |args: &[&str]| -> Result<String, SweepError> {
+            let out = std::process::Command::new("sbatch")
+                .args(args)
+                .output()
+                .map_err(|e| SweepError::Run(format!("cannot run sbatch: {e}")))?;
+            if !out.status.success() {
+                return Err(SweepError::Run(format!("sbatch failed: {}", String::from_utf8_lossy(&out.stderr).trim())));
+            }
+            Ok(String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or("").to_string())
+        };
+        let script_s = script.display().to_string();
+        let array = run(&["--parsable", "--export=ALL,WHEELFLAT_NO_MERGE_JOB=1", &script_s])?;
+        let wrap =
+            format!("{} merge {}", shell_quote(&exe.display().to_string()), shell_quote(&dir.display().to_string()));
+        let dep = format!("--dependency=afterok:{array}");
+        let log = format!("--output={}/slurm-merge-%j.out", dir.display());
+        let mut args = vec!["--parsable", &dep, "--kill-on-invalid-dep=yes", &log];
+        let part = self.partition.as_ref().map(|p| format!("--partition={p}"));
+        if let Some(p) = &part {
+            args.push(p);
+        }
+        args.extend(["--wrap", &wrap]);
+        let merge = run(&args)?;
+        Ok(Submitted { array, merge })
+    }
+}
