@@ -133,3 +133,36 @@ fn a_second_writer_is_refused_at_once_and_the_first_finishes() {
     ok(&["merge", &s(&shared)]);
     assert_eq!(std::fs::read(shared.join("peaks.parquet")).unwrap(), expected);
 }
+
+/// `{"speed_m_s": 10, "speed_m_s": 20}` is bad input, not a run at 20 m/s: exit 2, naming the file,
+/// the key and its line, with nothing written. In a study, at any depth, the same.
+#[test]
+fn a_duplicate_key_in_a_case_or_a_study_is_bad_input_naming_the_key_and_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("twice.json");
+    std::fs::write(&case, "{\n  \"speed_m_s\": 10,\n  \"flat_passages\": 2,\n  \"speed_m_s\": 20\n}\n").unwrap();
+    let out = dir.path().join("case-out");
+    let r = wheelflat(&["simulate", &s(&case), "--out", &s(&out)]);
+    let msg = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("twice.json") && msg.contains("duplicate key `speed_m_s` at line 4"), "{msg}");
+    assert!(std::fs::read_dir(&out).map(|d| d.count()).unwrap_or(0) == 0, "nothing written");
+
+    let study = dir.path().join("twice-study.json");
+    let text = STUDY.replace(
+        r#""static_load_n": [44000, 100000],"#,
+        r#""static_load_n": [44000, 100000],
+    "pad_stiffness_n_m2": [3e8],"#,
+    );
+    std::fs::write(&study, &text).unwrap();
+    let line = text.lines().position(|l| l.contains("[3e8]")).unwrap() + 1;
+    let out = dir.path().join("study-out");
+    let r = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
+    let msg = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{msg}");
+    assert!(msg.contains(&format!("duplicate key `pad_stiffness_n_m2` at line {line}")), "{msg}");
+    assert!(!out.exists(), "nothing written");
+    // `slurm` reads the study the same way.
+    let r = wheelflat(&["slurm", &s(&study), "--shards", "2", "--out", &s(&out)]);
+    assert_eq!(r.status.code(), Some(2));
+}

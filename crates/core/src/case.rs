@@ -222,9 +222,9 @@ pub fn json_error(e: &serde_json::Error) -> Error {
 }
 
 impl Case {
-    /// Parses a case from JSON text: one flat object of parameter names.
+    /// Parses a case from JSON text: one flat object of parameter names, each given once.
     pub fn from_json_str(text: &str) -> Result<Case> {
-        let value: Value = serde_json::from_str(text).map_err(|e| json_error(&e))?;
+        let value: Value = crate::json::parse(text)?;
         Case::from_json(&value)
     }
 

@@ -18,6 +18,15 @@ pub enum Error {
         /// What the JSON parser said.
         message: String,
     },
+    /// A key given twice in one JSON object. JSON parsers keep one of the two silently (serde_json
+    /// the last), so a duplicate is refused rather than guessed at.
+    #[error("duplicate key `{key}` at line {line}: each key may be given once in an object")]
+    DuplicateKey {
+        /// The key.
+        key: String,
+        /// The line of its second occurrence, from 1.
+        line: usize,
+    },
     /// A name that is not a parameter of MODEL.md.
     #[error("unknown parameter `{name}`{}", suggestion.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default())]
     UnknownParameter {
@@ -97,13 +106,20 @@ impl Error {
         match self {
             Error::UnknownParameter { name, .. } => Some(name),
             Error::InvalidParameter { field, .. } => Some(field),
+            Error::DuplicateKey { key, .. } => Some(key),
             _ => None,
         }
     }
 
     /// True for errors caused by the input (as opposed to numerical failures of a valid case).
     pub fn is_input_error(&self) -> bool {
-        matches!(self, Error::Json { .. } | Error::UnknownParameter { .. } | Error::InvalidParameter { .. })
+        matches!(
+            self,
+            Error::Json { .. }
+                | Error::DuplicateKey { .. }
+                | Error::UnknownParameter { .. }
+                | Error::InvalidParameter { .. }
+        )
     }
 }
 

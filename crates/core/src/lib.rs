@@ -19,6 +19,7 @@
 pub mod case;
 pub mod error;
 pub mod flat;
+pub mod json;
 pub mod problem;
 pub mod solution;
 pub mod solver;

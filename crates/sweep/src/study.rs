@@ -126,9 +126,9 @@ fn field_error(field: &str, value: &Value, allowed: &str) -> Error {
 }
 
 impl Study {
-    /// Parses a study from JSON text.
+    /// Parses a study from JSON text; a key given twice in one object is an error.
     pub fn from_json_str(text: &str) -> Result<Study> {
-        let value: Value = serde_json::from_str(text).map_err(|e| wheelflat_core::case::json_error(&e))?;
+        let value: Value = wheelflat_core::json::parse(text)?;
         Study::from_json(value)
     }
 
