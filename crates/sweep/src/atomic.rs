@@ -29,26 +29,51 @@ pub fn remove_stale_temps(path: &Path) {
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        commit(&tmp, path)
-    })();
+    let tmp = write_temp(path, bytes)?;
+    let result = commit(&tmp, path);
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
     result
 }
 
+/// The first half of [`write_atomic`]: writes `bytes` to `path`'s temporary name and fsyncs it,
+/// leaving the final path untouched; returns the temporary path, for [`commit`] (or removal).
+/// Several files can so be made durable side by side and put in place only once all are.
+pub fn write_temp(path: &Path, bytes: &[u8]) -> io::Result<PathBuf> {
+    let tmp = temp_path(path);
+    let result = (|| {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    match result {
+        Ok(()) => Ok(tmp),
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
 /// Renames a finished, fsynced temporary file onto its final path and fsyncs the folder.
 pub fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
-    fs::rename(tmp, path)?;
-    if let Some(dir) = path.parent() {
-        let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
-        // Make the rename itself durable; some file systems refuse to open a folder, which is fine.
+    commit_all(&[(tmp.to_path_buf(), path.to_path_buf())])
+}
+
+/// [`commit`] for several (temporary, final) pairs: renames each, then fsyncs each folder once.
+/// On an error the pairs not yet renamed are left at their temporary names.
+pub fn commit_all(pairs: &[(PathBuf, PathBuf)]) -> io::Result<()> {
+    let mut folders: Vec<&Path> = Vec::new();
+    for (tmp, path) in pairs {
+        fs::rename(tmp, path)?;
+        let dir = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d });
+        if let Some(dir) = dir.filter(|d| !folders.contains(d)) {
+            folders.push(dir);
+        }
+    }
+    for dir in folders {
+        // Make the renames themselves durable; some file systems refuse to open a folder, which is fine.
         if let Ok(d) = File::open(dir) {
             let _ = d.sync_all();
         }

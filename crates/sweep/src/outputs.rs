@@ -93,10 +93,13 @@ pub fn summary_json(case: &Case, summary: &Summary) -> Value {
     m
 }
 
-/// Writes one run's files in `dir`: `history.parquet`, then `summary.json` and `history.svg`
-/// (titled `title`), each atomically; if the history cannot be written, neither is the rest. The
-/// history goes to disk on its own thread while the chart is drawn: a paper case's history is
-/// 37 500 rows, and writing it would otherwise take about as long as the solve.
+/// Writes one run's files in `dir`: `history.parquet`, `summary.json` and `history.svg` (titled
+/// `title`), each atomically; if the history cannot be written, neither is the rest.
+///
+/// The three are written side by side, each on its own thread: the history (37 500 rows for the
+/// paper case), and the chart and the summary to their temporary names, put in place once the
+/// history is. Each file's fsync waits on the disk, and one after the other they took longer than
+/// the solve.
 pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solution) -> Result<(), SweepError> {
     let summary = summary_json(case, &solution.summary);
     let meta = vec![
@@ -109,19 +112,49 @@ pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solutio
         let table = history_table(&solution.history);
         write_parquet_with(&history_path, &table, &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)
     };
+    let summary_path = dir.join("summary.json");
     let chart_path = dir.join("history.svg");
-    let (written, chart) = std::thread::scope(|scope| {
-        let writer = scope.spawn(write_history);
-        let chart = plot::render_history(title, &solution.history);
-        (writer.join().expect("the history writer does not panic"), chart)
+    let stage = |path: &Path, bytes: &[u8]| {
+        atomic::write_temp(path, bytes).map_err(|source| SweepError::Io { path: path.display().to_string(), source })
+    };
+    let stage_summary = || {
+        let text = serde_json::to_string_pretty(&summary).expect("JSON values serialise") + "\n";
+        stage(&summary_path, text.as_bytes())
+    };
+    let stage_chart = || {
+        let chart =
+            plot::render_history(title, &solution.history).map_err(|message| plot::draw_error(&chart_path, message))?;
+        stage(&chart_path, chart.as_bytes())
+    };
+    // Each thread's result; the small files' temporary paths, to put in place or to remove.
+    let (written, summary_tmp, chart_tmp) = std::thread::scope(|scope| {
+        let history = scope.spawn(write_history);
+        let summary = scope.spawn(stage_summary);
+        let chart = stage_chart();
+        (history.join(), summary.join(), chart)
     });
-    written?;
-    let chart = chart.map_err(|message| plot::draw_error(&chart_path, message))?;
-    let text = serde_json::to_string_pretty(&summary).expect("JSON values serialise") + "\n";
-    let path = dir.join("summary.json");
-    atomic::write_atomic(&path, text.as_bytes()).map_err(crate::sweep::io_err(&path))?;
-    plot::write(&chart_path, &chart)?;
-    Ok(())
+    let written = written.expect("the history writer does not panic");
+    let summary_tmp = summary_tmp.expect("the summary writer does not panic");
+    let staged: Vec<(PathBuf, PathBuf)> = [(&summary_tmp, &summary_path), (&chart_tmp, &chart_path)]
+        .into_iter()
+        .filter_map(|(tmp, path)| tmp.as_ref().ok().map(|t| (t.clone(), path.clone())))
+        .collect();
+    let failed = written.map_err(SweepError::from).and(summary_tmp).and(chart_tmp);
+    if let Err(e) = failed {
+        unstage(&staged);
+        return Err(e);
+    }
+    atomic::commit_all(&staged).map_err(|source| {
+        unstage(&staged);
+        SweepError::Io { path: dir.display().to_string(), source }
+    })
+}
+
+/// Removes staged temporary files.
+fn unstage(staged: &[(PathBuf, PathBuf)]) {
+    for (tmp, _) in staged {
+        let _ = std::fs::remove_file(tmp);
+    }
 }
 
 /// The track's point Green's function g_w(0, 0, t) and the moving-contact one g_w(Vt, 0, t) at the

@@ -223,7 +223,8 @@ fn thin(x: &[f64], y: &[f64], x_lo: f64, x_hi: f64, columns: usize) -> Vec<Vec<(
             run.push((xi, yi));
             continue;
         }
-        let col = (((xi - x_lo) * scale).floor() as i64).clamp(0, columns as i64 - 1);
+        // Truncation is the floor here: below x_lo it is clamped to column 0 either way.
+        let col = (((xi - x_lo) * scale) as i64).clamp(0, columns as i64 - 1);
         match &mut bucket {
             Some(c) if c.col == col => {
                 if yi < c.min.1 {

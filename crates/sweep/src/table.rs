@@ -17,7 +17,7 @@ use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::{ByteArray, ByteArrayType, DataType, DoubleType};
 use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::{ColumnPath, Type};
@@ -266,7 +266,8 @@ pub enum FloatEncoding {
     /// Small and fast for a sweep's columns, which hold few distinct values.
     #[default]
     Dictionary,
-    /// No dictionary; the bytes of the values grouped by significance (`BYTE_STREAM_SPLIT`).
+    /// No dictionary; the bytes of the values grouped by significance (`BYTE_STREAM_SPLIT`), and
+    /// min/max statistics for the first column only.
     /// For series of distinct values, such as a time history, where building a dictionary costs
     /// more than the solve and saves nothing.
     ByteStreamSplit,
@@ -312,11 +313,16 @@ impl ParquetWriter {
         let mut props =
             WriterProperties::builder().set_compression(Compression::UNCOMPRESSED).set_key_value_metadata(Some(kv));
         if floats == FloatEncoding::ByteStreamSplit {
-            for (name, _) in schema.iter().filter(|(_, kind)| *kind == Kind::F64) {
+            for (k, (name, _)) in schema.iter().enumerate().filter(|(_, (_, kind))| *kind == Kind::F64) {
                 let column = ColumnPath::from(name.as_str());
                 props = props
                     .set_column_dictionary_enabled(column.clone(), false)
-                    .set_column_encoding(column, Encoding::BYTE_STREAM_SPLIT);
+                    .set_column_encoding(column.clone(), Encoding::BYTE_STREAM_SPLIT);
+                // The first column (time, a frequency) keeps its min/max, for readers that select
+                // a range; the others' would cost more to compute than the encoding.
+                if k > 0 {
+                    props = props.set_column_statistics_enabled(column, EnabledStatistics::None);
+                }
             }
         }
         let props = props.build();
