@@ -27,7 +27,11 @@
 //!    `wait4`'s rusage for that child and `getrusage(RUSAGE_CHILDREN)` (ru_maxrss, KiB on Linux;
 //!    the latter also covers the earlier `cargo build` child, so the table says which it is), and
 //!    the child's VmHWM while its `parts/` folder exists (the peak before the output phase).
-//!    `--quick` runs 10 000 points instead (fewer loads, same tracks and speeds).
+//!    `--quick` runs 10 000 points instead (fewer loads, same tracks and speeds);
+//! 5. the whole `wheelflat simulate` process on `studies/paper-15ms-72mm.json`, by the fast and by
+//!    the literal method, run alternately (median of 15): the solve with everything around it that a
+//!    user waits for (start-up, the case, `history.parquet`, `summary.json`, `history.svg`), and the
+//!    ratio of the two.
 //!
 //! It prints a plain table on stdout, progress on stderr, and writes `results/bench/bench.json`
 //! (atomically) with the machine, the engine version, the date, every figure with its unit and
@@ -35,10 +39,9 @@
 //! `rustc`/`cargo`, and the CPU that other processes used meanwhile (from /proc/stat; above 0.15
 //! cores the section is flagged as disturbed, in the table too).
 //!
-//! Reproduce: from the workspace root, `make bench` (about 1 minute on 2 cores, most of it the
-//! 100 000-point sweep), or `cargo run --release -p wheelflat-bench -- --quick` (about 20 s). The
-//! wheelflat binary is rebuilt first (`cargo build --release -p wheelflat`) so that part 4 runs
-//! the same engine; if that build fails, an existing binary is used and that is recorded.
+//! Reproduce: from the workspace root, `make bench` (most of its time is the 100 000-point sweep),
+//! or `cargo run --release -p wheelflat-bench -- --quick`. The wheelflat binary is rebuilt first
+//! (`cargo build --release -p wheelflat`) so that parts 4 and 5 run the same engine; if that build fails, an existing binary is used and that is recorded.
 //! Run on an idle machine: a concurrent build inflates every figure (see `load` in the JSON).
 //!
 //! `--profile-one [N]` runs only the paper case by the fast method N times (default 20) and prints
@@ -49,7 +52,7 @@ use serde_json::{json, Map, Value};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use wheelflat_core::{Case, Method, MovingGreen, Problem, SolverMethod, TrackGreen};
 use wheelflat_sweep::study::Study;
 use wheelflat_sweep::sweep::{chunk_points, run_sweep, SweepOptions};
@@ -60,38 +63,28 @@ const REPS_FAST: usize = 15;
 const REPS_LITERAL: usize = 7;
 /// Repetitions of each study configuration.
 const REPS_STUDY: usize = 5;
+/// Repetitions of each `wheelflat simulate` process.
+const REPS_PROCESS: usize = 15;
+
+/// `make bench`'s flags.
+#[derive(clap::Parser)]
+#[command(name = "wheelflat-bench", about = "wheelflat's benchmark: how fast the engine is on this machine")]
+struct Args {
+    /// The memory sweep with 10 000 points instead of 100 000.
+    #[arg(long)]
+    quick: bool,
+    /// Only run the paper case by the fast method N times (for a profiler).
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with = "quick")]
+    profile_one: Option<usize>,
+}
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut quick = false;
-    let mut profile: Option<usize> = None;
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--quick" => quick = true,
-            "--profile-one" => {
-                let n = args.get(i + 1).and_then(|s| s.parse::<usize>().ok());
-                if n.is_some() {
-                    i += 1;
-                }
-                profile = Some(n.unwrap_or(20).max(1));
-            }
-            "-h" | "--help" => {
-                println!("usage: wheelflat-bench [--quick] | --profile-one [N]\n  --quick          the memory sweep with 10 000 points instead of 100 000\n  --profile-one N  only run the paper case by the fast method N times (for a profiler)");
-                return;
-            }
-            other => {
-                eprintln!("wheelflat-bench: unknown argument `{other}` (try --help)");
-                std::process::exit(2);
-            }
-        }
-        i += 1;
-    }
-    if let Some(n) = profile {
-        profile_one(n);
+    let args = <Args as clap::Parser>::parse();
+    if let Some(n) = args.profile_one {
+        profile_one(n.max(1));
         return;
     }
-    if let Err(e) = run(quick) {
+    if let Err(e) = run(args.quick) {
         eprintln!("wheelflat-bench: {e}");
         std::process::exit(1);
     }
@@ -367,20 +360,9 @@ fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".to_string())
 }
 
-/// Now in UTC, ISO 8601, from the system clock (days-to-civil, proleptic Gregorian).
+/// Now in UTC, ISO 8601 to the second.
 fn utc_now() -> String {
-    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    chrono::Utc::now().format("%Y-%m-%dT%H:%M:%SZ").to_string()
 }
 
 /// The workspace root: two levels above this crate, or the current folder.
@@ -424,12 +406,39 @@ fn run(quick: bool) -> Result<(), String> {
         cpu_model(),
         root.display()
     );
-
-    // The binary for part 4, built (or found) first, so that its build does not disturb the timings.
+    // The binary for parts 4 and 5, built (or found) first, so that its build does not disturb the timings.
     let binary = find_binary(&mut r)?;
+    let tmp = std::env::temp_dir().join(format!("wheelflat-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
 
-    // 1. One paper case.
     r.section(Some("paper_case"));
+    let paper = paper_case_section(&mut r)?;
+    r.section(Some("track_green"));
+    track_green_section(&mut r, &paper)?;
+    r.section(Some("studies"));
+    studies_section(&mut r, &root, &tmp)?;
+    r.section(Some("memory_sweep"));
+    let n_points = if quick { 10_000 } else { 100_000 };
+    memory_section(&mut r, &binary, &tmp, n_points, quick)?;
+    r.section(Some("simulate_process"));
+    simulate_process_section(&mut r, &binary, &root, &tmp)?;
+    r.section(None);
+    let _ = std::fs::remove_dir_all(&tmp);
+
+    write_outputs(&r, &root, quick, n_points, &date, started)
+}
+
+/// What part 1 leaves for part 2: the paper case, its methods and track data, the literal solve.
+struct PaperCase {
+    problem: Problem,
+    fast: Method,
+    green: TrackGreen,
+    solve_literal_ms: f64,
+    speedup: f64,
+}
+
+/// Part 1: one paper case by both methods, whole and in parts.
+fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     let (problem, fast) = paper_case(SolverMethod::Fast);
     let (_, literal) = paper_case(SolverMethod::Literal);
     let steps = (problem.end_time_s() / fast.time_step_s - 1e-9).ceil();
@@ -518,8 +527,13 @@ fn run(quick: bool) -> Result<(), String> {
     );
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
 
-    // 2. The track's Green's data and one new speed on it.
-    r.section(Some("track_green"));
+    Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio })
+}
+
+/// Part 2: one track's Green's data, a new speed on it, and the bound they put on the speed-up.
+fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> {
+    let PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio } = paper;
+    let (solve_lit, ratio) = (*solve_lit, *ratio);
     let t = time_reps(REPS_FAST, 1, || {
         black_box(TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz));
     });
@@ -582,10 +596,11 @@ fn run(quick: bool) -> Result<(), String> {
     });
     r.target("paper_case_speedup", "fast vs literal (whole solve)", ratio, "x", ">=", 20.0, note);
 
-    // 3. The bundled studies at 1 and 2 threads.
-    r.section(Some("studies"));
-    let tmp = std::env::temp_dir().join(format!("wheelflat-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    Ok(())
+}
+
+/// Part 3: the bundled studies at 1 and 2 threads and at 1 thread on one core.
+fn studies_section(r: &mut Report, root: &Path, tmp: &Path) -> Result<(), String> {
     // 1 thread, 2 threads, and 1 thread with every thread of the run (its worker and the sweep's
     // I/O thread, which inherits the worker's CPU mask) confined to one core: the baseline of the
     // speed-up from one core to two, since an unconfined 1-thread run already does its file I/O on
@@ -693,11 +708,12 @@ fn run(quick: bool) -> Result<(), String> {
     r.target("fig7_fig8_speedup", "fig7 + fig8 2-thread speed-up", both_speedup, "x", ">=", 1.8, note);
     r.extra.insert("studies".into(), Value::Object(walls));
 
-    // 4. Peak memory of a large sweep, as a child process.
-    r.section(Some("memory_sweep"));
-    let n_points = if quick { 10_000 } else { 100_000 };
-    let mem = memory_sweep(&binary, &tmp, n_points)?;
-    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(())
+}
+
+/// Part 4: peak memory and throughput of a large sweep, run by the binary as a child process.
+fn memory_section(r: &mut Report, binary: &Path, tmp: &Path, n_points: usize, quick: bool) -> Result<(), String> {
+    let mem = memory_sweep(binary, tmp, n_points)?;
     let label = format!("{n_points}-point sweep, 2 threads (binary)");
     let rss_mb = mem.rss_kib as f64 * 1024.0 / 1e6;
     r.derived("sweep_peak_rss", &format!("{label}: peak RSS"), rss_mb, "MB", "single run, wait4 ru_maxrss");
@@ -745,11 +761,83 @@ fn run(quick: bool) -> Result<(), String> {
             "child_stdout": mem.stdout,
         }),
     );
-    r.section(None);
+    Ok(())
+}
 
+/// Part 5: the whole `wheelflat simulate` process on the paper case, fast and literal, run
+/// alternately, each into its own folder: solve plus start-up, reading the case and writing
+/// `history.parquet`, `summary.json` and `history.svg`.
+fn simulate_process_section(r: &mut Report, binary: &Path, root: &Path, tmp: &Path) -> Result<(), String> {
+    let fast_case = root.join("studies").join("paper-15ms-72mm.json");
+    let text = std::fs::read_to_string(&fast_case).map_err(|e| format!("{}: {e}", fast_case.display()))?;
+    let mut case: Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", fast_case.display()))?;
+    case["solver_method"] = json!("literal");
+    let literal_case = tmp.join("paper-15ms-72mm-literal.json");
+    std::fs::write(&literal_case, case.to_string()).map_err(|e| format!("{}: {e}", literal_case.display()))?;
+    let simulate = |case: &Path, out: &Path| -> Result<f64, String> {
+        let t0 = Instant::now();
+        let status = Command::new(binary)
+            .arg("simulate")
+            .arg(case)
+            .arg("--out")
+            .arg(out)
+            .stdout(Stdio::null())
+            .status()
+            .map_err(|e| format!("{}: {e}", binary.display()))?;
+        let wall = t0.elapsed().as_secs_f64();
+        if !status.success() {
+            return Err(format!("wheelflat simulate {} failed: {status}", case.display()));
+        }
+        Ok(wall)
+    };
+    let (mut fast, mut literal) = (Vec::new(), Vec::new());
+    for rep in 0..REPS_PROCESS + 2 {
+        let f = simulate(&fast_case, &tmp.join("simulate-fast"))?;
+        let l = simulate(&literal_case, &tmp.join("simulate-literal"))?;
+        if rep >= 2 {
+            fast.push(f);
+            literal.push(l);
+        }
+    }
+    let f = r.timed("simulate_process_fast", "`wheelflat simulate` paper case, fast: whole process", &fast, 1e3, "ms");
+    let l = r.timed(
+        "simulate_process_literal",
+        "`wheelflat simulate` paper case, literal: whole process",
+        &literal,
+        1e3,
+        "ms",
+    );
+    let ratio = r.derived(
+        "simulate_process_speedup",
+        "`wheelflat simulate`: literal/fast, whole process",
+        l / f,
+        "x",
+        "ratio of medians",
+    );
+    r.target(
+        "simulate_process_speedup",
+        "`wheelflat simulate`, fast vs literal (whole process)",
+        ratio,
+        "x",
+        ">=",
+        2.0,
+        None,
+    );
+    Ok(())
+}
+
+/// Prints the table and writes `results/bench/bench.json`.
+fn write_outputs(
+    r: &Report,
+    root: &Path,
+    quick: bool,
+    n_points: usize,
+    date: &str,
+    started: Instant,
+) -> Result<(), String> {
     // Output.
-    print_table(&r, quick, n_points, &date);
-    let json = to_json(&r, quick, n_points, &date, started.elapsed());
+    print_table(r, quick, n_points, date);
+    let json = to_json(r, quick, n_points, date, started.elapsed());
     let dir = root.join("results").join("bench");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join("bench.json");

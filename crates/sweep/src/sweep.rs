@@ -228,14 +228,14 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
 
 /// Points a checkpoint part holds at least (the last one of a run may hold fewer): small chunks
 /// are saved several to a part. Every part costs a file, its fsyncs and a Parquet encoding on the
-/// assembler thread, which shares the cores with the workers: fig8's 316 points cost it 13 ms of
-/// CPU in parts of 8 points, 4 ms in parts of 32. The chunks themselves (what threads take, what
+/// assembler thread, which shares the cores with the workers, so parts of a few points would cost
+/// the sweep's compute time (README, Performance). The chunks themselves (what threads take, what
 /// shards are dealt) stay as small as they are.
 pub const PART_POINTS: usize = 32;
 
 /// Points a row group of the output holds at least (the last may hold fewer): consecutive chunks
-/// are gathered into one. A row group costs the assembler about 0.15 ms whatever its size: one per
-/// 3-point chunk cost fig8's about 16 ms of CPU (106 row groups), and made the footer long.
+/// are gathered into one. A row group has a fixed cost for the assembler whatever its size, and
+/// one per small chunk would also make the footer long.
 pub const ROW_GROUP_POINTS: usize = 64;
 
 /// The output file of a run or a merge: whole chunks appended in grid order, gathered into row
