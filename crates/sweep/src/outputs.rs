@@ -7,7 +7,7 @@
 use crate::plot::{self, PlotError};
 use crate::study::Study;
 use crate::sweep::SweepError;
-use crate::table::{read_parquet, write_parquet_with, FloatEncoding, Table, TableError};
+use crate::table::{read_parquet, write_parquet_with, FloatEncoding, Kind, ParquetWriter, Table, TableError};
 use crate::{atomic, report};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -108,9 +108,14 @@ pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solutio
         ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
     ];
     let history_path = dir.join("history.parquet");
+    // Straight from the history's columns, as `history_table` would hold them.
     let write_history = || -> Result<(), TableError> {
-        let table = history_table(&solution.history);
-        write_parquet_with(&history_path, &table, &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)
+        let columns = solution.history.columns();
+        let schema: Vec<(String, Kind)> = columns.iter().map(|(name, _)| (name.to_string(), Kind::F64)).collect();
+        let values: Vec<&[f64]> = columns.iter().map(|(_, v)| *v).collect();
+        let mut writer = ParquetWriter::create_with(&history_path, &schema, &meta, FloatEncoding::ByteStreamSplit)?;
+        writer.write_f64_columns(&values, SERIES_ROW_GROUP)?;
+        writer.finish()
     };
     let summary_path = dir.join("summary.json");
     let chart_path = dir.join("history.svg");

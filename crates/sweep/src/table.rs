@@ -372,6 +372,46 @@ impl ParquetWriter {
         result.map_err(err)
     }
 
+    /// Writes borrowed `f64` columns, in the schema's order and all of one length, as row groups of
+    /// at most `row_group_rows` rows: for a long series held elsewhere (a run's history), without
+    /// copying it into a [`Table`] first.
+    pub fn write_f64_columns(&mut self, columns: &[&[f64]], row_group_rows: usize) -> Result<(), TableError> {
+        let kinds_ok = self.schema.len() == columns.len() && self.schema.iter().all(|(_, k)| *k == Kind::F64);
+        let rows = columns.first().map_or(0, |c| c.len());
+        if !kinds_ok || columns.iter().any(|c| c.len() != rows) {
+            return Err(TableError::Schema(format!(
+                "{} f64 columns of lengths {:?} for the schema {:?}",
+                columns.len(),
+                columns.iter().map(|c| c.len()).collect::<Vec<_>>(),
+                self.schema
+            )));
+        }
+        let path = &self.path;
+        let writer = self.writer.as_mut().expect("writer is open until finish()");
+        let step = row_group_rows.max(1);
+        let mut start = 0;
+        loop {
+            let end = (start + step).min(rows);
+            let result = (|| {
+                let mut group = writer.next_row_group()?;
+                for column in columns {
+                    let mut col = group
+                        .next_column()?
+                        .ok_or_else(|| ParquetError::General("more columns than the schema".into()))?;
+                    col.typed::<DoubleType>().write_batch(&column[start..end], None, None)?;
+                    col.close()?;
+                }
+                group.close()?;
+                Ok(())
+            })();
+            result.map_err(pq_err(path))?;
+            start = end;
+            if start >= rows {
+                return Ok(());
+            }
+        }
+    }
+
     /// Closes, fsyncs and renames onto the final path (use crate::atomic::commit(tmp, path)).
     pub fn finish(mut self) -> Result<(), TableError> {
         let writer = self.writer.take().expect("writer is open until finish()");
@@ -505,6 +545,40 @@ mod tests {
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir
+    }
+
+    /// A series written from borrowed columns with BYTE_STREAM_SPLIT reads back bit for bit, in row
+    /// groups of the size asked, with statistics on the first column only; mismatched columns are
+    /// refused.
+    #[test]
+    fn borrowed_f64_columns_round_trip_bit_for_bit() {
+        use parquet::basic::Encoding;
+        let dir = test_dir("series");
+        let path = dir.join("series.parquet");
+        let t: Vec<f64> = (0..10).map(|k| k as f64 * 4e-5).collect();
+        let p: Vec<f64> = (0..10).map(|k| 1e5 + (k as f64).sin() * 1e3).collect();
+        let odd = vec![-0.0, f64::MIN_POSITIVE, 1e-300, -1e300, 0.1, 0.2, 0.3, f64::EPSILON, 7.0, f64::MAX];
+        let schema: Vec<(String, Kind)> = ["t_s", "p", "odd"].iter().map(|n| (n.to_string(), Kind::F64)).collect();
+        let mut w = ParquetWriter::create_with(&path, &schema, &[], FloatEncoding::ByteStreamSplit).unwrap();
+        w.write_f64_columns(&[&t, &p, &odd], 4).unwrap();
+        w.finish().unwrap();
+        let (back, _) = read_parquet(&path).unwrap();
+        for (name, v) in [("t_s", &t), ("p", &p), ("odd", &odd)] {
+            let bits = |x: &[f64]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(back.f64s(name).unwrap()), bits(v), "{name}");
+        }
+        let reader = SerializedFileReader::new(File::open(&path).unwrap()).unwrap();
+        let groups = reader.metadata().row_groups();
+        assert_eq!(groups.iter().map(|g| g.num_rows()).collect::<Vec<_>>(), vec![4, 4, 2]);
+        let first = groups[0].column(0);
+        assert!(first.encodings().any(|e| e == Encoding::BYTE_STREAM_SPLIT));
+        assert!(first.dictionary_page_offset().is_none(), "no dictionary");
+        assert!(first.statistics().is_some() && groups[0].column(1).statistics().is_none());
+        let mut w = ParquetWriter::create_with(&path, &schema, &[], FloatEncoding::ByteStreamSplit).unwrap();
+        assert!(matches!(w.write_f64_columns(&[&t, &p, &odd[..9]], 4), Err(TableError::Schema(_))));
+        assert!(matches!(w.write_f64_columns(&[&t, &p], 4), Err(TableError::Schema(_))));
+        drop(w);
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     fn names_in(dir: &Path) -> Vec<String> {
