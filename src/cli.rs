@@ -10,7 +10,7 @@ use wheelflat_core::Case;
 use wheelflat_sweep::outputs::{self, Finished, GreenSamples};
 use wheelflat_sweep::slurm::SlurmJob;
 use wheelflat_sweep::study::Study;
-use wheelflat_sweep::sweep::{run_sweep_and_finish, SweepError, SweepOptions};
+use wheelflat_sweep::sweep::{run_sweep_and_finish, Shard, SweepError, SweepOptions};
 use wheelflat_sweep::table::read_parquet;
 use wheelflat_sweep::{atomic, merge};
 
@@ -231,21 +231,10 @@ fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let (problem, method) = case.resolve()?;
     let samples = GreenSamples::new(&problem, &method);
     outputs::write_green(&dir, &case, &samples).map_err(sweep_error)?;
-    let (peak, t) = samples.peak();
-    println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak * 1e6, t * 1e3);
+    let peak = samples.peak();
+    println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak.green_m_n_s * 1e6, peak.time_s * 1e3);
     println!("wrote {}/green.parquet", dir.display());
     Ok(())
-}
-
-/// Parses `K/N`.
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || InputError(format!("--shard {s}: expected K/N with N ≥ 1 and 0 ≤ K < N, for example 0/4"));
-    let (k, n) = s.split_once('/').ok_or_else(bad)?;
-    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
-    if n == 0 || k >= n {
-        return Err(bad().into());
-    }
-    Ok((k, n))
 }
 
 fn sweep(
@@ -257,7 +246,7 @@ fn sweep(
     shard: Option<String>,
 ) -> Result<()> {
     let study = load_study(path)?;
-    let shard = shard.as_deref().map(parse_shard).transpose()?;
+    let shard: Option<Shard> = shard.as_deref().map(str::parse).transpose().map_err(InputError)?;
     if threads == Some(0) {
         return Err(InputError("--threads 0: expected at least 1 thread".into()).into());
     }

@@ -59,7 +59,7 @@ use wheelflat_sweep::sweep::{chunk_points, run_sweep, SweepOptions};
 
 /// Repetitions of the single-case timings (fast, cheap ones).
 const REPS_FAST: usize = 15;
-/// Repetitions of the literal method (about 50× slower).
+/// Repetitions of the literal method (several times slower).
 const REPS_LITERAL: usize = 7;
 /// Repetitions of each study configuration.
 const REPS_STUDY: usize = 5;

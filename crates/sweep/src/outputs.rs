@@ -187,14 +187,14 @@ impl GreenSamples {
         GreenSamples { t_s, green_m_n_s, moving_green_m_n_s }
     }
 
-    /// The largest |g_w(0, 0, t)| and its time (s): Fig. 3's peak.
-    pub fn peak(&self) -> (f64, f64) {
+    /// The largest |g_w(0, 0, t)| and its time: Fig. 3's peak.
+    pub fn peak(&self) -> GreenPeak {
         let (k, peak) =
             self.green_m_n_s
                 .iter()
                 .enumerate()
                 .fold((0, 0.0_f64), |(bk, b), (k, &v)| if v.abs() > b { (k, v.abs()) } else { (bk, b) });
-        (peak, self.t_s[k])
+        GreenPeak { green_m_n_s: peak, time_s: self.t_s[k] }
     }
 
     /// The samples as `green.parquet`'s table: `t_s`, `green_m_n_s`, `moving_green_m_n_s`.
@@ -205,6 +205,15 @@ impl GreenSamples {
         table.push_f64("moving_green_m_n_s", self.moving_green_m_n_s.clone());
         table
     }
+}
+
+/// The peak of the point Green's function g_w(0, 0, t).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GreenPeak {
+    /// Its magnitude (m/(N·s)).
+    pub green_m_n_s: f64,
+    /// When it occurs (s).
+    pub time_s: f64,
 }
 
 /// Writes `green.parquet` in `dir`, with the case in its metadata.

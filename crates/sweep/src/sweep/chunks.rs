@@ -2,6 +2,31 @@
 
 use crate::study::Study;
 
+/// Shard `index` of `count` (`K/N` on the command line): a deterministic share of a study's chunks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Shard {
+    /// K, from 0 to `count` − 1.
+    pub index: usize,
+    /// N, at least 1.
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    /// Parses `K/N`; the error is the message for `--shard`.
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let bad = || format!("--shard {s}: expected K/N with N ≥ 1 and 0 ≤ K < N, for example 0/4");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) =
+            (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
 /// The number of points per chunk: a function of the grid size only.
 pub fn chunk_points(total: usize) -> usize {
     total.div_ceil(128).clamp(1, 512)
@@ -33,4 +58,19 @@ pub fn shard_chunks(study: &Study, k: usize, n: usize) -> Vec<usize> {
     }
     mine.sort_unstable();
     mine
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_from_k_of_n_and_refuse_the_rest() {
+        assert_eq!("2/5".parse::<Shard>(), Ok(Shard { index: 2, count: 5 }));
+        assert_eq!(" 0 / 1 ".parse::<Shard>(), Ok(Shard { index: 0, count: 1 }));
+        for bad in ["5/5", "0/0", "1", "-1/2", "a/b", "1/2/3", ""] {
+            let e = bad.parse::<Shard>().unwrap_err();
+            assert!(e.starts_with(&format!("--shard {bad}:")) && e.contains("K/N"), "{bad}: {e}");
+        }
+    }
 }

@@ -17,7 +17,7 @@ mod output;
 mod parts;
 mod rows;
 
-pub use chunks::{chunk_points, chunks, shard_chunks};
+pub use chunks::{chunk_points, chunks, shard_chunks, Shard};
 use output::assemble;
 pub use output::{metadata, output_name, OutputWriter, ROW_GROUP_POINTS};
 pub use parts::{Parts, PART_POINTS};
@@ -55,7 +55,7 @@ pub struct SweepOptions {
     /// Continue from the checkpoints of an interrupted run of the same study.
     pub resume: bool,
     /// Compute only shard K of N (0-based K).
-    pub shard: Option<(usize, usize)>,
+    pub shard: Option<Shard>,
 }
 
 /// What a sweep did.
@@ -144,13 +144,13 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
 }
 
 /// The checkpoint manifest: what the parts belong to.
-fn manifest(study: &Study, shard: Option<(usize, usize)>) -> Value {
+fn manifest(study: &Study, shard: Option<Shard>) -> Value {
     json!({
         "study": study.json,
         "engine_version": wheelflat_core::VERSION,
         "points": study.count(),
         "chunk_points": chunk_points(study.count()),
-        "shard": shard.map(|(k, n)| json!([k, n])),
+        "shard": shard.map(|s| json!([s.index, s.count])),
     })
 }
 
@@ -252,7 +252,7 @@ fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<Swee
     let output = dir.join(output_name(opts.shard));
     let parts_dir = dir.join(match opts.shard {
         None => "parts".to_string(),
-        Some((k, n)) => format!("shard-{k}-of-{n}.parts"),
+        Some(Shard { index, count }) => format!("shard-{index}-of-{count}.parts"),
     });
     let manifest_path = parts_dir.join("manifest.json");
     let now = manifest(study, opts.shard);
@@ -291,7 +291,7 @@ fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<Swee
     let all = chunks(study.count());
     let mine: Vec<usize> = match opts.shard {
         None => (0..all.len()).collect(),
-        Some((k, n)) => shard_chunks(study, k, n),
+        Some(s) => shard_chunks(study, s.index, s.count),
     };
     let meta = metadata(study);
     let parts = Parts::new(&parts_dir, &all, &meta);

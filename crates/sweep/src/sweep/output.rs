@@ -2,7 +2,7 @@
 //! `peaks.parquet` (or a shard's file), in row groups of whole chunks.
 
 use super::parts::{Parts, PART_POINTS};
-use super::{schema, SweepError, STATUS_COLUMN};
+use super::{schema, Shard, SweepError, STATUS_COLUMN};
 use crate::study::Study;
 use crate::table::{Column, ParquetWriter, Table, TableError};
 use serde_json::{json, Value};
@@ -152,10 +152,10 @@ pub(super) fn assemble(
 }
 
 /// The output file of a run: `peaks.parquet`, or `shard-K-of-N.parquet`.
-pub fn output_name(shard: Option<(usize, usize)>) -> String {
+pub fn output_name(shard: Option<Shard>) -> String {
     match shard {
         None => "peaks.parquet".to_string(),
-        Some((k, n)) => format!("shard-{k}-of-{n}.parquet"),
+        Some(Shard { index, count }) => format!("shard-{index}-of-{count}.parquet"),
     }
 }
 
