@@ -96,10 +96,9 @@ pub fn summary_json(case: &Case, summary: &Summary) -> Value {
 /// Writes one run's files in `dir`: `history.parquet`, `summary.json` and `history.svg` (titled
 /// `title`), each atomically; if the history cannot be written, neither is the rest.
 ///
-/// The three are written side by side, each on its own thread: the history (37 500 rows for the
-/// paper case), and the chart and the summary to their temporary names, put in place once the
-/// history is. Each file's fsync waits on the disk, and one after the other they took longer than
-/// the solve.
+/// The three are written side by side, each on its own thread: the history, and the chart and the
+/// summary to their temporary names, put in place once the history is. Each file's fsync waits on
+/// the disk: side by side, the waits overlap instead of adding up.
 pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solution) -> Result<(), SweepError> {
     let summary = summary_json(case, &solution.summary);
     let meta = vec![

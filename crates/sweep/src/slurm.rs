@@ -132,3 +132,46 @@ impl SlurmJob {
         Ok(Submitted { array, merge })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study() -> Study {
+        Study::from_json_str(r#"{"name": "s", "grid": {"speed_m_s": [10, 20]}}"#).unwrap()
+    }
+
+    #[test]
+    fn the_script_runs_one_shard_per_task_and_task_0_submits_the_merge() {
+        let job =
+            SlurmJob { shards: 4, partition: Some("short".into()), time: Some("01:00:00".into()), cpus_per_task: 2 };
+        job.check().unwrap();
+        let s = job.script(&study(), Path::new("/opt/wf"), Path::new("/data/it's.json"), Path::new("/out"));
+        for line in [
+            "#SBATCH --array=0-3",
+            "#SBATCH --cpus-per-task=2",
+            "#SBATCH --partition=short",
+            "#SBATCH --time=01:00:00",
+            "#SBATCH --output=/out/slurm-%A_%a.out",
+            r"study='/data/it'\''s.json'",
+            "--dependency=afterok:${SLURM_ARRAY_JOB_ID}",
+            "--shard \"${SLURM_ARRAY_TASK_ID}/4\" --threads \"${SLURM_CPUS_PER_TASK:-2}\" --quiet --resume",
+        ] {
+            assert!(s.contains(line), "{line} missing from\n{s}");
+        }
+    }
+
+    #[test]
+    fn settings_that_would_break_the_script_are_refused() {
+        let ok = SlurmJob { shards: 1, partition: None, time: None, cpus_per_task: 1 };
+        ok.check().unwrap();
+        for bad in [
+            SlurmJob { shards: 0, ..ok.clone() },
+            SlurmJob { cpus_per_task: 0, ..ok.clone() },
+            SlurmJob { partition: Some("a;rm".into()), ..ok.clone() },
+            SlurmJob { time: Some(String::new()), ..ok.clone() },
+        ] {
+            assert!(matches!(bad.check(), Err(SweepError::Input(_))), "{bad:?}");
+        }
+    }
+}
