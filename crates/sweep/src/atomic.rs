@@ -58,15 +58,16 @@ pub fn write_temp(path: &Path, bytes: &[u8]) -> io::Result<PathBuf> {
 
 /// Renames a finished, fsynced temporary file onto its final path and fsyncs the folder.
 pub fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
-    commit_all(&[(tmp.to_path_buf(), path.to_path_buf())])
+    commit_all(&[(tmp.to_path_buf(), path.to_path_buf())]).map_err(|(_, e)| e)
 }
 
 /// [`commit`] for several (temporary, final) pairs: renames each, then fsyncs each folder once.
-/// On an error the pairs not yet renamed are left at their temporary names.
-pub fn commit_all(pairs: &[(PathBuf, PathBuf)]) -> io::Result<()> {
+/// On an error (returned with the final path it concerns) the pairs not yet renamed are left at
+/// their temporary names.
+pub fn commit_all(pairs: &[(PathBuf, PathBuf)]) -> Result<(), (PathBuf, io::Error)> {
     let mut folders: Vec<&Path> = Vec::new();
     for (tmp, path) in pairs {
-        fs::rename(tmp, path)?;
+        fs::rename(tmp, path).map_err(|e| (path.clone(), e))?;
         let dir = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d });
         if let Some(dir) = dir.filter(|d| !folders.contains(d)) {
             folders.push(dir);

@@ -96,9 +96,9 @@ pub fn summary_json(case: &Case, summary: &Summary) -> Value {
 /// Writes one run's files in `dir`: `history.parquet`, `summary.json` and `history.svg` (titled
 /// `title`), each atomically; if the history cannot be written, neither is the rest.
 ///
-/// The three are written side by side, each on its own thread: the history, and the chart and the
-/// summary to their temporary names, put in place once the history is. Each file's fsync waits on
-/// the disk: side by side, the waits overlap instead of adding up.
+/// The three are written side by side, each on its own thread, to their temporary names, then put
+/// in place together with one fsync of the folder. Each fsync waits on the disk: side by side, the
+/// waits overlap instead of adding up.
 pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solution) -> Result<(), SweepError> {
     let summary = summary_json(case, &solution.summary);
     let meta = vec![
@@ -108,13 +108,13 @@ pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solutio
     ];
     let history_path = dir.join("history.parquet");
     // Straight from the history's columns, as `history_table` would hold them.
-    let write_history = || -> Result<(), TableError> {
+    let write_history = || -> Result<(PathBuf, PathBuf), TableError> {
         let columns = solution.history.columns();
         let schema: Vec<(String, Kind)> = columns.iter().map(|(name, _)| (name.to_string(), Kind::F64)).collect();
         let values: Vec<&[f64]> = columns.iter().map(|(_, v)| *v).collect();
         let mut writer = ParquetWriter::create_with(&history_path, &schema, &meta, FloatEncoding::ByteStreamSplit)?;
         writer.write_f64_columns(&values, SERIES_ROW_GROUP)?;
-        writer.finish()
+        writer.finish_staged()
     };
     let summary_path = dir.join("summary.json");
     let chart_path = dir.join("history.svg");
@@ -139,18 +139,22 @@ pub fn write_simulation(dir: &Path, title: &str, case: &Case, solution: &Solutio
     });
     let written = written.expect("the history writer does not panic");
     let summary_tmp = summary_tmp.expect("the summary writer does not panic");
-    let staged: Vec<(PathBuf, PathBuf)> = [(&summary_tmp, &summary_path), (&chart_tmp, &chart_path)]
-        .into_iter()
-        .filter_map(|(tmp, path)| tmp.as_ref().ok().map(|t| (t.clone(), path.clone())))
-        .collect();
-    let failed = written.map_err(SweepError::from).and(summary_tmp).and(chart_tmp);
+    // All three made durable at their temporary names, then put in place together, the history
+    // first, with one fsync of the folder.
+    let mut staged: Vec<(PathBuf, PathBuf)> = written.as_ref().ok().cloned().into_iter().collect();
+    for (tmp, path) in [(&summary_tmp, &summary_path), (&chart_tmp, &chart_path)] {
+        if let Ok(tmp) = tmp {
+            staged.push((tmp.clone(), path.clone()));
+        }
+    }
+    let failed = written.map(|_| ()).map_err(SweepError::from).and(summary_tmp.map(|_| ())).and(chart_tmp.map(|_| ()));
     if let Err(e) = failed {
         unstage(&staged);
         return Err(e);
     }
-    atomic::commit_all(&staged).map_err(|source| {
+    atomic::commit_all(&staged).map_err(|(path, source)| {
         unstage(&staged);
-        SweepError::Io { path: dir.display().to_string(), source }
+        SweepError::Io { path: path.display().to_string(), source }
     })
 }
 

@@ -413,14 +413,24 @@ impl ParquetWriter {
     }
 
     /// Closes, fsyncs and renames onto the final path (use crate::atomic::commit(tmp, path)).
-    pub fn finish(mut self) -> Result<(), TableError> {
+    pub fn finish(self) -> Result<(), TableError> {
+        let (tmp, path) = self.finish_staged()?;
+        atomic::commit(&tmp, &path).map_err(|e| {
+            let _ = fs::remove_file(&tmp);
+            io_err(&path)(e)
+        })
+    }
+
+    /// [`ParquetWriter::finish`] but for the rename: the file is complete and fsynced at its
+    /// temporary name, returned with the final path, for [`atomic::commit_all`] with other files
+    /// (or for removal).
+    pub fn finish_staged(mut self) -> Result<(PathBuf, PathBuf), TableError> {
         let writer = self.writer.take().expect("writer is open until finish()");
         let file = writer.into_inner().map_err(pq_err(&self.path))?;
         file.sync_all().map_err(io_err(&self.tmp))?;
         drop(file);
-        atomic::commit(&self.tmp, &self.path).map_err(io_err(&self.path))?;
-        self.committed = true;
-        Ok(())
+        self.committed = true; // from here on the caller owns the temporary file
+        Ok((self.tmp.clone(), self.path.clone()))
     }
 }
 
