@@ -39,24 +39,28 @@ fn paper_15ms_72mm_case() {
     assert!(dir.path().join("history.svg").exists());
 }
 
-fn check_fig6(file: &str, peak_n: f64, loss_s: f64) {
+/// `peak_tol`: the relative tolerance on the peak, about 10 times what is measured against its
+/// source (README, "Reproducing the paper").
+fn check_fig6(file: &str, peak_n: f64, peak_tol: f64, loss_s: f64) {
     let dir = tempfile::tempdir().unwrap();
     let s = simulate_json(file, dir.path());
     let (peak, loss) = (s["peak_force_n"].as_f64().unwrap(), s["loss_of_contact_s"].as_f64().unwrap());
-    assert!(rel(peak, peak_n) < 0.02, "{file}: peak {peak} vs {peak_n}");
+    assert!(rel(peak, peak_n) < peak_tol, "{file}: peak {peak} vs {peak_n}");
     assert!((loss - loss_s).abs() < 2e-4, "{file}: loss of contact {loss} vs {loss_s}");
 }
 
 #[test]
 fn fig6_at_20ms_matches_the_paper() {
-    check_fig6("paper-fig6-20ms-120mm-1.2mm.json", 216.7e3, 2.03e-3);
-    check_fig6("paper-fig6-20ms-120mm-1.6mm.json", 261.0e3, 2.73e-3);
+    // Against the paper's figure, read off a plot: measured 0.50% and 0.40%.
+    check_fig6("paper-fig6-20ms-120mm-1.2mm.json", 216.7e3, 0.02, 2.03e-3);
+    check_fig6("paper-fig6-20ms-120mm-1.6mm.json", 261.0e3, 0.02, 2.73e-3);
 }
 
 #[test]
 fn fig6_flats_at_15ms_match_the_independent_solver() {
-    check_fig6("paper-fig6-15ms-120mm-1.2mm.json", 242.6e3, 1.06e-3);
-    check_fig6("paper-fig6-15ms-120mm-1.6mm.json", 269.1e3, 2.96e-3);
+    // Against the independent solver: measured 0.06% and 0.05%.
+    check_fig6("paper-fig6-15ms-120mm-1.2mm.json", 242.6e3, 0.005, 1.06e-3);
+    check_fig6("paper-fig6-15ms-120mm-1.6mm.json", 269.1e3, 0.005, 2.96e-3);
 }
 
 #[test]
