@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench fig7 fig8 pad-design build
+.PHONY: run test bench fig7 fig8 pad-design limits map build
 
 build:
 	$(CARGO) build --release --locked
@@ -21,6 +21,14 @@ fig8: build
 
 pad-design: build
 	$(BIN) sweep studies/pad-design.json
+
+# Speed limits for fresh flats (350 kN): results/speed-limits/limits.parquet and limits.svg.
+limits: build
+	$(BIN) sweep studies/speed-limits.json
+
+# The peak-force map of speed x fresh flat length: results/flat-map/map.svg.
+map: build
+	$(BIN) sweep studies/flat-map.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:

@@ -307,10 +307,17 @@ fn sweep(
     let opts =
         SweepOptions { out_dir: dir.clone(), progress: !quiet && std::io::stderr().is_terminal(), resume, shard };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-    let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| match e {
+    let failed = |e| match e {
         SweepError::Input(m) => anyhow::Error::new(InputError(format!("{}: {m}", path.display()))),
         other => anyhow::Error::new(other).context(format!("{}: the sweep failed", path.display())),
-    })?;
+    };
+    if study.limit.is_some() {
+        let opts = wheelflat_sweep::limit::LimitOptions { out_dir: dir, resume, shard };
+        let report = pool.install(|| wheelflat_sweep::limit::run_limit_study(&study, &opts)).map_err(failed)?;
+        println!("{}", report.text(&study.name));
+        return Ok(());
+    }
+    let report = pool.install(|| run_sweep(&study, &opts)).map_err(failed)?;
     if shard.is_none() {
         finish_outputs(&study, &dir)?;
     }

@@ -123,6 +123,10 @@ pub fn slurm(
     submit: bool,
 ) -> Result<()> {
     let study = load_study(study_path)?;
+    if study.limit.is_some() {
+        let why = wheelflat_sweep::limit::refusal("slurm");
+        return Err(InputError(format!("{}: {why}", study_path.display())).into());
+    }
     // Every point is checked here, not on the cluster.
     study.check_points().map_err(|e| InputError(format!("{}: {e}", study_path.display())))?;
     for (flag, value) in [("--partition", &partition), ("--time", &time)] {

@@ -15,8 +15,11 @@
 pub mod atomic;
 pub mod cache;
 pub mod dataset;
+pub mod limit;
+pub mod map;
 pub mod plot;
 pub mod report;
 pub mod study;
 pub mod sweep;
 pub mod table;
+pub mod units;

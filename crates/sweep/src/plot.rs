@@ -380,6 +380,56 @@ fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
     Ok(svg)
 }
 
+/// Lines with markers against a numeric x, for any quantity: one line per series, a legend to the
+/// right, the axis descriptions as given. Values are drawn as given (already in display units);
+/// the y axis starts at 0 when every value is positive. Errors as [`peaks_svg`].
+pub fn lines_svg(path: &Path, title: &str, x_desc: &str, y_desc: &str, series: &[Series]) -> Result<(), PlotError> {
+    let svg = render_lines(title, x_desc, y_desc, series).map_err(|message| draw_error(path, message))?;
+    write(path, &svg)
+}
+
+/// The lines chart as SVG text.
+fn render_lines(title: &str, x_desc: &str, y_desc: &str, series: &[Series]) -> Result<String, String> {
+    if series.is_empty() {
+        return Err("no series to plot".into());
+    }
+    for s in series {
+        if s.x.len() != s.y.len() {
+            return Err(format!("series \"{}\": {} x values but {} y values", s.label, s.x.len(), s.y.len()));
+        }
+    }
+    let finite = || series.iter().flat_map(|s| s.x.iter().zip(&s.y)).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (x_lo, x_hi) = finite_range(finite().map(|(x, _)| *x)).ok_or("no finite point to plot")?;
+    let (y_lo, y_hi) = finite_range(finite().map(|(_, y)| *y)).ok_or("no finite point to plot")?;
+    let (x_lo, x_hi) = padded(x_lo, x_hi, 0.04);
+    let (y_lo, y_hi) = from_zero(y_lo, y_hi);
+    let legend_w = legend_width(series.iter().map(|s| s.label.chars().count()));
+    let (plot_w, height) = (900u32, 600u32);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (plot_w + legend_w, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(msg)?;
+        let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
+        let (left, right) = root.split_horizontally(plot_w);
+        let mut chart = chart(&left, (x_lo..x_hi, x_desc), (y_lo..y_hi, y_desc), 70)?;
+        let mut entries = Vec::new();
+        for (i, s) in series.iter().enumerate() {
+            let runs = thin(&s.x, &s.y, x_lo, x_hi, usize::MAX / 4);
+            draw_runs(&mut chart, &runs, colour(i), false, Some(marker(i)))?;
+            entries.push(LegendEntry {
+                label: s.label.clone(),
+                colour: colour(i),
+                marker: Some(marker(i)),
+                dashed: false,
+            });
+        }
+        let top = chart.plotting_area().get_base_pixel().1 - right.get_base_pixel().1;
+        draw_legend(&right, top, &entries)?;
+        root.present().map_err(msg)?;
+    }
+    Ok(svg)
+}
+
 /// A chart on `area` with the x and y ranges and descriptions, its grid and tick labels drawn;
 /// `y_label_px` is the room for the y tick labels.
 fn chart<'a, DB: DrawingBackend>(

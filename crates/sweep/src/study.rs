@@ -13,6 +13,7 @@
 //! assert_eq!((points[1].speed_m_s, points[1].static_load_n), (10.0, 100000.0));
 //! ```
 
+pub use crate::limit::Limit;
 use serde_json::{Map, Value};
 use wheelflat_core::{Case, Error, Result};
 
@@ -105,11 +106,13 @@ pub struct Study {
     pub max_points: Option<usize>,
     /// The design question, if any.
     pub choose: Option<Choose>,
+    /// The limit search, if any: then the axes are the combinations searched (see [`crate::limit`]).
+    pub limit: Option<Limit>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
 
-const STUDY_KEYS: [&str; 7] = ["name", "description", "base", "grid", "zip", "max_points", "choose"];
+const STUDY_KEYS: [&str; 8] = ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
 /// `peak_force_n` in each band of speeds (`{"parameter": …, "speed_bands_m_s": [5, 10, 20, 40]}`).
@@ -121,7 +124,7 @@ pub struct Choose {
     pub speed_bands_m_s: Vec<f64>,
 }
 
-fn field_error(field: &str, value: &Value, allowed: &str) -> Error {
+pub(crate) fn field_error(field: &str, value: &Value, allowed: &str) -> Error {
     Error::invalid(field, value, allowed)
 }
 
@@ -224,7 +227,18 @@ impl Study {
             None | Some(Value::Null) => None,
             Some(v) => Some(parse_choose(v, &axes)?),
         };
-        Ok(Study { name, description, base, axes, max_points, choose, json })
+        let limit = match obj.get("limit") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(crate::limit::parse_limit(v, &axes, &base, &budget)?),
+        };
+        if limit.is_some() && choose.is_some() {
+            return Err(field_error(
+                "choose",
+                &obj["choose"],
+                "a limit study has no grid of peaks to choose from: give either `choose` or `limit`",
+            ));
+        }
+        Ok(Study { name, description, base, axes, max_points, choose, limit, json })
     }
 
     /// The number of grid points.
@@ -276,7 +290,7 @@ impl Study {
         self.axes.iter().flat_map(|a| a.names.iter().cloned()).collect()
     }
 
-    fn at_point(&self, index: usize, e: Error) -> Error {
+    pub(crate) fn at_point(&self, index: usize, e: Error) -> Error {
         let at: Vec<String> = self
             .axes
             .iter()
@@ -294,10 +308,10 @@ impl Study {
 }
 
 /// The running count of grid points against the study's limit.
-struct Budget {
-    limit: usize,
-    stated: bool,
-    points: usize,
+pub(crate) struct Budget {
+    pub(crate) limit: usize,
+    pub(crate) stated: bool,
+    pub(crate) points: usize,
 }
 
 impl Budget {

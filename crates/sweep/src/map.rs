@@ -1,0 +1,1 @@
+//! Peak-force maps (to come).
