@@ -71,6 +71,26 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Draw a heat map of a sweep's field over two swept axes, with contour lines.
+    Map {
+        /// A peaks.parquet written by `wheelflat sweep` or `wheelflat merge`.
+        peaks: PathBuf,
+        /// The x axis: a numeric swept parameter.
+        #[arg(long)]
+        x: String,
+        /// The y axis: another numeric swept parameter.
+        #[arg(long)]
+        y: String,
+        /// The field shown [default: peak_force_n].
+        #[arg(long)]
+        field: Option<String>,
+        /// Contour levels in the field's SI unit (N for a force), separated by commas: 350000,400000.
+        #[arg(long)]
+        levels: Option<String>,
+        /// The SVG to write [default: map.svg next to the Parquet file].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Merge the shard files of a study's output folder into peaks.parquet.
     Merge {
         /// The study's output folder, holding shard-K-of-N.parquet files.
@@ -143,6 +163,7 @@ fn run(cli: Cli) -> Result<()> {
             sweep(&study, out, threads, quiet, resume, shard)
         }
         Command::Plot { peaks, out } => plot_cmd(&peaks, out),
+        Command::Map { peaks, x, y, field, levels, out } => map_cmd(&peaks, &x, &y, field, levels, out),
         Command::Merge { dir } => crate::slurm::merge(&dir),
         Command::Slurm { study, shards, partition, time, cpus_per_task, out, submit } => {
             crate::slurm::slurm(&study, shards, partition, time, cpus_per_task, out, submit)
@@ -341,6 +362,9 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<()> {
     let (table, _) = read_parquet(&peaks)?;
     wheelflat_sweep::dataset::write_dataset(&table, &dir.join("dataset"), &wheelflat_sweep::sweep::metadata(study))?;
     draw_peaks(&table, &study.swept_names(), &study.name, &dir.join("peaks.svg"))?;
+    if let Some(note) = wheelflat_sweep::map::sweep_map(&table, study, &dir.join(wheelflat_sweep::map::MAP_FILE))? {
+        eprintln!("wheelflat: note: {note}");
+    }
     if let Some(choose) = &study.choose {
         let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
         let lines: Vec<Value> = best
@@ -389,5 +413,25 @@ fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
     if draw_peaks(&table, &swept, &title, &path)? {
         println!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+fn map_cmd(
+    peaks: &Path,
+    x: &str,
+    y: &str,
+    field: Option<String>,
+    levels: Option<String>,
+    out: Option<PathBuf>,
+) -> Result<()> {
+    use wheelflat_sweep::map::{map_file, parse_levels, MapError, MAP_FILE};
+    let input = |e: MapError| match e {
+        MapError::Input(m) => anyhow::Error::new(InputError(m)),
+        other => anyhow::Error::new(other),
+    };
+    let levels = levels.as_deref().map(parse_levels).transpose().map_err(input)?.unwrap_or_default();
+    let path = out.unwrap_or_else(|| peaks.with_file_name(MAP_FILE));
+    map_file(peaks, x, y, field.as_deref(), &levels, &path).map_err(input)?;
+    println!("wrote {}", path.display());
     Ok(())
 }

@@ -369,7 +369,7 @@ impl LimitReport {
 /// The message refusing `--resume` or `--shard` for a limit study.
 pub fn refusal(flag: &str) -> String {
     format!(
-        "{flag} does not apply to a limit study: its searches are sequential per combination and write limits.parquet in one go (no checkpoints, no shards); run it without {flag}"
+        "{flag} does not apply to a limit study: its searches keep no checkpoints and write limits.parquet in one go at the end; run it with `wheelflat sweep STUDY` on one machine, without {flag}"
     )
 }
 

@@ -108,11 +108,13 @@ pub struct Study {
     pub choose: Option<Choose>,
     /// The limit search, if any: then the axes are the combinations searched (see [`crate::limit`]).
     pub limit: Option<Limit>,
+    /// What `map.svg` shows, if the study says (see [`crate::map`]).
+    pub map: Option<crate::map::MapBlock>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
 
-const STUDY_KEYS: [&str; 8] = ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit"];
+const STUDY_KEYS: [&str; 9] = ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
 /// `peak_force_n` in each band of speeds (`{"parameter": …, "speed_bands_m_s": [5, 10, 20, 40]}`).
@@ -238,7 +240,11 @@ impl Study {
                 "a limit study has no grid of peaks to choose from: give either `choose` or `limit`",
             ));
         }
-        Ok(Study { name, description, base, axes, max_points, choose, limit, json })
+        let map = match obj.get("map") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(crate::map::parse_map_block(v, &axes)?),
+        };
+        Ok(Study { name, description, base, axes, max_points, choose, limit, map, json })
     }
 
     /// The number of grid points.
