@@ -1,0 +1,175 @@
+//! Limit searches through the binary: the answer checked against `simulate` and a plain grid
+//! sweep, the statuses `never exceeded` and `exceeded at from` from cases built for them, the
+//! same bytes at 1 and 2 threads, and bad limit blocks refused (exit 2, the field named).
+
+mod common;
+use common::*;
+use std::path::Path;
+use wheelflat_sweep::table::read_parquet;
+
+/// Writes a study file in `dir` and returns its path.
+fn write_study(dir: &Path, name: &str, text: &str) -> String {
+    let path = dir.join(format!("{name}.json"));
+    std::fs::write(&path, text).unwrap();
+    s(&path)
+}
+
+/// `simulate` of the study's base with these overrides: the summary.
+fn simulate_with(dir: &Path, base: &serde_json::Value, overrides: &[(&str, f64)]) -> serde_json::Value {
+    let mut case = base.as_object().unwrap().clone();
+    for (k, v) in overrides {
+        case.insert(k.to_string(), serde_json::json!(v));
+    }
+    let n = std::fs::read_dir(dir).unwrap().count();
+    let path = dir.join(format!("case-{n}.json"));
+    std::fs::write(&path, serde_json::Value::Object(case).to_string()).unwrap();
+    let text = ok(&["simulate", &s(&path), "--out", &s(&dir.join(format!("sim-{n}"))), "--json"]);
+    serde_json::from_str(text.trim()).unwrap()
+}
+
+/// Two fresh flats on a loaded wheel, 2 passages a run; the speed at which the peak passes
+/// 350 kN, scanned every 2 m/s from 20 to 34 m/s, to 0.25 m/s.
+const STUDY: &str = r#"{
+  "name": "limit-test",
+  "base": {"vehicle_model": "vehicle", "flat_shape": "fresh", "static_load_n": 100000, "flat_passages": 2},
+  "grid": {"flat_length_m": [0.06, 0.07]},
+  "limit": {"parameter": "speed_m_s", "from": 20, "to": 34, "resolution": 2, "tolerance": 0.25,
+            "field": "peak_force_n", "threshold": 350000}
+}"#;
+
+#[test]
+fn a_limit_study_agrees_with_simulate_and_a_plain_grid() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = write_study(tmp.path(), "limit", STUDY);
+    let out1 = tmp.path().join("one");
+    let stdout = ok(&["sweep", &study, "--out", &s(&out1), "--threads", "1"]);
+    // The end-of-run summary prints the short table.
+    assert!(stdout.contains("limit_value (m/s)") && stdout.contains("ok"), "{stdout}");
+    let out2 = tmp.path().join("two");
+    ok(&["sweep", &study, "--out", &s(&out2), "--threads", "2"]);
+    let bytes = |d: &Path| std::fs::read(d.join("limits.parquet")).unwrap();
+    assert_eq!(bytes(&out1), bytes(&out2), "limits.parquet differs between 1 and 2 threads");
+    assert!(std::fs::read_to_string(out1.join("limits.svg")).unwrap().contains("peak_force_n ≤ 350 kN"));
+
+    let (table, meta) = read_parquet(&out1.join("limits.parquet")).unwrap();
+    assert_eq!(table.rows(), 2);
+    assert!(table.column("speed_m_s").is_none(), "the searched parameter has no column");
+    for key in ["wheelflat.study", "wheelflat.limit", "wheelflat.engine_version"] {
+        assert!(meta.iter().any(|(k, _)| k == key), "{key} missing");
+    }
+    let limit: serde_json::Value =
+        serde_json::from_str(&meta.iter().find(|(k, _)| k == "wheelflat.limit").unwrap().1).unwrap();
+    assert_eq!(limit["threshold"], 350000);
+    let col = |n: &str| table.f64s(n).unwrap().to_vec();
+    let (lengths, lo, hi, evals) =
+        (col("flat_length_m"), col("limit_value"), col("exceeded_value"), col("evaluations"));
+    assert_eq!(lengths, vec![0.06, 0.07]);
+    assert_eq!(table.strs("status").unwrap(), &["ok".to_string(), "ok".to_string()]);
+
+    // Every scan value below the limit is at or below the threshold: a plain grid of them.
+    let scan: Vec<f64> = (0..8).map(|k| 20.0 + 2.0 * k as f64).collect();
+    let grid = format!(
+        r#"{{"name": "grid", "base": {{"vehicle_model": "vehicle", "flat_shape": "fresh", "static_load_n": 100000, "flat_passages": 2}},
+            "grid": {{"flat_length_m": [0.06, 0.07], "speed_m_s": {scan:?}}}}}"#
+    );
+    let grid_out = tmp.path().join("grid");
+    ok(&["sweep", &write_study(tmp.path(), "grid", &grid), "--out", &s(&grid_out), "--quiet"]);
+    let (peaks, _) = read_parquet(&grid_out.join("peaks.parquet")).unwrap();
+    let (gl, gv, gp) =
+        (peaks.f64s("flat_length_m").unwrap(), peaks.f64s("speed_m_s").unwrap(), peaks.f64s("peak_force_n").unwrap());
+
+    let base = serde_json::json!({"vehicle_model": "vehicle", "flat_shape": "fresh", "static_load_n": 100000, "flat_passages": 2});
+    for r in 0..2 {
+        assert!(hi[r] - lo[r] <= 0.25 && hi[r] > lo[r], "width {} - {}", hi[r], lo[r]);
+        assert!(lo[r] >= 20.0 && hi[r] <= 34.0);
+        let at_limit = simulate_with(tmp.path(), &base, &[("flat_length_m", lengths[r]), ("speed_m_s", lo[r])]);
+        let above = simulate_with(tmp.path(), &base, &[("flat_length_m", lengths[r]), ("speed_m_s", hi[r])]);
+        let (p_lo, p_hi) = (at_limit["peak_force_n"].as_f64().unwrap(), above["peak_force_n"].as_f64().unwrap());
+        assert!(p_lo <= 350e3, "flat {}: {p_lo} N at the limit {} m/s", lengths[r], lo[r]);
+        assert!(p_hi > 350e3, "flat {}: {p_hi} N at {} m/s, the exceeded value", lengths[r], hi[r]);
+        let mut below = 0;
+        for k in 0..peaks.rows() {
+            if gl[k] == lengths[r] && gv[k] <= lo[r] {
+                assert!(gp[k] <= 350e3, "scan point {} m/s: {} N above the threshold", gv[k], gp[k]);
+                below += 1;
+            }
+        }
+        // The scan stopped at its first exceedance, then bisected 2 m/s down to 0.25 m/s (3 runs).
+        assert_eq!(evals[r], (below + 1 + 3) as f64, "flat {}", lengths[r]);
+    }
+    // The longer flat reaches 350 kN at a lower speed (24.4 and 31.1 m/s at 4 passages, 0.05 m/s).
+    assert!(lo[1] < lo[0], "{lo:?}");
+}
+
+#[test]
+fn never_exceeded_and_exceeded_at_from() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Without a flat the force stays near P0 = 100 kN: 150 kN is never exceeded, and 50 kN,
+    // half the static load, is exceeded at the first speed.
+    let study = |threshold: f64| {
+        format!(
+            r#"{{"name": "status", "base": {{"flat_shape": "none", "flat_passages": 1, "static_load_n": 100000}},
+                "limit": {{"parameter": "speed_m_s", "from": 10, "to": 20, "resolution": 5, "tolerance": 1,
+                          "field": "peak_force_n", "threshold": {threshold}}}}}"#
+        )
+    };
+    let run = |name: &str, threshold: f64| {
+        let out = tmp.path().join(name);
+        ok(&["sweep", &write_study(tmp.path(), name, &study(threshold)), "--out", &s(&out)]);
+        read_parquet(&out.join("limits.parquet")).unwrap().0
+    };
+    let never = run("never", 150e3);
+    assert_eq!(never.strs("status").unwrap(), &["never exceeded".to_string()]);
+    assert_eq!(never.f64s("limit_value").unwrap(), &[20.0]);
+    assert!(never.f64s("exceeded_value").unwrap()[0].is_nan());
+    assert_eq!(never.f64s("evaluations").unwrap(), &[3.0]);
+    let at_from = run("at-from", 50e3);
+    assert_eq!(at_from.strs("status").unwrap(), &["exceeded at from".to_string()]);
+    assert!(at_from.f64s("limit_value").unwrap()[0].is_nan());
+    assert_eq!(at_from.f64s("exceeded_value").unwrap(), &[10.0]);
+    assert_eq!(at_from.f64s("evaluations").unwrap(), &[1.0]);
+}
+
+#[test]
+fn bad_limit_blocks_are_exit_2_with_the_field_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = r#""parameter": "speed_m_s", "from": 5, "to": 50, "resolution": 1, "tolerance": 0.05, "field": "peak_force_n", "threshold": 350000"#;
+    let cases: &[(&str, &str, &str)] = &[
+        (r#""field": "peak_force_n""#, r#""field": "peak_forse_n""#, "limit.field"),
+        (r#""parameter": "speed_m_s""#, r#""parameter": "flat_length_m""#, "limit.parameter"),
+        (r#""parameter": "speed_m_s""#, r#""parameter": "static_load_n""#, "limit.parameter"),
+        (r#""parameter": "speed_m_s""#, r#""parameter": "flat_shape""#, "limit.parameter"),
+        (r#""from": 5"#, r#""from": 50"#, "limit.to"),
+        (r#""resolution": 1"#, r#""resolution": 0"#, "limit.resolution"),
+        (r#""tolerance": 0.05"#, r#""tolerance": 0"#, "limit.tolerance"),
+        (r#""tolerance": 0.05"#, r#""tolerance": 2"#, "limit.tolerance"),
+        (r#""threshold": 350000"#, r#""threshold": 350000, "speed": 1"#, "limit.speed"),
+        (r#""from": 5"#, r#""from": -5"#, "speed_m_s"),
+    ];
+    for (from, to, field) in cases {
+        let block = good.replace(from, to);
+        assert_ne!(block, good, "{to}");
+        let text = format!(
+            r#"{{"name": "bad", "grid": {{"static_load_n": [44000, 100000]}}, "zip": [{{"flat_length_m": [0.05, 0.1]}}], "limit": {{{block}}}}}"#
+        );
+        let path = write_study(tmp.path(), "bad", &text);
+        let out = tmp.path().join("out");
+        let run = wheelflat(&["sweep", &path, "--out", &s(&out)]);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{to}: {stderr}");
+        assert!(stderr.contains(field), "{to}: stderr does not name {field}: {stderr}");
+        assert!(!out.join("limits.parquet").exists());
+    }
+    // Flags that cannot apply to a limit study are refused, as is a Slurm array.
+    let path = write_study(tmp.path(), "good", &format!(r#"{{"name": "good", "limit": {{{good}}}}}"#));
+    for args in [
+        vec!["sweep", &path, "--resume"],
+        vec!["sweep", &path, "--shard", "0/2"],
+        vec!["slurm", &path, "--shards", "2", "--out", "/nonexistent-wheelflat"],
+    ] {
+        let run = wheelflat(&args);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("does not apply to a limit study"), "{args:?}: {stderr}");
+    }
+}
