@@ -29,6 +29,9 @@
 //!    the child's VmHWM while its `parts/` folder exists (the peak before the output phase).
 //!    `--quick` runs 10 000 points instead (fewer loads, same tracks and speeds).
 //!
+//! 5. `studies/speed-limits.json` at 1 and 2 threads and its runs against a plain grid (see
+//!    `limits.rs`).
+//!
 //! It prints a plain table on stdout, progress on stderr, and writes `results/bench/bench.json`
 //! (atomically) with the machine, the engine version, the date, every figure with its unit and
 //! samples, each target with met/missed, and per section the load average, any concurrent
@@ -44,6 +47,8 @@
 //! `--profile-one [N]` runs only the paper case by the fast method N times (default 20) and prints
 //! the times, for a profiler: `valgrind --tool=callgrind target/release/wheelflat-bench
 //! --profile-one 3`, or `perf record -e cpu-clock -g target/release/wheelflat-bench --profile-one`.
+
+mod limits;
 
 use serde_json::{json, Map, Value};
 use std::hint::black_box;
@@ -692,6 +697,10 @@ fn run(quick: bool) -> Result<(), String> {
     ));
     r.target("fig7_fig8_speedup", "fig7 + fig8 2-thread speed-up", both_speedup, "x", ">=", 1.8, note);
     r.extra.insert("studies".into(), Value::Object(walls));
+
+    // 5. The limit study at 1 and 2 threads (numbered 5: added after 4).
+    r.section(Some("speed_limits"));
+    limits::bench_limits(&mut r, &pools, &root, &tmp, quick)?;
 
     // 4. Peak memory of a large sweep, as a child process.
     r.section(Some("memory_sweep"));
