@@ -1,4 +1,4 @@
-//! 5. The bundled limit study `studies/speed-limits.json` through
+//! Part 5 of the bench: the bundled limit study `studies/speed-limits.json` through
 //! `wheelflat_sweep::limit::run_limit_study` in a rayon pool of 1 and of 2 threads (interleaved,
 //! each into a fresh temporary folder, median of [`REPS_LIMITS`], 1 with `--quick`), and the runs
 //! its searches took against a plain grid at the scan's resolution (every combination at every

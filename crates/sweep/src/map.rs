@@ -440,6 +440,7 @@ pub fn render(table: &Table, axes: &[Axis], req: &MapRequest, title: &str) -> st
                 esc(&panel.title)
             );
         }
+        let _ = writeln!(s, r#"<g class="cells" shape-rendering="crispEdges">"#);
         for (j, &y) in panel.ys.iter().enumerate() {
             for (i, &x) in panel.xs.iter().enumerate() {
                 if !panel.present[j][i] {
@@ -450,14 +451,14 @@ pub fn render(table: &Table, axes: &[Axis], req: &MapRequest, title: &str) -> st
                 let (c, d) = (sy.at(ey[j + 1]), sy.at(ey[j]));
                 let _ = writeln!(
                     s,
-                    r#"<rect class="cell" data-x="{x}" data-y="{y}" data-value="{v}" x="{a:.2}" y="{c:.2}" width="{:.2}" height="{:.2}" fill="{}" stroke="{}" stroke-width="0.3" shape-rendering="crispEdges"/>"#,
+                    r#"<rect class="cell" data-x="{x}" data-y="{y}" data-value="{v}" x="{a:.2}" y="{c:.2}" width="{:.2}" height="{:.2}" fill="{}"/>"#,
                     b - a,
                     d - c,
-                    colour(v),
                     colour(v)
                 );
             }
         }
+        let _ = writeln!(s, "</g>");
         // Axes: frame, ticks, labels.
         let _ = writeln!(
             s,
