@@ -130,6 +130,29 @@ fn never_exceeded_and_exceeded_at_from() {
     assert_eq!(at_from.f64s("evaluations").unwrap(), &[1.0]);
 }
 
+/// Any summary field: `loss_of_contact_s` with threshold 0 gives the speed at which contact is
+/// first lost (the empty wheel of Fig. 8 on the soft pad loses it from about 10 m/s).
+#[test]
+fn the_speed_at_which_contact_is_first_lost() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = serde_json::json!({"vehicle_model": "vehicle", "static_load_n": 44000, "pad_stiffness_n_m2": 2.0e8,
+                                  "flat_length_m": 0.072, "flat_depth_m": 0.0006, "flat_passages": 2});
+    let study = format!(
+        r#"{{"name": "contact", "base": {base},
+            "limit": {{"parameter": "speed_m_s", "from": 4, "to": 20, "resolution": 2, "tolerance": 0.1,
+                      "field": "loss_of_contact_s", "threshold": 0}}}}"#
+    );
+    let out = tmp.path().join("out");
+    ok(&["sweep", &write_study(tmp.path(), "contact", &study), "--out", &s(&out)]);
+    let (t, _) = read_parquet(&out.join("limits.parquet")).unwrap();
+    assert_eq!(t.strs("status").unwrap(), &["ok".to_string()]);
+    let (lo, hi) = (t.f64s("limit_value").unwrap()[0], t.f64s("exceeded_value").unwrap()[0]);
+    assert!(hi - lo <= 0.1 && lo > 4.0 && hi < 20.0, "{lo} {hi}");
+    let at = |v: f64| simulate_with(tmp.path(), &base, &[("speed_m_s", v)])["loss_of_contact_s"].as_f64().unwrap();
+    assert_eq!(at(lo), 0.0, "contact kept at the limit {lo} m/s");
+    assert!(at(hi) > 0.0, "contact lost at {hi} m/s");
+}
+
 #[test]
 fn bad_limit_blocks_are_exit_2_with_the_field_named() {
     let tmp = tempfile::tempdir().unwrap();
