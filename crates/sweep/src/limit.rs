@@ -43,8 +43,9 @@ pub const LIMIT_VALUE_COLUMN: &str = "limit_value";
 pub const EXCEEDED_VALUE_COLUMN: &str = "exceeded_value";
 /// The runs a combination's search took.
 pub const EVALUATIONS_COLUMN: &str = "evaluations";
-/// `ok`, [`NEVER_EXCEEDED`], [`EXCEEDED_AT_FROM`], or the combination's error.
-pub const STATUS_COLUMN: &str = "status";
+/// `ok`, [`NEVER_EXCEEDED`], [`EXCEEDED_AT_FROM`], or the combination's error (the same name as
+/// a sweep's status column).
+pub use crate::sweep::STATUS_COLUMN;
 /// The status of a combination whose field stays at or below the threshold up to `to`.
 pub const NEVER_EXCEEDED: &str = "never exceeded";
 /// The status of a combination whose field is already above the threshold at `from`.
@@ -109,7 +110,7 @@ fn scan_steps(from: f64, to: f64, resolution: f64) -> usize {
 }
 
 /// Parses and checks a `limit` block against the study's axes and base.
-pub(crate) fn parse_limit(v: &Value, axes: &[Axis], base: &Map<String, Value>, budget: &Budget) -> Result<Limit> {
+pub(crate) fn parse_limit(v: &Value, axes: &[Axis], budget: &Budget) -> Result<Limit> {
     let obj = v.as_object().ok_or_else(|| {
         field_error("limit", v, "expected an object with parameter, from, to, resolution, tolerance, field, threshold")
     })?;
@@ -161,7 +162,6 @@ pub(crate) fn parse_limit(v: &Value, axes: &[Axis], base: &Map<String, Value>, b
             &format!("is also an axis of the study ({which}): the limit searches it, so remove it from the axes"),
         ));
     }
-    let _ = base; // the base may set the parameter: the search overrides it.
     let from = number("from")?;
     let to = number("to")?;
     if !(to > from) {

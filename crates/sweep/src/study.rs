@@ -231,7 +231,7 @@ impl Study {
         };
         let limit = match obj.get("limit") {
             None | Some(Value::Null) => None,
-            Some(v) => Some(crate::limit::parse_limit(v, &axes, &base, &budget)?),
+            Some(v) => Some(crate::limit::parse_limit(v, &axes, &budget)?),
         };
         if limit.is_some() && choose.is_some() {
             return Err(field_error(
