@@ -560,15 +560,15 @@ pub fn limits_svg(
     if status.iter().any(|s| s == EXCEEDED_AT_FROM) {
         notes.push(format!("exceeded at {}: not drawn", yu.show(limit.from)));
     }
-    let notes = if notes.is_empty() { String::new() } else { format!(" ({})", notes.join("; ")) };
     let title = format!(
-        "{}: highest {} with {} ≤ {}{notes}",
+        "{}: highest {} with {} ≤ {}",
         study.name,
         yu.words,
         limit.field,
-        unit(&limit.field).show(limit.threshold),
+        unit(&limit.field).show(limit.threshold)
     );
-    plot::lines_svg(path, &title, &xu.label(), &format!("{} limit ({})", yu.words, yu.unit), &series)?;
+    let y_desc = format!("{} limit ({})", yu.words, yu.unit);
+    plot::lines_svg(path, &title, (&xu.label(), &y_desc), &series, &notes)?;
     Ok(true)
 }
 

@@ -381,15 +381,28 @@ fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
 }
 
 /// Lines with markers against a numeric x, for any quantity: one line per series, a legend to the
-/// right, the axis descriptions as given. Values are drawn as given (already in display units);
-/// the y axis starts at 0 when every value is positive. Errors as [`peaks_svg`].
-pub fn lines_svg(path: &Path, title: &str, x_desc: &str, y_desc: &str, series: &[Series]) -> Result<(), PlotError> {
-    let svg = render_lines(title, x_desc, y_desc, series).map_err(|message| draw_error(path, message))?;
+/// right with `notes` (lines of text) under it, the axis descriptions as given. Values are drawn
+/// as given (already in display units); the y axis starts at 0 when every value is positive.
+/// Errors as [`peaks_svg`].
+pub fn lines_svg(
+    path: &Path,
+    title: &str,
+    (x_desc, y_desc): (&str, &str),
+    series: &[Series],
+    notes: &[String],
+) -> Result<(), PlotError> {
+    let svg = render_lines(title, x_desc, y_desc, series, notes).map_err(|message| draw_error(path, message))?;
     write(path, &svg)
 }
 
 /// The lines chart as SVG text.
-fn render_lines(title: &str, x_desc: &str, y_desc: &str, series: &[Series]) -> Result<String, String> {
+fn render_lines(
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[Series],
+    notes: &[String],
+) -> Result<String, String> {
     if series.is_empty() {
         return Err("no series to plot".into());
     }
@@ -403,7 +416,9 @@ fn render_lines(title: &str, x_desc: &str, y_desc: &str, series: &[Series]) -> R
     let (y_lo, y_hi) = finite_range(finite().map(|(_, y)| *y)).ok_or("no finite point to plot")?;
     let (x_lo, x_hi) = padded(x_lo, x_hi, 0.04);
     let (y_lo, y_hi) = from_zero(y_lo, y_hi);
-    let legend_w = legend_width(series.iter().map(|s| s.label.chars().count()));
+    let legend_w = legend_width(
+        series.iter().map(|s| s.label.chars().count()).chain(notes.iter().map(|n| n.chars().count().saturating_sub(5))),
+    );
     let (plot_w, height) = (900u32, 600u32);
     let mut svg = String::new();
     {
@@ -425,6 +440,13 @@ fn render_lines(title: &str, x_desc: &str, y_desc: &str, series: &[Series]) -> R
         }
         let top = chart.plotting_area().get_base_pixel().1 - right.get_base_pixel().1;
         draw_legend(&right, top, &entries)?;
+        let text =
+            TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        let row = LABEL_SIZE as i32 + 10;
+        for (k, note) in notes.iter().enumerate() {
+            let y = top + row / 2 + (entries.len() + 1 + k) as i32 * row;
+            right.draw(&Text::new(note.clone(), (6, y), text.clone())).map_err(msg)?;
+        }
         root.present().map_err(msg)?;
     }
     Ok(svg)
