@@ -83,12 +83,19 @@ pub struct Limit {
 }
 
 impl Limit {
-    /// The scan's values: `from + k·resolution` below `to` (rounded as a grid's range), then `to`.
+    /// The scan's values: `from`, then `from + k·resolution` below `to` (rounded as a grid's range
+    /// to 15 significant digits), then `to`.
     pub fn scan_values(&self) -> Vec<f64> {
         let n = scan_steps(self.from, self.to, self.resolution);
         let range = crate::study::Values::Range { start: self.from, step: self.resolution, len: n + 1 };
-        let mut v: Vec<f64> =
-            (0..=n).map(|k| range.get(k).as_f64().unwrap_or(f64::NAN)).filter(|x| *x < self.to).collect();
+        // `from` exactly, then the rounded values strictly between it and `to`, then `to`.
+        let mut v = vec![self.from];
+        for k in 1..=n {
+            let x = range.get(k).as_f64().unwrap_or(f64::NAN);
+            if x > v[v.len() - 1] && x < self.to {
+                v.push(x);
+            }
+        }
         v.push(self.to);
         v
     }
@@ -656,5 +663,43 @@ mod tests {
         assert_eq!(field(GOOD, "[1]"), f("limit"));
         let msg = limit(&GOOD.replace("\"treshold\"", "x").replace("\"threshold\"", "\"treshold\"")).unwrap_err();
         assert!(msg.to_string().contains("did you mean `threshold`"), "{msg}");
+    }
+}
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Numbers at the edges as well as ordinary ones.
+    fn number() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -100.0..100.0f64,
+            1e-12..1e-3f64,
+            prop::sample::select(vec![0.0, -0.0, 1e-300, 5e-324, 1e300, f64::MAX, f64::MIN, 1.0, 50.0]),
+        ]
+    }
+
+    proptest! {
+        /// No limit block panics the parser; an accepted one scans from `from` upwards, strictly
+        /// increasing, ending at `to`, within the study's point budget.
+        #[test]
+        fn limit_blocks_parse_or_refuse_and_scans_are_sound(
+            from in number(), to in number(), resolution in number(), tolerance in number(), threshold in number()
+        ) {
+            let block = json!({"parameter": "speed_m_s", "from": from, "to": to, "resolution": resolution,
+                               "tolerance": tolerance, "field": "peak_force_n", "threshold": threshold});
+            let study = json!({"name": "p", "max_points": 100_000, "grid": {"static_load_n": [44000, 100000]},
+                               "limit": block});
+            if let Ok(s) = Study::from_json(study) {
+                let l = s.limit.as_ref().unwrap();
+                let scan = l.scan_values();
+                prop_assert!(!scan.is_empty() && scan.len() * 2 <= 100_000 + 4);
+                prop_assert_eq!(scan[0], from);
+                prop_assert_eq!(*scan.last().unwrap(), to);
+                prop_assert!(scan.windows(2).all(|w| w[0] < w[1]), "{:?}", &scan[..scan.len().min(5)]);
+                prop_assert!(l.tolerance <= l.resolution && l.tolerance > 0.0 && l.to > l.from);
+            }
+        }
     }
 }
