@@ -183,10 +183,9 @@ fn bad_limit_blocks_are_exit_2_with_the_field_named() {
         assert!(stderr.contains(field), "{to}: stderr does not name {field}: {stderr}");
         assert!(!out.join("limits.parquet").exists());
     }
-    // Flags that cannot apply to a limit study are refused, as is a Slurm array.
+    // Shards cannot apply to a limit study, nor can a Slurm array.
     let path = write_study(tmp.path(), "good", &format!(r#"{{"name": "good", "limit": {{{good}}}}}"#));
     for args in [
-        vec!["sweep", &path, "--resume"],
         vec!["sweep", &path, "--shard", "0/2"],
         vec!["slurm", &path, "--shards", "2", "--out", "/nonexistent-wheelflat"],
     ] {
@@ -195,4 +194,73 @@ fn bad_limit_blocks_are_exit_2_with_the_field_named() {
         assert_eq!(run.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains("does not apply to a limit study"), "{args:?}: {stderr}");
     }
+}
+
+/// A limit study killed at random moments and resumed writes the same limits.parquet as an
+/// uninterrupted run, byte for byte; left-over checkpoints without --resume, and a changed study
+/// with it, are refused.
+#[test]
+fn a_killed_limit_study_resumes_to_the_same_bytes() {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let tmp = tempfile::tempdir().unwrap();
+    // 12 combinations, most never exceeding 350 kN: about 30 runs each.
+    let text = r#"{"name": "resume-limits",
+      "base": {"vehicle_model": "vehicle", "flat_shape": "fresh", "flat_passages": 2},
+      "grid": {"flat_length_m": [0.02, 0.03, 0.04, 0.05, 0.06, 0.07], "static_load_n": [44000, 100000]},
+      "limit": {"parameter": "speed_m_s", "from": 10, "to": 40, "resolution": 1, "tolerance": 0.1,
+                "field": "peak_force_n", "threshold": 350000}}"#;
+    let study = write_study(tmp.path(), "resume", text);
+    let whole = tmp.path().join("whole");
+    let t0 = Instant::now();
+    ok(&["sweep", &study, "--out", &s(&whole), "--threads", "2"]);
+    let t_whole = t0.elapsed();
+    let expected = std::fs::read(whole.join("limits.parquet")).unwrap();
+    assert!(!whole.join("limits.parts").exists(), "checkpoints are removed at the end");
+
+    let out = tmp.path().join("killed");
+    let parts = |dir: &Path| {
+        std::fs::read_dir(dir.join("limits.parts"))
+            .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with("part-")).count())
+            .unwrap_or(0)
+    };
+    // Killed (SIGKILL) once 3, then 6 chunks of the 12 are saved: deterministic interruptions.
+    for (attempt, kill_at) in [3usize, 6].into_iter().enumerate() {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+            .args(["sweep", &study, "--out", &s(&out), "--threads", "2", "--resume"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while parts(&out) < kill_at && child.try_wait().unwrap().is_none() {
+            assert!(start.elapsed() < 20 * t_whole + Duration::from_secs(10), "no checkpoint appeared");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let killed = child.try_wait().unwrap().is_none();
+        child.kill().ok();
+        child.wait().unwrap();
+        println!("attempt {attempt}: {} chunks saved, killed: {killed}", parts(&out));
+        assert!(killed && !out.join("limits.parquet").exists(), "the run finished before it could be killed");
+        if attempt == 0 {
+            // Left-over checkpoints: a run without --resume is refused, and so is a changed study.
+            let run = wheelflat(&["sweep", &study, "--out", &s(&out)]);
+            assert_eq!(run.status.code(), Some(2));
+            assert!(String::from_utf8_lossy(&run.stderr).contains("--resume"));
+            let changed = write_study(tmp.path(), "changed", &text.replace("\"to\": 40", "\"to\": 41"));
+            let run = wheelflat(&["sweep", &changed, "--out", &s(&out), "--resume"]);
+            assert_eq!(run.status.code(), Some(2));
+            assert!(String::from_utf8_lossy(&run.stderr).contains("has changed"));
+        }
+    }
+    let saved = parts(&out);
+    let line = ok(&["sweep", &study, "--out", &s(&out), "--threads", "1", "--resume"]);
+    println!("{line}");
+    assert!(line.contains(&format!("12 combinations ({} computed)", 12 - saved)), "{line}");
+    assert_eq!(std::fs::read(out.join("limits.parquet")).unwrap(), expected, "resumed table differs");
+    assert!(!out.join("limits.parts").exists());
+    // Resuming a finished run computes nothing.
+    let again = ok(&["sweep", &study, "--out", &s(&out), "--resume"]);
+    assert!(again.contains("12 combinations (0 computed)"), "{again}");
+    assert_eq!(std::fs::read(out.join("limits.parquet")).unwrap(), expected);
 }

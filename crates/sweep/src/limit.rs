@@ -25,11 +25,12 @@ use crate::atomic;
 use crate::cache::GreenCache;
 use crate::plot::{self, Series};
 use crate::study::{field_error, Axis, Budget, Study};
-use crate::sweep::{metadata, solve_point, SweepError};
+use crate::sweep::{chunk_points, chunks, metadata, solve_point, SweepError};
 use crate::table::{write_parquet, Column, Kind, Table};
 use crate::units::{format_number, unit};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use wheelflat_core::{Case, Error, Result, Summary};
@@ -322,7 +323,7 @@ pub fn search(study: &Study, limit: &Limit, cache: &GreenCache, index: usize) ->
 pub struct LimitOptions {
     /// The output folder.
     pub out_dir: PathBuf,
-    /// `--resume` was given (refused: see [`run_limit_study`]).
+    /// Continue from the checkpoints of an interrupted run (see [`run_limit_study`]).
     pub resume: bool,
     /// `--shard K/N` was given (refused).
     pub shard: Option<(usize, usize)>,
@@ -333,6 +334,8 @@ pub struct LimitOptions {
 pub struct LimitReport {
     /// The combinations searched (rows of the table).
     pub combinations: usize,
+    /// Combinations searched by this run (fewer than `combinations` when resuming).
+    pub computed: usize,
     /// The runs of every search together.
     pub evaluations: usize,
     /// The runs a plain grid of the scan's resolution would take.
@@ -355,8 +358,9 @@ impl LimitReport {
     /// The end-of-run summary: counts, files, and the table when it is short.
     pub fn text(&self, name: &str) -> String {
         let mut s = format!(
-            "{name}: {} combinations, {} runs (a plain grid at the scan's resolution: {}), {} failed, {} track Green's functions, {:.2} s wall; wrote {}{}",
+            "{name}: {} combinations ({} computed), {} runs (a plain grid at the scan's resolution: {}), {} failed, {} track Green's functions, {:.2} s wall; wrote {}{}",
             self.combinations,
+            self.computed,
             self.evaluations,
             self.plain_grid_runs,
             self.failures,
@@ -373,10 +377,10 @@ impl LimitReport {
     }
 }
 
-/// The message refusing `--resume` or `--shard` for a limit study.
+/// The message refusing `--shard` or `slurm` for a limit study.
 pub fn refusal(flag: &str) -> String {
     format!(
-        "{flag} does not apply to a limit study: its searches keep no checkpoints and write limits.parquet in one go at the end; run it with `wheelflat sweep STUDY` on one machine, without {flag}"
+        "{flag} does not apply to a limit study: it is not cut into shards (its table is written whole at the end, and `--resume` continues an interrupted run); run it with `wheelflat sweep STUDY` on one machine, without {flag}"
     )
 }
 
@@ -459,16 +463,76 @@ pub fn limits_metadata(study: &Study, limit: &Limit) -> Vec<(String, String)> {
     meta
 }
 
+/// The checkpoint folder of a limit study, in its output folder.
+pub const PARTS_DIR: &str = "limits.parts";
+
+/// What the checkpoints belong to.
+fn manifest(study: &Study) -> Value {
+    json!({
+        "study": study.json,
+        "engine_version": wheelflat_core::VERSION,
+        "combinations": study.count(),
+        "chunk_combinations": chunk_points(study.count()),
+    })
+}
+
+/// One saved result: exact (the numbers as their bits; NaN is not JSON).
+fn result_json(index: usize, r: &LimitResult) -> Value {
+    json!({"combination": index, "limit_value_bits": r.limit_value.to_bits(),
+           "exceeded_value_bits": r.exceeded_value.to_bits(), "evaluations": r.evaluations, "status": r.status})
+}
+
+fn result_from_json(v: &Value) -> Option<(usize, LimitResult)> {
+    Some((
+        v.get("combination")?.as_u64()? as usize,
+        LimitResult {
+            limit_value: f64::from_bits(v.get("limit_value_bits")?.as_u64()?),
+            exceeded_value: f64::from_bits(v.get("exceeded_value_bits")?.as_u64()?),
+            evaluations: v.get("evaluations")?.as_u64()? as usize,
+            status: v.get("status")?.as_str()?.to_string(),
+        },
+    ))
+}
+
+/// The results saved in the checkpoint folder, by combination.
+fn saved_results(dir: &Path) -> std::result::Result<HashMap<usize, LimitResult>, SweepError> {
+    let mut saved = HashMap::new();
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let path = entry.map_err(io_err(dir))?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if !(name.starts_with("part-") && name.ends_with(".json")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let rows: Vec<Value> = serde_json::from_str(&text).unwrap_or_default();
+        for row in &rows {
+            let (i, r) = result_from_json(row).ok_or_else(|| {
+                SweepError::Input(format!(
+                    "{} is not a limit checkpoint; delete its folder to start over",
+                    path.display()
+                ))
+            })?;
+            saved.insert(i, r);
+        }
+    }
+    Ok(saved)
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io { path: path.display().to_string(), source }
+}
+
 /// Runs a limit study: the searches, `limits.parquet` and `limits.svg`; see the module docs.
 ///
-/// `--resume` and `--shard` are refused (bad input): the searches keep no checkpoints, and the
-/// whole study is one table written at the end.
+/// Checkpoints: the combinations are cut into chunks (as a grid's points are) and every finished
+/// chunk's results are saved at once in `limits.parts/part-NNNNNN.json` (atomically, exactly),
+/// with `limits.parts/manifest.json` recording the study and engine. `--resume` computes only
+/// the chunks not saved and writes the same `limits.parquet` as an uninterrupted run; a changed
+/// study is refused, as are left-over checkpoints without `--resume`. The checkpoints are removed
+/// once the table is written. `--shard` is refused (bad input).
 pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Result<LimitReport, SweepError> {
     let start = Instant::now();
     let limit = study.limit.as_ref().ok_or_else(|| SweepError::Input("the study has no limit block".into()))?;
-    if opts.resume {
-        return Err(SweepError::Input(refusal("--resume")));
-    }
     if opts.shard.is_some() {
         return Err(SweepError::Input(refusal("--shard")));
     }
@@ -476,13 +540,92 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
     let dir = &opts.out_dir;
     atomic::check_writable(dir)
         .map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
-    let cache = GreenCache::new();
-    prepare_plans(study, limit, &cache);
-    let results: Vec<LimitResult> =
-        (0..study.count()).into_par_iter().map(|i| search(study, limit, &cache, i)).collect();
-    let table = limits_table(study, limit, &results);
     let output = dir.join(LIMITS_FILE);
-    write_parquet(&output, &table, &limits_metadata(study, limit), table.rows().max(1))?;
+    let parts_dir = dir.join(PARTS_DIR);
+    let manifest_path = parts_dir.join("manifest.json");
+    atomic::remove_stale_temps(&parts_dir);
+    atomic::remove_stale_temps(&output);
+    let now = manifest(study);
+    let meta = limits_metadata(study, limit);
+    let mut saved = HashMap::new();
+    if opts.resume && output.exists() && !manifest_path.exists() {
+        // A finished run: accepted when it is of this study and engine; nothing is computed.
+        let (table, old) = crate::table::read_parquet(&output)?;
+        for key in ["wheelflat.study", "wheelflat.engine_version"] {
+            let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
+            if get(&old) != get(&meta) {
+                return Err(SweepError::Input(format!(
+                    "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
+                    output.display()
+                )));
+            }
+        }
+        let col = |n: &str| table.f64s(n).map(<[f64]>::to_vec).unwrap_or_default();
+        let (lo, hi, ev) = (col(LIMIT_VALUE_COLUMN), col(EXCEEDED_VALUE_COLUMN), col(EVALUATIONS_COLUMN));
+        let status = table.strs(STATUS_COLUMN).map(<[String]>::to_vec).unwrap_or_default();
+        for i in 0..table.rows().min(lo.len()).min(hi.len()).min(ev.len()).min(status.len()) {
+            let r = LimitResult {
+                limit_value: lo[i],
+                exceeded_value: hi[i],
+                evaluations: ev[i] as usize,
+                status: status[i].clone(),
+            };
+            saved.insert(i, r);
+        }
+    } else if manifest_path.exists() {
+        if !opts.resume {
+            return Err(SweepError::Input(format!(
+                "{} holds checkpoints of an unfinished limit study: run again with --resume to continue it, or delete that folder to start over",
+                parts_dir.display()
+            )));
+        }
+        let text = std::fs::read_to_string(&manifest_path).map_err(io_err(&manifest_path))?;
+        let expected = now.to_string();
+        if text.trim() != expected.as_str() {
+            return Err(SweepError::Input(format!(
+                "cannot resume: the study or engine has changed since the checkpoints in {} were written; delete that folder to start over",
+                parts_dir.display()
+            )));
+        }
+        saved = saved_results(&parts_dir)?;
+    } else {
+        if parts_dir.exists() {
+            std::fs::remove_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
+        }
+        std::fs::create_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
+        atomic::write_atomic(&manifest_path, now.to_string().as_bytes()).map_err(io_err(&manifest_path))?;
+    }
+    let count = study.count();
+    let finished = saved.len() >= count && (0..count).all(|i| saved.contains_key(&i));
+    let todo: Vec<std::ops::Range<usize>> =
+        chunks(count).into_iter().filter(|r| !r.clone().all(|i| saved.contains_key(&i))).collect();
+    let cache = GreenCache::new();
+    if !todo.is_empty() {
+        prepare_plans(study, limit, &cache);
+    }
+    let computed: Vec<(usize, LimitResult)> = todo
+        .par_iter()
+        .map(|range| -> std::result::Result<Vec<(usize, LimitResult)>, SweepError> {
+            let results: Vec<(usize, LimitResult)> =
+                range.clone().map(|i| (i, search(study, limit, &cache, i))).collect();
+            let rows: Vec<Value> = results.iter().map(|(i, r)| result_json(*i, r)).collect();
+            let part = parts_dir.join(format!("part-{:06}.json", range.start));
+            atomic::write_atomic(&part, Value::Array(rows).to_string().as_bytes()).map_err(io_err(&part))?;
+            Ok(results)
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    let computed_combinations = computed.len();
+    saved.extend(computed);
+    let results: Vec<LimitResult> = (0..count)
+        .map(|i| saved.remove(&i).ok_or_else(|| SweepError::Input(format!("combination {i} was not computed"))))
+        .collect::<std::result::Result<_, _>>()?;
+    let table = limits_table(study, limit, &results);
+    if !finished {
+        write_parquet(&output, &table, &meta, table.rows().max(1))?;
+    }
     let chart = dir.join(LIMITS_CHART);
     let chart = limits_svg(&chart, study, limit, &table)
         .map_err(|e| SweepError::Io {
@@ -490,10 +633,17 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
             source: std::io::Error::other(e.to_string()),
         })?
         .then_some(chart);
+    if parts_dir.exists() {
+        // Retired in one atomic step (a rename), then deleted, as a sweep's checkpoints are.
+        let retired = atomic::temp_path(&parts_dir);
+        std::fs::rename(&parts_dir, &retired).map_err(io_err(&parts_dir))?;
+        std::fs::remove_dir_all(&retired).map_err(io_err(&retired))?;
+    }
     let failures =
         results.iter().filter(|r| !["ok", NEVER_EXCEEDED, EXCEEDED_AT_FROM].contains(&r.status.as_str())).count();
     Ok(LimitReport {
         combinations: results.len(),
+        computed: computed_combinations,
         evaluations: results.iter().map(|r| r.evaluations).sum(),
         plain_grid_runs: limit.plain_grid_runs(study),
         failures,
