@@ -263,4 +263,15 @@ fn a_killed_limit_study_resumes_to_the_same_bytes() {
     let again = ok(&["sweep", &study, "--out", &s(&out), "--resume"]);
     assert!(again.contains("12 combinations (0 computed)"), "{again}");
     assert_eq!(std::fs::read(out.join("limits.parquet")).unwrap(), expected);
+
+    // The limits map: one cell per combination, `never exceeded` at `to` (40 m/s), in m/s.
+    let map = out.join("limits-map.svg");
+    let limits = s(&out.join("limits.parquet"));
+    ok(&["map", &limits, "--x", "flat_length_m", "--y", "static_load_n", "--field", "limit_value", "--out", &s(&map)]);
+    let svg = std::fs::read_to_string(&map).unwrap();
+    assert_eq!(svg.matches("class=\"cell\"").count(), 12);
+    assert!(svg.contains("speed limit (m/s)"));
+    let (t, _) = read_parquet(&out.join("limits.parquet")).unwrap();
+    let never = t.strs("status").unwrap().iter().filter(|s| *s == "never exceeded").count();
+    assert!(never >= 1 && svg.matches("data-value=\"40\"").count() == never, "{never}");
 }

@@ -276,7 +276,11 @@ fn panels(table: &Table, axes: &[Axis], req: &MapRequest) -> std::result::Result
                 )));
             }
             present[j][i] = true;
-            let ok = status.is_none_or(|s| s[r] == "ok");
+            // `ok`, or a limit search's answer (`never exceeded`, `exceeded at from`), whose
+            // missing value is NaN: a grid point's or a search's error is no value.
+            let ok = status.is_none_or(|s| {
+                ["ok", crate::limit::NEVER_EXCEEDED, crate::limit::EXCEEDED_AT_FROM].contains(&s[r].as_str())
+            });
             values[j][i] = if ok { vs[r] } else { f64::NAN };
         }
         out.push(Panel { title, xs: gx, ys: gy, values, present });
@@ -391,8 +395,8 @@ impl Scale {
 }
 
 /// The map as SVG text.
-pub fn render(table: &Table, axes: &[Axis], req: &MapRequest, title: &str) -> std::result::Result<String, MapError> {
-    let panels = panels(table, axes, req)?;
+pub fn render(table: &Table, study: &Study, req: &MapRequest, title: &str) -> std::result::Result<String, MapError> {
+    let panels = panels(table, &study.axes, req)?;
     let finite: Vec<f64> =
         panels.iter().flat_map(|p| p.values.iter().flatten().copied()).filter(|v| v.is_finite()).collect();
     if finite.is_empty() {
@@ -404,7 +408,7 @@ pub fn render(table: &Table, axes: &[Axis], req: &MapRequest, title: &str) -> st
         (lo, hi) = (lo - half, hi + half);
     }
     let colour = |v: f64| if v.is_finite() { viridis((v - lo) / (hi - lo)) } else { NO_VALUE_COLOUR.to_string() };
-    let (xu, yu, fu): (Unit, Unit, Unit) = (unit(&req.x), unit(&req.y), unit(&req.field));
+    let (xu, yu, fu): (Unit, Unit, Unit) = (unit(&req.x), unit(&req.y), field_unit(study, &req.field));
     let n = panels.len();
     let cols = (n as f64).sqrt().ceil() as usize;
     let rows = n.div_ceil(cols);
@@ -632,14 +636,27 @@ pub fn map_file(
         levels: levels.to_vec(),
     };
     check_request(&table, &study, &req).map_err(|m| MapError::Input(format!("{}: {m}", peaks.display())))?;
-    let svg = render(&table, &study.axes, &req, &map_title(&study, &req))?;
+    let svg = render(&table, &study, &req, &map_title(&study, &req))?;
     write_atomic(out, svg.as_bytes())
         .map_err(|e| MapError::Io { path: out.display().to_string(), message: e.to_string() })
 }
 
+/// The unit of a field: from its name, or for a limit table's `limit_value` and `exceeded_value`
+/// the searched parameter's (`speed limit (m/s)`).
+pub fn field_unit(study: &Study, field: &str) -> Unit {
+    match (&study.limit, field) {
+        (Some(l), crate::limit::LIMIT_VALUE_COLUMN | crate::limit::EXCEEDED_VALUE_COLUMN) => {
+            let p = unit(&l.parameter);
+            let what = if field == crate::limit::LIMIT_VALUE_COLUMN { "limit" } else { "exceeded" };
+            Unit { words: format!("{} {what}", p.words), ..p }
+        }
+        _ => unit(field),
+    }
+}
+
 /// The title: the study, the field and the levels.
 fn map_title(study: &Study, req: &MapRequest) -> String {
-    let fu = unit(&req.field);
+    let fu = field_unit(study, &req.field);
     let levels = if req.levels.is_empty() {
         String::new()
     } else {
@@ -690,7 +707,7 @@ pub fn sweep_map(table: &Table, study: &Study, path: &Path) -> std::result::Resu
     if let Err(m) = check_request(table, study, &req) {
         return Ok(Some(format!("no map: {m}")));
     }
-    match render(table, &study.axes, &req, &map_title(study, &req)) {
+    match render(table, study, &req, &map_title(study, &req)) {
         Ok(svg) => {
             write_atomic(path, svg.as_bytes())
                 .map_err(|e| MapError::Io { path: path.display().to_string(), message: e.to_string() })?;
