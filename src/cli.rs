@@ -74,6 +74,26 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Draw a heat map of a sweep's field over two swept axes, with contour lines.
+    Map {
+        /// A peaks.parquet written by `wheelflat sweep` or `wheelflat merge`.
+        peaks: PathBuf,
+        /// The x axis: a numeric swept parameter.
+        #[arg(long)]
+        x: String,
+        /// The y axis: another numeric swept parameter.
+        #[arg(long)]
+        y: String,
+        /// The field shown [default: peak_force_n].
+        #[arg(long)]
+        field: Option<String>,
+        /// Contour levels in the field's SI unit (N for a force), separated by commas: 350000,400000.
+        #[arg(long)]
+        levels: Option<String>,
+        /// The SVG to write [default: map.svg next to the Parquet file].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Merge the shard files of a study's output folder into peaks.parquet.
     Merge {
         /// The study's output folder, holding shard-K-of-N.parquet files.
@@ -146,6 +166,7 @@ fn run(cli: Cli) -> Result<()> {
             sweep(&study, out, threads, quiet, resume, shard)
         }
         Command::Plot { peaks, out } => plot_cmd(&peaks, out),
+        Command::Map { peaks, x, y, field, levels, out } => map_cmd(&peaks, &x, &y, field, levels, out),
         Command::Merge { dir } => merge_cmd(&dir),
         Command::Slurm { study, shards, partition, time, cpus_per_task, out, submit } => {
             slurm_cmd(&study, SlurmJob { shards, partition, time, cpus_per_task }, out, submit)
@@ -254,12 +275,20 @@ fn sweep(
     let opts =
         SweepOptions { out_dir: dir.clone(), progress: !quiet && std::io::stderr().is_terminal(), resume, shard };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-    let (report, finished) = pool.install(|| run_sweep_and_finish(&study, &opts)).map_err(|e| match e {
+    let failed = |e| match e {
         SweepError::Input(m) => anyhow::Error::new(InputError(format!("{}: {m}", path.display()))),
         // Another run holds the output: the message names the folder and its PID.
         e if e.is_input_error() => anyhow::Error::new(InputError(wheelflat_sweep::error_chain(&e))),
         other => anyhow::Error::new(other).context(format!("{}: the sweep failed", path.display())),
-    })?;
+    };
+    if study.limit.is_some() {
+        let shard = shard.map(|s| (s.index, s.count));
+        let opts = wheelflat_sweep::limit::LimitOptions { out_dir: dir, resume, shard };
+        let report = pool.install(|| wheelflat_sweep::limit::run_limit_study(&study, &opts)).map_err(failed)?;
+        println!("{}", report.text(&study.name));
+        return Ok(());
+    }
+    let (report, finished) = pool.install(|| run_sweep_and_finish(&study, &opts)).map_err(failed)?;
     if let Some(finished) = &finished {
         say_finished(finished);
     }
@@ -292,6 +321,9 @@ fn say_finished(finished: &Finished) {
     if finished.chart.is_none() {
         no_chart_note();
     }
+    if let Some(note) = &finished.map_note {
+        eprintln!("wheelflat: note: {note}");
+    }
     for line in &finished.choice_lines {
         println!("{line}");
     }
@@ -310,6 +342,10 @@ fn merge_cmd(dir: &Path) -> Result<()> {
 
 fn slurm_cmd(study_path: &Path, job: SlurmJob, out: Option<PathBuf>, submit: bool) -> Result<()> {
     let study = load_study(study_path)?;
+    if study.limit.is_some() {
+        let why = wheelflat_sweep::limit::refusal("slurm");
+        return Err(InputError(format!("{}: {why}", study_path.display())).into());
+    }
     // Every point is checked here, not on the cluster.
     study.check_points().map_err(|e| InputError(format!("{}: {e}", study_path.display())))?;
     job.check().map_err(sweep_error)?;
@@ -349,5 +385,25 @@ fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
     } else {
         no_chart_note();
     }
+    Ok(())
+}
+
+fn map_cmd(
+    peaks: &Path,
+    x: &str,
+    y: &str,
+    field: Option<String>,
+    levels: Option<String>,
+    out: Option<PathBuf>,
+) -> Result<()> {
+    use wheelflat_sweep::map::{map_file, parse_levels, MapError, MAP_FILE};
+    let input = |e: MapError| match e {
+        MapError::Input(m) => anyhow::Error::new(InputError(m)),
+        other => anyhow::Error::new(other),
+    };
+    let levels = levels.as_deref().map(parse_levels).transpose().map_err(input)?.unwrap_or_default();
+    let path = out.unwrap_or_else(|| peaks.with_file_name(MAP_FILE));
+    map_file(peaks, x, y, field.as_deref(), &levels, &path).map_err(input)?;
+    println!("wrote {}", path.display());
     Ok(())
 }

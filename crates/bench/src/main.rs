@@ -33,6 +33,9 @@
 //!    user waits for (start-up, the case, `history.parquet`, `summary.json`, `history.svg`), and the
 //!    ratio of the two.
 //!
+//! 5. `studies/speed-limits.json` at 1 and 2 threads and its runs against a plain grid (see
+//!    `limits.rs`).
+//!
 //! It prints a plain table on stdout, progress on stderr, and writes `results/bench/bench.json`
 //! (atomically) with the machine, the engine version, the date, every figure with its unit and
 //! samples, each target with met/missed, and per section the load average, any concurrent
@@ -47,6 +50,8 @@
 //! `--profile-one [N]` runs only the paper case by the fast method N times (default 20) and prints
 //! the times, for a profiler: `valgrind --tool=callgrind target/release/wheelflat-bench
 //! --profile-one 3`, or `perf record -e cpu-clock -g target/release/wheelflat-bench --profile-one`.
+
+mod limits;
 
 use serde_json::{json, Map, Value};
 use std::hint::black_box;
@@ -417,6 +422,8 @@ fn run(quick: bool) -> Result<(), String> {
     track_green_section(&mut r, &paper)?;
     r.section(Some("studies"));
     studies_section(&mut r, &root, &tmp)?;
+    r.section(Some("speed_limits"));
+    limits::bench_limits(&mut r, &thread_pools(), &root, &tmp, quick)?;
     r.section(Some("memory_sweep"));
     let n_points = if quick { 10_000 } else { 100_000 };
     memory_section(&mut r, &binary, &tmp, n_points, quick)?;
@@ -599,24 +606,28 @@ fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> 
     Ok(())
 }
 
+/// The pools the study timings run on: 1 thread, 2 threads, and 1 thread on one core.
+fn thread_pools() -> Vec<(&'static str, rayon::ThreadPool)> {
+    let one_core = last_allowed_cpu();
+    [("1 thread", 1usize, false), ("2 threads", 2, false), ("1 thread on one core", 1, true)]
+        .iter()
+        .map(|&(label, n, pin)| {
+            let mut b = rayon::ThreadPoolBuilder::new().num_threads(n);
+            if pin {
+                b = b.start_handler(move |_| pin_to_cpu(one_core));
+            }
+            (label, b.build().expect("thread pool"))
+        })
+        .collect()
+}
+
 /// Part 3: the bundled studies at 1 and 2 threads and at 1 thread on one core.
 fn studies_section(r: &mut Report, root: &Path, tmp: &Path) -> Result<(), String> {
     // 1 thread, 2 threads, and 1 thread with every thread of the run (its worker and the sweep's
     // I/O thread, which inherits the worker's CPU mask) confined to one core: the baseline of the
     // speed-up from one core to two, since an unconfined 1-thread run already does its file I/O on
     // the second core.
-    let one_core = last_allowed_cpu();
-    let pools: Vec<(&str, rayon::ThreadPool)> =
-        [("1 thread", 1usize, false), ("2 threads", 2, false), ("1 thread on one core", 1, true)]
-            .iter()
-            .map(|&(label, n, pin)| {
-                let mut b = rayon::ThreadPoolBuilder::new().num_threads(n);
-                if pin {
-                    b = b.start_handler(move |_| pin_to_cpu(one_core));
-                }
-                (label, b.build().expect("thread pool"))
-            })
-            .collect();
+    let pools = thread_pools();
     let mut walls: Map<String, Value> = Map::new();
     let mut medians = std::collections::HashMap::new();
     for name in ["fig7", "fig8", "pad-design"] {

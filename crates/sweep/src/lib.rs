@@ -18,7 +18,9 @@
 pub mod atomic;
 pub mod cache;
 pub mod dataset;
+pub mod limit;
 pub mod lock;
+pub mod map;
 pub mod merge;
 pub mod outputs;
 pub mod plot;
@@ -27,6 +29,7 @@ pub mod slurm;
 pub mod study;
 pub mod sweep;
 pub mod table;
+pub mod units;
 
 /// An error and its causes, each once, joined by `: ` (what anyhow's `{:#}` prints): errors of
 /// this crate name their file in their own message and leave the cause to [`std::error::Error::source`].

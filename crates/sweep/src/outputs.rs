@@ -29,6 +29,9 @@ pub struct Finished {
     pub choice: Option<PathBuf>,
     /// The design answer, one line per speed band, for a person to read.
     pub choice_lines: Vec<String>,
+    /// Why `map.svg` was not drawn, when the study has two numeric axes but the map does not apply
+    /// (too many panels, say).
+    pub map_note: Option<String>,
 }
 
 /// After `peaks.parquet`: the partitioned dataset, the chart, and the design answer if asked.
@@ -38,7 +41,12 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError>
     crate::dataset::write_dataset(&table, &dir.join("dataset"), &crate::sweep::metadata(study))?;
     let chart_path = dir.join("peaks.svg");
     let chart = draw_peaks(&table, &study.swept_names(), &study.name, &chart_path)?.then_some(chart_path);
-    let mut finished = Finished { chart, choice: None, choice_lines: Vec::new() };
+    let map_path = dir.join(crate::map::MAP_FILE);
+    let map_note = crate::map::sweep_map(&table, study, &map_path).map_err(|e| match e {
+        crate::map::MapError::Input(m) => SweepError::Input(m),
+        e => SweepError::Run(e.to_string()),
+    })?;
+    let mut finished = Finished { chart, choice: None, choice_lines: Vec::new(), map_note };
     if let Some(choose) = &study.choose {
         let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
         let lines: Vec<Value> = best
