@@ -8,7 +8,7 @@
 use crate::error::{Error, Result};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
-use crate::track::Track;
+use crate::track::{Rail, RailModel, Timoshenko, Track};
 use crate::vehicle::{Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 
@@ -85,6 +85,7 @@ macro_rules! choice_param {
 choice_param!(VehicleModel);
 choice_param!(FlatShape);
 choice_param!(SolverMethod);
+choice_param!(RailModel);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
@@ -193,6 +194,14 @@ case_params! {
     green_frequency_step_hz: f64 = 10.0,
     /// `"fast"` or `"literal"` (the paper's algorithm, kept as the reference).
     solver_method: SolverMethod = SolverMethod::Fast,
+    /// `"euler"` (the paper's rail) or `"timoshenko"` (shear deformation and rotary inertia).
+    rail_model: RailModel = RailModel::Euler,
+    /// G, the rail's shear modulus (Pa; Timoshenko).
+    rail_shear_modulus_pa: f64 = 8.1e10,
+    /// κ, the rail section's shear coefficient (Timoshenko).
+    rail_shear_coefficient: f64 = 0.4,
+    /// ρ, the rail steel's density (kg/m³): area mr/ρ, rotary inertia ρI per metre (Timoshenko).
+    rail_density_kg_m3: f64 = 7850.0,
 }
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
@@ -298,6 +307,14 @@ impl Case {
             sleeper_mass_kg_m: c.sleeper_mass_kg_m,
             ballast_stiffness_n_m2: c.ballast_stiffness_n_m2,
             ballast_damping_n_s_m2: c.ballast_damping_n_s_m2,
+            rail: match c.rail_model {
+                RailModel::Euler => Rail::Euler,
+                RailModel::Timoshenko => Rail::Timoshenko(Timoshenko {
+                    rail_shear_modulus_pa: c.rail_shear_modulus_pa,
+                    rail_shear_coefficient: c.rail_shear_coefficient,
+                    rail_density_kg_m3: c.rail_density_kg_m3,
+                }),
+            },
         };
         let flat = Flat {
             shape: c.flat_shape,
@@ -346,6 +363,9 @@ impl Case {
             ("green_horizon_s", self.green_horizon_s),
             ("green_max_frequency_hz", self.green_max_frequency_hz),
             ("green_frequency_step_hz", self.green_frequency_step_hz),
+            ("rail_shear_modulus_pa", self.rail_shear_modulus_pa),
+            ("rail_shear_coefficient", self.rail_shear_coefficient),
+            ("rail_density_kg_m3", self.rail_density_kg_m3),
         ];
         for (field, x) in positive {
             if !(x.is_finite() && x > 0.0) {

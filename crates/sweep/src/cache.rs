@@ -9,12 +9,12 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use wheelflat_core::{Method, Problem, SpeedPlan, Track, TrackGreen};
+use wheelflat_core::{Method, Problem, Rail, SpeedPlan, Track, TrackGreen};
 
 /// The most speed plans kept (about 50 kB each at the default settings).
 pub const MAX_MOVING_ENTRIES: usize = 2048;
 
-type TrackKey = [u64; 10];
+type TrackKey = [u64; 14];
 /// What a speed plan depends on: the track, the frequency grid, the speed, Δt and the horizon.
 pub type MovingKey = (TrackKey, [u64; 3]);
 
@@ -27,6 +27,11 @@ pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
 }
 
 fn track_key(track: &Track, method: &Method) -> TrackKey {
+    // The rail model as a tag and its data (NaN for the Euler rail, which has none).
+    let (tag, shear, kappa, density) = match track.rail {
+        Rail::Euler => (0.0, f64::NAN, f64::NAN, f64::NAN),
+        Rail::Timoshenko(t) => (1.0, t.rail_shear_modulus_pa, t.rail_shear_coefficient, t.rail_density_kg_m3),
+    };
     [
         track.rail_youngs_modulus_pa,
         track.rail_second_moment_m4,
@@ -38,6 +43,10 @@ fn track_key(track: &Track, method: &Method) -> TrackKey {
         track.ballast_damping_n_s_m2,
         method.green_max_frequency_hz,
         method.green_frequency_step_hz,
+        tag,
+        shear,
+        kappa,
+        density,
     ]
     .map(f64::to_bits)
 }

@@ -1,4 +1,4 @@
-//! The track: an infinite Euler beam on a continuous two-layer foundation (pad, sleeper mass,
+//! The track: an infinite Euler or Timoshenko beam on a continuous two-layer foundation (pad, sleeper mass,
 //! ballast), its receptance in closed form (eq. 18) and its Green's functions (eq. 19-21).
 //!
 //! [`TrackGreen`] is the "plan" of this crate: the frequency-domain data of one track on one
@@ -6,6 +6,8 @@
 
 mod green;
 mod receptance;
+pub mod timoshenko;
 
 pub use green::{MovingGreen, TrackGreen};
-pub use receptance::Track;
+pub use receptance::{Rail, RailModel, Track};
+pub use timoshenko::Timoshenko;

@@ -1,6 +1,45 @@
 //! The receptance of the beam on the two-layer foundation, in closed form.
 
+use super::timoshenko::{self, Timoshenko};
 use num_complex::Complex64;
+
+/// The rail's beam model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rail {
+    /// The Euler-Bernoulli beam of the paper: bending only.
+    Euler,
+    /// The Timoshenko beam: shear deformation and rotary inertia too.
+    Timoshenko(Timoshenko),
+}
+
+/// The case file's choice of beam model (`rail_model`); [`Rail`] carries its data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RailModel {
+    /// `"euler"`, the paper's rail.
+    Euler,
+    /// `"timoshenko"`.
+    Timoshenko,
+}
+
+impl RailModel {
+    /// The names used in case files.
+    pub const NAMES: [&'static str; 2] = ["euler", "timoshenko"];
+    /// Parses a case-file name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "euler" => Some(RailModel::Euler),
+            "timoshenko" => Some(RailModel::Timoshenko),
+            _ => None,
+        }
+    }
+    /// The case-file name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            RailModel::Euler => "euler",
+            RailModel::Timoshenko => "timoshenko",
+        }
+    }
+}
 
 /// The track's parameters, all per metre of rail (MODEL.md).
 ///
@@ -23,6 +62,8 @@ pub struct Track {
     pub ballast_stiffness_n_m2: f64,
     /// cb (N·s/m²).
     pub ballast_damping_n_s_m2: f64,
+    /// The rail's beam model.
+    pub rail: Rail,
 }
 
 impl Track {
@@ -43,9 +84,30 @@ impl Track {
 
     /// The two decaying wave terms of the receptance at ω: G(x, ω) = Σ Aₗ·exp(λₗ|x|), Re λₗ < 0.
     ///
-    /// λ⁴ = −(k_f(ω) − mr ω²)/EI; of its four roots the two with negative real part decay away from
-    /// the load. The amplitudes follow from W'(0) = 0 and EI·[W''']₀ = 1.
+    /// Euler: λ⁴ = −(k_f(ω) − mr ω²)/EI; of its four roots the two with negative real part decay
+    /// away from the load. The amplitudes follow from W'(0) = 0 and EI·[W''']₀ = 1. Timoshenko: see
+    /// [`super::timoshenko`].
     pub fn wave_terms(&self, omega: f64) -> [(Complex64, Complex64); 2] {
+        match &self.rail {
+            Rail::Euler => self.euler_wave_terms(omega),
+            Rail::Timoshenko(t) => self.timoshenko_waves(t, omega).map(|w| (w.displacement, w.wavenumber)),
+        }
+    }
+
+    /// The bending moment's wave amplitudes at ω, on the wavenumbers of [`Track::wave_terms`]:
+    /// M(x, ω) = Σ Bₗ·exp(λₗ|x|) (N·m per N), sagging positive. Euler: Bₗ = −EI Aₗ λₗ²;
+    /// Timoshenko: −EI ∂θ/∂x (see [`super::timoshenko`]).
+    pub fn moment_terms(&self, omega: f64) -> [Complex64; 2] {
+        match &self.rail {
+            Rail::Euler => {
+                let ei = self.bending_stiffness();
+                self.euler_wave_terms(omega).map(|(a, l)| -ei * a * l * l)
+            }
+            Rail::Timoshenko(t) => self.timoshenko_waves(t, omega).map(|w| w.moment),
+        }
+    }
+
+    fn euler_wave_terms(&self, omega: f64) -> [(Complex64, Complex64); 2] {
         let ei = self.bending_stiffness();
         let d0 = self.foundation_stiffness(omega) - self.rail_mass_kg_m * omega * omega;
         let q = -d0 / ei;
@@ -56,6 +118,17 @@ impl Track {
         let a = 1.0 / (2.0 * ei * l1 * (l1 * l1 - l2 * l2));
         let b = -a * l1 / l2;
         [(a, l1), (b, l2)]
+    }
+
+    fn timoshenko_waves(&self, rail: &Timoshenko, omega: f64) -> [timoshenko::TimoshenkoWave; 2] {
+        timoshenko::waves(
+            rail,
+            self.bending_stiffness(),
+            self.rail_mass_kg_m,
+            self.rail_second_moment_m4,
+            self.foundation_stiffness(omega),
+            omega,
+        )
     }
 
     /// The receptance G_w(x, ω) (m/N): the rail's harmonic displacement at distance `x_m` from a
@@ -78,9 +151,13 @@ impl Track {
         kr * kb / (kr + kb)
     }
 
-    /// The analytic static deflection under a point load `load_n` (m): P·κ/(2k) with
-    /// κ = (k/(4EI))^(1/4), the classical beam on an elastic foundation.
+    /// The static deflection under a point load `load_n` (m). Euler: the classical beam on an
+    /// elastic foundation, P·κ/(2k) with κ = (k/(4EI))^(1/4). Timoshenko: the receptance at ω = 0,
+    /// which adds the shear deflection.
     pub fn static_deflection(&self, load_n: f64) -> f64 {
+        if let Rail::Timoshenko(_) = self.rail {
+            return load_n * self.receptance(0.0, 0.0).re;
+        }
         let k = self.static_foundation_stiffness();
         let kappa = (k / (4.0 * self.bending_stiffness())).powf(0.25);
         load_n * kappa / (2.0 * k)
