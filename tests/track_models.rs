@@ -1,0 +1,135 @@
+//! The Timoshenko rail through the binary: the independent solver's runs
+//! (`../shared/reference/track/timoshenko.csv`), the bundled `track-models` study by both methods,
+//! shards, and the Green's function that `green` writes.
+
+mod common;
+use common::*;
+use std::collections::HashMap;
+use std::path::Path;
+use wheelflat_sweep::table::read_parquet;
+
+/// Reads a reference CSV into rows of name → text.
+fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
+        .collect()
+}
+
+#[test]
+fn every_continuous_timoshenko_reference_run_through_simulate() {
+    let reference = root().join("..").join("shared").join("reference").join("track").join("timoshenko.csv");
+    let rows: Vec<_> = read_csv(&reference)
+        .into_iter()
+        .filter(|r| r["support"] == "continuous" && r["flat_shape"] != "none")
+        .collect();
+    assert_eq!(rows.len(), 10, "the paper case, four Fig. 6 flats and five speeds");
+    let dir = tempfile::tempdir().unwrap();
+    let mut worst = (0.0_f64, String::new());
+    for r in &rows {
+        let num = |k: &str| r[k].parse::<f64>().unwrap();
+        let case = serde_json::json!({
+            "rail_model": r["rail_model"], "speed_m_s": num("speed_m_s"), "flat_shape": r["flat_shape"],
+            "flat_length_m": num("flat_length_m"), "flat_depth_m": num("flat_depth_m"),
+            "static_load_n": num("static_load_n"), "vehicle_model": r["vehicle_model"],
+            "pad_stiffness_n_m2": num("pad_stiffness_n_m2"), "flat_passages": num("flat_passages"),
+        });
+        let file = dir.path().join(format!("{}.json", r["case"]));
+        std::fs::write(&file, case.to_string()).unwrap();
+        let text = ok(&["simulate", &s(&file), "--out", &s(&dir.path().join(&r["case"])), "--json"]);
+        let summary: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+        let d = rel(summary["peak_force_n"].as_f64().unwrap(), num("peak_force_n"));
+        println!("{}: peak_force_n {:.3}% from the reference", r["case"], 100.0 * d);
+        if !(d <= worst.0) {
+            worst = (d, r["case"].clone());
+        }
+    }
+    println!("largest difference in peak_force_n: {:.3}% ({})", 100.0 * worst.0, worst.1);
+    // Measured 0.80% at most (40 m/s, where the reference's own Δt = 40 µs error is 0.27%).
+    assert!(worst.0 < 0.02, "largest difference {:.3}% at {}", 100.0 * worst.0, worst.1);
+}
+
+fn sweep(study: &str, out: &Path) {
+    ok(&["sweep", study, "--out", &s(out), "--quiet", "--threads", "2"]);
+}
+
+#[test]
+fn track_models_study_by_both_methods_and_what_shear_does_to_the_impact() {
+    let dir = tempfile::tempdir().unwrap();
+    sweep(&study("track-models.json"), &dir.path().join("fast"));
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study("track-models.json")).unwrap()).unwrap();
+    json["base"]["solver_method"] = "literal".into();
+    let literal_file = dir.path().join("track-models-literal.json");
+    std::fs::write(&literal_file, json.to_string()).unwrap();
+    sweep(&s(&literal_file), &dir.path().join("literal"));
+    let (fast, _) = read_parquet(&dir.path().join("fast/peaks.parquet")).unwrap();
+    let (literal, _) = read_parquet(&dir.path().join("literal/peaks.parquet")).unwrap();
+    for t in [&fast, &literal] {
+        assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
+    }
+    let (a, b) = (fast.f64s("peak_force_n").unwrap(), literal.f64s("peak_force_n").unwrap());
+    let model = fast.strs("rail_model").unwrap();
+    let speed = fast.f64s("speed_m_s").unwrap();
+    let worst = a.iter().zip(b).map(|(x, y)| rel(*x, *y)).map(|d| if d.is_nan() { f64::INFINITY } else { d });
+    let worst = worst.fold(0.0_f64, f64::max);
+    println!("track-models: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
+    assert!(worst < 1e-4, "{worst}");
+    // The shear-flexible rail lowers the impact, more at speed (reference: 166.4 -> 160.8 kN at
+    // 15 m/s, 297.2 -> 247.9 kN at 40 m/s).
+    let at = |m: &str, v: f64| (0..a.len()).find(|&r| model[r] == m && speed[r] == v).map(|r| a[r]).unwrap();
+    for v in [15.0, 20.0, 30.0, 40.0] {
+        assert!(at("timoshenko", v) < at("euler", v), "{v} m/s");
+    }
+    assert!(at("timoshenko", 40.0) / at("euler", 40.0) < 0.87);
+    assert!(at("timoshenko", 15.0) / at("euler", 15.0) > 0.95);
+}
+
+#[test]
+fn shards_of_a_timoshenko_study_merge_into_the_single_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("models.json");
+    std::fs::write(
+        &file,
+        r#"{"name": "models", "description": "two rails", "base": {"flat_passages": 2},
+            "grid": {"rail_model": ["euler", "timoshenko"], "speed_m_s": [10, 20, 30],
+                     "rail_shear_coefficient": [0.34, 0.4]}}"#,
+    )
+    .unwrap();
+    let single = dir.path().join("single");
+    let line = ok(&["sweep", &s(&file), "--out", &s(&single), "--quiet"]);
+    // Euler ignores the shear coefficient but the cache keys only what a rail model uses: one Euler
+    // track and two Timoshenko tracks.
+    assert!(line.contains(", 3 track Green's functions"), "{line}");
+    let out = dir.path().join("sharded");
+    for k in 0..2 {
+        ok(&["sweep", &s(&file), "--out", &s(&out), "--quiet", "--shard", &format!("{k}/2")]);
+    }
+    ok(&["merge", &s(&out)]);
+    assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), std::fs::read(single.join("peaks.parquet")).unwrap());
+}
+
+#[test]
+fn green_of_a_timoshenko_track_integrates_to_its_static_compliance() {
+    // ∫ g_w(0, 0, t) dt = G(0, ω = 0), the static compliance: 0.585267 mm per 100 kN for the
+    // Timoshenko rail (checks.csv), 8.7% above the Euler rail's. The band-limited g_w rings
+    // slightly before t = 0 (Gibbs), which `green` does not write: measured −0.59% at 10 kHz and
+    // −0.29% at 20 kHz, so the area converges to the compliance as f_max grows.
+    let dir = tempfile::tempdir().unwrap();
+    let area = |extra: &str| {
+        let file = dir.path().join("timoshenko.json");
+        std::fs::write(&file, format!(r#"{{"rail_model": "timoshenko" {extra}}}"#)).unwrap();
+        ok(&["green", &s(&file), "--out", &s(dir.path())]);
+        let (t, _) = read_parquet(&dir.path().join("green.parquet")).unwrap();
+        let (time, g) = (t.f64s("t_s").unwrap(), t.f64s("green_m_n_s").unwrap());
+        (1..g.len()).map(|i| 0.5 * (g[i] + g[i - 1]) * (time[i] - time[i - 1])).sum::<f64>()
+    };
+    let compliance = 0.585267e-3 / 1e5;
+    let (coarse, fine) = (area(""), area(r#", "green_max_frequency_hz": 20000, "time_step_s": 2e-5"#));
+    assert!(rel(coarse, compliance) < 1e-2, "∫g dt = {coarse}");
+    assert!(rel(fine, compliance) < 0.6 * rel(coarse, compliance), "∫g dt = {coarse} at 10 kHz, {fine} at 20 kHz");
+}
