@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench fig7 fig8 pad-design build
+.PHONY: run test bench fig7 fig8 pad-design track-models build
 
 build:
 	$(CARGO) build --release --locked
@@ -21,6 +21,9 @@ fig8: build
 
 pad-design: build
 	$(BIN) sweep studies/pad-design.json
+
+track-models: build
+	$(BIN) sweep studies/track-models.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:
