@@ -89,7 +89,8 @@ impl GreenCache {
         };
         let build = || {
             let track = self.track(problem, method);
-            Arc::new(SpeedPlan::new(track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s)))
+            let moving = track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+            Arc::new(SpeedPlan::for_track(&problem.track, moving))
         };
         match cell {
             Some(cell) => cell.get_or_init(build).clone(),

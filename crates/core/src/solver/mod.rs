@@ -51,7 +51,7 @@ pub fn solve_with(problem: &Problem, method: &Method, green: &TrackGreen) -> Res
 /// Solves one run with the moving-contact Green's function already sampled for its speed, time
 /// step and horizon (as [`TrackGreen::moving`] gives it).
 pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) -> Result<Solution> {
-    solve_planned(problem, method, &SpeedPlan::new(moving.clone()))
+    solve_planned(problem, method, &SpeedPlan::for_track(&problem.track, moving.clone()))
 }
 
 /// Everything a run needs that depends on the track and the speed (with Δt and the horizon) but
@@ -61,13 +61,24 @@ pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) ->
 #[derive(Debug)]
 pub struct SpeedPlan {
     moving: MovingGreen,
+    settings: track_fast::FitSettings,
     fast: std::sync::OnceLock<track_fast::FastTrack>,
 }
 
 impl SpeedPlan {
     /// A plan around one sampled moving-contact Green's function.
     pub fn new(moving: MovingGreen) -> SpeedPlan {
-        SpeedPlan { moving, fast: std::sync::OnceLock::new() }
+        SpeedPlan::with_settings(moving, track_fast::FitSettings::default())
+    }
+
+    /// The plan for a track: its fast convolution fitted with [`track_fast::FitSettings::for_track`].
+    pub fn for_track(track: &crate::Track, moving: MovingGreen) -> SpeedPlan {
+        SpeedPlan::with_settings(moving, track_fast::FitSettings::for_track(track))
+    }
+
+    /// A plan whose fast convolution is fitted with these settings.
+    pub fn with_settings(moving: MovingGreen, settings: track_fast::FitSettings) -> SpeedPlan {
+        SpeedPlan { moving, settings, fast: std::sync::OnceLock::new() }
     }
 
     /// The sampled moving-contact Green's function.
@@ -77,7 +88,7 @@ impl SpeedPlan {
 
     /// The fast method's convolution at rest, fitted on first use.
     pub fn fast_track(&self) -> &track_fast::FastTrack {
-        self.fast.get_or_init(|| track_fast::FastTrack::new(&self.moving))
+        self.fast.get_or_init(|| track_fast::FastTrack::with_settings(&self.moving, &self.settings))
     }
 }
 

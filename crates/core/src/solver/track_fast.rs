@@ -55,6 +55,21 @@ pub struct FitSettings {
     pub first_cut: f64,
 }
 
+impl FitSettings {
+    /// The settings for a track: the default for the Euler rail; for the Timoshenko rail a head of
+    /// 384 taps (15 ms at the default Δt) and up to 64 terms. Its kernel rings for a few
+    /// milliseconds near the shear cut-off (about 5.7 kHz, where the second wave's group velocity
+    /// falls to zero), which a short head leaves to the exponentials: with the Euler settings 29
+    /// of the 79 speeds of `track-models.json` (most above 24 m/s) find no fit within the
+    /// tolerance and fall back to the direct sum; with these, none does, with at most 36 terms.
+    pub fn for_track(track: &crate::Track) -> FitSettings {
+        match track.rail {
+            crate::Rail::Euler => FitSettings::default(),
+            crate::Rail::Timoshenko(_) => FitSettings { head: 384, max_terms: 64, ..FitSettings::default() },
+        }
+    }
+}
+
 impl Default for FitSettings {
     fn default() -> FitSettings {
         FitSettings { head: 128, tolerance: 1.0e-6, max_terms: 48, lag_pairs: 64, rows: 64, first_cut: 1e-7 }
