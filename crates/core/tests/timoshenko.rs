@@ -119,3 +119,16 @@ fn timoshenko_peak_force_converges_in_time_step_and_frequency_grid() {
     let half_df = peak(r#", "green_frequency_step_hz": 5"#);
     assert!(rel(half_df, base) < 1e-7, "halving df: {base} -> {half_df}");
 }
+
+#[test]
+fn the_fast_method_fits_the_timoshenko_kernel_at_every_speed_of_track_models() {
+    // With the Euler rail's fit settings, 29 of these 79 speeds fell back to the direct sum.
+    for i in 2..=80 {
+        let v = 0.5 * i as f64;
+        let (p, m) = case(&format!(r#"{{"rail_model": "timoshenko", "speed_m_s": {v}}}"#)).resolve().unwrap();
+        let green = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+        let plan = wheelflat_core::SpeedPlan::for_track(&p.track, green.moving(v, m.time_step_s, m.green_horizon_s));
+        let fit = plan.fast_track().fit();
+        assert!(fit.is_ok(), "{v} m/s: {fit:?}");
+    }
+}
