@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench fig7 fig8 pad-design limits map build
+.PHONY: run test bench fig7 fig8 pad-design limits map track-models build
 
 build:
 	$(CARGO) build --release --locked
@@ -29,6 +29,10 @@ limits: build
 # The peak-force map of speed x fresh flat length: results/flat-map/map.svg.
 map: build
 	$(BIN) sweep studies/flat-map.json
+
+# The Fig. 7 vehicle curve on each track model: results/track-models/peaks.svg.
+track-models: build
+	$(BIN) sweep studies/track-models.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:
