@@ -444,6 +444,37 @@ struct PaperCase {
     speedup: f64,
 }
 
+/// The paper case on the Timoshenko rail by the fast method, against the Euler one (`euler_ms`).
+fn timoshenko_paper_case(r: &mut Report, euler_ms: f64) -> Result<(), String> {
+    let case = Case { rail_model: wheelflat_core::RailModel::Timoshenko, ..Case::default() };
+    let (problem, fast) = case.resolve().expect("the Timoshenko paper case is valid");
+    let t = time_reps(REPS_FAST, 2, || {
+        black_box(wheelflat_core::solve(&problem, &fast).unwrap());
+    });
+    let ms = r.timed(
+        "paper_case_timoshenko_fast_solve",
+        "paper case, Timoshenko rail, fast: solve (incl. track Green's data)",
+        &t,
+        1e3,
+        "ms",
+    );
+    let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
+    let plan = wheelflat_core::SpeedPlan::for_track(
+        &problem.track,
+        green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s),
+    );
+    let fit = plan.fast_track().fit().map_err(|e| format!("the Timoshenko paper case has no fit: {e}"))?;
+    let note = Some(format!(
+        "its fit: {} terms, {} term counts tried (head {} taps)",
+        2 * fit.complex_pairs + fit.real_poles,
+        fit.trials,
+        fit.head
+    ));
+    let ratio = ms / euler_ms;
+    r.target("paper_case_timoshenko_ratio", "paper case, fast: Timoshenko / Euler rail", ratio, "x", "<=", 1.2, note);
+    Ok(())
+}
+
 /// Part 1: one paper case by both methods, whole and in parts.
 fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     let (problem, fast) = paper_case(SolverMethod::Fast);
@@ -533,6 +564,7 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
         "time-loop median / steps",
     );
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
+    timoshenko_paper_case(r, solve_fast)?;
 
     Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio })
 }
