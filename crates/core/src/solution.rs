@@ -19,6 +19,16 @@ pub struct History {
     pub flat_drop_m: Vec<f64>,
     /// z_δ = z_w − w − z_r, the Hertz deflection (m); negative when contact is lost.
     pub hertz_deflection_m: Vec<f64>,
+    /// M = −EI ∂²w/∂x² at the contact (N·m), sagging positive: M > 0 under a downward load.
+    pub rail_bending_moment_nm: Vec<f64>,
+    /// z_s, the sleeper layer's displacement at the contact (m), downward.
+    pub sleeper_displacement_m: Vec<f64>,
+    /// kr(w − z_s) + cr(ẇ − ż_s), the pad force per metre of rail at the contact (N/m), positive
+    /// in compression.
+    pub pad_force_n_m: Vec<f64>,
+    /// kb·z_s + cb·ż_s, the ballast force per metre of rail at the contact (N/m), positive in
+    /// compression.
+    pub ballast_force_n_m: Vec<f64>,
 }
 
 impl History {
@@ -33,10 +43,14 @@ impl History {
             ("rail_displacement_m", &self.rail_displacement_m),
             ("flat_drop_m", &self.flat_drop_m),
             ("hertz_deflection_m", &self.hertz_deflection_m),
+            ("rail_bending_moment_nm", &self.rail_bending_moment_nm),
+            ("sleeper_displacement_m", &self.sleeper_displacement_m),
+            ("pad_force_n_m", &self.pad_force_n_m),
+            ("ballast_force_n_m", &self.ballast_force_n_m),
         ]
     }
 
-    /// The columns in the order t, P, z_w, z_b, w, z_r, δ.
+    /// The time loop's columns in the order t, P, z_w, z_b, w, z_r, δ (the loads come after it).
     pub(crate) fn columns_mut(&mut self) -> [&mut Vec<f64>; 7] {
         [
             &mut self.t_s,
@@ -71,11 +85,20 @@ pub struct Summary {
     pub loss_of_contact_s: f64,
     /// How many flat passages the run covered.
     pub flat_passages: u32,
+    /// The largest rail bending moment at the contact over the steady passages (N·m), sagging
+    /// positive.
+    pub peak_bending_moment_nm: f64,
+    /// The largest pad force per metre at the contact over the steady passages (N/m).
+    pub peak_pad_force_n_m: f64,
+    /// The largest ballast force per metre at the contact over the steady passages (N/m).
+    pub peak_ballast_force_n_m: f64,
+    /// `peak_force_n` / `static_load_n`.
+    pub dynamic_factor: f64,
 }
 
 impl Summary {
     /// The summary's field names, in order (also the Parquet columns of a sweep).
-    pub const NAMES: [&'static str; 7] = [
+    pub const NAMES: [&'static str; 11] = [
         "peak_force_n",
         "time_of_peak_s",
         "first_impact_peak_n",
@@ -83,10 +106,14 @@ impl Summary {
         "min_force_n",
         "loss_of_contact_s",
         "flat_passages",
+        "peak_bending_moment_nm",
+        "peak_pad_force_n_m",
+        "peak_ballast_force_n_m",
+        "dynamic_factor",
     ];
 
     /// The summary's values in the order of [`Summary::NAMES`].
-    pub fn values(&self) -> [f64; 7] {
+    pub fn values(&self) -> [f64; 11] {
         [
             self.peak_force_n,
             self.time_of_peak_s,
@@ -95,6 +122,10 @@ impl Summary {
             self.min_force_n,
             self.loss_of_contact_s,
             self.flat_passages as f64,
+            self.peak_bending_moment_nm,
+            self.peak_pad_force_n_m,
+            self.peak_ballast_force_n_m,
+            self.dynamic_factor,
         ]
     }
 }

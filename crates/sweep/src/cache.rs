@@ -80,7 +80,7 @@ impl GreenCache {
         };
         let build = || {
             let track = self.track(problem, method);
-            Arc::new(SpeedPlan::new(track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s)))
+            Arc::new(SpeedPlan::from_green(&track, problem, method).expect("the cache keys the track and the grid"))
         };
         match cell {
             Some(cell) => cell.get_or_init(build).clone(),

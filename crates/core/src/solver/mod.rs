@@ -9,8 +9,12 @@
 //!   Idle rolling, once the response has settled and while no flat is near, is stepped in spans of
 //!   m steps ([`Idle`]): the contact is solved at the span's end only, the forces in between taken
 //!   linear, which both sides convolve exactly.
+//!
+//! The track loads at the contact (bending moment, sleeper displacement, pad and ballast forces)
+//! act not back on the contact: both methods convolve them after the loop ([`loads`]).
 
 mod contact;
+pub mod loads;
 pub mod track_fast;
 mod track_literal;
 
@@ -21,6 +25,7 @@ use crate::problem::{Method, Problem, SolverMethod};
 use crate::solution::{longest_loss, refined_extreme, History, Solution, Summary, Windows};
 use crate::track::{MovingGreen, TrackGreen};
 use crate::vehicle::{ExactStepper, GreenSum};
+use loads::{FastLoads, LoadKernels, Loads, Wanted};
 
 /// The largest |h| near the horizon, relative to its peak, that a run accepts (see
 /// [`MovingGreen::tail_ratio`]): a horizon too short for the track's decay is refused.
@@ -41,33 +46,75 @@ pub fn solve(problem: &Problem, method: &Method) -> Result<Solution> {
 
 /// Solves one run on a track whose Green's data is already computed (the sweep's cache).
 ///
-/// `green` must be for `problem.track` on `method`'s frequency grid.
+/// `green` must be for `problem.track` on `method`'s frequency grid: anything else is refused.
 pub fn solve_with(problem: &Problem, method: &Method, green: &TrackGreen) -> Result<Solution> {
-    debug_assert_eq!(green.track(), &problem.track);
-    let moving = green.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s);
-    solve_moving(problem, method, &moving)
+    solve_planned(problem, method, &SpeedPlan::from_green(green, problem, method)?)
 }
 
 /// Solves one run with the moving-contact Green's function already sampled for its speed, time
-/// step and horizon (as [`TrackGreen::moving`] gives it).
+/// step and horizon (as [`TrackGreen::moving`] gives it). Without the track's Green's data the
+/// track loads cannot be computed: their history columns and summary fields are NaN (use
+/// [`solve_with`] for them).
 pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) -> Result<Solution> {
     solve_planned(problem, method, &SpeedPlan::new(moving.clone()))
+}
+
+/// Refuses Green's data made for another track or frequency grid than the run's: it would give
+/// another track's response without any sign of it.
+fn check_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<()> {
+    if green.track() != &problem.track {
+        return Err(Error::invalid(
+            "track",
+            format!("{:?}", problem.track),
+            format!("the Green's data given is for another track, {:?}", green.track()),
+        ));
+    }
+    let grid = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    if green.frequency_grid() != grid {
+        return Err(Error::invalid(
+            "green_max_frequency_hz, green_frequency_step_hz",
+            format!("{grid:?}"),
+            format!("the Green's data given is for another frequency grid, {:?}", green.frequency_grid()),
+        ));
+    }
+    Ok(())
 }
 
 /// Everything a run needs that depends on the track and the speed (with Δt and the horizon) but
 /// not on the vehicle, the flat or the load: the sampled moving-contact Green's function and, made
 /// on first use by the fast method, its fitted recursive convolution. A sweep keeps one per speed
 /// and shares it across threads; every run starts from a fresh copy of the convolution at rest.
+///
+/// With the track loads' kernels too ([`SpeedPlan::from_green`]), the run reports the loads; and,
+/// made on first use by the fast method, their spectra.
 #[derive(Debug)]
 pub struct SpeedPlan {
     moving: MovingGreen,
     fast: std::sync::OnceLock<track_fast::FastTrack>,
+    loads: Option<LoadKernels>,
+    fast_loads: std::sync::OnceLock<FastLoads>,
 }
 
 impl SpeedPlan {
-    /// A plan around one sampled moving-contact Green's function.
+    /// A plan around one sampled moving-contact Green's function, without the track loads (their
+    /// outputs are NaN).
     pub fn new(moving: MovingGreen) -> SpeedPlan {
-        SpeedPlan { moving, fast: std::sync::OnceLock::new() }
+        SpeedPlan { moving, fast: std::sync::OnceLock::new(), loads: None, fast_loads: std::sync::OnceLock::new() }
+    }
+
+    /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
+    /// track loads; refused when `green` is for another track or frequency grid.
+    pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
+        check_green(green, problem, method)?;
+        let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+        let mut plan = SpeedPlan::new(green.moving(v, dt, horizon));
+        plan.loads = Some(LoadKernels::new(green, v, dt, horizon));
+        Ok(plan)
+    }
+
+    /// The track loads' kernels, when the plan has them.
+    pub fn load_kernels(&self) -> Option<&LoadKernels> {
+        self.loads.as_ref()
     }
 
     /// The sampled moving-contact Green's function.
@@ -100,7 +147,8 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
         SolverMethod::Literal => {
             let track = track_literal::LiteralTrack::new(&plan.moving);
             let vehicle = GreenSum::new(&problem.vehicle, dt);
-            run(problem, dt, track, vehicle, None)
+            let loads = plan.loads.as_ref().map_or(LoadMethod::None, LoadMethod::Direct);
+            run(problem, dt, track, vehicle, None, loads)
         }
         SolverMethod::Fast => {
             let idle = Idle::DEFAULT;
@@ -108,7 +156,32 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
             let spans = track.enable_span(idle.span_steps);
             let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
             vehicle.enable_span(idle.span_steps);
-            run(problem, dt, track, vehicle, spans.then_some(idle))
+            let loads = match &plan.loads {
+                Some(k) => LoadMethod::Fast(plan.fast_loads.get_or_init(|| FastLoads::new(k))),
+                None => LoadMethod::None,
+            };
+            run(problem, dt, track, vehicle, spans.then_some(idle), loads)
+        }
+    }
+}
+
+/// How a run convolves the track loads after its time loop.
+#[derive(Clone, Copy)]
+enum LoadMethod<'a> {
+    /// No kernels: the loads are NaN.
+    None,
+    /// The literal direct sums.
+    Direct(&'a LoadKernels),
+    /// The fast method's FFT convolution.
+    Fast(&'a FastLoads),
+}
+
+impl LoadMethod<'_> {
+    fn loads(self, p: &[f64], wanted: Wanted) -> Loads {
+        match self {
+            LoadMethod::None => Loads::unknown(p.len()),
+            LoadMethod::Direct(k) => loads::direct(k, p, wanted),
+            LoadMethod::Fast(f) => f.convolve(p, wanted),
         }
     }
 }
@@ -180,6 +253,11 @@ pub(crate) trait Record {
     fn push(&mut self, step: [f64; 7]);
     /// P and δ at every step, for the summary.
     fn force_and_deflection(&self) -> (&[f64], &[f64]);
+    /// Whether the whole history of the loads is kept (else only the steady passages' peaks are
+    /// needed, and no sleeper displacement).
+    const WHOLE_LOADS: bool;
+    /// Takes the track loads at every step, once the loop is done.
+    fn put_loads(&mut self, loads: Loads);
 }
 
 impl Record for History {
@@ -198,6 +276,13 @@ impl Record for History {
     }
     fn force_and_deflection(&self) -> (&[f64], &[f64]) {
         (&self.contact_force_n, &self.hertz_deflection_m)
+    }
+    const WHOLE_LOADS: bool = true;
+    fn put_loads(&mut self, loads: Loads) {
+        self.rail_bending_moment_nm = loads.moment;
+        self.sleeper_displacement_m = loads.sleeper;
+        self.pad_force_n_m = loads.pad;
+        self.ballast_force_n_m = loads.ballast;
     }
 }
 
@@ -221,6 +306,8 @@ impl Record for ForSummary {
     fn force_and_deflection(&self) -> (&[f64], &[f64]) {
         (&self.force, &self.deflection)
     }
+    const WHOLE_LOADS: bool = false;
+    fn put_loads(&mut self, _: Loads) {}
 }
 
 /// How the fast method steps idle rolling: in spans of m steps, the contact solved at the span's
@@ -263,6 +350,7 @@ fn run<R: Record>(
     mut track: impl Side,
     mut vehicle: impl Side,
     idle: Option<Idle>,
+    loads: LoadMethod,
 ) -> Result<Run<R>> {
     let end = problem.end_time_s();
     let steps = (end / dt - 1e-9).ceil() as usize;
@@ -347,7 +435,15 @@ fn run<R: Record>(
         n += len;
     }
     let (p, delta) = record.force_and_deflection();
-    let summary = summarize(problem, dt, p, delta);
+    let w = windows(problem, dt, p.len());
+    let wanted = if R::WHOLE_LOADS {
+        Wanted { from: 0, sleeper: true }
+    } else {
+        Wanted { from: w.steady.start, sleeper: false }
+    };
+    let loads = loads.loads(p, wanted);
+    let summary = summarize(problem, dt, p, delta, &loads, w);
+    record.put_loads(loads);
     Ok(Run { record, summary, solved_steps: solved })
 }
 
@@ -376,10 +472,19 @@ fn span_fits<R: Record>(problem: &Problem, record: &R, idle: Idle, c: usize, qui
     problem.flat.clear_between(t, t + (2 * m) as f64 * dt, problem.speed_m_s)
 }
 
-/// The summary of MODEL.md from the contact force and the Hertz deflection at t = i·Δt.
-fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64]) -> Summary {
+/// The passages' windows of a run of `n` samples.
+fn windows(problem: &Problem, dt: f64, n: usize) -> Windows {
     let flat = &problem.flat;
-    let w = Windows::new(p.len(), dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s);
+    Windows::new(n, dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s)
+}
+
+/// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
+/// t = i·Δt.
+fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], loads: &Loads, w: Windows) -> Summary {
+    let steady_peak = |y: &[f64]| refined_extreme(dt, y, w.steady.clone(), 1.0).0;
+    let peak_bending_moment_nm = steady_peak(&loads.moment);
+    let peak_pad_force_n_m = steady_peak(&loads.pad);
+    let peak_ballast_force_n_m = steady_peak(&loads.ballast);
     let (peak_force_n, time_of_peak_s) = refined_extreme(dt, p, w.steady.clone(), 1.0);
     let (first_impact_peak_n, _) = refined_extreme(dt, p, w.first.clone(), 1.0);
     let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
@@ -393,6 +498,10 @@ fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64]) -> Summary {
         min_force_n,
         loss_of_contact_s,
         flat_passages: w.passages,
+        peak_bending_moment_nm,
+        peak_pad_force_n_m,
+        peak_ballast_force_n_m,
+        dynamic_factor: peak_force_n / problem.vehicle.static_load_n,
     }
 }
 
@@ -411,6 +520,6 @@ pub(crate) fn run_solution_idle(
     vehicle: impl Side,
     idle: Option<Idle>,
 ) -> Result<Solution> {
-    let run = run::<History>(problem, dt, track, vehicle, idle)?;
+    let run = run::<History>(problem, dt, track, vehicle, idle, LoadMethod::None)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }

@@ -1064,7 +1064,12 @@ mod tests {
         let b =
             run_solution(&problem, dt, FastTrack::with_settings(&moving, &strict), GreenSum::new(&problem.vehicle, dt))
                 .unwrap();
-        assert!(a.history == b.history && a.summary == b.summary);
+        // Bit for bit, the loads too (NaN here: these sides run without their kernels).
+        let bits = |s: &Solution| {
+            let columns = s.history.columns().into_iter().flat_map(|(_, v)| v.iter().map(|x| x.to_bits()));
+            columns.chain(s.summary.values().map(f64::to_bits)).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&a), bits(&b));
     }
 
     #[test]

@@ -11,6 +11,11 @@ use num_complex::Complex64;
 /// Re[c·exp(λ|x| + iωt)], so the moving-contact Green's function at any speed needs no new
 /// receptance evaluation: only the terms' exponentials at the new speed.
 ///
+/// Every other linear response of the track at the load point (the bending moment, the sleeper's
+/// displacement, the pad and ballast forces: [`Response`]) has the same terms with another
+/// amplitude, c·T(ω, λ), T its transfer function from the rail displacement's wave: so each has its
+/// own moving-contact Green's function by the same sums.
+///
 /// Invariant: the discrete transform is periodic in t with period 1/df, so it stands for g_w only
 /// on 0 ≤ t < 1/df.
 #[derive(Debug, Clone)]
@@ -18,10 +23,57 @@ pub struct TrackGreen {
     track: Track,
     max_frequency_hz: f64,
     frequency_step_hz: f64,
-    /// Per term: the weighted amplitude c = 2·w_m·A/ (w_m the trapezoid weight in Hz), λ and ω.
-    coef: Vec<Complex64>,
+    /// Per response ([`Response::index`]) and term: the weighted amplitude c = 2·w_m·A·T (w_m the
+    /// trapezoid weight in Hz, T the response's transfer function); λ and ω per term.
+    coef: [Vec<Complex64>; Response::ALL.len()],
     lambda: Vec<Complex64>,
     omega: Vec<f64>,
+}
+
+/// A linear response of the continuous track at the load point x = 0 (at x = Vt for the moving
+/// contact), per unit force. Downward and compression positive, SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Response {
+    /// w, the rail's displacement (m per N): G = Σ Aₗ e^(λₗ|x|).
+    RailDisplacement,
+    /// M = −EI ∂²w/∂x², the rail's bending moment, sagging positive (N·m per N):
+    /// −EI Σ Aₗ λₗ² e^(λₗ|x|).
+    RailBendingMoment,
+    /// z_s, the sleeper layer's displacement (m per N): G·pad/(pad + below).
+    SleeperDisplacement,
+    /// kr(w − z_s) + cr(ẇ − ż_s), the pad force per metre of rail (N/m per N): G·k_f(ω), k_f the
+    /// foundation's dynamic stiffness ([`Track::foundation_stiffness`]).
+    PadForce,
+    /// kb·z_s + cb·ż_s, the ballast force per metre of rail (N/m per N): (kb + iω·cb)·z_s.
+    BallastForce,
+}
+
+impl Response {
+    /// Every response, in the order of [`Response::index`].
+    pub const ALL: [Response; 5] = [
+        Response::RailDisplacement,
+        Response::RailBendingMoment,
+        Response::SleeperDisplacement,
+        Response::PadForce,
+        Response::BallastForce,
+    ];
+
+    /// The position in [`Response::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The factor T(ω, λ) that turns the rail displacement's wave term A·e^(λ|x|) into this
+    /// response's at x = 0.
+    fn transfer(self, track: &Track, omega: f64, lambda: Complex64) -> Complex64 {
+        match self {
+            Response::RailDisplacement => Complex64::new(1.0, 0.0),
+            Response::RailBendingMoment => -track.bending_stiffness() * lambda * lambda,
+            Response::SleeperDisplacement => track.sleeper_transfer(omega),
+            Response::PadForce => track.foundation_stiffness(omega),
+            Response::BallastForce => track.ballast_stiffness(omega) * track.sleeper_transfer(omega),
+        }
+    }
 }
 
 /// The moving-contact Green's function h(s) = g_w(Vs, 0, s) (eq. 20), sampled at s = jΔt for
@@ -38,7 +90,8 @@ impl TrackGreen {
     /// Evaluates the receptance on the grid 0, df, …, up to f_max (Hz).
     pub fn new(track: &Track, max_frequency_hz: f64, frequency_step_hz: f64) -> TrackGreen {
         let m_max = (max_frequency_hz / frequency_step_hz + 1e-9).floor() as usize;
-        let mut coef = Vec::with_capacity(2 * (m_max + 1));
+        let mut coef: [Vec<Complex64>; Response::ALL.len()] =
+            std::array::from_fn(|_| Vec::with_capacity(2 * (m_max + 1)));
         let mut lambda = Vec::with_capacity(2 * (m_max + 1));
         let mut omega = Vec::with_capacity(2 * (m_max + 1));
         for m in 0..=m_max {
@@ -46,7 +99,9 @@ impl TrackGreen {
             let om = 2.0 * std::f64::consts::PI * m as f64 * frequency_step_hz;
             for (a, l) in track.wave_terms(om) {
                 // (1/2π)∫G e^{iωt} dω over ±ω = (1/π) Re ∫₀^∞ ... = 2 Re Σ w_m[Hz] G_m e^{iω_m t}.
-                coef.push(2.0 * w * a);
+                for (r, c) in Response::ALL.iter().zip(coef.iter_mut()) {
+                    c.push(2.0 * w * a * r.transfer(track, om, l));
+                }
                 lambda.push(l);
                 omega.push(om);
             }
@@ -67,8 +122,15 @@ impl TrackGreen {
     /// g_w(x, 0, t) (m/(N·s)): the rail displacement at distance `x_m` and time `t_s` after a unit
     /// impulse at the origin at t = 0. Fig. 3 is g_w(0, 0, t).
     pub fn green(&self, x_m: f64, t_s: f64) -> f64 {
+        self.response_green(Response::RailDisplacement, x_m, t_s)
+    }
+
+    /// As [`TrackGreen::green`], for any response (per unit impulse): at distance `x_m` too, since
+    /// the foundation's transfer does not depend on x and λ²e^(λ|x|) is ∂²/∂x² of e^(λ|x|) (whose
+    /// second derivative is continuous at x = 0).
+    pub fn response_green(&self, response: Response, x_m: f64, t_s: f64) -> f64 {
         let x = x_m.abs();
-        self.coef
+        self.coef[response.index()]
             .iter()
             .zip(&self.lambda)
             .zip(&self.omega)
@@ -88,20 +150,54 @@ impl TrackGreen {
     /// [`PASS`] or [`WIDE_PASS`] samples per pass, so that each term's state is loaded and stored
     /// once per pass, not once per sample.
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
-        self.moving_with(Kernel::detect(), speed_m_s, dt_s, horizon_s)
+        self.moving_response(Response::RailDisplacement, speed_m_s, dt_s, horizon_s)
     }
 
-    /// [`TrackGreen::moving`] by the given kernel (which the CPU must support).
-    fn moving_with(&self, kernel: Kernel, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
+    /// As [`TrackGreen::moving`], the moving-contact Green's function of any [`Response`]: the same
+    /// recurrences with that response's amplitudes.
+    ///
+    /// For the rail displacement, exactly [`TrackGreen::moving`]. The loads' receptances fall only
+    /// as ω^(−1/2) (the moment's λ² and the pad damper's iω·cr against the displacement's ω^(−3/2)),
+    /// so their kernels are sharp at lag 0, and cutting the spectrum at f_max smears that peak
+    /// evenly in time: the half that falls before lag 0 is lost (8.6% of the static bending moment
+    /// and pad force at the defaults). Since the true kernel is causal, it is twice the even part
+    /// of its spectrum's transform, h = (1/π)Re∫G(Vs, ω)(e^(iωs) + e^(−iωs))dω over 0 ≤ ω ≤ 2πf_max,
+    /// whose truncation keeps the static value. The e^(−iωs) sums are exactly 0 for s > 0 but for
+    /// the truncation's ringing, so they are summed over the first [`CAUSAL_SPAN_S`] only (what
+    /// they add beyond it is about 10⁻⁴ of the static load).
+    pub fn moving_response(&self, response: Response, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
+        let coef = &self.coef[response.index()];
+        let mut moving = self.moving_with(Kernel::detect(), coef, speed_m_s, dt_s, horizon_s, 1.0);
+        if response != Response::RailDisplacement {
+            let span = CAUSAL_SPAN_S.min(horizon_s);
+            let mirror = self.moving_with(Kernel::detect(), coef, speed_m_s, dt_s, span, -1.0);
+            for (h, m) in moving.samples.iter_mut().zip(mirror.samples) {
+                *h += m;
+            }
+        }
+        moving
+    }
+
+    /// [`TrackGreen::moving`] of the amplitudes `coef` by the given kernel (which the CPU must
+    /// support), with the terms' e^(iωt) turned into e^(−iωt) when `sign` is −1.
+    fn moving_with(
+        &self,
+        kernel: Kernel,
+        coef: &[Complex64],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        sign: f64,
+    ) -> MovingGreen {
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
-        let k = self.coef.len();
+        let k = coef.len();
         let mut samples = vec![0.0; n + 1];
         for start in (0..k).step_by(BLOCK) {
             let mut block = Block::new(
                 kernel,
                 (start..(start + BLOCK).min(k)).map(|i| {
-                    let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
-                    (self.coef[i], e.exp(), (e * ANCHOR as f64).exp())
+                    let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, sign * self.omega[i])) * dt_s;
+                    (coef[i], e.exp(), (e * ANCHOR as f64).exp())
                 }),
             );
             for (segment, out) in samples.chunks_mut(ANCHOR).enumerate() {
@@ -118,6 +214,9 @@ impl TrackGreen {
         MovingGreen { dt_s, samples }
     }
 }
+
+/// How far the e^(−iωs) half of a load's kernel is summed (s): see [`TrackGreen::moving_response`].
+pub const CAUSAL_SPAN_S: f64 = 5.0e-3;
 
 /// Samples between restarts of the recurrence from c·zʲ (see [`TrackGreen::moving`]): a multiple
 /// of both passes below.
@@ -414,7 +513,12 @@ mod tests {
             let track = Case::default().resolve().unwrap().0.track;
             let green = super::TrackGreen::new(&track, 10_000.0, 10.0);
             let bits = |kernel| {
-                green.moving_with(kernel, 15.0, 4e-5, 0.06).samples.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                green
+                    .moving_with(kernel, &green.coef[0], 15.0, 4e-5, 0.06, 1.0)
+                    .samples
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
             };
             let plain = bits(super::Kernel::Plain);
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {

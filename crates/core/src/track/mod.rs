@@ -7,5 +7,5 @@
 mod green;
 mod receptance;
 
-pub use green::{MovingGreen, TrackGreen};
+pub use green::{MovingGreen, Response, TrackGreen};
 pub use receptance::Track;

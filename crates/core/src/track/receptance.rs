@@ -41,6 +41,24 @@ impl Track {
         pad * below / (pad + below)
     }
 
+    /// The pad's dynamic stiffness per metre at ω (rad/s): kr + iω·cr.
+    pub fn pad_stiffness(&self, omega: f64) -> Complex64 {
+        Complex64::new(self.pad_stiffness_n_m2, omega * self.pad_damping_n_s_m2)
+    }
+
+    /// The ballast's dynamic stiffness per metre at ω (rad/s): kb + iω·cb.
+    pub fn ballast_stiffness(&self, omega: f64) -> Complex64 {
+        Complex64::new(self.ballast_stiffness_n_m2, omega * self.ballast_damping_n_s_m2)
+    }
+
+    /// z_s/w at ω (rad/s): the sleeper layer's displacement per unit rail displacement above it,
+    /// pad/(pad + below) with below = kb − ms·ω² + iω·cb (the sleeper mass on the ballast).
+    pub fn sleeper_transfer(&self, omega: f64) -> Complex64 {
+        let pad = self.pad_stiffness(omega);
+        let below = self.ballast_stiffness(omega) - self.sleeper_mass_kg_m * omega * omega;
+        pad / (pad + below)
+    }
+
     /// The two decaying wave terms of the receptance at ω: G(x, ω) = Σ Aₗ·exp(λₗ|x|), Re λₗ < 0.
     ///
     /// λ⁴ = −(k_f(ω) − mr ω²)/EI; of its four roots the two with negative real part decay away from

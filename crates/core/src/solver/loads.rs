@@ -1,0 +1,198 @@
+//! The track loads at the contact: the rail's bending moment, the sleeper's displacement and the
+//! pad and ballast forces per metre at x = Vt.
+//!
+//! Each is a linear response of the track to the contact force, with its own moving-contact Green's
+//! function ([`Response`]), and none acts back on the contact: so they are convolved after the time
+//! loop, from the stored force history, by the same piecewise-linear product rule as the rail
+//! displacement ([`product_rule_taps`]): y_n = Σ_{j=0}^{L} a_j P_{n−j}. The literal method sums it
+//! directly; the fast method multiplies spectra (overlap-save with a real FFT), which is the same
+//! sum up to rounding.
+
+use super::track_literal::{dot, product_rule_taps};
+use crate::track::{MovingGreen, Response, TrackGreen};
+use num_complex::Complex64;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// The moving-contact Green's functions of the four loads at one speed, Δt and horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadKernels {
+    /// The rail's bending moment (N·m per N·s).
+    pub moment: MovingGreen,
+    /// The sleeper's displacement (m per N·s).
+    pub sleeper: MovingGreen,
+    /// The pad force per metre (N/m per N·s).
+    pub pad: MovingGreen,
+    /// The ballast force per metre (N/m per N·s).
+    pub ballast: MovingGreen,
+}
+
+impl LoadKernels {
+    /// The four kernels from a track's Green's data, sampled as [`TrackGreen::moving`] does.
+    pub fn new(green: &TrackGreen, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> LoadKernels {
+        let of = |r| green.moving_response(r, speed_m_s, dt_s, horizon_s);
+        LoadKernels {
+            moment: of(Response::RailBendingMoment),
+            sleeper: of(Response::SleeperDisplacement),
+            pad: of(Response::PadForce),
+            ballast: of(Response::BallastForce),
+        }
+    }
+
+    /// The kernels in the order of [`Loads::all_mut`].
+    fn all(&self) -> [&MovingGreen; 4] {
+        [&self.moment, &self.sleeper, &self.pad, &self.ballast]
+    }
+}
+
+/// The load histories at every step (the same length as the force history). Where a load was not
+/// asked for, or before the first step asked for, the values are 0; with no kernels, NaN.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Loads {
+    pub moment: Vec<f64>,
+    pub sleeper: Vec<f64>,
+    pub pad: Vec<f64>,
+    pub ballast: Vec<f64>,
+}
+
+impl Loads {
+    /// Loads of `n` steps that cannot be computed (no kernels): NaN.
+    pub fn unknown(n: usize) -> Loads {
+        Loads {
+            moment: vec![f64::NAN; n],
+            sleeper: vec![f64::NAN; n],
+            pad: vec![f64::NAN; n],
+            ballast: vec![f64::NAN; n],
+        }
+    }
+
+    fn all_mut(&mut self) -> [&mut Vec<f64>; 4] {
+        [&mut self.moment, &mut self.sleeper, &mut self.pad, &mut self.ballast]
+    }
+}
+
+/// Which loads a caller needs, and from which step on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Wanted {
+    /// The first step whose loads are needed.
+    pub from: usize,
+    /// Whether the sleeper's displacement is (the summary has no field of it).
+    pub sleeper: bool,
+}
+
+/// The product-rule convolution y_n = Σ_{j=0}^{min(n, L)} a_j P_{n−j} for n in `from..p.len()`,
+/// summed directly (the literal method); the values before `from` are 0.
+pub(crate) fn convolve_direct(moving: &MovingGreen, p: &[f64], from: usize) -> Vec<f64> {
+    let taps_rev: Vec<f64> = product_rule_taps(moving).into_iter().rev().collect();
+    let mut y = vec![0.0; p.len()];
+    for n in from..p.len() {
+        let len = (n + 1).min(taps_rev.len());
+        y[n] = dot(&taps_rev[taps_rev.len() - len..], &p[n + 1 - len..=n]);
+    }
+    y
+}
+
+/// The loads by the direct sums.
+pub(crate) fn direct(kernels: &LoadKernels, p: &[f64], wanted: Wanted) -> Loads {
+    let mut loads = Loads { moment: Vec::new(), sleeper: Vec::new(), pad: Vec::new(), ballast: Vec::new() };
+    for (i, (out, k)) in loads.all_mut().into_iter().zip(kernels.all()).enumerate() {
+        *out = if i == 1 && !wanted.sleeper { vec![0.0; p.len()] } else { convolve_direct(k, p, wanted.from) };
+    }
+    loads
+}
+
+/// The FFT plans of the process, made once per size and shared (a plan is the FFT's twiddle
+/// factors and its choice of algorithm: the same for every caller, and slow to make).
+fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
+    static PLANNER: OnceLock<Mutex<RealFftPlanner<f64>>> = OnceLock::new();
+    PLANNER.get_or_init(|| Mutex::new(RealFftPlanner::new()))
+}
+
+/// The fast method's convolution of the four loads: the kernels' spectra on one FFT size, and the
+/// FFT plans, made once per speed plan.
+///
+/// Overlap-save: with F the FFT size and L + 1 taps, each block takes the forces
+/// P_{n₀−L}..P_{n₀+F−L−1} (zero outside the history), multiplies their spectrum by each kernel's
+/// and transforms back; the samples L..F of the circular convolution are y_{n₀}..y_{n₀+F−L−1},
+/// the linear one.
+pub struct FastLoads {
+    size: usize,
+    /// L + 1, the taps of each kernel.
+    taps: usize,
+    spectra: [Vec<Complex64>; 4],
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+}
+
+impl std::fmt::Debug for FastLoads {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FastLoads").field("size", &self.size).field("taps", &self.taps).finish_non_exhaustive()
+    }
+}
+
+impl FastLoads {
+    /// The spectra of the four kernels' product-rule taps, on the smallest power of two at least
+    /// four times their length (so that each block yields at least three quarters of its samples).
+    pub fn new(kernels: &LoadKernels) -> FastLoads {
+        let taps = product_rule_taps(&kernels.moment).len();
+        let size = (4 * taps).next_power_of_two();
+        let (forward, inverse) = {
+            let mut planner = planner().lock().unwrap_or_else(|e| e.into_inner());
+            (planner.plan_fft_forward(size), planner.plan_fft_inverse(size))
+        };
+        let scale = 1.0 / size as f64;
+        let spectra = kernels.all().map(|k| {
+            let mut x = vec![0.0; size];
+            for (x, a) in x.iter_mut().zip(product_rule_taps(k)) {
+                // The inverse transform is not normalised: 1/F here, once.
+                *x = a * scale;
+            }
+            let mut s = forward.make_output_vec();
+            forward.process(&mut x, &mut s).expect("sizes from the plan");
+            s
+        });
+        FastLoads { size, taps, spectra, forward, inverse }
+    }
+
+    /// The loads of the force history `p` from step `wanted.from` on.
+    pub(crate) fn convolve(&self, p: &[f64], wanted: Wanted) -> Loads {
+        let n = p.len();
+        let (f, l) = (self.size, self.taps - 1);
+        let block = f - l;
+        let mut loads = Loads { moment: vec![0.0; n], sleeper: vec![0.0; n], pad: vec![0.0; n], ballast: vec![0.0; n] };
+        let mut input = self.forward.make_input_vec();
+        let mut spectrum = self.forward.make_output_vec();
+        let mut product = self.inverse.make_input_vec();
+        let mut output = self.inverse.make_output_vec();
+        let mut scratch_f = self.forward.make_scratch_vec();
+        let mut scratch_i = self.inverse.make_scratch_vec();
+        let mut n0 = wanted.from;
+        while n0 < n {
+            // P_{n₀−L+i} for i in 0..F, zero outside the history.
+            input.fill(0.0);
+            let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
+            let len = (f - skip).min(n - first);
+            input[skip..skip + len].copy_from_slice(&p[first..first + len]);
+            self.forward.process_with_scratch(&mut input, &mut spectrum, &mut scratch_f).expect("sizes from the plan");
+            let count = block.min(n - n0);
+            for (k, (out, kernel)) in loads.all_mut().into_iter().zip(&self.spectra).enumerate() {
+                if k == 1 && !wanted.sleeper {
+                    continue;
+                }
+                for ((q, s), h) in product.iter_mut().zip(&spectrum).zip(kernel) {
+                    *q = s * h;
+                }
+                // Both spectra are of real sequences: the first and last bins are real.
+                let last = product.len() - 1;
+                product[0].im = 0.0;
+                product[last].im = 0.0;
+                self.inverse
+                    .process_with_scratch(&mut product, &mut output, &mut scratch_i)
+                    .expect("sizes from the plan");
+                out[n0..n0 + count].copy_from_slice(&output[l..l + count]);
+            }
+            n0 += block;
+        }
+        loads
+    }
+}
