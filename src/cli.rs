@@ -216,7 +216,7 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
         case.flat_depth() * 1e3
     );
     let col = |name: &str| table.f64s(name).expect("written above");
-    plot::history_svg(
+    plot::history_with_loads_svg(
         &dir.join("history.svg"),
         &title,
         col("t_s"),
@@ -225,6 +225,11 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
         col("rail_displacement_m"),
         col("body_displacement_m"),
         col("flat_drop_m"),
+        Some(plot::TrackLoadsPlot {
+            bending_moment_nm: col("rail_bending_moment_nm"),
+            pad_force_n_m: col("pad_force_n_m"),
+            ballast_force_n_m: col("ballast_force_n_m"),
+        }),
     )?;
     if print_json {
         println!("{summary}");

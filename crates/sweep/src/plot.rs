@@ -142,7 +142,38 @@ pub fn history_svg(
     body_m: &[f64],
     flat_drop_m: &[f64],
 ) -> Result<(), PlotError> {
-    let svg = render_history(title, t_s, contact_force_n, wheel_m, rail_m, body_m, flat_drop_m)
+    history_with_loads_svg(path, title, t_s, contact_force_n, wheel_m, rail_m, body_m, flat_drop_m, None)
+}
+
+/// The track loads at the contact for [`history_with_loads_svg`], SI values sampled at its `t_s`.
+#[derive(Debug, Clone, Copy)]
+pub struct TrackLoadsPlot<'a> {
+    /// The rail's bending moment (N·m), sagging positive.
+    pub bending_moment_nm: &'a [f64],
+    /// The pad force per metre (N/m), compression positive.
+    pub pad_force_n_m: &'a [f64],
+    /// The ballast force per metre (N/m), compression positive.
+    pub ballast_force_n_m: &'a [f64],
+}
+
+/// As [`history_svg`], with a third panel when `loads` is given: the rail's bending moment
+/// (kN·m, left axis) and the pad and ballast forces per metre (kN/m, right axis) against time.
+/// Loads with no finite sample (a run without them) draw no panel.
+///
+/// Errors: as [`history_svg`]; a load of another length than `t_s` too.
+#[allow(clippy::too_many_arguments)]
+pub fn history_with_loads_svg(
+    path: &Path,
+    title: &str,
+    t_s: &[f64],
+    contact_force_n: &[f64],
+    wheel_m: &[f64],
+    rail_m: &[f64],
+    body_m: &[f64],
+    flat_drop_m: &[f64],
+    loads: Option<TrackLoadsPlot>,
+) -> Result<(), PlotError> {
+    let svg = render_history(title, t_s, contact_force_n, wheel_m, rail_m, body_m, flat_drop_m, loads)
         .map_err(|message| draw_error(path, message))?;
     write(path, &svg)
 }
@@ -410,6 +441,7 @@ fn chart<'a, DB: DrawingBackend>(
 }
 
 /// The history chart as SVG text.
+#[allow(clippy::too_many_arguments)]
 fn render_history(
     title: &str,
     t_s: &[f64],
@@ -418,6 +450,7 @@ fn render_history(
     rail_m: &[f64],
     body_m: &[f64],
     flat_drop_m: &[f64],
+    loads: Option<TrackLoadsPlot>,
 ) -> Result<String, String> {
     let n = t_s.len();
     if n == 0 {
@@ -465,17 +498,64 @@ fn render_history(
         })
         .collect();
     let force_entry = [LegendEntry { label: "contact force".into(), colour: BLACK, marker: None, dashed: false }];
-    let legend_w = legend_width(entries.iter().chain(&force_entry).map(|e| e.label.chars().count()));
-    let (plot_w, height) = (1000u32, 860u32);
+
+    // The loads' panel: moment in kN·m, pad and ballast forces in kN/m; none without finite loads.
+    let mut loads_panel = None;
+    if let Some(l) = loads {
+        for (name, v) in [
+            ("bending moment", l.bending_moment_nm),
+            ("pad force", l.pad_force_n_m),
+            ("ballast force", l.ballast_force_n_m),
+        ] {
+            if v.len() != n {
+                return Err(format!("{n} time samples but {} {name} samples", v.len()));
+            }
+        }
+        let k = |v: &[f64]| v.iter().map(|x| x / 1000.0).collect::<Vec<f64>>();
+        let moment = k(l.bending_moment_nm);
+        let forces = [
+            ("pad force (kN/m)", k(l.pad_force_n_m), colour(4)),
+            ("ballast force (kN/m)", k(l.ballast_force_n_m), colour(5)),
+        ];
+        let in_time =
+            |v: &[f64]| t_s.iter().zip(v).filter(|(t, _)| t.is_finite()).map(|(_, x)| *x).collect::<Vec<f64>>();
+        let m_range = finite_range(in_time(&moment));
+        let q_range = finite_range(forces.iter().flat_map(|(_, v, _)| in_time(v)));
+        if let (Some(m), Some(q)) = (m_range, q_range) {
+            loads_panel = Some((moment, forces, padded(m.0, m.1, 0.06), padded(q.0, q.1, 0.06)));
+        }
+    }
+    let load_entries: Vec<LegendEntry> = match &loads_panel {
+        None => Vec::new(),
+        Some((_, forces, _, _)) => std::iter::once(LegendEntry {
+            label: "bending moment (kN·m)".into(),
+            colour: BLACK,
+            marker: None,
+            dashed: false,
+        })
+        .chain(forces.iter().map(|(label, _, c)| LegendEntry {
+            label: label.to_string(),
+            colour: *c,
+            marker: None,
+            dashed: true,
+        }))
+        .collect(),
+    };
+    let legend_w =
+        legend_width(entries.iter().chain(&force_entry).chain(&load_entries).map(|e| e.label.chars().count()));
+    let panels = if loads_panel.is_some() { 3 } else { 2 };
+    let (plot_w, height) = (1000u32, 40 + 410 * panels);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (plot_w + legend_w, height)).into_drawing_area();
         root.fill(&WHITE).map_err(msg)?;
         let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
         let (left, right) = root.split_horizontally(plot_w);
-        let panel_h = left.dim_in_pixel().1 / 2;
+        let panel_h = left.dim_in_pixel().1 / panels;
         let (top_area, bottom_area) = left.split_vertically(panel_h);
         let (top_legend, bottom_legend) = right.split_vertically(panel_h);
+        let (bottom_area, loads_area) = bottom_area.split_vertically(panel_h);
+        let (bottom_legend, loads_legend) = bottom_legend.split_vertically(panel_h);
 
         let mut force = chart(&top_area, (t_lo..t_hi, "time (s)"), (f_lo..f_hi, "contact force (kN)"), 75)?;
         let columns = force.plotting_area().dim_in_pixel().0 as usize;
@@ -491,6 +571,48 @@ fn render_history(
         }
         let top = disp.plotting_area().get_base_pixel().1 - bottom_legend.get_base_pixel().1;
         draw_legend(&bottom_legend, top, &entries)?;
+
+        if let Some((moment, forces, (m_lo, m_hi), (q_lo, q_hi))) = &loads_panel {
+            let mut loads = ChartBuilder::on(&loads_area)
+                .margin(12)
+                .x_label_area_size(50)
+                .y_label_area_size(75)
+                .right_y_label_area_size(75)
+                .build_cartesian_2d(t_lo..t_hi, *m_lo..*m_hi)
+                .map_err(msg)?
+                .set_secondary_coord(t_lo..t_hi, *q_lo..*q_hi);
+            loads
+                .configure_mesh()
+                .x_desc("time (s)")
+                .y_desc("bending moment (kN·m, sagging positive)")
+                .axis_desc_style((FONT, DESC_SIZE))
+                .label_style((FONT, LABEL_SIZE))
+                .bold_line_style(RGBColor(215, 215, 215))
+                .light_line_style(RGBColor(240, 240, 240))
+                .x_labels(10)
+                .y_labels(8)
+                .draw()
+                .map_err(msg)?;
+            loads
+                .configure_secondary_axes()
+                .y_desc("pad, ballast force (kN/m, compression positive)")
+                .axis_desc_style((FONT, DESC_SIZE))
+                .label_style((FONT, LABEL_SIZE))
+                .y_labels(8)
+                .draw()
+                .map_err(msg)?;
+            let columns = loads.plotting_area().dim_in_pixel().0 as usize;
+            draw_runs(&mut loads, &thin(t_s, moment, t_lo, t_hi, columns), BLACK, false, None)?;
+            for (_, v, c) in forces {
+                for run in thin(t_s, v, t_lo, t_hi, columns) {
+                    loads
+                        .draw_secondary_series(DashedLineSeries::new(run, 8, 5, c.stroke_width(LINE_WIDTH)))
+                        .map_err(msg)?;
+                }
+            }
+            let top = loads.plotting_area().get_base_pixel().1 - loads_legend.get_base_pixel().1;
+            draw_legend(&loads_legend, top, &load_entries)?;
+        }
         root.present().map_err(msg)?;
     }
     Ok(svg)
@@ -602,6 +724,37 @@ mod tests {
             let text = std::fs::read_to_string(&path).unwrap();
             assert!(text.contains("flat drop") && !text.contains("body"));
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_loads_panel_has_both_axes_and_is_left_out_without_loads() {
+        let dir = temp_folder("loads");
+        let path = dir.join("history.svg");
+        let [t, f, w, r, b, d] = sample_history(50_000);
+        let moment: Vec<f64> = f.iter().map(|p| 0.15 * p).collect();
+        let pad: Vec<f64> = f.iter().map(|p| 0.85 * p).collect();
+        let ballast: Vec<f64> = f.iter().map(|p| 0.9 * p).collect();
+        let loads = TrackLoadsPlot { bending_moment_nm: &moment, pad_force_n_m: &pad, ballast_force_n_m: &ballast };
+        history_with_loads_svg(&path, "loads", &t, &f, &w, &r, &b, &d, Some(loads)).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_svg(&text);
+        for label in [
+            "bending moment (kN·m, sagging positive)",
+            "pad, ballast force (kN/m, compression positive)",
+            "pad force (kN/m)",
+            "ballast force (kN/m)",
+        ] {
+            assert!(text.contains(label), "{label} missing");
+        }
+        // NaN loads (a run without them) draw no panel; loads of another length are an error.
+        let nan = vec![f64::NAN; t.len()];
+        let none = TrackLoadsPlot { bending_moment_nm: &nan, pad_force_n_m: &nan, ballast_force_n_m: &nan };
+        history_with_loads_svg(&path, "no loads", &t, &f, &w, &r, &b, &d, Some(none)).unwrap();
+        assert!(!std::fs::read_to_string(&path).unwrap().contains("bending moment"));
+        let short = TrackLoadsPlot { bending_moment_nm: &moment[1..], ..loads };
+        let err = history_with_loads_svg(&path, "t", &t, &f, &w, &r, &b, &d, Some(short)).unwrap_err();
+        assert!(err.to_string().contains("bending moment samples"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
