@@ -70,6 +70,9 @@ enum Command {
         /// The SVG to write [default: next to the Parquet file, with .svg].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The summary field to draw against speed, for example peak_ballast_force_n_m.
+        #[arg(long, default_value = "peak_force_n")]
+        field: String,
     },
     /// Merge the shard files of a study's output folder into peaks.parquet.
     Merge {
@@ -142,7 +145,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sweep { study, out, threads, quiet, resume, shard } => {
             sweep(&study, out, threads, quiet, resume, shard)
         }
-        Command::Plot { peaks, out } => plot_cmd(&peaks, out),
+        Command::Plot { peaks, out, field } => plot_cmd(&peaks, out, &field),
         Command::Merge { dir } => crate::slurm::merge(&dir),
         Command::Slurm { study, shards, partition, time, cpus_per_task, out, submit } => {
             crate::slurm::slurm(&study, shards, partition, time, cpus_per_task, out, submit)
@@ -338,17 +341,13 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<()> {
     let peaks = dir.join("peaks.parquet");
     let (table, _) = read_parquet(&peaks)?;
     wheelflat_sweep::dataset::write_dataset(&table, &dir.join("dataset"), &wheelflat_sweep::sweep::metadata(study))?;
-    draw_peaks(&table, &study.swept_names(), &study.name, &dir.join("peaks.svg"))?;
-    if let Some(choose) = &study.choose {
-        let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
-        let lines: Vec<Value> = best
-            .iter()
-            .map(|(lo, hi, v, p)| json!({"speed_from_m_s": lo, "speed_to_m_s": hi, choose.parameter.clone(): v, "worst_peak_force_n": p}))
-            .collect();
-        for (lo, hi, v, p) in &best {
-            println!("{lo}-{hi} m/s: lowest peak with {} = {v} (worst peak {:.1} kN)", choose.parameter, p / 1e3);
+    draw_peaks(&table, &study.swept_names(), &study.name, &dir.join("peaks.svg"), "peak_force_n")?;
+    if !study.choose.is_empty() {
+        let (lines, doc) = report::choices(&table, &study.choose);
+        for line in lines {
+            println!("{line}");
         }
-        let text = serde_json::to_string_pretty(&json!({"parameter": choose.parameter, "bands": lines}))? + "\n";
+        let text = serde_json::to_string_pretty(&doc)? + "\n";
         atomic::write_atomic(&dir.join("choice.json"), text.as_bytes())?;
     }
     Ok(())
@@ -356,18 +355,29 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<()> {
 
 /// Draws the chart; a sweep with nothing to draw (no numeric axis, or no successful point) says so
 /// on stderr and leaves the chart out, since its table is complete all the same.
-fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<bool> {
-    let series = report::series(table, swept, "peak_force_n");
+fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path, field: &str) -> Result<bool> {
+    let series = report::series(table, swept, field);
     if series.iter().all(|s| s.x.is_empty()) {
         eprintln!("wheelflat: note: no chart: the sweep has no numeric swept parameter or no successful point");
         return Ok(false);
     }
-    plot::peaks_svg(path, &format!("{title}: maximum contact force"), &series)?;
+    let what = if field == "peak_force_n" { "maximum contact force".to_string() } else { field.to_string() };
+    plot::peaks_svg(path, &format!("{title}: {what}"), &series)?;
     Ok(true)
 }
 
-fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
+fn plot_cmd(peaks: &Path, out: Option<PathBuf>, field: &str) -> Result<()> {
     let (table, meta) = read_parquet(peaks).map_err(|e| InputError(e.to_string()))?;
+    let fields: Vec<&str> =
+        wheelflat_core::Summary::NAMES.iter().copied().filter(|n| table.f64s(n).is_some()).collect();
+    if !fields.contains(&field) {
+        return Err(InputError(format!(
+            "--field {field}: not a summary field of {}: expected one of {}",
+            peaks.display(),
+            fields.join(", ")
+        ))
+        .into());
+    }
     let swept: Vec<String> =
         meta.iter().find(|(k, _)| k == "wheelflat.swept").and_then(|(_, v)| serde_json::from_str(v).ok()).ok_or_else(
             || {
@@ -384,7 +394,7 @@ fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
         .and_then(|v| v.get("name").and_then(Value::as_str).map(String::from))
         .unwrap_or_else(|| stem(peaks));
     let path = out.unwrap_or_else(|| peaks.with_extension("svg"));
-    if draw_peaks(&table, &swept, &title, &path)? {
+    if draw_peaks(&table, &swept, &title, &path, field)? {
         println!("wrote {}", path.display());
     }
     Ok(())

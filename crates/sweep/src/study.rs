@@ -14,7 +14,7 @@
 //! ```
 
 use serde_json::{Map, Value};
-use wheelflat_core::{Case, Error, Result};
+use wheelflat_core::{Case, Error, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
 pub const DEFAULT_MAX_POINTS: usize = 10_000_000;
@@ -103,8 +103,9 @@ pub struct Study {
     pub axes: Vec<Axis>,
     /// The stated limit on the number of points, if any.
     pub max_points: Option<usize>,
-    /// The design question, if any.
-    pub choose: Option<Choose>,
+    /// The design questions, in the file's order: none, the one `"choose"` object, or each of a
+    /// `"choose"` list.
+    pub choose: Vec<Choose>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
@@ -112,14 +113,20 @@ pub struct Study {
 const STUDY_KEYS: [&str; 7] = ["name", "description", "base", "grid", "zip", "max_points", "choose"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
-/// `peak_force_n` in each band of speeds (`{"parameter": …, "speed_bands_m_s": [5, 10, 20, 40]}`).
+/// `field` (a summary field, `peak_force_n` when left out) in each band of speeds
+/// (`{"parameter": …, "speed_bands_m_s": [5, 10, 20, 40], "field": "peak_ballast_force_n_m"}`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Choose {
     /// The swept parameter to choose, for example `pad_stiffness_n_m2`.
     pub parameter: String,
     /// The band edges (m/s), increasing; the last band includes its upper edge.
     pub speed_bands_m_s: Vec<f64>,
+    /// The summary field whose worst value over a band is minimised, for example `peak_force_n`.
+    pub field: String,
 }
+
+/// The field a choice minimises when its `"field"` is left out.
+pub const DEFAULT_CHOOSE_FIELD: &str = "peak_force_n";
 
 fn field_error(field: &str, value: &Value, allowed: &str) -> Error {
     Error::invalid(field, value, allowed)
@@ -221,8 +228,18 @@ impl Study {
             }
         }
         let choose = match obj.get("choose") {
-            None | Some(Value::Null) => None,
-            Some(v) => Some(parse_choose(v, &axes)?),
+            None | Some(Value::Null) => Vec::new(),
+            Some(Value::Array(list)) if !list.is_empty() => list
+                .iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    parse_choose(v, &axes).map_err(|e| renamed(e, |f| f.replacen("choose", &format!("choose[{i}]"), 1)))
+                })
+                .collect::<Result<Vec<Choose>>>()?,
+            Some(v @ Value::Array(_)) => {
+                return Err(field_error("choose", v, "expected a choice object or a non-empty list of them"))
+            }
+            Some(v) => vec![parse_choose(v, &axes)?],
         };
         Ok(Study { name, description, base, axes, max_points, choose, json })
     }
@@ -349,7 +366,30 @@ fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
             "expected at least two increasing speeds (m/s), the band edges",
         ));
     }
-    Ok(Choose { parameter: parameter.to_string(), speed_bands_m_s: edges })
+    for key in v.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default() {
+        if !["parameter", "speed_bands_m_s", "field"].contains(&key.as_str()) {
+            return Err(field_error(
+                &format!("choose.{key}"),
+                &v[&key],
+                "a choice has only parameter, speed_bands_m_s and field",
+            ));
+        }
+    }
+    let field = match v.get("field") {
+        None | Some(Value::Null) => DEFAULT_CHOOSE_FIELD,
+        Some(f) => match f.as_str() {
+            Some(name) if Summary::NAMES.contains(&name) && name != "flat_passages" => name,
+            _ => {
+                let names: Vec<&str> = Summary::NAMES.iter().copied().filter(|n| *n != "flat_passages").collect();
+                return Err(field_error(
+                    "choose.field",
+                    f,
+                    &format!("must name a summary field: one of {}", names.join(", ")),
+                ));
+            }
+        },
+    };
+    Ok(Choose { parameter: parameter.to_string(), speed_bands_m_s: edges, field: field.to_string() })
 }
 
 /// The same error about a field renamed by `rename` (for example into `base.…` or `grid.…`).
