@@ -274,7 +274,7 @@ print("python readers ok")
 }
 
 #[test]
-fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() {
+fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8_and_the_loads_within_1e_4() {
     for name in ["fig7.json", "fig8.json"] {
         let dir = tempfile::tempdir().unwrap();
         let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(study(name)).unwrap()).unwrap();
@@ -300,5 +300,17 @@ fn fast_method_within_a_thousandth_of_literal_on_every_point_of_fig7_and_fig8() 
             .fold(0.0_f64, f64::max);
         println!("{name}: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
         assert!(worst < 1e-3, "{name}: {worst}");
+        // The track loads and the dynamic factor: within 10⁻⁴ (relative) on every point.
+        for field in ["peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m", "dynamic_factor"] {
+            let (a, b) = (fast.f64s(field).unwrap(), literal.f64s(field).unwrap());
+            let worst = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| rel(*x, *y))
+                .map(|d| if d.is_nan() { f64::INFINITY } else { d })
+                .fold(0.0_f64, f64::max);
+            println!("{name}: largest fast/literal difference in {field} {worst:.2e}");
+            assert!(worst < 1e-4, "{name}, {field}: {worst}");
+        }
     }
 }

@@ -196,3 +196,50 @@ impl FastLoads {
         loads
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Case;
+
+    #[test]
+    fn the_fft_convolution_is_the_direct_sum() {
+        let (problem, method) = Case::default().resolve().unwrap();
+        let green = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
+        let kernels = LoadKernels::new(&green, 20.0, method.time_step_s, method.green_horizon_s);
+        let fast = FastLoads::new(&kernels);
+        // A force history with impacts and lost contact, longer than several blocks, not a
+        // multiple of one, and P_0 = 0.
+        let p: Vec<f64> = (0..11_111)
+            .map(|i| {
+                let t = i as f64;
+                let impact =
+                    if i % 3000 < 40 { 2e5 * (std::f64::consts::PI * (i % 3000) as f64 / 40.0).sin() } else { 0.0 };
+                if i == 0 || (i % 3000 > 40 && i % 3000 < 70) {
+                    0.0
+                } else {
+                    1e5 * (1.0 + 0.2 * (0.01 * t).sin()) + impact
+                }
+            })
+            .collect();
+        for from in [0, 1, 5000] {
+            let wanted = Wanted { from, sleeper: true };
+            let (a, b) = (direct(&kernels, &p, wanted), fast.convolve(&p, wanted));
+            for (name, x, y) in [
+                ("moment", &a.moment, &b.moment),
+                ("sleeper", &a.sleeper, &b.sleeper),
+                ("pad", &a.pad, &b.pad),
+                ("ballast", &a.ballast, &b.ballast),
+            ] {
+                let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                let worst = x.iter().zip(y).fold(0.0_f64, |m, (u, v)| m.max((u - v).abs())) / scale;
+                assert!(worst < 1e-12, "{name} from {from}: {worst:e}");
+                assert!(x[..from].iter().chain(&y[..from]).all(|v| *v == 0.0), "{name}: before {from}");
+            }
+        }
+        // Without the sleeper, its column stays 0 and the others are the same.
+        let no_sleeper = fast.convolve(&p, Wanted { from: 0, sleeper: false });
+        assert!(no_sleeper.sleeper.iter().all(|v| *v == 0.0));
+        assert_eq!(no_sleeper.moment, fast.convolve(&p, Wanted { from: 0, sleeper: true }).moment);
+    }
+}
