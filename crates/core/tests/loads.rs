@@ -19,7 +19,7 @@ fn rel(a: f64, b: f64) -> f64 {
 /// foundation is two springs in series, k_eq = kr·kb/(kr + kb), and the beam on it gives
 /// M = P/(4β), pad force = ballast force = k_eq·w = Pβ/2 per metre and z_s = k_eq·w/kb, with
 /// β = (k_eq/(4EI))^(1/4). At the defaults: 14.84 kN·m and 84.2 kN/m (the reference's checks.csv:
-/// 14 842.04 N·m, 84 220.2 N/m). Measured: +0.012%, −0.011% (pad), +0.064% (ballast), +0.053%
+/// 14 842.04 N·m, 84 220.2 N/m). Measured: −0.007%, −0.027% (pad), +0.061% (ballast), +0.051%
 /// (sleeper), by both methods.
 #[test]
 fn static_limits_are_the_beam_on_the_series_foundation() {
@@ -85,7 +85,7 @@ fn reference_csv() -> Vec<HashMap<String, String>> {
 /// Every row of the independent finite-element solver's table (Euler rail, continuous foundation):
 /// the dynamic rows through the library with the row's parameters, each load within 3%; the static
 /// rows against the run with no flat at its end. Measured worst: 0.37% (the bending moment at
-/// 40 m/s, where the reference's own time-step error is up to 0.34%), 0.33% for the pad force,
+/// 40 m/s, where the reference's own time-step error is up to 0.34%), 0.35% for the pad force,
 /// 0.06% for the ballast force.
 #[test]
 fn every_row_of_the_reference_track_response_within_3_percent() {
@@ -150,8 +150,8 @@ fn every_row_of_the_reference_track_response_within_3_percent() {
 }
 
 /// Halving Δt, doubling f_max (at Δt = 20 µs, as Nyquist requires) or halving df each moves the
-/// steady peaks of the loads by less than 0.5%, as for the contact force (measured at most 0.054%,
-/// 0.013% and 0.0007%).
+/// steady peaks of the loads by less than 0.5%, as for the contact force (measured at most 0.050%,
+/// 0.017% and 0.0014%).
 #[test]
 fn the_load_peaks_converge_in_time_step_and_frequency_grid() {
     let peaks = |extra: &str| {
@@ -176,8 +176,9 @@ fn the_load_peaks_converge_in_time_step_and_frequency_grid() {
     }
 }
 
-/// The literal and fast methods give the same loads: the fast method convolves the same taps by
-/// FFT, so they differ only by the contact force's own difference and rounding.
+/// The literal and fast methods give the same loads: the fast method convolves by FFT kernels
+/// whose tail is summed over the frequencies below 3 kHz only, so they differ by that and by the
+/// contact force's own difference (measured 2.5·10⁻⁶ at most on both cases).
 #[test]
 fn literal_and_fast_loads_agree_on_the_paper_case_and_a_flat_with_loss_of_contact() {
     for json in ["{}", r#"{"speed_m_s": 20, "flat_length_m": 0.12, "flat_depth_m": 0.0016, "duration_s": 0.6}"#] {
@@ -194,7 +195,6 @@ fn literal_and_fast_loads_agree_on_the_paper_case_and_a_flat_with_loss_of_contac
         let worst = fields.iter().map(|(x, y)| rel(*y, *x)).fold(0.0_f64, f64::max);
         let dp = rel(b.summary.peak_force_n, a.summary.peak_force_n);
         println!("{json}: load peaks differ by {worst:.2e} at most, the contact force by {dp:.2e}");
-        // Measured 3.2·10⁻⁶ on both.
         assert!(worst < 3e-5, "{json}: {worst:e}");
     }
 }

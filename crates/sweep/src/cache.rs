@@ -9,20 +9,29 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use wheelflat_core::{Method, Problem, SpeedPlan, Track, TrackGreen};
+use wheelflat_core::{Method, Problem, SolverMethod, SpeedPlan, Track, TrackGreen};
 
 /// The most speed plans kept (about 50 kB each at the default settings).
 pub const MAX_MOVING_ENTRIES: usize = 2048;
 
 type TrackKey = [u64; 10];
-/// What a speed plan depends on: the track, the frequency grid, the speed, Δt and the horizon.
-pub type MovingKey = (TrackKey, [u64; 3]);
+/// What a speed plan depends on: the track, the frequency grid, the speed, Δt, the horizon and the
+/// solver (whose track loads a plan holds).
+pub type MovingKey = (TrackKey, [u64; 4]);
 
 /// The cache key of this problem's speed plan.
 pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
     (
         track_key(&problem.track, method),
-        [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
+        [
+            problem.speed_m_s.to_bits(),
+            method.time_step_s.to_bits(),
+            method.green_horizon_s.to_bits(),
+            match method.solver {
+                SolverMethod::Fast => 0,
+                SolverMethod::Literal => 1,
+            },
+        ],
     )
 }
 

@@ -14,6 +14,10 @@ use num_complex::Complex64;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use std::sync::{Arc, Mutex, OnceLock};
 
+/// The four loads, in the order of [`LoadKernels`]' fields.
+const LOADS: [Response; 4] =
+    [Response::RailBendingMoment, Response::SleeperDisplacement, Response::PadForce, Response::BallastForce];
+
 /// The moving-contact Green's functions of the four loads at one speed, Δt and horizon.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadKernels {
@@ -30,13 +34,19 @@ pub struct LoadKernels {
 impl LoadKernels {
     /// The four kernels from a track's Green's data, sampled as [`TrackGreen::moving`] does.
     pub fn new(green: &TrackGreen, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> LoadKernels {
-        let of = |r| green.moving_response(r, speed_m_s, dt_s, horizon_s);
-        LoadKernels {
-            moment: of(Response::RailBendingMoment),
-            sleeper: of(Response::SleeperDisplacement),
-            pad: of(Response::PadForce),
-            ballast: of(Response::BallastForce),
-        }
+        LoadKernels::from_vec(green.moving_responses(&LOADS, speed_m_s, dt_s, horizon_s))
+    }
+
+    fn from_vec(kernels: Vec<MovingGreen>) -> LoadKernels {
+        let [moment, sleeper, pad, ballast]: [MovingGreen; 4] = kernels.try_into().expect("four loads");
+        LoadKernels { moment, sleeper, pad, ballast }
+    }
+
+    /// The fast method's kernels: as [`LoadKernels::new`] over the first [`FAST_HEAD_S`]; beyond,
+    /// from the frequencies below [`FAST_BAND_HZ`] only ([`TrackGreen::moving_responses_banded`]).
+    pub fn fast(green: &TrackGreen, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> LoadKernels {
+        let head = (FAST_HEAD_S / dt_s).round() as usize + 1;
+        LoadKernels::from_vec(green.moving_responses_banded(&LOADS, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ))
     }
 
     /// The kernels in the order of [`Loads::all_mut`].
@@ -45,8 +55,16 @@ impl LoadKernels {
     }
 }
 
+/// How long the fast method's load kernels are summed over every frequency (s): their sharp start.
+pub const FAST_HEAD_S: f64 = 5.0e-3;
+
+/// The band of the fast method's load kernels beyond [`FAST_HEAD_S`] (Hz): all frequencies up to
+/// the first, tapered to 0 at the second by a raised cosine.
+pub const FAST_BAND_HZ: (f64, f64) = (1500.0, 3000.0);
+
 /// The load histories at every step (the same length as the force history). Where a load was not
-/// asked for, or before the first step asked for, the values are 0; with no kernels, NaN.
+/// asked for the values are 0, and before the first step asked for 0 or computed; with no
+/// kernels, NaN.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Loads {
     pub moment: Vec<f64>,
@@ -166,7 +184,9 @@ impl FastLoads {
         let mut output = self.inverse.make_output_vec();
         let mut scratch_f = self.forward.make_scratch_vec();
         let mut scratch_i = self.inverse.make_scratch_vec();
-        let mut n0 = wanted.from;
+        // Blocks on a fixed grid, whatever `from`: each value is then the same to the bit whether
+        // the whole history or only its end is asked for (a sweep's summary and `simulate` agree).
+        let mut n0 = wanted.from - wanted.from % block;
         while n0 < n {
             // P_{n₀−L+i} for i in 0..F, zero outside the history.
             input.fill(0.0);
@@ -232,11 +252,15 @@ mod tests {
                 ("ballast", &a.ballast, &b.ballast),
             ] {
                 let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-                let worst = x.iter().zip(y).fold(0.0_f64, |m, (u, v)| m.max((u - v).abs())) / scale;
+                let worst = x[from..].iter().zip(&y[from..]).fold(0.0_f64, |m, (u, v)| m.max((u - v).abs())) / scale;
                 assert!(worst < 1e-12, "{name} from {from}: {worst:e}");
-                assert!(x[..from].iter().chain(&y[..from]).all(|v| *v == 0.0), "{name}: before {from}");
+                assert!(x[..from].iter().all(|v| *v == 0.0), "{name}: before {from}");
             }
         }
+        // From any step on, the same values to the bit as for the whole history.
+        let whole = fast.convolve(&p, Wanted { from: 0, sleeper: true });
+        let end = fast.convolve(&p, Wanted { from: 7777, sleeper: false });
+        assert!(whole.pad[7777..].iter().zip(&end.pad[7777..]).all(|(a, b)| a.to_bits() == b.to_bits()));
         // Without the sleeper, its column stays 0 and the others are the same.
         let no_sleeper = fast.convolve(&p, Wanted { from: 0, sleeper: false });
         assert!(no_sleeper.sleeper.iter().all(|v| *v == 0.0));

@@ -85,34 +85,39 @@ fn check_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result
 /// on first use by the fast method, its fitted recursive convolution. A sweep keeps one per speed
 /// and shares it across threads; every run starts from a fresh copy of the convolution at rest.
 ///
-/// With the track loads' kernels too ([`SpeedPlan::from_green`]), the run reports the loads; and,
-/// made on first use by the fast method, their spectra.
+/// With the track loads' kernels too ([`SpeedPlan::from_green`]), the run reports the loads: for
+/// the literal method the full kernels, for the fast one their spectra (of the kernels with the
+/// banded tail of [`LoadKernels::fast`]).
 #[derive(Debug)]
 pub struct SpeedPlan {
     moving: MovingGreen,
     fast: std::sync::OnceLock<track_fast::FastTrack>,
     loads: Option<LoadKernels>,
-    fast_loads: std::sync::OnceLock<FastLoads>,
+    fast_loads: Option<FastLoads>,
 }
 
 impl SpeedPlan {
     /// A plan around one sampled moving-contact Green's function, without the track loads (their
     /// outputs are NaN).
     pub fn new(moving: MovingGreen) -> SpeedPlan {
-        SpeedPlan { moving, fast: std::sync::OnceLock::new(), loads: None, fast_loads: std::sync::OnceLock::new() }
+        SpeedPlan { moving, fast: std::sync::OnceLock::new(), loads: None, fast_loads: None }
     }
 
     /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
-    /// track loads; refused when `green` is for another track or frequency grid.
+    /// track loads for `method`'s solver (a plan serves one solver); refused when `green` is for
+    /// another track or frequency grid.
     pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
         check_green(green, problem, method)?;
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
         let mut plan = SpeedPlan::new(green.moving(v, dt, horizon));
-        plan.loads = Some(LoadKernels::new(green, v, dt, horizon));
+        match method.solver {
+            SolverMethod::Literal => plan.loads = Some(LoadKernels::new(green, v, dt, horizon)),
+            SolverMethod::Fast => plan.fast_loads = Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))),
+        }
         Ok(plan)
     }
 
-    /// The track loads' kernels, when the plan has them.
+    /// The track loads' full kernels, when the plan has them (made for the literal method).
     pub fn load_kernels(&self) -> Option<&LoadKernels> {
         self.loads.as_ref()
     }
@@ -147,7 +152,17 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
         SolverMethod::Literal => {
             let track = track_literal::LiteralTrack::new(&plan.moving);
             let vehicle = GreenSum::new(&problem.vehicle, dt);
-            let loads = plan.loads.as_ref().map_or(LoadMethod::None, LoadMethod::Direct);
+            let loads = match (&plan.loads, &plan.fast_loads) {
+                (Some(k), _) => LoadMethod::Direct(k),
+                (None, Some(_)) => {
+                    return Err(Error::invalid(
+                        "solver_method",
+                        "literal",
+                        "this speed plan was made for the fast method: make one for the literal method",
+                    ))
+                }
+                (None, None) => LoadMethod::None,
+            };
             run(problem, dt, track, vehicle, None, loads)
         }
         SolverMethod::Fast => {
@@ -156,9 +171,16 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
             let spans = track.enable_span(idle.span_steps);
             let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
             vehicle.enable_span(idle.span_steps);
-            let loads = match &plan.loads {
-                Some(k) => LoadMethod::Fast(plan.fast_loads.get_or_init(|| FastLoads::new(k))),
-                None => LoadMethod::None,
+            // A plan made for the literal method has the full kernels: the fast convolution of
+            // those is the literal one to rounding.
+            let made;
+            let loads = match (&plan.fast_loads, &plan.loads) {
+                (Some(f), _) => LoadMethod::Fast(f),
+                (None, Some(k)) => {
+                    made = FastLoads::new(k);
+                    LoadMethod::Fast(&made)
+                }
+                (None, None) => LoadMethod::None,
             };
             run(problem, dt, track, vehicle, spans.then_some(idle), loads)
         }

@@ -99,8 +99,16 @@ impl TrackGreen {
             let om = 2.0 * std::f64::consts::PI * m as f64 * frequency_step_hz;
             for (a, l) in track.wave_terms(om) {
                 // (1/2π)∫G e^{iωt} dω over ±ω = (1/π) Re ∫₀^∞ ... = 2 Re Σ w_m[Hz] G_m e^{iω_m t}.
+                let f = m as f64 * frequency_step_hz;
+                let edge = (1.0 - LOAD_TAPER) * max_frequency_hz;
+                let taper = if f <= edge {
+                    1.0
+                } else {
+                    0.5 * (1.0 + (std::f64::consts::PI * (f - edge) / (max_frequency_hz - edge)).cos())
+                };
                 for (r, c) in Response::ALL.iter().zip(coef.iter_mut()) {
-                    c.push(2.0 * w * a * r.transfer(track, om, l));
+                    let t = if *r == Response::RailDisplacement { 1.0 } else { taper };
+                    c.push(2.0 * w * a * r.transfer(track, om, l) * t);
                 }
                 lambda.push(l);
                 omega.push(om);
@@ -150,11 +158,13 @@ impl TrackGreen {
     /// [`PASS`] or [`WIDE_PASS`] samples per pass, so that each term's state is loaded and stored
     /// once per pass, not once per sample.
     pub fn moving(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
-        self.moving_response(Response::RailDisplacement, speed_m_s, dt_s, horizon_s)
+        let n = lags(dt_s, horizon_s);
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+        self.sums(Kernel::detect(), &self.coef[Response::RailDisplacement.index()], &steps, n, dt_s)
     }
 
-    /// As [`TrackGreen::moving`], the moving-contact Green's function of any [`Response`]: the same
-    /// recurrences with that response's amplitudes.
+    /// As [`TrackGreen::moving`], the moving-contact Green's functions of any [`Response`]s: the
+    /// same recurrences with each response's amplitudes (the terms' step factors computed once).
     ///
     /// For the rail displacement, exactly [`TrackGreen::moving`]. The loads' receptances fall only
     /// as ω^(−1/2) (the moment's λ² and the pad damper's iω·cr against the displacement's ω^(−3/2)),
@@ -162,43 +172,118 @@ impl TrackGreen {
     /// evenly in time: the half that falls before lag 0 is lost (8.6% of the static bending moment
     /// and pad force at the defaults). Since the true kernel is causal, it is twice the even part
     /// of its spectrum's transform, h = (1/π)Re∫G(Vs, ω)(e^(iωs) + e^(−iωs))dω over 0 ≤ ω ≤ 2πf_max,
-    /// whose truncation keeps the static value. The e^(−iωs) sums are exactly 0 for s > 0 but for
-    /// the truncation's ringing, so they are summed over the first [`CAUSAL_SPAN_S`] only (what
-    /// they add beyond it is about 10⁻⁴ of the static load).
-    pub fn moving_response(&self, response: Response, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
-        let coef = &self.coef[response.index()];
-        let mut moving = self.moving_with(Kernel::detect(), coef, speed_m_s, dt_s, horizon_s, 1.0);
-        if response != Response::RailDisplacement {
-            let span = CAUSAL_SPAN_S.min(horizon_s);
-            let mirror = self.moving_with(Kernel::detect(), coef, speed_m_s, dt_s, span, -1.0);
-            for (h, m) in moving.samples.iter_mut().zip(mirror.samples) {
-                *h += m;
-            }
-        }
-        moving
-    }
-
-    /// [`TrackGreen::moving`] of the amplitudes `coef` by the given kernel (which the CPU must
-    /// support), with the terms' e^(iωt) turned into e^(−iωt) when `sign` is −1.
-    fn moving_with(
+    /// whose truncation keeps the static value (the e^(−iωs) sums: twice the work). And a sharp cut
+    /// of a spectrum falling as ω^(−1/2) rings through the whole kernel: the loads' spectra are
+    /// tapered over the top [`LOAD_TAPER`] of the band.
+    pub fn moving_responses(
         &self,
-        kernel: Kernel,
-        coef: &[Complex64],
+        responses: &[Response],
         speed_m_s: f64,
         dt_s: f64,
         horizon_s: f64,
-        sign: f64,
-    ) -> MovingGreen {
-        let n = (horizon_s / dt_s + 1e-9).round() as usize;
+    ) -> Vec<MovingGreen> {
+        let n = lags(dt_s, horizon_s);
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+        let mirror_n = n;
+        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
+        responses
+            .iter()
+            .map(|&r| {
+                let coef = &self.coef[r.index()];
+                let mut moving = self.sums(Kernel::detect(), coef, &steps, n, dt_s);
+                if r != Response::RailDisplacement {
+                    let m = self.sums(Kernel::detect(), coef, &mirror, mirror_n, dt_s);
+                    for (h, m) in moving.samples.iter_mut().zip(m.samples) {
+                        *h += m;
+                    }
+                }
+                moving
+            })
+            .collect()
+    }
+
+    /// As [`TrackGreen::moving_responses`] over the first `head` lags (j < head); beyond them, the
+    /// sums over the frequencies below `band_hz.1` only, their amplitudes tapered by a raised cosine
+    /// from 1 at `band_hz.0` to 0 at `band_hz.1`. Past the sharp start of a load's kernel, what the
+    /// track carries at the contact is slow: the frequencies above a few kHz add there mostly the
+    /// ringing of the spectrum's cut at f_max, which a smooth force hardly feels. So the tail costs
+    /// a fraction of the full sums: these are the fast method's kernels; the literal method keeps
+    /// the full ones, and the tests compare the two methods' loads.
+    pub fn moving_responses_banded(
+        &self,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        head: usize,
+        band_hz: (f64, f64),
+    ) -> Vec<MovingGreen> {
+        let n = lags(dt_s, horizon_s);
+        let head = head.clamp(1, n + 1);
+        let (lo, hi) = band_hz;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let band = self.omega.iter().take_while(|&&om| om < two_pi * hi).count();
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR);
+        let mirror_n = lags(dt_s, CAUSAL_SPAN_S.min(horizon_s)).min(head - 1);
+        // (Beyond CAUSAL_SPAN_S the e^(−iωs) sums of the tapered spectra add below 10⁻⁶.)
+        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
+        // The tail's terms: their steps, and the factor that moves an amplitude on to lag `head`.
+        let tail_n = n + 1 - head;
+        let t0 = head as f64 * dt_s;
+        // The tail's e^(iωs) sums only: with the loads' spectra tapered at f_max (LOAD_TAPER) the
+        // e^(−iωs) ones add there below 10⁻⁶ of the static value.
+        let tail_steps = self.steps(speed_m_s, dt_s, 1.0, band, tail_n >= ANCHOR);
+        let shift: Vec<Complex64> = (0..band)
+            .map(|i| {
+                let f = self.omega[i] / two_pi;
+                let taper =
+                    if f <= lo { 1.0 } else { 0.5 * (1.0 + (std::f64::consts::PI * (f - lo) / (hi - lo)).cos()) };
+                taper * ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * t0).exp()
+            })
+            .collect();
+        responses
+            .iter()
+            .map(|&r| {
+                let coef = &self.coef[r.index()];
+                let mut moving = self.sums(Kernel::detect(), coef, &steps, head - 1, dt_s);
+                if r != Response::RailDisplacement {
+                    let m = self.sums(Kernel::detect(), coef, &mirror, mirror_n, dt_s);
+                    for (h, m) in moving.samples.iter_mut().zip(m.samples) {
+                        *h += m;
+                    }
+                }
+                if tail_n > 0 {
+                    let tail: Vec<Complex64> = coef.iter().zip(&shift).map(|(c, s)| c * s).collect();
+                    moving.samples.extend(self.sums(Kernel::detect(), &tail, &tail_steps, tail_n - 1, dt_s).samples);
+                }
+                moving
+            })
+            .collect()
+    }
+
+    /// The step factors of the first `count` terms at `speed_m_s` and `dt_s`: z = exp((λV + iω)Δt),
+    /// with e^(iωt) turned into e^(−iωt) when `sign` is −1, and, when the sums restart (`anchored`),
+    /// z^ANCHOR.
+    fn steps(&self, speed_m_s: f64, dt_s: f64, sign: f64, count: usize, anchored: bool) -> Steps {
+        let e = |i: usize| (self.lambda[i] * speed_m_s + Complex64::new(0.0, sign * self.omega[i])) * dt_s;
+        Steps {
+            z: (0..count).map(|i| e(i).exp()).collect(),
+            anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
+        }
+    }
+
+    /// Σ Re(c·zʲ) over the terms of the amplitudes `coef` (the first `coef.len()` of `steps`) for
+    /// j = 0..=n, by the given kernel (which the CPU must support).
+    fn sums(&self, kernel: Kernel, coef: &[Complex64], steps: &Steps, n: usize, dt_s: f64) -> MovingGreen {
         let k = coef.len();
+        assert!(k <= steps.z.len() && (n < ANCHOR || steps.anchor.len() >= k), "steps for the terms and lags");
         let mut samples = vec![0.0; n + 1];
+        let one = Complex64::new(1.0, 0.0);
         for start in (0..k).step_by(BLOCK) {
             let mut block = Block::new(
                 kernel,
-                (start..(start + BLOCK).min(k)).map(|i| {
-                    let e = (self.lambda[i] * speed_m_s + Complex64::new(0.0, sign * self.omega[i])) * dt_s;
-                    (coef[i], e.exp(), (e * ANCHOR as f64).exp())
-                }),
+                (start..(start + BLOCK).min(k))
+                    .map(|i| (coef[i], steps.z[i], if steps.anchor.is_empty() { one } else { steps.anchor[i] })),
             );
             for (segment, out) in samples.chunks_mut(ANCHOR).enumerate() {
                 if segment > 0 {
@@ -215,7 +300,24 @@ impl TrackGreen {
     }
 }
 
-/// How far the e^(−iωs) half of a load's kernel is summed (s): see [`TrackGreen::moving_response`].
+/// N, the lags of a horizon: samples j = 0..=N.
+fn lags(dt_s: f64, horizon_s: f64) -> usize {
+    (horizon_s / dt_s + 1e-9).round() as usize
+}
+
+/// Each term's step factor z and, when the sums restart, z^ANCHOR.
+struct Steps {
+    z: Vec<Complex64>,
+    anchor: Vec<Complex64>,
+}
+
+/// The top fraction of the frequency band over which the loads' spectra are tapered to 0 by a
+/// raised cosine: their receptances fall only as ω^(−1/2), so a sharp cut at f_max rings through
+/// the whole kernel (about 5·10⁻⁵ of the static load, at 10 kHz); the taper smooths it away.
+pub const LOAD_TAPER: f64 = 0.2;
+
+/// How far the e^(−iωs) half of a load's kernel is summed in the fast method's kernels (s): see
+/// [`TrackGreen::moving_responses_banded`].
 pub const CAUSAL_SPAN_S: f64 = 5.0e-3;
 
 /// Samples between restarts of the recurrence from c·zʲ (see [`TrackGreen::moving`]): a multiple
@@ -514,7 +616,7 @@ mod tests {
             let green = super::TrackGreen::new(&track, 10_000.0, 10.0);
             let bits = |kernel| {
                 green
-                    .moving_with(kernel, &green.coef[0], 15.0, 4e-5, 0.06, 1.0)
+                    .sums(kernel, &green.coef[0], &green.steps(15.0, 4e-5, 1.0, green.omega.len(), true), 1500, 4e-5)
                     .samples
                     .iter()
                     .map(|x| x.to_bits())
