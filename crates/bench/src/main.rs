@@ -461,6 +461,28 @@ fn run(quick: bool) -> Result<(), String> {
     });
     let solve_fast =
         r.timed("paper_case_fast_solve", "paper case, fast: solve (incl. track Green's data)", &t, 1e3, "ms");
+    // The same work without the track loads (bending moment, sleeper, pad and ballast): the
+    // Green's data, the moving Green's function and `solve_moving`, which has no load kernels.
+    let t = time_reps(REPS_FAST, 2, || {
+        let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
+        let moving = green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s);
+        black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
+    });
+    let without_loads = r.timed(
+        "paper_case_fast_solve_without_loads",
+        "paper case, fast: the same solve without the track loads",
+        &t,
+        1e3,
+        "ms",
+    );
+    let loads_cost = r.derived(
+        "paper_case_loads_cost",
+        "paper case, fast: whole solve with / without the track loads",
+        solve_fast / without_loads,
+        "x",
+        "ratio of medians",
+    );
+    r.target("paper_case_loads_cost", "the track loads' cost (fast, whole solve)", loads_cost, "x", "<=", 1.5, None);
     let t = time_reps(REPS_LITERAL, 1, || {
         black_box(wheelflat_core::solve(&problem, &literal).unwrap());
     });

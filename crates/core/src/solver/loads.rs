@@ -126,8 +126,9 @@ fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
     PLANNER.get_or_init(|| Mutex::new(RealFftPlanner::new()))
 }
 
-/// The fast method's convolution of the four loads: the kernels' spectra on one FFT size, and the
-/// FFT plans, made once per speed plan.
+/// The fast method's convolution of the four loads: the kernels' product-rule taps and the FFT
+/// plans, made once per speed plan. The taps' spectra are made per run (four FFTs, a few µs),
+/// not kept: a sweep keeps up to 2048 plans, and the spectra would be 2.7 times the taps' memory.
 ///
 /// Overlap-save: with F the FFT size and L + 1 taps, each block takes the forces
 /// P_{n₀−L}..P_{n₀+F−L−1} (zero outside the history), multiplies their spectrum by each kernel's
@@ -137,7 +138,8 @@ pub struct FastLoads {
     size: usize,
     /// L + 1, the taps of each kernel.
     taps: usize,
-    spectra: [Vec<Complex64>; 4],
+    /// Each kernel's taps a_0..=a_L, divided by F (the inverse transform is not normalised).
+    kernel_taps: [Vec<f64>; 4],
     forward: Arc<dyn RealToComplex<f64>>,
     inverse: Arc<dyn ComplexToReal<f64>>,
 }
@@ -149,7 +151,7 @@ impl std::fmt::Debug for FastLoads {
 }
 
 impl FastLoads {
-    /// The spectra of the four kernels' product-rule taps, on the smallest power of two at least
+    /// The four kernels' product-rule taps, and the plans of the smallest power of two at least
     /// four times their length (so that each block yields at least three quarters of its samples).
     pub fn new(kernels: &LoadKernels) -> FastLoads {
         let taps = product_rule_taps(&kernels.moment).len();
@@ -159,17 +161,8 @@ impl FastLoads {
             (planner.plan_fft_forward(size), planner.plan_fft_inverse(size))
         };
         let scale = 1.0 / size as f64;
-        let spectra = kernels.all().map(|k| {
-            let mut x = vec![0.0; size];
-            for (x, a) in x.iter_mut().zip(product_rule_taps(k)) {
-                // The inverse transform is not normalised: 1/F here, once.
-                *x = a * scale;
-            }
-            let mut s = forward.make_output_vec();
-            forward.process(&mut x, &mut s).expect("sizes from the plan");
-            s
-        });
-        FastLoads { size, taps, spectra, forward, inverse }
+        let kernel_taps = kernels.all().map(|k| product_rule_taps(k).into_iter().map(|a| a * scale).collect());
+        FastLoads { size, taps, kernel_taps, forward, inverse }
     }
 
     /// The loads of the force history `p` from step `wanted.from` on.
@@ -187,6 +180,20 @@ impl FastLoads {
         // Blocks on a fixed grid, whatever `from`: each value is then the same to the bit whether
         // the whole history or only its end is asked for (a sweep's summary and `simulate` agree).
         let mut n0 = wanted.from - wanted.from % block;
+        let spectra: Vec<Option<Vec<Complex64>>> = self
+            .kernel_taps
+            .iter()
+            .enumerate()
+            .map(|(k, taps)| {
+                (k != 1 || wanted.sleeper).then(|| {
+                    input.fill(0.0);
+                    input[..taps.len()].copy_from_slice(taps);
+                    let mut s = self.forward.make_output_vec();
+                    self.forward.process_with_scratch(&mut input, &mut s, &mut scratch_f).expect("sizes from the plan");
+                    s
+                })
+            })
+            .collect();
         while n0 < n {
             // P_{n₀−L+i} for i in 0..F, zero outside the history.
             input.fill(0.0);
@@ -195,10 +202,8 @@ impl FastLoads {
             input[skip..skip + len].copy_from_slice(&p[first..first + len]);
             self.forward.process_with_scratch(&mut input, &mut spectrum, &mut scratch_f).expect("sizes from the plan");
             let count = block.min(n - n0);
-            for (k, (out, kernel)) in loads.all_mut().into_iter().zip(&self.spectra).enumerate() {
-                if k == 1 && !wanted.sleeper {
-                    continue;
-                }
+            for (out, kernel) in loads.all_mut().into_iter().zip(&spectra) {
+                let Some(kernel) = kernel else { continue };
                 for ((q, s), h) in product.iter_mut().zip(&spectrum).zip(kernel) {
                     *q = s * h;
                 }
