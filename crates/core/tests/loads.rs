@@ -198,3 +198,18 @@ fn literal_and_fast_loads_agree_on_the_paper_case_and_a_flat_with_loss_of_contac
         assert!(worst < 3e-5, "{json}: {worst:e}");
     }
 }
+
+/// Green's data of another track or another frequency grid is refused, not silently used.
+#[test]
+fn solve_with_refuses_green_data_of_another_track_or_grid() {
+    let (p, m) = Case::from_json_str(r#"{"duration_s": 0.2}"#).unwrap().resolve().unwrap();
+    let right = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+    assert!(wheelflat_core::solve_with(&p, &m, &right).is_ok());
+    let other_track = wheelflat_core::Track { pad_stiffness_n_m2: 2e8, ..p.track };
+    let wrong = wheelflat_core::TrackGreen::new(&other_track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+    let err = wheelflat_core::solve_with(&p, &m, &wrong).unwrap_err();
+    assert!(err.to_string().contains("another track"), "{err}");
+    let wrong = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, 2.0 * m.green_frequency_step_hz);
+    let err = wheelflat_core::solve_with(&p, &m, &wrong).unwrap_err();
+    assert!(err.to_string().contains("another frequency grid"), "{err}");
+}

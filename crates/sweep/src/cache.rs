@@ -35,16 +35,28 @@ pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
     )
 }
 
+/// The key of a track's Green's data: every parameter of the track, by exhaustive destructuring
+/// (a new field of [`Track`] does not compile until it is keyed here), and the frequency grid.
 fn track_key(track: &Track, method: &Method) -> TrackKey {
+    let Track {
+        rail_youngs_modulus_pa,
+        rail_second_moment_m4,
+        rail_mass_kg_m,
+        pad_stiffness_n_m2,
+        pad_damping_n_s_m2,
+        sleeper_mass_kg_m,
+        ballast_stiffness_n_m2,
+        ballast_damping_n_s_m2,
+    } = *track;
     [
-        track.rail_youngs_modulus_pa,
-        track.rail_second_moment_m4,
-        track.rail_mass_kg_m,
-        track.pad_stiffness_n_m2,
-        track.pad_damping_n_s_m2,
-        track.sleeper_mass_kg_m,
-        track.ballast_stiffness_n_m2,
-        track.ballast_damping_n_s_m2,
+        rail_youngs_modulus_pa,
+        rail_second_moment_m4,
+        rail_mass_kg_m,
+        pad_stiffness_n_m2,
+        pad_damping_n_s_m2,
+        sleeper_mass_kg_m,
+        ballast_stiffness_n_m2,
+        ballast_damping_n_s_m2,
         method.green_max_frequency_hz,
         method.green_frequency_step_hz,
     ]
