@@ -444,6 +444,24 @@ fn rows() -> Vec<Row> {
             Some("increasing"),
         ),
         study(
+            "study: choose by a field that is not a summary field",
+            r#"{"name": "a", "grid": {"speed_m_s": [10]}, "choose": {"parameter": "speed_m_s", "speed_bands_m_s": [5, 10], "field": "peak_pad_force"}}"#,
+            "`choose.field`",
+            Some("peak_pad_force_n_m"),
+        ),
+        study(
+            "study: the second of a list of choices is bad",
+            r#"{"name": "a", "grid": {"speed_m_s": [10]}, "choose": [{"parameter": "speed_m_s", "speed_bands_m_s": [5, 10]}, {"parameter": "speed_m_s", "speed_bands_m_s": [5]}]}"#,
+            "`choose[1].speed_bands_m_s`",
+            Some("increasing"),
+        ),
+        study(
+            "study: an empty list of choices",
+            r#"{"name": "a", "grid": {"speed_m_s": [10]}, "choose": []}"#,
+            "`choose`",
+            Some("non-empty list"),
+        ),
+        study(
             "study: JSON syntax error",
             "{\n  \"name\": \"a\",\n  \"grid\": {\"speed_m_s\": [10,]}\n}\n",
             "JSON syntax error",

@@ -236,6 +236,57 @@ fn peaks_parquet_schema_threads_and_python_readers() {
     ok(&["plot", &s(&one.join("peaks.parquet")), "--out", &s(&svg)]);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("vehicle_model=wheel_only, pad_stiffness_n_m2=4e8") && text.contains("speed (m/s)"));
+    // Design questions by any summary field: a list of them, each answered per speed band with
+    // what the chosen value costs by the other criteria.
+    let choose = dir.path().join("choose.json");
+    std::fs::write(
+        &choose,
+        r#"{"name": "choose", "base": {"flat_passages": 2},
+            "grid": {"pad_stiffness_n_m2": [2e8, 4e8], "speed_m_s": [10, 20, 30, 40]},
+            "choose": [{"parameter": "pad_stiffness_n_m2", "speed_bands_m_s": [10, 25, 40]},
+                       {"parameter": "pad_stiffness_n_m2", "speed_bands_m_s": [10, 25, 40], "field": "peak_ballast_force_n_m"}]}"#,
+    )
+    .unwrap();
+    let printed = ok(&["sweep", &s(&choose), "--out", &s(&dir.path().join("choose")), "--quiet"]);
+    assert!(printed.contains("lowest peak_ballast_force_n_m with pad_stiffness_n_m2"), "{printed}");
+    let answer: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("choose/choice.json")).unwrap()).unwrap();
+    let (table, _) = read_parquet(&dir.path().join("choose/peaks.parquet")).unwrap();
+    let choices = answer["choices"].as_array().unwrap();
+    assert_eq!(choices.len(), 2);
+    for (choice, field) in choices.iter().zip(["peak_force_n", "peak_ballast_force_n_m"]) {
+        assert_eq!(choice["field"], field);
+        for band in choice["bands"].as_array().unwrap() {
+            let (lo, hi) = (band["speed_from_m_s"].as_f64().unwrap(), band["speed_to_m_s"].as_f64().unwrap());
+            // The chosen pad's worst field over the band is the lowest of the pads' worst.
+            let worst = |pad: f64| {
+                (0..table.rows())
+                    .filter(|&r| {
+                        let v = table.f64s("speed_m_s").unwrap()[r];
+                        table.f64s("pad_stiffness_n_m2").unwrap()[r] == pad
+                            && v >= lo
+                            && v <= hi
+                            && (v < hi || hi == 40.0)
+                    })
+                    .map(|r| table.f64s(field).unwrap()[r])
+                    .fold(f64::NEG_INFINITY, f64::max)
+            };
+            let chosen = band["pad_stiffness_n_m2"].as_f64().unwrap();
+            assert_eq!(band[format!("worst_{field}")].as_f64().unwrap(), worst(chosen));
+            assert!(worst(chosen) <= worst(2e8).min(worst(4e8)));
+            for criterion in ["peak_force_n", "peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m"]
+            {
+                assert!(band[format!("worst_{criterion}")].as_f64().unwrap() > 0.0, "{criterion}");
+            }
+        }
+    }
+    // Any summary field, by --field; a name that is not one is bad input (exit 2), naming the fields.
+    ok(&["plot", &s(&one.join("peaks.parquet")), "--out", &s(&svg), "--field", "peak_ballast_force_n_m"]);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("small: peak_ballast_force_n_m"));
+    let bad = wheelflat(&["plot", &s(&one.join("peaks.parquet")), "--out", &s(&svg), "--field", "ballast"]);
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--field ballast") && stderr.contains("peak_pad_force_n_m"), "{stderr}");
     // A user's notebook: pyarrow, polars and DuckDB (installed by .ci/run) open the file and the dataset.
     let script = format!(
         r#"
