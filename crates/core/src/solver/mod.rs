@@ -267,12 +267,60 @@ impl Side for ExactStepper {
     }
 }
 
+/// One node's values as the time loop records them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Step {
+    /// t (s).
+    pub t_s: f64,
+    /// P (N).
+    pub contact_force_n: f64,
+    /// z_w (m).
+    pub wheel_m: f64,
+    /// z_b (m).
+    pub body_m: f64,
+    /// w under the wheel (m).
+    pub rail_m: f64,
+    /// z_r (m).
+    pub flat_drop_m: f64,
+    /// δ = z_w − w − z_r (m).
+    pub hertz_deflection_m: f64,
+}
+
+impl Step {
+    /// The values in the order of `History::columns_mut`: t, P, z_w, z_b, w, z_r, δ.
+    fn in_column_order(self) -> [f64; 7] {
+        [
+            self.t_s,
+            self.contact_force_n,
+            self.wheel_m,
+            self.body_m,
+            self.rail_m,
+            self.flat_drop_m,
+            self.hertz_deflection_m,
+        ]
+    }
+
+    /// The straight line from `self` (f = 0) to `next` (f = 1), at time `t_s`.
+    fn between(self, next: Step, f: f64, t_s: f64) -> Step {
+        let at = |a: f64, b: f64| a + f * (b - a);
+        Step {
+            t_s,
+            contact_force_n: at(self.contact_force_n, next.contact_force_n),
+            wheel_m: at(self.wheel_m, next.wheel_m),
+            body_m: at(self.body_m, next.body_m),
+            rail_m: at(self.rail_m, next.rail_m),
+            flat_drop_m: at(self.flat_drop_m, next.flat_drop_m),
+            hertz_deflection_m: at(self.hertz_deflection_m, next.hertz_deflection_m),
+        }
+    }
+}
+
 /// Where the time loop puts each step's values.
 pub(crate) trait Record {
     /// Room for `n` steps, holding the state at t = 0 (eq. 11: all at rest, so P(0) = 0).
     fn at_rest(n: usize) -> Self;
-    /// One step's values (t, P, z_w, z_b, w, z_r, δ).
-    fn push(&mut self, step: [f64; 7]);
+    /// One step's values.
+    fn push(&mut self, step: Step);
     /// P and δ at every step, for the summary.
     fn force_and_deflection(&self) -> (&[f64], &[f64]);
     /// Whether the whole history of the loads is kept (else only the steady passages' peaks are
@@ -291,8 +339,8 @@ impl Record for History {
         }
         h
     }
-    fn push(&mut self, step: [f64; 7]) {
-        for (v, x) in self.columns_mut().into_iter().zip(step) {
+    fn push(&mut self, step: Step) {
+        for (v, x) in self.columns_mut().into_iter().zip(step.in_column_order()) {
             v.push(x);
         }
     }
@@ -321,9 +369,9 @@ impl Record for ForSummary {
         r.deflection.push(0.0);
         r
     }
-    fn push(&mut self, step: [f64; 7]) {
-        self.force.push(step[1]);
-        self.deflection.push(step[6]);
+    fn push(&mut self, step: Step) {
+        self.force.push(step.contact_force_n);
+        self.deflection.push(step.hertz_deflection_m);
     }
     fn force_and_deflection(&self) -> (&[f64], &[f64]) {
         (&self.force, &self.deflection)
@@ -384,7 +432,7 @@ fn run<R: Record>(
     let (mut delta, mut delta_before) = (0.0, 0.0);
     // The steps between the last two nodes taken, and the values at the last one.
     let mut last_len = 1;
-    let mut last = [0.0; 7];
+    let mut last = Step::default();
     // Consecutive steps whose second difference of P is below the span's tolerance.
     let mut quiet = 0;
     let mut solved = 0;
@@ -431,16 +479,21 @@ fn run<R: Record>(
         } else {
             (vehicle.advance_span(p), track.advance_span(p))
         };
-        let now = [t, p, zw, zb, w, zr, delta];
+        let now = Step {
+            t_s: t,
+            contact_force_n: p,
+            wheel_m: zw,
+            body_m: zb,
+            rail_m: w,
+            flat_drop_m: zr,
+            hertz_deflection_m: delta,
+        };
         // The nodes inside a span: P linear between its ends, as both sides took it; δ and the
         // displacements recorded as the straight line too (the vehicle's exact response to a
         // linear force is not quite linear, but those nodes were never solved). z_r is 0 at both
         // ends and in between (`span_fits`), so the line holds it exactly.
         for i in 1..len {
-            let f = i as f64 / len as f64;
-            let mut mid: [f64; 7] = std::array::from_fn(|q| last[q] + f * (now[q] - last[q]));
-            mid[0] = (n - 1 + i) as f64 * dt;
-            record.push(mid);
+            record.push(last.between(now, i as f64 / len as f64, (n - 1 + i) as f64 * dt));
         }
         record.push(now);
         if let (Some(idle), 1) = (idle, len) {
