@@ -11,7 +11,7 @@
 //!   linear, which both sides convolve exactly.
 //!
 //! The track loads at the contact (bending moment, sleeper displacement, pad and ballast forces)
-//! act not back on the contact: both methods convolve them after the loop ([`loads`]).
+//! do not act back on the contact: both methods convolve them after the loop ([`loads`]).
 
 mod contact;
 pub mod loads;
