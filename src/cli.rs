@@ -73,6 +73,9 @@ enum Command {
         /// The SVG to write [default: next to the Parquet file, with .svg].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The summary field to draw against speed, for example peak_ballast_force_n_m.
+        #[arg(long, default_value = "peak_force_n")]
+        field: String,
     },
     /// Draw a heat map of a sweep's field over two swept axes, with contour lines.
     Map {
@@ -165,7 +168,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sweep { study, out, threads, quiet, resume, shard } => {
             sweep(&study, out, threads, quiet, resume, shard)
         }
-        Command::Plot { peaks, out } => plot_cmd(&peaks, out),
+        Command::Plot { peaks, out, field } => plot_cmd(&peaks, out, &field),
         Command::Map { peaks, x, y, field, levels, out } => map_cmd(&peaks, &x, &y, field, levels, out),
         Command::Merge { dir } => merge_cmd(&dir),
         Command::Slurm { study, shards, partition, time, cpus_per_task, out, submit } => {
@@ -362,8 +365,18 @@ fn slurm_cmd(study_path: &Path, job: SlurmJob, out: Option<PathBuf>, submit: boo
     Ok(())
 }
 
-fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
+fn plot_cmd(peaks: &Path, out: Option<PathBuf>, field: &str) -> Result<()> {
     let (table, meta) = read_parquet(peaks).map_err(|e| InputError(wheelflat_sweep::error_chain(&e)))?;
+    let fields: Vec<&str> =
+        wheelflat_core::Summary::NAMES.iter().copied().filter(|n| table.f64s(n).is_some()).collect();
+    if !fields.contains(&field) {
+        return Err(InputError(format!(
+            "--field {field}: not a summary field of {}: expected one of {}",
+            peaks.display(),
+            fields.join(", ")
+        ))
+        .into());
+    }
     let swept: Vec<String> =
         meta.iter().find(|(k, _)| k == "wheelflat.swept").and_then(|(_, v)| serde_json::from_str(v).ok()).ok_or_else(
             || {
@@ -380,7 +393,7 @@ fn plot_cmd(peaks: &Path, out: Option<PathBuf>) -> Result<()> {
         .and_then(|v| v.get("name").and_then(Value::as_str).map(String::from))
         .unwrap_or_else(|| stem(peaks));
     let path = out.unwrap_or_else(|| peaks.with_extension("svg"));
-    if outputs::draw_peaks(&table, &swept, &title, &path)? {
+    if outputs::draw_peaks(&table, &swept, &title, &path, field)? {
         println!("wrote {}", path.display());
     } else {
         no_chart_note();

@@ -9,38 +9,63 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use wheelflat_core::{Method, Problem, Rail, SpeedPlan, Track, TrackGreen};
+use wheelflat_core::{Method, Problem, Rail, SolverMethod, SpeedPlan, Timoshenko, Track, TrackGreen};
 
 /// The most speed plans kept (about 50 kB each at the default settings).
 pub const MAX_MOVING_ENTRIES: usize = 2048;
 
 type TrackKey = [u64; 14];
-/// What a speed plan depends on: the track, the frequency grid, the speed, Δt and the horizon.
-pub type MovingKey = (TrackKey, [u64; 3]);
+/// What a speed plan depends on: the track, the frequency grid, the speed, Δt, the horizon and the
+/// solver (whose track loads a plan holds).
+pub type MovingKey = (TrackKey, [u64; 4]);
 
 /// The cache key of this problem's speed plan.
 pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
     (
         track_key(&problem.track, method),
-        [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
+        [
+            problem.speed_m_s.to_bits(),
+            method.time_step_s.to_bits(),
+            method.green_horizon_s.to_bits(),
+            match method.solver {
+                SolverMethod::Fast => 0,
+                SolverMethod::Literal => 1,
+            },
+        ],
     )
 }
 
+/// The key of a track's Green's data: every parameter of the track, by exhaustive destructuring
+/// (a new field of [`Track`] does not compile until it is keyed here), and the frequency grid.
 fn track_key(track: &Track, method: &Method) -> TrackKey {
-    // The rail model as a tag and its data (NaN for the Euler rail, which has none).
-    let (tag, shear, kappa, density) = match track.rail {
+    let Track {
+        rail_youngs_modulus_pa,
+        rail_second_moment_m4,
+        rail_mass_kg_m,
+        pad_stiffness_n_m2,
+        pad_damping_n_s_m2,
+        sleeper_mass_kg_m,
+        ballast_stiffness_n_m2,
+        ballast_damping_n_s_m2,
+        rail,
+    } = *track;
+    // The rail model as a tag and its data (NaN for the Euler rail, which has none: Euler tracks that
+    // differ only in the unused Timoshenko parameters share one entry).
+    let (tag, shear, kappa, density) = match rail {
         Rail::Euler => (0.0, f64::NAN, f64::NAN, f64::NAN),
-        Rail::Timoshenko(t) => (1.0, t.rail_shear_modulus_pa, t.rail_shear_coefficient, t.rail_density_kg_m3),
+        Rail::Timoshenko(Timoshenko { rail_shear_modulus_pa, rail_shear_coefficient, rail_density_kg_m3 }) => {
+            (1.0, rail_shear_modulus_pa, rail_shear_coefficient, rail_density_kg_m3)
+        }
     };
     [
-        track.rail_youngs_modulus_pa,
-        track.rail_second_moment_m4,
-        track.rail_mass_kg_m,
-        track.pad_stiffness_n_m2,
-        track.pad_damping_n_s_m2,
-        track.sleeper_mass_kg_m,
-        track.ballast_stiffness_n_m2,
-        track.ballast_damping_n_s_m2,
+        rail_youngs_modulus_pa,
+        rail_second_moment_m4,
+        rail_mass_kg_m,
+        pad_stiffness_n_m2,
+        pad_damping_n_s_m2,
+        sleeper_mass_kg_m,
+        ballast_stiffness_n_m2,
+        ballast_damping_n_s_m2,
         method.green_max_frequency_hz,
         method.green_frequency_step_hz,
         tag,
@@ -89,8 +114,7 @@ impl GreenCache {
         };
         let build = || {
             let track = self.track(problem, method);
-            let moving = track.moving(problem.speed_m_s, method.time_step_s, method.green_horizon_s);
-            Arc::new(SpeedPlan::for_track(&problem.track, moving))
+            Arc::new(SpeedPlan::from_green(&track, problem, method).expect("the cache keys the track and the grid"))
         };
         match cell {
             Some(cell) => cell.get_or_init(build).clone(),

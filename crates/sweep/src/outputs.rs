@@ -40,29 +40,18 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError>
     let (table, _) = read_parquet(&peaks)?;
     crate::dataset::write_dataset(&table, &dir.join("dataset"), &crate::sweep::metadata(study))?;
     let chart_path = dir.join("peaks.svg");
-    let chart = draw_peaks(&table, &study.swept_names(), &study.name, &chart_path)?.then_some(chart_path);
+    let chart =
+        draw_peaks(&table, &study.swept_names(), &study.name, &chart_path, "peak_force_n")?.then_some(chart_path);
     let map_path = dir.join(crate::map::MAP_FILE);
     let map_note = crate::map::sweep_map(&table, study, &map_path).map_err(|e| match e {
         crate::map::MapError::Input(m) => SweepError::Input(m),
         e => SweepError::Run(e.to_string()),
     })?;
     let mut finished = Finished { chart, choice: None, choice_lines: Vec::new(), map_note };
-    if let Some(choose) = &study.choose {
-        let best = report::best_by_band(&table, &choose.parameter, &choose.speed_bands_m_s);
-        let lines: Vec<Value> = best
-            .iter()
-            .map(|(lo, hi, v, p)| json!({"speed_from_m_s": lo, "speed_to_m_s": hi, choose.parameter.clone(): v, "worst_peak_force_n": p}))
-            .collect();
-        for (lo, hi, v, p) in &best {
-            finished.choice_lines.push(format!(
-                "{lo}-{hi} m/s: lowest peak with {} = {v} (worst peak {:.1} kN)",
-                choose.parameter,
-                p / 1e3
-            ));
-        }
-        let text = serde_json::to_string_pretty(&json!({"parameter": choose.parameter, "bands": lines}))
-            .expect("JSON values serialise")
-            + "\n";
+    if !study.choose.is_empty() {
+        let (lines, doc) = report::choices(&table, &study.choose);
+        finished.choice_lines = lines;
+        let text = serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n";
         let path = dir.join("choice.json");
         atomic::write_atomic(&path, text.as_bytes()).map_err(crate::sweep::io_err(&path))?;
         finished.choice = Some(path);
@@ -72,12 +61,13 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError>
 
 /// Draws the peaks chart of a sweep's table at `path`; returns false, writing nothing, when there
 /// is nothing to draw (no numeric swept parameter, or no successful point).
-pub fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<bool, PlotError> {
-    let series = report::series(table, swept, "peak_force_n");
+pub fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path, field: &str) -> Result<bool, PlotError> {
+    let series = report::series(table, swept, field);
     if series.iter().all(|s| s.x.is_empty()) {
         return Ok(false);
     }
-    plot::peaks_svg(path, &format!("{title}: maximum contact force"), &series)?;
+    let what = if field == "peak_force_n" { "maximum contact force".to_string() } else { field.to_string() };
+    plot::peaks_svg(path, &format!("{title}: {what}"), &series)?;
     Ok(true)
 }
 

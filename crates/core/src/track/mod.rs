@@ -8,6 +8,6 @@ mod green;
 mod receptance;
 pub mod timoshenko;
 
-pub use green::{MovingGreen, TrackGreen};
+pub use green::{MovingGreen, Response, TrackGreen};
 pub use receptance::{Rail, RailModel, Track};
 pub use timoshenko::Timoshenko;
