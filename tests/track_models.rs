@@ -29,7 +29,14 @@ fn every_continuous_timoshenko_reference_run_through_simulate() {
         .collect();
     assert_eq!(rows.len(), 10, "the paper case, four Fig. 6 flats and five speeds");
     let dir = tempfile::tempdir().unwrap();
-    let mut worst = (0.0_f64, String::new());
+    // (field, tolerance): the contact force within 2%, the track loads within 3% (issue 13).
+    let fields = [
+        ("peak_force_n", 0.02),
+        ("peak_bending_moment_nm", 0.03),
+        ("peak_pad_force_n_m", 0.03),
+        ("peak_ballast_force_n_m", 0.03),
+    ];
+    let mut worst = vec![(0.0_f64, String::new()); fields.len()];
     for r in &rows {
         let num = |k: &str| r[k].parse::<f64>().unwrap();
         let case = serde_json::json!({
@@ -42,15 +49,20 @@ fn every_continuous_timoshenko_reference_run_through_simulate() {
         std::fs::write(&file, case.to_string()).unwrap();
         let text = ok(&["simulate", &s(&file), "--out", &s(&dir.path().join(&r["case"])), "--json"]);
         let summary: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
-        let d = rel(summary["peak_force_n"].as_f64().unwrap(), num("peak_force_n"));
-        println!("{}: peak_force_n {:.3}% from the reference", r["case"], 100.0 * d);
-        if !(d <= worst.0) {
-            worst = (d, r["case"].clone());
+        for ((field, _), w) in fields.iter().zip(worst.iter_mut()) {
+            let d = rel(summary[*field].as_f64().unwrap(), num(field));
+            println!("{}: {field} {:.3}% from the reference", r["case"], 100.0 * d);
+            if !(d <= w.0) {
+                *w = (d, r["case"].clone());
+            }
         }
     }
-    println!("largest difference in peak_force_n: {:.3}% ({})", 100.0 * worst.0, worst.1);
-    // Measured 0.80% at most (40 m/s, where the reference's own Δt = 40 µs error is 0.27%).
-    assert!(worst.0 < 0.02, "largest difference {:.3}% at {}", 100.0 * worst.0, worst.1);
+    for ((field, tolerance), (d, case)) in fields.iter().zip(&worst) {
+        println!("largest difference in {field}: {:.3}% ({case})", 100.0 * d);
+        // Measured: 0.80% (contact force, 40 m/s, where the reference's own Δt error is 0.27%),
+        // 0.22% (moment), 1.06% (pad force, 40 m/s), 0.27% (ballast force).
+        assert!(*d < *tolerance, "{field}: largest difference {:.3}% at {case}", 100.0 * d);
+    }
 }
 
 fn sweep(study: &str, out: &Path) {
