@@ -56,7 +56,7 @@ pub fn solve_with(problem: &Problem, method: &Method, green: &TrackGreen) -> Res
 /// track loads cannot be computed: their history columns and summary fields are NaN (use
 /// [`solve_with`] for them).
 pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) -> Result<Solution> {
-    solve_planned(problem, method, &SpeedPlan::new(moving.clone()))
+    solve_planned(problem, method, &SpeedPlan::for_track(&problem.track, moving.clone()))
 }
 
 /// Refuses Green's data made for another track or frequency grid than the run's: it would give
@@ -90,6 +90,7 @@ fn check_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result
 #[derive(Debug)]
 pub struct SpeedPlan {
     moving: MovingGreen,
+    settings: track_fast::FitSettings,
     fast: std::sync::OnceLock<track_fast::FastTrack>,
     loads: Option<LoadKernels>,
     fast_loads: std::sync::OnceLock<FastLoads>,
@@ -99,7 +100,23 @@ impl SpeedPlan {
     /// A plan around one sampled moving-contact Green's function, without the track loads (their
     /// outputs are NaN).
     pub fn new(moving: MovingGreen) -> SpeedPlan {
-        SpeedPlan { moving, fast: std::sync::OnceLock::new(), loads: None, fast_loads: std::sync::OnceLock::new() }
+        SpeedPlan::with_settings(moving, track_fast::FitSettings::default())
+    }
+
+    /// The plan for a track: its fast convolution fitted with [`track_fast::FitSettings::for_track`].
+    pub fn for_track(track: &crate::Track, moving: MovingGreen) -> SpeedPlan {
+        SpeedPlan::with_settings(moving, track_fast::FitSettings::for_track(track))
+    }
+
+    /// A plan whose fast convolution is fitted with these settings, without the track loads.
+    pub fn with_settings(moving: MovingGreen, settings: track_fast::FitSettings) -> SpeedPlan {
+        SpeedPlan {
+            moving,
+            settings,
+            fast: std::sync::OnceLock::new(),
+            loads: None,
+            fast_loads: std::sync::OnceLock::new(),
+        }
     }
 
     /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
@@ -107,7 +124,7 @@ impl SpeedPlan {
     pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
         check_green(green, problem, method)?;
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
-        let mut plan = SpeedPlan::new(green.moving(v, dt, horizon));
+        let mut plan = SpeedPlan::for_track(&problem.track, green.moving(v, dt, horizon));
         plan.loads = Some(LoadKernels::new(green, v, dt, horizon));
         Ok(plan)
     }
@@ -124,7 +141,7 @@ impl SpeedPlan {
 
     /// The fast method's convolution at rest, fitted on first use.
     pub fn fast_track(&self) -> &track_fast::FastTrack {
-        self.fast.get_or_init(|| track_fast::FastTrack::new(&self.moving))
+        self.fast.get_or_init(|| track_fast::FastTrack::with_settings(&self.moving, &self.settings))
     }
 }
 

@@ -36,8 +36,8 @@ pub struct TrackGreen {
 pub enum Response {
     /// w, the rail's displacement (m per N): G = Σ Aₗ e^(λₗ|x|).
     RailDisplacement,
-    /// M = −EI ∂²w/∂x², the rail's bending moment, sagging positive (N·m per N):
-    /// −EI Σ Aₗ λₗ² e^(λₗ|x|).
+    /// M, the rail's bending moment, sagging positive (N·m per N): −EI ∂²w/∂x² = −EI Σ Aₗ λₗ² e^(λₗ|x|)
+    /// for the Euler rail, −EI ∂θ/∂x for the Timoshenko rail ([`Track::moment_terms`]).
     RailBendingMoment,
     /// z_s, the sleeper layer's displacement (m per N): G·pad/(pad + below).
     SleeperDisplacement,
@@ -63,15 +63,16 @@ impl Response {
         self as usize
     }
 
-    /// The factor T(ω, λ) that turns the rail displacement's wave term A·e^(λ|x|) into this
-    /// response's at x = 0.
-    fn transfer(self, track: &Track, omega: f64, lambda: Complex64) -> Complex64 {
+    /// This response's amplitude for the rail displacement's wave term A·e^(λ|x|) at x = 0, given
+    /// the bending moment's amplitude of the same wave ([`Track::moment_terms`]: −EI A λ² for the
+    /// Euler rail, −EI ∂θ/∂x for the Timoshenko rail).
+    fn amplitude(self, track: &Track, omega: f64, a: Complex64, moment: Complex64) -> Complex64 {
         match self {
-            Response::RailDisplacement => Complex64::new(1.0, 0.0),
-            Response::RailBendingMoment => -track.bending_stiffness() * lambda * lambda,
-            Response::SleeperDisplacement => track.sleeper_transfer(omega),
-            Response::PadForce => track.foundation_stiffness(omega),
-            Response::BallastForce => track.ballast_stiffness(omega) * track.sleeper_transfer(omega),
+            Response::RailDisplacement => a,
+            Response::RailBendingMoment => moment,
+            Response::SleeperDisplacement => a * track.sleeper_transfer(omega),
+            Response::PadForce => a * track.foundation_stiffness(omega),
+            Response::BallastForce => a * (track.ballast_stiffness(omega) * track.sleeper_transfer(omega)),
         }
     }
 }
@@ -97,10 +98,10 @@ impl TrackGreen {
         for m in 0..=m_max {
             let w = if m == 0 || m == m_max { 0.5 } else { 1.0 } * frequency_step_hz;
             let om = 2.0 * std::f64::consts::PI * m as f64 * frequency_step_hz;
-            for (a, l) in track.wave_terms(om) {
+            for ((a, l), moment) in track.wave_terms(om).into_iter().zip(track.moment_terms(om)) {
                 // (1/2π)∫G e^{iωt} dω over ±ω = (1/π) Re ∫₀^∞ ... = 2 Re Σ w_m[Hz] G_m e^{iω_m t}.
                 for (r, c) in Response::ALL.iter().zip(coef.iter_mut()) {
-                    c.push(2.0 * w * a * r.transfer(track, om, l));
+                    c.push(2.0 * w * r.amplitude(track, om, a, moment));
                 }
                 lambda.push(l);
                 omega.push(om);
