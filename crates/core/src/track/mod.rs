@@ -4,6 +4,7 @@
 //! [`TrackGreen`] is the "plan" of this crate: the frequency-domain data of one track on one
 //! frequency grid, computed once and reused for every speed, flat, vehicle and load.
 
+pub mod discrete;
 mod green;
 mod receptance;
 

@@ -1,0 +1,566 @@
+//! The rail on discrete sleepers (issue 14): the exact harmonic receptance of the infinite periodic
+//! track, and its moving-contact Green's functions. Not yet selectable in a case: this is the physics
+//! the solver will build on.
+//!
+//! # The model
+//!
+//! An Euler rail (EI, mr) rests on one sleeper every d metres, at x_j = offset + j·d for every integer
+//! j. Each sleeper is one mass ms·d on a pad (kr·d, cr·d) under the rail and on ballast (kb·d, cb·d) to
+//! ground, and the rail has no other support. So the per-metre parameters of [`Track`] keep their
+//! meaning, and the sleeper's dynamic stiffness under the rail is K_s(ω) = d·k_f(ω), with k_f the
+//! continuous foundation's ([`Track::foundation_stiffness`]).
+//!
+//! # The route: transfer matrices over a bay, with Floquet decay
+//!
+//! The state y = (w, θ·d, M·d²/EI, Q·d³/EI) (deflection, slope, bending moment M = −EI w'' and shear
+//! Q = M', made dimensionless by the spacing) is carried along the free rail between sleepers by the
+//! field transfer matrix T(ℓ) (ℓ the length in bays), and across a sleeper by the point matrix P,
+//! which adds K_s·w to Q (a unit load adds −1 to Q). One bay is C = P·T(1). C is symplectic, so its
+//! four Floquet multipliers come in pairs μ, 1/μ and follow from two quadratics in closed form
+//! (t = μ + 1/μ). With any damping in the pads or the ballast, two have |μ| < 1 (the waves that decay
+//! to the right, one bay at a time) and two |μ| > 1 (decaying to the left). The response to a unit
+//! force at ξ in the bay [x_j, x_j + d) is then a 4 × 4 linear solve: the state right of sleeper j+1
+//! must lie in the right-decaying subspace of C, and the state right of sleeper j in the left-decaying
+//! one. Beyond the load's bay the states are those subspaces' own powers of C (a 2 × 2 matrix each,
+//! which has only decaying eigenvalues, so the powers are stable): every sleeper to infinity is in,
+//! and nothing is truncated.
+//!
+//! Why this route rather than Heckl's (the free rail's Green's function with the sleeper reactions
+//! solved as an infinite Toeplitz system, whose lattice sums are geometric): the free Euler rail's
+//! Green's function is −(e^(−β|x|) + i·e^(−iβ|x|))/(4EIβ³), with β⁴ = mr·ω²/EI. It does not exist at
+//! ω = 0, and near it the reactions cancel terms of order 1/β³ against each other, so the static
+//! state and the low frequencies, which set the impact force, would lose every digit. The transfer
+//! matrix is built from the rail's fundamental solutions c_k(ℓ) = Σₙ b⁴ⁿ ℓ⁴ⁿ⁺ᵏ/(4n+k)! (b = βd), which
+//! are entire in ω: the same code is exact at ω = 0, through the pinned-pinned resonance and up to
+//! 10 kHz (b ≈ 8 at d = 0.6 m: the multipliers span e^(±8), far from any loss of precision). Heckl's
+//! route, truncated to a few hundred sleepers, is kept as an independent check in the tests.
+//!
+//! The only rail-specific part is [`FreeRail`]: the field transfer matrix of the free rail over a
+//! length, for this state. A Timoshenko rail (issue 13) slots in by giving its own, built from its
+//! two wave numbers (the roots of its dispersion relation; the state is then (w, θ·d, M·d²/EI,
+//! Q·d³/EI) with θ the cross-section's rotation and M = −EI θ'), with no change to the sleepers, the
+//! Floquet solve or the outputs.
+//!
+//! # The pinned-pinned resonance
+//!
+//! At f_pp = (π/d)²·sqrt(EI/mr)/(2π) (1 285.3 Hz for the defaults) the rail has a mode with a node at
+//! every sleeper: the sleepers do not move, so no damping acts on it, and f_pp is the edge of a pass
+//! band with two multipliers at exactly −1. There the receptance between sleepers is unbounded (a
+//! band edge of an undamped wave: it grows as |f − f_pp|^(−1/2)), while above a sleeper it stays
+//! finite. On any frequency grid that misses f_pp by a fraction of a hertz it is finite and exact; at
+//! f_pp itself to round-off the linear solve is singular.
+//!
+//! # The moving-contact Green's function
+//!
+//! On a periodic track the response at the moving contact depends on where in the bay the force
+//! acted: h(s; ξ) = g(ξ + Vs, ξ, s), for a unit impulse at ξ observed s later at the contact.
+//! [`DiscreteTrack::moving_green`] tabulates it over lags 0..T for a set of load positions, by the
+//! trapezoidal inverse Fourier transform on 0..f_max at df, as [`super::TrackGreen`] does for the
+//! continuous track. Its cost is one Floquet solve per frequency, one 4 × 4 solve per frequency and
+//! position, and one evaluation of the field (four fundamental solutions) per frequency, position
+//! and lag: measured on the bench machine, about 50 ns per (frequency, position, lag) on one core, so
+//! for the default grid (1 001 frequencies × 1 501 lags) about 75 ms per position in the bay. A
+//! solver that tabulates 24 positions per bay (d/24 = 2.5 cm, a lag of 1.7 ms at 15 m/s) spends
+//! about 1.8 s per speed on it: 20 times the continuous track's plan and moving Green's function,
+//! and it holds 24 × 1 501 samples, which is small. The literal method's time-variant convolution
+//! then interpolates h between the tabulated positions; the fast method needs its own fit.
+//!
+//! A solver should not re-solve per lag: within a bay the field is Σ aₗ·exp(λₗ·(x − x_n)) with
+//! λ ∈ {±β, ±iβ}, so at a fixed speed each lag is a product by exp((λV + iω)Δt), as
+//! [`super::TrackGreen::moving`] does; that would bring the per-sample cost to a few ns.
+
+use super::Track;
+use crate::{Error, Result};
+use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+use num_complex::Complex64;
+
+type Mat4 = Matrix4<Complex64>;
+type Vec4 = Vector4<Complex64>;
+type Mat2 = Matrix2<Complex64>;
+type Vec2 = Vector2<Complex64>;
+
+/// The track on discrete sleepers: a [`Track`]'s per-metre parameters, the sleeper spacing d and the
+/// offset of the sleepers (at x_j = offset + j·d).
+///
+/// Invariant: d is finite and above 0, the offset in [0, d), and the track valid as [`Track`] says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteTrack {
+    track: Track,
+    sleeper_spacing_m: f64,
+    sleeper_offset_m: f64,
+}
+
+/// The response of the periodic track to a unit harmonic force at one position and one frequency:
+/// the rail's displacement and bending moment anywhere, and every sleeper's forces.
+///
+/// All values are complex amplitudes per newton of force, with time dependence e^(iωt).
+#[derive(Debug, Clone)]
+pub struct PeriodicResponse {
+    bays: Bays,
+    /// The sleeper behind the load: the load is in [x_j, x_j + d).
+    load_sleeper: i64,
+    /// The load's position in its bay, in bays: [0, 1).
+    load_in_bay: f64,
+    /// The state just right of sleeper j (the load's), in the left-decaying subspace's coordinates.
+    left: Vec2,
+    /// The state just right of sleeper j + 1, in the right-decaying subspace's coordinates.
+    right: Vec2,
+    /// The state just right of the load.
+    after_load: Vec4,
+}
+
+/// Moving-contact Green's functions on the discrete track, one per load position:
+/// h(s; ξ) = g(ξ + V·s, ξ, s), sampled at s = kΔt for k = 0..=N with NΔt = T, the horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BayMovingGreen {
+    /// V (m/s).
+    pub speed_m_s: f64,
+    /// Δt (s).
+    pub dt_s: f64,
+    /// The load positions ξ (m), as given.
+    pub load_positions_m: Vec<f64>,
+    /// h(kΔt; ξ) (m/(N·s)), one row per load position, k = 0..=N.
+    pub samples: Vec<Vec<f64>>,
+}
+
+impl DiscreteTrack {
+    /// The track `track` on sleepers every `sleeper_spacing_m`, at `sleeper_offset_m` + j·spacing.
+    ///
+    /// Errors name `sleeper_spacing_m` (not finite and above 0) or `sleeper_offset_m` (not in
+    /// [0, spacing)).
+    pub fn new(track: Track, sleeper_spacing_m: f64, sleeper_offset_m: f64) -> Result<DiscreteTrack> {
+        if !(sleeper_spacing_m.is_finite() && sleeper_spacing_m > 0.0) {
+            return Err(Error::invalid("sleeper_spacing_m", sleeper_spacing_m, "a finite spacing above 0 m"));
+        }
+        if !(sleeper_offset_m.is_finite() && sleeper_offset_m >= 0.0 && sleeper_offset_m < sleeper_spacing_m) {
+            return Err(Error::invalid(
+                "sleeper_offset_m",
+                sleeper_offset_m,
+                format!("from 0 m up to, not including, the sleeper spacing {sleeper_spacing_m} m"),
+            ));
+        }
+        Ok(DiscreteTrack { track, sleeper_spacing_m, sleeper_offset_m })
+    }
+
+    /// The per-metre track parameters.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// d (m).
+    pub fn sleeper_spacing_m(&self) -> f64 {
+        self.sleeper_spacing_m
+    }
+
+    /// The offset of sleeper 0 (m).
+    pub fn sleeper_offset_m(&self) -> f64 {
+        self.sleeper_offset_m
+    }
+
+    /// x_j = offset + j·d (m).
+    pub fn sleeper_position_m(&self, j: i64) -> f64 {
+        self.sleeper_offset_m + j as f64 * self.sleeper_spacing_m
+    }
+
+    /// The sleeper behind `x_m` and the position in its bay, in bays: x = x_j + ℓ·d, ℓ ∈ [0, 1).
+    pub fn bay_of(&self, x_m: f64) -> (i64, f64) {
+        let d = self.sleeper_spacing_m;
+        let mut j = ((x_m - self.sleeper_offset_m) / d).floor() as i64;
+        let mut l = (x_m - self.sleeper_position_m(j)) / d;
+        if l >= 1.0 {
+            j += 1;
+            l -= 1.0;
+        }
+        (j, l.max(0.0))
+    }
+
+    /// One sleeper's dynamic stiffness under the rail at ω (N/m): its pad in series with its mass on
+    /// its ballast, d·k_f(ω).
+    pub fn sleeper_stiffness(&self, omega: f64) -> Complex64 {
+        self.sleeper_spacing_m * self.track.foundation_stiffness(omega)
+    }
+
+    /// The pad-per-sleeper (kr·d + iω·cr·d) and the ballast-and-mass (kb·d − ms·d·ω² + iω·cb·d)
+    /// dynamic stiffnesses (N/m).
+    fn sleeper_layers(&self, omega: f64) -> (Complex64, Complex64) {
+        let (t, d) = (&self.track, self.sleeper_spacing_m);
+        let pad = Complex64::new(t.pad_stiffness_n_m2, omega * t.pad_damping_n_s_m2) * d;
+        let below =
+            Complex64::new(t.ballast_stiffness_n_m2 - t.sleeper_mass_kg_m * omega * omega, omega * t.ballast_damping_n_s_m2)
+                * d;
+        (pad, below)
+    }
+
+    /// The response to a unit harmonic force at `load_position_m` at angular frequency `omega`
+    /// (rad/s, 0 or above).
+    pub fn response(&self, load_position_m: f64, omega: f64) -> PeriodicResponse {
+        Bays::new(self, omega).load(load_position_m)
+    }
+
+    /// G(x, ξ, ω) (m/N): the rail's harmonic displacement at `x_m` for a unit harmonic force at
+    /// `load_position_m`, at angular frequency `omega` (rad/s).
+    ///
+    /// ```
+    /// use wheelflat_core::track::discrete::DiscreteTrack;
+    /// let track = wheelflat_core::Case::default().resolve().unwrap().0.track;
+    /// let discrete = DiscreteTrack::new(track, 0.6, 0.0).unwrap();
+    /// // Statically, 100 kN above a sleeper deflects the rail 0.532425 mm (the reference's exact value).
+    /// let w = 1e5 * discrete.receptance(0.0, 0.0, 0.0).re;
+    /// assert!((w / 0.5324248493e-3 - 1.0).abs() < 1e-9);
+    /// ```
+    pub fn receptance(&self, x_m: f64, load_position_m: f64, omega: f64) -> Complex64 {
+        self.response(load_position_m, omega).displacement(x_m)
+    }
+
+    /// The moving-contact Green's functions h(s; ξ) = g(ξ + V·s, ξ, s) for each of
+    /// `load_positions_m`, at `speed_m_s` (0 or above), sampled every `dt_s` up to `horizon_s`, by
+    /// the trapezoidal inverse Fourier transform on 0, df, …, f_max (Hz), as [`super::TrackGreen`]
+    /// does for the continuous track: g = 2·Re Σₘ wₘ·G(x, ξ, ωₘ)·e^(iωₘt), wₘ = df (df/2 at the ends).
+    ///
+    /// Errors name the field: speed not finite or below 0; Δt, T, f_max or df not finite and above 0;
+    /// Δt above T; df above f_max.
+    pub fn moving_green(
+        &self,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        max_frequency_hz: f64,
+        frequency_step_hz: f64,
+        load_positions_m: &[f64],
+    ) -> Result<BayMovingGreen> {
+        if !(speed_m_s.is_finite() && speed_m_s >= 0.0) {
+            return Err(Error::invalid("speed_m_s", speed_m_s, "a finite speed, 0 m/s or above"));
+        }
+        for (field, v) in [
+            ("time_step_s", dt_s),
+            ("green_horizon_s", horizon_s),
+            ("green_max_frequency_hz", max_frequency_hz),
+            ("green_frequency_step_hz", frequency_step_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(field, v, "a finite value above 0"));
+            }
+        }
+        if dt_s > horizon_s {
+            return Err(Error::invalid("time_step_s", dt_s, format!("at most the horizon {horizon_s} s")));
+        }
+        if frequency_step_hz > max_frequency_hz {
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                frequency_step_hz,
+                format!("at most f_max = {max_frequency_hz} Hz"),
+            ));
+        }
+        let n = (horizon_s / dt_s + 1e-9).round() as usize;
+        let m_max = (max_frequency_hz / frequency_step_hz + 1e-9).floor() as usize;
+        let mut samples = vec![vec![0.0; n + 1]; load_positions_m.len()];
+        let mut field = Vec::with_capacity(n + 1);
+        for m in 0..=m_max {
+            let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * frequency_step_hz;
+            let omega = 2.0 * std::f64::consts::PI * m as f64 * frequency_step_hz;
+            let bays = Bays::new(self, omega);
+            // e^{iωΔt}, its powers restarted from the exact phase every 64 lags.
+            let step = Complex64::from_polar(1.0, omega * dt_s);
+            for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                let response = bays.load(xi);
+                field.clear();
+                response.displacements_along(xi, speed_m_s * dt_s, n + 1, &mut field);
+                let mut phase = Complex64::new(1.0, 0.0);
+                for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
+                    if k % 64 == 0 {
+                        phase = Complex64::from_polar(1.0, omega * dt_s * k as f64);
+                    }
+                    *h += 2.0 * weight * (g * phase).re;
+                    phase *= step;
+                }
+            }
+        }
+        Ok(BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
+    }
+}
+
+/// The free rail between sleepers: its field transfer matrix for the state
+/// y = (w, θ·d, M·d²/EI, Q·d³/EI), over a length in bays. The one rail-specific part of this module
+/// (a Timoshenko rail would be a second implementation).
+trait FreeRail {
+    /// T(ℓ): y(x + ℓ·d) = T(ℓ)·y(x) along the free rail, ℓ ≥ 0.
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64>;
+
+    /// The displacement row of T(ℓ): w(x + ℓ·d) = row·y(x). The same as T's first row, cheaper.
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4];
+}
+
+/// The free Euler rail at one frequency: EI·w'''' = mr·ω²·w, so w⁗ = b⁴·w in lengths of bays, with
+/// b⁴ = mr·ω²·d⁴/EI.
+#[derive(Debug, Clone, Copy)]
+struct EulerRail {
+    b4: f64,
+}
+
+impl EulerRail {
+    fn new(track: &Track, spacing_m: f64, omega: f64) -> EulerRail {
+        EulerRail { b4: track.rail_mass_kg_m * omega * omega * spacing_m.powi(4) / track.bending_stiffness() }
+    }
+
+    /// The fundamental solutions c_k(ℓ) = Σₙ b⁴ⁿ·ℓ⁴ⁿ⁺ᵏ/(4n+k)!, k = 0..3: w(x + ℓd) = Σₖ c_k(ℓ)·dᵏw⁽ᵏ⁾(x).
+    /// Entire in b⁴, so exact at ω = 0. By the series while bℓ < 2 (no cancellation), otherwise by
+    /// (cosh z ± cos z)/2, (sinh z ± sin z)/2 with z = bℓ (no cancellation either: sinh z ≥ 1.8 sin z).
+    fn fundamental(&self, l: f64) -> [f64; 4] {
+        let z4 = self.b4 * l.powi(4);
+        if z4 < 16.0 {
+            let mut c = [1.0, l, l * l / 2.0, l * l * l / 6.0];
+            let mut term = c;
+            let mut n = 1.0;
+            loop {
+                let mut largest = 0.0_f64;
+                for (k, (t, s)) in term.iter_mut().zip(c.iter_mut()).enumerate() {
+                    let kk = k as f64;
+                    *t *= z4 / ((4.0 * n + kk) * (4.0 * n + kk - 1.0) * (4.0 * n + kk - 2.0) * (4.0 * n + kk - 3.0));
+                    *s += *t;
+                    largest = largest.max(t.abs() / s.abs().max(f64::MIN_POSITIVE));
+                }
+                if largest < 1e-18 {
+                    return c;
+                }
+                n += 1.0;
+            }
+        }
+        let b = self.b4.sqrt().sqrt();
+        let z = b * l;
+        let (ch, sh) = (z.cosh(), z.sinh());
+        let (s, c) = z.sin_cos();
+        [(ch + c) / 2.0, (sh + s) / (2.0 * b), (ch - c) / (2.0 * b * b), (sh - s) / (2.0 * b * b * b)]
+    }
+}
+
+/// The sign that turns dᵏw⁽ᵏ⁾ into the state: M = −EI·w'', Q = −EI·w'''.
+const STATE_SIGN: [f64; 4] = [1.0, 1.0, -1.0, -1.0];
+
+impl FreeRail for EulerRail {
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
+        let c = self.fundamental(length_bays);
+        // dⁱ·(d/dx)ⁱ of w = Σₖ c_k·(dᵏw⁽ᵏ⁾): c_k' = c_{k−1}, c_0' = b⁴·c_3.
+        Matrix4::from_fn(|i, k| {
+            let u = if k >= i { c[k - i] } else { self.b4 * c[k + 4 - i] };
+            STATE_SIGN[i] * STATE_SIGN[k] * u
+        })
+    }
+
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
+        let c = self.fundamental(length_bays);
+        [c[0], c[1], -c[2], -c[3]]
+    }
+}
+
+/// A two-dimensional invariant subspace of the bay matrix C: an orthonormal basis (4 × 2) and C
+/// restricted to it (2 × 2, C·basis = basis·cell).
+#[derive(Debug, Clone)]
+struct Subspace {
+    basis: [Vec4; 2],
+    cell: Mat2,
+}
+
+impl Subspace {
+    /// The range of the rank-2 matrix `n`, by Gram-Schmidt on its columns, largest first.
+    fn range_of(n: &Mat4, c: &Mat4) -> Subspace {
+        let cols: Vec<Vec4> = (0..4).map(|k| n.column(k).into_owned()).collect();
+        let first = cols.iter().max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("4 columns");
+        let q1 = first / Complex64::from(first.norm());
+        let second = cols
+            .iter()
+            .map(|v| v - q1 * q1.dotc(v))
+            .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+            .expect("4 columns");
+        let q2 = &second / Complex64::from(second.norm());
+        let basis = [q1, q2];
+        let cell = Mat2::from_fn(|i, k| basis[i].dotc(&(c * basis[k])));
+        Subspace { basis, cell }
+    }
+
+    fn state(&self, coords: &Vec2) -> Vec4 {
+        self.basis[0] * coords[0] + self.basis[1] * coords[1]
+    }
+}
+
+/// The periodic track at one frequency: the free rail, the sleeper's jump and the Floquet subspaces
+/// of the bay matrix. Shared by every load position at that frequency.
+#[derive(Debug, Clone)]
+struct Bays {
+    track: DiscreteTrack,
+    omega: f64,
+    rail: EulerRail,
+    /// κ = K_s·d³/EI: the sleeper adds κ·w to the state's Q.
+    kappa: Complex64,
+    /// States right of a sleeper that decay to the right: C restricted has |μ| < 1.
+    right: Subspace,
+    /// States right of a sleeper that decay to the left: C restricted has |μ| > 1.
+    left: Subspace,
+    /// The inverse of `left.cell`: one bay to the left.
+    left_back: Mat2,
+}
+
+/// The Floquet multipliers of a symplectic 4 × 4 matrix: its characteristic polynomial is
+/// μ⁴ − aμ³ + bμ² − aμ + 1, so t = μ + 1/μ solves t² − at + (b − 2) = 0 and μ² − tμ + 1 = 0.
+/// Returns the two with |μ| ≤ 1, then their inverses.
+fn floquet_multipliers(c: &Mat4) -> ([Complex64; 2], [Complex64; 2]) {
+    let a = c.trace();
+    let b = (a * a - (c * c).trace()) / 2.0;
+    let disc = (a * a - 4.0 * (b - 2.0)).sqrt();
+    let t1 = if (a + disc).norm() >= (a - disc).norm() { (a + disc) / 2.0 } else { (a - disc) / 2.0 };
+    let t2 = if t1.norm() > 0.0 { (b - 2.0) / t1 } else { a - t1 };
+    let split = |t: Complex64| {
+        let s = (t * t - 4.0).sqrt();
+        let big = if (t + s).norm() >= (t - s).norm() { (t + s) / 2.0 } else { (t - s) / 2.0 };
+        (1.0 / big, big)
+    };
+    let ((s1, g1), (s2, g2)) = (split(t1), split(t2));
+    ([s1, s2], [g1, g2])
+}
+
+impl Bays {
+    fn new(track: &DiscreteTrack, omega: f64) -> Bays {
+        let d = track.sleeper_spacing_m;
+        let ei = track.track.bending_stiffness();
+        let rail = EulerRail::new(&track.track, d, omega);
+        let kappa = track.sleeper_stiffness(omega) * d.powi(3) / ei;
+        let t = rail.transfer(1.0).map(Complex64::from);
+        let c = jump(kappa) * t;
+        let (decaying, growing) = floquet_multipliers(&c);
+        let id = Mat4::identity();
+        // (C − μ₃)(C − μ₄) annihilates the growing waves: its range is the decaying subspace.
+        let right = Subspace::range_of(&((c - id * growing[0]) * (c - id * growing[1])), &c);
+        let left = Subspace::range_of(&((c - id * decaying[0]) * (c - id * decaying[1])), &c);
+        let left_back = left.cell.try_inverse().expect("the growing multipliers are not 0");
+        Bays { track: *track, omega, rail, kappa, right, left, left_back }
+    }
+
+    /// The state jump of a unit downward force: −d³/EI on Q·d³/EI.
+    fn unit_load(&self) -> Vec4 {
+        let d = self.track.sleeper_spacing_m;
+        Vec4::new(0.0.into(), 0.0.into(), 0.0.into(), (-d.powi(3) / self.track.track.bending_stiffness()).into())
+    }
+
+    fn load(&self, load_position_m: f64) -> PeriodicResponse {
+        let (j, e) = self.track.bay_of(load_position_m);
+        let load = self.unit_load();
+        let p = jump(self.kappa);
+        // The state right of sleeper j+1 is C·s₀ + P·T(1 − e)·load, s₀ the state right of sleeper j:
+        // D·α − G·(C_G·β) = P·T(1 − e)·load, with s₀ = G·β and the state right of j+1 = D·α.
+        let r = p * (self.rail.transfer(1.0 - e).map(Complex64::from) * load);
+        let (dv, gv) = (&self.right.basis, &self.left.basis);
+        let a = Mat4::from_columns(&[dv[0], dv[1], -gv[0], -gv[1]]);
+        let x = a.lu().solve(&r).unwrap_or_else(|| Vec4::from_element(Complex64::new(f64::NAN, f64::NAN)));
+        let right = Vec2::new(x[0], x[1]);
+        let left = self.left_back * Vec2::new(x[2], x[3]);
+        let after_load = self.rail.transfer(e).map(Complex64::from) * self.left.state(&left) + load;
+        PeriodicResponse { bays: self.clone(), load_sleeper: j, load_in_bay: e, left, right, after_load }
+    }
+}
+
+/// The sleeper's point matrix: Q·d³/EI gains κ·w.
+fn jump(kappa: Complex64) -> Mat4 {
+    let mut p = Mat4::identity();
+    p[(3, 0)] = kappa;
+    p
+}
+
+impl PeriodicResponse {
+    /// The angular frequency (rad/s).
+    pub fn omega(&self) -> f64 {
+        self.bays.omega
+    }
+
+    /// The state just right of sleeper `j` (after its jump).
+    fn state_after_sleeper(&self, j: i64) -> Vec4 {
+        let m = j - self.load_sleeper;
+        if m <= 0 {
+            let mut v = self.left;
+            for _ in 0..-m {
+                v = self.bays.left_back * v;
+            }
+            self.bays.left.state(&v)
+        } else {
+            let mut v = self.right;
+            for _ in 1..m {
+                v = self.bays.right.cell * v;
+            }
+            self.bays.right.state(&v)
+        }
+    }
+
+    /// The state at `x_m`: from the sleeper behind it, or from the load when it is between the two.
+    fn state_at(&self, x_m: f64) -> (Vec4, f64) {
+        let (j, l) = self.bays.track.bay_of(x_m);
+        if j == self.load_sleeper && l >= self.load_in_bay {
+            (self.after_load, l - self.load_in_bay)
+        } else {
+            (self.state_after_sleeper(j), l)
+        }
+    }
+
+    /// The rail's displacement at `x_m` (m/N): G(x, ξ, ω).
+    pub fn displacement(&self, x_m: f64) -> Complex64 {
+        let (y, l) = self.state_at(x_m);
+        self.bays.rail.displacement_row(l).iter().zip(y.iter()).map(|(r, y)| r * y).sum()
+    }
+
+    /// The rail's bending moment at `x_m` (N·m/N), sagging positive: −EI·∂²G/∂x².
+    pub fn bending_moment(&self, x_m: f64) -> Complex64 {
+        let (y, l) = self.state_at(x_m);
+        let moment = (self.bays.rail.transfer(l).map(Complex64::from) * y)[2];
+        let d = self.bays.track.sleeper_spacing_m;
+        moment * self.bays.track.track.bending_stiffness() / (d * d)
+    }
+
+    /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`. Right of the
+    /// load's bay the bay states are carried along one bay at a time, not recomputed.
+    fn displacements_along(&self, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
+        // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's.
+        let mut cache = (self.load_sleeper + 1, self.right);
+        for k in 0..count {
+            let x = x0_m + step_m * k as f64;
+            let (j, l) = self.bays.track.bay_of(x);
+            let (y, l) = if j == self.load_sleeper && l >= self.load_in_bay {
+                (self.after_load, l - self.load_in_bay)
+            } else if j >= cache.0 {
+                while cache.0 < j {
+                    cache = (cache.0 + 1, self.bays.right.cell * cache.1);
+                }
+                (self.bays.right.state(&cache.1), l)
+            } else {
+                (self.state_after_sleeper(j), l)
+            };
+            out.push(self.bays.rail.displacement_row(l).iter().zip(y.iter()).map(|(r, y)| r * y).sum());
+        }
+    }
+
+    /// The rail's displacement above sleeper `j` (m/N).
+    pub fn rail_displacement_at_sleeper(&self, j: i64) -> Complex64 {
+        self.state_after_sleeper(j)[0]
+    }
+
+    /// The displacement of sleeper `j`'s mass (m/N).
+    pub fn sleeper_displacement(&self, j: i64) -> Complex64 {
+        let (pad, below) = self.bays.track.sleeper_layers(self.bays.omega);
+        self.rail_displacement_at_sleeper(j) * pad / (pad + below)
+    }
+
+    /// Sleeper `j`'s rail-seat force (N/N), compression positive: the pad's force
+    /// (kr·d + iω·cr·d)·(w_j − z_j) = K_s·w_j.
+    pub fn rail_seat_force(&self, j: i64) -> Complex64 {
+        self.rail_displacement_at_sleeper(j) * self.bays.track.sleeper_stiffness(self.bays.omega)
+    }
+
+    /// The ballast's force under sleeper `j` (N/N), compression positive: (kb·d + iω·cb·d)·z_j.
+    pub fn ballast_force(&self, j: i64) -> Complex64 {
+        let t = &self.bays.track;
+        let ballast = Complex64::new(t.track.ballast_stiffness_n_m2, self.bays.omega * t.track.ballast_damping_n_s_m2)
+            * t.sleeper_spacing_m;
+        self.sleeper_displacement(j) * ballast
+    }
+
+    /// The sleeper behind the load (the load is in [x_j, x_j + d)).
+    pub fn load_sleeper(&self) -> i64 {
+        self.load_sleeper
+    }
+}
