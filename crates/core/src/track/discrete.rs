@@ -185,9 +185,10 @@ impl DiscreteTrack {
     fn sleeper_layers(&self, omega: f64) -> (Complex64, Complex64) {
         let (t, d) = (&self.track, self.sleeper_spacing_m);
         let pad = Complex64::new(t.pad_stiffness_n_m2, omega * t.pad_damping_n_s_m2) * d;
-        let below =
-            Complex64::new(t.ballast_stiffness_n_m2 - t.sleeper_mass_kg_m * omega * omega, omega * t.ballast_damping_n_s_m2)
-                * d;
+        let below = Complex64::new(
+            t.ballast_stiffness_n_m2 - t.sleeper_mass_kg_m * omega * omega,
+            omega * t.ballast_damping_n_s_m2,
+        ) * d;
         (pad, below)
     }
 
@@ -280,9 +281,12 @@ impl DiscreteTrack {
 }
 
 /// The free rail between sleepers: its field transfer matrix for the state
-/// y = (w, θ·d, M·d²/EI, Q·d³/EI), over a length in bays. The one rail-specific part of this module
+/// y = (w, θ·a, M·a²/EI, Q·a³/EI), over a length in bays. The one rail-specific part of this module
 /// (a Timoshenko rail would be a second implementation).
 trait FreeRail {
+    /// a (m), the length unit of the state.
+    fn state_length_m(&self) -> f64;
+
     /// T(ℓ): y(x + ℓ·d) = T(ℓ)·y(x) along the free rail, ℓ ≥ 0.
     fn transfer(&self, length_bays: f64) -> Matrix4<f64>;
 
@@ -292,14 +296,23 @@ trait FreeRail {
 
 /// The free Euler rail at one frequency: EI·w'''' = mr·ω²·w, so w⁗ = b⁴·w in lengths of bays, with
 /// b⁴ = mr·ω²·d⁴/EI.
+///
+/// The state's length unit is a = d/max(b, 1): the bay while βd ≤ 1, the wave's 1/β above. In those
+/// units the transfer matrix's entries are all of the order of cosh(bℓ); in units of d the shear
+/// would outweigh the displacement by b³ (550 at 10 kHz), and the Floquet subspaces lose those
+/// digits (measured: reciprocity at 10 kHz held to 6·10⁻⁷ in units of d, 10⁻⁸ in these).
 #[derive(Debug, Clone, Copy)]
 struct EulerRail {
     b4: f64,
+    /// s = d/a = max(b, 1).
+    scale: f64,
+    spacing_m: f64,
 }
 
 impl EulerRail {
     fn new(track: &Track, spacing_m: f64, omega: f64) -> EulerRail {
-        EulerRail { b4: track.rail_mass_kg_m * omega * omega * spacing_m.powi(4) / track.bending_stiffness() }
+        let b4 = track.rail_mass_kg_m * omega * omega * spacing_m.powi(4) / track.bending_stiffness();
+        EulerRail { b4, scale: b4.sqrt().sqrt().max(1.0), spacing_m }
     }
 
     /// The fundamental solutions c_k(ℓ) = Σₙ b⁴ⁿ·ℓ⁴ⁿ⁺ᵏ/(4n+k)!, k = 0..3: w(x + ℓd) = Σₖ c_k(ℓ)·dᵏw⁽ᵏ⁾(x).
@@ -337,18 +350,23 @@ impl EulerRail {
 const STATE_SIGN: [f64; 4] = [1.0, 1.0, -1.0, -1.0];
 
 impl FreeRail for EulerRail {
+    fn state_length_m(&self) -> f64 {
+        self.spacing_m / self.scale
+    }
+
     fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
         let c = self.fundamental(length_bays);
-        // dⁱ·(d/dx)ⁱ of w = Σₖ c_k·(dᵏw⁽ᵏ⁾): c_k' = c_{k−1}, c_0' = b⁴·c_3.
+        // dⁱ·(d/dx)ⁱ of w = Σₖ c_k·(dᵏw⁽ᵏ⁾): c_k' = c_{k−1}, c_0' = b⁴·c_3; then aⁱ = dⁱ/sⁱ.
         Matrix4::from_fn(|i, k| {
             let u = if k >= i { c[k - i] } else { self.b4 * c[k + 4 - i] };
-            STATE_SIGN[i] * STATE_SIGN[k] * u
+            STATE_SIGN[i] * STATE_SIGN[k] * u * self.scale.powi(k as i32 - i as i32)
         })
     }
 
     fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
         let c = self.fundamental(length_bays);
-        [c[0], c[1], -c[2], -c[3]]
+        let s = self.scale;
+        [c[0], c[1] * s, -c[2] * s * s, -c[3] * s * s * s]
     }
 }
 
@@ -366,12 +384,9 @@ impl Subspace {
         let cols: Vec<Vec4> = (0..4).map(|k| n.column(k).into_owned()).collect();
         let first = cols.iter().max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("4 columns");
         let q1 = first / Complex64::from(first.norm());
-        let second = cols
-            .iter()
-            .map(|v| v - q1 * q1.dotc(v))
-            .max_by(|a, b| a.norm().total_cmp(&b.norm()))
-            .expect("4 columns");
-        let q2 = &second / Complex64::from(second.norm());
+        let second =
+            cols.iter().map(|v| v - q1 * q1.dotc(v)).max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("4 columns");
+        let q2 = second / Complex64::from(second.norm());
         let basis = [q1, q2];
         let cell = Mat2::from_fn(|i, k| basis[i].dotc(&(c * basis[k])));
         Subspace { basis, cell }
@@ -389,7 +404,7 @@ struct Bays {
     track: DiscreteTrack,
     omega: f64,
     rail: EulerRail,
-    /// κ = K_s·d³/EI: the sleeper adds κ·w to the state's Q.
+    /// κ = K_s·a³/EI: the sleeper adds κ·w to the state's Q·a³/EI.
     kappa: Complex64,
     /// States right of a sleeper that decay to the right: C restricted has |μ| < 1.
     right: Subspace,
@@ -422,7 +437,7 @@ impl Bays {
         let d = track.sleeper_spacing_m;
         let ei = track.track.bending_stiffness();
         let rail = EulerRail::new(&track.track, d, omega);
-        let kappa = track.sleeper_stiffness(omega) * d.powi(3) / ei;
+        let kappa = track.sleeper_stiffness(omega) * rail.state_length_m().powi(3) / ei;
         let t = rail.transfer(1.0).map(Complex64::from);
         let c = jump(kappa) * t;
         let (decaying, growing) = floquet_multipliers(&c);
@@ -434,10 +449,10 @@ impl Bays {
         Bays { track: *track, omega, rail, kappa, right, left, left_back }
     }
 
-    /// The state jump of a unit downward force: −d³/EI on Q·d³/EI.
+    /// The state jump of a unit downward force: −a³/EI on Q·a³/EI.
     fn unit_load(&self) -> Vec4 {
-        let d = self.track.sleeper_spacing_m;
-        Vec4::new(0.0.into(), 0.0.into(), 0.0.into(), (-d.powi(3) / self.track.track.bending_stiffness()).into())
+        let a = self.rail.state_length_m();
+        Vec4::new(0.0.into(), 0.0.into(), 0.0.into(), (-a.powi(3) / self.track.track.bending_stiffness()).into())
     }
 
     fn load(&self, load_position_m: f64) -> PeriodicResponse {
@@ -508,8 +523,8 @@ impl PeriodicResponse {
     pub fn bending_moment(&self, x_m: f64) -> Complex64 {
         let (y, l) = self.state_at(x_m);
         let moment = (self.bays.rail.transfer(l).map(Complex64::from) * y)[2];
-        let d = self.bays.track.sleeper_spacing_m;
-        moment * self.bays.track.track.bending_stiffness() / (d * d)
+        let a = self.bays.rail.state_length_m();
+        moment * self.bays.track.track.bending_stiffness() / (a * a)
     }
 
     /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`. Right of the

@@ -1,0 +1,345 @@
+//! The rail on discrete sleepers (issue 14): the periodic track's receptance, moment and sleeper
+//! forces against the independent solver's exact periodic beam (`../shared/reference/track/checks.csv`),
+//! the analytic pinned-pinned frequency, the continuous track as the spacing shrinks, reciprocity,
+//! periodicity, and Heckl's route (the free rail with the sleeper reactions) on a truncated track.
+
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+use std::f64::consts::PI;
+use wheelflat_core::track::discrete::DiscreteTrack;
+use wheelflat_core::{Case, Track};
+
+fn track() -> Track {
+    Case::default().resolve().unwrap().0.track
+}
+
+fn discrete(d: f64, offset: f64) -> DiscreteTrack {
+    DiscreteTrack::new(track(), d, offset).unwrap()
+}
+
+fn omega(f_hz: f64) -> f64 {
+    2.0 * PI * f_hz
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a / b - 1.0).abs()
+}
+
+#[test]
+fn static_deflection_moment_and_sleeper_forces_equal_the_exact_periodic_beam() {
+    // checks.csv, B1_discrete_static (d = 0.6 m, 100 kN), "infinite periodic beam, exact".
+    let p = 1e5;
+    let t = discrete(0.6, 0.0);
+    let mut worst = 0.0_f64;
+    for (xi, w_ref, m_ref, seat_ref) in
+        [(0.0, 0.5324248493e-3, 12105.30429, 49984.72558), (0.3, 0.5488696819e-3, 16380.36323, 41634.74519)]
+    {
+        let r = t.response(xi, 0.0);
+        let w = p * r.displacement(xi);
+        let m = p * r.bending_moment(xi);
+        // The largest rail-seat and ballast forces: the sleeper under the load, or the two beside it.
+        let seat = (-3..=3).map(|j| (p * r.rail_seat_force(j)).re).fold(0.0, f64::max);
+        let ballast = (-3..=3).map(|j| (p * r.ballast_force(j)).re).fold(0.0, f64::max);
+        let errors = [rel(w.re, w_ref), rel(m.re, m_ref), rel(seat, seat_ref), rel(ballast, seat_ref)];
+        println!(
+            "ξ = {xi}: w = {:.10e} m, M = {:.5} N·m, seat = {seat:.5} N, ballast = {ballast:.5} N; rel. errors {errors:?}",
+            w.re, m.re
+        );
+        for (v, what) in [(w, "w"), (m, "M")] {
+            assert!(v.im.abs() < 1e-12 * v.re, "{what} is not real at ω = 0: {v}");
+        }
+        worst = errors.iter().fold(worst, |a, &e| a.max(e));
+        // Statics: the sleepers carry the load, every sleeper to infinity.
+        let total: Complex64 = (-60..=60).map(|j| r.rail_seat_force(j)).sum();
+        assert!((total - 1.0).norm() < 1e-12, "Σ rail-seat forces = {total} of the load");
+    }
+    // The reference gives 10 digits: measured within 1.3e-10 of them.
+    assert!(worst < 1e-9, "worst relative error {worst:e}");
+    // Midspan on a pad is softer than above the sleeper, and both straddle the continuous track.
+    let continuous = track().static_deflection(p);
+    assert!(0.5324e-3 < continuous && continuous < 0.5489e-3);
+}
+
+#[test]
+fn static_deflection_tends_to_the_continuous_track_as_the_spacing_shrinks() {
+    // checks.csv, B1_discrete_to_continuous: the exact periodic beam at d = 0.3 … 0.0375 m, above a
+    // sleeper and at midspan, and the continuous track's analytic 0.5382555733 mm.
+    let continuous = 0.5382555733e-3;
+    assert!(rel(track().static_deflection(1e5), continuous) < 1e-9);
+    let rows = [
+        (0.3, 0.5379729653e-3, 0.5387930116e-3),
+        (0.15, 0.5382397021e-3, 0.5382868418e-3),
+        (0.075, 0.5382546111e-3, 0.53825749e-3),
+        (0.0375, 0.5382555136e-3, 0.5382556925e-3),
+    ];
+    let mut worst = 0.0_f64;
+    let mut last_gap = f64::INFINITY;
+    for (d, sleeper_ref, mid_ref) in rows {
+        let t = discrete(d, 0.0);
+        let above = 1e5 * t.receptance(0.0, 0.0, 0.0).re;
+        let mid = 1e5 * t.receptance(d / 2.0, d / 2.0, 0.0).re;
+        let errors = [rel(above, sleeper_ref), rel(mid, mid_ref)];
+        let gap = (rel(above, continuous)).max(rel(mid, continuous));
+        println!("d = {d}: above {above:.10e}, midspan {mid:.10e}; errors {errors:?}; off continuous {gap:.2e}");
+        worst = errors.iter().fold(worst, |a, &e| a.max(e));
+        // The gap falls as d⁴ (each halving: 16 times or more; 3.6e-6/2.2e-7 is 16.1).
+        assert!(gap < last_gap / 14.0, "d = {d}: {gap:e} after {last_gap:e}");
+        last_gap = gap;
+    }
+    // The reference's last digit (0.53825749 has 8): measured 1.2e-9 at most.
+    assert!(worst < 1e-8, "worst relative error {worst:e}");
+}
+
+#[test]
+fn receptance_equals_the_reference_transfer_matrices_up_to_2_khz() {
+    // checks.csv, B3_discrete_receptance: the exact periodic beam, d = 0.6 m, point receptance.
+    let t = discrete(0.6, 0.0);
+    let rows: [(f64, [f64; 2], [f64; 2]); 7] = [
+        (0.0, [5.324248493e-09, 0.0], [5.488696819e-09, 0.0]),
+        (100.0, [6.567041091e-09, -1.832954275e-09], [6.74034875e-09, -1.821012752e-09]),
+        (300.0, [2.834549812e-10, -2.176385494e-09], [5.363929122e-10, -2.097923216e-09]),
+        (500.0, [1.005197361e-10, -2.248303167e-09], [4.088926601e-10, -2.351029811e-09]),
+        (800.0, [-6.135040096e-10, -1.00162936e-09], [-3.78673607e-10, -1.164013339e-09]),
+        (1500.0, [-1.053500628e-10, -2.187859298e-10], [-4.775852744e-10, -3.267132507e-10]),
+        (2000.0, [-1.128188528e-10, -2.040005671e-10], [-2.278593846e-10, -1.923007333e-10]),
+    ];
+    let mut worst = 0.0_f64;
+    for (f, above, mid) in rows {
+        for (xi, r) in [(0.0, above), (0.3, mid)] {
+            let g = t.receptance(xi, xi, omega(f));
+            let r = Complex64::new(r[0], r[1]);
+            let e = (g - r).norm() / r.norm();
+            println!("{f} Hz, ξ = {xi}: {g:.9e} against {r:.9e}: {e:.1e}");
+            worst = worst.max(e);
+        }
+    }
+    // 10 digits given: measured 2.4e-10 at most.
+    assert!(worst < 2e-9, "worst relative error {worst:e}");
+}
+
+#[test]
+fn the_midspan_receptance_peaks_at_the_pinned_pinned_frequency() {
+    let t = discrete(0.6, 0.0);
+    let tr = track();
+    let f_pp = (PI / 0.6_f64).powi(2) * (tr.bending_stiffness() / tr.rail_mass_kg_m).sqrt() / (2.0 * PI);
+    assert!((f_pp - 1285.330128).abs() < 1e-5, "{f_pp}");
+    let scan = |step: f64, xi: f64| -> Vec<(f64, f64)> {
+        (0..=(600.0 / step) as usize)
+            .map(|i| 1000.0 + i as f64 * step)
+            .map(|f| (f, t.receptance(xi, xi, omega(f)).norm()))
+            .collect()
+    };
+    let argmax = |s: &[(f64, f64)]| s.iter().fold((0.0, 0.0), |a, &b| if b.1 > a.1 { b } else { a }).0;
+    let argmin = |s: &[(f64, f64)]| s.iter().fold((0.0, f64::INFINITY), |a, &b| if b.1 < a.1 { b } else { a }).0;
+    // checks.csv, B3_pinned_pinned: the midspan peak at 1285 Hz on a 1 Hz (TM) and a 5 Hz (FE)
+    // grid, and the minimum above the sleeper at 1400 Hz on the 5 Hz grid.
+    for step in [1.0, 5.0] {
+        let mid = scan(step, 0.3);
+        let above = scan(step, 0.0);
+        println!("{step} Hz grid: midspan peak at {} Hz, above-sleeper minimum at {} Hz", argmax(&mid), argmin(&above));
+        assert_eq!(argmax(&mid), 1285.0);
+    }
+    assert_eq!(argmin(&scan(5.0, 0.0)), 1400.0);
+    assert_eq!(argmin(&scan(1.0, 0.0)), 1398.0);
+    // At f_pp the sleepers are nodes of an undamped mode, so f_pp is a band edge of an undamped
+    // wave: the midspan receptance grows as |f − f_pp|^(−1/2) while above the sleeper it stays
+    // finite. So √|f − f_pp|·|G_mid| tends to one constant from both sides, which pins f_pp.
+    let scaled = |delta: f64| delta.abs().sqrt() * t.receptance(0.3, 0.3, omega(f_pp + delta)).norm();
+    let limit = scaled(-1e-6);
+    for delta in [-1e-4, -1e-3, 1e-6, 1e-4, 1e-3] {
+        let e = rel(scaled(delta), limit);
+        println!("f_pp {delta:+e} Hz: √|Δf|·|G_mid| = {:.6e} ({e:.1e} off)", scaled(delta));
+        assert!(e < 2e-2, "Δf = {delta}: {e}");
+    }
+    let above = |delta: f64| t.receptance(0.0, 0.0, omega(f_pp + delta)).norm();
+    println!("|G_above| at f_pp ∓ 1e-6 Hz: {:.9e}, {:.9e}", above(-1e-6), above(1e-6));
+    // A √|Δf| cusp (the singular wave's amplitude at the sleeper vanishes as fast as its
+    // coefficient grows): 8e-5 apart at ±1e-6 Hz, 0.8e-5 at ±1e-8 Hz.
+    for (delta, tol) in [(1e-6, 1e-3), (1e-8, 1e-4)] {
+        let e = rel(above(-delta), above(delta));
+        println!("  ±{delta:e} Hz: {e:.1e} apart");
+        assert!(e < tol, "{e}");
+    }
+    // The ratio at 1285 Hz (0.33 Hz off the edge) is 28.2; the FE's 11.6 (checks.csv, "information")
+    // lies between 1285 and 1289 Hz here (28.2 and 10.6): its finite mesh cuts the divergence off.
+
+    let ratio = |f: f64| t.receptance(0.3, 0.3, omega(f)).norm() / t.receptance(0.0, 0.0, omega(f)).norm();
+    println!("|G_mid|/|G_above| = {:.2} at 1285 Hz, {:.2} at 1289 Hz", ratio(1285.0), ratio(1289.0));
+    assert!(ratio(1289.0) < 11.586 && 11.586 < ratio(1285.0));
+}
+
+#[test]
+fn a_small_spacing_approaches_the_continuous_receptance() {
+    let tr = track();
+    let mut last = f64::INFINITY;
+    for d in [0.1, 0.05, 0.025] {
+        let t = discrete(d, 0.37 * d);
+        let mut worst = 0.0_f64;
+        for f in [0.0, 50.0, 100.0, 300.0, 1000.0, 2000.0, 5000.0, 10_000.0] {
+            let om = omega(f);
+            for (x, xi) in [(0.0, 0.0), (0.5 * d, 0.5 * d), (0.7, 0.0), (0.3 * d, 1.0), (-1.3, 0.2)] {
+                let e = (t.receptance(x, xi, om) - tr.receptance(x - xi, om)).norm() / tr.receptance(0.0, om).norm();
+                worst = worst.max(e);
+            }
+        }
+        println!("d = {d}: max |G_discrete − G_continuous| = {worst:.2e} of the point receptance, 0-10 kHz");
+        assert!(worst < last / 10.0, "d = {d}: {worst:e} after {last:e}");
+        last = worst;
+    }
+    // d = 0.05 m: measured 2.1e-5 (0.1 m: 4.0e-4, 0.025 m: 1.3e-6).
+    assert!(last < 1.3e-5);
+}
+
+#[test]
+fn reciprocity_and_periodicity_hold() {
+    for (d, offset) in [(0.6, 0.0), (0.6, 0.21), (0.45, 0.3)] {
+        let t = discrete(d, offset);
+        for f in [0.0, 60.0, 300.0, 1285.0, 3000.0, 10_000.0] {
+            let om = omega(f);
+            let mut worst_recip = 0.0_f64;
+            let mut worst_period = 0.0_f64;
+            for (x, xi) in [(0.13, 1.71), (-2.4, 0.45), (0.31, 0.29), (offset, offset + 0.5 * d), (5.0, -0.7)] {
+                let scale = t.receptance(x, x, om).norm().max(t.receptance(xi, xi, om).norm());
+                let g = t.receptance(x, xi, om);
+                worst_recip = worst_recip.max((g - t.receptance(xi, x, om)).norm() / scale);
+                for shift in [d, -3.0 * d] {
+                    worst_period = worst_period.max((g - t.receptance(x + shift, xi + shift, om)).norm() / scale);
+                }
+            }
+            println!("d = {d}, offset {offset}, {f} Hz: reciprocity {worst_recip:.1e}, periodicity {worst_period:.1e}");
+            // Measured: 1e-13 up to 1.3 kHz, 1.3e-11 at 3 kHz, 1.8e-5 at 10 kHz, 9.5 bays apart (the
+            // evanescent wave grows e^(βd) = 3600 times across a bay there, and so does the rounding of
+            // the Floquet subspaces); periodicity 1.2e-14.
+            let tol = if f <= 1300.0 {
+                1e-12
+            } else if f <= 3000.0 {
+                1e-10
+            } else {
+                2e-4
+            };
+            assert!(worst_recip < tol, "reciprocity {worst_recip:e}");
+            assert!(worst_period < 1e-9, "periodicity {worst_period:e}");
+        }
+    }
+}
+
+#[test]
+fn the_bending_moment_is_minus_ei_times_the_curvature() {
+    let t = discrete(0.6, 0.1);
+    let ei = track().bending_stiffness();
+    for f in [0.0, 200.0, 1000.0, 4000.0] {
+        let r = t.response(0.55, omega(f));
+        let mut worst = 0.0_f64;
+        for x in [0.25, 0.4, 0.62, 1.0, -0.3, 2.0] {
+            let h = 1e-3;
+            let curv = (r.displacement(x + h) - 2.0 * r.displacement(x) + r.displacement(x - h)) / (h * h);
+            let m = r.bending_moment(x);
+            worst = worst.max((m + ei * curv).norm() / r.bending_moment(0.55).norm());
+        }
+        println!("{f} Hz: |M + EI·G''| ≤ {worst:.1e} of the moment under the load");
+        // Second differences at h = 1 mm: O(h²) ≈ 1e-6, plus rounding ε/h² ≈ 1e-10.
+        assert!(worst < 1e-5, "{f} Hz: {worst:e}");
+    }
+}
+
+#[test]
+fn the_sleeper_forces_balance_the_load_and_the_rails_inertia() {
+    // Σ_j R_j = F + mr·ω²·∫w dx (the rail's equation integrated over x), and on every sleeper
+    // pad − ballast = −ms·d·ω²·z (its mass).
+    let tr = track();
+    let d = 0.6;
+    let t = discrete(d, 0.0);
+    for f in [0.0, 40.0, 150.0, 700.0, 2500.0] {
+        let om = omega(f);
+        let r = t.response(0.17, om);
+        // Enough bays for the least damped wave (at 2500 Hz: 60 bays leave 2e-4, 120 leave 2e-7).
+        let bays = 300;
+        let per_bay = 240;
+        let h = d / per_bay as f64;
+        // Simpson's rule bay by bay (the field is smooth inside each bay).
+        let mut integral = Complex64::new(0.0, 0.0);
+        for j in -bays..bays {
+            let x0 = t.sleeper_position_m(j);
+            for k in 0..per_bay {
+                let a = x0 + k as f64 * h;
+                // Split at the load so each piece is smooth.
+                let cuts: Vec<f64> = if a < 0.17 && 0.17 < a + h { vec![a, 0.17, a + h] } else { vec![a, a + h] };
+                for w in cuts.windows(2) {
+                    let (u, v) = (w[0], w[1]);
+                    integral += (r.displacement(u) + 4.0 * r.displacement((u + v) / 2.0) + r.displacement(v - 1e-15))
+                        * ((v - u) / 6.0);
+                }
+            }
+        }
+        let seats: Complex64 = (-bays..bays).map(|j| r.rail_seat_force(j)).sum();
+        let expected = 1.0 + tr.rail_mass_kg_m * om * om * integral;
+        let e = (seats - expected).norm() / seats.norm().max(1.0);
+        println!("{f} Hz: Σ R_j = {seats:.6e}, 1 + mr·ω²·∫w = {expected:.6e} ({e:.1e})");
+        assert!(e < 1e-7, "{f} Hz: {e:e}");
+        for j in [-1, 0, 1, 4] {
+            let z = r.sleeper_displacement(j);
+            let inertia = -tr.sleeper_mass_kg_m * d * om * om * z;
+            let residual = r.rail_seat_force(j) - r.ballast_force(j) - inertia;
+            assert!(residual.norm() <= 1e-12 * r.rail_seat_force(0).norm(), "sleeper {j}: {residual}");
+        }
+    }
+}
+
+/// Heckl's route, independently: the free Euler rail's Green's function
+/// G₀(x) = −(e^(−β|x|) + i·e^(−iβ|x|))/(4EIβ³), β⁴ = mr·ω²/EI, and the reactions R_j = K_s·w_j of
+/// the 2n + 1 sleepers nearest the load: w_j + K_s·Σₖ G₀(x_j − x_k)·w_k = G₀(x_j − ξ).
+fn heckl(tr: &Track, d: f64, n: i64, x: f64, xi: f64, om: f64) -> Complex64 {
+    let ei = tr.bending_stiffness();
+    let beta = (tr.rail_mass_kg_m * om * om / ei).sqrt().sqrt();
+    let i = Complex64::i();
+    let g0 = |x: f64| -((-beta * x.abs()).exp() + i * (-i * beta * x.abs()).exp()) / (4.0 * ei * beta.powi(3));
+    let ks = d * tr.foundation_stiffness(om);
+    let m = (2 * n + 1) as usize;
+    let pos = |k: usize| (k as i64 - n) as f64 * d;
+    let a = DMatrix::from_fn(
+        m,
+        m,
+        |r, c| if r == c { Complex64::new(1.0, 0.0) } else { Complex64::new(0.0, 0.0) } + ks * g0(pos(r) - pos(c)),
+    );
+    let b = DVector::from_fn(m, |r, _| g0(pos(r) - xi));
+    let w = a.lu().solve(&b).expect("regular");
+    g0(x - xi) - (0..m).map(|k| ks * g0(x - pos(k)) * w[k]).sum::<Complex64>()
+}
+
+#[test]
+fn heckls_free_rail_with_the_sleeper_reactions_agrees_on_a_long_truncated_track() {
+    let tr = track();
+    let t = discrete(0.6, 0.0);
+    let mut worst = 0.0_f64;
+    for f in [20.0, 100.0, 300.0, 800.0, 1500.0, 3000.0, 8000.0] {
+        let om = omega(f);
+        let (near, far) = (heckl(&tr, 0.6, 150, 0.1, 0.35, om), heckl(&tr, 0.6, 300, 0.1, 0.35, om));
+        let exact = t.receptance(0.1, 0.35, om);
+        let e = (far - exact).norm() / exact.norm();
+        let truncation = (near - far).norm() / exact.norm();
+        println!("{f} Hz: Heckl with 601 sleepers {far:.9e}, exact {exact:.9e}: {e:.1e} (150 → 300 a side: {truncation:.1e})");
+        worst = worst.max(e);
+    }
+    // Measured 3e-9 at most: the truncation (the damped waves' decay over 300 bays) and Heckl's own
+    // cancellation of 1/β³ terms, largest at low frequency.
+    assert!(worst < 3e-8, "{worst:e}");
+}
+
+#[test]
+fn bad_spacing_or_offset_is_refused_naming_the_field() {
+    for (d, offset, field) in [
+        (0.0, 0.0, "sleeper_spacing_m"),
+        (-0.6, 0.0, "sleeper_spacing_m"),
+        (f64::NAN, 0.0, "sleeper_spacing_m"),
+        (f64::INFINITY, 0.0, "sleeper_spacing_m"),
+        (0.6, 0.6, "sleeper_offset_m"),
+        (0.6, -0.01, "sleeper_offset_m"),
+        (0.6, f64::NAN, "sleeper_offset_m"),
+    ] {
+        let e = DiscreteTrack::new(track(), d, offset).unwrap_err();
+        assert_eq!(e.field(), Some(field), "{e}");
+        assert!(e.is_input_error());
+        println!("{e}");
+    }
+    assert!(DiscreteTrack::new(track(), 0.6, 0.599).is_ok());
+}
