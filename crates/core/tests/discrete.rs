@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 use wheelflat_core::track::discrete::DiscreteTrack;
-use wheelflat_core::{Case, Track};
+use wheelflat_core::{Case, Track, TrackGreen};
 
 fn track() -> Track {
     Case::default().resolve().unwrap().0.track
@@ -342,4 +342,90 @@ fn bad_spacing_or_offset_is_refused_naming_the_field() {
         println!("{e}");
     }
     assert!(DiscreteTrack::new(track(), 0.6, 0.599).is_ok());
+}
+
+#[test]
+fn the_moving_green_function_with_a_small_spacing_is_the_continuous_one() {
+    // d = 0.05 m: the pinned-pinned frequency is 185 kHz, far above f_max; on the default grid the
+    // tabulated h(s; ξ) must be TrackGreen's h(s) wherever the force acted in the bay.
+    let tr = track();
+    let (dt, horizon, f_max, df) = (4e-5, 0.06, 10_000.0, 10.0);
+    let continuous = TrackGreen::new(&tr, f_max, df);
+    let d = 0.05;
+    let t = discrete(d, 0.01);
+    let positions = [0.01, 0.01 + 0.25 * d, 0.01 + 0.5 * d, 3.7];
+    let mut worst = 0.0_f64;
+    for v in [0.0, 15.0, 40.0] {
+        let h = t.moving_green(v, dt, horizon, f_max, df, &positions).unwrap();
+        let c = continuous.moving(v, dt, horizon);
+        assert_eq!(h.samples[0].len(), c.samples.len());
+        for (xi, row) in positions.iter().zip(&h.samples) {
+            let e = row.iter().zip(&c.samples).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / c.peak();
+            println!("V = {v} m/s, ξ = {xi}: max |h − h_continuous| = {e:.1e} of the peak");
+            worst = worst.max(e);
+        }
+    }
+    // Measured 2.9e-6 (above a sleeper).
+    assert!(worst < 3e-5, "{worst:e}");
+}
+
+#[test]
+fn the_moving_green_functions_time_integral_at_rest_is_the_static_receptance() {
+    let tr = track();
+    let t = discrete(0.6, 0.0);
+    let integral = |row: &[f64], dt: f64| dt * (row.iter().sum::<f64>() - 0.5 * (row[0] + row[row.len() - 1]));
+    // Over one whole period of the discrete transform, T = 1/df, the lags integrate every frequency
+    // but 0 away: ∫h ds = G(ξ, ξ, 0) to rounding, wherever ξ is in the bay.
+    let positions = [0.0, 0.15, 0.3, 0.45];
+    let (dt, f_max, df) = (1e-4, 5000.0, 20.0);
+    let h = t.moving_green(0.0, dt, 1.0 / df, f_max, df, &positions).unwrap();
+    for (xi, row) in positions.iter().zip(&h.samples) {
+        let (i, g) = (integral(row, dt), t.receptance(*xi, *xi, 0.0).re);
+        println!("T = 1/df, ξ = {xi}: ∫h ds = {i:.10e}, G(ξ, ξ, 0) = {g:.10e} ({:.1e})", rel(i, g));
+        assert!(rel(i, g) < 1e-13, "{}", rel(i, g));
+    }
+    // On the default grid and horizon (60 ms), the part of g beyond T is left out: 0.17% on the
+    // continuous track, 0.16% above a sleeper and 0.34% at midspan (the pinned-pinned wave, undamped,
+    // decays slowly). At 1 cm/s it is the same to 1e-4.
+    let (dt, horizon, f_max, df) = (4e-5, 0.06, 10_000.0, 10.0);
+    let continuous = TrackGreen::new(&tr, f_max, df).moving(0.0, dt, horizon);
+    let c = rel(integral(&continuous.samples, dt), tr.receptance(0.0, 0.0).re);
+    println!("continuous: ∫h ds off G(0, 0) by {c:.2e}");
+    for v in [0.0, 0.01] {
+        let h = t.moving_green(v, dt, horizon, f_max, df, &[0.0, 0.3]).unwrap();
+        for (xi, row) in [0.0, 0.3].iter().zip(&h.samples) {
+            let (i, g) = (integral(row, dt), t.receptance(*xi, *xi, 0.0).re);
+            println!(
+                "V = {v} m/s, T = {horizon} s, ξ = {xi}: ∫h ds = {i:.6e}, G(ξ, ξ, 0) = {g:.6e} ({:.2e})",
+                rel(i, g)
+            );
+            assert!(rel(i, g) < 5e-3, "{}", rel(i, g));
+        }
+    }
+    assert!(c < 2.5e-3);
+}
+
+#[test]
+fn the_moving_green_function_is_periodic_in_the_load_position_and_refuses_bad_input() {
+    let t = discrete(0.6, 0.2);
+    let (dt, horizon, f_max, df) = (1e-4, 0.03, 5000.0, 20.0);
+    let h = t.moving_green(20.0, dt, horizon, f_max, df, &[0.35, 0.35 + 0.6, 0.35 - 1.8]).unwrap();
+    let peak = h.samples[0].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    for row in &h.samples[1..] {
+        let e = row.iter().zip(&h.samples[0]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / peak;
+        assert!(e < 1e-10, "{e:e}");
+    }
+    for (args, field) in [
+        ((-1.0, dt, horizon, f_max, df), "speed_m_s"),
+        ((f64::NAN, dt, horizon, f_max, df), "speed_m_s"),
+        ((20.0, 0.0, horizon, f_max, df), "time_step_s"),
+        ((20.0, 0.1, horizon, f_max, df), "time_step_s"),
+        ((20.0, dt, -1.0, f_max, df), "green_horizon_s"),
+        ((20.0, dt, horizon, f64::INFINITY, df), "green_max_frequency_hz"),
+        ((20.0, dt, horizon, f_max, 0.0), "green_frequency_step_hz"),
+        ((20.0, dt, horizon, f_max, 2.0 * f_max), "green_frequency_step_hz"),
+    ] {
+        let e = t.moving_green(args.0, args.1, args.2, args.3, args.4, &[0.0]).unwrap_err();
+        assert_eq!(e.field(), Some(field), "{e}");
+    }
 }

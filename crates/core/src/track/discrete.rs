@@ -530,18 +530,23 @@ impl PeriodicResponse {
     /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`. Right of the
     /// load's bay the bay states are carried along one bay at a time, not recomputed.
     fn displacements_along(&self, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
-        // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's.
-        let mut cache = (self.load_sleeper + 1, self.right);
+        // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's, and
+        // that state.
+        let mut cache = (self.load_sleeper + 1, self.right, self.bays.right.state(&self.right));
         for k in 0..count {
             let x = x0_m + step_m * k as f64;
             let (j, l) = self.bays.track.bay_of(x);
             let (y, l) = if j == self.load_sleeper && l >= self.load_in_bay {
                 (self.after_load, l - self.load_in_bay)
             } else if j >= cache.0 {
-                while cache.0 < j {
-                    cache = (cache.0 + 1, self.bays.right.cell * cache.1);
+                if cache.0 < j {
+                    while cache.0 < j {
+                        cache.0 += 1;
+                        cache.1 = self.bays.right.cell * cache.1;
+                    }
+                    cache.2 = self.bays.right.state(&cache.1);
                 }
-                (self.bays.right.state(&cache.1), l)
+                (cache.2, l)
             } else {
                 (self.state_after_sleeper(j), l)
             };
