@@ -207,18 +207,18 @@ fn reciprocity_and_periodicity_hold() {
                 }
             }
             println!("d = {d}, offset {offset}, {f} Hz: reciprocity {worst_recip:.1e}, periodicity {worst_period:.1e}");
-            // Measured: 1e-13 up to 1.3 kHz, 1.3e-11 at 3 kHz, 1.8e-5 at 10 kHz, 9.5 bays apart (the
-            // evanescent wave grows e^(βd) = 3600 times across a bay there, and so does the rounding of
-            // the Floquet subspaces); periodicity 1.2e-14.
+            // Measured: 9e-14 up to 1.3 kHz, 3e-13 at 3 kHz, 4e-10 at 10 kHz (the evanescent wave
+            // grows e^(βd) = 3600 times across a bay there, and so does any rounding in its
+            // direction); periodicity 5e-13.
             let tol = if f <= 1300.0 {
                 1e-12
             } else if f <= 3000.0 {
-                1e-10
+                3e-12
             } else {
-                2e-4
+                5e-9
             };
             assert!(worst_recip < tol, "reciprocity {worst_recip:e}");
-            assert!(worst_period < 1e-9, "periodicity {worst_period:e}");
+            assert!(worst_period < 5e-12, "periodicity {worst_period:e}");
         }
     }
 }
@@ -275,7 +275,8 @@ fn the_sleeper_forces_balance_the_load_and_the_rails_inertia() {
         let expected = 1.0 + tr.rail_mass_kg_m * om * om * integral;
         let e = (seats - expected).norm() / seats.norm().max(1.0);
         println!("{f} Hz: Σ R_j = {seats:.6e}, 1 + mr·ω²·∫w = {expected:.6e} ({e:.1e})");
-        assert!(e < 1e-7, "{f} Hz: {e:e}");
+        // Measured 4e-11 at most (2500 Hz: the far bays' share).
+        assert!(e < 5e-10, "{f} Hz: {e:e}");
         for j in [-1, 0, 1, 4] {
             let z = r.sleeper_displacement(j);
             let inertia = -tr.sleeper_mass_kg_m * d * om * om * z;
@@ -320,9 +321,9 @@ fn heckls_free_rail_with_the_sleeper_reactions_agrees_on_a_long_truncated_track(
         println!("{f} Hz: Heckl with 601 sleepers {far:.9e}, exact {exact:.9e}: {e:.1e} (150 → 300 a side: {truncation:.1e})");
         worst = worst.max(e);
     }
-    // Measured 3e-9 at most: the truncation (the damped waves' decay over 300 bays) and Heckl's own
-    // cancellation of 1/β³ terms, largest at low frequency.
-    assert!(worst < 3e-8, "{worst:e}");
+    // Measured 2.7e-13 at most: the truncation (the damped waves' decay over 300 bays) and Heckl's
+    // own cancellation of 1/β³ terms, largest at low frequency.
+    assert!(worst < 3e-12, "{worst:e}");
 }
 
 #[test]

@@ -300,7 +300,8 @@ trait FreeRail {
 /// The state's length unit is a = d/max(b, 1): the bay while βd ≤ 1, the wave's 1/β above. In those
 /// units the transfer matrix's entries are all of the order of cosh(bℓ); in units of d the shear
 /// would outweigh the displacement by b³ (550 at 10 kHz), and the Floquet subspaces lose those
-/// digits (measured: reciprocity at 10 kHz held to 6·10⁻⁷ in units of d, 10⁻⁸ in these).
+/// digits (measured: reciprocity at 10 kHz held to 6·10⁻⁷ in units of d, 10⁻⁸ in these, 4·10⁻¹⁰
+/// with the left-decaying subspace mirrored from the right one).
 #[derive(Debug, Clone, Copy)]
 struct EulerRail {
     b4: f64,
@@ -319,25 +320,34 @@ impl EulerRail {
     /// Entire in b⁴, so exact at ω = 0. By the series while bℓ < 2 (no cancellation), otherwise by
     /// (cosh z ± cos z)/2, (sinh z ± sin z)/2 with z = bℓ (no cancellation either: sinh z ≥ 1.8 sin z).
     fn fundamental(&self, l: f64) -> [f64; 4] {
-        let z4 = self.b4 * l.powi(4);
-        if z4 < 16.0 {
-            let mut c = [1.0, l, l * l / 2.0, l * l * l / 6.0];
-            let mut term = c;
-            let mut n = 1.0;
-            loop {
-                let mut largest = 0.0_f64;
-                for (k, (t, s)) in term.iter_mut().zip(c.iter_mut()).enumerate() {
-                    let kk = k as f64;
-                    *t *= z4 / ((4.0 * n + kk) * (4.0 * n + kk - 1.0) * (4.0 * n + kk - 2.0) * (4.0 * n + kk - 3.0));
-                    *s += *t;
-                    largest = largest.max(t.abs() / s.abs().max(f64::MIN_POSITIVE));
-                }
-                if largest < 1e-18 {
-                    return c;
-                }
-                n += 1.0;
-            }
+        if self.b4 * l.powi(4) < 16.0 {
+            self.fundamental_series(l)
+        } else {
+            self.fundamental_closed(l)
         }
+    }
+
+    fn fundamental_series(&self, l: f64) -> [f64; 4] {
+        let z4 = self.b4 * l.powi(4);
+        let mut c = [1.0, l, l * l / 2.0, l * l * l / 6.0];
+        let mut term = c;
+        let mut n = 1.0;
+        loop {
+            let mut largest = 0.0_f64;
+            for (k, (t, s)) in term.iter_mut().zip(c.iter_mut()).enumerate() {
+                let m = 4.0 * n + k as f64;
+                *t *= z4 / (m * (m - 1.0) * (m - 2.0) * (m - 3.0));
+                *s += *t;
+                largest = largest.max(t.abs() / s.abs().max(f64::MIN_POSITIVE));
+            }
+            if largest < 1e-18 {
+                return c;
+            }
+            n += 1.0;
+        }
+    }
+
+    fn fundamental_closed(&self, l: f64) -> [f64; 4] {
         let b = self.b4.sqrt().sqrt();
         let z = b * l;
         let (ch, sh) = (z.cosh(), z.sinh());
@@ -382,10 +392,16 @@ impl Subspace {
     /// The range of the rank-2 matrix `n`, by Gram-Schmidt on its columns, largest first.
     fn range_of(n: &Mat4, c: &Mat4) -> Subspace {
         let cols: Vec<Vec4> = (0..4).map(|k| n.column(k).into_owned()).collect();
-        let first = cols.iter().max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("4 columns");
+        Subspace::spanned_by(&cols, c)
+    }
+
+    /// The subspace spanned by `vectors` (rank 2, invariant under `c`), by Gram-Schmidt, largest
+    /// first.
+    fn spanned_by(vectors: &[Vec4], c: &Mat4) -> Subspace {
+        let first = vectors.iter().max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("vectors");
         let q1 = first / Complex64::from(first.norm());
         let second =
-            cols.iter().map(|v| v - q1 * q1.dotc(v)).max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("4 columns");
+            vectors.iter().map(|v| v - q1 * q1.dotc(v)).max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("vectors");
         let q2 = second / Complex64::from(second.norm());
         let basis = [q1, q2];
         let cell = Mat2::from_fn(|i, k| basis[i].dotc(&(c * basis[k])));
@@ -440,11 +456,18 @@ impl Bays {
         let kappa = track.sleeper_stiffness(omega) * rail.state_length_m().powi(3) / ei;
         let t = rail.transfer(1.0).map(Complex64::from);
         let c = jump(kappa) * t;
-        let (decaying, growing) = floquet_multipliers(&c);
+        let (_, growing) = floquet_multipliers(&c);
         let id = Mat4::identity();
-        // (C − μ₃)(C − μ₄) annihilates the growing waves: its range is the decaying subspace.
+        // (C − μ₃)(C − μ₄) annihilates the growing waves: its range is the decaying subspace. Its
+        // two directions have sizes of one order, (μ − μ₃)(μ − μ₄) ≈ μ₃ for both decaying μ.
         let right = Subspace::range_of(&((c - id * growing[0]) * (c - id * growing[1])), &c);
-        let left = Subspace::range_of(&((c - id * decaying[0]) * (c - id * decaying[1])), &c);
+        // The left-decaying waves are the right-decaying ones mirrored about a sleeper:
+        // (w, θ, M, Q)(x) → (w, −θ, M, −Q)(−x), and the state right of a sleeper mirrors the state
+        // left of it, P⁻¹·y. (The range of (C − μ₁)(C − μ₂) would do too, but there the growing
+        // evanescent wave outweighs the other by |μ₃|² (4·10⁷ at 10 kHz), which costs those digits.)
+        let mirror = Mat4::from_diagonal(&Vec4::new(1.0.into(), (-1.0).into(), 1.0.into(), (-1.0).into()));
+        let mirrored = mirror * jump(-kappa);
+        let left = Subspace::spanned_by(&[mirrored * right.basis[0], mirrored * right.basis[1]], &c);
         let left_back = left.cell.try_inverse().expect("the growing multipliers are not 0");
         Bays { track: *track, omega, rail, kappa, right, left, left_back }
     }
@@ -582,5 +605,89 @@ impl PeriodicResponse {
     /// The sleeper behind the load (the load is in [x_j, x_j + d)).
     pub fn load_sleeper(&self) -> i64 {
         self.load_sleeper
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Case;
+
+    fn default_track(d: f64) -> DiscreteTrack {
+        DiscreteTrack::new(Case::default().resolve().unwrap().0.track, d, 0.0).unwrap()
+    }
+
+    #[test]
+    fn the_series_and_the_closed_form_agree_where_they_meet() {
+        for b4 in [16.0, 16.5, 40.0] {
+            let rail = EulerRail { b4, scale: 1.0, spacing_m: 1.0 };
+            for l in [0.9, 1.0, 1.1] {
+                let (a, b) = (rail.fundamental_series(l), rail.fundamental_closed(l));
+                for k in 0..4 {
+                    assert!((a[k] - b[k]).abs() < 1e-14 * a[k].abs(), "b⁴ = {b4}, ℓ = {l}, c{k}: {} {}", a[k], b[k]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_free_rails_transfer_matrix_composes_and_is_symplectic() {
+        let t = default_track(0.6);
+        // J pairs w with Q and θ with M: Tᵀ·J·T = J.
+        let mut j = Matrix4::<f64>::zeros();
+        (j[(0, 3)], j[(3, 0)], j[(1, 2)], j[(2, 1)]) = (1.0, -1.0, -1.0, 1.0);
+        for f in [0.0, 300.0, 1285.0, 10_000.0] {
+            let rail = EulerRail::new(&t.track, 0.6, 2.0 * std::f64::consts::PI * f);
+            let (a, b, ab) = (rail.transfer(0.3), rail.transfer(0.55), rail.transfer(0.85));
+            let e = (a * b - ab).norm() / ab.norm();
+            let s = (ab.transpose() * j * ab - j).norm() / ab.norm().powi(2);
+            assert!(e < 1e-14 && s < 1e-14, "{f} Hz: composition {e:e}, symplectic {s:e}");
+        }
+    }
+
+    #[test]
+    fn the_floquet_subspaces_are_invariant_and_split_by_decay() {
+        let t = default_track(0.6);
+        for f in [0.0, 100.0, 1000.0, 1285.0, 3000.0, 10_000.0] {
+            let b = Bays::new(&t, 2.0 * std::f64::consts::PI * f);
+            let c = jump(b.kappa) * b.rail.transfer(1.0).map(Complex64::from);
+            let (dec, gro) = floquet_multipliers(&c);
+            for mu in dec.iter().chain(&gro) {
+                // det(C − μ) relative to the product of the distances to the other multipliers.
+                let others: Complex64 = dec.iter().chain(&gro).filter(|m| *m != mu).map(|m| mu - m).product();
+                let det = (c - Mat4::identity() * *mu).determinant();
+                assert!((det / others).norm() < 1e-9 * mu.norm().max(1.0), "{f} Hz: μ = {mu}");
+            }
+            for (s, right) in [(&b.right, true), (&b.left, false)] {
+                let mut worst = 0.0_f64;
+                for k in 0..2 {
+                    let image = s.basis[0] * s.cell[(0, k)] + s.basis[1] * s.cell[(1, k)];
+                    worst = worst.max((c * s.basis[k] - image).norm() / c.norm());
+                }
+                let eig = s.cell.eigenvalues().expect("2 × 2");
+                println!(
+                    "{f} Hz: right {right}: |μ| = {:.3e} {:.3e}, residual {worst:.1e}",
+                    eig[0].norm(),
+                    eig[1].norm()
+                );
+                // Measured 8.1e-13 at most (10 kHz).
+                assert!(worst < 1e-11, "{f} Hz: invariance residual {worst:e}");
+                assert!(eig.iter().all(|m| (m.norm() < 1.0) == right), "{f} Hz: {eig:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_field_along_the_lags_is_the_field_at_each_point() {
+        let t = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, 0.25).unwrap();
+        for f in [0.0, 700.0, 5000.0] {
+            let r = t.response(0.4, 2.0 * std::f64::consts::PI * f);
+            let mut along = Vec::new();
+            r.displacements_along(0.4, 0.013, 400, &mut along);
+            for (k, g) in along.iter().enumerate() {
+                let direct = r.displacement(0.4 + 0.013 * k as f64);
+                assert!((g - direct).norm() <= 1e-13 * r.displacement(0.4).norm(), "{f} Hz, point {k}");
+            }
+        }
     }
 }
