@@ -42,7 +42,7 @@ fn static_deflection_moment_and_sleeper_forces_equal_the_exact_periodic_beam() {
         let ballast = (-3..=3).map(|j| (p * r.ballast_force(j)).re).fold(0.0, f64::max);
         let errors = [rel(w.re, w_ref), rel(m.re, m_ref), rel(seat, seat_ref), rel(ballast, seat_ref)];
         println!(
-            "ξ = {xi}: w = {:.10e} m, M = {:.5} N·m, seat = {seat:.5} N, ballast = {ballast:.5} N; rel. errors {errors:?}",
+            "ξ = {xi}: w = {:.10e} m, M = {:.5} N·m, seat = {seat:.5} N, ballast = {ballast:.5} N; errors {errors:?}",
             w.re, m.re
         );
         for (v, what) in [(w, "w"), (m, "M")] {
@@ -318,7 +318,9 @@ fn heckls_free_rail_with_the_sleeper_reactions_agrees_on_a_long_truncated_track(
         let exact = t.receptance(0.1, 0.35, om);
         let e = (far - exact).norm() / exact.norm();
         let truncation = (near - far).norm() / exact.norm();
-        println!("{f} Hz: Heckl with 601 sleepers {far:.9e}, exact {exact:.9e}: {e:.1e} (150 → 300 a side: {truncation:.1e})");
+        println!(
+            "{f} Hz: Heckl, 601 sleepers {far:.9e}, exact {exact:.9e}: {e:.1e} (150 → 300 a side: {truncation:.1e})"
+        );
         worst = worst.max(e);
     }
     // Measured 2.7e-13 at most: the truncation (the damped waves' decay over 300 bays) and Heckl's

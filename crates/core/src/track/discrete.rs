@@ -12,15 +12,19 @@
 //!
 //! # The route: transfer matrices over a bay, with Floquet decay
 //!
-//! The state y = (w, θ·d, M·d²/EI, Q·d³/EI) (deflection, slope, bending moment M = −EI w'' and shear
-//! Q = M', made dimensionless by the spacing) is carried along the free rail between sleepers by the
+//! The state y = (w, θ·a, M·a²/EI, Q·a³/EI) (deflection, slope, bending moment M = −EI w'' and shear
+//! Q = M', made dimensionless by a length a: the bay d at low frequency, the wave's 1/β when βd > 1,
+//! so that no component outweighs the others) is carried along the free rail between sleepers by the
 //! field transfer matrix T(ℓ) (ℓ the length in bays), and across a sleeper by the point matrix P,
 //! which adds K_s·w to Q (a unit load adds −1 to Q). One bay is C = P·T(1). C is symplectic, so its
 //! four Floquet multipliers come in pairs μ, 1/μ and follow from two quadratics in closed form
 //! (t = μ + 1/μ). With any damping in the pads or the ballast, two have |μ| < 1 (the waves that decay
-//! to the right, one bay at a time) and two |μ| > 1 (decaying to the left). The response to a unit
+//! to the right, one bay at a time) and two |μ| > 1 (decaying to the left). The right-decaying
+//! subspace is the range of (C − μ₃)(C − μ₄) (μ₃, μ₄ the growing multipliers); the left-decaying one
+//! is its mirror image about a sleeper ((w, θ, M, Q)(x) → (w, −θ, M, −Q)(−x)), which keeps every
+//! digit where the growing evanescent wave would swamp a direct computation. The response to a unit
 //! force at ξ in the bay [x_j, x_j + d) is then a 4 × 4 linear solve: the state right of sleeper j+1
-//! must lie in the right-decaying subspace of C, and the state right of sleeper j in the left-decaying
+//! must lie in the right-decaying subspace, and the state right of sleeper j in the left-decaying
 //! one. Beyond the load's bay the states are those subspaces' own powers of C (a 2 × 2 matrix each,
 //! which has only decaying eigenvalues, so the powers are stable): every sleeper to infinity is in,
 //! and nothing is truncated.
@@ -29,17 +33,24 @@
 //! solved as an infinite Toeplitz system, whose lattice sums are geometric): the free Euler rail's
 //! Green's function is −(e^(−β|x|) + i·e^(−iβ|x|))/(4EIβ³), with β⁴ = mr·ω²/EI. It does not exist at
 //! ω = 0, and near it the reactions cancel terms of order 1/β³ against each other, so the static
-//! state and the low frequencies, which set the impact force, would lose every digit. The transfer
+//! state and the low frequencies, which set the impact force, would lose their digits. The transfer
 //! matrix is built from the rail's fundamental solutions c_k(ℓ) = Σₙ b⁴ⁿ ℓ⁴ⁿ⁺ᵏ/(4n+k)! (b = βd), which
 //! are entire in ω: the same code is exact at ω = 0, through the pinned-pinned resonance and up to
-//! 10 kHz (b ≈ 8 at d = 0.6 m: the multipliers span e^(±8), far from any loss of precision). Heckl's
-//! route, truncated to a few hundred sleepers, is kept as an independent check in the tests.
+//! 10 kHz (b ≈ 8 at d = 0.6 m: the multipliers span e^(±8)). Heckl's route, truncated to 601
+//! sleepers, is kept as an independent check in the tests (it agrees within 3·10⁻¹³).
 //!
-//! The only rail-specific part is [`FreeRail`]: the field transfer matrix of the free rail over a
-//! length, for this state. A Timoshenko rail (issue 13) slots in by giving its own, built from its
-//! two wave numbers (the roots of its dispersion relation; the state is then (w, θ·d, M·d²/EI,
-//! Q·d³/EI) with θ the cross-section's rotation and M = −EI θ'), with no change to the sleepers, the
-//! Floquet solve or the outputs.
+//! Accuracy, measured (`tests/discrete.rs`): the independent solver's exact periodic beam
+//! (`checks.csv`, 10 digits) within 1.4·10⁻¹⁰ for the static deflection, moment and sleeper forces
+//! and 4·10⁻¹⁰ for the receptance at 0-2 kHz; reciprocity G(x, ξ) = G(ξ, x) within 10⁻¹³ of the point
+//! receptance up to 1.3 kHz, 3·10⁻¹³ at 3 kHz and 4·10⁻¹⁰ at 10 kHz (the evanescent wave grows 3 600
+//! times across a bay there, and so does any rounding in its direction).
+//!
+//! The only rail-specific part is `FreeRail`: the field transfer matrix of the free rail over a
+//! length, for this state. A Timoshenko rail (issue 13) slots in by giving its own, with θ the
+//! cross-section's rotation, M = −EI θ' and Q the shear resultant κGA(w' − θ): the first-order system
+//! w' = θ + Q/κGA, θ' = −M/EI, M' = Q + ρIω²θ, Q' = −mr·ω²·w, whose transfer matrix is its matrix
+//! exponential (or its two wave numbers' exponentials). The sleepers, the Floquet solve, the mirror
+//! (θ and Q are odd) and the outputs do not change.
 //!
 //! # The pinned-pinned resonance
 //!
@@ -47,8 +58,10 @@
 //! every sleeper: the sleepers do not move, so no damping acts on it, and f_pp is the edge of a pass
 //! band with two multipliers at exactly −1. There the receptance between sleepers is unbounded (a
 //! band edge of an undamped wave: it grows as |f − f_pp|^(−1/2)), while above a sleeper it stays
-//! finite. On any frequency grid that misses f_pp by a fraction of a hertz it is finite and exact; at
-//! f_pp itself to round-off the linear solve is singular.
+//! finite (with a √|f − f_pp| cusp). On any frequency grid that misses f_pp it is finite and exact;
+//! at f_pp itself to rounding the linear solve is singular. The independent FE's ratio
+//! |G_mid|/|G_above| = 11.6 "at f_pp" is that of its finite mesh; here it is 28.2 at 1 285 Hz (0.33 Hz
+//! from the edge) and 10.6 at 1 289 Hz.
 //!
 //! # The moving-contact Green's function
 //!
@@ -56,18 +69,30 @@
 //! acted: h(s; ξ) = g(ξ + Vs, ξ, s), for a unit impulse at ξ observed s later at the contact.
 //! [`DiscreteTrack::moving_green`] tabulates it over lags 0..T for a set of load positions, by the
 //! trapezoidal inverse Fourier transform on 0..f_max at df, as [`super::TrackGreen`] does for the
-//! continuous track. Its cost is one Floquet solve per frequency, one 4 × 4 solve per frequency and
-//! position, and one evaluation of the field (four fundamental solutions) per frequency, position
-//! and lag: measured on the bench machine, about 50 ns per (frequency, position, lag) on one core, so
-//! for the default grid (1 001 frequencies × 1 501 lags) about 75 ms per position in the bay. A
-//! solver that tabulates 24 positions per bay (d/24 = 2.5 cm, a lag of 1.7 ms at 15 m/s) spends
-//! about 1.8 s per speed on it: 20 times the continuous track's plan and moving Green's function,
-//! and it holds 24 × 1 501 samples, which is small. The literal method's time-variant convolution
-//! then interpolates h between the tabulated positions; the fast method needs its own fit.
+//! continuous track. At d = 0.05 m it is the continuous track's h within 3·10⁻⁶ of the peak; at rest
+//! its integral over one period 1/df is G(ξ, ξ, 0) to rounding.
 //!
-//! A solver should not re-solve per lag: within a bay the field is Σ aₗ·exp(λₗ·(x − x_n)) with
-//! λ ∈ {±β, ±iβ}, so at a fixed speed each lag is a product by exp((λV + iω)Δt), as
-//! [`super::TrackGreen::moving`] does; that would bring the per-sample cost to a few ns.
+//! What it implies for a solver, measured on the bench machine (2 shared cores, loaded):
+//! - Cost. One Floquet solve per frequency, one 4 × 4 solve per frequency and position, and one
+//!   evaluation of the field (four fundamental solutions) per frequency, position and lag: 45 ns per
+//!   (frequency, position, lag) unloaded, 90 ns loaded. On the default grid (1 001 frequencies ×
+//!   1 501 lags) 24 positions per bay (every 2.5 cm) take 3.2-3.4 s per speed, against 0.5 ms for
+//!   the continuous track's plan and moving Green's function. Most of it is per lag and would go:
+//!   within a bay the field is Σ aₗ·exp(λₗ·(x − x_n)), λ ∈ {±β, ±iβ}, so at a fixed speed each lag is
+//!   a product by exp((λV + iω)Δt), as [`super::TrackGreen::moving`] does (4 terms per frequency and
+//!   position instead of 2 per frequency: about 0.1 s per speed for 24 positions). The positions are
+//!   per bay only (h is periodic in ξ), so the table is 24 × 1 501 samples per speed. The literal
+//!   method then convolves with h interpolated between the tabulated positions (a time-variant
+//!   convolution); the fast method needs a fit across positions, e.g. shared exponents.
+//! - The frequency step. Between sleepers the pinned-pinned edge makes the trapezoidal rule in
+//!   frequency converge slowly: halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at midspan
+//!   by 1.7%, 0.80%, 0.40% and 0.23% of its peak (at lags of 0.1-0.5 ms), against 4·10⁻⁵ above a
+//!   sleeper and 2·10⁻⁵ on the continuous track. A solver should either take df near 1 Hz (and a
+//!   horizon to match), or integrate the edge's √ singularity analytically (its inverse transform is
+//!   a Fresnel-type function) and the smooth rest by the trapezoidal rule.
+//! - The horizon. The same undamped edge wave decays slowly at the load: over the last tenth of the
+//!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous track),
+//!   so the "1% tail" check of the continuous track is nearly reached.
 
 use super::Track;
 use crate::{Error, Result};
@@ -495,7 +520,20 @@ impl Bays {
     }
 }
 
-/// The sleeper's point matrix: Q·d³/EI gains κ·w.
+/// aⁿ by repeated squaring (a's eigenvalues are inside the unit circle, so the powers only shrink).
+fn power(mut a: Mat2, mut n: u64) -> Mat2 {
+    let mut p = Mat2::identity();
+    while n > 0 {
+        if n & 1 == 1 {
+            p *= a;
+        }
+        a = a * a;
+        n >>= 1;
+    }
+    p
+}
+
+/// The sleeper's point matrix: Q·a³/EI gains κ·w.
 fn jump(kappa: Complex64) -> Mat4 {
     let mut p = Mat4::identity();
     p[(3, 0)] = kappa;
@@ -512,17 +550,9 @@ impl PeriodicResponse {
     fn state_after_sleeper(&self, j: i64) -> Vec4 {
         let m = j - self.load_sleeper;
         if m <= 0 {
-            let mut v = self.left;
-            for _ in 0..-m {
-                v = self.bays.left_back * v;
-            }
-            self.bays.left.state(&v)
+            self.bays.left.state(&(power(self.bays.left_back, m.unsigned_abs()) * self.left))
         } else {
-            let mut v = self.right;
-            for _ in 1..m {
-                v = self.bays.right.cell * v;
-            }
-            self.bays.right.state(&v)
+            self.bays.right.state(&(power(self.bays.right.cell, (m - 1) as u64) * self.right))
         }
     }
 
