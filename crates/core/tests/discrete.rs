@@ -6,7 +6,7 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
-use wheelflat_core::track::discrete::DiscreteTrack;
+use wheelflat_core::track::discrete::{DiscreteTrack, Rail, TimoshenkoSection};
 use wheelflat_core::{Case, Track, TrackGreen};
 
 fn track() -> Track {
@@ -431,4 +431,146 @@ fn the_moving_green_function_is_periodic_in_the_load_position_and_refuses_bad_in
         let e = t.moving_green(args.0, args.1, args.2, args.3, args.4, &[0.0]).unwrap_err();
         assert_eq!(e.field(), Some(field), "{e}");
     }
+}
+
+fn timoshenko(d: f64, offset: f64) -> DiscreteTrack {
+    // The reference's section (reference/track/README.md): G = 8.1e10 Pa, κ = 0.4, ρ = 7850 kg/m³.
+    let section =
+        TimoshenkoSection { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 };
+    discrete(d, offset).with_rail(Rail::Timoshenko(section)).unwrap()
+}
+
+#[test]
+fn timoshenko_static_state_and_receptance_equal_the_exact_periodic_beam() {
+    // checks.csv, B1_discrete_static and B3_discrete_receptance, Timoshenko, d = 0.6 m.
+    let p = 1e5;
+    let t = timoshenko(0.6, 0.0);
+    let mut worst = 0.0_f64;
+    for (xi, w_ref, m_ref, seat_ref) in
+        [(0.0, 0.5636310308e-3, 11420.05548, 52914.40179), (0.3, 0.6180400148e-3, 16232.94563, 42164.04712)]
+    {
+        let r = t.response(xi, 0.0);
+        let seat = (-3..=3).map(|j| (p * r.rail_seat_force(j)).re).fold(0.0, f64::max);
+        let ballast = (-3..=3).map(|j| (p * r.ballast_force(j)).re).fold(0.0, f64::max);
+        let (w, m) = (p * r.displacement(xi).re, p * r.bending_moment(xi).re);
+        let errors = [rel(w, w_ref), rel(m, m_ref), rel(seat, seat_ref), rel(ballast, seat_ref)];
+        println!("Timoshenko, ξ = {xi}: w = {w:.10e} m, M = {m:.5} N·m, seat = {seat:.5} N; errors {errors:?}");
+        worst = errors.iter().fold(worst, |a, &e| a.max(e));
+    }
+    let rows: [(f64, [f64; 2], [f64; 2]); 7] = [
+        (0.0, [5.636310308e-09, 0.0], [6.180400148e-09, 0.0]),
+        (100.0, [6.926702523e-09, -1.895265221e-09], [7.512505193e-09, -1.865323477e-09]),
+        (300.0, [3.226947415e-10, -2.384250394e-09], [1.168901326e-09, -2.258610646e-09]),
+        (500.0, [1.557494336e-11, -2.343744418e-09], [9.48496389e-10, -2.872162186e-09]),
+        (800.0, [-6.16591492e-10, -8.73977021e-10], [4.600677513e-11, -1.653965671e-09]),
+        (1500.0, [-3.834433685e-12, -4.325452145e-10], [-3.2446115e-10, -4.276008308e-10]),
+        (2000.0, [-6.126010513e-11, -3.157910256e-10], [-1.695810129e-10, -2.953881663e-10]),
+    ];
+    for (f, above, mid) in rows {
+        for (xi, r) in [(0.0, above), (0.3, mid)] {
+            let g = t.receptance(xi, xi, omega(f));
+            let r = Complex64::new(r[0], r[1]);
+            let e = (g - r).norm() / r.norm();
+            println!("Timoshenko, {f} Hz, ξ = {xi}: {g:.9e} against {r:.9e}: {e:.1e}");
+            worst = worst.max(e);
+        }
+    }
+    assert!(worst < 2e-9, "worst relative error {worst:e}");
+}
+
+#[test]
+fn timoshenko_static_deflection_tends_to_the_continuous_track() {
+    // checks.csv, B1_discrete_to_continuous, Timoshenko: the exact periodic beam at d = 0.3 … 0.0375 m
+    // and the continuous Timoshenko track's 0.5852668494 mm (a wavenumber integral).
+    let continuous = 0.5852668494e-3;
+    let rows = [
+        (0.3, 0.5810667691e-3, 0.5910336856e-3),
+        (0.15, 0.5842869969e-3, 0.5865785988e-3),
+        (0.075, 0.5850260502e-3, 0.5855870983e-3),
+        (0.0375, 0.5852069058e-3, 0.5853464383e-3),
+    ];
+    let mut worst = 0.0_f64;
+    let mut last_gap = f64::INFINITY;
+    for (d, sleeper_ref, mid_ref) in rows {
+        let t = timoshenko(d, 0.0);
+        let above = 1e5 * t.receptance(0.0, 0.0, 0.0).re;
+        let mid = 1e5 * t.receptance(d / 2.0, d / 2.0, 0.0).re;
+        let errors = [rel(above, sleeper_ref), rel(mid, mid_ref)];
+        let gap = rel(above, continuous).max(rel(mid, continuous));
+        println!("Timoshenko, d = {d}: above {above:.10e}, midspan {mid:.10e}; errors {errors:?}; gap {gap:.2e}");
+        worst = errors.iter().fold(worst, |a, &e| a.max(e));
+        // The shear kink under the load makes the gap fall as d only (each halving: 4 times, then 2).
+        assert!(gap < last_gap / 1.9, "d = {d}: {gap:e} after {last_gap:e}");
+        last_gap = gap;
+    }
+    assert!(worst < 1e-8, "worst relative error {worst:e}");
+}
+
+#[test]
+fn timoshenko_midspan_receptance_peaks_at_its_pinned_pinned_frequency() {
+    // The free Timoshenko rail's lower branch at k = π/d: (mr·ω² − κGA·k²)(ρI·ω² − EI·k² − κGA) = (κGA·k)².
+    let tr = track();
+    let (ei, mr) = (tr.bending_stiffness(), tr.rail_mass_kg_m);
+    let (kga, rho_i) = (0.4 * 8.1e10 * mr / 7850.0, 7850.0 * tr.rail_second_moment_m4);
+    let k = PI / 0.6;
+    // a·Ω² + b·Ω + c = 0 in Ω = ω².
+    let (a, b, c) = (
+        mr * rho_i,
+        -(mr * (ei * k * k + kga) + kga * k * k * rho_i),
+        kga * k * k * (ei * k * k + kga) - (kga * k).powi(2),
+    );
+    let omega_pp = ((-b - (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)).sqrt();
+    let f_pp = omega_pp / (2.0 * PI);
+    println!("Timoshenko f_pp = {f_pp:.6} Hz");
+    assert!((f_pp - 1005.531116).abs() < 1e-5, "{f_pp}");
+    let t = timoshenko(0.6, 0.0);
+    let argmax = |step: f64| {
+        (0..=(400.0 / step) as usize)
+            .map(|i| 800.0 + i as f64 * step)
+            .map(|f| (f, t.receptance(0.3, 0.3, omega(f)).norm()))
+            .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a })
+            .0
+    };
+    // checks.csv, B3_pinned_pinned: 1006 Hz on the 1 Hz grid (TM), 1005 Hz on the 5 Hz grid (FE).
+    assert_eq!(argmax(1.0), 1006.0);
+    assert_eq!(argmax(5.0), 1005.0);
+    let scaled = |delta: f64| delta.abs().sqrt() * t.receptance(0.3, 0.3, omega(f_pp + delta)).norm();
+    let limit = scaled(-1e-6);
+    for delta in [-1e-4, 1e-6, 1e-4] {
+        let e = rel(scaled(delta), limit);
+        println!("Timoshenko f_pp {delta:+e} Hz: √|Δf|·|G_mid| = {:.6e} ({e:.1e} off)", scaled(delta));
+        assert!(e < 1e-2, "Δf = {delta}: {e}");
+    }
+}
+
+#[test]
+fn timoshenko_reciprocity_periodicity_and_its_euler_limit() {
+    let t = timoshenko(0.6, 0.13);
+    for f in [0.0, 300.0, 1005.0, 3000.0, 10_000.0] {
+        let om = omega(f);
+        let mut worst = 0.0_f64;
+        for (x, xi) in [(0.13, 1.71), (-2.4, 0.45), (0.31, 0.29)] {
+            let scale = t.receptance(x, x, om).norm().max(t.receptance(xi, xi, om).norm());
+            let g = t.receptance(x, xi, om);
+            worst = worst.max((g - t.receptance(xi, x, om)).norm() / scale);
+            worst = worst.max((g - t.receptance(x + 0.6, xi + 0.6, om)).norm() / scale);
+        }
+        println!("Timoshenko, {f} Hz: reciprocity and periodicity within {worst:.1e}");
+        // Measured 2.8e-14 at most (10 kHz).
+        assert!(worst < 1e-12, "{f} Hz: {worst:e}");
+    }
+    // Shear-rigid and without rotary inertia (G → ∞, ρ → 0 at fixed mr), it is the Euler rail.
+    let stiff =
+        TimoshenkoSection { rail_shear_modulus_pa: 8.1e16, rail_shear_coefficient: 0.4, rail_density_kg_m3: 1e-3 };
+    let (euler, limit) = (discrete(0.6, 0.13), discrete(0.6, 0.13).with_rail(Rail::Timoshenko(stiff)).unwrap());
+    // (Not at Euler's f_pp, where the limit's own edge, shifted by 1e-8, is singular.)
+    for f in [0.0, 300.0, 2000.0, 5000.0] {
+        let om = omega(f);
+        let e = (limit.receptance(0.1, 0.4, om) - euler.receptance(0.1, 0.4, om)).norm()
+            / euler.receptance(0.4, 0.4, om).norm();
+        println!("Timoshenko, G = 8.1e16 Pa, ρ = 1e-3 kg/m³, {f} Hz: {e:.1e} from Euler");
+        assert!(e < 1e-6, "{f} Hz: {e:e}");
+    }
+    let bad = TimoshenkoSection { rail_shear_coefficient: 0.0, ..stiff };
+    assert_eq!(euler.with_rail(Rail::Timoshenko(bad)).unwrap_err().field(), Some("rail_shear_coefficient"));
 }

@@ -104,15 +104,38 @@ type Vec4 = Vector4<Complex64>;
 type Mat2 = Matrix2<Complex64>;
 type Vec2 = Vector2<Complex64>;
 
-/// The track on discrete sleepers: a [`Track`]'s per-metre parameters, the sleeper spacing d and the
-/// offset of the sleepers (at x_j = offset + j·d).
+/// The track on discrete sleepers: a [`Track`]'s per-metre parameters, the rail's model, the sleeper
+/// spacing d and the offset of the sleepers (at x_j = offset + j·d).
 ///
-/// Invariant: d is finite and above 0, the offset in [0, d), and the track valid as [`Track`] says.
+/// Invariant: d is finite and above 0, the offset in [0, d), the track valid as [`Track`] says, and a
+/// Timoshenko section's constants finite and above 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscreteTrack {
     track: Track,
+    rail: Rail,
     sleeper_spacing_m: f64,
     sleeper_offset_m: f64,
+}
+
+/// The rail's beam model between the sleepers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rail {
+    /// The Euler beam (EI, mr): the paper's.
+    Euler,
+    /// The Timoshenko beam: shear deformation (κGA, A = mr/ρ) and rotary inertia (ρI per metre).
+    Timoshenko(TimoshenkoSection),
+}
+
+/// A Timoshenko rail's section constants, named as MODEL.md's parameters; E, I and mr are the
+/// [`Track`]'s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimoshenkoSection {
+    /// G (Pa).
+    pub rail_shear_modulus_pa: f64,
+    /// κ, the shear coefficient.
+    pub rail_shear_coefficient: f64,
+    /// ρ (kg/m³).
+    pub rail_density_kg_m3: f64,
 }
 
 /// The response of the periodic track to a unit harmonic force at one position and one frequency:
@@ -164,7 +187,30 @@ impl DiscreteTrack {
                 format!("from 0 m up to, not including, the sleeper spacing {sleeper_spacing_m} m"),
             ));
         }
-        Ok(DiscreteTrack { track, sleeper_spacing_m, sleeper_offset_m })
+        Ok(DiscreteTrack { track, rail: Rail::Euler, sleeper_spacing_m, sleeper_offset_m })
+    }
+
+    /// The same track with the rail `rail` (the default is [`Rail::Euler`]).
+    ///
+    /// Errors name the Timoshenko constant that is not finite and above 0.
+    pub fn with_rail(self, rail: Rail) -> Result<DiscreteTrack> {
+        if let Rail::Timoshenko(t) = rail {
+            for (field, v) in [
+                ("rail_shear_modulus_pa", t.rail_shear_modulus_pa),
+                ("rail_shear_coefficient", t.rail_shear_coefficient),
+                ("rail_density_kg_m3", t.rail_density_kg_m3),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(Error::invalid(field, v, "a finite value above 0"));
+                }
+            }
+        }
+        Ok(DiscreteTrack { rail, ..self })
+    }
+
+    /// The rail's model.
+    pub fn rail(&self) -> Rail {
+        self.rail
     }
 
     /// The per-metre track parameters.
@@ -306,8 +352,7 @@ impl DiscreteTrack {
 }
 
 /// The free rail between sleepers: its field transfer matrix for the state
-/// y = (w, θ·a, M·a²/EI, Q·a³/EI), over a length in bays. The one rail-specific part of this module
-/// (a Timoshenko rail would be a second implementation).
+/// y = (w, θ·a, M·a²/EI, Q·a³/EI), over a length in bays. The one rail-specific part of this module.
 trait FreeRail {
     /// a (m), the length unit of the state.
     fn state_length_m(&self) -> f64;
@@ -405,6 +450,96 @@ impl FreeRail for EulerRail {
     }
 }
 
+/// The free Timoshenko rail at one frequency, with θ the cross-section's rotation, M = −EI·θ' and Q
+/// the shear resultant κGA(w' − θ):
+/// w' = θ + Q/κGA, θ' = −M/EI, M' = Q + ρIω²·θ, Q' = −mr·ω²·w. In the state's units (a = d/s, the
+/// Euler rail's, whose wave number is of the same order) that is y' = A·y with
+/// A = [[0, 1, 0, σ], [0, 0, −1, 0], [0, ρ̃, 0, 1], [−b̃⁴, 0, 0, 0]], σ = EI/(κGA·a²), ρ̃ = ρI·ω²·a²/EI,
+/// b̃⁴ = mr·ω²·a⁴/EI (σ = ρ̃ = 0 is the Euler rail), and T(ℓ) = exp(A·ℓ·s), by Padé approximation
+/// with scaling and squaring (nalgebra): entire in ω, so exact at ω = 0 as well.
+#[derive(Debug, Clone, Copy)]
+struct TimoshenkoRail {
+    system: Matrix4<f64>,
+    scale: f64,
+    spacing_m: f64,
+}
+
+impl TimoshenkoRail {
+    fn new(track: &Track, section: &TimoshenkoSection, spacing_m: f64, omega: f64) -> TimoshenkoRail {
+        let ei = track.bending_stiffness();
+        let euler = EulerRail::new(track, spacing_m, omega);
+        let a = spacing_m / euler.scale;
+        let area = track.rail_mass_kg_m / section.rail_density_kg_m3;
+        let shear = section.rail_shear_coefficient * section.rail_shear_modulus_pa * area;
+        let sigma = ei / (shear * a * a);
+        let rotary = section.rail_density_kg_m3 * track.rail_second_moment_m4 * omega * omega * a * a / ei;
+        let b4 = track.rail_mass_kg_m * omega * omega * a.powi(4) / ei;
+        #[rustfmt::skip]
+        let system = Matrix4::new(
+            0.0, 1.0, 0.0, sigma,
+            0.0, 0.0, -1.0, 0.0,
+            0.0, rotary, 0.0, 1.0,
+            -b4, 0.0, 0.0, 0.0,
+        );
+        TimoshenkoRail { system, scale: euler.scale, spacing_m }
+    }
+}
+
+impl FreeRail for TimoshenkoRail {
+    fn state_length_m(&self) -> f64 {
+        self.spacing_m / self.scale
+    }
+
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
+        (self.system * (length_bays * self.scale)).exp()
+    }
+
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
+        let t = self.transfer(length_bays);
+        [t[(0, 0)], t[(0, 1)], t[(0, 2)], t[(0, 3)]]
+    }
+}
+
+/// The free rail of either model.
+#[derive(Debug, Clone, Copy)]
+enum RailField {
+    Euler(EulerRail),
+    Timoshenko(TimoshenkoRail),
+}
+
+impl RailField {
+    fn new(track: &DiscreteTrack, omega: f64) -> RailField {
+        let d = track.sleeper_spacing_m;
+        match &track.rail {
+            Rail::Euler => RailField::Euler(EulerRail::new(&track.track, d, omega)),
+            Rail::Timoshenko(section) => RailField::Timoshenko(TimoshenkoRail::new(&track.track, section, d, omega)),
+        }
+    }
+}
+
+impl FreeRail for RailField {
+    fn state_length_m(&self) -> f64 {
+        match self {
+            RailField::Euler(r) => r.state_length_m(),
+            RailField::Timoshenko(r) => r.state_length_m(),
+        }
+    }
+
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
+        match self {
+            RailField::Euler(r) => r.transfer(length_bays),
+            RailField::Timoshenko(r) => r.transfer(length_bays),
+        }
+    }
+
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
+        match self {
+            RailField::Euler(r) => r.displacement_row(length_bays),
+            RailField::Timoshenko(r) => r.displacement_row(length_bays),
+        }
+    }
+}
+
 /// A two-dimensional invariant subspace of the bay matrix C: an orthonormal basis (4 × 2) and C
 /// restricted to it (2 × 2, C·basis = basis·cell).
 #[derive(Debug, Clone)]
@@ -444,7 +579,7 @@ impl Subspace {
 struct Bays {
     track: DiscreteTrack,
     omega: f64,
-    rail: EulerRail,
+    rail: RailField,
     /// κ = K_s·a³/EI: the sleeper adds κ·w to the state's Q·a³/EI.
     kappa: Complex64,
     /// States right of a sleeper that decay to the right: C restricted has |μ| < 1.
@@ -475,9 +610,8 @@ fn floquet_multipliers(c: &Mat4) -> ([Complex64; 2], [Complex64; 2]) {
 
 impl Bays {
     fn new(track: &DiscreteTrack, omega: f64) -> Bays {
-        let d = track.sleeper_spacing_m;
         let ei = track.track.bending_stiffness();
-        let rail = EulerRail::new(&track.track, d, omega);
+        let rail = RailField::new(track, omega);
         let kappa = track.sleeper_stiffness(omega) * rail.state_length_m().powi(3) / ei;
         let t = rail.transfer(1.0).map(Complex64::from);
         let c = jump(kappa) * t;
@@ -581,29 +715,42 @@ impl PeriodicResponse {
     }
 
     /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`. Right of the
-    /// load's bay the bay states are carried along one bay at a time, not recomputed.
+    /// load's bay the bay states are carried along one bay at a time, not recomputed; inside a bay the
+    /// state is carried from point to point by the free rail's T(Δx/d), one 4 × 4 product a point
+    /// (its rounding grows as the evanescent wave does across the bay, as a direct evaluation's).
     fn displacements_along(&self, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
+        let rail = &self.bays.rail;
+        let step = rail.transfer(step_m / self.bays.track.sleeper_spacing_m).map(Complex64::from);
         // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's, and
         // that state.
         let mut cache = (self.load_sleeper + 1, self.right, self.bays.right.state(&self.right));
+        // The stretch of free rail the last point was on (its bay, and whether after the load), and
+        // the state there.
+        let mut stretch = None;
+        let mut state = Vec4::zeros();
         for k in 0..count {
             let x = x0_m + step_m * k as f64;
             let (j, l) = self.bays.track.bay_of(x);
-            let (y, l) = if j == self.load_sleeper && l >= self.load_in_bay {
-                (self.after_load, l - self.load_in_bay)
-            } else if j >= cache.0 {
-                if cache.0 < j {
+            let after_load = j == self.load_sleeper && l >= self.load_in_bay;
+            if stretch == Some((j, after_load)) {
+                state = step * state;
+            } else {
+                let (y, l) = if after_load {
+                    (self.after_load, l - self.load_in_bay)
+                } else if j >= cache.0 {
                     while cache.0 < j {
                         cache.0 += 1;
                         cache.1 = self.bays.right.cell * cache.1;
                     }
                     cache.2 = self.bays.right.state(&cache.1);
-                }
-                (cache.2, l)
-            } else {
-                (self.state_after_sleeper(j), l)
-            };
-            out.push(self.bays.rail.displacement_row(l).iter().zip(y.iter()).map(|(r, y)| r * y).sum());
+                    (cache.2, l)
+                } else {
+                    (self.state_after_sleeper(j), l)
+                };
+                state = rail.transfer(l).map(Complex64::from) * y;
+                stretch = Some((j, after_load));
+            }
+            out.push(state[0]);
         }
     }
 
@@ -676,6 +823,27 @@ mod tests {
     }
 
     #[test]
+    fn the_euler_rails_fundamental_solutions_are_the_exponential_of_its_first_order_system() {
+        let track = Case::default().resolve().unwrap().0.track;
+        let section =
+            TimoshenkoSection { rail_shear_modulus_pa: 1.0, rail_shear_coefficient: 1.0, rail_density_kg_m3: 1.0 };
+        let mut worst = 0.0_f64;
+        for f in [0.0, 100.0, 1285.0, 4000.0, 10_000.0] {
+            let om = 2.0 * std::f64::consts::PI * f;
+            let euler = EulerRail::new(&track, 0.6, om);
+            let mut system = TimoshenkoRail::new(&track, &section, 0.6, om);
+            // No shear flexibility, no rotary inertia.
+            (system.system[(0, 3)], system.system[(2, 1)]) = (0.0, 0.0);
+            for l in [0.0, 0.2, 0.5, 0.97, 1.0] {
+                let (a, b) = (euler.transfer(l), system.transfer(l));
+                worst = worst.max((a - b).norm() / a.norm());
+            }
+        }
+        println!("max |T_fundamental − exp(A·ℓ)|/|T| = {worst:.1e}");
+        assert!(worst < 1e-13, "{worst:e}");
+    }
+
+    #[test]
     fn the_floquet_subspaces_are_invariant_and_split_by_decay() {
         let t = default_track(0.6);
         for f in [0.0, 100.0, 1000.0, 1285.0, 3000.0, 10_000.0] {
@@ -709,14 +877,26 @@ mod tests {
 
     #[test]
     fn the_field_along_the_lags_is_the_field_at_each_point() {
-        let t = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, 0.25).unwrap();
-        for f in [0.0, 700.0, 5000.0] {
-            let r = t.response(0.4, 2.0 * std::f64::consts::PI * f);
-            let mut along = Vec::new();
-            r.displacements_along(0.4, 0.013, 400, &mut along);
-            for (k, g) in along.iter().enumerate() {
-                let direct = r.displacement(0.4 + 0.013 * k as f64);
-                assert!((g - direct).norm() <= 1e-13 * r.displacement(0.4).norm(), "{f} Hz, point {k}");
+        let euler = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, 0.25).unwrap();
+        let section = TimoshenkoSection {
+            rail_shear_modulus_pa: 8.1e10,
+            rail_shear_coefficient: 0.4,
+            rail_density_kg_m3: 7850.0,
+        };
+        for t in [euler, euler.with_rail(Rail::Timoshenko(section)).unwrap()] {
+            for f in [0.0, 700.0, 5000.0, 10_000.0] {
+                let r = t.response(0.4, 2.0 * std::f64::consts::PI * f);
+                let mut along = Vec::new();
+                // Steps of 0.5 mm (40 m/s at 12.5 µs): 1 200 a bay.
+                r.displacements_along(0.4, 5e-4, 4000, &mut along);
+                let mut worst = 0.0_f64;
+                for (k, g) in along.iter().enumerate() {
+                    let direct = r.displacement(0.4 + 5e-4 * k as f64);
+                    worst = worst.max((g - direct).norm() / r.displacement(0.4).norm());
+                }
+                println!("{:?}, {f} Hz: carried along the lags within {worst:.1e} of the point receptance", t.rail());
+                // Measured 2.2e-12 at most (Euler, 10 kHz).
+                assert!(worst < 2e-11, "{f} Hz: {worst:e}");
             }
         }
     }
