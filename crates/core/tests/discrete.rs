@@ -151,6 +151,15 @@ fn the_midspan_receptance_peaks_at_the_pinned_pinned_frequency() {
         println!("f_pp {delta:+e} Hz: √|Δf|·|G_mid| = {:.6e} ({e:.1e} off)", scaled(delta));
         assert!(e < 2e-2, "Δf = {delta}: {e}");
     }
+    // The second edge, 4·f_pp = 5141 Hz (sin(2πx/d): nodes at the sleepers and at midspan): singular
+    // at a quarter of the bay, finite at midspan.
+    let quarter = |delta: f64| delta.abs().sqrt() * t.receptance(0.15, 0.15, omega(4.0 * f_pp + delta)).norm();
+    let mid = |delta: f64| t.receptance(0.3, 0.3, omega(4.0 * f_pp + delta)).norm();
+    for delta in [-1e-4, 1e-6, 1e-4] {
+        let (eq, em) = (rel(quarter(delta), quarter(-1e-6)), rel(mid(delta), mid(-1e-6)));
+        println!("4·f_pp {delta:+e} Hz: √|Δf|·|G_quarter| {eq:.1e} off, |G_mid| {em:.1e} off");
+        assert!(eq < 5e-3 && em < 5e-3, "{eq} {em}");
+    }
     let above = |delta: f64| t.receptance(0.0, 0.0, omega(f_pp + delta)).norm();
     println!("|G_above| at f_pp ∓ 1e-6 Hz: {:.9e}, {:.9e}", above(-1e-6), above(1e-6));
     // A √|Δf| cusp (the singular wave's amplitude at the sleeper vanishes as fast as its

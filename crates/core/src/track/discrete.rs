@@ -4,8 +4,9 @@
 //!
 //! # The model
 //!
-//! An Euler rail (EI, mr) rests on one sleeper every d metres, at x_j = offset + j·d for every integer
-//! j. Each sleeper is one mass ms·d on a pad (kr·d, cr·d) under the rail and on ballast (kb·d, cb·d) to
+//! A rail rests on one sleeper every d metres, at x_j = offset + j·d for every integer j: an Euler
+//! beam (EI, mr, the paper's) or a Timoshenko beam (also κGA with A = mr/ρ, and ρI; see [`Rail`]).
+//! Each sleeper is one mass ms·d on a pad (kr·d, cr·d) under the rail and on ballast (kb·d, cb·d) to
 //! ground, and the rail has no other support. So the per-metre parameters of [`Track`] keep their
 //! meaning, and the sleeper's dynamic stiffness under the rail is K_s(ω) = d·k_f(ω), with k_f the
 //! continuous foundation's ([`Track::foundation_stiffness`]).
@@ -46,22 +47,27 @@
 //! times across a bay there, and so does any rounding in its direction).
 //!
 //! The only rail-specific part is `FreeRail`: the field transfer matrix of the free rail over a
-//! length, for this state. A Timoshenko rail (issue 13) slots in by giving its own, with θ the
-//! cross-section's rotation, M = −EI θ' and Q the shear resultant κGA(w' − θ): the first-order system
+//! length, for this state. The Timoshenko rail (issue 13) gives its own, with θ the cross-section's
+//! rotation, M = −EI θ' and Q the shear resultant κGA(w' − θ): the first-order system
 //! w' = θ + Q/κGA, θ' = −M/EI, M' = Q + ρIω²θ, Q' = −mr·ω²·w, whose transfer matrix is its matrix
-//! exponential (or its two wave numbers' exponentials). The sleepers, the Floquet solve, the mirror
-//! (θ and Q are odd) and the outputs do not change.
+//! exponential (entire in ω too; for the Euler rail, κGA → ∞ and ρI = 0, it equals the fundamental
+//! solutions' matrix within 1.3·10⁻¹⁴). The sleepers, the Floquet solve, the mirror (θ and Q are odd)
+//! and the outputs are the same code. It matches the reference's exact periodic Timoshenko beam
+//! within 2.6·10⁻¹⁰ (static state) and 1.7·10⁻¹⁰ (receptance, 0-2 kHz), its midspan peak is at its
+//! pinned-pinned frequency 1 005.53 Hz, and its static deflection tends to the continuous
+//! Timoshenko track's (as d, not d⁴: the shear kink under the load).
 //!
 //! # The pinned-pinned resonance
 //!
-//! At f_pp = (π/d)²·sqrt(EI/mr)/(2π) (1 285.3 Hz for the defaults) the rail has a mode with a node at
-//! every sleeper: the sleepers do not move, so no damping acts on it, and f_pp is the edge of a pass
-//! band with two multipliers at exactly −1. There the receptance between sleepers is unbounded (a
-//! band edge of an undamped wave: it grows as |f − f_pp|^(−1/2)), while above a sleeper it stays
-//! finite (with a √|f − f_pp| cusp). On any frequency grid that misses f_pp it is finite and exact;
-//! at f_pp itself to rounding the linear solve is singular. The independent FE's ratio
-//! |G_mid|/|G_above| = 11.6 "at f_pp" is that of its finite mesh; here it is 28.2 at 1 285 Hz (0.33 Hz
-//! from the edge) and 10.6 at 1 289 Hz.
+//! At f_pp = (π/d)²·sqrt(EI/mr)/(2π) (1285.3 Hz for the defaults, Euler; 1005.5 Hz Timoshenko), and
+//! at every frequency of the free rail with wave number nπ/d (4·f_pp = 5141 Hz is also below f_max
+//! for Euler), the rail has a mode with a node at every sleeper: the sleepers do not move, so no
+//! damping acts on it, and f_pp is the edge of a pass band with two multipliers at exactly ±1.
+//! There the receptance between sleepers is unbounded (a band edge of an undamped wave: it grows as
+//! |f − f_pp|^(−1/2)), while above a sleeper it stays finite (with a √|f − f_pp| cusp). On any
+//! frequency grid that misses f_pp it is finite and exact; at f_pp itself to rounding the linear
+//! solve is singular. The independent FE's ratio |G_mid|/|G_above| = 11.6 "at f_pp" is that of its
+//! finite mesh; here it is 28.2 at 1285 Hz (0.33 Hz from the edge) and 10.6 at 1289 Hz.
 //!
 //! # The moving-contact Green's function
 //!
@@ -72,27 +78,32 @@
 //! continuous track. At d = 0.05 m it is the continuous track's h within 3·10⁻⁶ of the peak; at rest
 //! its integral over one period 1/df is G(ξ, ξ, 0) to rounding.
 //!
-//! What it implies for a solver, measured on the bench machine (2 shared cores, loaded):
-//! - Cost. One Floquet solve per frequency, one 4 × 4 solve per frequency and position, and one
-//!   evaluation of the field (four fundamental solutions) per frequency, position and lag: 45 ns per
-//!   (frequency, position, lag) unloaded, 90 ns loaded. On the default grid (1 001 frequencies ×
-//!   1 501 lags) 24 positions per bay (every 2.5 cm) take 3.2-3.4 s per speed, against 0.5 ms for
-//!   the continuous track's plan and moving Green's function. Most of it is per lag and would go:
-//!   within a bay the field is Σ aₗ·exp(λₗ·(x − x_n)), λ ∈ {±β, ±iβ}, so at a fixed speed each lag is
-//!   a product by exp((λV + iω)Δt), as [`super::TrackGreen::moving`] does (4 terms per frequency and
-//!   position instead of 2 per frequency: about 0.1 s per speed for 24 positions). The positions are
-//!   per bay only (h is periodic in ξ), so the table is 24 × 1 501 samples per speed. The literal
-//!   method then convolves with h interpolated between the tabulated positions (a time-variant
+//! What it implies for a solver, measured on the bench machine (2 cores shared with other jobs, load
+//! average 6, so the times are pessimistic):
+//! - Cost. One Floquet solve per frequency, one 4 × 4 solve per frequency and position, then one
+//!   4 × 4 complex product per frequency, position and lag (the state carried from lag to lag by the
+//!   free rail's T(VΔt), restarted at each sleeper): 45-53 ns per (frequency, position, lag) for
+//!   either rail. On the default grid (1 001 frequencies × 1 501 lags) 24 positions per bay (every
+//!   2.5 cm) take 1.6-1.9 s per speed, against 0.5 ms for the continuous track's plan and moving
+//!   Green's function. Per lag the state product could become the four waves' own recurrences
+//!   (x_{k+1} = z·x_k as [`super::TrackGreen::moving`] does, 4 terms per frequency and position instead
+//!   of 2 per frequency: perhaps 0.1 s per speed), but the count frequencies × positions × lags
+//!   stays: it is 24 times the continuous track's for 24 positions, per speed. The positions are per
+//!   bay only (h is periodic in ξ), so the table is 24 × 1 501 samples per speed. The literal method
+//!   then convolves with h interpolated between the tabulated positions (a time-variant
 //!   convolution); the fast method needs a fit across positions, e.g. shared exponents.
 //! - The frequency step. Between sleepers the pinned-pinned edge makes the trapezoidal rule in
-//!   frequency converge slowly: halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at midspan
-//!   by 1.7%, 0.80%, 0.40% and 0.23% of its peak (at lags of 0.1-0.5 ms), against 4·10⁻⁵ above a
-//!   sleeper and 2·10⁻⁵ on the continuous track. A solver should either take df near 1 Hz (and a
-//!   horizon to match), or integrate the edge's √ singularity analytically (its inverse transform is
-//!   a Fresnel-type function) and the smooth rest by the trapezoidal rule.
+//!   frequency converge slowly: halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at
+//!   midspan by 1.7%, 0.80%, 0.40% and 0.23% of its peak (at lags of 0.1-0.5 ms; Timoshenko 2.0%
+//!   for the first halving), against 4·10⁻⁵ above a sleeper and 2·10⁻⁵ on the continuous track. A
+//!   solver should either take df near 1 Hz (and a horizon to match), or integrate the edge's √
+//!   singularity analytically (its inverse transform is a Fresnel-type function) and the smooth
+//!   rest by the trapezoidal rule. (A Gauss window around f_pp in u = sqrt|f − f_pp| alone does not
+//!   do: the trapezoidal rule's end corrections at the window's edges are of order df²·T·|G'| with
+//!   df·T = 0.6 on the default grid.)
 //! - The horizon. The same undamped edge wave decays slowly at the load: over the last tenth of the
-//!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous track),
-//!   so the "1% tail" check of the continuous track is nearly reached.
+//!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous
+//!   track), so the "1% tail" check of the continuous track is nearly reached.
 
 use super::Track;
 use crate::{Error, Result};
