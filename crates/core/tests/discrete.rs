@@ -6,7 +6,7 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
-use wheelflat_core::track::discrete::{DiscreteTrack, Rail, TimoshenkoSection};
+use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule, Rail, TimoshenkoSection};
 use wheelflat_core::{Case, Track, TrackGreen};
 
 fn track() -> Track {
@@ -19,6 +19,10 @@ fn discrete(d: f64, offset: f64) -> DiscreteTrack {
 
 fn omega(f_hz: f64) -> f64 {
     2.0 * PI * f_hz
+}
+
+fn trapezoid(max_frequency_hz: f64, frequency_step_hz: f64) -> FrequencyGrid {
+    FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::Trapezoid }
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -368,7 +372,7 @@ fn the_moving_green_function_with_a_small_spacing_is_the_continuous_one() {
     let positions = [0.01, 0.01 + 0.25 * d, 0.01 + 0.5 * d, 3.7];
     let mut worst = 0.0_f64;
     for v in [0.0, 15.0, 40.0] {
-        let h = t.moving_green(v, dt, horizon, f_max, df, &positions).unwrap();
+        let h = t.moving_green(v, dt, horizon, &trapezoid(f_max, df), &positions).unwrap();
         let c = continuous.moving(v, dt, horizon);
         assert_eq!(h.samples[0].len(), c.samples.len());
         for (xi, row) in positions.iter().zip(&h.samples) {
@@ -390,7 +394,7 @@ fn the_moving_green_functions_time_integral_at_rest_is_the_static_receptance() {
     // but 0 away: ∫h ds = G(ξ, ξ, 0) to rounding, wherever ξ is in the bay.
     let positions = [0.0, 0.15, 0.3, 0.45];
     let (dt, f_max, df) = (1e-4, 5000.0, 20.0);
-    let h = t.moving_green(0.0, dt, 1.0 / df, f_max, df, &positions).unwrap();
+    let h = t.moving_green(0.0, dt, 1.0 / df, &trapezoid(f_max, df), &positions).unwrap();
     for (xi, row) in positions.iter().zip(&h.samples) {
         let (i, g) = (integral(row, dt), t.receptance(*xi, *xi, 0.0).re);
         println!("T = 1/df, ξ = {xi}: ∫h ds = {i:.10e}, G(ξ, ξ, 0) = {g:.10e} ({:.1e})", rel(i, g));
@@ -404,7 +408,7 @@ fn the_moving_green_functions_time_integral_at_rest_is_the_static_receptance() {
     let c = rel(integral(&continuous.samples, dt), tr.receptance(0.0, 0.0).re);
     println!("continuous: ∫h ds off G(0, 0) by {c:.2e}");
     for v in [0.0, 0.01] {
-        let h = t.moving_green(v, dt, horizon, f_max, df, &[0.0, 0.3]).unwrap();
+        let h = t.moving_green(v, dt, horizon, &trapezoid(f_max, df), &[0.0, 0.3]).unwrap();
         for (xi, row) in [0.0, 0.3].iter().zip(&h.samples) {
             let (i, g) = (integral(row, dt), t.receptance(*xi, *xi, 0.0).re);
             println!(
@@ -421,7 +425,7 @@ fn the_moving_green_functions_time_integral_at_rest_is_the_static_receptance() {
 fn the_moving_green_function_is_periodic_in_the_load_position_and_refuses_bad_input() {
     let t = discrete(0.6, 0.2);
     let (dt, horizon, f_max, df) = (1e-4, 0.03, 5000.0, 20.0);
-    let h = t.moving_green(20.0, dt, horizon, f_max, df, &[0.35, 0.35 + 0.6, 0.35 - 1.8]).unwrap();
+    let h = t.moving_green(20.0, dt, horizon, &trapezoid(f_max, df), &[0.35, 0.35 + 0.6, 0.35 - 1.8]).unwrap();
     let peak = h.samples[0].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     for row in &h.samples[1..] {
         let e = row.iter().zip(&h.samples[0]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / peak;
@@ -437,7 +441,7 @@ fn the_moving_green_function_is_periodic_in_the_load_position_and_refuses_bad_in
         ((20.0, dt, horizon, f_max, 0.0), "green_frequency_step_hz"),
         ((20.0, dt, horizon, f_max, 2.0 * f_max), "green_frequency_step_hz"),
     ] {
-        let e = t.moving_green(args.0, args.1, args.2, args.3, args.4, &[0.0]).unwrap_err();
+        let e = t.moving_green(args.0, args.1, args.2, &trapezoid(args.3, args.4), &[0.0]).unwrap_err();
         assert_eq!(e.field(), Some(field), "{e}");
     }
 }
@@ -582,4 +586,67 @@ fn timoshenko_reciprocity_periodicity_and_its_euler_limit() {
     }
     let bad = TimoshenkoSection { rail_shear_coefficient: 0.0, ..stiff };
     assert_eq!(euler.with_rail(Rail::Timoshenko(bad)).unwrap_err().field(), Some("rail_shear_coefficient"));
+}
+
+#[test]
+fn the_edge_corrected_transform_converges_in_df_between_sleepers() {
+    // The trapezoidal rule in frequency meets the pinned-pinned edges' |f − f_pp|^(−1/2): between
+    // sleepers halving df from 10 to 5 Hz moves h by 1.7% (Euler) and 2.1% (Timoshenko) of its peak.
+    // With the edges' part integrated in closed form it moves by 1.5e-4 and 4.6e-4, as above a sleeper.
+    let (dt, horizon, f_max) = (4e-5, 0.06, 10_000.0);
+    let positions = [0.0, 0.15, 0.3];
+    for (name, t, tol) in [("Euler", discrete(0.6, 0.0), 2e-3), ("Timoshenko", timoshenko(0.6, 0.0), 5e-3)] {
+        let run = |df: f64, rule| {
+            let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule };
+            t.moving_green(15.0, dt, horizon, &grid, &positions).unwrap().samples
+        };
+        let change = |a: &[Vec<f64>], b: &[Vec<f64>], i: usize| {
+            let peak = a[i].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            a[i].iter().zip(&b[i]).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak
+        };
+        let (plain, plain_half) = (run(10.0, FrequencyRule::Trapezoid), run(5.0, FrequencyRule::Trapezoid));
+        let (edge, edge_half) = (run(10.0, FrequencyRule::EdgeCorrected), run(5.0, FrequencyRule::EdgeCorrected));
+        for (i, xi) in positions.iter().enumerate() {
+            let (p, e) = (change(&plain, &plain_half, i), change(&edge, &edge_half, i));
+            println!("{name}, ξ = {xi}: df 10 → 5 Hz moves h by {p:.1e} (trapezoid), {e:.1e} (edge-corrected)");
+            assert!(e < tol, "{name}, ξ = {xi}: {e:e}");
+            if i > 0 {
+                assert!(p > 1e-2, "{name}, ξ = {xi}: the trapezoid's {p:e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_pinned_pinned_frequencies_are_the_free_rails_modes_of_wave_number_n_pi_over_d() {
+    let euler = discrete(0.6, 0.0).pinned_pinned_frequencies_hz(10_000.0);
+    println!("Euler: {euler:?}");
+    assert_eq!(euler.len(), 2);
+    assert!((euler[0] - 1285.330128).abs() < 1e-5 && (euler[1] / euler[0] - 4.0).abs() < 1e-14);
+    let timo = timoshenko(0.6, 0.0).pinned_pinned_frequencies_hz(10_000.0);
+    println!("Timoshenko: {timo:?}");
+    assert!((timo[0] - 1005.531116).abs() < 1e-5, "{}", timo[0]);
+    // Each is an edge where the receptance between sleepers grows as |Δf|^(−1/2) (at 0.11 m from a
+    // sleeper, off every mode's nodes sin(nπx/d) = 0 up to n = 7). The upper branch's (7257 Hz, a
+    // rotation mode) moves the rail little: its √Δf·|G| is 1.9e-12 m/N·√Hz against 1e-9 for the
+    // others, so the regular part still shows at 1e-6 Hz (3%). Off an edge √Δf·|G| would fall 10
+    // times from 1e-6 to 1e-8 Hz.
+    let t = timoshenko(0.6, 0.0);
+    for &f in &timo {
+        let g = |delta: f64| {
+            let f_plus = f + delta;
+            (f_plus - f).sqrt() * t.receptance(0.11, 0.11, 2.0 * PI * f_plus).norm()
+        };
+        let e = rel(g(1e-6), g(1e-8));
+        println!("Timoshenko edge {f:.3} Hz: √Δf·|G| = {:.4e} at 1e-6 Hz, {:.4e} at 1e-8 Hz", g(1e-6), g(1e-8));
+        assert!(e < 0.1, "{f} Hz: {e}");
+    }
+    // With d = 0.05 m none is below 10 kHz, and the edge-corrected transform is the trapezoidal one.
+    let small = discrete(0.05, 0.0);
+    assert!(small.pinned_pinned_frequencies_hz(10_000.0).is_empty());
+    let run = |rule| {
+        let grid = FrequencyGrid { max_frequency_hz: 5000.0, frequency_step_hz: 20.0, rule };
+        small.moving_green(15.0, 1e-4, 0.02, &grid, &[0.01]).unwrap()
+    };
+    assert_eq!(run(FrequencyRule::Trapezoid), run(FrequencyRule::EdgeCorrected));
 }

@@ -295,10 +295,46 @@ impl DiscreteTrack {
         self.response(load_position_m, omega).displacement(x_m)
     }
 
+    /// The frequencies (Hz) of the free rail's modes with wave number nπ/d, n = 1, 2, …, up to
+    /// `max_frequency_hz`: the pinned-pinned modes, with a node at every sleeper, where the
+    /// receptance between sleepers has its undamped band edges (|f − f_pp|^(−1/2)). Euler:
+    /// n²·(π/d)²·sqrt(EI/mr)/2π. Timoshenko: both roots in ω² of
+    /// (mr·ω² − κGA·k²)(ρI·ω² − EI·k² − κGA) = (κGA·k)², k = nπ/d. Ascending.
+    pub fn pinned_pinned_frequencies_hz(&self, max_frequency_hz: f64) -> Vec<f64> {
+        let (t, d) = (&self.track, self.sleeper_spacing_m);
+        let (ei, mr) = (t.bending_stiffness(), t.rail_mass_kg_m);
+        let mut out = Vec::new();
+        for n in 1.. {
+            let k = n as f64 * std::f64::consts::PI / d;
+            let omegas_squared = match self.rail {
+                Rail::Euler => vec![ei * k.powi(4) / mr],
+                Rail::Timoshenko(s) => {
+                    let kga = s.rail_shear_coefficient * s.rail_shear_modulus_pa * mr / s.rail_density_kg_m3;
+                    let rho_i = s.rail_density_kg_m3 * t.rail_second_moment_m4;
+                    let (a, b) = (mr * rho_i, -(mr * (ei * k * k + kga) + kga * k * k * rho_i));
+                    let c = kga * k * k * (ei * k * k + kga) - (kga * k).powi(2);
+                    let root = (b * b - 4.0 * a * c).sqrt();
+                    // The lower root without cancellation: c/(a·upper).
+                    let upper = (-b + root) / (2.0 * a);
+                    vec![c / (a * upper), upper]
+                }
+            };
+            let f: Vec<f64> = omegas_squared.iter().map(|w2| w2.sqrt() / (2.0 * std::f64::consts::PI)).collect();
+            if f[0] > max_frequency_hz {
+                break;
+            }
+            out.extend(f.into_iter().filter(|&f| f <= max_frequency_hz));
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
     /// The moving-contact Green's functions h(s; ξ) = g(ξ + V·s, ξ, s) for each of
     /// `load_positions_m`, at `speed_m_s` (0 or above), sampled every `dt_s` up to `horizon_s`, by
-    /// the trapezoidal inverse Fourier transform on 0, df, …, f_max (Hz), as [`super::TrackGreen`]
-    /// does for the continuous track: g = 2·Re Σₘ wₘ·G(x, ξ, ωₘ)·e^(iωₘt), wₘ = df (df/2 at the ends).
+    /// the inverse Fourier transform on 0, df, …, f_max (Hz) that `grid` states: the trapezoidal rule,
+    /// as [`super::TrackGreen`] does for the continuous track, g = 2·Re Σₘ wₘ·G(x, ξ, ωₘ)·e^(iωₘt),
+    /// wₘ = df (df/2 at the ends), optionally with the pinned-pinned edges' correction
+    /// ([`FrequencyRule::EdgeCorrected`]).
     ///
     /// Errors name the field: speed not finite or below 0; Δt, T, f_max or df not finite and above 0;
     /// Δt above T; df above f_max.
@@ -307,10 +343,10 @@ impl DiscreteTrack {
         speed_m_s: f64,
         dt_s: f64,
         horizon_s: f64,
-        max_frequency_hz: f64,
-        frequency_step_hz: f64,
+        grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
+        let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
         if !(speed_m_s.is_finite() && speed_m_s >= 0.0) {
             return Err(Error::invalid("speed_m_s", speed_m_s, "a finite speed, 0 m/s or above"));
         }
@@ -336,31 +372,159 @@ impl DiscreteTrack {
         }
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let m_max = (max_frequency_hz / frequency_step_hz + 1e-9).floor() as usize;
+        let f_top = m_max as f64 * frequency_step_hz;
+        let weight = |m: usize| if m == 0 || m == m_max { 0.5 } else { 1.0 } * frequency_step_hz;
         let mut samples = vec![vec![0.0; n + 1]; load_positions_m.len()];
         let mut field = Vec::with_capacity(n + 1);
-        for m in 0..=m_max {
-            let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * frequency_step_hz;
-            let omega = 2.0 * std::f64::consts::PI * m as f64 * frequency_step_hz;
-            let bays = Bays::new(self, omega);
-            // e^{iωΔt}, its powers restarted from the exact phase every 64 lags.
-            let step = Complex64::from_polar(1.0, omega * dt_s);
-            for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
-                let response = bays.load(xi);
-                field.clear();
-                response.displacements_along(xi, speed_m_s * dt_s, n + 1, &mut field);
-                let mut phase = Complex64::new(1.0, 0.0);
-                for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
-                    if k % 64 == 0 {
-                        phase = Complex64::from_polar(1.0, omega * dt_s * k as f64);
+        // Adds 2·Re(c_k·G(ξ + V·s_k, ξ, ω)·e^{iωs_k}) at every lag s_k to each position's row (without
+        // the e^{iωs}, with `carrier` false).
+        let mut add =
+            |samples: &mut [Vec<f64>], omega: f64, carrier: bool, coefficient: &dyn Fn(usize) -> Complex64| {
+                let bays = Bays::new(self, omega);
+                // e^{iωΔt}, its powers restarted from the exact phase every 64 lags.
+                let omega = if carrier { omega } else { 0.0 };
+                let step = Complex64::from_polar(1.0, omega * dt_s);
+                for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                    let response = bays.load(xi);
+                    field.clear();
+                    response.displacements_along(xi, speed_m_s * dt_s, n + 1, &mut field);
+                    let mut phase = Complex64::new(1.0, 0.0);
+                    for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
+                        if k % 64 == 0 {
+                            phase = Complex64::from_polar(1.0, omega * dt_s * k as f64);
+                        }
+                        *h += 2.0 * (coefficient(k) * g * phase).re;
+                        phase *= step;
                     }
-                    *h += 2.0 * weight * (g * phase).re;
-                    phase *= step;
+                }
+            };
+        let edges = match grid.rule {
+            FrequencyRule::Trapezoid => Vec::new(),
+            FrequencyRule::EdgeCorrected => {
+                self.pinned_pinned_frequencies_hz(f_top).into_iter().filter(|&f| f > 0.0 && f < f_top).collect()
+            }
+        };
+        for m in 0..=m_max {
+            let f = m as f64 * frequency_step_hz;
+            // A node on an edge (to rounding) is left out: the edge's correction stands for it.
+            if edges.iter().any(|&e| (f - e).abs() <= 1e-9 * e) {
+                continue;
+            }
+            add(&mut samples, 2.0 * std::f64::consts::PI * f, true, &|_| Complex64::from(weight(m)));
+        }
+        for &edge in &edges {
+            // Near the edge G ≈ A∓/sqrt|f − f_e| on either side. For each side, add
+            // A·(∫ − Σ trapezoid) of |f − f_e|^(−1/2)·e^{2πift}: the part of the integral that the
+            // trapezoidal rule misses, exactly. A comes from G at f_e ∓ ε and ∓ 4ε by Richardson's
+            // rule (A = 2·s(ε) − s(4ε), s(ε) = sqrt(ε)·G(f_e ∓ ε), which cancels the sqrt(ε) term).
+            let epsilon = 1e-7 * edge;
+            for side in [-1.0, 1.0] {
+                // The trapezoidal rule's nodes on this side and their weights wₘ/sqrt|fₘ − f_e|.
+                let nodes: Vec<(f64, f64)> = (0..=m_max)
+                    .map(|m| (m as f64 * frequency_step_hz, weight(m)))
+                    .filter(|&(f, _)| (f - edge) * side > 1e-9 * edge)
+                    .map(|(f, w)| (f, w / (f - edge).abs().sqrt()))
+                    .collect();
+                let missed: Vec<Complex64> = (0..=n)
+                    .map(|k| {
+                        let t = k as f64 * dt_s;
+                        let step = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * frequency_step_hz * t);
+                        let mut trapezoid = Complex64::new(0.0, 0.0);
+                        let mut phase = Complex64::new(1.0, 0.0);
+                        for (i, &(f, c)) in nodes.iter().enumerate() {
+                            // e^{2πift} carried from node to node, restarted exactly every 64.
+                            if i % 64 == 0 {
+                                phase = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f * t);
+                            }
+                            trapezoid += c * phase;
+                            phase *= step;
+                        }
+                        edge_integral(edge, f_top, side, t) - trapezoid
+                    })
+                    .collect();
+                for (scale, offset) in [(2.0, epsilon), (-1.0, 4.0 * epsilon)] {
+                    let omega = 2.0 * std::f64::consts::PI * (edge + side * offset);
+                    add(&mut samples, omega, false, &|k| missed[k] * (scale * offset.sqrt()));
                 }
             }
         }
         Ok(BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
     }
 }
+
+/// The frequency grid of an inverse Fourier transform: 0, df, …, f_max (Hz), and its rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrequencyGrid {
+    /// f_max (Hz).
+    pub max_frequency_hz: f64,
+    /// df (Hz).
+    pub frequency_step_hz: f64,
+    /// How the grid's values are summed.
+    pub rule: FrequencyRule,
+}
+
+/// How the inverse Fourier transform is summed on its grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FrequencyRule {
+    /// The trapezoidal rule, as the continuous track's [`super::TrackGreen`].
+    Trapezoid,
+    /// The trapezoidal rule plus, at each pinned-pinned frequency below f_max, the part of the
+    /// integral of the edge's A∓/sqrt|f − f_e| that the trapezoidal rule misses, in closed form
+    /// (Fresnel integrals), with A∓ taken from the receptance at f_e ∓ ε. What is left is the
+    /// trapezoidal rule's error on a function with a √|f − f_e| cusp: O(df^(3/2)) instead of O(df^(1/2)).
+    EdgeCorrected,
+}
+
+/// ∫ |f − e|^(−1/2)·e^{2πift} df over [0, e] (`side` −1) or [e, f_top] (`side` +1), exactly: with
+/// u² = |f − e| it is 2·e^{2πiet}·E(±2πt, U), E(a, U) = ∫₀^U e^{iau²} du, U² the side's length.
+fn edge_integral(edge_hz: f64, top_hz: f64, side: f64, t_s: f64) -> Complex64 {
+    let length = if side < 0.0 { edge_hz } else { top_hz - edge_hz };
+    let e = fresnel(2.0 * std::f64::consts::PI * t_s, length.sqrt());
+    let e = if side < 0.0 { e.conj() } else { e };
+    2.0 * Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * edge_hz * t_s) * e
+}
+
+/// E(a, U) = ∫₀^U e^{iau²} du, a ≥ 0: by composite Gauss-Legendre (8 points, a panel per radian of
+/// the phase) while aU² ≤ 40, otherwise as sqrt(π/4a)·e^{iπ/4} less the tail
+/// ∫_U^∞ = (i·e^{iz}/(2aU))·Σₙ (2n−1)!!/(2iz)ⁿ, z = aU², summed while its terms fall below 10⁻¹⁷.
+fn fresnel(a: f64, u_max: f64) -> Complex64 {
+    let z = a * u_max * u_max;
+    if z <= 40.0 {
+        let panels = (z.ceil() as usize).max(1);
+        let h = u_max / panels as f64;
+        let mut sum = Complex64::new(0.0, 0.0);
+        for p in 0..panels {
+            let mid = (p as f64 + 0.5) * h;
+            for (x, w) in GAUSS_8 {
+                for u in [mid - 0.5 * h * x, mid + 0.5 * h * x] {
+                    sum += Complex64::from_polar(0.5 * h * w, a * u * u);
+                }
+            }
+        }
+        return sum;
+    }
+    let whole = Complex64::from_polar((std::f64::consts::PI / (4.0 * a)).sqrt(), std::f64::consts::FRAC_PI_4);
+    let ratio = 1.0 / (Complex64::i() * 2.0 * z);
+    let (mut term, mut series) = (Complex64::new(1.0, 0.0), Complex64::new(1.0, 0.0));
+    for n in 1..200 {
+        let next = term * ratio * (2 * n - 1) as f64;
+        if next.norm() >= term.norm() || next.norm() < 1e-17 {
+            break;
+        }
+        term = next;
+        series += term;
+    }
+    let tail = Complex64::i() * Complex64::from_polar(1.0, z) / (2.0 * a * u_max) * series;
+    whole - tail
+}
+
+/// The 8-point Gauss-Legendre rule on [−1, 1]: the positive nodes and their weights.
+const GAUSS_8: [(f64, f64); 4] = [
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+];
 
 /// The free rail between sleepers: its field transfer matrix for the state
 /// y = (w, θ·a, M·a²/EI, Q·a³/EI), over a length in bays. The one rail-specific part of this module.
@@ -852,6 +1016,27 @@ mod tests {
         }
         println!("max |T_fundamental − exp(A·ℓ)|/|T| = {worst:.1e}");
         assert!(worst < 1e-13, "{worst:e}");
+    }
+
+    #[test]
+    fn the_fresnel_integral_agrees_with_a_fine_quadrature_on_both_sides_of_its_switch() {
+        // E(a, U) = ∫₀^U e^{iau²} du by Simpson's rule on 2 000 000 panels (error ≈ (2aU·h)⁴/180 ≤ 1e-14).
+        let simpson = |a: f64, u: f64| {
+            let n = 2_000_000;
+            let h = u / n as f64;
+            let f = |x: f64| Complex64::from_polar(1.0, a * x * x);
+            let inner: Complex64 = (1..n).map(|k| f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 }).sum();
+            (f(0.0) + inner + f(u)) * (h / 3.0)
+        };
+        let mut worst = 0.0_f64;
+        for (a, u) in [(0.0, 30.0), (0.05, 20.0), (0.1, 19.9), (0.1, 20.1), (0.377, 30.0), (0.377, 93.0), (2.0, 5.0)] {
+            let (e, s) = (fresnel(a, u), simpson(a, u));
+            let err = (e - s).norm() / s.norm();
+            println!("E({a}, {u}) = {e:.12} (z = {:.1}): {err:.1e} from Simpson", a * u * u);
+            worst = worst.max(err);
+        }
+        // Measured 1.3e-13 at most (the sum of 2 000 000 terms rounds to about that).
+        assert!(worst < 1e-12, "{worst:e}");
     }
 
     #[test]
