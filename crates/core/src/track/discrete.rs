@@ -75,7 +75,8 @@
 //! acted: h(s; ξ) = g(ξ + Vs, ξ, s), for a unit impulse at ξ observed s later at the contact.
 //! [`DiscreteTrack::moving_green`] tabulates it over lags 0..T for a set of load positions, by the
 //! trapezoidal inverse Fourier transform on 0..f_max at df, as [`super::TrackGreen`] does for the
-//! continuous track. At d = 0.05 m it is the continuous track's h within 3·10⁻⁶ of the peak; at rest
+//! continuous track, with or without a correction at the pinned-pinned edges (below). At
+//! d = 0.05 m it is the continuous track's h within 3·10⁻⁶ of the peak; at rest
 //! its integral over one period 1/df is G(ξ, ξ, 0) to rounding.
 //!
 //! What it implies for a solver, measured on the bench machine (2 cores shared with other jobs, load
@@ -92,15 +93,20 @@
 //!   bay only (h is periodic in ξ), so the table is 24 × 1 501 samples per speed. The literal method
 //!   then convolves with h interpolated between the tabulated positions (a time-variant
 //!   convolution); the fast method needs a fit across positions, e.g. shared exponents.
-//! - The frequency step. Between sleepers the pinned-pinned edge makes the trapezoidal rule in
-//!   frequency converge slowly: halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at
-//!   midspan by 1.7%, 0.80%, 0.40% and 0.23% of its peak (at lags of 0.1-0.5 ms; Timoshenko 2.0%
-//!   for the first halving), against 4·10⁻⁵ above a sleeper and 2·10⁻⁵ on the continuous track. A
-//!   solver should either take df near 1 Hz (and a horizon to match), or integrate the edge's √
-//!   singularity analytically (its inverse transform is a Fresnel-type function) and the smooth
-//!   rest by the trapezoidal rule. (A Gauss window around f_pp in u = sqrt|f − f_pp| alone does not
-//!   do: the trapezoidal rule's end corrections at the window's edges are of order df²·T·|G'| with
-//!   df·T = 0.6 on the default grid.)
+//! - The frequency step. Between sleepers the pinned-pinned edges make the trapezoidal rule in
+//!   frequency converge slowly and erratically (the error depends on where f_pp falls between grid
+//!   points): halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at midspan by 1.7%, 0.80%,
+//!   0.40% and 0.23% of its peak (at lags of 0.1-0.5 ms; Timoshenko 2.0% for the first halving),
+//!   against 4·10⁻⁵ above a sleeper and 2·10⁻⁵ on the continuous track; at df = 10 Hz the peak of h
+//!   at midspan is 0.47% low. [`FrequencyRule::EdgeCorrected`] removes this: near an edge G ≈
+//!   A∓/sqrt|f − f_e|, and the part of that term's integral which the trapezoidal rule misses is
+//!   added in closed form (Fresnel integrals), with A∓ from the receptance at f_e ∓ ε (Richardson's
+//!   rule on ε and 4ε). What is left has a √|f − f_e| cusp only. Halving df from 10 Hz then moves h
+//!   between sleepers by 1.5-1.9·10⁻⁴ (Euler) and 3.0-4.6·10⁻⁴ (Timoshenko, 7 edges below 10 kHz)
+//!   of its peak, and df = 10 Hz is within 1.8·10⁻⁴ of df = 1.25 Hz. It costs 4 receptance
+//!   evaluations per edge and position and O(frequencies × lags) per edge, under 40% more than the
+//!   trapezoidal rule for 3 positions with 7 edges, and less for more positions. A solver should
+//!   use it (or df well below 1 Hz).
 //! - The horizon. The same undamped edge wave decays slowly at the load: over the last tenth of the
 //!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous
 //!   track), so the "1% tail" check of the continuous track is nearly reached.
