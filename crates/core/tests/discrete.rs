@@ -302,7 +302,8 @@ fn the_sleeper_forces_balance_the_load_and_the_rails_inertia() {
 /// Heckl's route, independently: the free Euler rail's Green's function
 /// G₀(x) = −(e^(−β|x|) + i·e^(−iβ|x|))/(4EIβ³), β⁴ = mr·ω²/EI, and the reactions R_j = K_s·w_j of
 /// the 2n + 1 sleepers nearest the load: w_j + K_s·Σₖ G₀(x_j − x_k)·w_k = G₀(x_j − ξ).
-fn heckl(tr: &Track, d: f64, n: i64, x: f64, xi: f64, om: f64) -> Complex64 {
+/// Returns G(x, ξ) and the reactions R_j = K_s·w_j, j = −n..=n.
+fn heckl(tr: &Track, d: f64, n: i64, x: f64, xi: f64, om: f64) -> (Complex64, Vec<Complex64>) {
     let ei = tr.bending_stiffness();
     let beta = (tr.rail_mass_kg_m * om * om / ei).sqrt().sqrt();
     let i = Complex64::i();
@@ -317,7 +318,8 @@ fn heckl(tr: &Track, d: f64, n: i64, x: f64, xi: f64, om: f64) -> Complex64 {
     );
     let b = DVector::from_fn(m, |r, _| g0(pos(r) - xi));
     let w = a.lu().solve(&b).expect("regular");
-    g0(x - xi) - (0..m).map(|k| ks * g0(x - pos(k)) * w[k]).sum::<Complex64>()
+    let g = g0(x - xi) - (0..m).map(|k| ks * g0(x - pos(k)) * w[k]).sum::<Complex64>();
+    (g, w.iter().map(|w| ks * w).collect())
 }
 
 #[test]
@@ -327,8 +329,16 @@ fn heckls_free_rail_with_the_sleeper_reactions_agrees_on_a_long_truncated_track(
     let mut worst = 0.0_f64;
     for f in [20.0, 100.0, 300.0, 800.0, 1500.0, 3000.0, 8000.0] {
         let om = omega(f);
-        let (near, far) = (heckl(&tr, 0.6, 150, 0.1, 0.35, om), heckl(&tr, 0.6, 300, 0.1, 0.35, om));
+        let ((near, _), (far, reactions)) = (heckl(&tr, 0.6, 150, 0.1, 0.35, om), heckl(&tr, 0.6, 300, 0.1, 0.35, om));
         let exact = t.receptance(0.1, 0.35, om);
+        // The rail-seat forces are Heckl's reactions, sleeper by sleeper.
+        let r = t.response(0.35, om);
+        let largest = r.rail_seat_force(0).norm().max(r.rail_seat_force(1).norm());
+        let seats = (-5..=5)
+            .map(|j: i64| (r.rail_seat_force(j) - reactions[(j + 300) as usize]).norm() / largest)
+            .fold(0.0, f64::max);
+        println!("   rail-seat forces of sleepers −5..5 against Heckl's reactions: {seats:.1e} of the largest");
+        worst = worst.max(seats);
         let e = (far - exact).norm() / exact.norm();
         let truncation = (near - far).norm() / exact.norm();
         println!(
@@ -336,9 +346,9 @@ fn heckls_free_rail_with_the_sleeper_reactions_agrees_on_a_long_truncated_track(
         );
         worst = worst.max(e);
     }
-    // Measured 2.7e-13 at most: the truncation (the damped waves' decay over 300 bays) and Heckl's
-    // own cancellation of 1/β³ terms, largest at low frequency.
-    assert!(worst < 3e-12, "{worst:e}");
+    // Measured 2.7e-13 at most for G, 7.1e-12 for the sleeper forces (8 kHz): the truncation (the
+    // damped waves' decay over 300 bays) and Heckl's own cancellation of 1/β³ terms.
+    assert!(worst < 7e-11, "{worst:e}");
 }
 
 #[test]

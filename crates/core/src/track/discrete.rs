@@ -251,7 +251,7 @@ impl DiscreteTrack {
     }
 
     /// The sleeper behind `x_m` and the position in its bay, in bays: x = x_j + ℓ·d, ℓ ∈ [0, 1).
-    pub fn bay_of(&self, x_m: f64) -> (i64, f64) {
+    fn bay_of(&self, x_m: f64) -> (i64, f64) {
         let d = self.sleeper_spacing_m;
         let mut j = ((x_m - self.sleeper_offset_m) / d).floor() as i64;
         let mut l = (x_m - self.sleeper_position_m(j)) / d;
@@ -281,7 +281,9 @@ impl DiscreteTrack {
     }
 
     /// The response to a unit harmonic force at `load_position_m` at angular frequency `omega`
-    /// (rad/s, 0 or above).
+    /// (rad/s, 0 or above). At a pinned-pinned frequency itself (to rounding; see
+    /// [`DiscreteTrack::pinned_pinned_frequencies_hz`]) the response between sleepers is unbounded, and
+    /// its values are not finite.
     pub fn response(&self, load_position_m: f64, omega: f64) -> PeriodicResponse {
         Bays::new(self, omega).load(load_position_m)
     }
@@ -887,7 +889,8 @@ impl PeriodicResponse {
         self.bays.rail.displacement_row(l).iter().zip(y.iter()).map(|(r, y)| r * y).sum()
     }
 
-    /// The rail's bending moment at `x_m` (N·m/N), sagging positive: −EI·∂²G/∂x².
+    /// The rail's bending moment at `x_m` (N·m/N), sagging positive: −EI·∂²G/∂x² (Euler), −EI·∂θ/∂x
+    /// (Timoshenko).
     pub fn bending_moment(&self, x_m: f64) -> Complex64 {
         let (y, l) = self.state_at(x_m);
         let moment = (self.bays.rail.transfer(l).map(Complex64::from) * y)[2];
