@@ -6,7 +6,9 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
-use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule, Rail, TimoshenkoSection};
+use wheelflat_core::track::discrete::{
+    ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule, Rail, TimoshenkoSection,
+};
 use wheelflat_core::{Case, Track, TrackGreen};
 
 fn track() -> Track {
@@ -659,4 +661,81 @@ fn the_pinned_pinned_frequencies_are_the_free_rails_modes_of_wave_number_n_pi_ov
         small.moving_green(15.0, 1e-4, 0.02, &grid, &[0.01]).unwrap()
     };
     assert_eq!(run(FrequencyRule::Trapezoid), run(FrequencyRule::EdgeCorrected));
+}
+
+#[test]
+fn the_moment_and_sleeper_force_kernels_integrate_to_their_static_values() {
+    // Over one whole period T = 1/df at rest the trapezoidal transform keeps only ω = 0: ∫ m ds is
+    // the static moment under the load, ∫ r_j ds each sleeper's static rail-seat (and ballast) force,
+    // and the sleepers' together carry the load.
+    let t = discrete(0.6, 0.0);
+    let (dt, f_max, df) = (1e-4, 5000.0, 20.0);
+    let grid = trapezoid(f_max, df);
+    let integral = |row: &[f64]| dt * (row.iter().sum::<f64>() - 0.5 * (row[0] + row[row.len() - 1]));
+    let positions = [0.0, 0.3, 0.41];
+    let m = t.moving_contact_green(ContactQuantity::BendingMoment, 0.0, dt, 1.0 / df, &grid, &positions).unwrap();
+    let sleepers: Vec<i64> = (-40..=40).collect();
+    let r = t.sleeper_force_green(dt, 1.0 / df, &grid, &positions, &sleepers).unwrap();
+    for (i, &xi) in positions.iter().enumerate() {
+        let statics = t.response(xi, 0.0);
+        let (mi, ms) = (integral(&m.samples[i]), statics.bending_moment(xi).re);
+        println!("ξ = {xi}: ∫ m ds = {mi:.10e}, static M = {ms:.10e} ({:.1e})", rel(mi, ms));
+        assert!(rel(mi, ms) < 1e-12, "{}", rel(mi, ms));
+        let j0 = statics.load_sleeper();
+        let mut total = 0.0;
+        for (s, &j) in sleepers.iter().enumerate() {
+            let (seat, ballast) = (integral(&r.rail_seat[i][s]), integral(&r.ballast[i][s]));
+            let exact = statics.rail_seat_force(j0 + j).re;
+            assert!((seat - exact).abs() < 1e-12 && (ballast - exact).abs() < 1e-12, "sleeper {j}: {seat} {exact}");
+            total += seat;
+        }
+        assert!((total - 1.0).abs() < 1e-12, "Σ ∫ r_j ds = {total}");
+    }
+    // The sleeper under the load takes the impulse first: its force peaks before its neighbours'.
+    let peak_at = |row: &[f64]| row.iter().enumerate().fold((0, 0.0), |a, (k, &x)| if x > a.1 { (k, x) } else { a });
+    let (under, next) = (peak_at(&r.rail_seat[0][40]), peak_at(&r.rail_seat[0][41]));
+    println!(
+        "load above sleeper 0: its rail-seat force peaks at {} ms, sleeper 1's at {} ms",
+        under.0 as f64 * 0.1,
+        next.0 as f64 * 0.1
+    );
+    assert!(under.0 <= next.0 && under.1 > next.1);
+}
+
+#[test]
+fn the_moment_kernel_with_a_small_spacing_is_the_continuous_tracks() {
+    // The continuous track's moving moment kernel: −EI·∂²/∂x² of eq. 18's waves, Σ Aₗλₗ²·e^(λₗ·Vs),
+    // by the same trapezoidal sum.
+    let tr = track();
+    let (dt, horizon, f_max, df): (f64, f64, f64, f64) = (1e-4, 0.03, 5000.0, 20.0);
+    let v = 20.0;
+    let m_max = (f_max / df) as usize;
+    let n = (horizon / dt).round() as usize;
+    let mut continuous = vec![0.0; n + 1];
+    for m in 0..=m_max {
+        let w = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
+        let om = omega(m as f64 * df);
+        let terms = tr.wave_terms(om);
+        for (k, c) in continuous.iter_mut().enumerate() {
+            let s = k as f64 * dt;
+            let curvature: Complex64 = terms.iter().map(|(a, l)| a * l * l * (l * v * s).exp()).sum();
+            *c += 2.0 * w * (-tr.bending_stiffness() * curvature * Complex64::from_polar(1.0, om * s)).re;
+        }
+    }
+    let peak = continuous.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    let mut last = f64::INFINITY;
+    for d in [0.1, 0.05, 0.025] {
+        let t = discrete(d, 0.0);
+        let grid = trapezoid(f_max, df);
+        let h = t.moving_contact_green(ContactQuantity::BendingMoment, v, dt, horizon, &grid, &[0.0, 0.5 * d]);
+        let mut worst = 0.0_f64;
+        for (xi, row) in [0.0, 0.5 * d].iter().zip(&h.unwrap().samples) {
+            let e = row.iter().zip(&continuous).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / peak;
+            println!("d = {d} m, ξ = {xi}: max |m − m_continuous| = {e:.1e} of the peak ({peak:.4e} N·m/(N·s))");
+            worst = worst.max(e);
+        }
+        assert!(worst < last / 3.0, "d = {d}: {worst:e} after {last:e}");
+        last = worst;
+    }
+    assert!(last < 1e-3, "{last:e}");
 }

@@ -342,7 +342,8 @@ impl DiscreteTrack {
     /// the inverse Fourier transform on 0, df, …, f_max (Hz) that `grid` states: the trapezoidal rule,
     /// as [`super::TrackGreen`] does for the continuous track, g = 2·Re Σₘ wₘ·G(x, ξ, ωₘ)·e^(iωₘt),
     /// wₘ = df (df/2 at the ends), optionally with the pinned-pinned edges' correction
-    /// ([`FrequencyRule::EdgeCorrected`]).
+    /// ([`FrequencyRule::EdgeCorrected`]). Shorthand for [`DiscreteTrack::moving_contact_green`] of
+    /// the displacement.
     ///
     /// Errors name the field: speed not finite or below 0; Δt, T, f_max or df not finite and above 0;
     /// Δt above T; df above f_max.
@@ -354,30 +355,25 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
+        self.moving_contact_green(ContactQuantity::Displacement, speed_m_s, dt_s, horizon_s, grid, load_positions_m)
+    }
+
+    /// The moving-contact Green's functions of `quantity`: its value at the contact ξ + V·s, s after
+    /// a unit impulse at ξ, for each of `load_positions_m`, as [`DiscreteTrack::moving_green`] does
+    /// for the displacement (m/(N·s)); for the bending moment, (N·m)/(N·s).
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`].
+    pub fn moving_contact_green(
+        &self,
+        quantity: ContactQuantity,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+    ) -> Result<BayMovingGreen> {
+        check_grid(speed_m_s, dt_s, horizon_s, grid)?;
         let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
-        if !(speed_m_s.is_finite() && speed_m_s >= 0.0) {
-            return Err(Error::invalid("speed_m_s", speed_m_s, "a finite speed, 0 m/s or above"));
-        }
-        for (field, v) in [
-            ("time_step_s", dt_s),
-            ("green_horizon_s", horizon_s),
-            ("green_max_frequency_hz", max_frequency_hz),
-            ("green_frequency_step_hz", frequency_step_hz),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::invalid(field, v, "a finite value above 0"));
-            }
-        }
-        if dt_s > horizon_s {
-            return Err(Error::invalid("time_step_s", dt_s, format!("at most the horizon {horizon_s} s")));
-        }
-        if frequency_step_hz > max_frequency_hz {
-            return Err(Error::invalid(
-                "green_frequency_step_hz",
-                frequency_step_hz,
-                format!("at most f_max = {max_frequency_hz} Hz"),
-            ));
-        }
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let m_max = (max_frequency_hz / frequency_step_hz + 1e-9).floor() as usize;
         let f_top = m_max as f64 * frequency_step_hz;
@@ -395,7 +391,7 @@ impl DiscreteTrack {
                 for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
                     let response = bays.load(xi);
                     field.clear();
-                    response.displacements_along(xi, speed_m_s * dt_s, n + 1, &mut field);
+                    response.field_along(quantity, xi, speed_m_s * dt_s, n + 1, &mut field);
                     let mut phase = Complex64::new(1.0, 0.0);
                     for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
                         if k % 64 == 0 {
@@ -458,6 +454,122 @@ impl DiscreteTrack {
         }
         Ok(BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
     }
+}
+
+impl DiscreteTrack {
+    /// The sleepers' force Green's functions: the rail-seat (pad) and ballast forces of each of
+    /// `sleepers`, numbered from the sleeper behind the load (0, and 1 the one ahead of it), s after
+    /// a unit impulse at each of `load_positions_m`, sampled every `dt_s` up to `horizon_s`, by the
+    /// trapezoidal inverse Fourier transform on `grid` (N/(N·s)). They do not depend on the speed: a
+    /// force the wheel applied at ξ acts on fixed sleepers. The sleepers are nodes of the
+    /// pinned-pinned modes, so their forces have no edge singularity, and both of `grid`'s rules are
+    /// the trapezoidal one here.
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`] (for Δt, T, f_max and df).
+    pub fn sleeper_force_green(
+        &self,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        sleepers: &[i64],
+    ) -> Result<SleeperForceGreen> {
+        check_grid(0.0, dt_s, horizon_s, grid)?;
+        let n = (horizon_s / dt_s + 1e-9).round() as usize;
+        let df = grid.frequency_step_hz;
+        let m_max = (grid.max_frequency_hz / df + 1e-9).floor() as usize;
+        let rows = || vec![vec![vec![0.0; n + 1]; sleepers.len()]; load_positions_m.len()];
+        let (mut rail_seat, mut ballast) = (rows(), rows());
+        let mut phases = vec![Complex64::new(0.0, 0.0); n + 1];
+        for m in 0..=m_max {
+            let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
+            let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
+            // 2·w·e^{iωs} at every lag, restarted from the exact phase every 64.
+            let step = Complex64::from_polar(1.0, omega * dt_s);
+            let mut phase = Complex64::new(0.0, 0.0);
+            for (k, p) in phases.iter_mut().enumerate() {
+                phase = if k % 64 == 0 {
+                    Complex64::from_polar(2.0 * weight, omega * dt_s * k as f64)
+                } else {
+                    phase * step
+                };
+                *p = phase;
+            }
+            let bays = Bays::new(self, omega);
+            for (i, &xi) in load_positions_m.iter().enumerate() {
+                let response = bays.load(xi);
+                for (s, &j) in sleepers.iter().enumerate() {
+                    let sleeper = response.load_sleeper + j;
+                    let (r, b) = (response.rail_seat_force(sleeper), response.ballast_force(sleeper));
+                    for (k, p) in phases.iter().enumerate() {
+                        rail_seat[i][s][k] += (r * p).re;
+                        ballast[i][s][k] += (b * p).re;
+                    }
+                }
+            }
+        }
+        Ok(SleeperForceGreen {
+            dt_s,
+            load_positions_m: load_positions_m.to_vec(),
+            sleepers: sleepers.to_vec(),
+            rail_seat,
+            ballast,
+        })
+    }
+}
+
+/// The sleepers' force Green's functions for loads in a bay ([`DiscreteTrack::sleeper_force_green`]),
+/// sampled at s = kΔt, k = 0..=N with NΔt = T.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SleeperForceGreen {
+    /// Δt (s).
+    pub dt_s: f64,
+    /// The load positions ξ (m), as given.
+    pub load_positions_m: Vec<f64>,
+    /// The sleepers, numbered from the one behind each load (0), as given.
+    pub sleepers: Vec<i64>,
+    /// The rail-seat (pad) force (N/(N·s)), compression positive: `[position][sleeper][lag]`.
+    pub rail_seat: Vec<Vec<Vec<f64>>>,
+    /// The ballast force under the sleeper (N/(N·s)), compression positive: `[position][sleeper][lag]`.
+    pub ballast: Vec<Vec<Vec<f64>>>,
+}
+
+/// The checks of a tabulation's inputs; errors name the field.
+fn check_grid(speed_m_s: f64, dt_s: f64, horizon_s: f64, grid: &FrequencyGrid) -> Result<()> {
+    let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
+    if !(speed_m_s.is_finite() && speed_m_s >= 0.0) {
+        return Err(Error::invalid("speed_m_s", speed_m_s, "a finite speed, 0 m/s or above"));
+    }
+    for (field, v) in [
+        ("time_step_s", dt_s),
+        ("green_horizon_s", horizon_s),
+        ("green_max_frequency_hz", max_frequency_hz),
+        ("green_frequency_step_hz", frequency_step_hz),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::invalid(field, v, "a finite value above 0"));
+        }
+    }
+    if dt_s > horizon_s {
+        return Err(Error::invalid("time_step_s", dt_s, format!("at most the horizon {horizon_s} s")));
+    }
+    if frequency_step_hz > max_frequency_hz {
+        return Err(Error::invalid(
+            "green_frequency_step_hz",
+            frequency_step_hz,
+            format!("at most f_max = {max_frequency_hz} Hz"),
+        ));
+    }
+    Ok(())
+}
+
+/// What a moving-contact Green's function observes at the contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactQuantity {
+    /// The rail's displacement (m).
+    Displacement,
+    /// The rail's bending moment (N·m), sagging positive.
+    BendingMoment,
 }
 
 /// The frequency grid of an inverse Fourier transform: 0, df, …, f_max (Hz), and its rule.
@@ -898,12 +1010,23 @@ impl PeriodicResponse {
         moment * self.bays.track.track.bending_stiffness() / (a * a)
     }
 
-    /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`. Right of the
+    /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`.
+    #[cfg(test)]
+    fn displacements_along(&self, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
+        self.field_along(ContactQuantity::Displacement, x0_m, step_m, count, out)
+    }
+
+    /// `quantity` at x₀, x₀ + Δx, …, `count` points (per newton), appended to `out`. Right of the
     /// load's bay the bay states are carried along one bay at a time, not recomputed; inside a bay the
     /// state is carried from point to point by the free rail's T(Δx/d), one 4 × 4 product a point
     /// (its rounding grows as the evanescent wave does across the bay, as a direct evaluation's).
-    fn displacements_along(&self, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
+    fn field_along(&self, quantity: ContactQuantity, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
         let rail = &self.bays.rail;
+        let a = rail.state_length_m();
+        let (component, scale) = match quantity {
+            ContactQuantity::Displacement => (0, 1.0),
+            ContactQuantity::BendingMoment => (2, self.bays.track.track.bending_stiffness() / (a * a)),
+        };
         let step = rail.transfer(step_m / self.bays.track.sleeper_spacing_m).map(Complex64::from);
         // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's, and
         // that state.
@@ -934,7 +1057,7 @@ impl PeriodicResponse {
                 state = rail.transfer(l).map(Complex64::from) * y;
                 stretch = Some((j, after_load));
             }
-            out.push(state[0]);
+            out.push(state[component] * scale);
         }
     }
 
