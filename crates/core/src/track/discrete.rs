@@ -78,6 +78,12 @@
 //! continuous track, with or without a correction at the pinned-pinned edges (below). At
 //! d = 0.05 m it is the continuous track's h within 3·10⁻⁶ of the peak; at rest
 //! its integral over one period 1/df is G(ξ, ξ, 0) to rounding.
+//! [`DiscreteTrack::moving_contact_green`] does the same for the bending moment at the contact (at
+//! d = 0.05 m within 1.3·10⁻³ of the continuous track's moment kernel, and falling as d²: the
+//! sleepers' reactions kink the moment), and [`DiscreteTrack::sleeper_force_green`] tabulates each
+//! nearby sleeper's rail-seat and ballast force after an impulse at ξ (which does not depend on the
+//! speed). At rest, over one period, each integrates to its static value to rounding, and the
+//! sleepers' forces together to the load.
 //!
 //! What it implies for a solver, measured on the bench machine (2 cores shared with other jobs, load
 //! average 6, so the times are pessimistic):
