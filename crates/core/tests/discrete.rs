@@ -605,12 +605,17 @@ fn the_edge_corrected_transform_converges_in_df_between_sleepers() {
     // The trapezoidal rule in frequency meets the pinned-pinned edges' |f − f_pp|^(−1/2): between
     // sleepers halving df from 10 to 5 Hz moves h by 1.7% (Euler) and 2.1% (Timoshenko) of its peak.
     // With the edges' part integrated in closed form it moves by 1.5e-4 and 4.6e-4, as above a sleeper.
+    // The bending moment at the contact likewise: 1.8% → 3.8e-4.
     let (dt, horizon, f_max) = (4e-5, 0.06, 10_000.0);
     let positions = [0.0, 0.15, 0.3];
-    for (name, t, tol) in [("Euler", discrete(0.6, 0.0), 2e-3), ("Timoshenko", timoshenko(0.6, 0.0), 5e-3)] {
+    for (name, t, quantity, tol) in [
+        ("Euler", discrete(0.6, 0.0), ContactQuantity::Displacement, 2e-3),
+        ("Timoshenko", timoshenko(0.6, 0.0), ContactQuantity::Displacement, 5e-3),
+        ("Euler, moment", discrete(0.6, 0.0), ContactQuantity::BendingMoment, 4e-3),
+    ] {
         let run = |df: f64, rule| {
             let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule };
-            t.moving_green(15.0, dt, horizon, &grid, &positions).unwrap().samples
+            t.moving_contact_green(quantity, 15.0, dt, horizon, &grid, &positions).unwrap().samples
         };
         let change = |a: &[Vec<f64>], b: &[Vec<f64>], i: usize| {
             let peak = a[i].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
