@@ -744,3 +744,25 @@ fn the_moment_kernel_with_a_small_spacing_is_the_continuous_tracks() {
     }
     assert!(last < 1e-3, "{last:e}");
 }
+
+#[test]
+fn the_trapezoidal_and_edge_corrected_transforms_converge_to_one_limit() {
+    // Up to 2 kHz (the first edge only), midspan, 15 m/s: the edge-corrected transform settles by
+    // df = 1 Hz, and the trapezoidal one creeps towards the same limit as df → 0.
+    let t = discrete(0.6, 0.0);
+    let run = |df: f64, rule| {
+        let grid = FrequencyGrid { max_frequency_hz: 2000.0, frequency_step_hz: df, rule };
+        t.moving_green(15.0, 2.5e-4, 0.06, &grid, &[0.3]).unwrap().samples.remove(0)
+    };
+    let limit = run(0.1, FrequencyRule::EdgeCorrected);
+    let peak = limit.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let off = |a: &[f64]| a.iter().zip(&limit).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak;
+    let edge: Vec<f64> = [10.0, 1.0].iter().map(|&df| off(&run(df, FrequencyRule::EdgeCorrected))).collect();
+    let plain: Vec<f64> = [10.0, 1.0, 0.1, 0.05].iter().map(|&df| off(&run(df, FrequencyRule::Trapezoid))).collect();
+    println!("off the edge-corrected df = 0.1 Hz, of the peak: edge-corrected at 10, 1 Hz {edge:?}");
+    println!("  trapezoidal at 10, 1, 0.1, 0.05 Hz {plain:?}");
+    // Measured: edge-corrected 2.8e-4 and 2.7e-6; trapezoidal 5.8e-3, 2.1e-3, 6.9e-4, 4.3e-4 (about
+    // as sqrt(df)).
+    assert!(edge[0] < 3e-3 && edge[1] < 3e-5, "{edge:?}");
+    assert!(plain.windows(2).all(|w| w[1] < w[0]) && plain[3] < 1e-3 && plain[0] > 10.0 * edge[0], "{plain:?}");
+}
