@@ -109,10 +109,11 @@
 //!   added in closed form (Fresnel integrals), with A∓ from the receptance at f_e ∓ ε (Richardson's
 //!   rule on ε and 4ε). What is left has a √|f − f_e| cusp only. Halving df from 10 Hz then moves h
 //!   between sleepers by 1.5-1.9·10⁻⁴ (Euler) and 3.0-4.6·10⁻⁴ (Timoshenko, 7 edges below 10 kHz)
-//!   of its peak, and df = 10 Hz is within 1.8·10⁻⁴ of df = 1.25 Hz. It costs 4 receptance
-//!   evaluations per edge and position and O(frequencies × lags) per edge, under 40% more than the
-//!   trapezoidal rule for 3 positions with 7 edges, and less for more positions. A solver should
-//!   use it (or df well below 1 Hz).
+//!   of its peak, and df = 10 Hz is within 1.8·10⁻⁴ of df = 1.25 Hz. The plain trapezoidal rule
+//!   creeps towards the same limit as about sqrt(df) (up to 2 kHz, midspan: 5.8·10⁻³ off at 10 Hz,
+//!   4.3·10⁻⁴ at 0.05 Hz). It costs 4 receptance evaluations per edge and position and
+//!   O(frequencies × lags) per edge, under 40% more than the trapezoidal rule for 3 positions with 7
+//!   edges, and less for more positions. A solver should use it (or df well below 0.1 Hz).
 //! - The horizon. The same undamped edge wave decays slowly at the load: over the last tenth of the
 //!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous
 //!   track), so the "1% tail" check of the continuous track is nearly reached.
