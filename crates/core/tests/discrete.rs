@@ -524,8 +524,8 @@ fn timoshenko_static_deflection_tends_to_the_continuous_track() {
         let gap = rel(above, continuous).max(rel(mid, continuous));
         println!("Timoshenko, d = {d}: above {above:.10e}, midspan {mid:.10e}; errors {errors:?}; gap {gap:.2e}");
         worst = errors.iter().fold(worst, |a, &e| a.max(e));
-        // The shear kink under the load makes the gap fall as d only (each halving: 4 times, then 2).
-        assert!(gap < last_gap / 1.9, "d = {d}: {gap:e} after {last_gap:e}");
+        // The shear kink under the load makes the gap fall as d² only (each halving: 4.4, 4.1, 4.0 times).
+        assert!(gap < last_gap / 3.5, "d = {d}: {gap:e} after {last_gap:e}");
         last_gap = gap;
     }
     assert!(worst < 1e-8, "worst relative error {worst:e}");

@@ -42,7 +42,7 @@
 //!
 //! Accuracy, measured (`tests/discrete.rs`): the independent solver's exact periodic beam
 //! (`checks.csv`, 10 digits) within 1.4·10⁻¹⁰ for the static deflection, moment and sleeper forces
-//! and 4·10⁻¹⁰ for the receptance at 0-2 kHz; reciprocity G(x, ξ) = G(ξ, x) within 10⁻¹³ of the point
+//! and 4.2·10⁻¹⁰ for the receptance at 0-2 kHz; reciprocity G(x, ξ) = G(ξ, x) within 10⁻¹³ of the point
 //! receptance up to 1.3 kHz, 3·10⁻¹³ at 3 kHz and 4·10⁻¹⁰ at 10 kHz (the evanescent wave grows 3 600
 //! times across a bay there, and so does any rounding in its direction).
 //!
@@ -55,7 +55,7 @@
 //! and the outputs are the same code. It matches the reference's exact periodic Timoshenko beam
 //! within 2.6·10⁻¹⁰ (static state) and 1.7·10⁻¹⁰ (receptance, 0-2 kHz), its midspan peak is at its
 //! pinned-pinned frequency 1 005.53 Hz, and its static deflection tends to the continuous
-//! Timoshenko track's (as d, not d⁴: the shear kink under the load).
+//! Timoshenko track's (as d², not d⁴: the shear kink under the load).
 //!
 //! # The pinned-pinned resonance
 //!
