@@ -1,0 +1,1238 @@
+//! The rail on discrete sleepers (issue 14): the exact harmonic receptance of the infinite periodic
+//! track, and its moving-contact Green's functions. Not yet selectable in a case: this is the physics
+//! the solver will build on.
+//!
+//! # The model
+//!
+//! A rail rests on one sleeper every d metres, at x_j = offset + j·d for every integer j: an Euler
+//! beam (EI, mr, the paper's) or a Timoshenko beam (also κGA with A = mr/ρ, and ρI; see [`Rail`]).
+//! Each sleeper is one mass ms·d on a pad (kr·d, cr·d) under the rail and on ballast (kb·d, cb·d) to
+//! ground, and the rail has no other support. So the per-metre parameters of [`Track`] keep their
+//! meaning, and the sleeper's dynamic stiffness under the rail is K_s(ω) = d·k_f(ω), with k_f the
+//! continuous foundation's ([`Track::foundation_stiffness`]).
+//!
+//! # The route: transfer matrices over a bay, with Floquet decay
+//!
+//! The state y = (w, θ·a, M·a²/EI, Q·a³/EI) (deflection, slope, bending moment M = −EI w'' and shear
+//! Q = M', made dimensionless by a length a: the bay d at low frequency, the wave's 1/β when βd > 1,
+//! so that no component outweighs the others) is carried along the free rail between sleepers by the
+//! field transfer matrix T(ℓ) (ℓ the length in bays), and across a sleeper by the point matrix P,
+//! which adds K_s·w to Q (a unit load adds −1 to Q). One bay is C = P·T(1). C is symplectic, so its
+//! four Floquet multipliers come in pairs μ, 1/μ and follow from two quadratics in closed form
+//! (t = μ + 1/μ). With any damping in the pads or the ballast, two have |μ| < 1 (the waves that decay
+//! to the right, one bay at a time) and two |μ| > 1 (decaying to the left). The right-decaying
+//! subspace is the range of (C − μ₃)(C − μ₄) (μ₃, μ₄ the growing multipliers); the left-decaying one
+//! is its mirror image about a sleeper ((w, θ, M, Q)(x) → (w, −θ, M, −Q)(−x)), which keeps every
+//! digit where the growing evanescent wave would swamp a direct computation. The response to a unit
+//! force at ξ in the bay [x_j, x_j + d) is then a 4 × 4 linear solve: the state right of sleeper j+1
+//! must lie in the right-decaying subspace, and the state right of sleeper j in the left-decaying
+//! one. Beyond the load's bay the states are those subspaces' own powers of C (a 2 × 2 matrix each,
+//! which has only decaying eigenvalues, so the powers are stable): every sleeper to infinity is in,
+//! and nothing is truncated.
+//!
+//! Why this route rather than Heckl's (the free rail's Green's function with the sleeper reactions
+//! solved as an infinite Toeplitz system, whose lattice sums are geometric): the free Euler rail's
+//! Green's function is −(e^(−β|x|) + i·e^(−iβ|x|))/(4EIβ³), with β⁴ = mr·ω²/EI. It does not exist at
+//! ω = 0, and near it the reactions cancel terms of order 1/β³ against each other, so the static
+//! state and the low frequencies, which set the impact force, would lose their digits. The transfer
+//! matrix is built from the rail's fundamental solutions c_k(ℓ) = Σₙ b⁴ⁿ ℓ⁴ⁿ⁺ᵏ/(4n+k)! (b = βd), which
+//! are entire in ω: the same code is exact at ω = 0, through the pinned-pinned resonance and up to
+//! 10 kHz (b ≈ 8 at d = 0.6 m: the multipliers span e^(±8)). Heckl's route, truncated to 601
+//! sleepers, is kept as an independent check in the tests (it agrees within 3·10⁻¹³).
+//!
+//! Accuracy, measured (`tests/discrete.rs`): the independent solver's exact periodic beam
+//! (`checks.csv`, 10 digits) within 1.4·10⁻¹⁰ for the static deflection, moment and sleeper forces
+//! and 4.2·10⁻¹⁰ for the receptance at 0-2 kHz; reciprocity G(x, ξ) = G(ξ, x) within 10⁻¹³ of the point
+//! receptance up to 1.3 kHz, 3·10⁻¹³ at 3 kHz and 4·10⁻¹⁰ at 10 kHz (the evanescent wave grows 3 600
+//! times across a bay there, and so does any rounding in its direction).
+//!
+//! The only rail-specific part is `FreeRail`: the field transfer matrix of the free rail over a
+//! length, for this state. The Timoshenko rail (issue 13) gives its own, with θ the cross-section's
+//! rotation, M = −EI θ' and Q the shear resultant κGA(w' − θ): the first-order system
+//! w' = θ + Q/κGA, θ' = −M/EI, M' = Q + ρIω²θ, Q' = −mr·ω²·w, whose transfer matrix is its matrix
+//! exponential (entire in ω too; for the Euler rail, κGA → ∞ and ρI = 0, it equals the fundamental
+//! solutions' matrix within 1.3·10⁻¹⁴). The sleepers, the Floquet solve, the mirror (θ and Q are odd)
+//! and the outputs are the same code. It matches the reference's exact periodic Timoshenko beam
+//! within 2.6·10⁻¹⁰ (static state) and 1.7·10⁻¹⁰ (receptance, 0-2 kHz), its midspan peak is at its
+//! pinned-pinned frequency 1 005.53 Hz, and its static deflection tends to the continuous
+//! Timoshenko track's (as d², not d⁴: the shear kink under the load).
+//!
+//! # The pinned-pinned resonance
+//!
+//! At f_pp = (π/d)²·sqrt(EI/mr)/(2π) (1285.3 Hz for the defaults, Euler; 1005.5 Hz Timoshenko), and
+//! at every frequency of the free rail with wave number nπ/d (4·f_pp = 5141 Hz is also below f_max
+//! for Euler), the rail has a mode with a node at every sleeper: the sleepers do not move, so no
+//! damping acts on it, and f_pp is the edge of a pass band with two multipliers at exactly ±1.
+//! There the receptance between sleepers is unbounded (a band edge of an undamped wave: it grows as
+//! |f − f_pp|^(−1/2)), while above a sleeper it stays finite (with a √|f − f_pp| cusp). On any
+//! frequency grid that misses f_pp it is finite and exact; at f_pp itself to rounding the linear
+//! solve is singular. The independent FE's ratio |G_mid|/|G_above| = 11.6 "at f_pp" is that of its
+//! finite mesh; here it is 28.2 at 1285 Hz (0.33 Hz from the edge) and 10.6 at 1289 Hz.
+//!
+//! # The moving-contact Green's function
+//!
+//! On a periodic track the response at the moving contact depends on where in the bay the force
+//! acted: h(s; ξ) = g(ξ + Vs, ξ, s), for a unit impulse at ξ observed s later at the contact.
+//! [`DiscreteTrack::moving_green`] tabulates it over lags 0..T for a set of load positions, by the
+//! trapezoidal inverse Fourier transform on 0..f_max at df, as [`super::TrackGreen`] does for the
+//! continuous track, with or without a correction at the pinned-pinned edges (below). At
+//! d = 0.05 m it is the continuous track's h within 3·10⁻⁶ of the peak; at rest
+//! its integral over one period 1/df is G(ξ, ξ, 0) to rounding.
+//! [`DiscreteTrack::moving_contact_green`] does the same for the bending moment at the contact (at
+//! d = 0.05 m within 1.3·10⁻³ of the continuous track's moment kernel, and falling as d²: the
+//! sleepers' reactions kink the moment), and [`DiscreteTrack::sleeper_force_green`] tabulates each
+//! nearby sleeper's rail-seat and ballast force after an impulse at ξ (which does not depend on the
+//! speed). At rest, over one period, each integrates to its static value to rounding, and the
+//! sleepers' forces together to the load.
+//!
+//! What it implies for a solver, measured on the bench machine (2 cores shared with other jobs, load
+//! average 6, so the times are pessimistic):
+//! - Cost. One Floquet solve per frequency, one 4 × 4 solve per frequency and position, then one
+//!   4 × 4 complex product per frequency, position and lag (the state carried from lag to lag by the
+//!   free rail's T(VΔt), restarted at each sleeper): 45-53 ns per (frequency, position, lag) for
+//!   either rail. On the default grid (1 001 frequencies × 1 501 lags) 24 positions per bay (every
+//!   2.5 cm) take 1.6-1.9 s per speed, against 0.5 ms for the continuous track's plan and moving
+//!   Green's function. Per lag the state product could become the four waves' own recurrences
+//!   (x_{k+1} = z·x_k as [`super::TrackGreen::moving`] does, 4 terms per frequency and position instead
+//!   of 2 per frequency: perhaps 0.1 s per speed), but the count frequencies × positions × lags
+//!   stays: it is 24 times the continuous track's for 24 positions, per speed. The positions are per
+//!   bay only (h is periodic in ξ), so the table is 24 × 1 501 samples per speed. The literal method
+//!   then convolves with h interpolated between the tabulated positions (a time-variant
+//!   convolution); the fast method needs a fit across positions, e.g. shared exponents.
+//! - The frequency step. Between sleepers the pinned-pinned edges make the trapezoidal rule in
+//!   frequency converge slowly and erratically (the error depends on where f_pp falls between grid
+//!   points): halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at midspan by 1.7%, 0.80%,
+//!   0.40% and 0.23% of its peak (at lags of 0.1-0.5 ms; Timoshenko 2.0% for the first halving),
+//!   against 4·10⁻⁵ above a sleeper and 2·10⁻⁵ on the continuous track; at df = 10 Hz the peak of h
+//!   at midspan is 0.47% low. [`FrequencyRule::EdgeCorrected`] removes this: near an edge G ≈
+//!   A∓/sqrt|f − f_e|, and the part of that term's integral which the trapezoidal rule misses is
+//!   added in closed form (Fresnel integrals), with A∓ from the receptance at f_e ∓ ε (Richardson's
+//!   rule on ε and 4ε). What is left has a √|f − f_e| cusp only. Halving df from 10 Hz then moves h
+//!   between sleepers by 1.5-1.9·10⁻⁴ (Euler) and 3.0-4.6·10⁻⁴ (Timoshenko, 7 edges below 10 kHz)
+//!   of its peak, and df = 10 Hz is within 1.8·10⁻⁴ of df = 1.25 Hz. The plain trapezoidal rule
+//!   creeps towards the same limit as about sqrt(df) (up to 2 kHz, midspan: 5.8·10⁻³ off at 10 Hz,
+//!   4.3·10⁻⁴ at 0.05 Hz). It costs 4 receptance evaluations per edge and position and
+//!   O(frequencies × lags) per edge, under 40% more than the trapezoidal rule for 3 positions with 7
+//!   edges, and less for more positions. A solver should use it (or df well below 0.1 Hz).
+//! - The horizon. The same undamped edge wave decays slowly at the load: over the last tenth of the
+//!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous
+//!   track), so the "1% tail" check of the continuous track is nearly reached.
+
+use super::Track;
+use crate::{Error, Result};
+use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+use num_complex::Complex64;
+
+type Mat4 = Matrix4<Complex64>;
+type Vec4 = Vector4<Complex64>;
+type Mat2 = Matrix2<Complex64>;
+type Vec2 = Vector2<Complex64>;
+
+/// The track on discrete sleepers: a [`Track`]'s per-metre parameters, the rail's model, the sleeper
+/// spacing d and the offset of the sleepers (at x_j = offset + j·d).
+///
+/// Invariant: d is finite and above 0, the offset in [0, d), the track valid as [`Track`] says, and a
+/// Timoshenko section's constants finite and above 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteTrack {
+    track: Track,
+    rail: Rail,
+    sleeper_spacing_m: f64,
+    sleeper_offset_m: f64,
+}
+
+/// The rail's beam model between the sleepers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rail {
+    /// The Euler beam (EI, mr): the paper's.
+    Euler,
+    /// The Timoshenko beam: shear deformation (κGA, A = mr/ρ) and rotary inertia (ρI per metre).
+    Timoshenko(TimoshenkoSection),
+}
+
+/// A Timoshenko rail's section constants, named as MODEL.md's parameters; E, I and mr are the
+/// [`Track`]'s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimoshenkoSection {
+    /// G (Pa).
+    pub rail_shear_modulus_pa: f64,
+    /// κ, the shear coefficient.
+    pub rail_shear_coefficient: f64,
+    /// ρ (kg/m³).
+    pub rail_density_kg_m3: f64,
+}
+
+/// The response of the periodic track to a unit harmonic force at one position and one frequency:
+/// the rail's displacement and bending moment anywhere, and every sleeper's forces.
+///
+/// All values are complex amplitudes per newton of force, with time dependence e^(iωt).
+#[derive(Debug, Clone)]
+pub struct PeriodicResponse {
+    bays: Bays,
+    /// The sleeper behind the load: the load is in [x_j, x_j + d).
+    load_sleeper: i64,
+    /// The load's position in its bay, in bays: [0, 1).
+    load_in_bay: f64,
+    /// The state just right of sleeper j (the load's), in the left-decaying subspace's coordinates.
+    left: Vec2,
+    /// The state just right of sleeper j + 1, in the right-decaying subspace's coordinates.
+    right: Vec2,
+    /// The state just right of the load.
+    after_load: Vec4,
+}
+
+/// Moving-contact Green's functions on the discrete track, one per load position:
+/// h(s; ξ) = g(ξ + V·s, ξ, s), sampled at s = kΔt for k = 0..=N with NΔt = T, the horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BayMovingGreen {
+    /// V (m/s).
+    pub speed_m_s: f64,
+    /// Δt (s).
+    pub dt_s: f64,
+    /// The load positions ξ (m), as given.
+    pub load_positions_m: Vec<f64>,
+    /// h(kΔt; ξ) (m/(N·s)), one row per load position, k = 0..=N.
+    pub samples: Vec<Vec<f64>>,
+}
+
+impl DiscreteTrack {
+    /// The track `track` on sleepers every `sleeper_spacing_m`, at `sleeper_offset_m` + j·spacing.
+    ///
+    /// Errors name `sleeper_spacing_m` (not finite and above 0) or `sleeper_offset_m` (not in
+    /// [0, spacing)).
+    pub fn new(track: Track, sleeper_spacing_m: f64, sleeper_offset_m: f64) -> Result<DiscreteTrack> {
+        if !(sleeper_spacing_m.is_finite() && sleeper_spacing_m > 0.0) {
+            return Err(Error::invalid("sleeper_spacing_m", sleeper_spacing_m, "a finite spacing above 0 m"));
+        }
+        if !(sleeper_offset_m.is_finite() && sleeper_offset_m >= 0.0 && sleeper_offset_m < sleeper_spacing_m) {
+            return Err(Error::invalid(
+                "sleeper_offset_m",
+                sleeper_offset_m,
+                format!("from 0 m up to, not including, the sleeper spacing {sleeper_spacing_m} m"),
+            ));
+        }
+        Ok(DiscreteTrack { track, rail: Rail::Euler, sleeper_spacing_m, sleeper_offset_m })
+    }
+
+    /// The same track with the rail `rail` (the default is [`Rail::Euler`]).
+    ///
+    /// Errors name the Timoshenko constant that is not finite and above 0.
+    pub fn with_rail(self, rail: Rail) -> Result<DiscreteTrack> {
+        if let Rail::Timoshenko(t) = rail {
+            for (field, v) in [
+                ("rail_shear_modulus_pa", t.rail_shear_modulus_pa),
+                ("rail_shear_coefficient", t.rail_shear_coefficient),
+                ("rail_density_kg_m3", t.rail_density_kg_m3),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(Error::invalid(field, v, "a finite value above 0"));
+                }
+            }
+        }
+        Ok(DiscreteTrack { rail, ..self })
+    }
+
+    /// The rail's model.
+    pub fn rail(&self) -> Rail {
+        self.rail
+    }
+
+    /// The per-metre track parameters.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// d (m).
+    pub fn sleeper_spacing_m(&self) -> f64 {
+        self.sleeper_spacing_m
+    }
+
+    /// The offset of sleeper 0 (m).
+    pub fn sleeper_offset_m(&self) -> f64 {
+        self.sleeper_offset_m
+    }
+
+    /// x_j = offset + j·d (m).
+    pub fn sleeper_position_m(&self, j: i64) -> f64 {
+        self.sleeper_offset_m + j as f64 * self.sleeper_spacing_m
+    }
+
+    /// The sleeper behind `x_m` and the position in its bay, in bays: x = x_j + ℓ·d, ℓ ∈ [0, 1).
+    fn bay_of(&self, x_m: f64) -> (i64, f64) {
+        let d = self.sleeper_spacing_m;
+        let mut j = ((x_m - self.sleeper_offset_m) / d).floor() as i64;
+        let mut l = (x_m - self.sleeper_position_m(j)) / d;
+        if l >= 1.0 {
+            j += 1;
+            l -= 1.0;
+        }
+        (j, l.max(0.0))
+    }
+
+    /// One sleeper's dynamic stiffness under the rail at ω (N/m): its pad in series with its mass on
+    /// its ballast, d·k_f(ω).
+    pub fn sleeper_stiffness(&self, omega: f64) -> Complex64 {
+        self.sleeper_spacing_m * self.track.foundation_stiffness(omega)
+    }
+
+    /// The pad-per-sleeper (kr·d + iω·cr·d) and the ballast-and-mass (kb·d − ms·d·ω² + iω·cb·d)
+    /// dynamic stiffnesses (N/m).
+    fn sleeper_layers(&self, omega: f64) -> (Complex64, Complex64) {
+        let (t, d) = (&self.track, self.sleeper_spacing_m);
+        let pad = Complex64::new(t.pad_stiffness_n_m2, omega * t.pad_damping_n_s_m2) * d;
+        let below = Complex64::new(
+            t.ballast_stiffness_n_m2 - t.sleeper_mass_kg_m * omega * omega,
+            omega * t.ballast_damping_n_s_m2,
+        ) * d;
+        (pad, below)
+    }
+
+    /// The response to a unit harmonic force at `load_position_m` at angular frequency `omega`
+    /// (rad/s, 0 or above). At a pinned-pinned frequency itself (to rounding; see
+    /// [`DiscreteTrack::pinned_pinned_frequencies_hz`]) the response between sleepers is unbounded, and
+    /// its values are not finite.
+    pub fn response(&self, load_position_m: f64, omega: f64) -> PeriodicResponse {
+        Bays::new(self, omega).load(load_position_m)
+    }
+
+    /// G(x, ξ, ω) (m/N): the rail's harmonic displacement at `x_m` for a unit harmonic force at
+    /// `load_position_m`, at angular frequency `omega` (rad/s).
+    ///
+    /// ```
+    /// use wheelflat_core::track::discrete::DiscreteTrack;
+    /// let track = wheelflat_core::Case::default().resolve().unwrap().0.track;
+    /// let discrete = DiscreteTrack::new(track, 0.6, 0.0).unwrap();
+    /// // Statically, 100 kN above a sleeper deflects the rail 0.532425 mm (the reference's exact value).
+    /// let w = 1e5 * discrete.receptance(0.0, 0.0, 0.0).re;
+    /// assert!((w / 0.5324248493e-3 - 1.0).abs() < 1e-9);
+    /// ```
+    pub fn receptance(&self, x_m: f64, load_position_m: f64, omega: f64) -> Complex64 {
+        self.response(load_position_m, omega).displacement(x_m)
+    }
+
+    /// The frequencies (Hz) of the free rail's modes with wave number nπ/d, n = 1, 2, …, up to
+    /// `max_frequency_hz`: the pinned-pinned modes, with a node at every sleeper, where the
+    /// receptance between sleepers has its undamped band edges (|f − f_pp|^(−1/2)). Euler:
+    /// n²·(π/d)²·sqrt(EI/mr)/2π. Timoshenko: both roots in ω² of
+    /// (mr·ω² − κGA·k²)(ρI·ω² − EI·k² − κGA) = (κGA·k)², k = nπ/d. Ascending.
+    pub fn pinned_pinned_frequencies_hz(&self, max_frequency_hz: f64) -> Vec<f64> {
+        let (t, d) = (&self.track, self.sleeper_spacing_m);
+        let (ei, mr) = (t.bending_stiffness(), t.rail_mass_kg_m);
+        let mut out = Vec::new();
+        for n in 1.. {
+            let k = n as f64 * std::f64::consts::PI / d;
+            let omegas_squared = match self.rail {
+                Rail::Euler => vec![ei * k.powi(4) / mr],
+                Rail::Timoshenko(s) => {
+                    let kga = s.rail_shear_coefficient * s.rail_shear_modulus_pa * mr / s.rail_density_kg_m3;
+                    let rho_i = s.rail_density_kg_m3 * t.rail_second_moment_m4;
+                    let (a, b) = (mr * rho_i, -(mr * (ei * k * k + kga) + kga * k * k * rho_i));
+                    let c = kga * k * k * (ei * k * k + kga) - (kga * k).powi(2);
+                    let root = (b * b - 4.0 * a * c).sqrt();
+                    // The lower root without cancellation: c/(a·upper).
+                    let upper = (-b + root) / (2.0 * a);
+                    vec![c / (a * upper), upper]
+                }
+            };
+            let f: Vec<f64> = omegas_squared.iter().map(|w2| w2.sqrt() / (2.0 * std::f64::consts::PI)).collect();
+            if f[0] > max_frequency_hz {
+                break;
+            }
+            out.extend(f.into_iter().filter(|&f| f <= max_frequency_hz));
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
+    /// The moving-contact Green's functions h(s; ξ) = g(ξ + V·s, ξ, s) for each of
+    /// `load_positions_m`, at `speed_m_s` (0 or above), sampled every `dt_s` up to `horizon_s`, by
+    /// the inverse Fourier transform on 0, df, …, f_max (Hz) that `grid` states: the trapezoidal rule,
+    /// as [`super::TrackGreen`] does for the continuous track, g = 2·Re Σₘ wₘ·G(x, ξ, ωₘ)·e^(iωₘt),
+    /// wₘ = df (df/2 at the ends), optionally with the pinned-pinned edges' correction
+    /// ([`FrequencyRule::EdgeCorrected`]). Shorthand for [`DiscreteTrack::moving_contact_green`] of
+    /// the displacement.
+    ///
+    /// Errors name the field: speed not finite or below 0; Δt, T, f_max or df not finite and above 0;
+    /// Δt above T; df above f_max.
+    pub fn moving_green(
+        &self,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+    ) -> Result<BayMovingGreen> {
+        self.moving_contact_green(ContactQuantity::Displacement, speed_m_s, dt_s, horizon_s, grid, load_positions_m)
+    }
+
+    /// The moving-contact Green's functions of `quantity`: its value at the contact ξ + V·s, s after
+    /// a unit impulse at ξ, for each of `load_positions_m`, as [`DiscreteTrack::moving_green`] does
+    /// for the displacement (m/(N·s)); for the bending moment, (N·m)/(N·s).
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`].
+    pub fn moving_contact_green(
+        &self,
+        quantity: ContactQuantity,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+    ) -> Result<BayMovingGreen> {
+        check_grid(speed_m_s, dt_s, horizon_s, grid)?;
+        let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
+        let n = (horizon_s / dt_s + 1e-9).round() as usize;
+        let m_max = (max_frequency_hz / frequency_step_hz + 1e-9).floor() as usize;
+        let f_top = m_max as f64 * frequency_step_hz;
+        let weight = |m: usize| if m == 0 || m == m_max { 0.5 } else { 1.0 } * frequency_step_hz;
+        let mut samples = vec![vec![0.0; n + 1]; load_positions_m.len()];
+        let mut field = Vec::with_capacity(n + 1);
+        // Adds 2·Re(c_k·G(ξ + V·s_k, ξ, ω)·e^{iωs_k}) at every lag s_k to each position's row (without
+        // the e^{iωs}, with `carrier` false).
+        let mut add =
+            |samples: &mut [Vec<f64>], omega: f64, carrier: bool, coefficient: &dyn Fn(usize) -> Complex64| {
+                let bays = Bays::new(self, omega);
+                // e^{iωΔt}, its powers restarted from the exact phase every 64 lags.
+                let omega = if carrier { omega } else { 0.0 };
+                let step = Complex64::from_polar(1.0, omega * dt_s);
+                for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                    let response = bays.load(xi);
+                    field.clear();
+                    response.field_along(quantity, xi, speed_m_s * dt_s, n + 1, &mut field);
+                    let mut phase = Complex64::new(1.0, 0.0);
+                    for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
+                        if k % 64 == 0 {
+                            phase = Complex64::from_polar(1.0, omega * dt_s * k as f64);
+                        }
+                        *h += 2.0 * (coefficient(k) * g * phase).re;
+                        phase *= step;
+                    }
+                }
+            };
+        let edges = match grid.rule {
+            FrequencyRule::Trapezoid => Vec::new(),
+            FrequencyRule::EdgeCorrected => {
+                self.pinned_pinned_frequencies_hz(f_top).into_iter().filter(|&f| f > 0.0 && f < f_top).collect()
+            }
+        };
+        for m in 0..=m_max {
+            let f = m as f64 * frequency_step_hz;
+            // A node on an edge (to rounding) is left out: the edge's correction stands for it.
+            if edges.iter().any(|&e| (f - e).abs() <= 1e-9 * e) {
+                continue;
+            }
+            add(&mut samples, 2.0 * std::f64::consts::PI * f, true, &|_| Complex64::from(weight(m)));
+        }
+        for &edge in &edges {
+            // Near the edge G ≈ A∓/sqrt|f − f_e| on either side. For each side, add
+            // A·(∫ − Σ trapezoid) of |f − f_e|^(−1/2)·e^{2πift}: the part of the integral that the
+            // trapezoidal rule misses, exactly. A comes from G at f_e ∓ ε and ∓ 4ε by Richardson's
+            // rule (A = 2·s(ε) − s(4ε), s(ε) = sqrt(ε)·G(f_e ∓ ε), which cancels the sqrt(ε) term).
+            let epsilon = 1e-7 * edge;
+            for side in [-1.0, 1.0] {
+                // The trapezoidal rule's nodes on this side and their weights wₘ/sqrt|fₘ − f_e|.
+                let nodes: Vec<(f64, f64)> = (0..=m_max)
+                    .map(|m| (m as f64 * frequency_step_hz, weight(m)))
+                    .filter(|&(f, _)| (f - edge) * side > 1e-9 * edge)
+                    .map(|(f, w)| (f, w / (f - edge).abs().sqrt()))
+                    .collect();
+                let missed: Vec<Complex64> = (0..=n)
+                    .map(|k| {
+                        let t = k as f64 * dt_s;
+                        let step = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * frequency_step_hz * t);
+                        let mut trapezoid = Complex64::new(0.0, 0.0);
+                        let mut phase = Complex64::new(1.0, 0.0);
+                        for (i, &(f, c)) in nodes.iter().enumerate() {
+                            // e^{2πift} carried from node to node, restarted exactly every 64.
+                            if i % 64 == 0 {
+                                phase = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f * t);
+                            }
+                            trapezoid += c * phase;
+                            phase *= step;
+                        }
+                        edge_integral(edge, f_top, side, t) - trapezoid
+                    })
+                    .collect();
+                for (scale, offset) in [(2.0, epsilon), (-1.0, 4.0 * epsilon)] {
+                    let omega = 2.0 * std::f64::consts::PI * (edge + side * offset);
+                    add(&mut samples, omega, false, &|k| missed[k] * (scale * offset.sqrt()));
+                }
+            }
+        }
+        Ok(BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
+    }
+}
+
+impl DiscreteTrack {
+    /// The sleepers' force Green's functions: the rail-seat (pad) and ballast forces of each of
+    /// `sleepers`, numbered from the sleeper behind the load (0, and 1 the one ahead of it), s after
+    /// a unit impulse at each of `load_positions_m`, sampled every `dt_s` up to `horizon_s`, by the
+    /// trapezoidal inverse Fourier transform on `grid` (N/(N·s)). They do not depend on the speed: a
+    /// force the wheel applied at ξ acts on fixed sleepers. The sleepers are nodes of the
+    /// pinned-pinned modes, so their forces have no edge singularity, and both of `grid`'s rules are
+    /// the trapezoidal one here.
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`] (for Δt, T, f_max and df).
+    pub fn sleeper_force_green(
+        &self,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        sleepers: &[i64],
+    ) -> Result<SleeperForceGreen> {
+        check_grid(0.0, dt_s, horizon_s, grid)?;
+        let n = (horizon_s / dt_s + 1e-9).round() as usize;
+        let df = grid.frequency_step_hz;
+        let m_max = (grid.max_frequency_hz / df + 1e-9).floor() as usize;
+        let rows = || vec![vec![vec![0.0; n + 1]; sleepers.len()]; load_positions_m.len()];
+        let (mut rail_seat, mut ballast) = (rows(), rows());
+        let mut phases = vec![Complex64::new(0.0, 0.0); n + 1];
+        for m in 0..=m_max {
+            let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
+            let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
+            // 2·w·e^{iωs} at every lag, restarted from the exact phase every 64.
+            let step = Complex64::from_polar(1.0, omega * dt_s);
+            let mut phase = Complex64::new(0.0, 0.0);
+            for (k, p) in phases.iter_mut().enumerate() {
+                phase = if k % 64 == 0 {
+                    Complex64::from_polar(2.0 * weight, omega * dt_s * k as f64)
+                } else {
+                    phase * step
+                };
+                *p = phase;
+            }
+            let bays = Bays::new(self, omega);
+            for (i, &xi) in load_positions_m.iter().enumerate() {
+                let response = bays.load(xi);
+                for (s, &j) in sleepers.iter().enumerate() {
+                    let sleeper = response.load_sleeper + j;
+                    let (r, b) = (response.rail_seat_force(sleeper), response.ballast_force(sleeper));
+                    for (k, p) in phases.iter().enumerate() {
+                        rail_seat[i][s][k] += (r * p).re;
+                        ballast[i][s][k] += (b * p).re;
+                    }
+                }
+            }
+        }
+        Ok(SleeperForceGreen {
+            dt_s,
+            load_positions_m: load_positions_m.to_vec(),
+            sleepers: sleepers.to_vec(),
+            rail_seat,
+            ballast,
+        })
+    }
+}
+
+/// The sleepers' force Green's functions for loads in a bay ([`DiscreteTrack::sleeper_force_green`]),
+/// sampled at s = kΔt, k = 0..=N with NΔt = T.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SleeperForceGreen {
+    /// Δt (s).
+    pub dt_s: f64,
+    /// The load positions ξ (m), as given.
+    pub load_positions_m: Vec<f64>,
+    /// The sleepers, numbered from the one behind each load (0), as given.
+    pub sleepers: Vec<i64>,
+    /// The rail-seat (pad) force (N/(N·s)), compression positive: `[position][sleeper][lag]`.
+    pub rail_seat: Vec<Vec<Vec<f64>>>,
+    /// The ballast force under the sleeper (N/(N·s)), compression positive: `[position][sleeper][lag]`.
+    pub ballast: Vec<Vec<Vec<f64>>>,
+}
+
+/// The checks of a tabulation's inputs; errors name the field.
+fn check_grid(speed_m_s: f64, dt_s: f64, horizon_s: f64, grid: &FrequencyGrid) -> Result<()> {
+    let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
+    if !(speed_m_s.is_finite() && speed_m_s >= 0.0) {
+        return Err(Error::invalid("speed_m_s", speed_m_s, "a finite speed, 0 m/s or above"));
+    }
+    for (field, v) in [
+        ("time_step_s", dt_s),
+        ("green_horizon_s", horizon_s),
+        ("green_max_frequency_hz", max_frequency_hz),
+        ("green_frequency_step_hz", frequency_step_hz),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::invalid(field, v, "a finite value above 0"));
+        }
+    }
+    if dt_s > horizon_s {
+        return Err(Error::invalid("time_step_s", dt_s, format!("at most the horizon {horizon_s} s")));
+    }
+    if frequency_step_hz > max_frequency_hz {
+        return Err(Error::invalid(
+            "green_frequency_step_hz",
+            frequency_step_hz,
+            format!("at most f_max = {max_frequency_hz} Hz"),
+        ));
+    }
+    Ok(())
+}
+
+/// What a moving-contact Green's function observes at the contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactQuantity {
+    /// The rail's displacement (m).
+    Displacement,
+    /// The rail's bending moment (N·m), sagging positive.
+    BendingMoment,
+}
+
+/// The frequency grid of an inverse Fourier transform: 0, df, …, f_max (Hz), and its rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrequencyGrid {
+    /// f_max (Hz).
+    pub max_frequency_hz: f64,
+    /// df (Hz).
+    pub frequency_step_hz: f64,
+    /// How the grid's values are summed.
+    pub rule: FrequencyRule,
+}
+
+/// How the inverse Fourier transform is summed on its grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FrequencyRule {
+    /// The trapezoidal rule, as the continuous track's [`super::TrackGreen`].
+    Trapezoid,
+    /// The trapezoidal rule plus, at each pinned-pinned frequency below f_max, the part of the
+    /// integral of the edge's A∓/sqrt|f − f_e| that the trapezoidal rule misses, in closed form
+    /// (Fresnel integrals), with A∓ taken from the receptance at f_e ∓ ε. What is left is the
+    /// trapezoidal rule's error on a function with a √|f − f_e| cusp: O(df^(3/2)) instead of O(df^(1/2)).
+    EdgeCorrected,
+}
+
+/// ∫ |f − e|^(−1/2)·e^{2πift} df over [0, e] (`side` −1) or [e, f_top] (`side` +1), exactly: with
+/// u² = |f − e| it is 2·e^{2πiet}·E(±2πt, U), E(a, U) = ∫₀^U e^{iau²} du, U² the side's length.
+fn edge_integral(edge_hz: f64, top_hz: f64, side: f64, t_s: f64) -> Complex64 {
+    let length = if side < 0.0 { edge_hz } else { top_hz - edge_hz };
+    let e = fresnel(2.0 * std::f64::consts::PI * t_s, length.sqrt());
+    let e = if side < 0.0 { e.conj() } else { e };
+    2.0 * Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * edge_hz * t_s) * e
+}
+
+/// E(a, U) = ∫₀^U e^{iau²} du, a ≥ 0: by composite Gauss-Legendre (8 points, a panel per radian of
+/// the phase) while aU² ≤ 40, otherwise as sqrt(π/4a)·e^{iπ/4} less the tail
+/// ∫_U^∞ = (i·e^{iz}/(2aU))·Σₙ (2n−1)!!/(2iz)ⁿ, z = aU², summed while its terms fall below 10⁻¹⁷.
+fn fresnel(a: f64, u_max: f64) -> Complex64 {
+    let z = a * u_max * u_max;
+    if z <= 40.0 {
+        let panels = (z.ceil() as usize).max(1);
+        let h = u_max / panels as f64;
+        let mut sum = Complex64::new(0.0, 0.0);
+        for p in 0..panels {
+            let mid = (p as f64 + 0.5) * h;
+            for (x, w) in GAUSS_8 {
+                for u in [mid - 0.5 * h * x, mid + 0.5 * h * x] {
+                    sum += Complex64::from_polar(0.5 * h * w, a * u * u);
+                }
+            }
+        }
+        return sum;
+    }
+    let whole = Complex64::from_polar((std::f64::consts::PI / (4.0 * a)).sqrt(), std::f64::consts::FRAC_PI_4);
+    let ratio = 1.0 / (Complex64::i() * 2.0 * z);
+    let (mut term, mut series) = (Complex64::new(1.0, 0.0), Complex64::new(1.0, 0.0));
+    for n in 1..200 {
+        let next = term * ratio * (2 * n - 1) as f64;
+        if next.norm() >= term.norm() || next.norm() < 1e-17 {
+            break;
+        }
+        term = next;
+        series += term;
+    }
+    let tail = Complex64::i() * Complex64::from_polar(1.0, z) / (2.0 * a * u_max) * series;
+    whole - tail
+}
+
+/// The 8-point Gauss-Legendre rule on [−1, 1]: the positive nodes and their weights.
+const GAUSS_8: [(f64, f64); 4] = [
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+];
+
+/// The free rail between sleepers: its field transfer matrix for the state
+/// y = (w, θ·a, M·a²/EI, Q·a³/EI), over a length in bays. The one rail-specific part of this module.
+trait FreeRail {
+    /// a (m), the length unit of the state.
+    fn state_length_m(&self) -> f64;
+
+    /// T(ℓ): y(x + ℓ·d) = T(ℓ)·y(x) along the free rail, ℓ ≥ 0.
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64>;
+
+    /// The displacement row of T(ℓ): w(x + ℓ·d) = row·y(x). The same as T's first row, cheaper.
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4];
+}
+
+/// The free Euler rail at one frequency: EI·w'''' = mr·ω²·w, so w⁗ = b⁴·w in lengths of bays, with
+/// b⁴ = mr·ω²·d⁴/EI.
+///
+/// The state's length unit is a = d/max(b, 1): the bay while βd ≤ 1, the wave's 1/β above. In those
+/// units the transfer matrix's entries are all of the order of cosh(bℓ); in units of d the shear
+/// would outweigh the displacement by b³ (550 at 10 kHz), and the Floquet subspaces lose those
+/// digits (measured: reciprocity at 10 kHz held to 6·10⁻⁷ in units of d, 10⁻⁸ in these, 4·10⁻¹⁰
+/// with the left-decaying subspace mirrored from the right one).
+#[derive(Debug, Clone, Copy)]
+struct EulerRail {
+    b4: f64,
+    /// s = d/a = max(b, 1).
+    scale: f64,
+    spacing_m: f64,
+}
+
+impl EulerRail {
+    fn new(track: &Track, spacing_m: f64, omega: f64) -> EulerRail {
+        let b4 = track.rail_mass_kg_m * omega * omega * spacing_m.powi(4) / track.bending_stiffness();
+        EulerRail { b4, scale: b4.sqrt().sqrt().max(1.0), spacing_m }
+    }
+
+    /// The fundamental solutions c_k(ℓ) = Σₙ b⁴ⁿ·ℓ⁴ⁿ⁺ᵏ/(4n+k)!, k = 0..3: w(x + ℓd) = Σₖ c_k(ℓ)·dᵏw⁽ᵏ⁾(x).
+    /// Entire in b⁴, so exact at ω = 0. By the series while bℓ < 2 (no cancellation), otherwise by
+    /// (cosh z ± cos z)/2, (sinh z ± sin z)/2 with z = bℓ (no cancellation either: sinh z ≥ 1.8 sin z).
+    fn fundamental(&self, l: f64) -> [f64; 4] {
+        if self.b4 * l.powi(4) < 16.0 {
+            self.fundamental_series(l)
+        } else {
+            self.fundamental_closed(l)
+        }
+    }
+
+    fn fundamental_series(&self, l: f64) -> [f64; 4] {
+        let z4 = self.b4 * l.powi(4);
+        let mut c = [1.0, l, l * l / 2.0, l * l * l / 6.0];
+        let mut term = c;
+        let mut n = 1.0;
+        loop {
+            let mut largest = 0.0_f64;
+            for (k, (t, s)) in term.iter_mut().zip(c.iter_mut()).enumerate() {
+                let m = 4.0 * n + k as f64;
+                *t *= z4 / (m * (m - 1.0) * (m - 2.0) * (m - 3.0));
+                *s += *t;
+                largest = largest.max(t.abs() / s.abs().max(f64::MIN_POSITIVE));
+            }
+            if largest < 1e-18 {
+                return c;
+            }
+            n += 1.0;
+        }
+    }
+
+    fn fundamental_closed(&self, l: f64) -> [f64; 4] {
+        let b = self.b4.sqrt().sqrt();
+        let z = b * l;
+        let (ch, sh) = (z.cosh(), z.sinh());
+        let (s, c) = z.sin_cos();
+        [(ch + c) / 2.0, (sh + s) / (2.0 * b), (ch - c) / (2.0 * b * b), (sh - s) / (2.0 * b * b * b)]
+    }
+}
+
+/// The sign that turns dᵏw⁽ᵏ⁾ into the state: M = −EI·w'', Q = −EI·w'''.
+const STATE_SIGN: [f64; 4] = [1.0, 1.0, -1.0, -1.0];
+
+impl FreeRail for EulerRail {
+    fn state_length_m(&self) -> f64 {
+        self.spacing_m / self.scale
+    }
+
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
+        let c = self.fundamental(length_bays);
+        // dⁱ·(d/dx)ⁱ of w = Σₖ c_k·(dᵏw⁽ᵏ⁾): c_k' = c_{k−1}, c_0' = b⁴·c_3; then aⁱ = dⁱ/sⁱ.
+        Matrix4::from_fn(|i, k| {
+            let u = if k >= i { c[k - i] } else { self.b4 * c[k + 4 - i] };
+            STATE_SIGN[i] * STATE_SIGN[k] * u * self.scale.powi(k as i32 - i as i32)
+        })
+    }
+
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
+        let c = self.fundamental(length_bays);
+        let s = self.scale;
+        [c[0], c[1] * s, -c[2] * s * s, -c[3] * s * s * s]
+    }
+}
+
+/// The free Timoshenko rail at one frequency, with θ the cross-section's rotation, M = −EI·θ' and Q
+/// the shear resultant κGA(w' − θ):
+/// w' = θ + Q/κGA, θ' = −M/EI, M' = Q + ρIω²·θ, Q' = −mr·ω²·w. In the state's units (a = d/s, the
+/// Euler rail's, whose wave number is of the same order) that is y' = A·y with
+/// A = [[0, 1, 0, σ], [0, 0, −1, 0], [0, ρ̃, 0, 1], [−b̃⁴, 0, 0, 0]], σ = EI/(κGA·a²), ρ̃ = ρI·ω²·a²/EI,
+/// b̃⁴ = mr·ω²·a⁴/EI (σ = ρ̃ = 0 is the Euler rail), and T(ℓ) = exp(A·ℓ·s), by Padé approximation
+/// with scaling and squaring (nalgebra): entire in ω, so exact at ω = 0 as well.
+#[derive(Debug, Clone, Copy)]
+struct TimoshenkoRail {
+    system: Matrix4<f64>,
+    scale: f64,
+    spacing_m: f64,
+}
+
+impl TimoshenkoRail {
+    fn new(track: &Track, section: &TimoshenkoSection, spacing_m: f64, omega: f64) -> TimoshenkoRail {
+        let ei = track.bending_stiffness();
+        let euler = EulerRail::new(track, spacing_m, omega);
+        let a = spacing_m / euler.scale;
+        let area = track.rail_mass_kg_m / section.rail_density_kg_m3;
+        let shear = section.rail_shear_coefficient * section.rail_shear_modulus_pa * area;
+        let sigma = ei / (shear * a * a);
+        let rotary = section.rail_density_kg_m3 * track.rail_second_moment_m4 * omega * omega * a * a / ei;
+        let b4 = track.rail_mass_kg_m * omega * omega * a.powi(4) / ei;
+        #[rustfmt::skip]
+        let system = Matrix4::new(
+            0.0, 1.0, 0.0, sigma,
+            0.0, 0.0, -1.0, 0.0,
+            0.0, rotary, 0.0, 1.0,
+            -b4, 0.0, 0.0, 0.0,
+        );
+        TimoshenkoRail { system, scale: euler.scale, spacing_m }
+    }
+}
+
+impl FreeRail for TimoshenkoRail {
+    fn state_length_m(&self) -> f64 {
+        self.spacing_m / self.scale
+    }
+
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
+        (self.system * (length_bays * self.scale)).exp()
+    }
+
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
+        let t = self.transfer(length_bays);
+        [t[(0, 0)], t[(0, 1)], t[(0, 2)], t[(0, 3)]]
+    }
+}
+
+/// The free rail of either model.
+#[derive(Debug, Clone, Copy)]
+enum RailField {
+    Euler(EulerRail),
+    Timoshenko(TimoshenkoRail),
+}
+
+impl RailField {
+    fn new(track: &DiscreteTrack, omega: f64) -> RailField {
+        let d = track.sleeper_spacing_m;
+        match &track.rail {
+            Rail::Euler => RailField::Euler(EulerRail::new(&track.track, d, omega)),
+            Rail::Timoshenko(section) => RailField::Timoshenko(TimoshenkoRail::new(&track.track, section, d, omega)),
+        }
+    }
+}
+
+impl FreeRail for RailField {
+    fn state_length_m(&self) -> f64 {
+        match self {
+            RailField::Euler(r) => r.state_length_m(),
+            RailField::Timoshenko(r) => r.state_length_m(),
+        }
+    }
+
+    fn transfer(&self, length_bays: f64) -> Matrix4<f64> {
+        match self {
+            RailField::Euler(r) => r.transfer(length_bays),
+            RailField::Timoshenko(r) => r.transfer(length_bays),
+        }
+    }
+
+    fn displacement_row(&self, length_bays: f64) -> [f64; 4] {
+        match self {
+            RailField::Euler(r) => r.displacement_row(length_bays),
+            RailField::Timoshenko(r) => r.displacement_row(length_bays),
+        }
+    }
+}
+
+/// A two-dimensional invariant subspace of the bay matrix C: an orthonormal basis (4 × 2) and C
+/// restricted to it (2 × 2, C·basis = basis·cell).
+#[derive(Debug, Clone)]
+struct Subspace {
+    basis: [Vec4; 2],
+    cell: Mat2,
+}
+
+impl Subspace {
+    /// The range of the rank-2 matrix `n`, by Gram-Schmidt on its columns, largest first.
+    fn range_of(n: &Mat4, c: &Mat4) -> Subspace {
+        let cols: Vec<Vec4> = (0..4).map(|k| n.column(k).into_owned()).collect();
+        Subspace::spanned_by(&cols, c)
+    }
+
+    /// The subspace spanned by `vectors` (rank 2, invariant under `c`), by Gram-Schmidt, largest
+    /// first.
+    fn spanned_by(vectors: &[Vec4], c: &Mat4) -> Subspace {
+        let first = vectors.iter().max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("vectors");
+        let q1 = first / Complex64::from(first.norm());
+        let second =
+            vectors.iter().map(|v| v - q1 * q1.dotc(v)).max_by(|a, b| a.norm().total_cmp(&b.norm())).expect("vectors");
+        let q2 = second / Complex64::from(second.norm());
+        let basis = [q1, q2];
+        let cell = Mat2::from_fn(|i, k| basis[i].dotc(&(c * basis[k])));
+        Subspace { basis, cell }
+    }
+
+    fn state(&self, coords: &Vec2) -> Vec4 {
+        self.basis[0] * coords[0] + self.basis[1] * coords[1]
+    }
+}
+
+/// The periodic track at one frequency: the free rail, the sleeper's jump and the Floquet subspaces
+/// of the bay matrix. Shared by every load position at that frequency.
+#[derive(Debug, Clone)]
+struct Bays {
+    track: DiscreteTrack,
+    omega: f64,
+    rail: RailField,
+    /// κ = K_s·a³/EI: the sleeper adds κ·w to the state's Q·a³/EI.
+    kappa: Complex64,
+    /// States right of a sleeper that decay to the right: C restricted has |μ| < 1.
+    right: Subspace,
+    /// States right of a sleeper that decay to the left: C restricted has |μ| > 1.
+    left: Subspace,
+    /// The inverse of `left.cell`: one bay to the left.
+    left_back: Mat2,
+}
+
+/// The Floquet multipliers of a symplectic 4 × 4 matrix: its characteristic polynomial is
+/// μ⁴ − aμ³ + bμ² − aμ + 1, so t = μ + 1/μ solves t² − at + (b − 2) = 0 and μ² − tμ + 1 = 0.
+/// Returns the two with |μ| ≤ 1, then their inverses.
+fn floquet_multipliers(c: &Mat4) -> ([Complex64; 2], [Complex64; 2]) {
+    let a = c.trace();
+    let b = (a * a - (c * c).trace()) / 2.0;
+    let disc = (a * a - 4.0 * (b - 2.0)).sqrt();
+    let t1 = if (a + disc).norm() >= (a - disc).norm() { (a + disc) / 2.0 } else { (a - disc) / 2.0 };
+    let t2 = if t1.norm() > 0.0 { (b - 2.0) / t1 } else { a - t1 };
+    let split = |t: Complex64| {
+        let s = (t * t - 4.0).sqrt();
+        let big = if (t + s).norm() >= (t - s).norm() { (t + s) / 2.0 } else { (t - s) / 2.0 };
+        (1.0 / big, big)
+    };
+    let ((s1, g1), (s2, g2)) = (split(t1), split(t2));
+    ([s1, s2], [g1, g2])
+}
+
+impl Bays {
+    fn new(track: &DiscreteTrack, omega: f64) -> Bays {
+        let ei = track.track.bending_stiffness();
+        let rail = RailField::new(track, omega);
+        let kappa = track.sleeper_stiffness(omega) * rail.state_length_m().powi(3) / ei;
+        let t = rail.transfer(1.0).map(Complex64::from);
+        let c = jump(kappa) * t;
+        let (_, growing) = floquet_multipliers(&c);
+        let id = Mat4::identity();
+        // (C − μ₃)(C − μ₄) annihilates the growing waves: its range is the decaying subspace. Its
+        // two directions have sizes of one order, (μ − μ₃)(μ − μ₄) ≈ μ₃ for both decaying μ.
+        let right = Subspace::range_of(&((c - id * growing[0]) * (c - id * growing[1])), &c);
+        // The left-decaying waves are the right-decaying ones mirrored about a sleeper:
+        // (w, θ, M, Q)(x) → (w, −θ, M, −Q)(−x), and the state right of a sleeper mirrors the state
+        // left of it, P⁻¹·y. (The range of (C − μ₁)(C − μ₂) would do too, but there the growing
+        // evanescent wave outweighs the other by |μ₃|² (4·10⁷ at 10 kHz), which costs those digits.)
+        let mirror = Mat4::from_diagonal(&Vec4::new(1.0.into(), (-1.0).into(), 1.0.into(), (-1.0).into()));
+        let mirrored = mirror * jump(-kappa);
+        let left = Subspace::spanned_by(&[mirrored * right.basis[0], mirrored * right.basis[1]], &c);
+        let left_back = left.cell.try_inverse().expect("the growing multipliers are not 0");
+        Bays { track: *track, omega, rail, kappa, right, left, left_back }
+    }
+
+    /// The state jump of a unit downward force: −a³/EI on Q·a³/EI.
+    fn unit_load(&self) -> Vec4 {
+        let a = self.rail.state_length_m();
+        Vec4::new(0.0.into(), 0.0.into(), 0.0.into(), (-a.powi(3) / self.track.track.bending_stiffness()).into())
+    }
+
+    fn load(&self, load_position_m: f64) -> PeriodicResponse {
+        let (j, e) = self.track.bay_of(load_position_m);
+        let load = self.unit_load();
+        let p = jump(self.kappa);
+        // The state right of sleeper j+1 is C·s₀ + P·T(1 − e)·load, s₀ the state right of sleeper j:
+        // D·α − G·(C_G·β) = P·T(1 − e)·load, with s₀ = G·β and the state right of j+1 = D·α.
+        let r = p * (self.rail.transfer(1.0 - e).map(Complex64::from) * load);
+        let (dv, gv) = (&self.right.basis, &self.left.basis);
+        let a = Mat4::from_columns(&[dv[0], dv[1], -gv[0], -gv[1]]);
+        let x = a.lu().solve(&r).unwrap_or_else(|| Vec4::from_element(Complex64::new(f64::NAN, f64::NAN)));
+        let right = Vec2::new(x[0], x[1]);
+        let left = self.left_back * Vec2::new(x[2], x[3]);
+        let after_load = self.rail.transfer(e).map(Complex64::from) * self.left.state(&left) + load;
+        PeriodicResponse { bays: self.clone(), load_sleeper: j, load_in_bay: e, left, right, after_load }
+    }
+}
+
+/// aⁿ by repeated squaring (a's eigenvalues are inside the unit circle, so the powers only shrink).
+fn power(mut a: Mat2, mut n: u64) -> Mat2 {
+    let mut p = Mat2::identity();
+    while n > 0 {
+        if n & 1 == 1 {
+            p *= a;
+        }
+        a = a * a;
+        n >>= 1;
+    }
+    p
+}
+
+/// The sleeper's point matrix: Q·a³/EI gains κ·w.
+fn jump(kappa: Complex64) -> Mat4 {
+    let mut p = Mat4::identity();
+    p[(3, 0)] = kappa;
+    p
+}
+
+impl PeriodicResponse {
+    /// The angular frequency (rad/s).
+    pub fn omega(&self) -> f64 {
+        self.bays.omega
+    }
+
+    /// The state just right of sleeper `j` (after its jump).
+    fn state_after_sleeper(&self, j: i64) -> Vec4 {
+        let m = j - self.load_sleeper;
+        if m <= 0 {
+            self.bays.left.state(&(power(self.bays.left_back, m.unsigned_abs()) * self.left))
+        } else {
+            self.bays.right.state(&(power(self.bays.right.cell, (m - 1) as u64) * self.right))
+        }
+    }
+
+    /// The state at `x_m`: from the sleeper behind it, or from the load when it is between the two.
+    fn state_at(&self, x_m: f64) -> (Vec4, f64) {
+        let (j, l) = self.bays.track.bay_of(x_m);
+        if j == self.load_sleeper && l >= self.load_in_bay {
+            (self.after_load, l - self.load_in_bay)
+        } else {
+            (self.state_after_sleeper(j), l)
+        }
+    }
+
+    /// The rail's displacement at `x_m` (m/N): G(x, ξ, ω).
+    pub fn displacement(&self, x_m: f64) -> Complex64 {
+        let (y, l) = self.state_at(x_m);
+        self.bays.rail.displacement_row(l).iter().zip(y.iter()).map(|(r, y)| r * y).sum()
+    }
+
+    /// The rail's bending moment at `x_m` (N·m/N), sagging positive: −EI·∂²G/∂x² (Euler), −EI·∂θ/∂x
+    /// (Timoshenko).
+    pub fn bending_moment(&self, x_m: f64) -> Complex64 {
+        let (y, l) = self.state_at(x_m);
+        let moment = (self.bays.rail.transfer(l).map(Complex64::from) * y)[2];
+        let a = self.bays.rail.state_length_m();
+        moment * self.bays.track.track.bending_stiffness() / (a * a)
+    }
+
+    /// The displacements at x₀, x₀ + Δx, …, `count` points (m/N), appended to `out`.
+    #[cfg(test)]
+    fn displacements_along(&self, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
+        self.field_along(ContactQuantity::Displacement, x0_m, step_m, count, out)
+    }
+
+    /// `quantity` at x₀, x₀ + Δx, …, `count` points (per newton), appended to `out`. Right of the
+    /// load's bay the bay states are carried along one bay at a time, not recomputed; inside a bay the
+    /// state is carried from point to point by the free rail's T(Δx/d), one 4 × 4 product a point
+    /// (its rounding grows as the evanescent wave does across the bay, as a direct evaluation's).
+    fn field_along(&self, quantity: ContactQuantity, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
+        let rail = &self.bays.rail;
+        let a = rail.state_length_m();
+        let (component, scale) = match quantity {
+            ContactQuantity::Displacement => (0, 1.0),
+            ContactQuantity::BendingMoment => (2, self.bays.track.track.bending_stiffness() / (a * a)),
+        };
+        let step = rail.transfer(step_m / self.bays.track.sleeper_spacing_m).map(Complex64::from);
+        // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's, and
+        // that state.
+        let mut cache = (self.load_sleeper + 1, self.right, self.bays.right.state(&self.right));
+        // The stretch of free rail the last point was on (its bay, and whether after the load), and
+        // the state there.
+        let mut stretch = None;
+        let mut state = Vec4::zeros();
+        for k in 0..count {
+            let x = x0_m + step_m * k as f64;
+            let (j, l) = self.bays.track.bay_of(x);
+            let after_load = j == self.load_sleeper && l >= self.load_in_bay;
+            if stretch == Some((j, after_load)) {
+                state = step * state;
+            } else {
+                let (y, l) = if after_load {
+                    (self.after_load, l - self.load_in_bay)
+                } else if j >= cache.0 {
+                    while cache.0 < j {
+                        cache.0 += 1;
+                        cache.1 = self.bays.right.cell * cache.1;
+                    }
+                    cache.2 = self.bays.right.state(&cache.1);
+                    (cache.2, l)
+                } else {
+                    (self.state_after_sleeper(j), l)
+                };
+                state = rail.transfer(l).map(Complex64::from) * y;
+                stretch = Some((j, after_load));
+            }
+            out.push(state[component] * scale);
+        }
+    }
+
+    /// The rail's displacement above sleeper `j` (m/N).
+    pub fn rail_displacement_at_sleeper(&self, j: i64) -> Complex64 {
+        self.state_after_sleeper(j)[0]
+    }
+
+    /// The displacement of sleeper `j`'s mass (m/N).
+    pub fn sleeper_displacement(&self, j: i64) -> Complex64 {
+        let (pad, below) = self.bays.track.sleeper_layers(self.bays.omega);
+        self.rail_displacement_at_sleeper(j) * pad / (pad + below)
+    }
+
+    /// Sleeper `j`'s rail-seat force (N/N), compression positive: the pad's force
+    /// (kr·d + iω·cr·d)·(w_j − z_j) = K_s·w_j.
+    pub fn rail_seat_force(&self, j: i64) -> Complex64 {
+        self.rail_displacement_at_sleeper(j) * self.bays.track.sleeper_stiffness(self.bays.omega)
+    }
+
+    /// The ballast's force under sleeper `j` (N/N), compression positive: (kb·d + iω·cb·d)·z_j.
+    pub fn ballast_force(&self, j: i64) -> Complex64 {
+        let t = &self.bays.track;
+        let ballast = Complex64::new(t.track.ballast_stiffness_n_m2, self.bays.omega * t.track.ballast_damping_n_s_m2)
+            * t.sleeper_spacing_m;
+        self.sleeper_displacement(j) * ballast
+    }
+
+    /// The sleeper behind the load (the load is in [x_j, x_j + d)).
+    pub fn load_sleeper(&self) -> i64 {
+        self.load_sleeper
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Case;
+
+    fn default_track(d: f64) -> DiscreteTrack {
+        DiscreteTrack::new(Case::default().resolve().unwrap().0.track, d, 0.0).unwrap()
+    }
+
+    #[test]
+    fn the_series_and_the_closed_form_agree_where_they_meet() {
+        for b4 in [16.0, 16.5, 40.0] {
+            let rail = EulerRail { b4, scale: 1.0, spacing_m: 1.0 };
+            for l in [0.9, 1.0, 1.1] {
+                let (a, b) = (rail.fundamental_series(l), rail.fundamental_closed(l));
+                for k in 0..4 {
+                    assert!((a[k] - b[k]).abs() < 1e-14 * a[k].abs(), "b⁴ = {b4}, ℓ = {l}, c{k}: {} {}", a[k], b[k]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_free_rails_transfer_matrix_composes_and_is_symplectic() {
+        let t = default_track(0.6);
+        // J pairs w with Q and θ with M: Tᵀ·J·T = J.
+        let mut j = Matrix4::<f64>::zeros();
+        (j[(0, 3)], j[(3, 0)], j[(1, 2)], j[(2, 1)]) = (1.0, -1.0, -1.0, 1.0);
+        for f in [0.0, 300.0, 1285.0, 10_000.0] {
+            let rail = EulerRail::new(&t.track, 0.6, 2.0 * std::f64::consts::PI * f);
+            let (a, b, ab) = (rail.transfer(0.3), rail.transfer(0.55), rail.transfer(0.85));
+            let e = (a * b - ab).norm() / ab.norm();
+            let s = (ab.transpose() * j * ab - j).norm() / ab.norm().powi(2);
+            assert!(e < 1e-14 && s < 1e-14, "{f} Hz: composition {e:e}, symplectic {s:e}");
+        }
+    }
+
+    #[test]
+    fn the_euler_rails_fundamental_solutions_are_the_exponential_of_its_first_order_system() {
+        let track = Case::default().resolve().unwrap().0.track;
+        let section =
+            TimoshenkoSection { rail_shear_modulus_pa: 1.0, rail_shear_coefficient: 1.0, rail_density_kg_m3: 1.0 };
+        let mut worst = 0.0_f64;
+        for f in [0.0, 100.0, 1285.0, 4000.0, 10_000.0] {
+            let om = 2.0 * std::f64::consts::PI * f;
+            let euler = EulerRail::new(&track, 0.6, om);
+            let mut system = TimoshenkoRail::new(&track, &section, 0.6, om);
+            // No shear flexibility, no rotary inertia.
+            (system.system[(0, 3)], system.system[(2, 1)]) = (0.0, 0.0);
+            for l in [0.0, 0.2, 0.5, 0.97, 1.0] {
+                let (a, b) = (euler.transfer(l), system.transfer(l));
+                worst = worst.max((a - b).norm() / a.norm());
+            }
+        }
+        println!("max |T_fundamental − exp(A·ℓ)|/|T| = {worst:.1e}");
+        assert!(worst < 1e-13, "{worst:e}");
+    }
+
+    #[test]
+    fn the_fresnel_integral_agrees_with_a_fine_quadrature_on_both_sides_of_its_switch() {
+        // E(a, U) = ∫₀^U e^{iau²} du by Simpson's rule on 2 000 000 panels (error ≈ (2aU·h)⁴/180 ≤ 1e-14).
+        let simpson = |a: f64, u: f64| {
+            let n = 2_000_000;
+            let h = u / n as f64;
+            let f = |x: f64| Complex64::from_polar(1.0, a * x * x);
+            let inner: Complex64 = (1..n).map(|k| f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 }).sum();
+            (f(0.0) + inner + f(u)) * (h / 3.0)
+        };
+        let mut worst = 0.0_f64;
+        for (a, u) in [(0.0, 30.0), (0.05, 20.0), (0.1, 19.9), (0.1, 20.1), (0.377, 30.0), (0.377, 93.0), (2.0, 5.0)] {
+            let (e, s) = (fresnel(a, u), simpson(a, u));
+            let err = (e - s).norm() / s.norm();
+            println!("E({a}, {u}) = {e:.12} (z = {:.1}): {err:.1e} from Simpson", a * u * u);
+            worst = worst.max(err);
+        }
+        // Measured 1.3e-13 at most (the sum of 2 000 000 terms rounds to about that).
+        assert!(worst < 1e-12, "{worst:e}");
+    }
+
+    #[test]
+    fn the_floquet_subspaces_are_invariant_and_split_by_decay() {
+        let t = default_track(0.6);
+        for f in [0.0, 100.0, 1000.0, 1285.0, 3000.0, 10_000.0] {
+            let b = Bays::new(&t, 2.0 * std::f64::consts::PI * f);
+            let c = jump(b.kappa) * b.rail.transfer(1.0).map(Complex64::from);
+            let (dec, gro) = floquet_multipliers(&c);
+            for mu in dec.iter().chain(&gro) {
+                // det(C − μ) relative to the product of the distances to the other multipliers.
+                let others: Complex64 = dec.iter().chain(&gro).filter(|m| *m != mu).map(|m| mu - m).product();
+                let det = (c - Mat4::identity() * *mu).determinant();
+                assert!((det / others).norm() < 1e-9 * mu.norm().max(1.0), "{f} Hz: μ = {mu}");
+            }
+            for (s, right) in [(&b.right, true), (&b.left, false)] {
+                let mut worst = 0.0_f64;
+                for k in 0..2 {
+                    let image = s.basis[0] * s.cell[(0, k)] + s.basis[1] * s.cell[(1, k)];
+                    worst = worst.max((c * s.basis[k] - image).norm() / c.norm());
+                }
+                let eig = s.cell.eigenvalues().expect("2 × 2");
+                println!(
+                    "{f} Hz: right {right}: |μ| = {:.3e} {:.3e}, residual {worst:.1e}",
+                    eig[0].norm(),
+                    eig[1].norm()
+                );
+                // Measured 8.1e-13 at most (10 kHz).
+                assert!(worst < 1e-11, "{f} Hz: invariance residual {worst:e}");
+                assert!(eig.iter().all(|m| (m.norm() < 1.0) == right), "{f} Hz: {eig:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_field_along_the_lags_is_the_field_at_each_point() {
+        let euler = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, 0.25).unwrap();
+        let section = TimoshenkoSection {
+            rail_shear_modulus_pa: 8.1e10,
+            rail_shear_coefficient: 0.4,
+            rail_density_kg_m3: 7850.0,
+        };
+        for t in [euler, euler.with_rail(Rail::Timoshenko(section)).unwrap()] {
+            for f in [0.0, 700.0, 5000.0, 10_000.0] {
+                let r = t.response(0.4, 2.0 * std::f64::consts::PI * f);
+                let mut along = Vec::new();
+                // Steps of 0.5 mm (40 m/s at 12.5 µs): 1 200 a bay.
+                r.displacements_along(0.4, 5e-4, 4000, &mut along);
+                let mut worst = 0.0_f64;
+                for (k, g) in along.iter().enumerate() {
+                    let direct = r.displacement(0.4 + 5e-4 * k as f64);
+                    worst = worst.max((g - direct).norm() / r.displacement(0.4).norm());
+                }
+                println!("{:?}, {f} Hz: carried along the lags within {worst:.1e} of the point receptance", t.rail());
+                // Measured 2.2e-12 at most (Euler, 10 kHz).
+                assert!(worst < 2e-11, "{f} Hz: {worst:e}");
+            }
+        }
+    }
+}
