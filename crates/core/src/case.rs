@@ -8,7 +8,7 @@
 use crate::error::{Error, Result};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
-use crate::track::{Rail, RailModel, Timoshenko, Track};
+use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
 use crate::vehicle::{Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 
@@ -86,6 +86,7 @@ choice_param!(VehicleModel);
 choice_param!(FlatShape);
 choice_param!(SolverMethod);
 choice_param!(RailModel);
+choice_param!(SupportModel);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
@@ -202,6 +203,13 @@ case_params! {
     rail_shear_coefficient: f64 = 0.4,
     /// ρ, the rail steel's density (kg/m³): area mr/ρ, rotary inertia ρI per metre (Timoshenko).
     rail_density_kg_m3: f64 = 7850.0,
+    /// `"continuous"` (the paper's foundation) or `"discrete"` (a sleeper every `sleeper_spacing_m`).
+    support: SupportModel = SupportModel::Continuous,
+    /// d, the sleeper spacing (m; discrete support).
+    sleeper_spacing_m: f64 = 0.6,
+    /// The position of sleeper 0, in [0, spacing): the sleepers are at offset + j·d, the wheel at
+    /// x = 0 at t = 0 (m; discrete support).
+    sleeper_offset_m: f64 = 0.0,
 }
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
@@ -315,6 +323,13 @@ impl Case {
                     rail_density_kg_m3: c.rail_density_kg_m3,
                 }),
             },
+            support: match c.support {
+                SupportModel::Continuous => Support::Continuous,
+                SupportModel::Discrete => Support::Discrete(Sleepers {
+                    sleeper_spacing_m: c.sleeper_spacing_m,
+                    sleeper_offset_m: c.sleeper_offset_m,
+                }),
+            },
         };
         let flat = Flat {
             shape: c.flat_shape,
@@ -413,7 +428,42 @@ impl Case {
             ));
         }
         self.validate_flat()?;
+        self.validate_support()?;
         self.validate_numerics()
+    }
+
+    /// The sleepers: spacing finite and above 0 and long enough for the discrete method's
+    /// resolution, offset in [0, spacing). Checked whatever the support, so that a swept spacing
+    /// fails the same way on either.
+    fn validate_support(&self) -> Result<()> {
+        let d = self.sleeper_spacing_m;
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Error::invalid("sleeper_spacing_m", d, "must be a finite number above 0"));
+        }
+        let offset = self.sleeper_offset_m;
+        if !(offset.is_finite() && offset >= 0.0 && offset < d) {
+            return Err(Error::invalid(
+                "sleeper_offset_m",
+                offset,
+                format!("must be in [0, sleeper_spacing_m) = [0, {d}) m"),
+            ));
+        }
+        if self.support == SupportModel::Discrete {
+            let shortest = crate::solver::track_discrete::min_spacing_m(self.speed_m_s, self.time_step_s);
+            if d < shortest {
+                return Err(Error::invalid(
+                    "sleeper_spacing_m",
+                    d,
+                    format!(
+                        "must be at least {shortest} m at this speed and time step: the contact must take at least {} \
+                         time steps to cross a bay (V·Δt = {} m), to resolve the sleeper passing",
+                        crate::solver::track_discrete::MIN_STEPS_PER_BAY,
+                        self.speed_m_s * self.time_step_s
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_flat(&self) -> Result<()> {

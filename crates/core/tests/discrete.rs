@@ -6,10 +6,8 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
-use wheelflat_core::track::discrete::{
-    ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule, Rail, TimoshenkoSection,
-};
-use wheelflat_core::{Case, Track, TrackGreen};
+use wheelflat_core::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
+use wheelflat_core::{Case, Rail, Timoshenko, Track, TrackGreen};
 
 fn track() -> Track {
     Case::default().resolve().unwrap().0.track
@@ -461,7 +459,7 @@ fn the_moving_green_function_is_periodic_in_the_load_position_and_refuses_bad_in
 fn timoshenko(d: f64, offset: f64) -> DiscreteTrack {
     // The reference's section (reference/track/README.md): G = 8.1e10 Pa, κ = 0.4, ρ = 7850 kg/m³.
     let section =
-        TimoshenkoSection { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 };
+        Timoshenko { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 };
     discrete(d, offset).with_rail(Rail::Timoshenko(section)).unwrap()
 }
 
@@ -586,7 +584,7 @@ fn timoshenko_reciprocity_periodicity_and_its_euler_limit() {
     }
     // Shear-rigid and without rotary inertia (G → ∞, ρ → 0 at fixed mr), it is the Euler rail.
     let stiff =
-        TimoshenkoSection { rail_shear_modulus_pa: 8.1e16, rail_shear_coefficient: 0.4, rail_density_kg_m3: 1e-3 };
+        Timoshenko { rail_shear_modulus_pa: 8.1e16, rail_shear_coefficient: 0.4, rail_density_kg_m3: 1e-3 };
     let (euler, limit) = (discrete(0.6, 0.13), discrete(0.6, 0.13).with_rail(Rail::Timoshenko(stiff)).unwrap());
     // (Not at Euler's f_pp, where the limit's own edge, shifted by 1e-8, is singular.)
     for f in [0.0, 300.0, 2000.0, 5000.0] {
@@ -596,7 +594,7 @@ fn timoshenko_reciprocity_periodicity_and_its_euler_limit() {
         println!("Timoshenko, G = 8.1e16 Pa, ρ = 1e-3 kg/m³, {f} Hz: {e:.1e} from Euler");
         assert!(e < 1e-6, "{f} Hz: {e:e}");
     }
-    let bad = TimoshenkoSection { rail_shear_coefficient: 0.0, ..stiff };
+    let bad = Timoshenko { rail_shear_coefficient: 0.0, ..stiff };
     assert_eq!(euler.with_rail(Rail::Timoshenko(bad)).unwrap_err().field(), Some("rail_shear_coefficient"));
 }
 

@@ -9,24 +9,38 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use wheelflat_core::{Method, Problem, Rail, SpeedPlan, Track, TrackGreen};
+use wheelflat_core::{Method, Problem, Rail, Sleepers, SpeedPlan, Support, Track, TrackGreen};
 
 /// The most speed plans kept (about 50 kB each at the default settings).
 pub const MAX_MOVING_ENTRIES: usize = 2048;
 
-type TrackKey = [u64; 14];
+type TrackKey = [u64; 17];
 /// What a speed plan depends on: the track, the frequency grid, the speed, Δt and the horizon.
 pub type MovingKey = (TrackKey, [u64; 3]);
 
 /// The cache key of this problem's speed plan.
 pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
     (
-        track_key(&problem.track, method),
+        // A speed's part on sleepers does not depend on their offset (it is tabulated across a bay).
+        track_key(&without_offset(&problem.track), method),
         [problem.speed_m_s, method.time_step_s, method.green_horizon_s].map(f64::to_bits),
     )
 }
 
+/// The track with its sleepers (if any) moved to offset 0.
+fn without_offset(track: &Track) -> Track {
+    match track.support {
+        Support::Continuous => *track,
+        Support::Discrete(s) => Track { support: Support::Discrete(Sleepers { sleeper_offset_m: 0.0, ..s }), ..*track },
+    }
+}
+
 fn track_key(track: &Track, method: &Method) -> TrackKey {
+    // The support as a tag and its sleepers (NaN on the continuous foundation).
+    let (support, spacing, offset) = match track.support {
+        Support::Continuous => (0.0, f64::NAN, f64::NAN),
+        Support::Discrete(s) => (1.0, s.sleeper_spacing_m, s.sleeper_offset_m),
+    };
     // The rail model as a tag and its data (NaN for the Euler rail, which has none).
     let (tag, shear, kappa, density) = match track.rail {
         Rail::Euler => (0.0, f64::NAN, f64::NAN, f64::NAN),
@@ -47,6 +61,9 @@ fn track_key(track: &Track, method: &Method) -> TrackKey {
         shear,
         kappa,
         density,
+        support,
+        spacing,
+        offset,
     ]
     .map(f64::to_bits)
 }

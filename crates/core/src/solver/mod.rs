@@ -15,6 +15,7 @@
 
 mod contact;
 pub mod loads;
+pub mod track_discrete;
 pub mod track_fast;
 mod track_literal;
 
@@ -94,6 +95,8 @@ pub struct SpeedPlan {
     fast: std::sync::OnceLock<track_fast::FastTrack>,
     loads: Option<LoadKernels>,
     fast_loads: std::sync::OnceLock<FastLoads>,
+    /// On discrete sleepers, the kernels over a bay (then `moving` is the one above a sleeper).
+    discrete: Option<track_discrete::DiscretePlan>,
 }
 
 impl SpeedPlan {
@@ -116,6 +119,7 @@ impl SpeedPlan {
             fast: std::sync::OnceLock::new(),
             loads: None,
             fast_loads: std::sync::OnceLock::new(),
+            discrete: None,
         }
     }
 
@@ -124,9 +128,27 @@ impl SpeedPlan {
     pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
         check_green(green, problem, method)?;
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+        if track_discrete::sleepers(&problem.track).is_some() {
+            let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let bay = track_discrete::BAY_POSITIONS;
+            let discrete = track_discrete::DiscretePlan::new(&problem.track, v, dt, horizon, f_max, df, bay)?;
+            return Ok(SpeedPlan::on_sleepers(discrete));
+        }
         let mut plan = SpeedPlan::for_track(&problem.track, green.moving(v, dt, horizon));
         plan.loads = Some(LoadKernels::new(green, v, dt, horizon));
         Ok(plan)
+    }
+
+    /// The plan of a run on discrete sleepers, around its kernels over a bay.
+    pub fn on_sleepers(discrete: track_discrete::DiscretePlan) -> SpeedPlan {
+        let mut plan = SpeedPlan::new(discrete.above_sleeper());
+        plan.discrete = Some(discrete);
+        plan
+    }
+
+    /// The kernels over a bay, on discrete sleepers.
+    pub fn discrete(&self) -> Option<&track_discrete::DiscretePlan> {
+        self.discrete.as_ref()
     }
 
     /// The track loads' kernels, when the plan has them.
@@ -158,8 +180,16 @@ pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
 }
 
 fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
-    check_horizon(&plan.moving, method)?;
     let dt = method.time_step_s;
+    // On sleepers both methods take the time-variant direct sum (track_discrete).
+    if let (Some(discrete), Some(sleepers)) = (&plan.discrete, track_discrete::sleepers(&problem.track)) {
+        check_tail(discrete.displacement.tail_ratio(), track_discrete::MAX_TAIL_RATIO, method)?;
+        let placement = track_discrete::Placement::new(sleepers, problem.speed_m_s, dt);
+        let track = track_discrete::DiscreteLiteral::new(discrete, placement);
+        let vehicle = GreenSum::new(&problem.vehicle, dt);
+        return run(problem, dt, track, vehicle, None, LoadMethod::Discrete(discrete, placement));
+    }
+    check_horizon(&plan.moving, method)?;
     match method.solver {
         SolverMethod::Literal => {
             let track = track_literal::LiteralTrack::new(&plan.moving);
@@ -191,6 +221,8 @@ enum LoadMethod<'a> {
     Direct(&'a LoadKernels),
     /// The fast method's FFT convolution.
     Fast(&'a FastLoads),
+    /// On discrete sleepers: the moment by the time-variant direct sum; the per-metre loads NaN.
+    Discrete(&'a track_discrete::DiscretePlan, track_discrete::Placement),
 }
 
 impl LoadMethod<'_> {
@@ -199,20 +231,28 @@ impl LoadMethod<'_> {
             LoadMethod::None => Loads::unknown(p.len()),
             LoadMethod::Direct(k) => loads::direct(k, p, wanted),
             LoadMethod::Fast(f) => f.convolve(p, wanted),
+            LoadMethod::Discrete(plan, placement) => {
+                let mut loads = Loads::unknown(p.len());
+                loads.moment = track_discrete::convolve(&plan.moment, placement, plan.dt_s, p, wanted.from);
+                loads
+            }
         }
     }
 }
 
 fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
-    let ratio = moving.tail_ratio();
-    if !(ratio <= MAX_TAIL_RATIO) {
+    check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, method)
+}
+
+fn check_tail(ratio: f64, limit: f64, method: &Method) -> Result<()> {
+    if !(ratio <= limit) {
         return Err(Error::invalid(
             "green_horizon_s",
             method.green_horizon_s,
             format!(
                 "too short for the track's decay: |g_w| at the horizon is {:.2}% of its peak (at most {}% is allowed); raise it",
                 100.0 * ratio,
-                100.0 * MAX_TAIL_RATIO
+                100.0 * limit
             ),
         ));
     }

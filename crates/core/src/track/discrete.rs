@@ -118,7 +118,7 @@
 //!   default 60 ms, |h| between sleepers is still 0.4-0.9% of its peak (0.001% on the continuous
 //!   track), so the "1% tail" check of the continuous track is nearly reached.
 
-use super::Track;
+use super::{Rail, Sleepers, Support, Timoshenko, Track};
 use crate::{Error, Result};
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use num_complex::Complex64;
@@ -136,30 +136,8 @@ type Vec2 = Vector2<Complex64>;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscreteTrack {
     track: Track,
-    rail: Rail,
     sleeper_spacing_m: f64,
     sleeper_offset_m: f64,
-}
-
-/// The rail's beam model between the sleepers.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Rail {
-    /// The Euler beam (EI, mr): the paper's.
-    Euler,
-    /// The Timoshenko beam: shear deformation (κGA, A = mr/ρ) and rotary inertia (ρI per metre).
-    Timoshenko(TimoshenkoSection),
-}
-
-/// A Timoshenko rail's section constants, named as MODEL.md's parameters; E, I and mr are the
-/// [`Track`]'s.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimoshenkoSection {
-    /// G (Pa).
-    pub rail_shear_modulus_pa: f64,
-    /// κ, the shear coefficient.
-    pub rail_shear_coefficient: f64,
-    /// ρ (kg/m³).
-    pub rail_density_kg_m3: f64,
 }
 
 /// The response of the periodic track to a unit harmonic force at one position and one frequency:
@@ -211,10 +189,11 @@ impl DiscreteTrack {
                 format!("from 0 m up to, not including, the sleeper spacing {sleeper_spacing_m} m"),
             ));
         }
-        Ok(DiscreteTrack { track, rail: Rail::Euler, sleeper_spacing_m, sleeper_offset_m })
+        let support = Support::Discrete(Sleepers { sleeper_spacing_m, sleeper_offset_m });
+        Ok(DiscreteTrack { track: Track { support, ..track }, sleeper_spacing_m, sleeper_offset_m })
     }
 
-    /// The same track with the rail `rail` (the default is [`Rail::Euler`]).
+    /// The same track with the rail `rail` (the default is `track`'s).
     ///
     /// Errors name the Timoshenko constant that is not finite and above 0.
     pub fn with_rail(self, rail: Rail) -> Result<DiscreteTrack> {
@@ -229,12 +208,12 @@ impl DiscreteTrack {
                 }
             }
         }
-        Ok(DiscreteTrack { rail, ..self })
+        Ok(DiscreteTrack { track: Track { rail, ..self.track }, ..self })
     }
 
     /// The rail's model.
     pub fn rail(&self) -> Rail {
-        self.rail
+        self.track.rail
     }
 
     /// The per-metre track parameters.
@@ -321,7 +300,7 @@ impl DiscreteTrack {
         let mut out = Vec::new();
         for n in 1.. {
             let k = n as f64 * std::f64::consts::PI / d;
-            let omegas_squared = match self.rail {
+            let omegas_squared = match self.track.rail {
                 Rail::Euler => vec![ei * k.powi(4) / mr],
                 Rail::Timoshenko(s) => {
                     let kga = s.rail_shear_coefficient * s.rail_shear_modulus_pa * mr / s.rail_density_kg_m3;
@@ -379,6 +358,52 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
+        self.contact_green_signed(quantity, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 1.0)
+    }
+
+    /// The causal form of [`DiscreteTrack::moving_contact_green`], for responses whose receptance
+    /// falls slowly in frequency (the bending moment: as ω^(−1/2)), as
+    /// [`super::TrackGreen::moving_response`] does on the continuous track: the true kernel is
+    /// causal, so it is twice the even part of its spectrum's transform,
+    /// h = (1/π)Re∫G(ξ + Vs, ξ, ω)(e^(iωs) + e^(−iωs))dω over 0 ≤ ω ≤ 2πf_max, whose truncation keeps
+    /// the static value where the plain transform smears half of the sharp peak at lag 0 before it.
+    /// The e^(−iωs) half is 0 for s > 0 but for the truncation's ringing, so it is summed over the
+    /// first [`super::green::CAUSAL_SPAN_S`] only. The edge correction applies to both halves (the
+    /// mirror's missed part is the conjugate of the direct one's).
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`].
+    pub fn causal_contact_green(
+        &self,
+        quantity: ContactQuantity,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+    ) -> Result<BayMovingGreen> {
+        let mut direct = self.contact_green_signed(quantity, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 1.0)?;
+        let span = super::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
+        let mirror = self.contact_green_signed(quantity, speed_m_s, dt_s, span, grid, load_positions_m, -1.0)?;
+        for (row, m) in direct.samples.iter_mut().zip(&mirror.samples) {
+            for (h, x) in row.iter_mut().zip(m) {
+                *h += x;
+            }
+        }
+        Ok(direct)
+    }
+
+    /// The transform of [`DiscreteTrack::moving_contact_green`] with the carrier e^(sign·iωs).
+    #[allow(clippy::too_many_arguments)]
+    fn contact_green_signed(
+        &self,
+        quantity: ContactQuantity,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        sign: f64,
+    ) -> Result<BayMovingGreen> {
         check_grid(speed_m_s, dt_s, horizon_s, grid)?;
         let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
@@ -393,7 +418,7 @@ impl DiscreteTrack {
             |samples: &mut [Vec<f64>], omega: f64, carrier: bool, coefficient: &dyn Fn(usize) -> Complex64| {
                 let bays = Bays::new(self, omega);
                 // e^{iωΔt}, its powers restarted from the exact phase every 64 lags.
-                let omega = if carrier { omega } else { 0.0 };
+                let omega = if carrier { sign * omega } else { 0.0 };
                 let step = Complex64::from_polar(1.0, omega * dt_s);
                 for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
                     let response = bays.load(xi);
@@ -450,7 +475,12 @@ impl DiscreteTrack {
                             trapezoid += c * phase;
                             phase *= step;
                         }
-                        edge_integral(edge, f_top, side, t) - trapezoid
+                        let missed = edge_integral(edge, f_top, side, t) - trapezoid;
+                        if sign < 0.0 {
+                            missed.conj()
+                        } else {
+                            missed
+                        }
                     })
                     .collect();
                 for (scale, offset) in [(2.0, epsilon), (-1.0, 4.0 * epsilon)] {
@@ -767,7 +797,7 @@ struct TimoshenkoRail {
 }
 
 impl TimoshenkoRail {
-    fn new(track: &Track, section: &TimoshenkoSection, spacing_m: f64, omega: f64) -> TimoshenkoRail {
+    fn new(track: &Track, section: &Timoshenko, spacing_m: f64, omega: f64) -> TimoshenkoRail {
         let ei = track.bending_stiffness();
         let euler = EulerRail::new(track, spacing_m, omega);
         let a = spacing_m / euler.scale;
@@ -812,7 +842,7 @@ enum RailField {
 impl RailField {
     fn new(track: &DiscreteTrack, omega: f64) -> RailField {
         let d = track.sleeper_spacing_m;
-        match &track.rail {
+        match &track.track.rail {
             Rail::Euler => RailField::Euler(EulerRail::new(&track.track, d, omega)),
             Rail::Timoshenko(section) => RailField::Timoshenko(TimoshenkoRail::new(&track.track, section, d, omega)),
         }
@@ -1140,7 +1170,7 @@ mod tests {
     fn the_euler_rails_fundamental_solutions_are_the_exponential_of_its_first_order_system() {
         let track = Case::default().resolve().unwrap().0.track;
         let section =
-            TimoshenkoSection { rail_shear_modulus_pa: 1.0, rail_shear_coefficient: 1.0, rail_density_kg_m3: 1.0 };
+            Timoshenko { rail_shear_modulus_pa: 1.0, rail_shear_coefficient: 1.0, rail_density_kg_m3: 1.0 };
         let mut worst = 0.0_f64;
         for f in [0.0, 100.0, 1285.0, 4000.0, 10_000.0] {
             let om = 2.0 * std::f64::consts::PI * f;
@@ -1213,7 +1243,7 @@ mod tests {
     #[test]
     fn the_field_along_the_lags_is_the_field_at_each_point() {
         let euler = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, 0.25).unwrap();
-        let section = TimoshenkoSection {
+        let section = Timoshenko {
             rail_shear_modulus_pa: 8.1e10,
             rail_shear_coefficient: 0.4,
             rail_density_kg_m3: 7850.0,

@@ -7,8 +7,10 @@
 pub mod discrete;
 mod green;
 mod receptance;
+mod support;
 pub mod timoshenko;
 
 pub use green::{MovingGreen, Response, TrackGreen};
 pub use receptance::{Rail, RailModel, Track};
+pub use support::{Sleepers, Support, SupportModel};
 pub use timoshenko::Timoshenko;

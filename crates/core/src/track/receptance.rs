@@ -64,6 +64,8 @@ pub struct Track {
     pub ballast_damping_n_s_m2: f64,
     /// The rail's beam model.
     pub rail: Rail,
+    /// The rail's support: the continuous foundation or discrete sleepers.
+    pub support: super::Support,
 }
 
 impl Track {
