@@ -72,10 +72,12 @@ fn probe() {
 
 #[test]
 fn probe_static() {
-    let s = run(r#"{"flat_shape": "none", "duration_s": 1.5, "speed_m_s": 1.0, "support": "discrete"}"#);
+    let extra = std::env::var("EXTRA").unwrap_or_default();
+    let dt: f64 = std::env::var("DT").map(|s| s.parse().unwrap()).unwrap_or(4e-5);
+    let s = run(&format!(r#"{{"flat_shape": "none", "duration_s": 1.5, "speed_m_s": 1.0, "support": "discrete", "time_step_s": {dt} {extra}}}"#));
     let h = &s.history;
     for t in [0.9, 1.2, 1.5] {
-        let i = (t / 4e-5_f64).round() as usize;
+        let i = (t / dt).round() as usize;
         println!(
             "t {t}: P {:.2} w {:.6e} M {:.2}",
             h.contact_force_n[i], h.rail_displacement_m[i], h.rail_bending_moment_nm[i]

@@ -38,6 +38,14 @@ pub const MIN_STEPS_PER_BAY: f64 = 4.0;
 /// doubling the horizon).
 pub const MAX_TAIL_RATIO: f64 = 0.02;
 
+/// How much finer than the case's `green_frequency_step_hz` the kernels over a bay are transformed.
+/// Between sleepers h keeps the pinned-pinned band edges' waves, which decay only as s^(−1/2), and
+/// the trapezoidal rule in frequency makes h periodic in time with period 1/df: their aliases from
+/// 1/df on shift the static deflection at midspan by +0.45% and its moment by +2.0% at df = 10 Hz,
+/// by +0.016% and +0.06% at 5 Hz (above a sleeper: −0.007% and −0.01% either way). So the bay's
+/// kernels take df/2 (a period of 0.2 s at the defaults).
+pub const FREQUENCY_REFINEMENT: f64 = 2.0;
+
 /// The positions per bay at which the kernels are tabulated (every 2.5 cm at d = 0.6 m).
 pub const BAY_POSITIONS: usize = 24;
 
@@ -131,11 +139,12 @@ impl DiscretePlan {
         let d = s.sleeper_spacing_m;
         // The offset does not matter for the kernels: tabulate from a sleeper at 0.
         let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        let frequency_step_hz = frequency_step_hz / FREQUENCY_REFINEMENT;
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::EdgeCorrected };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
         let kernel = |q| -> Result<BayKernel> {
             let t = match q {
-                ContactQuantity::Displacement => discrete.moving_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs),
+                ContactQuantity::Displacement => discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs),
                 ContactQuantity::BendingMoment => discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs),
             }?;
             let lags = t.samples[0].len();
