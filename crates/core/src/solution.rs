@@ -29,6 +29,12 @@ pub struct History {
     /// kb·z_s + cb·ż_s, the ballast force per metre of rail at the contact (N/m), positive in
     /// compression.
     pub ballast_force_n_m: Vec<f64>,
+    /// On discrete sleepers, the largest rail-seat (pad) force of any sleeper near the contact (N),
+    /// positive in compression; NaN on the continuous foundation.
+    pub rail_seat_force_n: Vec<f64>,
+    /// On discrete sleepers, the largest ballast force under any sleeper near the contact (N),
+    /// positive in compression; NaN on the continuous foundation.
+    pub sleeper_ballast_force_n: Vec<f64>,
 }
 
 impl History {
@@ -47,6 +53,8 @@ impl History {
             ("sleeper_displacement_m", &self.sleeper_displacement_m),
             ("pad_force_n_m", &self.pad_force_n_m),
             ("ballast_force_n_m", &self.ballast_force_n_m),
+            ("rail_seat_force_n", &self.rail_seat_force_n),
+            ("sleeper_ballast_force_n", &self.sleeper_ballast_force_n),
         ]
     }
 
@@ -94,11 +102,17 @@ pub struct Summary {
     pub peak_ballast_force_n_m: f64,
     /// `peak_force_n` / `static_load_n`.
     pub dynamic_factor: f64,
+    /// On discrete sleepers, the largest rail-seat (pad) force of any single sleeper over the
+    /// steady passages (N); NaN (null in JSON) on the continuous foundation.
+    pub peak_rail_seat_force_n: f64,
+    /// On discrete sleepers, the largest ballast force under any single sleeper over the steady
+    /// passages (N); NaN (null in JSON) on the continuous foundation.
+    pub peak_ballast_force_n: f64,
 }
 
 impl Summary {
     /// The summary's field names, in order (also the Parquet columns of a sweep).
-    pub const NAMES: [&'static str; 11] = [
+    pub const NAMES: [&'static str; 13] = [
         "peak_force_n",
         "time_of_peak_s",
         "first_impact_peak_n",
@@ -110,10 +124,12 @@ impl Summary {
         "peak_pad_force_n_m",
         "peak_ballast_force_n_m",
         "dynamic_factor",
+        "peak_rail_seat_force_n",
+        "peak_ballast_force_n",
     ];
 
     /// The summary's values in the order of [`Summary::NAMES`].
-    pub fn values(&self) -> [f64; 11] {
+    pub fn values(&self) -> [f64; 13] {
         [
             self.peak_force_n,
             self.time_of_peak_s,
@@ -126,6 +142,8 @@ impl Summary {
             self.peak_pad_force_n_m,
             self.peak_ballast_force_n_m,
             self.dynamic_factor,
+            self.peak_rail_seat_force_n,
+            self.peak_ballast_force_n,
         ]
     }
 }

@@ -51,7 +51,7 @@ fn row_case(row: &HashMap<String, String>) -> String {
 #[test]
 fn probe() {
     let rows = reference_csv("discrete.csv");
-    for row in rows.iter().filter(|r| r["speed_m_s"] == "15" || r["speed_m_s"] == "40") {
+    for row in rows.iter().filter(|r| r["speed_m_s"] == "15") {
         let t = Instant::now();
         let s = run(&row_case(row)).summary;
         let num = |k: &str| row[k].parse::<f64>().unwrap();
@@ -65,6 +65,13 @@ fn probe() {
             s.peak_bending_moment_nm,
             num("peak_bending_moment_nm"),
             100.0 * (s.peak_bending_moment_nm / num("peak_bending_moment_nm") - 1.0),
+        );
+        println!(
+            "   seat {:.1} vs {:.1}, ballast {:.1} vs {:.1}",
+            s.peak_rail_seat_force_n,
+            num("peak_rail_seat_force_n"),
+            s.peak_ballast_force_n,
+            num("peak_ballast_force_n")
         );
         let _ = rel(1.0, 1.0);
     }

@@ -238,6 +238,16 @@ impl LoadMethod<'_> {
             }
         }
     }
+
+    /// The sleepers' largest forces on discrete sleepers; NaN otherwise.
+    fn sleepers(self, p: &[f64], wanted: Wanted) -> track_discrete::SleeperLoads {
+        match self {
+            LoadMethod::Discrete(plan, placement) => {
+                track_discrete::sleeper_loads(&plan.sleepers, placement, plan.dt_s, p, wanted.from)
+            }
+            _ => track_discrete::SleeperLoads::unknown(p.len()),
+        }
+    }
 }
 
 fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
@@ -315,6 +325,8 @@ pub(crate) trait Record {
     const WHOLE_LOADS: bool;
     /// Takes the track loads at every step, once the loop is done.
     fn put_loads(&mut self, loads: Loads);
+    /// Takes the sleepers' largest forces at every step, once the loop is done.
+    fn put_sleeper_loads(&mut self, _: track_discrete::SleeperLoads) {}
 }
 
 impl Record for History {
@@ -340,6 +352,10 @@ impl Record for History {
         self.sleeper_displacement_m = loads.sleeper;
         self.pad_force_n_m = loads.pad;
         self.ballast_force_n_m = loads.ballast;
+    }
+    fn put_sleeper_loads(&mut self, sleepers: track_discrete::SleeperLoads) {
+        self.rail_seat_force_n = sleepers.rail_seat;
+        self.sleeper_ballast_force_n = sleepers.ballast;
     }
 }
 
@@ -498,9 +514,11 @@ fn run<R: Record>(
     } else {
         Wanted { from: w.steady.start, sleeper: false }
     };
+    let sleepers = loads.sleepers(p, wanted);
     let loads = loads.loads(p, wanted);
-    let summary = summarize(problem, dt, p, delta, &loads, w);
+    let summary = summarize(problem, dt, p, delta, &loads, &sleepers, w);
     record.put_loads(loads);
+    record.put_sleeper_loads(sleepers);
     Ok(Run { record, summary, solved_steps: solved })
 }
 
@@ -537,11 +555,21 @@ fn windows(problem: &Problem, dt: f64, n: usize) -> Windows {
 
 /// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
-fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], loads: &Loads, w: Windows) -> Summary {
+fn summarize(
+    problem: &Problem,
+    dt: f64,
+    p: &[f64],
+    delta: &[f64],
+    loads: &Loads,
+    sleepers: &track_discrete::SleeperLoads,
+    w: Windows,
+) -> Summary {
     let steady_peak = |y: &[f64]| refined_extreme(dt, y, w.steady.clone(), 1.0).0;
     let peak_bending_moment_nm = steady_peak(&loads.moment);
     let peak_pad_force_n_m = steady_peak(&loads.pad);
     let peak_ballast_force_n_m = steady_peak(&loads.ballast);
+    let peak_rail_seat_force_n = steady_peak(&sleepers.rail_seat);
+    let peak_ballast_force_n = steady_peak(&sleepers.ballast);
     let (peak_force_n, time_of_peak_s) = refined_extreme(dt, p, w.steady.clone(), 1.0);
     let (first_impact_peak_n, _) = refined_extreme(dt, p, w.first.clone(), 1.0);
     let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
@@ -559,6 +587,8 @@ fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], loads: &Loads
         peak_pad_force_n_m,
         peak_ballast_force_n_m,
         dynamic_factor: peak_force_n / problem.vehicle.static_load_n,
+        peak_rail_seat_force_n,
+        peak_ballast_force_n,
     }
 }
 

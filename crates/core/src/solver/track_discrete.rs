@@ -113,6 +113,8 @@ pub struct DiscretePlan {
     pub displacement: BayKernel,
     /// The rail's bending moment at the contact (N·m per N·s).
     pub moment: BayKernel,
+    /// The sleepers' rail-seat and ballast forces.
+    pub sleepers: SleeperKernels,
 }
 
 impl DiscretePlan {
@@ -139,6 +141,7 @@ impl DiscretePlan {
         let d = s.sleeper_spacing_m;
         // The offset does not matter for the kernels: tabulate from a sleeper at 0.
         let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        let sleeper_kernels = SleeperKernels::new(track, dt_s, horizon_s, max_frequency_hz, frequency_step_hz, positions)?;
         let frequency_step_hz = frequency_step_hz / FREQUENCY_REFINEMENT;
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::EdgeCorrected };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
@@ -156,6 +159,7 @@ impl DiscretePlan {
             dt_s,
             displacement: kernel(ContactQuantity::Displacement)?,
             moment: kernel(ContactQuantity::BendingMoment)?,
+            sleepers: sleeper_kernels,
         })
     }
 
@@ -314,6 +318,149 @@ pub(crate) fn convolve(kernel: &BayKernel, placement: Placement, dt_s: f64, p: &
         }
         let own = kernel_at(h, lags, &nodes[n], n, n) * d6 * (at(n as isize - 1) + 2.0 * p[n]);
         *y = dot(&k_n[..n - start], &q[start..n]) + own;
+    }
+    out
+}
+
+/// The sleepers whose forces are tabulated, numbered from the sleeper behind the load (0): the
+/// wheel moves on, so the sleepers it loads later are ahead of the ones behind its earlier forces
+/// (V·T/d = 4 bays at 40 m/s and the default horizon).
+pub const TABULATED_SLEEPERS: std::ops::RangeInclusive<i64> = -2..=7;
+
+/// The sleepers reported at each step, numbered from the one behind the contact: the largest
+/// rail-seat and ballast forces are under and next to the wheel.
+pub const REPORTED_SLEEPERS: std::ops::RangeInclusive<i64> = -1..=2;
+
+/// The sleepers' rail-seat and ballast force kernels across a bay (they do not depend on the speed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SleeperKernels {
+    /// `[position][sleeper][lag]`, sleepers as [`TABULATED_SLEEPERS`].
+    rail_seat: Vec<Vec<Vec<f64>>>,
+    ballast: Vec<Vec<Vec<f64>>>,
+    positions: usize,
+    lags: usize,
+}
+
+impl SleeperKernels {
+    /// Tabulates the kernels of `track` (discrete) at `positions` per bay, causal
+    /// ([`DiscreteTrack::causal_sleeper_force_green`]), by the trapezoidal rule on the case's grid:
+    /// the sleepers are nodes of the pinned-pinned modes, so their forces have no band-edge waves.
+    pub fn new(
+        track: &Track,
+        dt_s: f64,
+        horizon_s: f64,
+        max_frequency_hz: f64,
+        frequency_step_hz: f64,
+        positions: usize,
+    ) -> Result<SleeperKernels> {
+        let Some(s) = sleepers(track) else {
+            return Err(Error::invalid("support", "\"continuous\"", "a discrete track's kernels need sleepers"));
+        };
+        let d = s.sleeper_spacing_m;
+        let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::Trapezoid };
+        let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
+        let sleepers: Vec<i64> = TABULATED_SLEEPERS.collect();
+        let g = discrete.causal_sleeper_force_green(dt_s, horizon_s, &grid, &xs, &sleepers)?;
+        let lags = g.rail_seat[0][0].len();
+        Ok(SleeperKernels { rail_seat: g.rail_seat, ballast: g.ballast, positions, lags })
+    }
+}
+
+/// The largest rail-seat and ballast forces over the reported sleepers at every step (N).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SleeperLoads {
+    pub rail_seat: Vec<f64>,
+    pub ballast: Vec<f64>,
+}
+
+impl SleeperLoads {
+    /// Not computed: NaN.
+    pub fn unknown(n: usize) -> SleeperLoads {
+        SleeperLoads { rail_seat: vec![f64::NAN; n], ballast: vec![f64::NAN; n] }
+    }
+}
+
+/// Node i's place for the sleeper kernels: its sleeper, its two positions' rows (the second one
+/// row 0 of the next bay when it wraps) and the weight of the second.
+#[derive(Debug, Clone, Copy)]
+struct SleeperNode {
+    sleeper: i64,
+    first: usize,
+    second: usize,
+    /// 1 when the second row is row 0 of the next bay (its sleepers counted from the next one).
+    shift: i64,
+    alpha: f64,
+}
+
+impl Placement {
+    fn sleeper_node(&self, positions: usize, i: usize) -> SleeperNode {
+        let (d, offset) = (self.sleepers.sleeper_spacing_m, self.sleepers.sleeper_offset_m);
+        let x = self.speed_m_s * (i as f64 * self.dt_s);
+        let bays = (x - offset) / d;
+        let sleeper = bays.floor();
+        let l = (bays - sleeper).clamp(0.0, 1.0) * positions as f64;
+        let p = (l.floor() as usize).min(positions - 1);
+        let alpha = (l - p as f64).clamp(0.0, 1.0);
+        let (second, shift) = if p + 1 == positions { (0, 1) } else { (p + 1, 0) };
+        SleeperNode { sleeper: sleeper as i64, first: p, second, shift, alpha }
+    }
+}
+
+/// The rail-seat and ballast forces of the reported sleepers at every step n ≥ `from` (the
+/// largest of each over them), by the same time-variant product rule as [`convolve`]; 0 before.
+pub(crate) fn sleeper_loads(
+    kernels: &SleeperKernels,
+    placement: Placement,
+    dt_s: f64,
+    p: &[f64],
+    from: usize,
+) -> SleeperLoads {
+    let n_all = p.len();
+    let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
+    let d6 = dt_s / 6.0;
+    let at = |i: isize| if i < 0 || i as usize >= n_all { 0.0 } else { p[i as usize] };
+    let nodes: Vec<SleeperNode> = (0..n_all).map(|i| placement.sleeper_node(kernels.positions, i)).collect();
+    let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
+    let lags = kernels.lags;
+    for n in from..n_all {
+        let start = n.saturating_sub(lags - 1);
+        let here = nodes[n].sleeper;
+        let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for j in REPORTED_SLEEPERS.map(|r| here + r) {
+            let (mut seat, mut ballast) = (0.0, 0.0);
+            for (i, node) in nodes.iter().enumerate().take(n + 1).skip(start) {
+                let q = if i == n {
+                    d6 * (at(n as isize - 1) + 2.0 * p[n])
+                } else {
+                    d6 * (at(i as isize - 1) + 4.0 * p[i] + p[i + 1])
+                };
+                if q == 0.0 {
+                    continue;
+                }
+                let lag = n - i;
+                let row = |pos: usize, rel: i64, k: &Vec<Vec<Vec<f64>>>| {
+                    if rel < lo || rel > hi {
+                        0.0
+                    } else {
+                        k[pos][(rel - lo) as usize][lag]
+                    }
+                };
+                let r1 = j - node.sleeper;
+                let r2 = r1 - node.shift;
+                let a = node.alpha;
+                let s1 = row(node.first, r1, &kernels.rail_seat);
+                let s2 = row(node.second, r2, &kernels.rail_seat);
+                let b1 = row(node.first, r1, &kernels.ballast);
+                let b2 = row(node.second, r2, &kernels.ballast);
+                seat += q * (s1 + a * (s2 - s1));
+                ballast += q * (b1 + a * (b2 - b1));
+            }
+            seat_max = seat_max.max(seat);
+            ballast_max = ballast_max.max(ballast);
+        }
+        out.rail_seat[n] = seat_max;
+        out.ballast[n] = ballast_max;
     }
     out
 }

@@ -511,6 +511,49 @@ impl DiscreteTrack {
         load_positions_m: &[f64],
         sleepers: &[i64],
     ) -> Result<SleeperForceGreen> {
+        self.sleeper_force_green_signed(dt_s, horizon_s, grid, load_positions_m, sleepers, 1.0)
+    }
+
+    /// The causal form of [`DiscreteTrack::sleeper_force_green`], as
+    /// [`DiscreteTrack::causal_contact_green`]: the rail-seat force has the pad damper's iω·cr·d, so
+    /// its spectrum falls slowly and the plain transform smears half of its sharp start before lag
+    /// 0; twice the even part keeps it. The e^(−iωs) half is summed over the first
+    /// [`super::green::CAUSAL_SPAN_S`].
+    ///
+    /// Errors as [`DiscreteTrack::sleeper_force_green`].
+    pub fn causal_sleeper_force_green(
+        &self,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        sleepers: &[i64],
+    ) -> Result<SleeperForceGreen> {
+        let mut direct = self.sleeper_force_green_signed(dt_s, horizon_s, grid, load_positions_m, sleepers, 1.0)?;
+        let span = super::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
+        let mirror = self.sleeper_force_green_signed(dt_s, span, grid, load_positions_m, sleepers, -1.0)?;
+        for (all, m) in [(&mut direct.rail_seat, &mirror.rail_seat), (&mut direct.ballast, &mirror.ballast)] {
+            for (rows, mrows) in all.iter_mut().zip(m) {
+                for (row, mrow) in rows.iter_mut().zip(mrows) {
+                    for (h, x) in row.iter_mut().zip(mrow) {
+                        *h += x;
+                    }
+                }
+            }
+        }
+        Ok(direct)
+    }
+
+    /// [`DiscreteTrack::sleeper_force_green`] with the carrier e^(sign·iωs).
+    fn sleeper_force_green_signed(
+        &self,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        sleepers: &[i64],
+        sign: f64,
+    ) -> Result<SleeperForceGreen> {
         check_grid(0.0, dt_s, horizon_s, grid)?;
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let df = grid.frequency_step_hz;
@@ -522,11 +565,11 @@ impl DiscreteTrack {
             let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
             let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
             // 2·w·e^{iωs} at every lag, restarted from the exact phase every 64.
-            let step = Complex64::from_polar(1.0, omega * dt_s);
+            let step = Complex64::from_polar(1.0, sign * omega * dt_s);
             let mut phase = Complex64::new(0.0, 0.0);
             for (k, p) in phases.iter_mut().enumerate() {
                 phase = if k % 64 == 0 {
-                    Complex64::from_polar(2.0 * weight, omega * dt_s * k as f64)
+                    Complex64::from_polar(2.0 * weight, sign * omega * dt_s * k as f64)
                 } else {
                     phase * step
                 };
