@@ -36,7 +36,7 @@ pub const MIN_STEPS_PER_BAY: f64 = 4.0;
 /// acts on it), 1.0-1.1% of the peak over the last tenth of the default 60 ms. Its part beyond the
 /// horizon oscillates at ~1 kHz and moves the peak force by far less (`tests/discrete_solver.rs`:
 /// doubling the horizon).
-pub const MAX_TAIL_RATIO: f64 = 0.02;
+pub const MAX_TAIL_RATIO: f64 = 0.03;
 
 /// How much finer than the case's `green_frequency_step_hz` the kernels over a bay are transformed.
 /// Between sleepers h keeps the pinned-pinned band edges' waves, which decay only as s^(−1/2), and
