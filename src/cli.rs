@@ -257,6 +257,21 @@ fn summary_json(case: &Case, s: &wheelflat_core::Summary) -> Value {
     let mut m = serde_json::to_value(s).expect("summary serialises");
     let obj = m.as_object_mut().expect("object");
     obj.insert("case".into(), Value::Object(case.to_json()));
+    if case.support == wheelflat_core::SupportModel::Discrete {
+        // Each sleeper: one mass ms·d on a pad (kr·d, cr·d) and on ballast (kb·d, cb·d).
+        let d = case.sleeper_spacing_m;
+        obj.insert(
+            "per_sleeper".into(),
+            json!({
+                "sleeper_spacing_m": d,
+                "sleeper_mass_kg": case.sleeper_mass_kg_m * d,
+                "pad_stiffness_n_m": case.pad_stiffness_n_m2 * d,
+                "pad_damping_n_s_m": case.pad_damping_n_s_m2 * d,
+                "ballast_stiffness_n_m": case.ballast_stiffness_n_m2 * d,
+                "ballast_damping_n_s_m": case.ballast_damping_n_s_m2 * d,
+            }),
+        );
+    }
     obj.insert("engine_version".into(), json!(wheelflat_core::VERSION));
     obj.insert("peak_refinement".into(), json!("parabola through the three samples around the extreme"));
     m

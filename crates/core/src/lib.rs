@@ -31,7 +31,9 @@ pub use flat::{Flat, FlatShape};
 pub use problem::{Method, Problem, RunLength, SolverMethod};
 pub use solution::{History, Solution, Summary};
 pub use solver::{solve, solve_moving, solve_planned, solve_summary, solve_with, SpeedPlan};
-pub use track::{MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen};
+pub use track::{
+    MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
+};
 pub use vehicle::{Vehicle, VehicleModel};
 
 /// The engine's version, recorded in every output.

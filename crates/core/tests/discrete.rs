@@ -458,8 +458,7 @@ fn the_moving_green_function_is_periodic_in_the_load_position_and_refuses_bad_in
 
 fn timoshenko(d: f64, offset: f64) -> DiscreteTrack {
     // The reference's section (reference/track/README.md): G = 8.1e10 Pa, κ = 0.4, ρ = 7850 kg/m³.
-    let section =
-        Timoshenko { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 };
+    let section = Timoshenko { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 };
     discrete(d, offset).with_rail(Rail::Timoshenko(section)).unwrap()
 }
 
@@ -583,8 +582,7 @@ fn timoshenko_reciprocity_periodicity_and_its_euler_limit() {
         assert!(worst < 1e-12, "{f} Hz: {worst:e}");
     }
     // Shear-rigid and without rotary inertia (G → ∞, ρ → 0 at fixed mr), it is the Euler rail.
-    let stiff =
-        Timoshenko { rail_shear_modulus_pa: 8.1e16, rail_shear_coefficient: 0.4, rail_density_kg_m3: 1e-3 };
+    let stiff = Timoshenko { rail_shear_modulus_pa: 8.1e16, rail_shear_coefficient: 0.4, rail_density_kg_m3: 1e-3 };
     let (euler, limit) = (discrete(0.6, 0.13), discrete(0.6, 0.13).with_rail(Rail::Timoshenko(stiff)).unwrap());
     // (Not at Euler's f_pp, where the limit's own edge, shifted by 1e-8, is singular.)
     for f in [0.0, 300.0, 2000.0, 5000.0] {

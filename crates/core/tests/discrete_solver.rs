@@ -8,7 +8,9 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
 use wheelflat_core::solver::track_discrete::DiscretePlan;
-use wheelflat_core::{solve, solve_planned, Case, Method, Problem, Solution, SolverMethod, SpeedPlan, Summary, TrackGreen};
+use wheelflat_core::{
+    solve, solve_planned, Case, Method, Problem, Solution, SolverMethod, SpeedPlan, Summary, TrackGreen,
+};
 
 fn run(json: &str) -> Solution {
     let (p, m) = Case::from_json_str(json).expect("valid case").resolve().expect("resolves");
@@ -76,7 +78,8 @@ fn every_discrete_row_of_the_references() {
     ];
     let mut rows = reference_csv("discrete.csv");
     assert_eq!(rows.len(), 16);
-    let timoshenko: Vec<_> = reference_csv("timoshenko.csv").into_iter().filter(|r| r["support"] == "discrete").collect();
+    let timoshenko: Vec<_> =
+        reference_csv("timoshenko.csv").into_iter().filter(|r| r["support"] == "discrete").collect();
     assert_eq!(timoshenko.len(), 3);
     rows.extend(timoshenko);
     let mut plans: HashMap<(String, String), SpeedPlan> = HashMap::new();
@@ -166,9 +169,10 @@ fn no_flat_the_force_oscillates_at_the_sleeper_passing_frequency() {
         }
         2.0 * (c * c + si * si).sqrt() / n as f64
     };
-    let (best, a) = (1..=300)
-        .map(|k| (k as f64 / 0.6, amplitude(k as f64 / 0.6)))
-        .fold((0.0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+    let (best, a) =
+        (1..=300)
+            .map(|k| (k as f64 / 0.6, amplitude(k as f64 / 0.6)))
+            .fold((0.0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
     println!("strongest component: {best:.2} Hz, {a:.1} N (reference 376 N)");
     assert!((best - 20.0 / 0.6).abs() < 0.01, "the strongest component is at {best} Hz");
     assert!(rel(a, 376.0) < 0.1, "amplitude {a} N");
@@ -182,11 +186,18 @@ fn a_short_spacing_approaches_the_continuous_track() {
     let continuous = run(&format!("{{{base}}}")).summary;
     let mut last = f64::INFINITY;
     for d in [0.6, 0.3, 0.1] {
-        let s = run(&format!(r#"{{{base}, "support": "discrete", "sleeper_spacing_m": {d}, "sleeper_offset_m": 0.0}}"#))
-            .summary;
-        let (force, moment) =
-            (rel(s.peak_force_n, continuous.peak_force_n), rel(s.peak_bending_moment_nm, continuous.peak_bending_moment_nm));
-        println!("d = {d} m: peak force {:+.4}%, moment {:+.4}% from the continuous track", 100.0 * force, 100.0 * moment);
+        let s =
+            run(&format!(r#"{{{base}, "support": "discrete", "sleeper_spacing_m": {d}, "sleeper_offset_m": 0.0}}"#))
+                .summary;
+        let (force, moment) = (
+            rel(s.peak_force_n, continuous.peak_force_n),
+            rel(s.peak_bending_moment_nm, continuous.peak_bending_moment_nm),
+        );
+        println!(
+            "d = {d} m: peak force {:+.4}%, moment {:+.4}% from the continuous track",
+            100.0 * force,
+            100.0 * moment
+        );
         assert!(force < last || force < 1e-3, "d = {d}: {force} after {last}");
         last = force;
         if d == 0.1 {
@@ -201,9 +212,11 @@ fn a_short_spacing_approaches_the_continuous_track() {
 /// the error at the 24 positions used is about the last change, 3e-4 of the peak.
 #[test]
 fn the_interpolation_across_the_bay_converges() {
-    let (problem, method) = resolve(r#"{"speed_m_s": 30.0, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.1}"#);
-    let counts: Vec<usize> =
-        std::env::var("POSITIONS").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![12, 24, 48]);
+    let (problem, method) =
+        resolve(r#"{"speed_m_s": 30.0, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.1}"#);
+    let counts: Vec<usize> = std::env::var("POSITIONS")
+        .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or(vec![12, 24, 48]);
     let peaks: Vec<f64> = counts
         .iter()
         .map(|&positions| {
@@ -224,7 +237,8 @@ fn the_interpolation_across_the_bay_converges() {
 /// bit.
 #[test]
 fn on_sleepers_fast_is_the_literal_method() {
-    let (problem, method) = resolve(r#"{"speed_m_s": 25.0, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.45}"#);
+    let (problem, method) =
+        resolve(r#"{"speed_m_s": 25.0, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.45}"#);
     let plan = plan(&problem, &method);
     let literal = Method { solver: SolverMethod::Literal, ..method };
     let fast = Method { solver: SolverMethod::Fast, ..method };
@@ -245,7 +259,10 @@ fn bad_sleepers_are_refused() {
         (r#"{"support": "discrete", "sleeper_spacing_m": -0.6}"#, "sleeper_spacing_m"),
         (r#"{"support": "discrete", "sleeper_offset_m": 0.6}"#, "sleeper_offset_m"),
         (r#"{"support": "discrete", "sleeper_offset_m": -0.01}"#, "sleeper_offset_m"),
-        (r#"{"support": "discrete", "speed_m_s": 40, "sleeper_spacing_m": 0.006, "sleeper_offset_m": 0}"#, "sleeper_spacing_m"),
+        (
+            r#"{"support": "discrete", "speed_m_s": 40, "sleeper_spacing_m": 0.006, "sleeper_offset_m": 0}"#,
+            "sleeper_spacing_m",
+        ),
         (r#"{"support": "sleepers"}"#, "support"),
     ] {
         let e = Case::from_json_str(json).and_then(|c| c.resolve()).unwrap_err();
@@ -253,10 +270,12 @@ fn bad_sleepers_are_refused() {
         assert_eq!(e.field(), Some(field), "{json}");
     }
     // 4·V·Δt at 40 m/s is 6.4 mm: 6.5 mm is allowed.
-    Case::from_json_str(r#"{"support": "discrete", "speed_m_s": 40, "sleeper_spacing_m": 0.0065, "sleeper_offset_m": 0}"#)
-        .unwrap()
-        .resolve()
-        .unwrap();
+    Case::from_json_str(
+        r#"{"support": "discrete", "speed_m_s": 40, "sleeper_spacing_m": 0.0065, "sleeper_offset_m": 0}"#,
+    )
+    .unwrap()
+    .resolve()
+    .unwrap();
 }
 
 /// On the continuous track the sleepers' fields are NaN; on sleepers the per-metre pad and

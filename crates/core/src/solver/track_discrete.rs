@@ -141,14 +141,19 @@ impl DiscretePlan {
         let d = s.sleeper_spacing_m;
         // The offset does not matter for the kernels: tabulate from a sleeper at 0.
         let discrete = DiscreteTrack::new(*track, d, 0.0)?;
-        let sleeper_kernels = SleeperKernels::new(track, dt_s, horizon_s, max_frequency_hz, frequency_step_hz, positions)?;
+        let sleeper_kernels =
+            SleeperKernels::new(track, dt_s, horizon_s, max_frequency_hz, frequency_step_hz, positions)?;
         let frequency_step_hz = frequency_step_hz / FREQUENCY_REFINEMENT;
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::EdgeCorrected };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
         let kernel = |q| -> Result<BayKernel> {
             let t = match q {
-                ContactQuantity::Displacement => discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs),
-                ContactQuantity::BendingMoment => discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs),
+                ContactQuantity::Displacement => {
+                    discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs)
+                }
+                ContactQuantity::BendingMoment => {
+                    discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs)
+                }
             }?;
             let lags = t.samples[0].len();
             Ok(BayKernel { positions, lags, samples: t.samples.concat() })

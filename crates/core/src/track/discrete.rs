@@ -381,7 +381,8 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
-        let mut direct = self.contact_green_signed(quantity, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 1.0)?;
+        let mut direct =
+            self.contact_green_signed(quantity, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 1.0)?;
         let span = super::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
         let mirror = self.contact_green_signed(quantity, speed_m_s, dt_s, span, grid, load_positions_m, -1.0)?;
         for (row, m) in direct.samples.iter_mut().zip(&mirror.samples) {
@@ -1212,8 +1213,7 @@ mod tests {
     #[test]
     fn the_euler_rails_fundamental_solutions_are_the_exponential_of_its_first_order_system() {
         let track = Case::default().resolve().unwrap().0.track;
-        let section =
-            Timoshenko { rail_shear_modulus_pa: 1.0, rail_shear_coefficient: 1.0, rail_density_kg_m3: 1.0 };
+        let section = Timoshenko { rail_shear_modulus_pa: 1.0, rail_shear_coefficient: 1.0, rail_density_kg_m3: 1.0 };
         let mut worst = 0.0_f64;
         for f in [0.0, 100.0, 1285.0, 4000.0, 10_000.0] {
             let om = 2.0 * std::f64::consts::PI * f;
@@ -1286,11 +1286,8 @@ mod tests {
     #[test]
     fn the_field_along_the_lags_is_the_field_at_each_point() {
         let euler = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, 0.25).unwrap();
-        let section = Timoshenko {
-            rail_shear_modulus_pa: 8.1e10,
-            rail_shear_coefficient: 0.4,
-            rail_density_kg_m3: 7850.0,
-        };
+        let section =
+            Timoshenko { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 };
         for t in [euler, euler.with_rail(Rail::Timoshenko(section)).unwrap()] {
             for f in [0.0, 700.0, 5000.0, 10_000.0] {
                 let r = t.response(0.4, 2.0 * std::f64::consts::PI * f);
