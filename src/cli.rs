@@ -36,12 +36,18 @@ enum Command {
         json: bool,
     },
     /// Write the track's point Green's function g_w(0,0,t) (Fig. 3) as green.parquet and print its peak.
+    /// On a discrete track: for a force at --bay-position-m, and receptance.parquet above a
+    /// sleeper and at midspan.
     Green {
         /// The case file (its track and Green's-function settings are used).
         case: PathBuf,
         /// Output folder [default: results/<case file name>/].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// On a discrete track, where in the bay the force acts: metres past the sleeper behind it,
+        /// in [0, sleeper_spacing_m) [default: 0, above a sleeper].
+        #[arg(long)]
+        bay_position_m: Option<f64>,
     },
     /// Run a study: peaks.parquet and peaks.svg in the output folder.
     Sweep {
@@ -141,7 +147,7 @@ pub fn main() -> i32 {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate { case, out, json } => simulate(&case, out, json),
-        Command::Green { case, out } => green(&case, out),
+        Command::Green { case, out, bay_position_m } => green(&case, out, bay_position_m),
         Command::Sweep { study, out, threads, quiet, resume, shard } => {
             sweep(&study, out, threads, quiet, resume, shard)
         }
@@ -277,11 +283,17 @@ fn summary_json(case: &Case, s: &wheelflat_core::Summary) -> Value {
     m
 }
 
-fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
+fn green(path: &Path, out: Option<PathBuf>, bay_position_m: Option<f64>) -> Result<()> {
     let case = load_case(path)?;
     let dir = default_dir(out, &stem(path));
     writable(&dir)?;
     let (problem, method) = case.resolve()?;
+    if let wheelflat_core::Support::Discrete(sleepers) = problem.track.support {
+        return green_discrete(&case, &problem, &method, sleepers, &dir, bay_position_m);
+    }
+    if let Some(x) = bay_position_m {
+        return Err(InputError(format!("--bay-position-m {x}: only for a case with support = \"discrete\"")).into());
+    }
     let plan = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
     // The discrete transform has period 1/df; its last tenth shows the image of t < 0, so stop before.
     let dt = method.time_step_s;
@@ -299,6 +311,69 @@ fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
     write_parquet(&dir.join("green.parquet"), &table, &meta, 1 << 16)?;
     println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak * 1e6, t[k] * 1e3);
     println!("wrote {}/green.parquet", dir.display());
+    Ok(())
+}
+
+/// `green` on discrete sleepers: green.parquet with the point Green's function g(ξ, ξ, t) and the
+/// moving-contact one h(t; ξ) at the case's speed for a force at ξ (the bay position past the
+/// sleeper behind it), both by the edge-corrected transform over the horizon; receptance.parquet
+/// with the point receptance above a sleeper and at midspan on the case's frequency grid.
+fn green_discrete(
+    case: &Case,
+    problem: &wheelflat_core::Problem,
+    method: &wheelflat_core::Method,
+    sleepers: wheelflat_core::Sleepers,
+    dir: &Path,
+    bay_position_m: Option<f64>,
+) -> Result<()> {
+    use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule};
+    let d = sleepers.sleeper_spacing_m;
+    let xi = bay_position_m.unwrap_or(0.0);
+    if !(xi.is_finite() && (0.0..d).contains(&xi)) {
+        return Err(InputError(format!("--bay-position-m {xi}: must be in [0, sleeper_spacing_m) = [0, {d}) m")).into());
+    }
+    let track = DiscreteTrack::new(problem.track, d, 0.0)?;
+    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule: FrequencyRule::EdgeCorrected };
+    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+    let point = track.moving_green(0.0, dt, horizon, &grid, &[xi])?.samples.remove(0);
+    let moving = track.moving_green(problem.speed_m_s, dt, horizon, &grid, &[xi])?.samples.remove(0);
+    let t: Vec<f64> = (0..point.len()).map(|k| k as f64 * dt).collect();
+    let (k, peak) = point
+        .iter()
+        .enumerate()
+        .fold((0, 0.0_f64), |(bk, b), (k, &v)| if v.abs() > b { (k, v.abs()) } else { (bk, b) });
+    let mut table = Table::new();
+    table.push_f64("t_s", t.clone());
+    table.push_f64("green_m_n_s", point);
+    table.push_f64("moving_green_m_n_s", moving);
+    let mut meta = vec![("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string())];
+    meta.push(("wheelflat.bay_position_m".to_string(), xi.to_string()));
+    write_parquet(&dir.join("green.parquet"), &table, &meta, 1 << 16)?;
+    // The point receptance above a sleeper and at midspan.
+    let m_max = (f_max / df + 1e-9).floor() as usize;
+    let f: Vec<f64> = (0..=m_max).map(|m| m as f64 * df).collect();
+    let mut receptance = Table::new();
+    receptance.push_f64("frequency_hz", f.clone());
+    let mut midspan_peak = (0.0, 0.0_f64);
+    for (name, x) in [("above_sleeper", 0.0), ("midspan", 0.5 * d)] {
+        let g: Vec<_> = f.iter().map(|&f| track.receptance(x, x, 2.0 * std::f64::consts::PI * f)).collect();
+        if name == "midspan" {
+            midspan_peak =
+                f.iter().zip(&g).fold((0.0, 0.0), |b, (&f, g)| if g.norm() > b.1 { (f, g.norm()) } else { b });
+        }
+        receptance.push_f64(&format!("receptance_{name}_re_m_n"), g.iter().map(|g| g.re).collect());
+        receptance.push_f64(&format!("receptance_{name}_im_m_n"), g.iter().map(|g| g.im).collect());
+        receptance.push_f64(&format!("receptance_{name}_abs_m_n"), g.iter().map(|g| g.norm()).collect());
+    }
+    write_parquet(&dir.join("receptance.parquet"), &receptance, &meta[..1], 1 << 16)?;
+    println!(
+        "peak of g(ξ,ξ,t) at ξ = {xi} m past a sleeper: {:.4} µm/(N·s) at t = {:.3} ms; midspan receptance peaks at {:.0} Hz",
+        peak * 1e6,
+        t[k] * 1e3,
+        midspan_peak.0
+    );
+    println!("wrote {}/green.parquet, receptance.parquet", dir.display());
     Ok(())
 }
 

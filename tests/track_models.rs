@@ -60,9 +60,14 @@ fn sweep(study: &str, out: &Path) {
 #[test]
 fn track_models_study_by_both_methods_and_what_shear_does_to_the_impact() {
     let dir = tempfile::tempdir().unwrap();
-    sweep(&study("track-models.json"), &dir.path().join("fast"));
+    // The continuous rows only: on sleepers every point costs a tabulation over the bay per speed
+    // (minutes for the whole study); tests/discrete.rs runs the discrete rows' methods.
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(study("track-models.json")).unwrap()).unwrap();
+    json["grid"]["support"] = serde_json::json!(["continuous"]);
+    let fast_file = dir.path().join("track-models-continuous.json");
+    std::fs::write(&fast_file, json.to_string()).unwrap();
+    sweep(&s(&fast_file), &dir.path().join("fast"));
     json["base"]["solver_method"] = "literal".into();
     let literal_file = dir.path().join("track-models-literal.json");
     std::fs::write(&literal_file, json.to_string()).unwrap();

@@ -1,0 +1,63 @@
+//! Discrete sleepers through the binary: `simulate` (summary fields, per-sleeper values, NaN and
+//! null for what does not apply) and `green` (the bay-position flag, the point receptance above a
+//! sleeper and at midspan with its pinned-pinned peak).
+
+mod common;
+use common::*;
+use wheelflat_sweep::table::read_parquet;
+
+#[test]
+fn simulate_on_sleepers_writes_the_sleeper_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("sleepers.json");
+    std::fs::write(&file, r#"{"speed_m_s": 30, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.2}"#)
+        .unwrap();
+    let out = dir.path().join("out");
+    let summary = simulate_json(&s(&file), &out);
+    assert!(summary["peak_pad_force_n_m"].is_null() && summary["peak_ballast_force_n_m"].is_null());
+    let seat = summary["peak_rail_seat_force_n"].as_f64().unwrap();
+    let ballast = summary["peak_ballast_force_n"].as_f64().unwrap();
+    assert!(seat > 50_000.0 && ballast > 50_000.0, "{seat} {ballast}");
+    let per = &summary["per_sleeper"];
+    assert!(rel(per["sleeper_mass_kg"].as_f64().unwrap(), 184.0 * 0.6) < 1e-12);
+    assert!(rel(per["pad_stiffness_n_m"].as_f64().unwrap(), 4.0e8 * 0.6) < 1e-12);
+    assert!(rel(per["ballast_damping_n_s_m"].as_f64().unwrap(), 1.17e5 * 0.6) < 1e-12);
+    let (h, _) = read_parquet(&out.join("history.parquet")).unwrap();
+    let seat_history = h.f64s("rail_seat_force_n").unwrap();
+    assert!(seat_history.iter().all(|x| x.is_finite()));
+    assert!(h.f64s("pad_force_n_m").unwrap().iter().all(|x| x.is_nan()));
+    // On the continuous track the sleeper fields are null, and there are no per-sleeper values.
+    let file = dir.path().join("continuous.json");
+    std::fs::write(&file, r#"{"speed_m_s": 30, "flat_passages": 2}"#).unwrap();
+    let summary = simulate_json(&s(&file), &dir.path().join("c"));
+    assert!(summary["peak_rail_seat_force_n"].is_null() && summary.get("per_sleeper").is_none());
+}
+
+/// The point receptance at midspan peaks at the pinned-pinned frequency, 1 285.3 Hz for the Euler
+/// rail on d = 0.6 m (1 280 or 1 290 Hz on the 10 Hz grid); above a sleeper it does not.
+#[test]
+fn green_on_sleepers_writes_the_receptance_above_a_sleeper_and_at_midspan() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("sleepers.json");
+    std::fs::write(&file, r#"{"speed_m_s": 20, "support": "discrete", "green_max_frequency_hz": 3000}"#).unwrap();
+    let out = dir.path().join("out");
+    ok(&["green", &s(&file), "--out", &s(&out), "--bay-position-m", "0.3"]);
+    let (r, _) = read_parquet(&out.join("receptance.parquet")).unwrap();
+    let f = r.f64s("frequency_hz").unwrap();
+    let peak_of = |name: &str| {
+        let g = r.f64s(name).unwrap();
+        let k = (1..g.len()).max_by(|&a, &b| g[a].total_cmp(&g[b])).unwrap();
+        (f[k], g[k])
+    };
+    let (f_mid, g_mid) = peak_of("receptance_midspan_abs_m_n");
+    println!("midspan receptance peaks at {f_mid} Hz");
+    assert!((f_mid - 1285.3).abs() < 10.0, "{f_mid}");
+    let above = r.f64s("receptance_above_sleeper_abs_m_n").unwrap();
+    let k = f.iter().position(|&x| x == f_mid).unwrap();
+    assert!(g_mid > 5.0 * above[k], "{g_mid} vs {}", above[k]);
+    let (g, _) = read_parquet(&out.join("green.parquet")).unwrap();
+    assert!(g.f64s("moving_green_m_n_s").unwrap().iter().all(|x| x.is_finite()));
+    // Outside the bay: bad input.
+    let bad = wheelflat(&["green", &s(&file), "--out", &s(&out), "--bay-position-m", "0.6"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", String::from_utf8_lossy(&bad.stderr));
+}
