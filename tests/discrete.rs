@@ -33,8 +33,9 @@ fn simulate_on_sleepers_writes_the_sleeper_fields() {
     assert!(summary["peak_rail_seat_force_n"].is_null() && summary.get("per_sleeper").is_none());
 }
 
-/// The point receptance at midspan peaks at the pinned-pinned frequency, 1 285.3 Hz for the Euler
-/// rail on d = 0.6 m (1 280 or 1 290 Hz on the 10 Hz grid); above a sleeper it does not.
+/// Above the track's own resonance (about 150 Hz), the point receptance at midspan peaks at the
+/// pinned-pinned frequency, 1 285.3 Hz for the Euler rail on d = 0.6 m (1 280 or 1 290 Hz on the
+/// 10 Hz grid); above a sleeper it is many times smaller there.
 #[test]
 fn green_on_sleepers_writes_the_receptance_above_a_sleeper_and_at_midspan() {
     let dir = tempfile::tempdir().unwrap();
@@ -46,11 +47,11 @@ fn green_on_sleepers_writes_the_receptance_above_a_sleeper_and_at_midspan() {
     let f = r.f64s("frequency_hz").unwrap();
     let peak_of = |name: &str| {
         let g = r.f64s(name).unwrap();
-        let k = (1..g.len()).max_by(|&a, &b| g[a].total_cmp(&g[b])).unwrap();
+        let k = (0..g.len()).filter(|&k| f[k] > 500.0).max_by(|&a, &b| g[a].total_cmp(&g[b])).unwrap();
         (f[k], g[k])
     };
     let (f_mid, g_mid) = peak_of("receptance_midspan_abs_m_n");
-    println!("midspan receptance peaks at {f_mid} Hz");
+    println!("midspan receptance peaks (above 500 Hz) at {f_mid} Hz");
     assert!((f_mid - 1285.3).abs() < 10.0, "{f_mid}");
     let above = r.f64s("receptance_above_sleeper_abs_m_n").unwrap();
     let k = f.iter().position(|&x| x == f_mid).unwrap();
