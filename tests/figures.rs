@@ -77,7 +77,11 @@ fn fig7_features_and_the_simulate_point() {
     assert_eq!(rows.len(), 1);
     for name in wheelflat_core::Summary::NAMES {
         let sweep_value = t.f64s(name).unwrap()[rows[0]];
-        let single_value = single[name].as_f64().unwrap();
+        // null in summary.json is NaN in Parquet (the discrete track's fields on this continuous one).
+        let Some(single_value) = single[name].as_f64() else {
+            assert!(single[name].is_null() && sweep_value.is_nan(), "{name}: sweep {sweep_value} vs {}", single[name]);
+            continue;
+        };
         assert_eq!(
             sweep_value.to_bits(),
             single_value.to_bits(),
@@ -220,8 +224,11 @@ fn peaks_parquet_schema_threads_and_python_readers() {
     // The schema: every case parameter, the summary fields, status; numbers f64, names strings.
     for name in wheelflat_core::Case::NAMES.iter().chain(wheelflat_core::Summary::NAMES.iter()) {
         let kind = a.schema().into_iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no column {name}")).1;
-        let expect =
-            if ["vehicle_model", "flat_shape", "solver_method"].contains(name) { Kind::Str } else { Kind::F64 };
+        let expect = if ["vehicle_model", "flat_shape", "solver_method", "rail_model", "support"].contains(name) {
+            Kind::Str
+        } else {
+            Kind::F64
+        };
         assert_eq!(kind, expect, "{name}");
     }
     assert!(a.strs("status").unwrap().iter().all(|s| s == "ok"));
