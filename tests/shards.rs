@@ -3,7 +3,22 @@
 mod common;
 use common::*;
 use std::path::Path;
-use wheelflat_sweep::table::read_parquet;
+use wheelflat_sweep::table::{read_parquet, Kind, Table};
+
+/// The two tables hold the same columns with the same values, bit for bit (NaN-safe: the
+/// discrete track's summary fields are NaN on the continuous one).
+fn assert_same(a: &Table, b: &Table, what: &str) {
+    assert_eq!(a.schema(), b.schema(), "{what}");
+    for (name, kind) in a.schema() {
+        match kind {
+            Kind::F64 => {
+                let bits = |t: &Table| t.f64s(&name).unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(a), bits(b), "{what}: column {name}");
+            }
+            Kind::Str => assert_eq!(a.strs(&name), b.strs(&name), "{what}: column {name}"),
+        }
+    }
+}
 
 pub const SMALL: &str = r#"{
   "name": "shardme",
@@ -51,7 +66,7 @@ fn shards_merged_equal_the_single_machine_run() {
         assert_eq!(seen, expected.rows(), "every point in exactly one shard (N = {n})");
         ok(&["merge", &s(&out)]);
         let (merged, meta) = read_parquet(&out.join("peaks.parquet")).unwrap();
-        assert_eq!(merged, expected, "N = {n}"); // no NaN in an all-ok sweep, so == is bitwise here
+        assert_same(&merged, &expected, &format!("N = {n}"));
         assert_eq!(meta, expected_meta);
         assert_eq!(
             bytes(&out.join("peaks.parquet")),

@@ -119,3 +119,30 @@ impl GreenCache {
         self.track_builds.load(Ordering::Relaxed)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wheelflat_core::Case;
+
+    fn resolved(json: &str) -> (Problem, Method) {
+        Case::from_json_str(json).unwrap().resolve().unwrap()
+    }
+
+    /// A track configuration includes the support and the spacing; the speed's part on sleepers
+    /// does not depend on the offset, so offsets share it, while the track part keys the offset.
+    #[test]
+    fn the_keys_hold_the_support_and_the_spacing_and_the_offset_only_for_the_track() {
+        let (continuous, m) = resolved("{}");
+        let (a, _) = resolved(r#"{"support": "discrete", "sleeper_offset_m": 0.1}"#);
+        let (b, _) = resolved(r#"{"support": "discrete", "sleeper_offset_m": 0.4}"#);
+        let (c, _) = resolved(r#"{"support": "discrete", "sleeper_spacing_m": 0.65, "sleeper_offset_m": 0.1}"#);
+        assert_ne!(plan_key(&continuous, &m), plan_key(&a, &m));
+        assert_eq!(plan_key(&a, &m), plan_key(&b, &m));
+        assert_ne!(plan_key(&a, &m), plan_key(&c, &m));
+        assert_ne!(track_key(&a.track, &m), track_key(&b.track, &m));
+        // The continuous track's key ignores the sleeper parameters it does not use.
+        let (d, _) = resolved(r#"{"sleeper_spacing_m": 0.7}"#);
+        assert_eq!(plan_key(&continuous, &m), plan_key(&d, &m));
+    }
+}
