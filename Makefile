@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench fig7 fig8 pad-design track-models build
+.PHONY: run test bench fig7 fig8 pad-design track-models sleeper-position build
 
 build:
 	$(CARGO) build --release --locked
@@ -24,6 +24,9 @@ pad-design: build
 
 track-models: build
 	$(BIN) sweep studies/track-models.json
+
+sleeper-position: build
+	$(BIN) sweep studies/sleeper-position.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:
