@@ -12,6 +12,10 @@
 //!
 //! The track loads at the contact (bending moment, sleeper displacement, pad and ballast forces)
 //! act not back on the contact: both methods convolve them after the loop ([`loads`]).
+//!
+//! On discrete sleepers (`support = "discrete"`) both methods take the time-variant direct sum over
+//! kernels tabulated across a bay ([`track_discrete`]), dispatched in one place ([`SpeedPlan`]
+//! holds the bay's kernels, `dispatch` runs them).
 
 mod contact;
 pub mod loads;

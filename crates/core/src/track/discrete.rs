@@ -1,6 +1,6 @@
 //! The rail on discrete sleepers (issue 14): the exact harmonic receptance of the infinite periodic
-//! track, and its moving-contact Green's functions. Not yet selectable in a case: this is the physics
-//! the solver will build on.
+//! track, and its moving-contact Green's functions: the physics of `support = "discrete"`, which
+//! the solver's time-variant convolution ([`crate::solver::track_discrete`]) builds on.
 //!
 //! # The model
 //!
