@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench fig7 fig8 pad-design limits map track-models build
+.PHONY: run test bench fig7 fig8 pad-design limits map track-models sleeper-position build
 
 build:
 	$(CARGO) build --release --locked
@@ -33,6 +33,9 @@ map: build
 # The Fig. 7 vehicle curve on each track model: results/track-models/peaks.svg.
 track-models: build
 	$(BIN) sweep studies/track-models.json
+
+sleeper-position: build
+	$(BIN) sweep studies/sleeper-position.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:

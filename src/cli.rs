@@ -39,12 +39,18 @@ enum Command {
         json: bool,
     },
     /// Write the track's point Green's function g_w(0,0,t) (Fig. 3) as green.parquet and print its peak.
+    /// On a discrete track: for a force at --bay-position-m, and receptance.parquet above a
+    /// sleeper and at midspan.
     Green {
         /// The case file (its track and Green's-function settings are used).
         case: PathBuf,
         /// Output folder [default: results/<case file name>/].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// On a discrete track, where in the bay the force acts: metres past the sleeper behind it,
+        /// in [0, sleeper_spacing_m) [default: 0, above a sleeper].
+        #[arg(long)]
+        bay_position_m: Option<f64>,
     },
     /// Run a study: peaks.parquet and peaks.svg in the output folder.
     Sweep {
@@ -164,7 +170,7 @@ pub fn main() -> i32 {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate { case, out, json } => simulate(&case, out, json),
-        Command::Green { case, out } => green(&case, out),
+        Command::Green { case, out, bay_position_m } => green(&case, out, bay_position_m),
         Command::Sweep { study, out, threads, quiet, resume, shard } => {
             sweep(&study, out, threads, quiet, resume, shard)
         }
@@ -248,11 +254,27 @@ fn simulate(path: &Path, out: Option<PathBuf>, print_json: bool) -> Result<()> {
     Ok(())
 }
 
-fn green(path: &Path, out: Option<PathBuf>) -> Result<()> {
+fn green(path: &Path, out: Option<PathBuf>, bay_position_m: Option<f64>) -> Result<()> {
     let case = load_case(path)?;
     let dir = default_dir(out, &stem(path));
     writable(&dir)?;
     let (problem, method) = case.resolve()?;
+    if let wheelflat_core::Support::Discrete(sleepers) = problem.track.support {
+        let written = outputs::write_green_discrete(&dir, &case, &problem, &method, sleepers, bay_position_m)
+            .map_err(sweep_error)?;
+        println!(
+            "peak of g(ξ,ξ,t) at ξ = {} m past a sleeper: {:.4} µm/(N·s) at t = {:.3} ms; midspan receptance peaks at {:.0} Hz",
+            written.bay_position_m,
+            written.peak.green_m_n_s * 1e6,
+            written.peak.time_s * 1e3,
+            written.midspan_peak_hz
+        );
+        println!("wrote {}/green.parquet, receptance.parquet", dir.display());
+        return Ok(());
+    }
+    if let Some(x) = bay_position_m {
+        return Err(InputError(format!("--bay-position-m {x}: only for a case with support = \"discrete\"")).into());
+    }
     let samples = GreenSamples::new(&problem, &method);
     outputs::write_green(&dir, &case, &samples).map_err(sweep_error)?;
     let peak = samples.peak();

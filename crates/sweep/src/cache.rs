@@ -9,12 +9,14 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
-use wheelflat_core::{Method, Problem, Rail, SolverMethod, SpeedPlan, Timoshenko, Track, TrackGreen};
+use wheelflat_core::{
+    Method, Problem, Rail, Sleepers, SolverMethod, SpeedPlan, Support, Timoshenko, Track, TrackGreen,
+};
 
 /// The most speed plans kept (about 50 kB each at the default settings).
 pub const MAX_MOVING_ENTRIES: usize = 2048;
 
-type TrackKey = [u64; 14];
+type TrackKey = [u64; 17];
 /// What a speed plan depends on: the track, the frequency grid, the speed, Δt, the horizon and the
 /// solver (whose track loads a plan holds).
 pub type MovingKey = (TrackKey, [u64; 4]);
@@ -22,7 +24,8 @@ pub type MovingKey = (TrackKey, [u64; 4]);
 /// The cache key of this problem's speed plan.
 pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
     (
-        track_key(&problem.track, method),
+        // A speed's part on sleepers does not depend on their offset (it is tabulated across a bay).
+        track_key(&without_offset(&problem.track), method),
         [
             problem.speed_m_s.to_bits(),
             method.time_step_s.to_bits(),
@@ -33,6 +36,14 @@ pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
             },
         ],
     )
+}
+
+/// The track with its sleepers (if any) moved to offset 0.
+fn without_offset(track: &Track) -> Track {
+    match track.support {
+        Support::Continuous => *track,
+        Support::Discrete(s) => Track { support: Support::Discrete(Sleepers { sleeper_offset_m: 0.0, ..s }), ..*track },
+    }
 }
 
 /// The key of a track's Green's data: every parameter of the track, by exhaustive destructuring
@@ -48,7 +59,15 @@ fn track_key(track: &Track, method: &Method) -> TrackKey {
         ballast_stiffness_n_m2,
         ballast_damping_n_s_m2,
         rail,
+        support,
     } = *track;
+    // The support as a tag and its sleepers (NaN on the continuous foundation).
+    let (support, spacing, offset) = match support {
+        Support::Continuous => (0.0, f64::NAN, f64::NAN),
+        Support::Discrete(Sleepers { sleeper_spacing_m, sleeper_offset_m }) => {
+            (1.0, sleeper_spacing_m, sleeper_offset_m)
+        }
+    };
     // The rail model as a tag and its data (NaN for the Euler rail, which has none: Euler tracks that
     // differ only in the unused Timoshenko parameters share one entry).
     let (tag, shear, kappa, density) = match rail {
@@ -72,6 +91,9 @@ fn track_key(track: &Track, method: &Method) -> TrackKey {
         shear,
         kappa,
         density,
+        support,
+        spacing,
+        offset,
     ]
     .map(f64::to_bits)
 }
@@ -125,5 +147,32 @@ impl GreenCache {
     /// How many track plans were computed.
     pub fn track_builds(&self) -> usize {
         self.track_builds.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wheelflat_core::Case;
+
+    fn resolved(json: &str) -> (Problem, Method) {
+        Case::from_json_str(json).unwrap().resolve().unwrap()
+    }
+
+    /// A track configuration includes the support and the spacing; the speed's part on sleepers
+    /// does not depend on the offset, so offsets share it, while the track part keys the offset.
+    #[test]
+    fn the_keys_hold_the_support_and_the_spacing_and_the_offset_only_for_the_track() {
+        let (continuous, m) = resolved("{}");
+        let (a, _) = resolved(r#"{"support": "discrete", "sleeper_offset_m": 0.1}"#);
+        let (b, _) = resolved(r#"{"support": "discrete", "sleeper_offset_m": 0.4}"#);
+        let (c, _) = resolved(r#"{"support": "discrete", "sleeper_spacing_m": 0.65, "sleeper_offset_m": 0.1}"#);
+        assert_ne!(plan_key(&continuous, &m), plan_key(&a, &m));
+        assert_eq!(plan_key(&a, &m), plan_key(&b, &m));
+        assert_ne!(plan_key(&a, &m), plan_key(&c, &m));
+        assert_ne!(track_key(&a.track, &m), track_key(&b.track, &m));
+        // The continuous track's key ignores the sleeper parameters it does not use.
+        let (d, _) = resolved(r#"{"sleeper_spacing_m": 0.7}"#);
+        assert_eq!(plan_key(&continuous, &m), plan_key(&d, &m));
     }
 }

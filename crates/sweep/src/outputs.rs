@@ -86,6 +86,21 @@ pub fn summary_json(case: &Case, summary: &Summary) -> Value {
     let mut m = serde_json::to_value(summary).expect("summary serialises");
     let obj = m.as_object_mut().expect("object");
     obj.insert("case".into(), Value::Object(case.to_json()));
+    if case.support == wheelflat_core::SupportModel::Discrete {
+        // Each sleeper: one mass ms·d on a pad (kr·d, cr·d) and on ballast (kb·d, cb·d).
+        let d = case.sleeper_spacing_m;
+        obj.insert(
+            "per_sleeper".into(),
+            json!({
+                "sleeper_spacing_m": d,
+                "sleeper_mass_kg": case.sleeper_mass_kg_m * d,
+                "pad_stiffness_n_m": case.pad_stiffness_n_m2 * d,
+                "pad_damping_n_s_m": case.pad_damping_n_s_m2 * d,
+                "ballast_stiffness_n_m": case.ballast_stiffness_n_m2 * d,
+                "ballast_damping_n_s_m": case.ballast_damping_n_s_m2 * d,
+            }),
+        );
+    }
     obj.insert("engine_version".into(), json!(wheelflat_core::VERSION));
     obj.insert("peak_refinement".into(), json!(PEAK_REFINEMENT));
     m
@@ -223,4 +238,71 @@ pub fn write_green(dir: &Path, case: &Case, samples: &GreenSamples) -> Result<()
     let path = dir.join("green.parquet");
     write_parquet_with(&path, &samples.table(), &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)?;
     Ok(())
+}
+
+/// What [`write_green_discrete`] computed, for the command to tell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteGreenWritten {
+    /// ξ, the force's position past the sleeper behind it (m).
+    pub bay_position_m: f64,
+    /// The largest |g(ξ, ξ, t)| and its time.
+    pub peak: GreenPeak,
+    /// The frequency at which the point receptance at midspan peaks (Hz): the pinned-pinned one.
+    pub midspan_peak_hz: f64,
+}
+
+/// `green` on discrete sleepers: `green.parquet` with the point Green's function g(ξ, ξ, t) and the
+/// moving-contact one h(t; ξ) at the case's speed for a force at ξ (`bay_position_m` past the
+/// sleeper behind it, 0 when not given), both by the edge-corrected transform over the horizon; and
+/// `receptance.parquet` with the point receptance above a sleeper and at midspan on the case's
+/// frequency grid.
+pub fn write_green_discrete(
+    dir: &Path,
+    case: &Case,
+    problem: &Problem,
+    method: &Method,
+    sleepers: wheelflat_core::Sleepers,
+    bay_position_m: Option<f64>,
+) -> Result<DiscreteGreenWritten, SweepError> {
+    use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule};
+    let d = sleepers.sleeper_spacing_m;
+    let xi = bay_position_m.unwrap_or(0.0);
+    if !(xi.is_finite() && (0.0..d).contains(&xi)) {
+        return Err(SweepError::Input(format!(
+            "--bay-position-m {xi}: must be in [0, sleeper_spacing_m) = [0, {d}) m"
+        )));
+    }
+    let input = |e: wheelflat_core::Error| SweepError::Input(e.to_string());
+    let track = DiscreteTrack::new(problem.track, d, 0.0).map_err(input)?;
+    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule: FrequencyRule::EdgeCorrected };
+    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+    let point = track.moving_green(0.0, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
+    let moving = track.moving_green(problem.speed_m_s, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
+    let t_s: Vec<f64> = (0..point.len()).map(|k| k as f64 * dt).collect();
+    let samples = GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving };
+    let peak = samples.peak();
+    let mut meta = vec![("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string())];
+    meta.push(("wheelflat.bay_position_m".to_string(), xi.to_string()));
+    let path = dir.join("green.parquet");
+    write_parquet_with(&path, &samples.table(), &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)?;
+    // The point receptance above a sleeper and at midspan.
+    let m_max = (f_max / df + 1e-9).floor() as usize;
+    let f: Vec<f64> = (0..=m_max).map(|m| m as f64 * df).collect();
+    let mut receptance = Table::new();
+    receptance.push_f64("frequency_hz", f.clone());
+    let mut midspan_peak = (0.0, 0.0_f64);
+    for (name, x) in [("above_sleeper", 0.0), ("midspan", 0.5 * d)] {
+        let g: Vec<_> = f.iter().map(|&f| track.receptance(x, x, 2.0 * std::f64::consts::PI * f)).collect();
+        if name == "midspan" {
+            midspan_peak =
+                f.iter().zip(&g).fold((0.0, 0.0), |b, (&f, g)| if g.norm() > b.1 { (f, g.norm()) } else { b });
+        }
+        receptance.push_f64(&format!("receptance_{name}_re_m_n"), g.iter().map(|g| g.re).collect());
+        receptance.push_f64(&format!("receptance_{name}_im_m_n"), g.iter().map(|g| g.im).collect());
+        receptance.push_f64(&format!("receptance_{name}_abs_m_n"), g.iter().map(|g| g.norm()).collect());
+    }
+    let path = dir.join("receptance.parquet");
+    write_parquet_with(&path, &receptance, &meta[..1], SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)?;
+    Ok(DiscreteGreenWritten { bay_position_m: xi, peak, midspan_peak_hz: midspan_peak.0 })
 }

@@ -12,9 +12,14 @@
 //!
 //! The track loads at the contact (bending moment, sleeper displacement, pad and ballast forces)
 //! do not act back on the contact: both methods convolve them after the loop ([`loads`]).
+//!
+//! On discrete sleepers (`support = "discrete"`) both methods take the time-variant direct sum over
+//! kernels tabulated across a bay ([`track_discrete`]), dispatched in one place ([`SpeedPlan`]
+//! holds the bay's kernels, `dispatch` runs them).
 
 mod contact;
 pub mod loads;
+pub mod track_discrete;
 pub mod track_fast;
 mod track_literal;
 
@@ -95,6 +100,8 @@ pub struct SpeedPlan {
     fast: std::sync::OnceLock<track_fast::FastTrack>,
     loads: Option<LoadKernels>,
     fast_loads: Option<FastLoads>,
+    /// On discrete sleepers, the kernels over a bay (then `moving` is the one above a sleeper).
+    discrete: Option<track_discrete::DiscretePlan>,
 }
 
 impl SpeedPlan {
@@ -111,7 +118,7 @@ impl SpeedPlan {
 
     /// A plan whose fast convolution is fitted with these settings, without the track loads.
     pub fn with_settings(moving: MovingGreen, settings: track_fast::FitSettings) -> SpeedPlan {
-        SpeedPlan { moving, settings, fast: std::sync::OnceLock::new(), loads: None, fast_loads: None }
+        SpeedPlan { moving, settings, fast: std::sync::OnceLock::new(), loads: None, fast_loads: None, discrete: None }
     }
 
     /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
@@ -120,12 +127,30 @@ impl SpeedPlan {
     pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
         check_green(green, problem, method)?;
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+        if track_discrete::sleepers(&problem.track).is_some() {
+            let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let bay = track_discrete::BAY_POSITIONS;
+            let discrete = track_discrete::DiscretePlan::new(&problem.track, v, dt, horizon, f_max, df, bay)?;
+            return Ok(SpeedPlan::on_sleepers(discrete));
+        }
         let mut plan = SpeedPlan::for_track(&problem.track, green.moving(v, dt, horizon));
         match method.solver {
             SolverMethod::Literal => plan.loads = Some(LoadKernels::new(green, v, dt, horizon)),
             SolverMethod::Fast => plan.fast_loads = Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))),
         }
         Ok(plan)
+    }
+
+    /// The plan of a run on discrete sleepers, around its kernels over a bay.
+    pub fn on_sleepers(discrete: track_discrete::DiscretePlan) -> SpeedPlan {
+        let mut plan = SpeedPlan::new(discrete.above_sleeper());
+        plan.discrete = Some(discrete);
+        plan
+    }
+
+    /// The kernels over a bay, on discrete sleepers.
+    pub fn discrete(&self) -> Option<&track_discrete::DiscretePlan> {
+        self.discrete.as_ref()
     }
 
     /// The track loads' full kernels, when the plan has them (made for the literal method).
@@ -157,8 +182,16 @@ pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
 }
 
 fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
-    check_horizon(&plan.moving, method)?;
     let dt = method.time_step_s;
+    // On sleepers both methods take the time-variant direct sum (track_discrete).
+    if let (Some(discrete), Some(sleepers)) = (&plan.discrete, track_discrete::sleepers(&problem.track)) {
+        check_tail(discrete.displacement.tail_ratio(), track_discrete::MAX_TAIL_RATIO, method)?;
+        let placement = track_discrete::Placement::new(sleepers, problem.speed_m_s, dt);
+        let track = track_discrete::DiscreteLiteral::new(discrete, placement);
+        let vehicle = GreenSum::new(&problem.vehicle, dt);
+        return run(problem, dt, track, vehicle, None, LoadMethod::Discrete(discrete, placement));
+    }
+    check_horizon(&plan.moving, method)?;
     match method.solver {
         SolverMethod::Literal => {
             let track = track_literal::LiteralTrack::new(&plan.moving);
@@ -207,6 +240,8 @@ enum LoadMethod<'a> {
     Direct(&'a LoadKernels),
     /// The fast method's FFT convolution.
     Fast(&'a FastLoads),
+    /// On discrete sleepers: the moment by the time-variant direct sum; the per-metre loads NaN.
+    Discrete(&'a track_discrete::DiscretePlan, track_discrete::Placement),
 }
 
 impl LoadMethod<'_> {
@@ -215,20 +250,38 @@ impl LoadMethod<'_> {
             LoadMethod::None => Loads::unknown(p.len()),
             LoadMethod::Direct(k) => loads::direct(k, p, wanted),
             LoadMethod::Fast(f) => f.convolve(p, wanted),
+            LoadMethod::Discrete(plan, placement) => {
+                let mut loads = Loads::unknown(p.len());
+                loads.moment = track_discrete::convolve(&plan.moment, placement, plan.dt_s, p, wanted.from);
+                loads
+            }
+        }
+    }
+
+    /// The sleepers' largest forces on discrete sleepers; NaN otherwise.
+    fn sleepers(self, p: &[f64], wanted: Wanted) -> track_discrete::SleeperLoads {
+        match self {
+            LoadMethod::Discrete(plan, placement) => {
+                track_discrete::sleeper_loads(&plan.sleepers, placement, plan.dt_s, p, wanted.from)
+            }
+            _ => track_discrete::SleeperLoads::unknown(p.len()),
         }
     }
 }
 
 fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
-    let ratio = moving.tail_ratio();
-    if !(ratio <= MAX_TAIL_RATIO) {
+    check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, method)
+}
+
+fn check_tail(ratio: f64, limit: f64, method: &Method) -> Result<()> {
+    if !(ratio <= limit) {
         return Err(Error::invalid(
             "green_horizon_s",
             method.green_horizon_s,
             format!(
                 "too short for the track's decay: |g_w| at the horizon is {:.2}% of its peak (at most {}% is allowed); raise it",
                 100.0 * ratio,
-                100.0 * MAX_TAIL_RATIO
+                100.0 * limit
             ),
         ));
     }
@@ -339,6 +392,8 @@ pub(crate) trait Record {
     const WHOLE_LOADS: bool;
     /// Takes the track loads at every step, once the loop is done.
     fn put_loads(&mut self, loads: Loads);
+    /// Takes the sleepers' largest forces at every step, once the loop is done.
+    fn put_sleeper_loads(&mut self, _: track_discrete::SleeperLoads) {}
 }
 
 impl Record for History {
@@ -364,6 +419,10 @@ impl Record for History {
         self.sleeper_displacement_m = loads.sleeper;
         self.pad_force_n_m = loads.pad;
         self.ballast_force_n_m = loads.ballast;
+    }
+    fn put_sleeper_loads(&mut self, sleepers: track_discrete::SleeperLoads) {
+        self.rail_seat_force_n = sleepers.rail_seat;
+        self.sleeper_ballast_force_n = sleepers.ballast;
     }
 }
 
@@ -527,9 +586,11 @@ fn run<R: Record>(
     } else {
         Wanted { from: w.steady.start, sleeper: false }
     };
+    let sleepers = loads.sleepers(p, wanted);
     let loads = loads.loads(p, wanted);
-    let summary = summarize(problem, dt, p, delta, &loads, w);
+    let summary = summarize(problem, dt, p, delta, &loads, &sleepers, w);
     record.put_loads(loads);
+    record.put_sleeper_loads(sleepers);
     Ok(Run { record, summary, solved_steps: solved })
 }
 
@@ -566,11 +627,21 @@ fn windows(problem: &Problem, dt: f64, n: usize) -> Windows {
 
 /// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
-fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], loads: &Loads, w: Windows) -> Summary {
+fn summarize(
+    problem: &Problem,
+    dt: f64,
+    p: &[f64],
+    delta: &[f64],
+    loads: &Loads,
+    sleepers: &track_discrete::SleeperLoads,
+    w: Windows,
+) -> Summary {
     let steady_peak = |y: &[f64]| refined_extreme(dt, y, w.steady.clone(), 1.0).0;
     let peak_bending_moment_nm = steady_peak(&loads.moment);
     let peak_pad_force_n_m = steady_peak(&loads.pad);
     let peak_ballast_force_n_m = steady_peak(&loads.ballast);
+    let peak_rail_seat_force_n = steady_peak(&sleepers.rail_seat);
+    let peak_ballast_force_n = steady_peak(&sleepers.ballast);
     let (peak_force_n, time_of_peak_s) = refined_extreme(dt, p, w.steady.clone(), 1.0);
     let (first_impact_peak_n, _) = refined_extreme(dt, p, w.first.clone(), 1.0);
     let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
@@ -588,6 +659,8 @@ fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], loads: &Loads
         peak_pad_force_n_m,
         peak_ballast_force_n_m,
         dynamic_factor: peak_force_n / problem.vehicle.static_load_n,
+        peak_rail_seat_force_n,
+        peak_ballast_force_n,
     }
 }
 

@@ -4,10 +4,13 @@
 //! [`TrackGreen`] is the "plan" of this crate: the frequency-domain data of one track on one
 //! frequency grid, computed once and reused for every speed, flat, vehicle and load.
 
+pub mod discrete;
 mod green;
 mod receptance;
+mod support;
 pub mod timoshenko;
 
 pub use green::{MovingGreen, Response, TrackGreen};
 pub use receptance::{Rail, RailModel, Track};
+pub use support::{Sleepers, Support, SupportModel};
 pub use timoshenko::Timoshenko;
