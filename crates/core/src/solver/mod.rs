@@ -174,7 +174,7 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
                 }
                 (None, None) => LoadMethod::None,
             };
-            run(problem, dt, track, vehicle, None, loads)
+            run(problem, dt, EveryNode { track, vehicle }, loads)
         }
         SolverMethod::Fast => {
             let idle = Idle::DEFAULT;
@@ -193,7 +193,7 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
                 }
                 (None, None) => LoadMethod::None,
             };
-            run(problem, dt, track, vehicle, spans.then_some(idle), loads)
+            run(problem, dt, WithSpans { track, vehicle, idle: spans.then_some(idle) }, loads)
         }
     }
 }
@@ -235,46 +235,170 @@ fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
     Ok(())
 }
 
-/// One side of the contact whose displacement at the next node is affine in the next force.
-pub(crate) trait Side {
-    /// The displacement at the next node as (a, b): a + b·P for the rail, a − b·P for the wheel.
-    fn predict(&mut self) -> (f64, f64);
-    /// Takes the next node's force; returns the side's displacements there.
-    fn advance(&mut self, p: f64) -> (f64, f64);
-    /// As `predict`, for the node one span of m steps ahead, the forces at the nodes in between
-    /// linear from the last node's to the new one's. Only the fast method's sides step spans, once
-    /// enabled. Unlike `predict`, it may move the side's state on (the track's recursions take the
-    /// span's steps here): call it exactly once, then `advance_span`.
-    fn predict_span(&mut self) -> (f64, f64) {
-        unreachable!("this side steps no spans")
-    }
-    /// As `advance`, over one span.
-    fn advance_span(&mut self, _p: f64) -> (f64, f64) {
-        unreachable!("this side steps no spans")
+/// A side's displacement at the next node, affine in the next contact force P.
+///
+/// The sign convention, once for every side: P pushes the two sides apart, the rail down and the
+/// wheel up (displacements are positive downward), so the rail's displacement is
+/// `at_zero_force_m + compliance_m_n·P` and the wheel's `at_zero_force_m − compliance_m_n·P`, with
+/// `compliance_m_n` > 0 for both. The Hertz deflection δ = z_w − w − z_r is then
+/// (a_wheel − a_rail − z_r) − (c_wheel + c_rail)·P.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// The displacement at the next node if the next contact force were 0 (m).
+    pub at_zero_force_m: f64,
+    /// How far the side gives way, away from the contact, per newton of the next force (m/N).
+    pub compliance_m_n: f64,
+}
+
+impl Prediction {
+    /// From the pair (a, b) of a side's displacement a ± b·P.
+    fn from_pair((at_zero_force_m, compliance_m_n): (f64, f64)) -> Prediction {
+        Prediction { at_zero_force_m, compliance_m_n }
     }
 }
 
-impl Side for GreenSum {
-    fn predict(&mut self) -> (f64, f64) {
-        self.predict_wheel()
+/// The vehicle's displacements at a node, as a vehicle side gives them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleAt {
+    /// z_b, the body's displacement (m), downward.
+    pub body_m: f64,
+    /// z_w, the wheel's displacement (m), downward.
+    pub wheel_m: f64,
+}
+
+impl VehicleAt {
+    /// From the vehicle's (z_b, z_w).
+    fn from_pair((body_m, wheel_m): (f64, f64)) -> VehicleAt {
+        VehicleAt { body_m, wheel_m }
     }
-    fn advance(&mut self, p: f64) -> (f64, f64) {
-        GreenSum::advance(self, p)
+}
+
+/// The rail's displacement under the wheel at a node, as a track side gives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RailAt {
+    /// w, the rail's displacement at the contact (m), downward.
+    pub rail_m: f64,
+}
+
+/// One side of the contact (the vehicle or the track) whose displacement at the next node is
+/// affine in the next force: the time loop asks each side for its [`Prediction`], solves the
+/// contact, and hands the force back.
+pub(crate) trait Side {
+    /// What the side reports at a node: [`VehicleAt`] or [`RailAt`].
+    type At;
+    /// The displacement at the next node, affine in the next force.
+    fn predict(&mut self) -> Prediction;
+    /// Takes the next node's force; returns the side's displacements there.
+    fn advance(&mut self, p: f64) -> Self::At;
+}
+
+/// A side that can also step a span of m steps of idle rolling at once (the fast method's sides,
+/// once enabled), the forces at the nodes in between linear from the last node's to the new one's.
+pub(crate) trait SpanSide: Side {
+    /// As [`Side::predict`], for the node one span ahead. Unlike `predict`, it may move the side's
+    /// state on (the track's recursions take the span's steps here): call it exactly once, then
+    /// `advance_span`.
+    fn predict_span(&mut self) -> Prediction;
+    /// As [`Side::advance`], over one span.
+    fn advance_span(&mut self, p: f64) -> Self::At;
+}
+
+impl Side for GreenSum {
+    type At = VehicleAt;
+    fn predict(&mut self) -> Prediction {
+        Prediction::from_pair(self.predict_wheel())
+    }
+    fn advance(&mut self, p: f64) -> VehicleAt {
+        VehicleAt::from_pair(GreenSum::advance(self, p))
     }
 }
 
 impl Side for ExactStepper {
-    fn predict(&mut self) -> (f64, f64) {
-        self.predict_wheel()
+    type At = VehicleAt;
+    fn predict(&mut self) -> Prediction {
+        Prediction::from_pair(self.predict_wheel())
     }
-    fn advance(&mut self, p: f64) -> (f64, f64) {
-        ExactStepper::advance(self, p)
+    fn advance(&mut self, p: f64) -> VehicleAt {
+        VehicleAt::from_pair(ExactStepper::advance(self, p))
     }
-    fn predict_span(&mut self) -> (f64, f64) {
-        ExactStepper::predict_span(self)
+}
+
+impl SpanSide for ExactStepper {
+    fn predict_span(&mut self) -> Prediction {
+        Prediction::from_pair(ExactStepper::predict_span(self))
     }
-    fn advance_span(&mut self, p: f64) -> (f64, f64) {
-        ExactStepper::advance_span(self, p)
+    fn advance_span(&mut self, p: f64) -> VehicleAt {
+        VehicleAt::from_pair(ExactStepper::advance_span(self, p))
+    }
+}
+
+/// The two sides as the time loop steps them: node by node ([`EveryNode`]), or with spans of idle
+/// rolling too ([`WithSpans`]).
+trait Sides {
+    /// The evidence that the sides can step a span: `()` for [`WithSpans`], uninhabited for
+    /// [`EveryNode`], so a span can only be asked of sides that step them.
+    type Span: Copy;
+    /// The spans' setting and the evidence, when the sides step spans.
+    fn idle(&self) -> Option<(Idle, Self::Span)>;
+    /// The vehicle's and the track's predictions for the next node.
+    fn predict(&mut self) -> (Prediction, Prediction);
+    /// Takes the next node's force.
+    fn advance(&mut self, p: f64) -> (VehicleAt, RailAt);
+    /// As `predict`, one span ahead.
+    fn predict_span(&mut self, span: Self::Span) -> (Prediction, Prediction);
+    /// As `advance`, over one span.
+    fn advance_span(&mut self, span: Self::Span, p: f64) -> (VehicleAt, RailAt);
+}
+
+/// Sides stepped at every node (the literal method).
+struct EveryNode<T, V> {
+    track: T,
+    vehicle: V,
+}
+
+impl<T: Side<At = RailAt>, V: Side<At = VehicleAt>> Sides for EveryNode<T, V> {
+    type Span = std::convert::Infallible;
+    fn idle(&self) -> Option<(Idle, Self::Span)> {
+        None
+    }
+    fn predict(&mut self) -> (Prediction, Prediction) {
+        (self.vehicle.predict(), self.track.predict())
+    }
+    fn advance(&mut self, p: f64) -> (VehicleAt, RailAt) {
+        (self.vehicle.advance(p), self.track.advance(p))
+    }
+    fn predict_span(&mut self, span: Self::Span) -> (Prediction, Prediction) {
+        match span {}
+    }
+    fn advance_span(&mut self, span: Self::Span, _: f64) -> (VehicleAt, RailAt) {
+        match span {}
+    }
+}
+
+/// Sides that step spans of idle rolling where `idle` allows (the fast method); every node when
+/// `idle` is `None`.
+struct WithSpans<T, V> {
+    track: T,
+    vehicle: V,
+    idle: Option<Idle>,
+}
+
+impl<T: SpanSide<At = RailAt>, V: SpanSide<At = VehicleAt>> Sides for WithSpans<T, V> {
+    type Span = ();
+    fn idle(&self) -> Option<(Idle, ())> {
+        self.idle.map(|idle| (idle, ()))
+    }
+    fn predict(&mut self) -> (Prediction, Prediction) {
+        (self.vehicle.predict(), self.track.predict())
+    }
+    fn advance(&mut self, p: f64) -> (VehicleAt, RailAt) {
+        (self.vehicle.advance(p), self.track.advance(p))
+    }
+    fn predict_span(&mut self, _: ()) -> (Prediction, Prediction) {
+        (self.vehicle.predict_span(), self.track.predict_span())
+    }
+    fn advance_span(&mut self, _: (), p: f64) -> (VehicleAt, RailAt) {
+        (self.vehicle.advance_span(p), self.track.advance_span(p))
     }
 }
 
@@ -425,14 +549,8 @@ impl Idle {
 
 /// The shared time loop: every node solved when `idle` is `None` (the literal method), spans of
 /// idle rolling otherwise.
-fn run<R: Record>(
-    problem: &Problem,
-    dt: f64,
-    mut track: impl Side,
-    mut vehicle: impl Side,
-    idle: Option<Idle>,
-    loads: LoadMethod,
-) -> Result<Run<R>> {
+fn run<R: Record>(problem: &Problem, dt: f64, mut sides: impl Sides, loads: LoadMethod) -> Result<Run<R>> {
+    let idle = sides.idle();
     let end = problem.end_time_s();
     let steps = (end / dt - 1e-9).ceil() as usize;
     let mut record = R::at_rest(steps + 1);
@@ -449,22 +567,24 @@ fn run<R: Record>(
     let mut solved = 0;
     let mut n = 1;
     while n <= steps {
-        let len = match idle {
-            Some(idle) if n + idle.span_steps <= steps + 1 && span_fits(problem, &record, idle, n - 1, quiet, dt) => {
-                idle.span_steps
+        let span = match idle {
+            Some((idle, span))
+                if n + idle.span_steps <= steps + 1 && span_fits(problem, &record, idle, n - 1, quiet, dt) =>
+            {
+                Some((idle.span_steps, span))
             }
-            _ => 1,
+            _ => None,
         };
+        let len = span.map_or(1, |(m, _)| m);
         let t = (n - 1 + len) as f64 * dt;
-        let ((zw_a, zw_b), (w_a, w_b)) = if len == 1 {
-            (vehicle.predict(), track.predict())
-        } else {
-            (vehicle.predict_span(), track.predict_span())
+        let (wheel, rail) = match span {
+            None => sides.predict(),
+            Some((_, span)) => sides.predict_span(span),
         };
         let zr = problem.flat.drop_at(t, v);
         // δ = z_w − w − z_r = D − c·P.
-        let d = zw_a - w_a - zr;
-        let c = zw_b + w_b;
+        let d = wheel.at_zero_force_m - rail.at_zero_force_m - zr;
+        let c = wheel.compliance_m_n + rail.compliance_m_n;
         if !(d.is_finite() && c.is_finite() && c > 0.0) {
             return Err(Error::Diverged {
                 time_s: t,
@@ -485,17 +605,16 @@ fn run<R: Record>(
         }
         delta_before = delta;
         delta = d - c * p;
-        let ((zb, zw), (w, _)) = if len == 1 {
-            (vehicle.advance(p), track.advance(p))
-        } else {
-            (vehicle.advance_span(p), track.advance_span(p))
+        let (vehicle, track) = match span {
+            None => sides.advance(p),
+            Some((_, span)) => sides.advance_span(span, p),
         };
         let now = Step {
             t_s: t,
             contact_force_n: p,
-            wheel_m: zw,
-            body_m: zb,
-            rail_m: w,
+            wheel_m: vehicle.wheel_m,
+            body_m: vehicle.body_m,
+            rail_m: track.rail_m,
             flat_drop_m: zr,
             hertz_deflection_m: delta,
         };
@@ -507,7 +626,7 @@ fn run<R: Record>(
             record.push(last.between(now, i as f64 / len as f64, (n - 1 + i) as f64 * dt));
         }
         record.push(now);
-        if let (Some(idle), 1) = (idle, len) {
+        if let (Some((idle, _)), 1) = (idle, len) {
             // h²|P''|/8 over a span, from this step's second difference.
             let m = idle.span_steps as f64;
             let p_all = record.force_and_deflection().0;
@@ -593,8 +712,14 @@ fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], loads: &Loads
 
 /// The time loop with the whole history, for tests that compare sides.
 #[cfg(test)]
-pub(crate) fn run_solution(problem: &Problem, dt: f64, track: impl Side, vehicle: impl Side) -> Result<Solution> {
-    run_solution_idle(problem, dt, track, vehicle, None)
+pub(crate) fn run_solution(
+    problem: &Problem,
+    dt: f64,
+    track: impl Side<At = RailAt>,
+    vehicle: impl Side<At = VehicleAt>,
+) -> Result<Solution> {
+    let run = run::<History>(problem, dt, EveryNode { track, vehicle }, LoadMethod::None)?;
+    Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }
 
 /// As [`run_solution`], with spans of idle rolling when `idle` is set (sides enabled for them).
@@ -602,10 +727,10 @@ pub(crate) fn run_solution(problem: &Problem, dt: f64, track: impl Side, vehicle
 pub(crate) fn run_solution_idle(
     problem: &Problem,
     dt: f64,
-    track: impl Side,
-    vehicle: impl Side,
+    track: impl SpanSide<At = RailAt>,
+    vehicle: impl SpanSide<At = VehicleAt>,
     idle: Option<Idle>,
 ) -> Result<Solution> {
-    let run = run::<History>(problem, dt, track, vehicle, idle, LoadMethod::None)?;
+    let run = run::<History>(problem, dt, WithSpans { track, vehicle, idle }, LoadMethod::None)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }

@@ -27,7 +27,7 @@
 //! taps give bit-identical results.
 
 use super::track_literal::{dot, product_rule_taps, LiteralTrack, SpanWeights};
-use super::Side;
+use super::{Prediction, RailAt, Side, SpanSide};
 use crate::track::MovingGreen;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -146,18 +146,18 @@ impl FastTrack {
         matches!(self.imp, Imp::Direct(_))
     }
 
-    /// The rail displacement at the next node as (a, b): a + b·P.
-    pub fn predict(&mut self) -> (f64, f64) {
+    /// The rail displacement at the next node, affine in the next force P (see [`Prediction`]).
+    pub fn predict(&mut self) -> Prediction {
         match &mut self.imp {
-            Imp::Direct(t) => t.predict(),
-            Imp::Recursive(t) => t.predict(),
+            Imp::Direct(t) => Side::predict(t),
+            Imp::Recursive(t) => Prediction::from_pair(t.predict()),
         }
     }
 
     /// Takes the next node's force; returns the rail displacement there.
     pub fn advance(&mut self, p: f64) -> f64 {
         match &mut self.imp {
-            Imp::Direct(t) => t.advance(p).0,
+            Imp::Direct(t) => Side::advance(t, p).rail_m,
             Imp::Recursive(t) => t.advance(p),
         }
     }
@@ -179,22 +179,26 @@ impl FastTrack {
 }
 
 impl Side for FastTrack {
-    fn predict(&mut self) -> (f64, f64) {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
         FastTrack::predict(self)
     }
-    fn advance(&mut self, p: f64) -> (f64, f64) {
-        (FastTrack::advance(self, p), 0.0)
+    fn advance(&mut self, p: f64) -> RailAt {
+        RailAt { rail_m: FastTrack::advance(self, p) }
     }
-    fn predict_span(&mut self) -> (f64, f64) {
+}
+
+impl SpanSide for FastTrack {
+    fn predict_span(&mut self) -> Prediction {
         match &mut self.imp {
-            Imp::Direct(t) => t.predict_span(),
-            Imp::Recursive(t) => t.predict_span(),
+            Imp::Direct(t) => SpanSide::predict_span(t),
+            Imp::Recursive(t) => Prediction::from_pair(t.predict_span()),
         }
     }
-    fn advance_span(&mut self, x: f64) -> (f64, f64) {
+    fn advance_span(&mut self, x: f64) -> RailAt {
         match &mut self.imp {
-            Imp::Direct(t) => t.advance_span(x),
-            Imp::Recursive(t) => (t.advance_span(x), 0.0),
+            Imp::Direct(t) => SpanSide::advance_span(t, x),
+            Imp::Recursive(t) => RailAt { rail_m: t.advance_span(x) },
         }
     }
 }
@@ -892,7 +896,7 @@ impl Recursive {
 #[cfg(test)]
 mod tests {
     use super::super::track_literal::LiteralTrack;
-    use super::super::{run_solution, run_solution_idle, Idle, Side};
+    use super::super::{run_solution, run_solution_idle, Idle, Side, SpanSide, VehicleAt};
     use super::*;
     use crate::problem::{Method, Problem};
     use crate::track::TrackGreen;
@@ -928,16 +932,16 @@ mod tests {
     }
 
     /// (max |w_a − w_b|, the outputs of a) over the forces, predictions included.
-    fn compare(a: &mut impl Side, b: &mut impl Side, f: &[f64]) -> (f64, Vec<u64>) {
+    fn compare(a: &mut impl Side<At = RailAt>, b: &mut impl Side<At = RailAt>, f: &[f64]) -> (f64, Vec<u64>) {
         let mut worst = 0.0_f64;
         let mut bits = Vec::new();
         for &p in f {
-            let (ha, ca) = a.predict();
-            let (hb, cb) = b.predict();
-            assert_eq!(ca.to_bits(), cb.to_bits());
+            let (pa, pb) = (a.predict(), b.predict());
+            let (ha, hb) = (pa.at_zero_force_m, pb.at_zero_force_m);
+            assert_eq!(pa.compliance_m_n.to_bits(), pb.compliance_m_n.to_bits());
             worst = worst.max((ha - hb).abs());
-            let (wa, _) = a.advance(p);
-            let (wb, _) = b.advance(p);
+            let wa = a.advance(p).rail_m;
+            let wb = b.advance(p).rail_m;
             worst = worst.max((wa - wb).abs());
             bits.push(ha.to_bits());
             bits.push(wa.to_bits());
@@ -1176,10 +1180,30 @@ mod tests {
         assert_eq!(bits_a, bits_c);
     }
 
+    /// A side's displacements at a node, to compare any two sides of one kind.
+    trait Displacements {
+        fn values(&self) -> Vec<f64>;
+    }
+
+    impl Displacements for RailAt {
+        fn values(&self) -> Vec<f64> {
+            vec![self.rail_m]
+        }
+    }
+
+    impl Displacements for VehicleAt {
+        fn values(&self) -> Vec<f64> {
+            vec![self.body_m, self.wheel_m]
+        }
+    }
+
     /// Drives `a` by spans of m steps and single steps in turn, and `b` by single steps only, given
     /// the forces a span interpolates: the largest difference of their outputs at a's nodes,
     /// relative to the largest output.
-    fn spans_against_steps(a: &mut impl Side, b: &mut impl Side, m: usize, f: &[f64]) -> f64 {
+    fn spans_against_steps<S: SpanSide>(a: &mut S, b: &mut S, m: usize, f: &[f64]) -> f64
+    where
+        S::At: Displacements,
+    {
         let (mut worst, mut largest, mut last) = (0.0_f64, 0.0_f64, 0.0);
         let mut i = 0;
         while i + m < f.len() {
@@ -1187,20 +1211,20 @@ mod tests {
                 a.predict();
                 b.predict();
                 i += 1;
-                (a.advance(f[i]), b.advance(f[i]))
+                (a.advance(f[i]).values(), b.advance(f[i]).values())
             } else {
                 a.predict_span();
                 i += m;
                 let x = f[i];
-                let mut wb = (0.0, 0.0);
+                let mut wb = Vec::new();
                 for j in 1..=m {
                     b.predict();
-                    wb = b.advance(if j == m { x } else { last + (j as f64 / m as f64) * (x - last) });
+                    wb = b.advance(if j == m { x } else { last + (j as f64 / m as f64) * (x - last) }).values();
                 }
-                (a.advance_span(x), wb)
+                (a.advance_span(x).values(), wb)
             };
             last = f[i];
-            for (x, y) in [(wa.0, wb.0), (wa.1, wb.1)] {
+            for (&x, &y) in wa.iter().zip(&wb) {
                 worst = worst.max((x - y).abs());
                 largest = largest.max(y.abs());
             }

@@ -1,6 +1,6 @@
 //! The rail's displacement by the direct sum of eq. 23.
 
-use super::Side;
+use super::{Prediction, RailAt, Side, SpanSide};
 use crate::track::MovingGreen;
 
 /// w(tₙ) = Σᵢ ∫ h(tₙ − τ) P(τ) dτ with h and P linear in each step, and h zero at every node
@@ -83,7 +83,7 @@ impl LiteralTrack {
         dot(&known[known.len() - len..], &self.forces[n - len..])
     }
 
-    /// Makes spans of `m` steps available (see [`Side::predict_span`]), when the taps reach
+    /// Makes spans of `m` steps available (see [`SpanSide::predict_span`]), when the taps reach
     /// beyond a span (L > m); says whether they do.
     pub fn enable_span(&mut self, m: usize) -> bool {
         if m == 0 || self.taps_rev.len() <= m {
@@ -139,24 +139,28 @@ fn dot_plain(x: &[f64], y: &[f64]) -> f64 {
 }
 
 impl Side for LiteralTrack {
-    fn predict(&mut self) -> (f64, f64) {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
         self.history = self.stored_part(1);
-        (self.history, self.a0)
+        Prediction { at_zero_force_m: self.history, compliance_m_n: self.a0 }
     }
-    fn advance(&mut self, p: f64) -> (f64, f64) {
+    fn advance(&mut self, p: f64) -> RailAt {
         self.forces.push(p);
-        (self.history + self.a0 * p, 0.0)
+        RailAt { rail_m: self.history + self.a0 * p }
     }
-    fn predict_span(&mut self) -> (f64, f64) {
+}
+
+impl SpanSide for LiteralTrack {
+    fn predict_span(&mut self) -> Prediction {
         let span = self.span.expect("span enabled");
         let p_last = *self.forces.last().expect("P_0 is stored");
         self.history = self.stored_part(span.steps) + span.last * p_last;
-        (self.history, span.next)
+        Prediction { at_zero_force_m: self.history, compliance_m_n: span.next }
     }
-    fn advance_span(&mut self, x: f64) -> (f64, f64) {
+    fn advance_span(&mut self, x: f64) -> RailAt {
         let span = self.span.expect("span enabled");
         let p_last = *self.forces.last().expect("P_0 is stored");
         self.forces.extend(span.forces(p_last, x));
-        (self.history + span.next * x, 0.0)
+        RailAt { rail_m: self.history + span.next * x }
     }
 }
