@@ -18,6 +18,7 @@
 
 pub mod case;
 pub mod error;
+pub(crate) mod expfit;
 pub mod flat;
 pub mod json;
 pub mod problem;

@@ -23,13 +23,15 @@
 //! most [`FitSettings::max_terms`] terms meets it, the track falls back to the literal direct sum,
 //! which it then reproduces bit for bit. [`FastTrack::fit`] says which, with the errors measured.
 //!
-//! The fit is deterministic (no randomness, no threads, no state kept between calls): the same
-//! taps give bit-identical results.
+//! The poles and amplitudes come from the general exponential fit of [`crate::expfit`]; this module
+//! keeps what is the track's: the split of the taps, the acceptance of a fit against its error bound,
+//! and the recursive convolution. The fit is deterministic (no randomness, no threads, no state kept
+//! between calls): the same taps give bit-identical results.
 
 use super::track_literal::{dot, product_rule_taps, LiteralTrack, SpanWeights};
 use super::{Prediction, RailAt, Side, SpanSide};
+use crate::expfit::{esprit, lag_set, least_squares, subspace, Fit};
 use crate::track::MovingGreen;
-use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 /// The settings of the exponential fit of the track's taps.
@@ -203,95 +205,6 @@ impl SpanSide for FastTrack {
     }
 }
 
-/// The fitted body: f_k = Σ c_r z_r^k + Σ Re(c_p z_p^k), k = j − H − 1.
-#[derive(Debug, Clone)]
-struct Fit {
-    real: Vec<(f64, f64)>,
-    pairs: Vec<(Complex64, Complex64)>,
-}
-
-/// The right singular vectors of a Hankel-like matrix of the body, its singular values, and the
-/// column pairs (l, l + 1) that ESPRIT needs.
-struct Subspace {
-    v_t: DMatrix<f64>,
-    sigma: DVector<f64>,
-    shifts: Vec<(usize, usize)>,
-}
-
-/// When the SVD's iterations stop: an off-diagonal element below this fraction of its neighbours is
-/// taken as zero. The singular vectors only start ESPRIT, whose fit is then verified against the
-/// exact taps to 10⁻⁶, so 10⁻¹² (rather than the machine's 2·10⁻¹⁶) loses nothing: over 4 pads ×
-/// 2 pad dampings × 40 speeds the fits are as good (measured with at most 40 terms: 3 of 320 fell
-/// back to the direct sum either way, 23.7 terms and 2.25 trials on average), and the SVD takes
-/// about 15% less time.
-const SVD_CONVERGENCE: f64 = 1e-12;
-
-/// The Hankel matrix's lags: 0..c (consecutive), then c/2 pairs (l, l + 1) spread evenly up to
-/// about `span`. The consecutive lags resolve the poles' angles without aliasing, the spread pairs
-/// the slow decays; every pair (l, l + 1) gives ESPRIT one row of its shift equation.
-fn lag_set(c: usize, span: usize) -> Vec<usize> {
-    let mut lags: Vec<usize> = (0..c).collect();
-    let npairs = c / 2;
-    if span > 2 * c && npairs > 0 {
-        let stride = ((span - c) / npairs).max(2);
-        let mut l = c - 1 + stride;
-        for _ in 0..npairs {
-            lags.push(l);
-            lags.push(l + 1);
-            l += stride;
-        }
-    }
-    lags
-}
-
-/// The matrix Y[r][q] = y[o_r + l_q] for the lags l_q and `rows` row starts o_r spread evenly over
-/// what the lags leave of y. Y = Σ_m (c_m z_m^{o_r}) z_m^{l_q}: its row space is spanned by the
-/// vectors (z_m^{l_q})_q of the dominant terms.
-fn subspace(y: &[f64], lags: &[usize], rows: usize) -> Subspace {
-    let k = y.len();
-    let lag_span = *lags.last().unwrap();
-    let free = k - 1 - lag_span;
-    let rows = rows.min(free + 1).max(1);
-    let offsets: Vec<usize> =
-        (0..rows).map(|r| if rows == 1 { 0 } else { (r * free + (rows - 1) / 2) / (rows - 1) }).collect();
-    let hankel = DMatrix::from_fn(rows, lags.len(), |r, q| y[offsets[r] + lags[q]]);
-    let shifts: Vec<(usize, usize)> =
-        (0..lags.len()).filter_map(|i| lags.iter().position(|&l| l == lags[i] + 1).map(|j| (i, j))).collect();
-    // The transpose is tall: nalgebra is faster on it, and its U is the V wanted here.
-    let svd = hankel.transpose().try_svd(true, false, SVD_CONVERGENCE, 0).expect("no iteration limit");
-    Subspace { v_t: svd.u.expect("u computed").transpose(), sigma: svd.singular_values, shifts }
-}
-
-/// ESPRIT with m terms: the poles, those with Im z ≥ 0 only.
-fn esprit(sub: &Subspace, m: usize) -> Result<Vec<Complex64>, String> {
-    let c = sub.shifts.len();
-    if m == 0 {
-        return Ok(Vec::new());
-    }
-    if m >= c || m > sub.v_t.nrows() {
-        return Err(format!("{m} terms need more lags"));
-    }
-    // W0: the singular vectors at lags l, W1: at lags l + 1, so W1 = W0·Φ with Φ ~ diag(z).
-    let w0 = DMatrix::from_fn(c, m, |q, i| sub.v_t[(i, sub.shifts[q].0)]);
-    let w1 = DMatrix::from_fn(c, m, |q, i| sub.v_t[(i, sub.shifts[q].1)]);
-    let g = w0.transpose() * &w0;
-    let rhs = w0.transpose() * &w1;
-    let phi = g.lu().solve(&rhs).ok_or("singular pencil")?;
-    let eig = phi.complex_eigenvalues();
-    let mut out = Vec::new();
-    for z in eig.iter() {
-        if !(z.re.is_finite() && z.im.is_finite()) || z.norm() == 0.0 {
-            return Err("degenerate pole".into());
-        }
-        if z.im.abs() <= 1e-13 * z.norm() {
-            out.push(Complex64::new(z.re, 0.0));
-        } else if z.im > 0.0 {
-            out.push(*z);
-        }
-    }
-    Ok(out)
-}
-
 /// Fits the body of the taps; Err says why no fit is accepted.
 ///
 /// One SVD of the Hankel-like matrix of the body; then term counts M from its singular values
@@ -367,26 +280,10 @@ fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
     Err(last_reason)
 }
 
-/// Least squares for the amplitudes of the given poles (Im z ≥ 0; a complex one stands for its
-/// conjugate pair too), then the errors against the exact taps.
+/// The amplitudes of the given poles by [`least_squares`], then the errors against the exact taps.
 fn amplitudes(y: &[f64], poles: &[Complex64], norm: f64, peak: f64) -> Result<(Fit, FitReport), String> {
-    let real: Vec<f64> = poles.iter().filter(|z| z.im == 0.0).map(|z| z.re).collect();
-    let pairs: Vec<Complex64> = poles.iter().filter(|z| z.im != 0.0).copied().collect();
     let k = y.len();
-    let nb = real.len() + 2 * pairs.len();
-    if k < 2 * nb {
-        return Err("too few taps for the amplitudes".into());
-    }
-    let x = normal_equations(y, &real, &pairs).ok_or("singular normal equations")?;
-    let fit = Fit {
-        real: real.iter().enumerate().map(|(col, &z)| (z, x[col])).collect(),
-        // α Re z^k + β Im z^k = Re((α − iβ) z^k).
-        pairs: pairs
-            .iter()
-            .enumerate()
-            .map(|(i, &z)| (z, Complex64::new(x[real.len() + 2 * i], -x[real.len() + 2 * i + 1])))
-            .collect(),
-    };
+    let fit = least_squares(y, poles)?;
     let f = fit.eval(k);
     let (mut l1, mut mx, mut sum) = (0.0_f64, 0.0_f64, 0.0_f64);
     for (fi, yi) in f.iter().zip(y) {
@@ -415,163 +312,6 @@ fn amplitudes(y: &[f64], poles: &[Complex64], norm: f64, peak: f64) -> Result<(F
     Ok((fit, report))
 }
 
-/// Poles per group in the sums over powers below: four lanes, a fixed summation order.
-const LANES: usize = 4;
-type Lanes = [f64; LANES];
-
-/// Independent chains of products in [`Powers::sweep`]: one chain of complex products is bound by
-/// the latency of each product, four interleaved ones by the throughput. (The power sums add the
-/// four chains into one accumulator per pole; one per chain measured no faster.)
-const CHAINS: usize = 4;
-
-/// Up to [`LANES`] poles z and the values c·zʲ that start their sums. Unused lanes hold zero poles
-/// and values.
-struct Powers {
-    z: [Complex64; LANES],
-    c: [Complex64; LANES],
-}
-
-impl Powers {
-    /// The poles `z` (at most [`LANES`]), c(i) for z_i at j = 0.
-    fn new(z: &[Complex64], c: impl Fn(usize) -> Complex64) -> Powers {
-        let zero = Complex64::new(0.0, 0.0);
-        Powers {
-            z: std::array::from_fn(|i| if i < z.len() { z[i] } else { zero }),
-            c: std::array::from_fn(|i| if i < z.len() { c(i) } else { zero }),
-        }
-    }
-
-    /// Calls `visit(j, Re v, Im v)` once for each j in 0..k, with v = c·zʲ, in an order of its own.
-    ///
-    /// The range is cut in [`CHAINS`] pieces, each started from c·z^{j₀} and moved on by products.
-    /// Values that have decayed below 1e-200 are set to zero (checked every 64 steps) before they
-    /// become subnormal (slow).
-    #[inline(always)]
-    fn sweep(self, k: usize, mut visit: impl FnMut(usize, &Lanes, &Lanes)) {
-        let piece = k.div_ceil(CHAINS);
-        let zr: Lanes = self.z.map(|z| z.re);
-        let zi: Lanes = self.z.map(|z| z.im);
-        let start = |chain: usize| -> [Complex64; LANES] {
-            std::array::from_fn(|i| self.c[i] * self.z[i].powu((chain * piece) as u32))
-        };
-        let mut vr: [Lanes; CHAINS] = std::array::from_fn(|chain| start(chain).map(|v| v.re));
-        let mut vi: [Lanes; CHAINS] = std::array::from_fn(|chain| start(chain).map(|v| v.im));
-        for t in 0..piece {
-            if t % 64 == 63 {
-                for (r, m) in vr.iter_mut().flatten().zip(vi.iter_mut().flatten()) {
-                    if r.abs() + m.abs() < 1e-200 {
-                        *r = 0.0;
-                        *m = 0.0;
-                    }
-                }
-            }
-            for chain in 0..CHAINS {
-                let j = chain * piece + t;
-                if j < k {
-                    visit(j, &vr[chain], &vi[chain]);
-                }
-                let (a, b) = (vr[chain], vi[chain]);
-                vr[chain] = std::array::from_fn(|i| a[i] * zr[i] - b[i] * zi[i]);
-                vi[chain] = std::array::from_fn(|i| a[i] * zi[i] + b[i] * zr[i]);
-            }
-        }
-    }
-}
-
-/// (Σ_k y_k Re z^k, Σ_k y_k Im z^k) for each pole z.
-fn power_sums(poles: &[Complex64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let (mut sr, mut si) = (Vec::with_capacity(poles.len()), Vec::with_capacity(poles.len()));
-    for group in poles.chunks(LANES) {
-        let (mut ar, mut ai) = ([0.0; LANES], [0.0; LANES]);
-        Powers::new(group, |_| Complex64::new(1.0, 0.0)).sweep(y.len(), |j, re, im| {
-            for i in 0..LANES {
-                ar[i] += re[i] * y[j];
-                ai[i] += im[i] * y[j];
-            }
-        });
-        sr.extend_from_slice(&ar[..group.len()]);
-        si.extend_from_slice(&ai[..group.len()]);
-    }
-    (sr, si)
-}
-
-/// Σ_{k<n} x^k, given xⁿ.
-fn geometric_sum(x: Complex64, x_n: Complex64, n: usize) -> Complex64 {
-    let one = Complex64::new(1.0, 0.0);
-    if (one - x).norm() > 1e-3 {
-        (one - x_n) / (one - x)
-    } else {
-        let mut s = Complex64::new(0.0, 0.0);
-        let mut p = one;
-        for _ in 0..n {
-            s += p;
-            p *= x;
-        }
-        s
-    }
-}
-
-/// The least-squares amplitudes over all of y from the normal equations, whose Gram matrix of the
-/// geometric columns is a closed form: O(n²) for it and O(K·n) for the right side, instead of
-/// O(K·n²) for a QR. Columns scaled to a unit diagonal; Cholesky.
-///
-/// The columns are Re zᵏ for a real pole z and Re zᵏ, Im zᵏ for a complex one. For two poles p, q
-/// every product of such columns summed over k is a combination of s₁ = Σ(pq)ᵏ and s₂ = Σ(pq̄)ᵏ,
-/// so each pair of poles needs those two sums once, from pᴷ and qᴷ computed once per pole.
-fn normal_equations(y: &[f64], real: &[f64], pairs: &[Complex64]) -> Option<DVector<f64>> {
-    let k = y.len();
-    let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs.iter().copied()).collect();
-    let nr = real.len();
-    // The first column of pole i; a complex pole's Im column follows it.
-    let column = |i: usize| if i < nr { i } else { nr + 2 * (i - nr) };
-    let power_k: Vec<Complex64> = poles.iter().map(|z| z.powu(k as u32)).collect();
-    let nb = nr + 2 * pairs.len();
-    let mut g = DMatrix::<f64>::zeros(nb, nb);
-    let mut set = |i: usize, j: usize, v: f64| {
-        g[(i, j)] = v;
-        g[(j, i)] = v;
-    };
-    for a in 0..poles.len() {
-        for b in 0..=a {
-            let (p, q) = (poles[a], poles[b]);
-            let s1 = geometric_sum(p * q, power_k[a] * power_k[b], k);
-            let s2 = geometric_sum(p * q.conj(), power_k[a] * power_k[b].conj(), k);
-            let (i, j) = (column(a), column(b));
-            // Re pᵏ Re qᵏ, Re pᵏ Im qᵏ, Im pᵏ Re qᵏ, Im pᵏ Im qᵏ.
-            set(i, j, 0.5 * (s1.re + s2.re));
-            if b >= nr {
-                set(i, j + 1, 0.5 * (s1.im - s2.im));
-            }
-            if a >= nr {
-                set(i + 1, j, 0.5 * (s1.im + s2.im));
-                if b >= nr {
-                    set(i + 1, j + 1, 0.5 * (s2.re - s1.re));
-                }
-            }
-        }
-    }
-    // Right side: Σ_k y_k Re z^k and Σ_k y_k Im z^k.
-    let (sr, si) = power_sums(&poles, y);
-    let mut rhs = DVector::<f64>::zeros(nb);
-    for i in 0..poles.len() {
-        rhs[column(i)] = sr[i];
-        if i >= nr {
-            rhs[column(i) + 1] = si[i];
-        }
-    }
-    let d: Vec<f64> = (0..nb).map(|i| 1.0 / g[(i, i)].sqrt()).collect();
-    if d.iter().any(|x| !x.is_finite()) {
-        return None;
-    }
-    let gs = DMatrix::from_fn(nb, nb, |i, j| g[(i, j)] * d[i] * d[j]);
-    let rs = DVector::from_fn(nb, |i, _| rhs[i] * d[i]);
-    let x = match gs.clone().cholesky() {
-        Some(ch) => ch.solve(&rs),
-        None => gs.lu().solve(&rs)?,
-    };
-    Some(DVector::from_fn(nb, |i, _| x[i] * d[i]))
-}
-
 /// Whether a term of modulus r over a body of k taps has its state recomputed every k steps: when
 /// it does not decay (the recursion would amplify its rounding without bound), or so slowly that
 /// the recomputation amplifies it less.
@@ -580,22 +320,6 @@ fn recomputed(r: f64, k: usize) -> bool {
 }
 
 impl Fit {
-    /// f_0..f_{k−1}.
-    fn eval(&self, k: usize) -> Vec<f64> {
-        let terms: Vec<(Complex64, Complex64)> = self
-            .real
-            .iter()
-            .map(|&(z, c)| (Complex64::new(z, 0.0), Complex64::new(c, 0.0)))
-            .chain(self.pairs.iter().copied())
-            .collect();
-        let mut f = vec![0.0; k];
-        for group in terms.chunks(LANES) {
-            let z: Vec<Complex64> = group.iter().map(|t| t.0).collect();
-            Powers::new(&z, |i| group[i].1).sweep(k, |j, re, _| f[j] += (re[0] + re[1]) + (re[2] + re[3]));
-        }
-        f
-    }
-
     /// A bound on the rounding of the recursions per unit force and per unit of max|P|, the number
     /// of recomputed poles and the largest |z|.
     ///
@@ -1098,42 +822,6 @@ mod tests {
         assert!(fast.is_direct());
         let (worst, _) = compare(&mut fast, &mut LiteralTrack::new(&moving), &forces(500));
         assert_eq!(worst, 0.0);
-    }
-
-    #[test]
-    fn the_least_squares_amplitudes_recover_a_known_sum_of_exponentials() {
-        // Real poles and complex ones, one so slow that the Gram sums take the near-1 branch.
-        let real: [f64; 3] = [0.9998, 0.95, -0.5];
-        let pairs =
-            [Complex64::from_polar(0.99, 0.1), Complex64::from_polar(0.9, 1.0), Complex64::from_polar(0.997, 0.02)];
-        let amp = [2.0, -1.0, 0.5, 1.5, -0.7, 0.3, 0.8, -2.5, 0.4];
-        let k = 1371;
-        let y: Vec<f64> = (0..k)
-            .map(|j| {
-                let r: f64 = real.iter().zip(&amp).map(|(z, a)| a * z.powi(j)).sum();
-                let c: f64 = pairs
-                    .iter()
-                    .enumerate()
-                    .map(|(i, z)| {
-                        let p = z.powu(j as u32);
-                        amp[3 + 2 * i] * p.re + amp[4 + 2 * i] * p.im
-                    })
-                    .sum();
-                r + c
-            })
-            .collect();
-        let x = normal_equations(&y, &real, &pairs).expect("well-posed");
-        let worst = x.iter().zip(&amp).map(|(x, a)| (x - a).abs()).fold(0.0_f64, f64::max);
-        println!("worst amplitude error {worst:.1e}");
-        assert!(worst < 1e-10, "{x:?}");
-        // And the power sums are the sums of the powers, whatever order they are taken in.
-        let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs).collect();
-        let (sr, si) = power_sums(&poles, &y);
-        for (m, z) in poles.iter().enumerate() {
-            let direct = y.iter().enumerate().fold(Complex64::new(0.0, 0.0), |s, (j, yj)| s + z.powu(j as u32) * yj);
-            let scale: f64 = y.iter().map(|v| v.abs()).sum();
-            assert!((Complex64::new(sr[m], si[m]) - direct).norm() < 1e-12 * scale, "pole {m}");
-        }
     }
 
     #[test]
