@@ -336,7 +336,8 @@ mod tests {
         let x = normal_equations(&y, &real, &pairs).expect("well-posed");
         let worst = x.iter().zip(&amp).map(|(x, a)| (x - a).abs()).fold(0.0_f64, f64::max);
         println!("worst amplitude error {worst:.1e}");
-        assert!(worst < 1e-10, "{x:?}");
+        // Measured 1.1·10⁻¹³.
+        assert!(worst < 1e-12, "{x:?}");
         // And the power sums are the sums of the powers, whatever order they are taken in.
         let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs).collect();
         let (sr, si) = power_sums(&poles, &y);

@@ -45,7 +45,8 @@ fn receptance_matches_the_wavenumber_integral() {
         }
         let integral = sum * dk / std::f64::consts::PI; // both halves of the line
         let closed = t.receptance(0.0, om);
-        assert!((integral - closed).norm() < 1e-4 * closed.norm(), "f = {f}: {integral} vs {closed}");
+        // Measured at most 8.1·10⁻⁷ (the trapezoid rule's error at this dk).
+        assert!((integral - closed).norm() < 1e-5 * closed.norm(), "f = {f}: {integral} vs {closed}");
     }
 }
 
@@ -68,7 +69,8 @@ fn static_limit_start_up_frequency_and_settling() {
     let p0 = p.vehicle.static_load_n;
     let last = h.t_s.len() - 1;
     let settled = h.contact_force_n[last];
-    assert!((settled / p0 - 1.0).abs() < 5e-4, "P settles to {settled}");
+    // Measured 4.5·10⁻⁶.
+    assert!((settled / p0 - 1.0).abs() < 5e-5, "P settles to {settled}");
     // The moving load at 15 m/s is far below the track's critical speed: the static deflection.
     let w = h.rail_displacement_m[last];
     let analytic = p.track.static_deflection(p0);
@@ -103,12 +105,14 @@ fn convergence_in_time_step_and_frequency_grid() {
     let base = peak("");
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
     let half_dt = peak(r#", "time_step_s": 2e-5"#);
-    assert!(rel(half_dt, base) < 5e-3, "halving Δt: {base} -> {half_dt}");
+    // Measured: halving Δt moves the peak by 2.6·10⁻⁴, doubling f_max (at 20 µs) by 4.6·10⁻⁵,
+    // halving df by 2.7·10⁻¹⁰.
+    assert!(rel(half_dt, base) < 3e-3, "halving Δt: {base} -> {half_dt}");
     // Doubling f_max needs Δt ≤ 1/(2 f_max): compare at Δt = 20 µs.
     let double_f = peak(r#", "time_step_s": 2e-5, "green_max_frequency_hz": 20000"#);
-    assert!(rel(double_f, half_dt) < 5e-3, "doubling f_max: {half_dt} -> {double_f}");
+    assert!(rel(double_f, half_dt) < 5e-4, "doubling f_max: {half_dt} -> {double_f}");
     let half_df = peak(r#", "green_frequency_step_hz": 5"#);
-    assert!(rel(half_df, base) < 5e-3, "halving df: {base} -> {half_df}");
+    assert!(rel(half_df, base) < 3e-9, "halving df: {base} -> {half_df}");
 }
 
 #[test]
@@ -215,5 +219,7 @@ fn literal_and_fast_methods_agree_on_the_paper_case() {
     let lit = solve(&p, &m).unwrap().summary;
     m.solver = SolverMethod::Fast;
     let fast = solve(&p, &m).unwrap().summary;
-    assert!((fast.peak_force_n / lit.peak_force_n - 1.0).abs() < 1e-3);
+    // Measured 1.6·10⁻⁶.
+    let d = (fast.peak_force_n / lit.peak_force_n - 1.0).abs();
+    assert!(d < 2e-5, "fast {} N, literal {} N: {d:e}", fast.peak_force_n, lit.peak_force_n);
 }

@@ -87,8 +87,9 @@ fn a_stiff_shear_and_no_rotary_inertia_give_the_euler_rail() {
         let (g_e, g_t) = (euler.track.receptance(0.0, om), stiff_problem.track.receptance(0.0, om));
         let (m_e, m_t): (Complex64, Complex64) =
             (euler.track.moment_terms(om).iter().sum(), stiff_problem.track.moment_terms(om).iter().sum());
-        assert!((g_t - g_e).norm() < 1e-6 * g_e.norm(), "f = {f}: {g_t} vs {g_e}");
-        assert!((m_t - m_e).norm() < 1e-6 * m_e.norm(), "f = {f}: {m_t} vs {m_e}");
+        // Measured at most 1.7·10⁻¹⁰, for both.
+        assert!((g_t - g_e).norm() < 2e-9 * g_e.norm(), "f = {f}: {g_t} vs {g_e}");
+        assert!((m_t - m_e).norm() < 2e-9 * m_e.norm(), "f = {f}: {m_t} vs {m_e}");
     }
     let run = |c: &Case| {
         let (p, m) = c.resolve().unwrap();
@@ -99,7 +100,8 @@ fn a_stiff_shear_and_no_rotary_inertia_give_the_euler_rail() {
         c.duration_s = 0.5;
         run(&c)
     });
-    assert!((t / e - 1.0).abs() < 1e-6, "peak force: Timoshenko limit {t}, Euler {e}");
+    // Measured 7.7·10⁻¹².
+    assert!((t / e - 1.0).abs() < 1e-10, "peak force: Timoshenko limit {t}, Euler {e}");
 }
 
 #[test]
@@ -117,7 +119,7 @@ fn timoshenko_peak_force_converges_in_time_step_and_frequency_grid() {
     let double_f = peak(r#", "time_step_s": 2e-5, "green_max_frequency_hz": 20000"#);
     assert!(rel(double_f, half_dt) < 2.5e-3, "doubling f_max: {half_dt} -> {double_f}");
     let half_df = peak(r#", "green_frequency_step_hz": 5"#);
-    assert!(rel(half_df, base) < 1e-7, "halving df: {base} -> {half_df}");
+    assert!(rel(half_df, base) < 1e-8, "halving df: {base} -> {half_df}");
 }
 
 #[test]

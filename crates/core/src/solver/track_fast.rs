@@ -754,8 +754,9 @@ mod tests {
                 "{json}: peak {:.1} N, relative difference {dp:.1e}; max |Δw| / static deflection {dw:.1e}",
                 a.summary.peak_force_n
             );
-            assert!(dp < 1e-6, "{json}: {dp:e}");
-            assert!(dw < 1e-5, "{json}: {dw:e}");
+            // Measured at most 1.1·10⁻¹⁰ and 1.9·10⁻⁸ (the fit's bound is 10⁻⁶ of the static deflection).
+            assert!(dp < 1e-9, "{json}: {dp:e}");
+            assert!(dw < 2e-7, "{json}: {dw:e}");
             assert!(
                 a.summary.loss_of_contact_s == 0.0
                     || (a.summary.loss_of_contact_s - b.summary.loss_of_contact_s).abs() < 1e-6
@@ -789,7 +790,8 @@ mod tests {
             worst_w = worst_w.max(dw);
         }
         println!("{} cases: worst |dPeak|/peak {worst_p:.2e}, worst max|dw|/static {worst_w:.2e}", cases.len());
-        assert!(worst_p < 1e-6 && worst_w < 1e-5);
+        // Measured 3.9·10⁻⁸ and 5.9·10⁻⁷.
+        assert!(worst_p < 4e-7 && worst_w < 6e-6);
     }
 
     #[test]
@@ -844,6 +846,10 @@ mod tests {
             assert_eq!(sums, wide_sums);
             assert_eq!((plain.vr.clone(), plain.vi.clone()), (wide.vr, wide.vi));
         }
+        // And the step the fast track runs, on this machine's kernel, gives the same bits.
+        let mut machine = terms.clone();
+        let machine_sums: Vec<u64> = forces.windows(2).map(|p| machine.step(p[1], p[0]).to_bits()).collect();
+        assert_eq!(sums, machine_sums);
         // And the sum is Re Σ v of the states it leaves.
         let direct: f64 = plain.vr.iter().sum();
         assert!(

@@ -593,24 +593,39 @@ mod tests {
         let plain = super::sum_and_advance_halves::<16>(&mut p0, &mut p1, &a, &b);
         #[cfg(target_arch = "x86_64")]
         {
-            let mut checked = 0;
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // The kernel the engine runs on this machine is the one its features allow, and that
+            // kernel is among those checked here.
+            let (avx512, fma) = (
+                std::arch::is_x86_feature_detected!("avx512f"),
+                std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
+            );
+            let machine = super::Kernel::detect();
+            let expected = if avx512 {
+                super::Kernel::Wide
+            } else if fma {
+                super::Kernel::Fma
+            } else {
+                super::Kernel::Plain
+            };
+            assert_eq!(machine, expected, "avx512f {avx512}, avx2+fma {fma}");
+            let mut checked = vec![super::Kernel::Plain];
+            if fma {
                 let (mut q0, mut q1) = (x0.clone(), x1.clone());
                 // SAFETY: the CPU supports AVX2 and FMA, checked just above.
                 let fma = unsafe { super::sum_and_advance_avx2::<16>(&mut q0, &mut q1, &a, &b) };
                 assert_eq!(plain.map(f64::to_bits), fma.map(f64::to_bits));
                 assert_eq!((&p0, &p1), (&q0, &q1));
-                checked += 1;
+                checked.push(super::Kernel::Fma);
             }
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if avx512 {
                 let (mut q0, mut q1) = (x0.clone(), x1.clone());
                 // SAFETY: the CPU supports AVX-512F, checked just above.
                 let wide = unsafe { super::sum_and_advance_avx512::<16>(&mut q0, &mut q1, &a, &b) };
                 assert_eq!(plain.map(f64::to_bits), wide.map(f64::to_bits));
                 assert_eq!((&p0, &p1), (&q0, &q1));
-                checked += 1;
+                checked.push(super::Kernel::Wide);
             }
-            println!("{checked} vector kernels checked against the plain one");
+            assert!(checked.contains(&machine), "{machine:?} not among {checked:?}");
             // And whole moving Green's functions (passes of 12 or 16 samples, the last segment
             // shorter), by every kernel this CPU has.
             let track = Case::default().resolve().unwrap().0.track;
@@ -624,12 +639,15 @@ mod tests {
                     .collect::<Vec<_>>()
             };
             let plain = bits(super::Kernel::Plain);
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            if fma {
                 assert_eq!(bits(super::Kernel::Fma), plain);
             }
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if avx512 {
                 assert_eq!(bits(super::Kernel::Wide), plain);
             }
+            // And `moving`, which runs the machine's kernel, gives those same bits.
+            let moving: Vec<u64> = green.moving(15.0, 4e-5, 0.06).samples.iter().map(|x| x.to_bits()).collect();
+            assert_eq!(moving, plain);
         }
         // And the sums are the sequences' own: x_j summed over the terms, for each j.
         let (mut r0, mut r1) = (x0, x1);
