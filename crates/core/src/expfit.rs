@@ -37,10 +37,10 @@ pub(crate) struct Subspace {
 
 /// When the SVD's iterations stop: an off-diagonal element below this fraction of its neighbours is
 /// taken as zero. The singular vectors only start ESPRIT, whose fit is then verified against the
-/// exact samples (the fast track's to 10⁻⁶), so 10⁻¹² (rather than the machine's 2·10⁻¹⁶) loses nothing: over 4 pads ×
-/// 2 pad dampings × 40 speeds the fits are as good (measured with at most 40 terms: 3 of 320 fell
-/// back to the direct sum either way, 23.7 terms and 2.25 trials on average), and the SVD takes
-/// about 15% less time.
+/// exact samples (the fast track's to 10⁻⁶), so 10⁻¹² (rather than the machine's 2·10⁻¹⁶) loses
+/// nothing and saves the SVD iterations: over 4 pads × 2 pad dampings × 40 speeds the fits are as
+/// good (with at most 40 terms: 3 of 320 fell back to the direct sum either way, 23.7 terms and
+/// 2.25 trials on average).
 const SVD_CONVERGENCE: f64 = 1e-12;
 
 /// The Hankel matrix's lags: 0..c (consecutive), then c/2 pairs (l, l + 1) spread evenly up to
@@ -156,7 +156,7 @@ type Lanes = [f64; LANES];
 
 /// Independent chains of products in [`Powers::sweep`]: one chain of complex products is bound by
 /// the latency of each product, four interleaved ones by the throughput. (The power sums add the
-/// four chains into one accumulator per pole; one per chain measured no faster.)
+/// four chains into one accumulator per pole.)
 const CHAINS: usize = 4;
 
 /// Up to [`LANES`] poles z and the values c·zʲ that start their sums. Unused lanes hold zero poles

@@ -127,7 +127,7 @@ fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
 }
 
 /// The fast method's convolution of the four loads: the kernels' product-rule taps and the FFT
-/// plans, made once per speed plan. The taps' spectra are made per run (four FFTs, a few µs),
+/// plans, made once per speed plan. The taps' spectra are made per run (four FFTs, cheap beside the run),
 /// not kept: a sweep keeps up to 2048 plans, and the spectra would be 2.7 times the taps' memory.
 ///
 /// Overlap-save: with F the FFT size and L + 1 taps, each block takes the forces

@@ -23,7 +23,7 @@
 //! most [`FitSettings::max_terms`] terms meets it, the track falls back to the literal direct sum,
 //! which it then reproduces bit for bit. [`FastTrack::fit`] says which, with the errors measured.
 //!
-//! The poles and amplitudes come from the general exponential fit of [`crate::expfit`]; this module
+//! The poles and amplitudes come from the general exponential fit of `crate::expfit`; this module
 //! keeps what is the track's: the split of the taps, the acceptance of a fit against its error bound,
 //! and the recursive convolution. The fit is deterministic (no randomness, no threads, no state kept
 //! between calls): the same taps give bit-identical results.

@@ -325,20 +325,22 @@ pub const CAUSAL_SPAN_S: f64 = 5.0e-3;
 /// of both passes below.
 const ANCHOR: usize = 240;
 
-/// Samples per pass over a block of terms, 4 lanes at a time (measured fastest of 2 to 64 on the
-/// bench machine with the AVX2 kernel: 0.40 ms for the default track, against 0.78 ms at 8).
+/// Samples per pass over a block of terms, 4 lanes at a time (the AVX2 and plain kernels): each
+/// term's state is loaded and stored once per pass, so a longer pass saves memory traffic until
+/// its sums no longer fit in the registers. Chosen by timing `make bench`'s new-speed case.
 const PASS: usize = 16;
 
-/// Samples per pass with AVX-512, 8 lanes at a time (measured fastest of 8, 12, 16, 24 and 32:
-/// 0.29 ms, against 0.31 at 16 and 0.56 at 32, which spills the sums out of the 32 registers).
+/// Samples per pass with AVX-512, 8 lanes at a time: shorter than [`PASS`] because each of its
+/// sums takes a whole register, and a pass of 32 spills them out of the 32 registers. Chosen by
+/// timing, as [`PASS`].
 const WIDE_PASS: usize = 12;
 
 /// Lanes of the sums below: a fixed summation order (so results do not depend on the machine), as
 /// wide as AVX-512.
 const LANES: usize = 8;
 
-/// Terms per cache block in [`TrackGreen::moving`] (the hot loop reads 4 arrays of 512 f64: 16 KiB;
-/// measured 0.29 ms against 0.30 at 256 and 0.30 at 2048).
+/// Terms per cache block in [`TrackGreen::moving`]: the hot loop reads 4 arrays of 512 f64, 16 KiB,
+/// which stay in the L1 cache over a block's passes.
 const BLOCK: usize = 512;
 
 /// How [`Block::sum_and_advance`] runs on this CPU. All three do the same IEEE operations in the same
