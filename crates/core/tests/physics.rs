@@ -168,7 +168,8 @@ fn vehicle_green_sum_equals_the_direct_sum_of_eq22() {
     for v in vehicles() {
         let mut sum = GreenSum::new(&v, dt);
         for step in 1..=n {
-            let (zb, zw) = sum.advance(p[step]);
+            let at = sum.advance(p[step]);
+            let (zb, zw) = (at.body_m, at.wheel_m);
             // Eq. 22 directly: Σᵢ ∫ g(tₙ − τ) u(τ) dτ, u = P0 − P and g linear in each step.
             let u = |i: usize| v.static_load_n - p[i];
             let g = |k: usize| v.green_matrix(k as f64 * dt);
@@ -199,7 +200,7 @@ fn vehicle_exact_stepper_and_green_sum_agree_to_second_order() {
             let mut worst = 0.0_f64;
             for i in 1..=n {
                 let p = 1.0e5 * (1.0 + 0.3 * (2.0 * std::f64::consts::PI * 70.0 * i as f64 * dt).sin());
-                let (x, y) = (a.advance(p).1, b.advance(p).1);
+                let (x, y) = (a.advance(p).wheel_m, b.advance(p).wheel_m);
                 worst = worst.max((x - y).abs());
             }
             worst

@@ -266,13 +266,6 @@ pub struct VehicleAt {
     pub wheel_m: f64,
 }
 
-impl VehicleAt {
-    /// From the vehicle's (z_b, z_w).
-    fn from_pair((body_m, wheel_m): (f64, f64)) -> VehicleAt {
-        VehicleAt { body_m, wheel_m }
-    }
-}
-
 /// The rail's displacement under the wheel at a node, as a track side gives it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RailAt {
@@ -306,29 +299,29 @@ pub(crate) trait SpanSide: Side {
 impl Side for GreenSum {
     type At = VehicleAt;
     fn predict(&mut self) -> Prediction {
-        Prediction::from_pair(self.predict_wheel())
+        self.predict_wheel()
     }
     fn advance(&mut self, p: f64) -> VehicleAt {
-        VehicleAt::from_pair(GreenSum::advance(self, p))
+        GreenSum::advance(self, p)
     }
 }
 
 impl Side for ExactStepper {
     type At = VehicleAt;
     fn predict(&mut self) -> Prediction {
-        Prediction::from_pair(self.predict_wheel())
+        self.predict_wheel()
     }
     fn advance(&mut self, p: f64) -> VehicleAt {
-        VehicleAt::from_pair(ExactStepper::advance(self, p))
+        ExactStepper::advance(self, p)
     }
 }
 
 impl SpanSide for ExactStepper {
     fn predict_span(&mut self) -> Prediction {
-        Prediction::from_pair(ExactStepper::predict_span(self))
+        ExactStepper::predict_span(self)
     }
     fn advance_span(&mut self, p: f64) -> VehicleAt {
-        VehicleAt::from_pair(ExactStepper::advance_span(self, p))
+        ExactStepper::advance_span(self, p)
     }
 }
 

@@ -1,6 +1,7 @@
 //! The vehicle integrated exactly for a force that is linear inside each step.
 
 use super::{Vehicle, VehicleModel};
+use crate::solver::{Prediction, VehicleAt};
 use nalgebra::{Matrix4, Matrix6, Vector4};
 
 /// Steps the vehicle's state x = [z_b, z_w, ż_b, ż_w] exactly over Δt for a wheel force
@@ -81,37 +82,37 @@ impl ExactStepper {
         self.span = Some(Step::new(&self.a, self.dt_s * m_steps as f64));
     }
 
-    /// The wheel displacement at the next node as `a − b·P_next`: returns (a, b), b > 0.
-    pub fn predict_wheel(&self) -> (f64, f64) {
+    /// The wheel displacement at the next node, `at_zero_force_m − compliance_m_n·P_next`.
+    pub fn predict_wheel(&self) -> Prediction {
         self.predict_with(&self.step)
     }
 
-    /// Advances one step with the next node's contact force; returns (z_b, z_w) there.
-    pub fn advance(&mut self, p_next: f64) -> (f64, f64) {
+    /// Advances one step with the next node's contact force; returns z_b and z_w there.
+    pub fn advance(&mut self, p_next: f64) -> VehicleAt {
         self.state_after(false, p_next)
     }
 
     /// As [`ExactStepper::predict_wheel`], for the node one span ahead, the force linear over the
     /// span. Panics unless [`ExactStepper::enable_span`] was called.
-    pub fn predict_span(&self) -> (f64, f64) {
+    pub fn predict_span(&self) -> Prediction {
         self.predict_with(self.span.as_ref().expect("span enabled"))
     }
 
     /// As [`ExactStepper::advance`], over one span.
-    pub fn advance_span(&mut self, p_next: f64) -> (f64, f64) {
+    pub fn advance_span(&mut self, p_next: f64) -> VehicleAt {
         self.state_after(true, p_next)
     }
 
-    fn predict_with(&self, s: &Step) -> (f64, f64) {
+    fn predict_with(&self, s: &Step) -> Prediction {
         let base = (s.phi.row(1) * self.state)[0] + s.gamma_now[1] * self.u_now;
-        (base + s.gamma_next[1] * self.static_load_n, s.gamma_next[1])
+        Prediction { at_zero_force_m: base + s.gamma_next[1] * self.static_load_n, compliance_m_n: s.gamma_next[1] }
     }
 
-    fn state_after(&mut self, span: bool, p_next: f64) -> (f64, f64) {
+    fn state_after(&mut self, span: bool, p_next: f64) -> VehicleAt {
         let s = if span { self.span.as_ref().expect("span enabled") } else { &self.step };
         let u_next = self.static_load_n - p_next;
         self.state = s.phi * self.state + s.gamma_now * self.u_now + s.gamma_next * u_next;
         self.u_now = u_next;
-        (self.state[0], self.state[1])
+        VehicleAt { body_m: self.state[0], wheel_m: self.state[1] }
     }
 }

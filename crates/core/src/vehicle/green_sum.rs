@@ -1,6 +1,7 @@
 //! The convolution of eq. 22 with the closed-form Green's matrix, as the paper evaluates it.
 
 use super::Vehicle;
+use crate::solver::{Prediction, VehicleAt};
 
 /// Σᵢ ∫ g(tₙ − τ) u(τ) dτ over the steps, with u and the node-sampled g both linear in each step.
 ///
@@ -80,18 +81,18 @@ impl GreenSum {
         (next, self.ramp_w[0] * ramp + self.phi_w[0] * phi, self.ramp_w[1] * ramp + self.phi_w[1] * phi)
     }
 
-    /// The wheel displacement at the next node as `a − b·P_next`: returns (a, b), b > 0.
-    pub fn predict_wheel(&self) -> (f64, f64) {
+    /// The wheel displacement at the next node, `at_zero_force_m − compliance_m_n·P_next`.
+    pub fn predict_wheel(&self) -> Prediction {
         let at_zero = self.next(self.static_load_n).2;
         let at_one = self.next(self.static_load_n - 1.0).2;
-        (at_zero, at_zero - at_one)
+        Prediction { at_zero_force_m: at_zero, compliance_m_n: at_zero - at_one }
     }
 
-    /// Advances one step with the next node's contact force; returns (z_b, z_w) there.
-    pub fn advance(&mut self, p_next: f64) -> (f64, f64) {
+    /// Advances one step with the next node's contact force; returns z_b and z_w there.
+    pub fn advance(&mut self, p_next: f64) -> VehicleAt {
         let (sums, zb, zw) = self.next(self.static_load_n - p_next);
         self.sums = sums;
         self.n += 1;
-        (zb, zw)
+        VehicleAt { body_m: zb, wheel_m: zw }
     }
 }
