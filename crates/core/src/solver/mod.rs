@@ -189,7 +189,7 @@ fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> 
         let placement = track_discrete::Placement::new(sleepers, problem.speed_m_s, dt);
         let track = track_discrete::DiscreteLiteral::new(discrete, placement);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
-        return run(problem, dt, track, vehicle, None, LoadMethod::Discrete(discrete, placement));
+        return run(problem, dt, EveryNode { track, vehicle }, LoadMethod::Discrete(discrete, placement));
     }
     check_horizon(&plan.moving, method)?;
     match method.solver {

@@ -20,7 +20,7 @@
 //! (`tests/discrete_solver.rs`).
 
 use super::track_literal::dot;
-use super::Side;
+use super::{Prediction, RailAt, Side};
 use crate::error::{Error, Result};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
@@ -257,7 +257,8 @@ impl<'a> DiscreteLiteral<'a> {
 }
 
 impl Side for DiscreteLiteral<'_> {
-    fn predict(&mut self) -> (f64, f64) {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
         let n = self.forces.len();
         let (h, lags) = (&self.kernel.samples, self.kernel.lags);
         // Σ over the complete nodes within the horizon, i = max(0, n − N)..=n − 2.
@@ -275,10 +276,10 @@ impl Side for DiscreteLiteral<'_> {
         let k1 = kernel_at(h, lags, &self.nodes[n - 1], n - 1, n);
         let k0 = kernel_at(h, lags, &self.nodes[n], n, n);
         self.history = stored + k1 * d6 * (p2 + 4.0 * p1) + k0 * d6 * p1;
-        (self.history, d6 * (k1 + 2.0 * k0))
+        Prediction { at_zero_force_m: self.history, compliance_m_n: d6 * (k1 + 2.0 * k0) }
     }
 
-    fn advance(&mut self, p: f64) -> (f64, f64) {
+    fn advance(&mut self, p: f64) -> RailAt {
         let n = self.forces.len();
         let (h, lags) = (&self.kernel.samples, self.kernel.lags);
         let d6 = self.dt_s / 6.0;
@@ -295,7 +296,7 @@ impl Side for DiscreteLiteral<'_> {
         self.forces.push(p);
         let next = self.placement.node(self.kernel, n + 1);
         self.nodes.push(next);
-        (w, 0.0)
+        RailAt { rail_m: w }
     }
 }
 
