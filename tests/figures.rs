@@ -361,7 +361,7 @@ fn python_readers_open_peaks_dataset_and_history() {
     let (history, _) = read_parquet(&run.join("history.parquet")).unwrap();
     let script = format!(
         r#"
-import json, sys, pyarrow.parquet as pq, polars as pl, duckdb
+import json, struct, sys, pyarrow.parquet as pq, polars as pl, duckdb
 path = {peaks:?}
 t = pq.read_table(path)
 assert t.num_rows == 12, t.num_rows
@@ -383,12 +383,14 @@ same = con.execute(
     [path, {dataset:?} + "/**/*.parquet"]).fetchone()[0]
 assert same == 12, same
 h = pq.read_table({history:?})
-columns = {{name: h.column(name).to_pylist() for name in h.column_names}}
+# Every value as its IEEE bits, so that NaN (a field the track model does not have) compares too.
+bits = lambda x: struct.unpack("<Q", struct.pack("<d", x))[0]
+columns = {{name: [bits(x) for x in h.column(name).to_pylist()] for name in h.column_names}}
 hp = pl.read_parquet({history:?})
 hd = con.execute("select * from read_parquet(?)", [{history:?}]).fetchall()
 for k, name in enumerate(h.column_names):
-    assert hp[name].to_list() == columns[name], "polars: " + name
-    assert [row[k] for row in hd] == columns[name], "duckdb: " + name
+    assert [bits(x) for x in hp[name].to_list()] == columns[name], "polars: " + name
+    assert [bits(row[k]) for row in hd] == columns[name], "duckdb: " + name
 json.dump(columns, sys.stdout)
 "#,
         peaks = s(&one.join("peaks.parquet")),
@@ -401,12 +403,12 @@ json.dump(columns, sys.stdout)
         "the Python readers failed (make test installs pyarrow, polars and duckdb):\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // The history as pyarrow read it, every value's bits as written (JSON floats round-trip).
+    // The history as pyarrow read it, every value's bits as written.
     let read: serde_json::Map<String, serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(read.len(), history.schema().len());
     for (name, values) in &read {
         let ours = history.f64s(name).unwrap_or_else(|| panic!("no column {name}"));
-        let theirs: Vec<u64> = values.as_array().unwrap().iter().map(|v| v.as_f64().unwrap().to_bits()).collect();
+        let theirs: Vec<u64> = values.as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
         assert_eq!(theirs, ours.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "{name}");
     }
 }
