@@ -5,7 +5,6 @@
 
 mod common;
 use common::*;
-use std::collections::HashMap;
 use std::path::Path;
 use wheelflat_sweep::table::{read_parquet, Kind, Table};
 
@@ -119,18 +118,6 @@ fn fig8_pads_and_loads() {
             assert!(heavy > light, "kr = {k}: heavier load not higher at {v} m/s");
         }
     }
-}
-
-/// Reads a reference CSV into rows of name → text.
-fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
-    let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
-        .collect()
 }
 
 #[test]

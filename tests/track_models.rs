@@ -4,21 +4,8 @@
 
 mod common;
 use common::*;
-use std::collections::HashMap;
 use std::path::Path;
 use wheelflat_sweep::table::read_parquet;
-
-/// Reads a reference CSV into rows of name → text.
-fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
-    let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
-        .collect()
-}
 
 #[test]
 fn every_continuous_timoshenko_reference_run_through_simulate() {

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests: run the binary as a user does.
 #![allow(dead_code)]
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -40,4 +41,16 @@ pub fn simulate_json(case_file: &str, out: &Path) -> serde_json::Value {
 
 pub fn rel(a: f64, b: f64) -> f64 {
     (a / b - 1.0).abs()
+}
+
+/// Reads a reference CSV into rows of name → text.
+pub fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
+        .collect()
 }
