@@ -3,22 +3,7 @@
 mod common;
 use common::*;
 use std::path::Path;
-use wheelflat_sweep::table::{read_parquet, Kind, Table};
-
-/// The two tables hold the same columns with the same values, bit for bit (NaN-safe: the
-/// discrete track's summary fields are NaN on the continuous one).
-fn assert_same(a: &Table, b: &Table, what: &str) {
-    assert_eq!(a.schema(), b.schema(), "{what}");
-    for (name, kind) in a.schema() {
-        match kind {
-            Kind::F64 => {
-                let bits = |t: &Table| t.f64s(&name).unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(a), bits(b), "{what}: column {name}");
-            }
-            Kind::Str => assert_eq!(a.strs(&name), b.strs(&name), "{what}: column {name}"),
-        }
-    }
-}
+use wheelflat_sweep::table::read_parquet;
 
 pub const SMALL: &str = r#"{
   "name": "shardme",

@@ -89,7 +89,7 @@ fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
     assert!(peaks.exists(), "the merge job did not write peaks.parquet within 180 s; logs:\n{}", logs.join("\n"));
     let (merged, _) = read_parquet(&peaks).unwrap();
     let (expected, _) = read_parquet(&single.join("peaks.parquet")).unwrap();
-    assert_eq!(merged, expected);
+    assert_same(&merged, &expected, "the Slurm array's merge against the single run");
     for k in 0..4 {
         assert!(out.join(format!("shard-{k}-of-4.parquet")).exists());
     }
@@ -121,5 +121,5 @@ fn a_study_over_a_slurm_job_array_equals_the_single_machine_run() {
     }
     assert!(peaks.exists(), "the --submit merge did not write peaks.parquet within 180 s");
     let (merged, _) = read_parquet(&peaks).unwrap();
-    assert_eq!(merged, expected);
+    assert_same(&merged, &expected, "the Slurm array's merge against the single run");
 }

@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use wheelflat_sweep::table::{Kind, Table};
 
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -53,4 +54,19 @@ pub fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
         .filter(|l| !l.trim().is_empty())
         .map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect())
         .collect()
+}
+
+/// The two tables hold the same columns with the same values, bit for bit (NaN-safe: the
+/// discrete track's summary fields are NaN on the continuous one).
+pub fn assert_same(a: &Table, b: &Table, what: &str) {
+    assert_eq!(a.schema(), b.schema(), "{what}");
+    for (name, kind) in a.schema() {
+        match kind {
+            Kind::F64 => {
+                let bits = |t: &Table| t.f64s(&name).unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(a), bits(b), "{what}: column {name}");
+            }
+            Kind::Str => assert_eq!(a.strs(&name), b.strs(&name), "{what}: column {name}"),
+        }
+    }
 }
