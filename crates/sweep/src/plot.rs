@@ -325,8 +325,9 @@ fn legend_width(labels: impl IntoIterator<Item = usize>) -> u32 {
     (50 + longest * LEGEND_CHAR_PX).clamp(130, 900)
 }
 
-/// The peaks chart as SVG text.
-fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
+/// The axes' ranges of a line chart of `series` (y divided by `y_scale`): x padded by 4%, y from
+/// zero; an error for no series, a series of mismatched lengths, or no finite point.
+fn series_ranges(series: &[Series], y_scale: f64) -> Result<AxesRanges, String> {
     if series.is_empty() {
         return Err("no series to plot".into());
     }
@@ -337,9 +338,19 @@ fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
     }
     let finite = || series.iter().flat_map(|s| s.x.iter().zip(&s.y)).filter(|(x, y)| x.is_finite() && y.is_finite());
     let (x_lo, x_hi) = finite_range(finite().map(|(x, _)| *x)).ok_or("no finite point to plot")?;
-    let (y_lo, y_hi) = finite_range(finite().map(|(_, y)| *y / 1000.0)).ok_or("no finite point to plot")?;
-    let (x_lo, x_hi) = padded(x_lo, x_hi, 0.04);
-    let (y_lo, y_hi) = from_zero(y_lo, y_hi);
+    let (y_lo, y_hi) = finite_range(finite().map(|(_, y)| *y / y_scale)).ok_or("no finite point to plot")?;
+    Ok(AxesRanges { x: padded(x_lo, x_hi, 0.04), y: from_zero(y_lo, y_hi) })
+}
+
+/// A chart's axes: (low, high) of x and of y.
+struct AxesRanges {
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+/// The peaks chart as SVG text.
+fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
+    let AxesRanges { x: (x_lo, x_hi), y: (y_lo, y_hi) } = series_ranges(series, 1000.0)?;
 
     let legend_w = legend_width(series.iter().map(|s| s.label.chars().count()));
     let (plot_w, height) = (900u32, 600u32);
@@ -395,19 +406,7 @@ fn render_lines(
     series: &[Series],
     notes: &[String],
 ) -> Result<String, String> {
-    if series.is_empty() {
-        return Err("no series to plot".into());
-    }
-    for s in series {
-        if s.x.len() != s.y.len() {
-            return Err(format!("series \"{}\": {} x values but {} y values", s.label, s.x.len(), s.y.len()));
-        }
-    }
-    let finite = || series.iter().flat_map(|s| s.x.iter().zip(&s.y)).filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (x_lo, x_hi) = finite_range(finite().map(|(x, _)| *x)).ok_or("no finite point to plot")?;
-    let (y_lo, y_hi) = finite_range(finite().map(|(_, y)| *y)).ok_or("no finite point to plot")?;
-    let (x_lo, x_hi) = padded(x_lo, x_hi, 0.04);
-    let (y_lo, y_hi) = from_zero(y_lo, y_hi);
+    let AxesRanges { x: (x_lo, x_hi), y: (y_lo, y_hi) } = series_ranges(series, 1.0)?;
     let legend_w = legend_width(
         series.iter().map(|s| s.label.chars().count()).chain(notes.iter().map(|n| n.chars().count().saturating_sub(5))),
     );
