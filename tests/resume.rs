@@ -6,7 +6,7 @@ use common::*;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use wheelflat_sweep::table::{read_parquet, Column, Table};
+use wheelflat_sweep::table::read_parquet;
 
 const STUDY: &str = r#"{
   "name": "killme",
@@ -18,19 +18,6 @@ const STUDY: &str = r#"{
     "speed_m_s": {"start": 3, "stop": 40, "step": 0.5}
   }
 }"#;
-
-fn same_table(a: &Table, b: &Table) {
-    assert_eq!(a.names, b.names);
-    for (name, (x, y)) in a.names.iter().zip(a.columns.iter().zip(&b.columns)) {
-        match (x, y) {
-            (Column::F64(x), Column::F64(y)) => {
-                let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(x), bits(y), "column {name}");
-            }
-            _ => assert_eq!(x, y, "column {name}"),
-        }
-    }
-}
 
 /// Every file under `dir` is either a complete Parquet file or a temporary `.…tmp` name.
 fn no_half_written_files(dir: &Path) {
@@ -105,7 +92,7 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
     let line = ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
     println!("{line}");
     let (resumed, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
-    same_table(&expected, &resumed);
+    assert_same(&expected, &resumed, "the resumed sweep against the uninterrupted one");
     assert!(!out.join("parts").exists(), "checkpoints are removed once peaks.parquet is written");
 }
 
