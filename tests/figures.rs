@@ -180,17 +180,16 @@ fn reference_curves_point_by_point() {
     assert!(worst.0 < 0.03, "largest difference {:.3}% at {}", 100.0 * worst.0, worst.1);
 }
 
+/// 12 points over two models, three speeds and two pads: the schema, thread and reader checks run it.
+const SMALL_STUDY: &str = r#"{"name": "small", "description": "threads and readers",
+    "base": {"flat_passages": 2},
+    "grid": {"vehicle_model": ["vehicle", "wheel_only"], "speed_m_s": [10, 20, 30], "pad_stiffness_n_m2": [2e8, 4e8]}}"#;
+
 #[test]
 fn peaks_parquet_schema_and_threads() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("small.json");
-    std::fs::write(
-        &file,
-        r#"{"name": "small", "description": "threads and readers",
-            "base": {"flat_passages": 2},
-            "grid": {"vehicle_model": ["vehicle", "wheel_only"], "speed_m_s": [10, 20, 30], "pad_stiffness_n_m2": [2e8, 4e8]}}"#,
-    )
-    .unwrap();
+    std::fs::write(&file, SMALL_STUDY).unwrap();
     let (one, two) = (dir.path().join("one"), dir.path().join("two"));
     sweep(&s(&file), &one, "1");
     sweep(&s(&file), &two, "2");
@@ -334,13 +333,7 @@ fn fast_method_within_5e_5_of_literal_on_every_point_of_fig7_and_fig8_and_the_lo
 fn python_readers_open_peaks_dataset_and_history() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("small.json");
-    std::fs::write(
-        &file,
-        r#"{"name": "small", "description": "threads and readers",
-            "base": {"flat_passages": 2},
-            "grid": {"vehicle_model": ["vehicle", "wheel_only"], "speed_m_s": [10, 20, 30], "pad_stiffness_n_m2": [2e8, 4e8]}}"#,
-    )
-    .unwrap();
+    std::fs::write(&file, SMALL_STUDY).unwrap();
     let one = dir.path().join("one");
     sweep(&s(&file), &one, "2");
     let run = dir.path().join("run");
