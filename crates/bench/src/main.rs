@@ -51,6 +51,7 @@
 //! the times, for a profiler: `valgrind --tool=callgrind target/release/wheelflat-bench
 //! --profile-one 3`, or `perf record -e cpu-clock -g target/release/wheelflat-bench --profile-one`.
 
+mod discrete;
 mod limits;
 
 use serde_json::{json, Map, Value};
@@ -78,6 +79,9 @@ struct Args {
     /// The memory sweep with 10 000 points instead of 100 000.
     #[arg(long)]
     quick: bool,
+    /// Only the paper case and this part: discrete (the rail on sleepers).
+    #[arg(long, value_name = "PART", value_parser = ["discrete"], conflicts_with = "profile_one")]
+    only: Option<String>,
     /// Only run the paper case by the fast method N times (for a profiler).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with = "quick")]
     profile_one: Option<usize>,
@@ -89,7 +93,7 @@ fn main() {
         profile_one(n.max(1));
         return;
     }
-    if let Err(e) = run(args.quick) {
+    if let Err(e) = run(args.quick, args.only.as_deref()) {
         eprintln!("wheelflat-bench: {e}");
         std::process::exit(1);
     }
@@ -140,7 +144,7 @@ fn max(v: &[f64]) -> f64 {
 }
 
 /// Runs `f` `warmup` times untimed, then `reps` times timed; seconds.
-fn time_reps(reps: usize, warmup: usize, mut f: impl FnMut()) -> Vec<f64> {
+pub(crate) fn time_reps(reps: usize, warmup: usize, mut f: impl FnMut()) -> Vec<f64> {
     for _ in 0..warmup {
         f();
     }
@@ -189,7 +193,7 @@ impl Target {
 }
 
 #[derive(Default)]
-struct Report {
+pub(crate) struct Report {
     figures: Vec<Figure>,
     targets: Vec<Target>,
     load: Map<String, Value>,
@@ -399,7 +403,7 @@ fn fast_track_setup(moving: &MovingGreen) -> bool {
     direct
 }
 
-fn run(quick: bool) -> Result<(), String> {
+fn run(quick: bool, only: Option<&str>) -> Result<(), String> {
     let root = workspace_root();
     let started = Instant::now();
     let date = utc_now();
@@ -418,6 +422,13 @@ fn run(quick: bool) -> Result<(), String> {
 
     r.section(Some("paper_case"));
     let paper = paper_case_section(&mut r)?;
+    if only == Some("discrete") {
+        r.section(Some("discrete"));
+        discrete::bench_discrete(&mut r, paper.solve_fast_ms, &thread_pools(), &root, &tmp, quick)?;
+        r.section(None);
+        let _ = std::fs::remove_dir_all(&tmp);
+        return write_outputs(&r, &root, quick, 0, &date, started, "bench-discrete.json");
+    }
     r.section(Some("track_green"));
     track_green_section(&mut r, &paper)?;
     r.section(Some("studies"));
@@ -429,10 +440,12 @@ fn run(quick: bool) -> Result<(), String> {
     memory_section(&mut r, &binary, &tmp, n_points, quick)?;
     r.section(Some("simulate_process"));
     simulate_process_section(&mut r, &binary, &root, &tmp)?;
+    r.section(Some("discrete"));
+    discrete::bench_discrete(&mut r, paper.solve_fast_ms, &thread_pools(), &root, &tmp, quick)?;
     r.section(None);
     let _ = std::fs::remove_dir_all(&tmp);
 
-    write_outputs(&r, &root, quick, n_points, &date, started)
+    write_outputs(&r, &root, quick, n_points, &date, started, "bench.json")
 }
 
 /// What part 1 leaves for part 2: the paper case, its methods and track data, the literal solve.
@@ -442,6 +455,8 @@ struct PaperCase {
     green: TrackGreen,
     solve_literal_ms: f64,
     speedup: f64,
+    /// The whole fast solve (ms).
+    solve_fast_ms: f64,
 }
 
 /// The paper case on the Timoshenko rail by the fast method, against the Euler one (`euler_ms`).
@@ -588,12 +603,12 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
     timoshenko_paper_case(r, solve_fast)?;
 
-    Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio })
+    Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio, solve_fast_ms: solve_fast })
 }
 
 /// Part 2: one track's Green's data, a new speed on it, and the bound they put on the speed-up.
 fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> {
-    let PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio } = paper;
+    let PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio, .. } = paper;
     let (solve_lit, ratio) = (*solve_lit, *ratio);
     let t = time_reps(REPS_FAST, 1, || {
         black_box(TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz));
@@ -899,13 +914,14 @@ fn write_outputs(
     n_points: usize,
     date: &str,
     started: Instant,
+    file: &str,
 ) -> Result<(), String> {
     // Output.
     print_table(r, quick, n_points, date);
     let json = to_json(r, quick, n_points, date, started.elapsed());
     let dir = root.join("results").join("bench");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let path = dir.join("bench.json");
+    let path = dir.join(file);
     let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
     wheelflat_sweep::atomic::write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
     eprintln!("[bench] wrote {} ({:.0} s in all)", path.display(), started.elapsed().as_secs_f64());

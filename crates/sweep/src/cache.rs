@@ -1,6 +1,8 @@
 //! The track Green's-function cache: one [`TrackGreen`] per distinct track configuration, shared
 //! read-only across threads, and per speed on it a [`SpeedPlan`]: the sampled moving-contact
-//! Green's function and the fast method's fitted convolution.
+//! Green's function and the fast method's fitted convolution. On discrete sleepers the track's part
+//! also holds the sleepers' force kernels ([`SleeperKernels`], per Δt and horizon too), which every
+//! speed and offset on that track shares.
 //!
 //! The key is the bit pattern of every track parameter and of the frequency grid, so two
 //! configurations share an entry exactly when they would compute the same data. Each entry is
@@ -9,6 +11,7 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
+use wheelflat_core::solver::track_discrete::{self, at_offset_zero, SleeperKernels};
 use wheelflat_core::{
     Method, Problem, Rail, Sleepers, SolverMethod, SpeedPlan, Support, Timoshenko, Track, TrackGreen,
 };
@@ -21,11 +24,15 @@ type TrackKey = [u64; 17];
 /// solver (whose track loads a plan holds).
 pub type MovingKey = (TrackKey, [u64; 4]);
 
+/// What a discrete track's sleeper kernels depend on: the track at offset 0, the grid, Δt and the
+/// horizon.
+type SleepersKey = (TrackKey, [u64; 2]);
+
 /// The cache key of this problem's speed plan.
 pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
     (
         // A speed's part on sleepers does not depend on their offset (it is tabulated across a bay).
-        track_key(&without_offset(&problem.track), method),
+        track_key(&at_offset_zero(&problem.track), method),
         [
             problem.speed_m_s.to_bits(),
             method.time_step_s.to_bits(),
@@ -36,14 +43,6 @@ pub fn plan_key(problem: &Problem, method: &Method) -> MovingKey {
             },
         ],
     )
-}
-
-/// The track with its sleepers (if any) moved to offset 0.
-fn without_offset(track: &Track) -> Track {
-    match track.support {
-        Support::Continuous => *track,
-        Support::Discrete(s) => Track { support: Support::Discrete(Sleepers { sleeper_offset_m: 0.0, ..s }), ..*track },
-    }
 }
 
 /// The key of a track's Green's data: every parameter of the track, by exhaustive destructuring
@@ -103,6 +102,7 @@ fn track_key(track: &Track, method: &Method) -> TrackKey {
 pub struct GreenCache {
     tracks: Mutex<HashMap<TrackKey, Arc<OnceLock<Arc<TrackGreen>>>>>,
     moving: Mutex<HashMap<MovingKey, Arc<OnceLock<Arc<SpeedPlan>>>>>,
+    sleepers: Mutex<HashMap<SleepersKey, Arc<OnceLock<Arc<SleeperKernels>>>>>,
     track_builds: AtomicUsize,
 }
 
@@ -136,12 +136,35 @@ impl GreenCache {
         };
         let build = || {
             let track = self.track(problem, method);
-            Arc::new(SpeedPlan::from_green(&track, problem, method).expect("the cache keys the track and the grid"))
+            let sleepers = self.sleepers(problem, method);
+            Arc::new(
+                SpeedPlan::from_parts(&track, sleepers, problem, method)
+                    .expect("the cache keys the track, the grid, the time step and the horizon"),
+            )
         };
         match cell {
             Some(cell) => cell.get_or_init(build).clone(),
             None => build(),
         }
+    }
+
+    /// On discrete sleepers, their force kernels for this problem's track (at any offset), Δt and
+    /// horizon, built on first use; `None` on the continuous foundation.
+    fn sleepers(&self, problem: &Problem, method: &Method) -> Option<Arc<SleeperKernels>> {
+        track_discrete::sleepers(&problem.track)?;
+        let track = at_offset_zero(&problem.track);
+        let key = (track_key(&track, method), [method.time_step_s.to_bits(), method.green_horizon_s.to_bits()]);
+        let cell = self.sleepers.lock().expect("cache lock").entry(key).or_default().clone();
+        let kernels = cell.get_or_init(|| {
+            let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+            let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let bay = track_discrete::BAY_POSITIONS;
+            Arc::new(
+                SleeperKernels::new(&track, dt, horizon, f_max, df, bay)
+                    .expect("a validated case's discrete track tabulates its sleeper kernels"),
+            )
+        });
+        Some(kernels.clone())
     }
 
     /// How many track plans were computed.

@@ -125,12 +125,42 @@ impl SpeedPlan {
     /// track loads for `method`'s solver (a plan serves one solver); refused when `green` is for
     /// another track or frequency grid.
     pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
+        SpeedPlan::from_parts(green, None, problem, method)
+    }
+
+    /// As [`SpeedPlan::from_green`], and on discrete sleepers around their force kernels when given
+    /// (the track's part, shared by every speed: [`track_discrete::SleeperKernels`]; tabulated here
+    /// when not); refused when either is for another track, grid, Δt or horizon.
+    pub fn from_parts(
+        green: &TrackGreen,
+        sleepers: Option<std::sync::Arc<track_discrete::SleeperKernels>>,
+        problem: &Problem,
+        method: &Method,
+    ) -> Result<SpeedPlan> {
         check_green(green, problem, method)?;
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
         if track_discrete::sleepers(&problem.track).is_some() {
             let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
             let bay = track_discrete::BAY_POSITIONS;
-            let discrete = track_discrete::DiscretePlan::new(&problem.track, v, dt, horizon, f_max, df, bay)?;
+            let sleepers = match sleepers {
+                Some(s) => s,
+                None => std::sync::Arc::new(track_discrete::SleeperKernels::new(
+                    &problem.track,
+                    dt,
+                    horizon,
+                    f_max,
+                    df,
+                    bay,
+                )?),
+            };
+            if !sleepers.is_for(dt, horizon) {
+                return Err(Error::invalid(
+                    "time_step_s, green_horizon_s",
+                    format!("{dt}, {horizon}"),
+                    "the sleeper kernels given are for another time step or horizon",
+                ));
+            }
+            let discrete = track_discrete::DiscretePlan::with_sleepers(&problem.track, v, f_max, df, sleepers)?;
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let mut plan = SpeedPlan::for_track(&problem.track, green.moving(v, dt, horizon));

@@ -19,11 +19,11 @@
 //! (Δℓ·d)²/8·max|∂²h/∂ξ²|, so it falls as 1/P²: the tests measure it by halving the positions
 //! (`tests/discrete_solver.rs`).
 
-use super::track_literal::dot;
 use super::{Prediction, RailAt, Side};
 use crate::error::{Error, Result};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
+use std::sync::Arc;
 
 /// The fewest time steps in which the contact may cross a bay (the sleeper spacing at least
 /// this many V·Δt): below, the time steps would not resolve the sleeper passing V/d, nor the
@@ -62,6 +62,14 @@ pub fn sleepers(track: &Track) -> Option<Sleepers> {
     }
 }
 
+/// The track with its sleepers (if any) moved to offset 0: what the kernels over a bay depend on.
+pub fn at_offset_zero(track: &Track) -> Track {
+    match track.support {
+        Support::Continuous => *track,
+        Support::Discrete(s) => Track { support: Support::Discrete(Sleepers { sleeper_offset_m: 0.0, ..s }), ..*track },
+    }
+}
+
 /// One quantity's moving-contact kernel at the positions ℓ = p/P of a bay, p = 0..P, sampled at
 /// lags kΔt, k = 0..=N.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,9 +80,17 @@ pub struct BayKernel {
     lags: usize,
     /// Row p (position p/P) at p·(N + 1)..(p + 1)·(N + 1).
     samples: Vec<f64>,
+    /// The same rows back to front, for the time-variant sums.
+    reversed: BackToFront,
 }
 
 impl BayKernel {
+    /// The kernel from its rows, position 0 first, each of `lags` samples.
+    fn new(positions: usize, lags: usize, samples: Vec<f64>) -> BayKernel {
+        let reversed = BackToFront::new(samples.chunks_exact(lags), lags);
+        BayKernel { positions, lags, samples, reversed }
+    }
+
     /// The kernel at position p's row.
     pub fn row(&self, p: usize) -> &[f64] {
         &self.samples[p * self.lags..(p + 1) * self.lags]
@@ -113,8 +129,8 @@ pub struct DiscretePlan {
     pub displacement: BayKernel,
     /// The rail's bending moment at the contact (N·m per N·s).
     pub moment: BayKernel,
-    /// The sleepers' rail-seat and ballast forces.
-    pub sleepers: SleeperKernels,
+    /// The sleepers' rail-seat and ballast forces (the track's part: shared by every speed).
+    pub sleepers: Arc<SleeperKernels>,
 }
 
 impl DiscretePlan {
@@ -132,31 +148,40 @@ impl DiscretePlan {
         frequency_step_hz: f64,
         positions: usize,
     ) -> Result<DiscretePlan> {
-        let Some(s) = sleepers(track) else {
+        let sleepers = SleeperKernels::new(track, dt_s, horizon_s, max_frequency_hz, frequency_step_hz, positions)?;
+        DiscretePlan::with_sleepers(track, speed_m_s, max_frequency_hz, frequency_step_hz, Arc::new(sleepers))
+    }
+
+    /// As [`DiscretePlan::new`], around sleeper kernels already tabulated for this track, Δt,
+    /// horizon and frequency grid (at their positions per bay); refused when they are for another.
+    pub fn with_sleepers(
+        track: &Track,
+        speed_m_s: f64,
+        max_frequency_hz: f64,
+        frequency_step_hz: f64,
+        sleepers: Arc<SleeperKernels>,
+    ) -> Result<DiscretePlan> {
+        let Some(s) = self::sleepers(track) else {
             return Err(Error::invalid("support", "\"continuous\"", "a discrete track's plan needs sleepers"));
         };
-        if positions == 0 {
-            return Err(Error::invalid("positions", 0.0, "at least 1 position per bay"));
+        let (dt_s, horizon_s, positions) = (sleepers.dt_s, sleepers.horizon_s, sleepers.positions);
+        if sleepers.track != at_offset_zero(track) || sleepers.grid_hz != (max_frequency_hz, frequency_step_hz) {
+            return Err(Error::invalid(
+                "track",
+                format!("{track:?} on 0-{max_frequency_hz} Hz step {frequency_step_hz} Hz"),
+                format!("the sleeper kernels given are for another, {:?} on {:?} Hz", sleepers.track, sleepers.grid_hz),
+            ));
         }
         let d = s.sleeper_spacing_m;
         // The offset does not matter for the kernels: tabulate from a sleeper at 0.
         let discrete = DiscreteTrack::new(*track, d, 0.0)?;
-        let sleeper_kernels =
-            SleeperKernels::new(track, dt_s, horizon_s, max_frequency_hz, frequency_step_hz, positions)?;
         let frequency_step_hz = frequency_step_hz / FREQUENCY_REFINEMENT;
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::EdgeCorrected };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
         let kernel = |q| -> Result<BayKernel> {
-            let t = match q {
-                ContactQuantity::Displacement => {
-                    discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs)
-                }
-                ContactQuantity::BendingMoment => {
-                    discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs)
-                }
-            }?;
+            let t = discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs)?;
             let lags = t.samples[0].len();
-            Ok(BayKernel { positions, lags, samples: t.samples.concat() })
+            Ok(BayKernel::new(positions, lags, t.samples.concat()))
         };
         Ok(DiscretePlan {
             sleeper_spacing_m: d,
@@ -164,7 +189,7 @@ impl DiscretePlan {
             dt_s,
             displacement: kernel(ContactQuantity::Displacement)?,
             moment: kernel(ContactQuantity::BendingMoment)?,
-            sleepers: sleeper_kernels,
+            sleepers,
         })
     }
 
@@ -174,13 +199,52 @@ impl DiscretePlan {
     }
 }
 
-/// Where node i's force acted, for one kernel: the start of its two rows' samples less i (so that
-/// lag n − i is at `start + n`) and the weight of the second row.
-#[derive(Debug, Clone, Copy)]
-struct Node {
-    first: isize,
-    second: isize,
+/// Kernel rows of `lags` samples each, stored back to front: over consecutive nodes i the
+/// time-variant sum Σᵢ wᵢ·K_row(n − i) is then one forward dot product of the nodes' weights with
+/// a window of the row.
+#[derive(Debug, Clone, PartialEq)]
+struct BackToFront {
+    lags: usize,
+    samples: Vec<f64>,
+    /// A row of zeros, for the rows a kernel does not have.
+    zeros: Vec<f64>,
+}
+
+impl BackToFront {
+    fn new<'r>(rows: impl Iterator<Item = &'r [f64]>, lags: usize) -> BackToFront {
+        let mut samples = Vec::new();
+        for row in rows {
+            debug_assert_eq!(row.len(), lags);
+            samples.extend(row.iter().rev());
+        }
+        BackToFront { lags, samples, zeros: vec![0.0; lags] }
+    }
+
+    /// K_row(n − i) for i = a..b, in that order. Needs n − lags < a ≤ b ≤ n + 1.
+    #[inline(always)]
+    fn window(&self, row: usize, n: usize, a: usize, b: usize) -> &[f64] {
+        let at = row * self.lags + (self.lags - 1 + a - n);
+        &self.samples[at..at + (b - a)]
+    }
+}
+
+/// Where node i's force acted: the sleeper behind it, the bay position p below it (ℓ = p/P of the
+/// spacing behind the sleeper) and the weight α of the next one (p + 1, which is row 0 of the next
+/// bay when p = P − 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Spot {
+    sleeper: i64,
+    position: usize,
     alpha: f64,
+}
+
+/// Consecutive nodes in one bay position: over them each row of a kernel is one dot product.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    start: usize,
+    end: usize,
+    sleeper: i64,
+    position: usize,
 }
 
 /// The nodes' positions in their bays, for a run on sleepers `sleepers` at speed V and step Δt.
@@ -197,28 +261,160 @@ impl Placement {
         Placement { speed_m_s, dt_s, sleepers }
     }
 
-    /// Node i's rows in `kernel` (the contact at ξᵢ = V·iΔt) and its interpolation weight.
-    fn node(&self, kernel: &BayKernel, i: usize) -> Node {
+    /// Node i's spot (the contact at ξᵢ = V·iΔt) among `positions` per bay.
+    fn spot(&self, positions: usize, i: usize) -> Spot {
         let (d, offset) = (self.sleepers.sleeper_spacing_m, self.sleepers.sleeper_offset_m);
         let x = self.speed_m_s * (i as f64 * self.dt_s);
-        let l = ((x - offset) / d).rem_euclid(1.0) * kernel.positions as f64;
-        let p = (l.floor() as usize).min(kernel.positions - 1);
+        let bays = (x - offset) / d;
+        let sleeper = bays.floor();
+        let l = (bays - sleeper).clamp(0.0, 1.0) * positions as f64;
+        let p = (l.floor() as usize).min(positions - 1);
         let alpha = (l - p as f64).clamp(0.0, 1.0);
-        let next = (p + 1) % kernel.positions;
-        let lags = kernel.lags as isize;
-        Node { first: p as isize * lags - i as isize, second: next as isize * lags - i as isize, alpha }
+        Spot { sleeper: sleeper as i64, position: p, alpha }
     }
+}
+
+/// The runs of nodes with the same sleeper and bay position, in order.
+#[derive(Debug, Clone, Default)]
+struct Runs(Vec<Run>);
+
+impl Runs {
+    fn push(&mut self, i: usize, spot: &Spot) {
+        match self.0.last_mut() {
+            Some(r) if r.end == i && r.sleeper == spot.sleeper && r.position == spot.position => r.end = i + 1,
+            _ => self.0.push(Run { start: i, end: i + 1, sleeper: spot.sleeper, position: spot.position }),
+        }
+    }
+
+    /// Each run's part of the nodes a..b, as (run, from, to).
+    #[inline(always)]
+    fn within(&self, a: usize, b: usize, mut visit: impl FnMut(&Run, usize, usize)) {
+        let first = self.0.partition_point(|r| r.end <= a);
+        for r in &self.0[first..] {
+            if r.start >= b {
+                break;
+            }
+            visit(r, r.start.max(a), r.end.min(b));
+        }
+    }
+}
+
+/// The nodes' weights split between their two rows: qᵢ·(1 − αᵢ) and qᵢ·αᵢ.
+#[derive(Debug, Clone, Default)]
+struct Weights {
+    first: Vec<f64>,
+    second: Vec<f64>,
+}
+
+impl Weights {
+    fn push(&mut self, q: f64, alpha: f64) {
+        self.first.push(q * (1.0 - alpha));
+        self.second.push(q * alpha);
+    }
+}
+
+/// Σᵢ K_{n,i}·qᵢ over the nodes a..b of `runs`, for M kernels with the same rows at once, with
+/// `weights` and the rows for (sleeper, position) given by `row` (`None`: the kernels are 0 there).
+#[inline(always)]
+fn time_variant_sum<const M: usize>(
+    kernels: [&BackToFront; M],
+    positions: usize,
+    runs: &Runs,
+    weights: &Weights,
+    n: usize,
+    (a, b): (usize, usize),
+    row: impl Fn(i64, usize) -> Option<usize>,
+) -> [f64; M] {
+    let mut sum = [0.0; M];
+    runs.within(a, b, |r, from, to| {
+        let (next, shift) = if r.position + 1 == positions { (0, 1) } else { (r.position + 1, 0) };
+        let (first, second) = (row(r.sleeper, r.position), row(r.sleeper + shift, next));
+        if first.is_none() && second.is_none() {
+            return;
+        }
+        fn window(k: &BackToFront, row: Option<usize>, n: usize, from: usize, to: usize) -> &[f64] {
+            match row {
+                Some(row) => k.window(row, n, from, to),
+                None => &k.zeros[..to - from],
+            }
+        }
+        let part = two_row_dots(
+            &weights.first[from..to],
+            &weights.second[from..to],
+            kernels.map(|k| window(k, first, n, from, to)),
+            kernels.map(|k| window(k, second, n, from, to)),
+        );
+        for (s, p) in sum.iter_mut().zip(part) {
+            *s += p;
+        }
+    });
+    sum
+}
+
+/// Σᵢ (xᵢ·aₘᵢ + yᵢ·bₘᵢ) for each m, in [`ROW_LANES`] partial sums added in a fixed order (the
+/// runs are short, 15-125 nodes at 5-40 m/s: few lanes keep the scalar remainder short).
+#[inline(always)]
+fn two_row_dots<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { two_row_dots_avx2(x, y, a, b) };
+        }
+    }
+    two_row_dots_plain(x, y, a, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn two_row_dots_avx2<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
+    two_row_dots_plain(x, y, a, b)
+}
+
+/// The partial sums of [`two_row_dots`].
+const ROW_LANES: usize = 8;
+
+#[inline(always)]
+fn two_row_dots_plain<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
+    let len = x.len();
+    let (y, a, b) = (&y[..len], a.map(|r| &r[..len]), b.map(|r| &r[..len]));
+    let mut acc = [[0.0; ROW_LANES]; M];
+    let whole = len - len % ROW_LANES;
+    for k in (0..whole).step_by(ROW_LANES) {
+        for m in 0..M {
+            for l in 0..ROW_LANES {
+                acc[m][l] += x[k + l] * a[m][k + l] + y[k + l] * b[m][k + l];
+            }
+        }
+    }
+    let mut out = [0.0; M];
+    for m in 0..M {
+        let mut width = ROW_LANES;
+        while width > 1 {
+            width /= 2;
+            for l in 0..width {
+                acc[m][l] += acc[m][l + width];
+            }
+        }
+        out[m] = acc[m][0];
+        for k in whole..len {
+            out[m] += x[k] * a[m][k] + y[k] * b[m][k];
+        }
+    }
+    out
 }
 
 /// K_{n,i} = h((n − i)Δt; ξᵢ), 0 beyond the horizon.
 #[inline(always)]
-fn kernel_at(h: &[f64], lags: usize, node: &Node, i: usize, n: usize) -> f64 {
-    if n - i >= lags {
+fn kernel_at(kernel: &BayKernel, spot: &Spot, i: usize, n: usize) -> f64 {
+    let lag = n - i;
+    if lag >= kernel.lags {
         return 0.0;
     }
-    let a = h[(node.first + n as isize) as usize];
-    let b = h[(node.second + n as isize) as usize];
-    a + node.alpha * (b - a)
+    let next = (spot.position + 1) % kernel.positions;
+    let a = kernel.row(spot.position)[lag];
+    let b = kernel.row(next)[lag];
+    a + spot.alpha * (b - a)
 }
 
 /// The rail's displacement at the contact by the time-variant direct sum (the module doc).
@@ -229,11 +425,11 @@ pub(crate) struct DiscreteLiteral<'a> {
     dt_s: f64,
     /// P_0, …, P_{n−1}.
     forces: Vec<f64>,
-    /// Node i's rows, for every node taken and the next one.
-    nodes: Vec<Node>,
-    /// qᵢ·(1 − αᵢ) and qᵢ·αᵢ for every node whose qᵢ is complete (all but the last).
-    weights_first: Vec<f64>,
-    weights_second: Vec<f64>,
+    /// Every node's spot, taken and the next one.
+    spots: Vec<Spot>,
+    runs: Runs,
+    /// The weights of every node whose qᵢ is complete (all but the last).
+    weights: Weights,
     /// The next node's displacement less its slope times its force, once predicted.
     history: f64,
 }
@@ -242,17 +438,22 @@ impl<'a> DiscreteLiteral<'a> {
     /// The direct sum on a plan's displacement kernel, the nodes placed by `placement`.
     pub fn new(plan: &'a DiscretePlan, placement: Placement) -> DiscreteLiteral<'a> {
         let kernel = &plan.displacement;
-        let nodes = vec![placement.node(kernel, 0), placement.node(kernel, 1)];
+        let spots = vec![placement.spot(kernel.positions, 0), placement.spot(kernel.positions, 1)];
         DiscreteLiteral {
             kernel,
             placement,
             dt_s: plan.dt_s,
             forces: vec![0.0],
-            nodes,
-            weights_first: Vec::new(),
-            weights_second: Vec::new(),
+            spots,
+            runs: Runs::default(),
+            weights: Weights::default(),
             history: 0.0,
         }
+    }
+
+    /// K_{n,n−1} and K_{n,n} for the next node n.
+    fn own(&self, n: usize) -> (f64, f64) {
+        (kernel_at(self.kernel, &self.spots[n - 1], n - 1, n), kernel_at(self.kernel, &self.spots[n], n, n))
     }
 }
 
@@ -260,70 +461,81 @@ impl Side for DiscreteLiteral<'_> {
     type At = RailAt;
     fn predict(&mut self) -> Prediction {
         let n = self.forces.len();
-        let (h, lags) = (&self.kernel.samples, self.kernel.lags);
-        // Σ over the complete nodes within the horizon, i = max(0, n − N)..=n − 2.
-        let start = n.saturating_sub(lags - 1);
-        let mut stored = 0.0;
-        for i in start..n.saturating_sub(1) {
-            let node = &self.nodes[i];
-            let a = h[(node.first + n as isize) as usize];
-            let b = h[(node.second + n as isize) as usize];
-            stored += self.weights_first[i] * a + self.weights_second[i] * b;
-        }
+        let kernel = self.kernel;
+        // Σ over the complete nodes within the horizon, i = max(0, n − N)..=n − 2 (a row on either
+        // side of a sleeper is the same: h is periodic in ξ).
+        let start = n.saturating_sub(kernel.lags - 1);
+        let range = (start, n.saturating_sub(1));
+        let [stored] =
+            time_variant_sum([&kernel.reversed], kernel.positions, &self.runs, &self.weights, n, range, |_, p| Some(p));
         let d6 = self.dt_s / 6.0;
         let p1 = self.forces[n - 1];
         let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
-        let k1 = kernel_at(h, lags, &self.nodes[n - 1], n - 1, n);
-        let k0 = kernel_at(h, lags, &self.nodes[n], n, n);
+        let (k1, k0) = self.own(n);
         self.history = stored + k1 * d6 * (p2 + 4.0 * p1) + k0 * d6 * p1;
         Prediction { at_zero_force_m: self.history, compliance_m_n: d6 * (k1 + 2.0 * k0) }
     }
 
     fn advance(&mut self, p: f64) -> RailAt {
         let n = self.forces.len();
-        let (h, lags) = (&self.kernel.samples, self.kernel.lags);
         let d6 = self.dt_s / 6.0;
-        let k1 = kernel_at(h, lags, &self.nodes[n - 1], n - 1, n);
-        let k0 = kernel_at(h, lags, &self.nodes[n], n, n);
+        let (k1, k0) = self.own(n);
         let w = self.history + d6 * (k1 + 2.0 * k0) * p;
         // q_{n−1} is complete now.
         let p1 = self.forces[n - 1];
         let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
-        let q = d6 * (p2 + 4.0 * p1 + p);
-        let alpha = self.nodes[n - 1].alpha;
-        self.weights_first.push(q * (1.0 - alpha));
-        self.weights_second.push(q * alpha);
+        let spot = self.spots[n - 1];
+        self.weights.push(d6 * (p2 + 4.0 * p1 + p), spot.alpha);
+        self.runs.push(n - 1, &spot);
         self.forces.push(p);
-        let next = self.placement.node(self.kernel, n + 1);
-        self.nodes.push(next);
+        self.spots.push(self.placement.spot(self.kernel.positions, n + 1));
         RailAt { rail_m: w }
+    }
+}
+
+/// A run's forces p (P_0 = 0) placed on their nodes: every node's spot, their runs, and their
+/// complete weights qᵢ = Δt(P_{i−1} + 4Pᵢ + P_{i+1})/6 (the last node's own, Δt(P_{n−1} + 2P_n)/6,
+/// is added by each sum itself).
+struct Placed<'p> {
+    p: &'p [f64],
+    d6: f64,
+    spots: Vec<Spot>,
+    runs: Runs,
+    weights: Weights,
+}
+
+impl<'p> Placed<'p> {
+    fn new(placement: Placement, positions: usize, dt_s: f64, p: &'p [f64]) -> Placed<'p> {
+        let n_all = p.len();
+        let d6 = dt_s / 6.0;
+        let at = |i: isize| if i < 0 || i as usize >= n_all { 0.0 } else { p[i as usize] };
+        let spots: Vec<Spot> = (0..n_all).map(|i| placement.spot(positions, i)).collect();
+        let (mut runs, mut weights) = (Runs::default(), Weights::default());
+        for (i, spot) in spots.iter().enumerate() {
+            runs.push(i, spot);
+            weights.push(d6 * (at(i as isize - 1) + 4.0 * p[i] + at(i as isize + 1)), spot.alpha);
+        }
+        Placed { p, d6, spots, runs, weights }
+    }
+
+    /// Node n's own weight as the last node: Δt(P_{n−1} + 2P_n)/6.
+    fn own_weight(&self, n: usize) -> f64 {
+        let before = if n == 0 { 0.0 } else { self.p[n - 1] };
+        self.d6 * (before + 2.0 * self.p[n])
     }
 }
 
 /// y_n = Σᵢ K_{n,i}·qᵢ (the module doc) at every step n ≥ `from` for the forces `p` (P_0 = 0), with
 /// `kernel` interpolated at the nodes' positions; 0 before `from`.
 pub(crate) fn convolve(kernel: &BayKernel, placement: Placement, dt_s: f64, p: &[f64], from: usize) -> Vec<f64> {
-    let n_all = p.len();
-    let mut out = vec![0.0; n_all];
-    if n_all == 0 {
-        return out;
-    }
-    let d6 = dt_s / 6.0;
-    let at = |i: isize| if i < 0 || i as usize >= n_all { 0.0 } else { p[i as usize] };
-    // The complete weights (i < n); the last node's own is Δt(P_{n−1} + 2P_n)/6.
-    let q: Vec<f64> = (0..n_all as isize).map(|i| d6 * (at(i - 1) + 4.0 * at(i) + at(i + 1))).collect();
-    let nodes: Vec<Node> = (0..n_all).map(|i| placement.node(kernel, i)).collect();
-    let lags = kernel.lags;
-    let h = &kernel.samples;
-    // K_{n,i} gathered for i = start..n, then one dot product with the weights.
-    let mut k_n = vec![0.0; lags];
+    let mut out = vec![0.0; p.len()];
+    let placed = Placed::new(placement, kernel.positions, dt_s, p);
     for (n, y) in out.iter_mut().enumerate().skip(from) {
-        let start = n.saturating_sub(lags - 1);
-        for (k, i) in (start..n).enumerate() {
-            k_n[k] = kernel_at(h, lags, &nodes[i], i, n);
-        }
-        let own = kernel_at(h, lags, &nodes[n], n, n) * d6 * (at(n as isize - 1) + 2.0 * p[n]);
-        *y = dot(&k_n[..n - start], &q[start..n]) + own;
+        let range = (n.saturating_sub(kernel.lags - 1), n);
+        let rows = |_, p| Some(p);
+        let [stored] =
+            time_variant_sum([&kernel.reversed], kernel.positions, &placed.runs, &placed.weights, n, range, rows);
+        *y = stored + kernel_at(kernel, &placed.spots[n], n, n) * placed.own_weight(n);
     }
     out
 }
@@ -340,11 +552,16 @@ pub const REPORTED_SLEEPERS: std::ops::RangeInclusive<i64> = -1..=2;
 /// The sleepers' rail-seat and ballast force kernels across a bay (they do not depend on the speed).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SleeperKernels {
-    /// `[position][sleeper][lag]`, sleepers as [`TABULATED_SLEEPERS`].
-    rail_seat: Vec<Vec<Vec<f64>>>,
-    ballast: Vec<Vec<Vec<f64>>>,
+    /// Row (position·S + sleeper − first), S the number of [`TABULATED_SLEEPERS`], back to front.
+    rail_seat: BackToFront,
+    ballast: BackToFront,
     positions: usize,
-    lags: usize,
+    /// What they were tabulated for: the track (its sleepers at offset 0), Δt, the horizon and the
+    /// frequency grid (f_max, df).
+    track: Track,
+    dt_s: f64,
+    horizon_s: f64,
+    grid_hz: (f64, f64),
 }
 
 impl SleeperKernels {
@@ -369,7 +586,23 @@ impl SleeperKernels {
         let sleepers: Vec<i64> = TABULATED_SLEEPERS.collect();
         let g = discrete.causal_sleeper_force_green(dt_s, horizon_s, &grid, &xs, &sleepers)?;
         let lags = g.rail_seat[0][0].len();
-        Ok(SleeperKernels { rail_seat: g.rail_seat, ballast: g.ballast, positions, lags })
+        let rows = |k: &Vec<Vec<Vec<f64>>>| BackToFront::new(k.iter().flatten().map(|r| r.as_slice()), lags);
+        Ok(SleeperKernels {
+            rail_seat: rows(&g.rail_seat),
+            ballast: rows(&g.ballast),
+            positions,
+            track: at_offset_zero(track),
+            dt_s,
+            horizon_s,
+            grid_hz: (max_frequency_hz, frequency_step_hz),
+        })
+    }
+}
+
+impl SleeperKernels {
+    /// Whether they were tabulated for this Δt and horizon.
+    pub fn is_for(&self, dt_s: f64, horizon_s: f64) -> bool {
+        self.dt_s == dt_s && self.horizon_s == horizon_s
     }
 }
 
@@ -387,32 +620,6 @@ impl SleeperLoads {
     }
 }
 
-/// Node i's place for the sleeper kernels: its sleeper, its two positions' rows (the second one
-/// row 0 of the next bay when it wraps) and the weight of the second.
-#[derive(Debug, Clone, Copy)]
-struct SleeperNode {
-    sleeper: i64,
-    first: usize,
-    second: usize,
-    /// 1 when the second row is row 0 of the next bay (its sleepers counted from the next one).
-    shift: i64,
-    alpha: f64,
-}
-
-impl Placement {
-    fn sleeper_node(&self, positions: usize, i: usize) -> SleeperNode {
-        let (d, offset) = (self.sleepers.sleeper_spacing_m, self.sleepers.sleeper_offset_m);
-        let x = self.speed_m_s * (i as f64 * self.dt_s);
-        let bays = (x - offset) / d;
-        let sleeper = bays.floor();
-        let l = (bays - sleeper).clamp(0.0, 1.0) * positions as f64;
-        let p = (l.floor() as usize).min(positions - 1);
-        let alpha = (l - p as f64).clamp(0.0, 1.0);
-        let (second, shift) = if p + 1 == positions { (0, 1) } else { (p + 1, 0) };
-        SleeperNode { sleeper: sleeper as i64, first: p, second, shift, alpha }
-    }
-}
-
 /// The rail-seat and ballast forces of the reported sleepers at every step n ≥ `from` (the
 /// largest of each over them), by the same time-variant product rule as [`convolve`]; 0 before.
 pub(crate) fn sleeper_loads(
@@ -424,43 +631,37 @@ pub(crate) fn sleeper_loads(
 ) -> SleeperLoads {
     let n_all = p.len();
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
-    let d6 = dt_s / 6.0;
-    let at = |i: isize| if i < 0 || i as usize >= n_all { 0.0 } else { p[i as usize] };
-    let nodes: Vec<SleeperNode> = (0..n_all).map(|i| placement.sleeper_node(kernels.positions, i)).collect();
+    let placed = Placed::new(placement, kernels.positions, dt_s, p);
     let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
-    let lags = kernels.lags;
+    let count = (hi - lo + 1) as usize;
+    let lags = kernels.rail_seat.lags;
     for n in from..n_all {
-        let start = n.saturating_sub(lags - 1);
-        let here = nodes[n].sleeper;
+        let range = (n.saturating_sub(lags - 1), n);
+        let spot = &placed.spots[n];
         let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for j in REPORTED_SLEEPERS.map(|r| here + r) {
-            let (mut seat, mut ballast) = (0.0, 0.0);
-            for (i, node) in nodes.iter().enumerate().take(n + 1).skip(start) {
-                let q = if i == n {
-                    d6 * (at(n as isize - 1) + 2.0 * p[n])
-                } else {
-                    d6 * (at(i as isize - 1) + 4.0 * p[i] + p[i + 1])
+        for j in REPORTED_SLEEPERS.map(|r| spot.sleeper + r) {
+            // Sleeper j, numbered from the sleeper behind a force at (sleeper, position).
+            let row = |sleeper: i64, position: usize| {
+                let r = j - sleeper;
+                (lo..=hi).contains(&r).then(|| position * count + (r - lo) as usize)
+            };
+            let (w, runs) = (&placed.weights, &placed.runs);
+            let both = [&kernels.rail_seat, &kernels.ballast];
+            let [mut seat, mut ballast] = time_variant_sum(both, kernels.positions, runs, w, n, range, row);
+            // Node n's own weight, as the last node.
+            let q = placed.own_weight(n);
+            if q != 0.0 {
+                let next = spot.position + 1;
+                let (next, shift) = if next == kernels.positions { (0, 1) } else { (next, 0) };
+                let at = |k: &BackToFront, sleeper, position| {
+                    row(sleeper, position).map_or(0.0, |r| k.window(r, n, n, n + 1)[0])
                 };
-                if q == 0.0 {
-                    continue;
-                }
-                let lag = n - i;
-                let row = |pos: usize, rel: i64, k: &Vec<Vec<Vec<f64>>>| {
-                    if rel < lo || rel > hi {
-                        0.0
-                    } else {
-                        k[pos][(rel - lo) as usize][lag]
-                    }
+                let own = |k: &BackToFront| {
+                    let (a, b) = (at(k, spot.sleeper, spot.position), at(k, spot.sleeper + shift, next));
+                    q * (a + spot.alpha * (b - a))
                 };
-                let r1 = j - node.sleeper;
-                let r2 = r1 - node.shift;
-                let a = node.alpha;
-                let s1 = row(node.first, r1, &kernels.rail_seat);
-                let s2 = row(node.second, r2, &kernels.rail_seat);
-                let b1 = row(node.first, r1, &kernels.ballast);
-                let b2 = row(node.second, r2, &kernels.ballast);
-                seat += q * (s1 + a * (s2 - s1));
-                ballast += q * (b1 + a * (b2 - b1));
+                seat += own(&kernels.rail_seat);
+                ballast += own(&kernels.ballast);
             }
             seat_max = seat_max.max(seat);
             ballast_max = ballast_max.max(ballast);

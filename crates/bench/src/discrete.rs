@@ -1,0 +1,121 @@
+//! Part 7 of the bench: the rail on discrete sleepers (issue 14), what each cost is and what
+//! bounds it.
+//!
+//! - The track's part: the sleepers' force kernels (`SleeperKernels::new`), once per track, Δt and
+//!   horizon: bounded by frequencies × positions × tabulated sleepers × lags.
+//! - A new speed: the displacement and moment kernels over a bay (`DiscretePlan::with_sleepers`):
+//!   bounded by frequencies × positions × lags, twice.
+//! - The paper case on a cached plan (`solve_planned`, as a sweep runs every offset of a speed),
+//!   against the continuous paper case's whole solve (target ≤ 10×), and whole from scratch
+//!   (`solve`): bounded by the time-variant sums, steps × lags per kernel row (the displacement's in
+//!   the loop, then the moment's and four sleepers' rail-seat and ballast forces).
+//! - `studies/track-models.json` (both rails × both supports) at 1 and 2 threads.
+
+use crate::{time_reps, Report};
+use std::hint::black_box;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+use wheelflat_core::solver::track_discrete::{DiscretePlan, SleeperKernels, BAY_POSITIONS};
+use wheelflat_core::{Case, SpeedPlan, SupportModel};
+use wheelflat_sweep::study::Study;
+use wheelflat_sweep::sweep::{run_sweep, SweepOptions};
+
+/// Repetitions of the discrete tabulations and solves (each 0.1-1 s).
+const REPS_DISCRETE: usize = 5;
+
+/// Records a timing and says it at once (these take seconds).
+fn timed(r: &mut Report, key: &str, label: &str, samples: &[f64]) -> f64 {
+    let ms = r.timed(key, label, samples, 1e3, "ms");
+    eprintln!("[bench] {label}: {ms:.1} ms");
+    ms
+}
+
+/// Times the discrete paper case's parts against `continuous_ms`, the continuous paper case's whole
+/// fast solve, and the track-models study at 1 and 2 threads (the first two pools; once with `quick`).
+pub fn bench_discrete(
+    r: &mut Report,
+    continuous_ms: f64,
+    pools: &[(&str, rayon::ThreadPool)],
+    root: &Path,
+    tmp: &Path,
+    quick: bool,
+) -> Result<(), String> {
+    let case = Case { support: SupportModel::Discrete, ..Case::default() };
+    let (problem, method) = case.resolve().map_err(|e| format!("the discrete paper case: {e}"))?;
+    let track = &problem.track;
+    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let sleepers = |_: ()| SleeperKernels::new(track, dt, horizon, f_max, df, BAY_POSITIONS);
+    let t = time_reps(REPS_DISCRETE, 0, || {
+        black_box(sleepers(()).unwrap());
+    });
+    timed(
+        r,
+        "discrete_track_sleeper_kernels",
+        "discrete track's part: SleeperKernels::new (10 sleepers x 24 positions)",
+        &t,
+    );
+    let kernels = Arc::new(sleepers(()).map_err(|e| format!("the discrete paper case's sleeper kernels: {e}"))?);
+    let mut k = 0;
+    let t = time_reps(REPS_DISCRETE, 0, || {
+        k += 1; // never the same speed twice
+        let v = problem.speed_m_s + 0.0173 * k as f64;
+        black_box(DiscretePlan::with_sleepers(track, v, f_max, df, kernels.clone()).unwrap());
+    });
+    timed(
+        r,
+        "discrete_new_speed",
+        "discrete track, new speed: DiscretePlan::with_sleepers (displacement + moment, 24 positions)",
+        &t,
+    );
+    let green = wheelflat_core::TrackGreen::new(track, f_max, df);
+    let plan = SpeedPlan::from_parts(&green, Some(kernels), &problem, &method)
+        .map_err(|e| format!("the discrete paper case's plan: {e}"))?;
+    let t = time_reps(REPS_DISCRETE, 1, || {
+        black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
+    });
+    let planned_ms = timed(
+        r,
+        "discrete_paper_case_solve_planned",
+        "discrete paper case, fast: solve_planned (plan cached, as a sweep over offsets)",
+        &t,
+    );
+    let t = time_reps(REPS_DISCRETE.min(3), 0, || {
+        black_box(wheelflat_core::solve(&problem, &method).unwrap());
+    });
+    timed(r, "discrete_paper_case_solve", "discrete paper case, fast: solve (whole, from scratch)", &t);
+    let note = Some(format!("the continuous paper case's whole fast solve: {continuous_ms:.2} ms"));
+    let ratio = planned_ms / continuous_ms;
+    r.target(
+        "discrete_paper_case_ratio",
+        "discrete on a cached plan / continuous paper case",
+        ratio,
+        "x",
+        "<=",
+        10.0,
+        note,
+    );
+
+    let path = root.join("studies").join("track-models.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let study = Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let reps = if quick { 1 } else { 2 };
+    for (slot, (threads, pool)) in pools.iter().take(2).enumerate() {
+        let mut times = Vec::new();
+        for rep in 0..reps {
+            let out_dir = tmp.join(format!("track-models-{slot}-{rep}"));
+            let _ = std::fs::remove_dir_all(&out_dir);
+            let opts = SweepOptions { out_dir: out_dir.clone(), progress: false, resume: false, shard: None };
+            let t0 = Instant::now();
+            let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| format!("track-models: {e}"))?;
+            let wall = t0.elapsed().as_secs_f64();
+            let _ = std::fs::remove_dir_all(&out_dir);
+            eprintln!("[bench] track-models: {threads}, run {}: {wall:.1} s ({} points)", rep + 1, report.points);
+            times.push(wall);
+        }
+        let key = format!("track_models_{}_threads", slot + 1);
+        r.timed(&key, &format!("studies/track-models.json, {threads}"), &times, 1.0, "s");
+    }
+    Ok(())
+}
