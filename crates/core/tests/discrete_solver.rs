@@ -292,3 +292,30 @@ fn the_fields_that_do_not_apply_are_nan() {
     assert!(d.summary.peak_bending_moment_nm > 0.0 && d.summary.peak_rail_seat_force_n > 0.0);
     assert_eq!(d.history.rail_seat_force_n.len(), d.history.t_s.len());
 }
+
+/// Sleeper kernels tabulated for one track, time step and horizon are refused for another: a plan
+/// on them would give another track's sleeper forces without any sign of it.
+#[test]
+fn sleeper_kernels_for_another_track_or_time_step_are_refused() {
+    use std::sync::Arc;
+    use wheelflat_core::solver::track_discrete::{SleeperKernels, BAY_POSITIONS};
+    let resolve = |json: &str| wheelflat_core::Case::from_json_str(json).unwrap().resolve().unwrap();
+    let base = r#""support": "discrete", "green_max_frequency_hz": 2000"#;
+    let (problem, method) = resolve(&format!("{{{base}}}"));
+    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let kernels = Arc::new(SleeperKernels::new(&problem.track, dt, horizon, f_max, df, BAY_POSITIONS).unwrap());
+    let plan = |json: &str| {
+        let (p, m) = resolve(json);
+        let green = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+        wheelflat_core::SpeedPlan::from_parts(&green, Some(kernels.clone()), &p, &m).map(|_| ())
+    };
+    // Another offset is the same track's part.
+    assert!(plan(&format!(r#"{{{base}, "sleeper_offset_m": 0.3}}"#)).is_ok());
+    let field = |json: String| match plan(&json) {
+        Err(wheelflat_core::Error::InvalidParameter { field, .. }) => field,
+        other => panic!("{json}: expected a refusal, got {other:?}"),
+    };
+    assert_eq!(field(format!(r#"{{{base}, "time_step_s": 5e-5}}"#)), "time_step_s, green_horizon_s");
+    assert_eq!(field(format!(r#"{{{base}, "pad_stiffness_n_m2": 5e8}}"#)), "track");
+}

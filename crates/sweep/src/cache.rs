@@ -104,6 +104,7 @@ pub struct GreenCache {
     moving: Mutex<HashMap<MovingKey, Arc<OnceLock<Arc<SpeedPlan>>>>>,
     sleepers: Mutex<HashMap<SleepersKey, Arc<OnceLock<Arc<SleeperKernels>>>>>,
     track_builds: AtomicUsize,
+    sleeper_builds: AtomicUsize,
 }
 
 impl GreenCache {
@@ -156,6 +157,7 @@ impl GreenCache {
         let key = (track_key(&track, method), [method.time_step_s.to_bits(), method.green_horizon_s.to_bits()]);
         let cell = self.sleepers.lock().expect("cache lock").entry(key).or_default().clone();
         let kernels = cell.get_or_init(|| {
+            self.sleeper_builds.fetch_add(1, Ordering::Relaxed);
             let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
             let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
             let bay = track_discrete::BAY_POSITIONS;
@@ -165,6 +167,11 @@ impl GreenCache {
             )
         });
         Some(kernels.clone())
+    }
+
+    /// How many discrete tracks' sleeper kernels were tabulated.
+    pub fn sleeper_builds(&self) -> usize {
+        self.sleeper_builds.load(Ordering::Relaxed)
     }
 
     /// How many track plans were computed.
@@ -197,5 +204,27 @@ mod tests {
         // The continuous track's key ignores the sleeper parameters it does not use.
         let (d, _) = resolved(r#"{"sleeper_spacing_m": 0.7}"#);
         assert_eq!(plan_key(&continuous, &m), plan_key(&d, &m));
+    }
+
+    /// The sleepers' force kernels are the track's part: two speeds and two offsets on one
+    /// discrete track tabulate them once, and the plans share them; another time step is another.
+    #[test]
+    fn the_sleeper_kernels_are_built_once_per_track_time_step_and_horizon() {
+        let cache = GreenCache::new();
+        let short = r#""support": "discrete""#;
+        let runs = [
+            format!(r#"{{"speed_m_s": 20, {short}}}"#),
+            format!(r#"{{"speed_m_s": 30, "sleeper_offset_m": 0.2, {short}}}"#),
+        ];
+        let plans: Vec<_> = runs.iter().map(|j| resolved(j)).map(|(p, m)| cache.plan(&p, &m)).collect();
+        assert_eq!(cache.sleeper_builds(), 1);
+        let shared = |k: usize| Arc::as_ptr(&plans[k].discrete().unwrap().sleepers);
+        assert_eq!(shared(0), shared(1));
+        let (p, m) = resolved(&format!(r#"{{"speed_m_s": 20, "time_step_s": 5e-5, {short}}}"#));
+        cache.plan(&p, &m);
+        assert_eq!(cache.sleeper_builds(), 2);
+        // The continuous track has none.
+        let (p, m) = resolved("{}");
+        assert!(cache.sleepers(&p, &m).is_none());
     }
 }
