@@ -401,10 +401,7 @@ fn prepare_plans(study: &Study, limit: &Limit, cache: &GreenCache) {
         }
     }
     firsts.par_iter().for_each(|(problem, method)| {
-        let plan = cache.plan(problem, method);
-        if method.solver == wheelflat_core::SolverMethod::Fast {
-            plan.fast_track();
-        }
+        cache.plan(problem, method).prepare(method);
     });
 }
 

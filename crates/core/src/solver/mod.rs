@@ -98,10 +98,33 @@ pub struct SpeedPlan {
     moving: MovingGreen,
     settings: track_fast::FitSettings,
     fast: std::sync::OnceLock<track_fast::FastTrack>,
+    /// The track model's own part (then on sleepers `moving` is the kernel above a sleeper).
+    model: ModelPlan,
+}
+
+/// Each track model's part of a [`SpeedPlan`]: one arm per model, each a [`TrackModel`].
+#[derive(Debug)]
+enum ModelPlan {
+    /// A uniform track (the continuous foundation, either rail): the loads' kernels, if any.
+    Uniform(Uniform),
+    /// Discrete sleepers: the kernels over a bay.
+    Sleepers(track_discrete::DiscretePlan),
+}
+
+/// A uniform track's loads: their full kernels (made for the literal method) or their spectra
+/// (for the fast one), or neither (the loads are NaN).
+#[derive(Debug, Default)]
+struct Uniform {
     loads: Option<LoadKernels>,
     fast_loads: Option<FastLoads>,
-    /// On discrete sleepers, the kernels over a bay (then `moving` is the one above a sleeper).
-    discrete: Option<track_discrete::DiscretePlan>,
+}
+
+/// A track model as the solver sees it: for one run, its side of the contact and the track loads
+/// it convolves after the time loop. The time loop ([`run`]), the contact and the summary are the
+/// same for every model: a new one implements this and is one more arm of [`ModelPlan`].
+pub(crate) trait TrackModel {
+    /// Runs the time loop with this model's track side and loads, on `plan`'s kernels.
+    fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>>;
 }
 
 impl SpeedPlan {
@@ -118,7 +141,8 @@ impl SpeedPlan {
 
     /// A plan whose fast convolution is fitted with these settings, without the track loads.
     pub fn with_settings(moving: MovingGreen, settings: track_fast::FitSettings) -> SpeedPlan {
-        SpeedPlan { moving, settings, fast: std::sync::OnceLock::new(), loads: None, fast_loads: None, discrete: None }
+        let model = ModelPlan::Uniform(Uniform::default());
+        SpeedPlan { moving, settings, fast: std::sync::OnceLock::new(), model }
     }
 
     /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
@@ -164,28 +188,44 @@ impl SpeedPlan {
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let mut plan = SpeedPlan::for_track(&problem.track, green.moving(v, dt, horizon));
-        match method.solver {
-            SolverMethod::Literal => plan.loads = Some(LoadKernels::new(green, v, dt, horizon)),
-            SolverMethod::Fast => plan.fast_loads = Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))),
-        }
+        plan.model = ModelPlan::Uniform(match method.solver {
+            SolverMethod::Literal => Uniform { loads: Some(LoadKernels::new(green, v, dt, horizon)), fast_loads: None },
+            SolverMethod::Fast => {
+                Uniform { loads: None, fast_loads: Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))) }
+            }
+        });
         Ok(plan)
     }
 
     /// The plan of a run on discrete sleepers, around its kernels over a bay.
     pub fn on_sleepers(discrete: track_discrete::DiscretePlan) -> SpeedPlan {
         let mut plan = SpeedPlan::new(discrete.above_sleeper());
-        plan.discrete = Some(discrete);
+        plan.model = ModelPlan::Sleepers(discrete);
         plan
     }
 
     /// The kernels over a bay, on discrete sleepers.
     pub fn discrete(&self) -> Option<&track_discrete::DiscretePlan> {
-        self.discrete.as_ref()
+        match &self.model {
+            ModelPlan::Sleepers(d) => Some(d),
+            ModelPlan::Uniform(_) => None,
+        }
     }
 
     /// The track loads' full kernels, when the plan has them (made for the literal method).
     pub fn load_kernels(&self) -> Option<&LoadKernels> {
-        self.loads.as_ref()
+        match &self.model {
+            ModelPlan::Uniform(u) => u.loads.as_ref(),
+            ModelPlan::Sleepers(_) => None,
+        }
+    }
+
+    /// Does now what `method` would do on first use (the fast method's fit on a uniform track), so
+    /// that the runs sharing the plan find it done.
+    pub fn prepare(&self, method: &Method) {
+        if let (ModelPlan::Uniform(_), SolverMethod::Fast) = (&self.model, method.solver) {
+            self.fast_track();
+        }
     }
 
     /// The sampled moving-contact Green's function.
@@ -212,90 +252,94 @@ pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
 }
 
 fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
-    let dt = method.time_step_s;
-    // On sleepers both methods take the time-variant direct sum (track_discrete).
-    if let (Some(discrete), Some(sleepers)) = (&plan.discrete, track_discrete::sleepers(&problem.track)) {
-        check_tail(discrete.displacement.tail_ratio(), track_discrete::MAX_TAIL_RATIO, method)?;
-        let placement = track_discrete::Placement::new(sleepers, problem.speed_m_s, dt);
-        let track = track_discrete::DiscreteLiteral::new(discrete, placement);
-        let vehicle = GreenSum::new(&problem.vehicle, dt);
-        return run(problem, dt, EveryNode { track, vehicle }, LoadMethod::Discrete(discrete, placement));
+    match &plan.model {
+        ModelPlan::Uniform(u) => u.solve(plan, problem, method),
+        ModelPlan::Sleepers(d) => d.solve(plan, problem, method),
     }
-    check_horizon(&plan.moving, method)?;
-    match method.solver {
-        SolverMethod::Literal => {
-            let track = track_literal::LiteralTrack::new(&plan.moving);
-            let vehicle = GreenSum::new(&problem.vehicle, dt);
-            let loads = match (&plan.loads, &plan.fast_loads) {
-                (Some(k), _) => LoadMethod::Direct(k),
-                (None, Some(_)) => {
-                    return Err(Error::invalid(
-                        "solver_method",
-                        "literal",
-                        "this speed plan was made for the fast method: make one for the literal method",
-                    ))
-                }
-                (None, None) => LoadMethod::None,
-            };
-            run(problem, dt, EveryNode { track, vehicle }, loads)
-        }
-        SolverMethod::Fast => {
-            let idle = Idle::DEFAULT;
-            let mut track = plan.fast_track().clone();
-            let spans = track.enable_span(idle.span_steps);
-            let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
-            vehicle.enable_span(idle.span_steps);
-            // A plan made for the literal method has the full kernels: the fast convolution of
-            // those is the literal one to rounding.
-            let made;
-            let loads = match (&plan.fast_loads, &plan.loads) {
-                (Some(f), _) => LoadMethod::Fast(f),
-                (None, Some(k)) => {
-                    made = FastLoads::new(k);
-                    LoadMethod::Fast(&made)
-                }
-                (None, None) => LoadMethod::None,
-            };
-            run(problem, dt, WithSpans { track, vehicle, idle: spans.then_some(idle) }, loads)
+}
+
+impl TrackModel for Uniform {
+    fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
+        let dt = method.time_step_s;
+        check_horizon(&plan.moving, method)?;
+        match method.solver {
+            SolverMethod::Literal => {
+                let track = track_literal::LiteralTrack::new(&plan.moving);
+                let vehicle = GreenSum::new(&problem.vehicle, dt);
+                let loads: &dyn TrackLoads = match (&self.loads, &self.fast_loads) {
+                    (Some(k), _) => k,
+                    (None, Some(_)) => {
+                        return Err(Error::invalid(
+                            "solver_method",
+                            "literal",
+                            "this speed plan was made for the fast method: make one for the literal method",
+                        ))
+                    }
+                    (None, None) => &NoLoads,
+                };
+                run(problem, dt, EveryNode { track, vehicle }, loads)
+            }
+            SolverMethod::Fast => {
+                let idle = Idle::DEFAULT;
+                let mut track = plan.fast_track().clone();
+                let spans = track.enable_span(idle.span_steps);
+                let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
+                vehicle.enable_span(idle.span_steps);
+                // A plan made for the literal method has the full kernels: the fast convolution of
+                // those is the literal one to rounding.
+                let made;
+                let loads: &dyn TrackLoads = match (&self.fast_loads, &self.loads) {
+                    (Some(f), _) => f,
+                    (None, Some(k)) => {
+                        made = FastLoads::new(k);
+                        &made
+                    }
+                    (None, None) => &NoLoads,
+                };
+                run(problem, dt, WithSpans { track, vehicle, idle: spans.then_some(idle) }, loads)
+            }
         }
     }
 }
 
-/// How a run convolves the track loads after its time loop.
-#[derive(Clone, Copy)]
-enum LoadMethod<'a> {
-    /// No kernels: the loads are NaN.
-    None,
-    /// The literal direct sums.
-    Direct(&'a LoadKernels),
-    /// The fast method's FFT convolution.
-    Fast(&'a FastLoads),
-    /// On discrete sleepers: the moment by the time-variant direct sum; the per-metre loads NaN.
-    Discrete(&'a track_discrete::DiscretePlan, track_discrete::Placement),
+/// The track loads of a model, convolved from a run's contact forces once its time loop is done.
+pub(crate) trait TrackLoads {
+    /// The loads at every step wanted, NaN where the model has none.
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads;
 }
 
-impl LoadMethod<'_> {
-    fn loads(self, p: &[f64], wanted: Wanted) -> Loads {
-        match self {
-            LoadMethod::None => Loads::unknown(p.len()),
-            LoadMethod::Direct(k) => loads::direct(k, p, wanted),
-            LoadMethod::Fast(f) => f.convolve(p, wanted),
-            LoadMethod::Discrete(plan, placement) => {
-                let mut loads = Loads::unknown(p.len());
-                loads.moment = track_discrete::convolve(&plan.moment, placement, plan.dt_s, p, wanted.from);
-                loads
-            }
+/// Every track load a run reports, at each step.
+pub(crate) struct AllLoads {
+    /// At the contact: the bending moment and, on a continuous foundation, the per-metre loads.
+    pub at_contact: Loads,
+    /// On discrete sleepers, their largest forces.
+    pub sleepers: track_discrete::SleeperLoads,
+}
+
+/// No kernels: every load is NaN.
+struct NoLoads;
+
+impl TrackLoads for NoLoads {
+    fn convolve(&self, p: &[f64], _: Wanted) -> AllLoads {
+        AllLoads { at_contact: Loads::unknown(p.len()), sleepers: track_discrete::SleeperLoads::unknown(p.len()) }
+    }
+}
+
+/// The literal direct sums.
+impl TrackLoads for LoadKernels {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        AllLoads {
+            at_contact: loads::direct(self, p, wanted),
+            sleepers: track_discrete::SleeperLoads::unknown(p.len()),
         }
     }
+}
 
-    /// The sleepers' largest forces on discrete sleepers; NaN otherwise.
-    fn sleepers(self, p: &[f64], wanted: Wanted) -> track_discrete::SleeperLoads {
-        match self {
-            LoadMethod::Discrete(plan, placement) => {
-                track_discrete::sleeper_loads(&plan.sleepers, placement, plan.dt_s, p, wanted.from)
-            }
-            _ => track_discrete::SleeperLoads::unknown(p.len()),
-        }
+/// The fast method's FFT convolution.
+impl TrackLoads for FastLoads {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        let at_contact = FastLoads::convolve(self, p, wanted);
+        AllLoads { at_contact, sleepers: track_discrete::SleeperLoads::unknown(p.len()) }
     }
 }
 
@@ -410,7 +454,7 @@ impl SpanSide for ExactStepper {
 
 /// The two sides as the time loop steps them: node by node ([`EveryNode`]), or with spans of idle
 /// rolling too ([`WithSpans`]).
-trait Sides {
+pub(crate) trait Sides {
     /// The evidence that the sides can step a span: `()` for [`WithSpans`], uninhabited for
     /// [`EveryNode`], so a span can only be asked of sides that step them.
     type Span: Copy;
@@ -538,9 +582,7 @@ pub(crate) trait Record {
     /// needed, and no sleeper displacement).
     const WHOLE_LOADS: bool;
     /// Takes the track loads at every step, once the loop is done.
-    fn put_loads(&mut self, loads: Loads);
-    /// Takes the sleepers' largest forces at every step, once the loop is done.
-    fn put_sleeper_loads(&mut self, _: track_discrete::SleeperLoads) {}
+    fn put_loads(&mut self, loads: AllLoads);
 }
 
 impl Record for History {
@@ -561,13 +603,11 @@ impl Record for History {
         (&self.contact_force_n, &self.hertz_deflection_m)
     }
     const WHOLE_LOADS: bool = true;
-    fn put_loads(&mut self, loads: Loads) {
+    fn put_loads(&mut self, AllLoads { at_contact: loads, sleepers }: AllLoads) {
         self.rail_bending_moment_nm = loads.moment;
         self.sleeper_displacement_m = loads.sleeper;
         self.pad_force_n_m = loads.pad;
         self.ballast_force_n_m = loads.ballast;
-    }
-    fn put_sleeper_loads(&mut self, sleepers: track_discrete::SleeperLoads) {
         self.rail_seat_force_n = sleepers.rail_seat;
         self.sleeper_ballast_force_n = sleepers.ballast;
     }
@@ -594,7 +634,7 @@ impl Record for ForSummary {
         (&self.force, &self.deflection)
     }
     const WHOLE_LOADS: bool = false;
-    fn put_loads(&mut self, _: Loads) {}
+    fn put_loads(&mut self, _: AllLoads) {}
 }
 
 /// How the fast method steps idle rolling: in spans of m steps, the contact solved at the span's
@@ -631,7 +671,12 @@ impl Idle {
 
 /// The shared time loop: every node solved when `idle` is `None` (the literal method), spans of
 /// idle rolling otherwise.
-fn run<R: Record>(problem: &Problem, dt: f64, mut sides: impl Sides, loads: LoadMethod) -> Result<Run<R>> {
+pub(crate) fn run<R: Record>(
+    problem: &Problem,
+    dt: f64,
+    mut sides: impl Sides,
+    loads: &dyn TrackLoads,
+) -> Result<Run<R>> {
     let idle = sides.idle();
     let end = problem.end_time_s();
     let steps = (end / dt - 1e-9).ceil() as usize;
@@ -728,16 +773,14 @@ fn run<R: Record>(problem: &Problem, dt: f64, mut sides: impl Sides, loads: Load
     } else {
         Wanted { from: w.steady.start, sleeper: false }
     };
-    let sleepers = loads.sleepers(p, wanted);
-    let loads = loads.loads(p, wanted);
-    let summary = summarize(problem, dt, p, delta, &loads, &sleepers, w);
+    let loads = loads.convolve(p, wanted);
+    let summary = summarize(problem, dt, p, delta, &loads, w);
     record.put_loads(loads);
-    record.put_sleeper_loads(sleepers);
     Ok(Run { record, summary, solved_steps: solved })
 }
 
 /// What the time loop gives: the record, its summary and how many nodes it solved.
-struct Run<R> {
+pub(crate) struct Run<R> {
     record: R,
     summary: Summary,
     solved_steps: usize,
@@ -769,15 +812,8 @@ fn windows(problem: &Problem, dt: f64, n: usize) -> Windows {
 
 /// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
-fn summarize(
-    problem: &Problem,
-    dt: f64,
-    p: &[f64],
-    delta: &[f64],
-    loads: &Loads,
-    sleepers: &track_discrete::SleeperLoads,
-    w: Windows,
-) -> Summary {
+fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], all: &AllLoads, w: Windows) -> Summary {
+    let (loads, sleepers) = (&all.at_contact, &all.sleepers);
     let steady_peak = |y: &[f64]| refined_extreme(dt, y, w.steady.clone(), 1.0).0;
     let peak_bending_moment_nm = steady_peak(&loads.moment);
     let peak_pad_force_n_m = steady_peak(&loads.pad);
@@ -814,7 +850,7 @@ pub(crate) fn run_solution(
     track: impl Side<At = RailAt>,
     vehicle: impl Side<At = VehicleAt>,
 ) -> Result<Solution> {
-    let run = run::<History>(problem, dt, EveryNode { track, vehicle }, LoadMethod::None)?;
+    let run = run::<History>(problem, dt, EveryNode { track, vehicle }, &NoLoads)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }
 
@@ -827,6 +863,6 @@ pub(crate) fn run_solution_idle(
     vehicle: impl SpanSide<At = VehicleAt>,
     idle: Option<Idle>,
 ) -> Result<Solution> {
-    let run = run::<History>(problem, dt, WithSpans { track, vehicle, idle }, LoadMethod::None)?;
+    let run = run::<History>(problem, dt, WithSpans { track, vehicle, idle }, &NoLoads)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }

@@ -19,10 +19,15 @@
 //! (Δℓ·d)²/8·max|∂²h/∂ξ²|, so it falls as 1/P²: the tests measure it by halving the positions
 //! (`tests/discrete_solver.rs`).
 
-use super::{Prediction, RailAt, Side};
+use super::loads::{Loads, Wanted};
+use super::{
+    check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
+};
 use crate::error::{Error, Result};
+use crate::problem::{Method, Problem};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
+use crate::vehicle::GreenSum;
 use std::sync::Arc;
 
 /// The fewest time steps in which the contact may cross a bay (the sleeper spacing at least
@@ -228,6 +233,39 @@ impl BackToFront {
     }
 }
 
+/// On sleepers both methods take the time-variant direct sums: the displacement's in the loop,
+/// then the moment's and the sleepers' forces.
+impl TrackModel for DiscretePlan {
+    fn solve<R: Record>(&self, _: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
+        let Some(sleepers) = sleepers(&problem.track) else {
+            return Err(Error::invalid("support", "\"continuous\"", "this speed plan was made for discrete sleepers"));
+        };
+        let dt = method.time_step_s;
+        check_tail(self.displacement.tail_ratio(), MAX_TAIL_RATIO, method)?;
+        let placement = Placement::new(sleepers, problem.speed_m_s, dt);
+        let track = DiscreteLiteral::new(self, placement);
+        let vehicle = GreenSum::new(&problem.vehicle, dt);
+        run(problem, dt, EveryNode { track, vehicle }, &OnSleepers { plan: self, placement })
+    }
+}
+
+/// The track loads on sleepers: the moment by the time-variant direct sum, the sleepers' largest
+/// forces; the per-metre loads do not apply (NaN).
+struct OnSleepers<'a> {
+    plan: &'a DiscretePlan,
+    placement: Placement,
+}
+
+impl TrackLoads for OnSleepers<'_> {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        let (plan, placement) = (self.plan, self.placement);
+        let mut at_contact = Loads::unknown(p.len());
+        at_contact.moment = convolve(&plan.moment, placement, plan.dt_s, p, wanted.from);
+        let sleepers = sleeper_loads(&plan.sleepers, placement, plan.dt_s, p, wanted.from);
+        AllLoads { at_contact, sleepers }
+    }
+}
+
 /// Where node i's force acted: the sleeper behind it, the bay position p below it (ℓ = p/P of the
 /// spacing behind the sleeper) and the weight α of the next one (p + 1, which is row 0 of the next
 /// bay when p = P − 1).
@@ -240,7 +278,7 @@ struct Spot {
 
 /// Consecutive nodes in one bay position: over them each row of a kernel is one dot product.
 #[derive(Debug, Clone, Copy)]
-struct Run {
+struct Stretch {
     start: usize,
     end: usize,
     sleeper: i64,
@@ -274,21 +312,21 @@ impl Placement {
     }
 }
 
-/// The runs of nodes with the same sleeper and bay position, in order.
+/// The stretches of consecutive nodes with the same sleeper and bay position, in order.
 #[derive(Debug, Clone, Default)]
-struct Runs(Vec<Run>);
+struct Stretches(Vec<Stretch>);
 
-impl Runs {
+impl Stretches {
     fn push(&mut self, i: usize, spot: &Spot) {
         match self.0.last_mut() {
             Some(r) if r.end == i && r.sleeper == spot.sleeper && r.position == spot.position => r.end = i + 1,
-            _ => self.0.push(Run { start: i, end: i + 1, sleeper: spot.sleeper, position: spot.position }),
+            _ => self.0.push(Stretch { start: i, end: i + 1, sleeper: spot.sleeper, position: spot.position }),
         }
     }
 
-    /// Each run's part of the nodes a..b, as (run, from, to).
+    /// Each stretch's part of the nodes a..b, as (stretch, from, to).
     #[inline(always)]
-    fn within(&self, a: usize, b: usize, mut visit: impl FnMut(&Run, usize, usize)) {
+    fn within(&self, a: usize, b: usize, mut visit: impl FnMut(&Stretch, usize, usize)) {
         let first = self.0.partition_point(|r| r.end <= a);
         for r in &self.0[first..] {
             if r.start >= b {
@@ -313,20 +351,20 @@ impl Weights {
     }
 }
 
-/// Σᵢ K_{n,i}·qᵢ over the nodes a..b of `runs`, for M kernels with the same rows at once, with
+/// Σᵢ K_{n,i}·qᵢ over the nodes a..b of `stretches`, for M kernels with the same rows at once, with
 /// `weights` and the rows for (sleeper, position) given by `row` (`None`: the kernels are 0 there).
 #[inline(always)]
 fn time_variant_sum<const M: usize>(
     kernels: [&BackToFront; M],
     positions: usize,
-    runs: &Runs,
+    stretches: &Stretches,
     weights: &Weights,
     n: usize,
     (a, b): (usize, usize),
     row: impl Fn(i64, usize) -> Option<usize>,
 ) -> [f64; M] {
     let mut sum = [0.0; M];
-    runs.within(a, b, |r, from, to| {
+    stretches.within(a, b, |r, from, to| {
         let (next, shift) = if r.position + 1 == positions { (0, 1) } else { (r.position + 1, 0) };
         let (first, second) = (row(r.sleeper, r.position), row(r.sleeper + shift, next));
         if first.is_none() && second.is_none() {
@@ -352,7 +390,7 @@ fn time_variant_sum<const M: usize>(
 }
 
 /// Σᵢ (xᵢ·aₘᵢ + yᵢ·bₘᵢ) for each m, in [`ROW_LANES`] partial sums added in a fixed order (the
-/// runs are short, 15-125 nodes at 5-40 m/s: few lanes keep the scalar remainder short).
+/// stretches are short, 15-125 nodes at 5-40 m/s: few lanes keep the scalar remainder short).
 #[inline(always)]
 fn two_row_dots<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
     #[cfg(target_arch = "x86_64")]
@@ -427,7 +465,7 @@ pub(crate) struct DiscreteLiteral<'a> {
     forces: Vec<f64>,
     /// Every node's spot, taken and the next one.
     spots: Vec<Spot>,
-    runs: Runs,
+    stretches: Stretches,
     /// The weights of every node whose qᵢ is complete (all but the last).
     weights: Weights,
     /// The next node's displacement less its slope times its force, once predicted.
@@ -445,7 +483,7 @@ impl<'a> DiscreteLiteral<'a> {
             dt_s: plan.dt_s,
             forces: vec![0.0],
             spots,
-            runs: Runs::default(),
+            stretches: Stretches::default(),
             weights: Weights::default(),
             history: 0.0,
         }
@@ -467,7 +505,9 @@ impl Side for DiscreteLiteral<'_> {
         let start = n.saturating_sub(kernel.lags - 1);
         let range = (start, n.saturating_sub(1));
         let [stored] =
-            time_variant_sum([&kernel.reversed], kernel.positions, &self.runs, &self.weights, n, range, |_, p| Some(p));
+            time_variant_sum([&kernel.reversed], kernel.positions, &self.stretches, &self.weights, n, range, |_, p| {
+                Some(p)
+            });
         let d6 = self.dt_s / 6.0;
         let p1 = self.forces[n - 1];
         let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
@@ -486,21 +526,21 @@ impl Side for DiscreteLiteral<'_> {
         let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
         let spot = self.spots[n - 1];
         self.weights.push(d6 * (p2 + 4.0 * p1 + p), spot.alpha);
-        self.runs.push(n - 1, &spot);
+        self.stretches.push(n - 1, &spot);
         self.forces.push(p);
         self.spots.push(self.placement.spot(self.kernel.positions, n + 1));
         RailAt { rail_m: w }
     }
 }
 
-/// A run's forces p (P_0 = 0) placed on their nodes: every node's spot, their runs, and their
+/// A run's forces p (P_0 = 0) placed on their nodes: every node's spot, their stretches, and their
 /// complete weights qᵢ = Δt(P_{i−1} + 4Pᵢ + P_{i+1})/6 (the last node's own, Δt(P_{n−1} + 2P_n)/6,
 /// is added by each sum itself).
 struct Placed<'p> {
     p: &'p [f64],
     d6: f64,
     spots: Vec<Spot>,
-    runs: Runs,
+    stretches: Stretches,
     weights: Weights,
 }
 
@@ -510,12 +550,12 @@ impl<'p> Placed<'p> {
         let d6 = dt_s / 6.0;
         let at = |i: isize| if i < 0 || i as usize >= n_all { 0.0 } else { p[i as usize] };
         let spots: Vec<Spot> = (0..n_all).map(|i| placement.spot(positions, i)).collect();
-        let (mut runs, mut weights) = (Runs::default(), Weights::default());
+        let (mut stretches, mut weights) = (Stretches::default(), Weights::default());
         for (i, spot) in spots.iter().enumerate() {
-            runs.push(i, spot);
+            stretches.push(i, spot);
             weights.push(d6 * (at(i as isize - 1) + 4.0 * p[i] + at(i as isize + 1)), spot.alpha);
         }
-        Placed { p, d6, spots, runs, weights }
+        Placed { p, d6, spots, stretches, weights }
     }
 
     /// Node n's own weight as the last node: Δt(P_{n−1} + 2P_n)/6.
@@ -534,7 +574,7 @@ pub(crate) fn convolve(kernel: &BayKernel, placement: Placement, dt_s: f64, p: &
         let range = (n.saturating_sub(kernel.lags - 1), n);
         let rows = |_, p| Some(p);
         let [stored] =
-            time_variant_sum([&kernel.reversed], kernel.positions, &placed.runs, &placed.weights, n, range, rows);
+            time_variant_sum([&kernel.reversed], kernel.positions, &placed.stretches, &placed.weights, n, range, rows);
         *y = stored + kernel_at(kernel, &placed.spots[n], n, n) * placed.own_weight(n);
     }
     out
@@ -645,9 +685,9 @@ pub(crate) fn sleeper_loads(
                 let r = j - sleeper;
                 (lo..=hi).contains(&r).then(|| position * count + (r - lo) as usize)
             };
-            let (w, runs) = (&placed.weights, &placed.runs);
+            let (w, stretches) = (&placed.weights, &placed.stretches);
             let both = [&kernels.rail_seat, &kernels.ballast];
-            let [mut seat, mut ballast] = time_variant_sum(both, kernels.positions, runs, w, n, range, row);
+            let [mut seat, mut ballast] = time_variant_sum(both, kernels.positions, stretches, w, n, range, row);
             // Node n's own weight, as the last node.
             let q = placed.own_weight(n);
             if q != 0.0 {

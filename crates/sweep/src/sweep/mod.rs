@@ -136,10 +136,7 @@ fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], 
         }
     }
     first_points.par_iter().for_each(|(problem, method)| {
-        let plan = cache.plan(problem, method);
-        if method.solver == wheelflat_core::SolverMethod::Fast {
-            plan.fast_track();
-        }
+        cache.plan(problem, method).prepare(method);
     });
 }
 
