@@ -137,3 +137,55 @@ fn green_of_a_timoshenko_track_integrates_to_its_static_compliance() {
     assert!(rel(coarse, compliance) < 1e-2, "∫g dt = {coarse}");
     assert!(rel(fine, compliance) < 0.6 * rel(coarse, compliance), "∫g dt = {coarse} at 10 kHz, {fine} at 20 kHz");
 }
+
+/// The discrete half of `track-models.json` (both rails on sleepers, 1-40 m/s, sleeper 0 under the
+/// wheel's start) as a user runs it: its rows at the reference's speeds (Euler at 5-40 m/s in
+/// `discrete.csv`, Timoshenko at 15, 25 and 35 m/s in `timoshenko.csv`, both at offset 0) within
+/// the 3% of the independent solver; at walking pace the sleepers hardly matter (within
+/// 0.5% of the continuous rows); and at 40 m/s they raise the impact on both rails.
+#[test]
+fn track_models_on_sleepers_against_the_reference_and_the_continuous_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("all");
+    sweep(&study("track-models.json"), &out);
+    let (t, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
+    assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
+    let (peak, model, support, speed) = (
+        t.f64s("peak_force_n").unwrap(),
+        t.strs("rail_model").unwrap(),
+        t.strs("support").unwrap(),
+        t.f64s("speed_m_s").unwrap(),
+    );
+    assert_eq!(peak.len(), 316);
+    let at = |m: &str, sup: &str, v: f64| {
+        (0..peak.len()).find(|&r| model[r] == m && support[r] == sup && speed[r] == v).map(|r| peak[r]).unwrap()
+    };
+    let track = root().join("..").join("shared").join("reference").join("track");
+    let mut worst = (0.0_f64, String::new());
+    let mut compared = 0;
+    for file in ["discrete.csv", "timoshenko.csv"] {
+        for r in read_csv(&track.join(file)) {
+            let same = r["support"] == "discrete" && r["sleeper_offset_m"] == "0" && r["flat_shape"] == "rounded";
+            if !same || r["flat_length_m"] != "0.072" || r["flat_passages"] != "4" {
+                continue;
+            }
+            let v: f64 = r["speed_m_s"].parse().unwrap();
+            let d = rel(at(&r["rail_model"], "discrete", v), r["peak_force_n"].parse().unwrap());
+            println!("{file} {}: peak_force_n {:.3}% from the reference", r["case"], 100.0 * d);
+            compared += 1;
+            if !(d <= worst.0) {
+                worst = (d, r["case"].clone());
+            }
+        }
+    }
+    assert_eq!(compared, 11, "8 Euler speeds and 3 Timoshenko ones");
+    println!("track-models on sleepers: largest difference from the reference {:.3}% ({})", 100.0 * worst.0, worst.1);
+    assert!(worst.0 < 0.03, "{worst:?}");
+    for m in ["euler", "timoshenko"] {
+        for v in [1.0, 2.0, 5.0] {
+            let (d, c) = (at(m, "discrete", v), at(m, "continuous", v));
+            assert!(rel(d, c) < 5e-3, "{m} at {v} m/s: {d} on sleepers, {c} continuous");
+        }
+        assert!(at(m, "discrete", 40.0) > 1.03 * at(m, "continuous", 40.0), "{m} at 40 m/s");
+    }
+}
