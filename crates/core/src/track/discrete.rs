@@ -358,7 +358,7 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
-        self.contact_green_signed(quantity, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 1.0)
+        self.contact_green_sums(quantity, speed_m_s, dt_s, horizon_s, None, grid, load_positions_m, Route::Waves)
     }
 
     /// The causal form of [`DiscreteTrack::moving_contact_green`], for responses whose receptance
@@ -381,60 +381,51 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
-        let mut direct =
-            self.contact_green_signed(quantity, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 1.0)?;
         let span = super::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
-        let mirror = self.contact_green_signed(quantity, speed_m_s, dt_s, span, grid, load_positions_m, -1.0)?;
-        for (row, m) in direct.samples.iter_mut().zip(&mirror.samples) {
-            for (h, x) in row.iter_mut().zip(m) {
-                *h += x;
-            }
-        }
-        Ok(direct)
+        self.contact_green_sums(quantity, speed_m_s, dt_s, horizon_s, Some(span), grid, load_positions_m, Route::Waves)
     }
 
-    /// The transform of [`DiscreteTrack::moving_contact_green`] with the carrier e^(sign·iωs).
+    /// The transform of [`DiscreteTrack::moving_contact_green`] with the carrier e^(iωs) over the
+    /// horizon, and with `mirror_span_s` that with e^(−iωs) over the span added (the causal form).
+    ///
+    /// Along each stretch of free rail between sleepers the field at the moving contact is the sum
+    /// of the free rail's four waves ([`Waves`]), each a geometric sequence in the lag: so with the
+    /// transform's e^(±iωs) folded into each wave's ratio, a lag costs four complex products per
+    /// frequency and position ([`add_waves`]). Each stretch restarts from the exact states at its
+    /// ends (the decaying and travelling waves from the state at its start, the growing ones from
+    /// the state at its end), so no rounding is carried from bay to bay, nor grows with the
+    /// evanescent waves. Where the waves are not well conditioned (near ω = 0, and near a
+    /// Timoshenko rail's cut-off), the state is carried from lag to lag by the free rail's
+    /// transfer matrix instead ([`PeriodicResponse::field_along`]).
     #[allow(clippy::too_many_arguments)]
-    fn contact_green_signed(
+    fn contact_green_sums(
         &self,
         quantity: ContactQuantity,
         speed_m_s: f64,
         dt_s: f64,
         horizon_s: f64,
+        mirror_span_s: Option<f64>,
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
-        sign: f64,
+        route: Route,
     ) -> Result<BayMovingGreen> {
         check_grid(speed_m_s, dt_s, horizon_s, grid)?;
+        if let Some(span) = mirror_span_s {
+            check_grid(speed_m_s, dt_s, span, grid)?;
+        }
         let (max_frequency_hz, frequency_step_hz) = (grid.max_frequency_hz, grid.frequency_step_hz);
-        let n = (horizon_s / dt_s + 1e-9).round() as usize;
+        let lags = |span_s: f64| (span_s / dt_s + 1e-9).round() as usize;
+        let count = lags(horizon_s) + 1;
+        // The lags of the e^{−iωs} half (none without it).
+        let mirror_count = mirror_span_s.map_or(0, |s| (lags(s) + 1).min(count));
         let m_max = (max_frequency_hz / frequency_step_hz + 1e-9).floor() as usize;
         let f_top = m_max as f64 * frequency_step_hz;
         let weight = |m: usize| if m == 0 || m == m_max { 0.5 } else { 1.0 } * frequency_step_hz;
-        let mut samples = vec![vec![0.0; n + 1]; load_positions_m.len()];
-        let mut field = Vec::with_capacity(n + 1);
-        // Adds 2·Re(c_k·G(ξ + V·s_k, ξ, ω)·e^{iωs_k}) at every lag s_k to each position's row (without
-        // the e^{iωs}, with `carrier` false).
-        let mut add =
-            |samples: &mut [Vec<f64>], omega: f64, carrier: bool, coefficient: &dyn Fn(usize) -> Complex64| {
-                let bays = Bays::new(self, omega);
-                // e^{iωΔt}, its powers restarted from the exact phase every 64 lags.
-                let omega = if carrier { sign * omega } else { 0.0 };
-                let step = Complex64::from_polar(1.0, omega * dt_s);
-                for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
-                    let response = bays.load(xi);
-                    field.clear();
-                    response.field_along(quantity, xi, speed_m_s * dt_s, n + 1, &mut field);
-                    let mut phase = Complex64::new(1.0, 0.0);
-                    for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
-                        if k % 64 == 0 {
-                            phase = Complex64::from_polar(1.0, omega * dt_s * k as f64);
-                        }
-                        *h += 2.0 * (coefficient(k) * g * phase).re;
-                        phase *= step;
-                    }
-                }
-            };
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let step_m = speed_m_s * dt_s;
+        let delta = step_m / self.sleeper_spacing_m;
+        let mut samples = vec![vec![0.0; count]; load_positions_m.len()];
+        let mut field = Vec::with_capacity(count);
         let edges = match grid.rule {
             FrequencyRule::Trapezoid => Vec::new(),
             FrequencyRule::EdgeCorrected => {
@@ -447,13 +438,66 @@ impl DiscreteTrack {
             if edges.iter().any(|&e| (f - e).abs() <= 1e-9 * e) {
                 continue;
             }
-            add(&mut samples, 2.0 * std::f64::consts::PI * f, true, &|_| Complex64::from(weight(m)));
+            let omega = two_pi * f;
+            let bays = Bays::new(self, omega);
+            let two_w = 2.0 * weight(m);
+            let carriers = [(1.0, count), (-1.0, mirror_count)];
+            match bays.rail.waves().filter(|_| route == Route::Waves) {
+                Some(waves) => {
+                    // Each wave's ratio from lag to lag, e^{k_w·Δx/d ± iωΔt}, and its fourth power.
+                    let ratios: Vec<(f64, usize, [Complex64; 4], [Complex64; 4])> = carriers
+                        .iter()
+                        .filter(|c| c.1 > 0)
+                        .map(|&(sign, lags)| {
+                            let e = |w: usize| waves.exponents[w] * delta + Complex64::new(0.0, sign * omega * dt_s);
+                            (
+                                sign,
+                                lags,
+                                std::array::from_fn(|w| e(w).exp()),
+                                std::array::from_fn(|w| (e(w) * 4.0).exp()),
+                            )
+                        })
+                        .collect();
+                    for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                        let response = bays.load(xi);
+                        response.wave_stretches(quantity, &waves, xi, step_m, count, |range, parts| {
+                            for (sign, lags, z, z4) in &ratios {
+                                let end = range.end.min(*lags);
+                                if range.start < end {
+                                    let phase = Complex64::from_polar(two_w, sign * omega * dt_s * range.start as f64);
+                                    add_waves(&mut row[range.start..end], parts.map(|p| p * phase), z, z4);
+                                }
+                            }
+                        });
+                    }
+                }
+                None => {
+                    for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                        let response = bays.load(xi);
+                        field.clear();
+                        response.field_along(quantity, xi, step_m, count, &mut field);
+                        for (sign, lags) in carriers {
+                            // e^{±iωΔt}, its powers restarted from the exact phase every 64 lags.
+                            let step = Complex64::from_polar(1.0, sign * omega * dt_s);
+                            let mut phase = Complex64::new(1.0, 0.0);
+                            for (k, (h, g)) in row.iter_mut().zip(&field).take(lags).enumerate() {
+                                if k % 64 == 0 {
+                                    phase = Complex64::from_polar(1.0, sign * omega * dt_s * k as f64);
+                                }
+                                *h += two_w * (g * phase).re;
+                                phase *= step;
+                            }
+                        }
+                    }
+                }
+            }
         }
         for &edge in &edges {
             // Near the edge G ≈ A∓/sqrt|f − f_e| on either side. For each side, add
             // A·(∫ − Σ trapezoid) of |f − f_e|^(−1/2)·e^{2πift}: the part of the integral that the
             // trapezoidal rule misses, exactly. A comes from G at f_e ∓ ε and ∓ 4ε by Richardson's
             // rule (A = 2·s(ε) − s(4ε), s(ε) = sqrt(ε)·G(f_e ∓ ε), which cancels the sqrt(ε) term).
+            // The e^{−iωs} half's missed part is the conjugate.
             let epsilon = 1e-7 * edge;
             for side in [-1.0, 1.0] {
                 // The trapezoidal rule's nodes on this side and their weights wₘ/sqrt|fₘ − f_e|.
@@ -462,35 +506,171 @@ impl DiscreteTrack {
                     .filter(|&(f, _)| (f - edge) * side > 1e-9 * edge)
                     .map(|(f, w)| (f, w / (f - edge).abs().sqrt()))
                     .collect();
-                let missed: Vec<Complex64> = (0..=n)
+                let missed: Vec<Complex64> = (0..count)
                     .map(|k| {
                         let t = k as f64 * dt_s;
-                        let step = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * frequency_step_hz * t);
-                        let mut trapezoid = Complex64::new(0.0, 0.0);
-                        let mut phase = Complex64::new(1.0, 0.0);
-                        for (i, &(f, c)) in nodes.iter().enumerate() {
-                            // e^{2πift} carried from node to node, restarted exactly every 64.
-                            if i % 64 == 0 {
-                                phase = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f * t);
-                            }
-                            trapezoid += c * phase;
-                            phase *= step;
-                        }
-                        let missed = edge_integral(edge, f_top, side, t) - trapezoid;
-                        if sign < 0.0 {
-                            missed.conj()
-                        } else {
-                            missed
-                        }
+                        edge_integral(edge, f_top, side, t) - trapezoid_sum(&nodes, frequency_step_hz, t)
                     })
                     .collect();
                 for (scale, offset) in [(2.0, epsilon), (-1.0, 4.0 * epsilon)] {
-                    let omega = 2.0 * std::f64::consts::PI * (edge + side * offset);
-                    add(&mut samples, omega, false, &|k| missed[k] * (scale * offset.sqrt()));
+                    let omega = two_pi * (edge + side * offset);
+                    let bays = Bays::new(self, omega);
+                    let waves = bays.rail.waves().filter(|_| route == Route::Waves);
+                    let ratios: [Complex64; 4] = match &waves {
+                        Some(w) => std::array::from_fn(|i| (w.exponents[i] * delta).exp()),
+                        None => [Complex64::new(0.0, 0.0); 4],
+                    };
+                    let c = 2.0 * scale * offset.sqrt();
+                    for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                        let response = bays.load(xi);
+                        field.clear();
+                        match &waves {
+                            Some(w) => response.wave_stretches(quantity, w, xi, step_m, count, |range, parts| {
+                                let mut x = parts;
+                                for _ in range {
+                                    field.push(x[0] + x[1] + x[2] + x[3]);
+                                    for (x, z) in x.iter_mut().zip(&ratios) {
+                                        *x *= z;
+                                    }
+                                }
+                            }),
+                            None => response.field_along(quantity, xi, step_m, count, &mut field),
+                        }
+                        for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
+                            *h += c * (missed[k] * g).re;
+                            if k < mirror_count {
+                                *h += c * (missed[k].conj() * g).re;
+                            }
+                        }
+                    }
                 }
             }
         }
         Ok(BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
+    }
+}
+
+/// How [`DiscreteTrack::contact_green_sums`] finds the field along the lags.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Route {
+    /// The free rail's waves where they are well conditioned, the transfer matrix elsewhere.
+    Waves,
+    /// The transfer matrix, lag by lag, everywhere (the tests' reference).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Carried,
+}
+
+/// Σ c·e^{2πift} over the trapezoidal rule's `nodes` (f, c), consecutive on the grid of step
+/// `step_hz`: in four chains of nodes (i ≡ 0, 1, 2, 3 mod 4, lane by lane), each carried by
+/// e^{2πi·4df·t}, restarted from the exact phase every 64 nodes.
+fn trapezoid_sum(nodes: &[(f64, f64)], step_hz: f64, t_s: f64) -> Complex64 {
+    const RESTART: usize = 64;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let step = Complex64::from_polar(1.0, two_pi * step_hz * t_s);
+    let step4 = Complex64::from_polar(1.0, 4.0 * two_pi * step_hz * t_s);
+    let (mut sum_re, mut sum_im) = ([0.0; 4], [0.0; 4]);
+    for block in nodes.chunks(RESTART) {
+        let mut phase = Complex64::from_polar(1.0, two_pi * block[0].0 * t_s);
+        let (mut re, mut im) = ([0.0; 4], [0.0; 4]);
+        for l in 0..4 {
+            (re[l], im[l]) = (phase.re, phase.im);
+            phase *= step;
+        }
+        let mut quads = block.chunks_exact(4);
+        for quad in &mut quads {
+            for l in 0..4 {
+                sum_re[l] += quad[l].1 * re[l];
+                sum_im[l] += quad[l].1 * im[l];
+            }
+            let (a, b) = (re, im);
+            re = std::array::from_fn(|l| a[l] * step4.re - b[l] * step4.im);
+            im = std::array::from_fn(|l| a[l] * step4.im + b[l] * step4.re);
+        }
+        for (l, &(_, c)) in quads.remainder().iter().enumerate() {
+            sum_re[l] += c * re[l];
+            sum_im[l] += c * im[l];
+        }
+    }
+    Complex64::new((sum_re[0] + sum_re[1]) + (sum_re[2] + sum_re[3]), (sum_im[0] + sum_im[1]) + (sum_im[2] + sum_im[3]))
+}
+
+/// Adds Σ_w Re(x_w·z_wᵏ) to `out[k]` for every k: four geometric sequences (the free rail's waves,
+/// their amplitudes at the first lag `x` and ratios `z`, `z4` = z⁴), summed by four chains of lags
+/// (k ≡ 0, 1, 2, 3 mod 4, each carried by z⁴) so that the products of one lag do not wait on the
+/// last's. Rounding: about 2ε per product, k/4 products; the same bits with or without FMA.
+fn add_waves(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], z4: &[Complex64; 4]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has the features `add_waves_fma` is compiled for.
+        return unsafe { add_waves_fma(out, x, z, z4) };
+    }
+    add_waves_plain(out, x, z, z4)
+}
+
+/// [`add_waves`] with AVX2 and FMA: the four lanes of each wave in one register, the same
+/// operations in the same order as [`add_waves_plain`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn add_waves_fma(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], z4: &[Complex64; 4]) {
+    use std::arch::x86_64::*;
+    let (re, im) = chains(x, z);
+    let mut r: [__m256d; 4] = std::array::from_fn(|w| _mm256_loadu_pd(re[w].as_ptr()));
+    let mut i: [__m256d; 4] = std::array::from_fn(|w| _mm256_loadu_pd(im[w].as_ptr()));
+    let zr: [__m256d; 4] = std::array::from_fn(|w| _mm256_set1_pd(z4[w].re));
+    let zi: [__m256d; 4] = std::array::from_fn(|w| _mm256_set1_pd(z4[w].im));
+    let mut chunks = out.chunks_exact_mut(4);
+    for chunk in &mut chunks {
+        let sum = _mm256_add_pd(_mm256_add_pd(r[0], r[1]), _mm256_add_pd(r[2], r[3]));
+        let o = chunk.as_mut_ptr();
+        _mm256_storeu_pd(o, _mm256_add_pd(_mm256_loadu_pd(o), sum));
+        for w in 0..4 {
+            let (a, b) = (r[w], i[w]);
+            r[w] = _mm256_fmsub_pd(a, zr[w], _mm256_mul_pd(b, zi[w]));
+            i[w] = _mm256_fmadd_pd(a, zi[w], _mm256_mul_pd(b, zr[w]));
+        }
+    }
+    let mut last = [[0.0; 4]; 4];
+    for (w, l) in last.iter_mut().enumerate() {
+        _mm256_storeu_pd(l.as_mut_ptr(), r[w]);
+    }
+    for (l, o) in chunks.into_remainder().iter_mut().enumerate() {
+        *o += (last[0][l] + last[1][l]) + (last[2][l] + last[3][l]);
+    }
+}
+
+/// Wave w's values on the four chains (lane l: lag k₀ + l), real and imaginary parts.
+#[inline(always)]
+fn chains(x: [Complex64; 4], z: &[Complex64; 4]) -> ([[f64; 4]; 4], [[f64; 4]; 4]) {
+    let mut re = [[0.0; 4]; 4];
+    let mut im = [[0.0; 4]; 4];
+    for w in 0..4 {
+        let mut c = x[w];
+        for l in 0..4 {
+            (re[w][l], im[w][l]) = (c.re, c.im);
+            c *= z[w];
+        }
+    }
+    (re, im)
+}
+
+/// [`add_waves`] on any CPU: lane l of each wave holds lag k₀ + l + 4i, so the sum over the waves is
+/// four lags' sums, lane by lane.
+fn add_waves_plain(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], z4: &[Complex64; 4]) {
+    let (mut re, mut im) = chains(x, z);
+    let mut chunks = out.chunks_exact_mut(4);
+    for chunk in &mut chunks {
+        for l in 0..4 {
+            chunk[l] += (re[0][l] + re[1][l]) + (re[2][l] + re[3][l]);
+        }
+        for w in 0..4 {
+            let (zr, zi) = (z4[w].re, z4[w].im);
+            let (a, b) = (re[w], im[w]);
+            re[w] = std::array::from_fn(|l| a[l].mul_add(zr, -(b[l] * zi)));
+            im[w] = std::array::from_fn(|l| a[l].mul_add(zi, b[l] * zr));
+        }
+    }
+    for (l, o) in chunks.into_remainder().iter_mut().enumerate() {
+        *o += (re[0][l] + re[1][l]) + (re[2][l] + re[3][l]);
     }
 }
 
@@ -561,30 +741,35 @@ impl DiscreteTrack {
         let m_max = (grid.max_frequency_hz / df + 1e-9).floor() as usize;
         let rows = || vec![vec![vec![0.0; n + 1]; sleepers.len()]; load_positions_m.len()];
         let (mut rail_seat, mut ballast) = (rows(), rows());
-        let mut phases = vec![Complex64::new(0.0, 0.0); n + 1];
+        // 2·w·e^{iωs} at every lag, its real and imaginary parts apart (so that the sums below
+        // run over plain slices, in SIMD lanes).
+        let (mut phase_re, mut phase_im) = (vec![0.0; n + 1], vec![0.0; n + 1]);
         for m in 0..=m_max {
             let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
             let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
-            // 2·w·e^{iωs} at every lag, restarted from the exact phase every 64.
+            // Restarted from the exact phase every 64 lags.
             let step = Complex64::from_polar(1.0, sign * omega * dt_s);
             let mut phase = Complex64::new(0.0, 0.0);
-            for (k, p) in phases.iter_mut().enumerate() {
+            for (k, (re, im)) in phase_re.iter_mut().zip(phase_im.iter_mut()).enumerate() {
                 phase = if k % 64 == 0 {
                     Complex64::from_polar(2.0 * weight, sign * omega * dt_s * k as f64)
                 } else {
                     phase * step
                 };
-                *p = phase;
+                (*re, *im) = (phase.re, phase.im);
             }
             let bays = Bays::new(self, omega);
             for (i, &xi) in load_positions_m.iter().enumerate() {
                 let response = bays.load(xi);
                 for (s, &j) in sleepers.iter().enumerate() {
-                    let sleeper = response.load_sleeper + j;
-                    let (r, b) = (response.rail_seat_force(sleeper), response.ballast_force(sleeper));
-                    for (k, p) in phases.iter().enumerate() {
-                        rail_seat[i][s][k] += (r * p).re;
-                        ballast[i][s][k] += (b * p).re;
+                    let (r, b) = response.sleeper_forces(response.load_sleeper + j);
+                    // Re(r·p) = r.re·p.re − r.im·p.im, as a complex product's real part.
+                    let phases = phase_re.iter().zip(&phase_im);
+                    for ((seat, ballast), (pr, pi)) in
+                        rail_seat[i][s].iter_mut().zip(ballast[i][s].iter_mut()).zip(phases)
+                    {
+                        *seat += r.re * pr - r.im * pi;
+                        *ballast += b.re * pr - b.im * pi;
                     }
                 }
             }
@@ -738,6 +923,65 @@ trait FreeRail {
 
     /// The displacement row of T(ℓ): w(x + ℓ·d) = row·y(x). The same as T's first row, cheaper.
     fn displacement_row(&self, length_bays: f64) -> [f64; 4];
+
+    /// The free rail's four waves, T(ℓ) = V·diag(e^(k_w·ℓ))·V⁻¹, or `None` where they are not well
+    /// conditioned ([`MAX_WAVE_CONDITION`]).
+    fn waves(&self) -> Option<Waves>;
+}
+
+/// The largest condition number ‖V‖·‖V⁻¹‖ (Frobenius norms, V's columns of norm 1) at which the
+/// moving-contact sums use the free rail's waves ([`Waves`]). The waves' amplitudes c = V⁻¹·y are off
+/// by about ε times it, relative to the state. Euler: 4 for βd ≥ 1, 4/(βd)³ below (the four
+/// waves merge at ω = 0), so 10³ keeps the waves from about 4 Hz at d = 0.6 m; Timoshenko, the same,
+/// and it rises as 1/|k| at the cut-off (where two of its waves merge at k = 0): 10³ leaves the
+/// transfer-matrix route to a few hertz there.
+const MAX_WAVE_CONDITION: f64 = 1e3;
+
+/// The four waves of the free rail at one frequency: its state is y(x + ℓ·d) = Σ_w c_w·e^(k_w·ℓ)·v_w
+/// (ℓ in bays), with k_w the eigenvalues of the first-order system y' = A·y (in bays) and v_w its
+/// eigenvectors. In the state's units A has [`TimoshenkoRail`]'s form, whose characteristic
+/// polynomial is even: the dispersion relation (κ² + ρ̃)(κ² + σ·b̃⁴) = b̃⁴ (per state length a), a
+/// quadratic in κ² with real roots of opposite signs below a Timoshenko rail's cut-off (one pair of
+/// travelling waves ±iκ₁, one of evanescent ones ±κ₂; Euler: σ = ρ̃ = 0, κ⁴ = b̃⁴) and both negative
+/// above it (two travelling pairs).
+#[derive(Debug, Clone)]
+struct Waves {
+    /// k_w, per bay.
+    exponents: [Complex64; 4],
+    /// The eigenvectors v_w as columns, each of norm 1.
+    vectors: Mat4,
+    /// V⁻¹: the waves' amplitudes of a state.
+    inverse: Mat4,
+}
+
+impl Waves {
+    /// The waves of y' = A·y with A = [[0, 1, 0, σ], [0, 0, −1, 0], [0, ρ̃, 0, 1], [−b̃⁴, 0, 0, 0]] per
+    /// state length a, `scale` = d/a. The eigenvector of κ is
+    /// (κ(κ² + ρ̃), b̃⁴, −κ·b̃⁴, −(κ² + ρ̃)·b̃⁴); `None` at ω = 0 or above [`MAX_WAVE_CONDITION`].
+    fn of_system(sigma: f64, rotary: f64, b4: f64, scale: f64) -> Option<Waves> {
+        if !(b4 > 0.0 && b4.is_finite()) {
+            return None;
+        }
+        // κ⁴ + B·κ² + C = 0: B ≥ 0, C·(ρ̃σ − 1) ≥ 0, B² − 4C = (ρ̃ − σb̃⁴)² + 4b̃⁴ > 0; the roots without
+        // cancellation.
+        let b = rotary + sigma * b4;
+        let c = (rotary * sigma - 1.0) * b4;
+        let q = -(b + (b * b - 4.0 * c).sqrt()) / 2.0;
+        let mut exponents = [Complex64::new(0.0, 0.0); 4];
+        let mut vectors = Mat4::zeros();
+        for (i, p) in [q, c / q].into_iter().enumerate() {
+            let root = if p >= 0.0 { Complex64::new(p.sqrt(), 0.0) } else { Complex64::new(0.0, (-p).sqrt()) };
+            for (k, kappa) in [root, -root].into_iter().enumerate() {
+                let u = kappa * kappa + rotary;
+                let v = Vec4::new(kappa * u, b4.into(), -kappa * b4, -u * b4);
+                vectors.set_column(2 * i + k, &(v / Complex64::from(v.norm())));
+                exponents[2 * i + k] = kappa * scale;
+            }
+        }
+        let inverse = vectors.try_inverse()?;
+        let condition = vectors.norm() * inverse.norm();
+        (condition <= MAX_WAVE_CONDITION).then_some(Waves { exponents, vectors, inverse })
+    }
 }
 
 /// The free Euler rail at one frequency: EI·w'''' = mr·ω²·w, so w⁗ = b⁴·w in lengths of bays, with
@@ -824,6 +1068,10 @@ impl FreeRail for EulerRail {
         let s = self.scale;
         [c[0], c[1] * s, -c[2] * s * s, -c[3] * s * s * s]
     }
+
+    fn waves(&self) -> Option<Waves> {
+        Waves::of_system(0.0, 0.0, self.b4 / self.scale.powi(4), self.scale)
+    }
 }
 
 /// The free Timoshenko rail at one frequency, with θ the cross-section's rotation, M = −EI·θ' and Q
@@ -874,6 +1122,11 @@ impl FreeRail for TimoshenkoRail {
         let t = self.transfer(length_bays);
         [t[(0, 0)], t[(0, 1)], t[(0, 2)], t[(0, 3)]]
     }
+
+    fn waves(&self) -> Option<Waves> {
+        let a = &self.system;
+        Waves::of_system(a[(0, 3)], a[(2, 1)], -a[(3, 0)], self.scale)
+    }
 }
 
 /// The free rail of either model.
@@ -912,6 +1165,13 @@ impl FreeRail for RailField {
         match self {
             RailField::Euler(r) => r.displacement_row(length_bays),
             RailField::Timoshenko(r) => r.displacement_row(length_bays),
+        }
+    }
+
+    fn waves(&self) -> Option<Waves> {
+        match self {
+            RailField::Euler(r) => r.waves(),
+            RailField::Timoshenko(r) => r.waves(),
         }
     }
 }
@@ -1005,6 +1265,15 @@ impl Bays {
         let left = Subspace::spanned_by(&[mirrored * right.basis[0], mirrored * right.basis[1]], &c);
         let left_back = left.cell.try_inverse().expect("the growing multipliers are not 0");
         Bays { track: *track, omega, rail, kappa, right, left, left_back }
+    }
+
+    /// The state's component of `quantity`, and its scale to the quantity (per newton).
+    fn component(&self, quantity: ContactQuantity) -> (usize, f64) {
+        let a = self.rail.state_length_m();
+        match quantity {
+            ContactQuantity::Displacement => (0, 1.0),
+            ContactQuantity::BendingMoment => (2, self.track.track.bending_stiffness() / (a * a)),
+        }
     }
 
     /// The state jump of a unit downward force: −a³/EI on Q·a³/EI.
@@ -1103,11 +1372,7 @@ impl PeriodicResponse {
     /// (its rounding grows as the evanescent wave does across the bay, as a direct evaluation's).
     fn field_along(&self, quantity: ContactQuantity, x0_m: f64, step_m: f64, count: usize, out: &mut Vec<Complex64>) {
         let rail = &self.bays.rail;
-        let a = rail.state_length_m();
-        let (component, scale) = match quantity {
-            ContactQuantity::Displacement => (0, 1.0),
-            ContactQuantity::BendingMoment => (2, self.bays.track.track.bending_stiffness() / (a * a)),
-        };
+        let (component, scale) = self.bays.component(quantity);
         let step = rail.transfer(step_m / self.bays.track.sleeper_spacing_m).map(Complex64::from);
         // The right-decaying coordinates of the state right of sleeper `j`, for j > the load's, and
         // that state.
@@ -1142,6 +1407,77 @@ impl PeriodicResponse {
         }
     }
 
+    /// `quantity` along x₀ + k·Δx, k = 0..`count`, x₀ the load's position and Δx ≥ 0, as the free
+    /// rail's `waves`: for each stretch of free rail (after the load in its bay, then bay by bay) that
+    /// holds lags, calls `visit` with those lags and each wave's part of `quantity` at the first of
+    /// them; at lag k of the stretch wave w's part is that times e^(k_w·(k − k₀)·Δx/d). The
+    /// decaying and travelling waves' amplitudes come from the state at the stretch's start, the
+    /// growing ones' from the state at its end (left of the next sleeper), so that neither is
+    /// carried against its decay: their rounding stays that of those states.
+    fn wave_stretches(
+        &self,
+        quantity: ContactQuantity,
+        waves: &Waves,
+        x0_m: f64,
+        step_m: f64,
+        count: usize,
+        mut visit: impl FnMut(std::ops::Range<usize>, [Complex64; 4]),
+    ) {
+        let bays = &self.bays;
+        let (component, scale) = bays.component(quantity);
+        // Left of a sleeper: the state right of it less the sleeper's jump.
+        let before_sleeper = |mut y: Vec4| {
+            let w = y[0];
+            y[3] -= bays.kappa * w;
+            y
+        };
+        let mut j = self.load_sleeper;
+        // The right-decaying coordinates of the state right of sleeper j + 1.
+        let mut coords = self.right;
+        // The state at the stretch's start, and its place in the bay.
+        let (mut start, mut start_at) = (self.after_load, self.load_in_bay);
+        let mut k0 = 0;
+        while k0 < count {
+            let k1 = self.lags_in_bay(j, x0_m, step_m, count, k0);
+            let next = bays.right.state(&coords);
+            if k1 > k0 {
+                let (_, l0) = bays.track.bay_of(x0_m + step_m * k0 as f64);
+                let (from_start, from_end) = (waves.inverse * start, waves.inverse * before_sleeper(next));
+                let parts = std::array::from_fn(|w| {
+                    let k = waves.exponents[w];
+                    let amplitude = if k.re > 0.0 {
+                        from_end[w] * (k * (l0 - 1.0)).exp()
+                    } else {
+                        from_start[w] * (k * (l0 - start_at)).exp()
+                    };
+                    waves.vectors[(component, w)] * amplitude * scale
+                });
+                visit(k0..k1, parts);
+            }
+            (j, k0) = (j + 1, k1);
+            (start, start_at) = (next, 0.0);
+            coords = bays.right.cell * coords;
+        }
+    }
+
+    /// The end of the lags k ≥ `k0` (up to `count`) whose points x₀ + k·Δx are in bay `j` or before.
+    fn lags_in_bay(&self, j: i64, x0_m: f64, step_m: f64, count: usize, k0: usize) -> usize {
+        if !(step_m > 0.0) {
+            return count;
+        }
+        let t = &self.bays.track;
+        let bay = |k: usize| t.bay_of(x0_m + step_m * k as f64).0;
+        let guess = ((t.sleeper_position_m(j + 1) - x0_m) / step_m).ceil();
+        let mut k = guess.clamp(k0 as f64, count as f64) as usize;
+        while k > k0 && bay(k - 1) > j {
+            k -= 1;
+        }
+        while k < count && bay(k) <= j {
+            k += 1;
+        }
+        k
+    }
+
     /// The rail's displacement above sleeper `j` (m/N).
     pub fn rail_displacement_at_sleeper(&self, j: i64) -> Complex64 {
         self.state_after_sleeper(j)[0]
@@ -1165,6 +1501,18 @@ impl PeriodicResponse {
         let ballast = Complex64::new(t.track.ballast_stiffness_n_m2, self.bays.omega * t.track.ballast_damping_n_s_m2)
             * t.sleeper_spacing_m;
         self.sleeper_displacement(j) * ballast
+    }
+
+    /// Sleeper `j`'s rail-seat and ballast forces (N/N): [`PeriodicResponse::rail_seat_force`] and
+    /// [`PeriodicResponse::ballast_force`], the same values, the rail's state at the sleeper found once.
+    fn sleeper_forces(&self, j: i64) -> (Complex64, Complex64) {
+        let t = &self.bays.track;
+        let omega = self.bays.omega;
+        let w = self.rail_displacement_at_sleeper(j);
+        let (pad, below) = t.sleeper_layers(omega);
+        let ballast = Complex64::new(t.track.ballast_stiffness_n_m2, omega * t.track.ballast_damping_n_s_m2)
+            * t.sleeper_spacing_m;
+        (w * t.sleeper_stiffness(omega), w * pad / (pad + below) * ballast)
     }
 
     /// The sleeper behind the load (the load is in [x_j, x_j + d)).
@@ -1304,5 +1652,222 @@ mod tests {
                 assert!(worst < 2e-11, "{f} Hz: {worst:e}");
             }
         }
+    }
+
+    fn timoshenko_section() -> Timoshenko {
+        Timoshenko { rail_shear_modulus_pa: 8.1e10, rail_shear_coefficient: 0.4, rail_density_kg_m3: 7850.0 }
+    }
+
+    /// Both rails on sleepers every 0.6 m, sleeper 0 at `offset`.
+    fn both_rails(offset: f64) -> [DiscreteTrack; 2] {
+        let euler = DiscreteTrack::new(Case::default().resolve().unwrap().0.track, 0.6, offset).unwrap();
+        [euler, euler.with_rail(Rail::Timoshenko(timoshenko_section())).unwrap()]
+    }
+
+    /// The field of `q` along x₀ + kΔx by the waves (`None` where they are not used).
+    fn field_by_waves(
+        r: &PeriodicResponse,
+        q: ContactQuantity,
+        x0: f64,
+        step: f64,
+        count: usize,
+    ) -> Option<Vec<Complex64>> {
+        let waves = r.bays.rail.waves()?;
+        let ratios: [Complex64; 4] =
+            std::array::from_fn(|w| (waves.exponents[w] * (step / r.bays.track.sleeper_spacing_m)).exp());
+        let mut out = Vec::new();
+        r.wave_stretches(q, &waves, x0, step, count, |range, mut x| {
+            for _ in range {
+                out.push(x[0] + x[1] + x[2] + x[3]);
+                for (x, z) in x.iter_mut().zip(&ratios) {
+                    *x *= z;
+                }
+            }
+        });
+        Some(out)
+    }
+
+    #[test]
+    fn the_free_rails_waves_are_its_transfer_matrix() {
+        for t in both_rails(0.0) {
+            assert!(RailField::new(&t, 0.0).waves().is_none(), "the four waves merge at ω = 0");
+            let mut worst = 0.0_f64;
+            // 5 675 Hz is the grid's closest to the Timoshenko rail's cut-off (two of its waves merge).
+            for f in [5.0, 20.0, 100.0, 1285.0, 5000.0, 5675.0, 10_000.0] {
+                let rail = RailField::new(&t, 2.0 * std::f64::consts::PI * f);
+                let w = rail.waves().expect("well conditioned");
+                for l in [0.0, 0.25, 1.0] {
+                    let diagonal = Mat4::from_diagonal(&Vec4::from_fn(|i, _| (w.exponents[i] * l).exp()));
+                    let by_waves = w.vectors * diagonal * w.inverse;
+                    let t = rail.transfer(l).map(Complex64::from);
+                    worst = worst.max((by_waves - t).norm() / t.norm());
+                }
+            }
+            println!("{:?}: V·diag(e^(kℓ))·V⁻¹ within {worst:.1e} of T(ℓ)", t.rail());
+            // Measured 1.6e-15 (Euler), 3.4e-15 (Timoshenko).
+            assert!(worst < 3e-14, "{worst:e}");
+        }
+    }
+
+    #[test]
+    fn the_waves_along_the_lags_are_the_carried_state_on_the_whole_grid() {
+        // Every 5 Hz to 10 kHz, 4 positions, 1 501 lags of 0.6 mm (15 m/s at 40 µs: 0.9 m, two
+        // sleepers passed), against the state carried lag by lag by T(Δx/d).
+        for t in both_rails(0.0) {
+            for q in [ContactQuantity::Displacement, ContactQuantity::BendingMoment] {
+                let (mut low, mut high) = ((0.0_f64, 0.0), (0.0_f64, 0.0));
+                for f in (1..=2000).map(|m| m as f64 * 5.0) {
+                    let b = Bays::new(&t, 2.0 * std::f64::consts::PI * f);
+                    for xi in [0.0, 0.15, 0.3, 0.525] {
+                        let r = b.load(xi);
+                        let mut carried = Vec::new();
+                        r.field_along(q, xi, 6e-4, 1501, &mut carried);
+                        let waves = field_by_waves(&r, q, xi, 6e-4, 1501).expect("well conditioned above 0 Hz");
+                        let peak = carried.iter().fold(0.0_f64, |a, v| a.max(v.norm()));
+                        let e = carried.iter().zip(&waves).fold(0.0_f64, |a, (x, y)| a.max((x - y).norm())) / peak;
+                        let worst = if f <= 3000.0 { &mut low } else { &mut high };
+                        if e > worst.0 {
+                            *worst = (e, f);
+                        }
+                    }
+                }
+                println!(
+                    "{:?}, {q:?}: within {:.1e} of the peak to 3 kHz ({} Hz), {:.1e} above ({} Hz)",
+                    t.rail(),
+                    low.0,
+                    low.1,
+                    high.0,
+                    high.1
+                );
+                // Measured to 3 kHz: 4.2e-12 at most (Timoshenko, 5 Hz: the waves' condition 138).
+                // Above, up to 5.0e-9 (Euler, 9 965 Hz; Timoshenko 1.9e-13): the carried state's
+                // error, which grows with the evanescent wave across the load's bay (next test).
+                assert!(low.0 < 4e-11, "{low:?}");
+                assert!(high.0 < 5e-8, "{high:?}");
+            }
+        }
+    }
+
+    /// Heckl's route for the Euler rail (the free rail's Green's function and the reactions of the
+    /// 2n + 1 sleepers nearest the load, as `tests/discrete.rs`): G(x, ξ, ω).
+    fn heckl(track: &Track, d: f64, n: i64, x: f64, xi: f64, om: f64) -> Complex64 {
+        let ei = track.bending_stiffness();
+        let beta = (track.rail_mass_kg_m * om * om / ei).sqrt().sqrt();
+        let i = Complex64::i();
+        let g0 = |x: f64| -((-beta * x.abs()).exp() + i * (-i * beta * x.abs()).exp()) / (4.0 * ei * beta.powi(3));
+        let ks = d * track.foundation_stiffness(om);
+        let m = (2 * n + 1) as usize;
+        let pos = |k: usize| (k as i64 - n) as f64 * d;
+        let a = nalgebra::DMatrix::from_fn(m, m, |r, c| {
+            let one = if r == c { 1.0 } else { 0.0 };
+            ks * g0(pos(r) - pos(c)) + one
+        });
+        let b = nalgebra::DVector::from_fn(m, |r, _| g0(pos(r) - xi));
+        let w = a.lu().solve(&b).expect("regular");
+        g0(x - xi) - (0..m).map(|k| ks * g0(x - pos(k)) * w[k]).sum::<Complex64>()
+    }
+
+    #[test]
+    fn across_the_loads_bay_at_10_khz_the_waves_keep_the_digits_that_the_carried_state_loses() {
+        // The evanescent wave grows e^8.7 across a bay at 9 965 Hz: carried from the load, the
+        // state's rounding grows with it; the waves take the growing one from the bay's far end.
+        let [t, _] = both_rails(0.0);
+        let om = 2.0 * std::f64::consts::PI * 9965.0;
+        let b = Bays::new(&t, om);
+        let (mut waves_worst, mut carried_worst, mut waves_at_end) = (0.0_f64, 0.0_f64, 0.0_f64);
+        for xi in [0.0, 0.3, 0.525] {
+            let r = b.load(xi);
+            let mut carried = Vec::new();
+            r.field_along(ContactQuantity::Displacement, xi, 6e-4, 1501, &mut carried);
+            let waves = field_by_waves(&r, ContactQuantity::Displacement, xi, 6e-4, 1501).unwrap();
+            let peak = carried.iter().fold(0.0_f64, |a, v| a.max(v.norm()));
+            // Lags in the load's bay, up to just before the next sleeper.
+            let last = ((0.6 - xi) / 6e-4) as usize - 1;
+            for k in [0, last / 2, last * 9 / 10, last] {
+                let h = heckl(t.track(), 0.6, 200, xi + 6e-4 * k as f64, xi, om);
+                let (w, c) = ((waves[k] - h).norm() / peak, (carried[k] - h).norm() / peak);
+                println!("ξ = {xi}, lag {k}: waves {w:.1e}, carried {c:.1e} of the peak from Heckl's route");
+                (waves_worst, carried_worst) = (waves_worst.max(w), carried_worst.max(c));
+                if k == last {
+                    waves_at_end = waves_at_end.max(w);
+                }
+            }
+        }
+        println!("worst: waves {waves_worst:.1e} ({waves_at_end:.1e} at the bay's end), carried {carried_worst:.1e}");
+        // Measured: waves 1.7e-10 (at the load, as the carried state: the receptance's own error
+        // there), 9.7e-12 at the bay's end, where the carried state is 4.7e-9 off.
+        assert!(waves_worst < 2e-9, "{waves_worst:e}");
+        assert!(waves_at_end < 1e-10, "{waves_at_end:e}");
+    }
+
+    #[test]
+    fn the_kernels_by_the_waves_are_the_kernels_by_the_carried_state() {
+        // The whole moving-contact kernels (causal, edge-corrected, df = 5 Hz to 10 kHz, 60 ms at
+        // 40 µs), by both routes, relative to each kernel's peak.
+        let grid =
+            FrequencyGrid { max_frequency_hz: 10_000.0, frequency_step_hz: 5.0, rule: FrequencyRule::EdgeCorrected };
+        let xs = [0.0, 0.175, 0.3];
+        for t in both_rails(0.0) {
+            for q in [ContactQuantity::Displacement, ContactQuantity::BendingMoment] {
+                for v in [5.0, 40.0] {
+                    let kernel = |route| t.contact_green_sums(q, v, 4e-5, 0.06, Some(5e-3), &grid, &xs, route).unwrap();
+                    let (waves, carried) = (kernel(Route::Waves), kernel(Route::Carried));
+                    let peak = carried.samples.concat().iter().fold(0.0_f64, |a, h| a.max(h.abs()));
+                    let e = waves
+                        .samples
+                        .concat()
+                        .iter()
+                        .zip(carried.samples.concat())
+                        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()))
+                        / peak;
+                    println!("{:?}, {q:?}, {v} m/s: within {e:.1e} of the peak", t.rail());
+                    // Measured 1.8e-12 at most (Euler, moment, 40 m/s; with 24 positions at 15 m/s,
+                    // 1.3e-11).
+                    assert!(e < 2e-11, "{e:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_wave_sums_are_the_same_bits_with_or_without_fma_and_are_the_powers() {
+        let x =
+            [Complex64::new(0.3, -1.2), Complex64::new(-0.7, 0.1), Complex64::new(2.0, 0.5), Complex64::new(0.01, 0.9)];
+        let z = [
+            Complex64::from_polar(0.999, 0.01),
+            Complex64::from_polar(1.002, -0.3),
+            Complex64::from_polar(0.95, 2.0),
+            Complex64::from_polar(1.0, 0.001),
+        ];
+        let z4 = z.map(|z| z.powi(4));
+        for len in [0, 1, 3, 4, 7, 64, 1501] {
+            let (mut a, mut b) = (vec![0.5; len], vec![0.5; len]);
+            add_waves(&mut a, x, &z, &z4);
+            add_waves_plain(&mut b, x, &z, &z4);
+            assert_eq!(a, b, "{len} lags");
+            let mut worst = 0.0_f64;
+            for (k, h) in a.iter().enumerate() {
+                let direct: f64 = x.iter().zip(&z).map(|(x, z)| (x * z.powi(k as i32)).re).sum();
+                worst = worst.max((h - 0.5 - direct).abs());
+            }
+            println!("{len} lags: within {worst:.1e} of the powers' sums");
+            // Measured 2.4e-13 at 1 501 lags (the second wave has grown to 20 there: 1.2e-14 of it).
+            assert!(worst < 2e-12, "{len} lags: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn the_trapezoid_sum_is_the_sum_of_its_terms() {
+        let nodes: Vec<(f64, f64)> = (3..=1003).map(|m| (m as f64 * 5.0, 1.0 / (m as f64).sqrt())).collect();
+        let total: f64 = nodes.iter().map(|n| n.1).sum();
+        let mut worst = 0.0_f64;
+        for t in [0.0, 4e-5, 1.3e-3, 0.06] {
+            let direct: Complex64 =
+                nodes.iter().map(|&(f, c)| Complex64::from_polar(c, 2.0 * std::f64::consts::PI * f * t)).sum();
+            worst = worst.max((trapezoid_sum(&nodes, 5.0, t) - direct).norm() / total);
+        }
+        println!("within {worst:.1e} of Σ|c|");
+        // Measured 9.6e-16 of Σ|c|.
+        assert!(worst < 1e-14, "{worst:e}");
     }
 }
