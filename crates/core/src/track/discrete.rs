@@ -741,36 +741,44 @@ impl DiscreteTrack {
         let m_max = (grid.max_frequency_hz / df + 1e-9).floor() as usize;
         let rows = || vec![vec![vec![0.0; n + 1]; sleepers.len()]; load_positions_m.len()];
         let (mut rail_seat, mut ballast) = (rows(), rows());
-        // 2·w·e^{iωs} at every lag, its real and imaginary parts apart (so that the sums below
-        // run over plain slices, in SIMD lanes).
-        let (mut phase_re, mut phase_im) = (vec![0.0; n + 1], vec![0.0; n + 1]);
-        for m in 0..=m_max {
-            let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
-            let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
-            // Restarted from the exact phase every 64 lags.
-            let step = Complex64::from_polar(1.0, sign * omega * dt_s);
-            let mut phase = Complex64::new(0.0, 0.0);
-            for (k, (re, im)) in phase_re.iter_mut().zip(phase_im.iter_mut()).enumerate() {
-                phase = if k % 64 == 0 {
-                    Complex64::from_polar(2.0 * weight, sign * omega * dt_s * k as f64)
-                } else {
-                    phase * step
-                };
-                (*re, *im) = (phase.re, phase.im);
-            }
-            let bays = Bays::new(self, omega);
-            for (i, &xi) in load_positions_m.iter().enumerate() {
-                let response = bays.load(xi);
-                for (s, &j) in sleepers.iter().enumerate() {
-                    let (r, b) = response.sleeper_forces(response.load_sleeper + j);
-                    // Re(r·p) = r.re·p.re − r.im·p.im, as a complex product's real part.
-                    let phases = phase_re.iter().zip(&phase_im);
-                    for ((seat, ballast), (pr, pi)) in
-                        rail_seat[i][s].iter_mut().zip(ballast[i][s].iter_mut()).zip(phases)
-                    {
-                        *seat += r.re * pr - r.im * pi;
-                        *ballast += b.re * pr - b.im * pi;
+        // The frequencies in blocks: for each block, 2·w·e^{iωs} at every lag (its real and
+        // imaginary parts apart, so that the sums run over plain slices, in SIMD lanes) and every
+        // sleeper's forces; then each sleeper's rows take the block's frequencies in order while
+        // they stay in the L1 cache (the same sums in the same order as frequency by frequency).
+        const BLOCK: usize = 16;
+        let mut phases = vec![(vec![0.0; n + 1], vec![0.0; n + 1]); BLOCK.min(m_max + 1)];
+        let forces = vec![vec![(Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0)); sleepers.len()]; BLOCK];
+        let mut forces = vec![forces.clone(); load_positions_m.len()];
+        for first in (0..=m_max).step_by(BLOCK) {
+            let block = first..=(first + BLOCK - 1).min(m_max);
+            for (b, m) in block.clone().enumerate() {
+                let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
+                let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
+                // Restarted from the exact phase every 64 lags.
+                let step = Complex64::from_polar(1.0, sign * omega * dt_s);
+                let mut phase = Complex64::new(0.0, 0.0);
+                let (phase_re, phase_im) = &mut phases[b];
+                for (k, (re, im)) in phase_re.iter_mut().zip(phase_im.iter_mut()).enumerate() {
+                    phase = if k % 64 == 0 {
+                        Complex64::from_polar(2.0 * weight, sign * omega * dt_s * k as f64)
+                    } else {
+                        phase * step
+                    };
+                    (*re, *im) = (phase.re, phase.im);
+                }
+                let bays = Bays::new(self, omega);
+                for (f, &xi) in forces.iter_mut().zip(load_positions_m) {
+                    let response = bays.load(xi);
+                    for (f, &j) in f[b].iter_mut().zip(sleepers) {
+                        *f = response.sleeper_forces(response.load_sleeper + j);
                     }
+                }
+            }
+            let count = block.clone().count();
+            for (i, f) in forces.iter().enumerate() {
+                for s in 0..sleepers.len() {
+                    let coefficients: Vec<(Complex64, Complex64)> = f[..count].iter().map(|f| f[s]).collect();
+                    add_sleeper_sums(&mut rail_seat[i][s], &mut ballast[i][s], &phases[..count], &coefficients);
                 }
             }
         }
@@ -781,6 +789,70 @@ impl DiscreteTrack {
             rail_seat,
             ballast,
         })
+    }
+}
+
+/// Adds Re(r_b·p_b) to `seat` and Re(g_b·p_b) to `ballast` at every lag, frequency b after
+/// frequency b (`coefficients` (r_b, g_b), `phases` p_b as real and imaginary parts): a complex
+/// product's real part, r.re·p.re − r.im·p.im, added in that order, so the same bits on any CPU
+/// (with AVX2: four lags a register; no fused products).
+fn add_sleeper_sums(
+    seat: &mut [f64],
+    ballast: &mut [f64],
+    phases: &[(Vec<f64>, Vec<f64>)],
+    coefficients: &[(Complex64, Complex64)],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has the feature `add_sleeper_sums_avx2` is compiled for.
+        return unsafe { add_sleeper_sums_avx2(seat, ballast, phases, coefficients) };
+    }
+    add_sleeper_sums_body(seat, ballast, phases, coefficients)
+}
+
+/// [`add_sleeper_sums`] with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn add_sleeper_sums_avx2(
+    seat: &mut [f64],
+    ballast: &mut [f64],
+    phases: &[(Vec<f64>, Vec<f64>)],
+    coefficients: &[(Complex64, Complex64)],
+) {
+    add_sleeper_sums_body(seat, ballast, phases, coefficients)
+}
+
+#[inline(always)]
+fn add_sleeper_sums_body(
+    seat: &mut [f64],
+    ballast: &mut [f64],
+    phases: &[(Vec<f64>, Vec<f64>)],
+    coefficients: &[(Complex64, Complex64)],
+) {
+    let n = seat.len().min(ballast.len());
+    let (seat, ballast) = (&mut seat[..n], &mut ballast[..n]);
+    // Four frequencies a pass over the lags, each lag's sums still frequency by frequency.
+    let mut quads = phases.chunks_exact(4).zip(coefficients.chunks_exact(4));
+    for (p, c) in &mut quads {
+        let re: [&[f64]; 4] = std::array::from_fn(|b| &p[b].0[..n]);
+        let im: [&[f64]; 4] = std::array::from_fn(|b| &p[b].1[..n]);
+        for k in 0..n {
+            let (mut s, mut g) = (seat[k], ballast[k]);
+            for b in 0..4 {
+                let (r, q) = c[b];
+                s += r.re * re[b][k] - r.im * im[b][k];
+                g += q.re * re[b][k] - q.im * im[b][k];
+            }
+            (seat[k], ballast[k]) = (s, g);
+        }
+    }
+    let rest = phases.len() / 4 * 4;
+    for ((pr, pi), (r, q)) in phases[rest..].iter().zip(&coefficients[rest..]) {
+        let (pr, pi) = (&pr[..n], &pi[..n]);
+        for k in 0..n {
+            seat[k] += r.re * pr[k] - r.im * pi[k];
+            ballast[k] += q.re * pr[k] - q.im * pi[k];
+        }
     }
 }
 
@@ -1869,5 +1941,33 @@ mod tests {
         println!("within {worst:.1e} of Σ|c|");
         // Measured 9.6e-16 of Σ|c|.
         assert!(worst < 1e-14, "{worst:e}");
+    }
+
+    #[test]
+    fn the_sleeper_sums_are_each_frequencys_complex_product_in_order_to_the_bit() {
+        let n = 37;
+        for count in [1, 4, 6, 16] {
+            let phases: Vec<(Vec<f64>, Vec<f64>)> = (0..count)
+                .map(|b| {
+                    let p = |k: usize| Complex64::from_polar(1.0 + b as f64, 0.37 * (b * k) as f64 + 0.1 * b as f64);
+                    ((0..n).map(|k| p(k).re).collect(), (0..n).map(|k| p(k).im).collect())
+                })
+                .collect();
+            let coefficients: Vec<(Complex64, Complex64)> = (0..count)
+                .map(|b| (Complex64::new(0.3 * b as f64 - 1.0, 0.7), Complex64::new(-0.2, 1.1 / (1.0 + b as f64))))
+                .collect();
+            let (mut seat, mut ballast) = (vec![0.25; n], vec![-0.5; n]);
+            add_sleeper_sums(&mut seat, &mut ballast, &phases, &coefficients);
+            // The sums frequency by frequency, as complex products' real parts.
+            let (mut s, mut g) = (vec![0.25; n], vec![-0.5; n]);
+            for ((pr, pi), (r, q)) in phases.iter().zip(&coefficients) {
+                for k in 0..n {
+                    let p = Complex64::new(pr[k], pi[k]);
+                    s[k] += (r * p).re;
+                    g[k] += (q * p).re;
+                }
+            }
+            assert_eq!((seat, ballast), (s, g), "{count} frequencies");
+        }
     }
 }
