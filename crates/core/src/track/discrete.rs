@@ -86,19 +86,38 @@
 //! sleepers' forces together to the load.
 //!
 //! What it implies for a solver, measured on the bench machine (2 cores shared with other jobs, load
-//! average 6, so the times are pessimistic):
-//! - Cost. One Floquet solve per frequency, one 4 × 4 solve per frequency and position, then one
-//!   4 × 4 complex product per frequency, position and lag (the state carried from lag to lag by the
-//!   free rail's T(VΔt), restarted at each sleeper): 45-53 ns per (frequency, position, lag) for
-//!   either rail. On the default grid (1 001 frequencies × 1 501 lags) 24 positions per bay (every
-//!   2.5 cm) take 1.6-1.9 s per speed, against 0.5 ms for the continuous track's plan and moving
-//!   Green's function. Per lag the state product could become the four waves' own recurrences
-//!   (x_{k+1} = z·x_k as [`super::TrackGreen::moving`] does, 4 terms per frequency and position instead
-//!   of 2 per frequency: perhaps 0.1 s per speed), but the count frequencies × positions × lags
-//!   stays: it is 24 times the continuous track's for 24 positions, per speed. The positions are per
-//!   bay only (h is periodic in ξ), so the table is 24 × 1 501 samples per speed. The literal method
-//!   then convolves with h interpolated between the tabulated positions (a time-variant
-//!   convolution); the fast method needs a fit across positions, e.g. shared exponents.
+//! average 5-6, so the times are pessimistic):
+//! - Cost. One Floquet solve per frequency, one 4 × 4 solve per frequency and position, then, along
+//!   each stretch of free rail that the lags cross (after the load in its bay, then bay by bay), the
+//!   free rail's four waves (`Waves`: y = Σ_w c_w·e^(k_w·ℓ)·v_w, from the rail's own dispersion
+//!   relation, Euler or Timoshenko). At lag k the field at the contact is Σ_w a_w·z_wᵏ, z_w =
+//!   e^(k_w·VΔt/d), so with the transform's e^(±iωΔt) folded into each ratio a lag costs four
+//!   complex products per frequency and position (`add_waves`: four chains of lags in AVX2/FMA
+//!   lanes, the same bits without FMA), and the causal form's e^(−iωs) half shares the waves'
+//!   amplitudes with the e^(iωs) one. Measured: about 1.3 ns per (frequency, position, lag) in the
+//!   sums, 0.25-0.3 s per quantity and speed on the solver's grid (24 positions × 2 001 frequencies
+//!   × 1 627 lags: 1 501 and the causal mirror's 126), against 2.2-3 s when the 4 × 4 state was
+//!   carried from lag to lag by the free rail's T(VΔt) (45-53 ns per (frequency, position, lag)).
+//!   The count frequencies × positions × lags stays, and bounds it: 24 times the continuous track's
+//!   for 24 positions, per speed. The sleepers' force kernels do not depend on the speed; their sums
+//!   (rows × frequencies × lags, 480 × 1 001 × 1 627) run in blocks of frequencies over the lags,
+//!   0.25-0.35 s. The positions are per bay only (h is periodic in ξ), so the table is
+//!   24 × 1 501 samples per speed. The literal method then convolves with h interpolated between the
+//!   tabulated positions (a time-variant convolution); the fast method needs a fit across
+//!   positions, e.g. shared exponents.
+//! - The digits of the waves. Each stretch restarts from exact states at both of its ends: the
+//!   decaying and travelling waves' amplitudes from the state at its start, the growing ones' from
+//!   the state at its end (left of the next sleeper, from the Floquet solve), so nothing is carried
+//!   across a sleeper, and no wave is carried against its decay (the evanescent one grows e^8.7
+//!   across a bay at 10 kHz; carried from the load, the state's rounding grows with it). At
+//!   9 965 Hz, across the load's bay, the field is within 10⁻¹¹ of Heckl's route at the bay's end,
+//!   where the carried state was 4.7·10⁻⁹ off. The waves merge at ω = 0 (the condition of their
+//!   eigenvector matrix grows as 4/(βd)³: 138 at 5 Hz) and two of a Timoshenko rail's at its
+//!   cut-off (87 on the 5 Hz grid, at 5 675 Hz); above a condition of 10³ (only ω = 0 on the solver's
+//!   grids) the state is carried by T(VΔt) as before. The kernels by the two routes agree within
+//!   1.8·10⁻¹² of their peaks on 3 positions (Euler moment, 40 m/s), 1.3·10⁻¹¹ on the solver's 24
+//!   positions at 15 m/s (Euler; Timoshenko 2·10⁻¹⁴): the carried state's own error at the top of
+//!   the band.
 //! - The frequency step. Between sleepers the pinned-pinned edges make the trapezoidal rule in
 //!   frequency converge slowly and erratically (the error depends on where f_pp falls between grid
 //!   points): halving df from 10 to 5, 2.5, 1.25 and 0.625 Hz changes h at midspan by 1.7%, 0.80%,
