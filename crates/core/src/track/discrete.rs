@@ -377,7 +377,17 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
-        self.contact_green_sums(quantity, speed_m_s, dt_s, horizon_s, None, grid, load_positions_m, Route::Waves)
+        let mut greens = self.contact_green_sums(
+            &[quantity],
+            speed_m_s,
+            dt_s,
+            horizon_s,
+            None,
+            grid,
+            load_positions_m,
+            Route::Waves,
+        )?;
+        Ok(greens.remove(0))
     }
 
     /// The causal form of [`DiscreteTrack::moving_contact_green`], for responses whose receptance
@@ -400,8 +410,36 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<BayMovingGreen> {
+        let mut greens = self.causal_contact_greens(&[quantity], speed_m_s, dt_s, horizon_s, grid, load_positions_m)?;
+        Ok(greens.remove(0))
+    }
+
+    /// [`DiscreteTrack::causal_contact_green`] of each of `quantities`, in their order: the same
+    /// values, with the work of each frequency and position done once for all of them (the Floquet
+    /// and load solves, the free rail's waves and their amplitudes, the edges' corrections): for the
+    /// displacement and the moment together, 1.4-1.8 times the time of one (measured).
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`].
+    pub fn causal_contact_greens(
+        &self,
+        quantities: &[ContactQuantity],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+    ) -> Result<Vec<BayMovingGreen>> {
         let span = super::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
-        self.contact_green_sums(quantity, speed_m_s, dt_s, horizon_s, Some(span), grid, load_positions_m, Route::Waves)
+        self.contact_green_sums(
+            quantities,
+            speed_m_s,
+            dt_s,
+            horizon_s,
+            Some(span),
+            grid,
+            load_positions_m,
+            Route::Waves,
+        )
     }
 
     /// The transform of [`DiscreteTrack::moving_contact_green`] with the carrier e^(iωs) over the
@@ -419,7 +457,7 @@ impl DiscreteTrack {
     #[allow(clippy::too_many_arguments)]
     fn contact_green_sums(
         &self,
-        quantity: ContactQuantity,
+        quantities: &[ContactQuantity],
         speed_m_s: f64,
         dt_s: f64,
         horizon_s: f64,
@@ -427,7 +465,7 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
         route: Route,
-    ) -> Result<BayMovingGreen> {
+    ) -> Result<Vec<BayMovingGreen>> {
         check_grid(speed_m_s, dt_s, horizon_s, grid)?;
         if let Some(span) = mirror_span_s {
             check_grid(speed_m_s, dt_s, span, grid)?;
@@ -443,7 +481,8 @@ impl DiscreteTrack {
         let two_pi = 2.0 * std::f64::consts::PI;
         let step_m = speed_m_s * dt_s;
         let delta = step_m / self.sleeper_spacing_m;
-        let mut samples = vec![vec![0.0; count]; load_positions_m.len()];
+        // [quantity][position][lag].
+        let mut samples = vec![vec![vec![0.0; count]; load_positions_m.len()]; quantities.len()];
         let mut field = Vec::with_capacity(count);
         let edges = match grid.rule {
             FrequencyRule::Trapezoid => Vec::new(),
@@ -459,6 +498,7 @@ impl DiscreteTrack {
             }
             let omega = two_pi * f;
             let bays = Bays::new(self, omega);
+            let components: Vec<(usize, f64)> = quantities.iter().map(|&q| bays.component(q)).collect();
             let two_w = 2.0 * weight(m);
             let carriers = [(1.0, count), (-1.0, mirror_count)];
             match bays.rail.waves().filter(|_| route == Route::Waves) {
@@ -477,34 +517,41 @@ impl DiscreteTrack {
                             )
                         })
                         .collect();
-                    for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                    for (p, &xi) in load_positions_m.iter().enumerate() {
                         let response = bays.load(xi);
-                        response.wave_stretches(quantity, &waves, xi, step_m, count, |range, parts| {
-                            for (sign, lags, z, z4) in &ratios {
-                                let end = range.end.min(*lags);
-                                if range.start < end {
-                                    let phase = Complex64::from_polar(two_w, sign * omega * dt_s * range.start as f64);
-                                    add_waves(&mut row[range.start..end], parts.map(|p| p * phase), z, z4);
+                        response.wave_stretches(&waves, xi, step_m, count, |range, amplitudes| {
+                            for (rows, &(component, scale)) in samples.iter_mut().zip(&components) {
+                                let parts = waves.parts(component, scale, &amplitudes);
+                                for (sign, lags, z, z4) in &ratios {
+                                    let end = range.end.min(*lags);
+                                    if range.start < end {
+                                        let phase =
+                                            Complex64::from_polar(two_w, sign * omega * dt_s * range.start as f64);
+                                        add_waves(&mut rows[p][range.start..end], parts.map(|p| p * phase), z, z4);
+                                    }
                                 }
                             }
                         });
                     }
                 }
                 None => {
-                    for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                    for (p, &xi) in load_positions_m.iter().enumerate() {
                         let response = bays.load(xi);
-                        field.clear();
-                        response.field_along(quantity, xi, step_m, count, &mut field);
-                        for (sign, lags) in carriers {
-                            // e^{±iωΔt}, its powers restarted from the exact phase every 64 lags.
-                            let step = Complex64::from_polar(1.0, sign * omega * dt_s);
-                            let mut phase = Complex64::new(1.0, 0.0);
-                            for (k, (h, g)) in row.iter_mut().zip(&field).take(lags).enumerate() {
-                                if k % 64 == 0 {
-                                    phase = Complex64::from_polar(1.0, sign * omega * dt_s * k as f64);
+                        for (rows, &quantity) in samples.iter_mut().zip(quantities) {
+                            let row = &mut rows[p];
+                            field.clear();
+                            response.field_along(quantity, xi, step_m, count, &mut field);
+                            for (sign, lags) in carriers {
+                                // e^{±iωΔt}, its powers restarted from the exact phase every 64 lags.
+                                let step = Complex64::from_polar(1.0, sign * omega * dt_s);
+                                let mut phase = Complex64::new(1.0, 0.0);
+                                for (k, (h, g)) in row.iter_mut().zip(&field).take(lags).enumerate() {
+                                    if k % 64 == 0 {
+                                        phase = Complex64::from_polar(1.0, sign * omega * dt_s * k as f64);
+                                    }
+                                    *h += two_w * (g * phase).re;
+                                    phase *= step;
                                 }
-                                *h += two_w * (g * phase).re;
-                                phase *= step;
                             }
                         }
                     }
@@ -540,32 +587,41 @@ impl DiscreteTrack {
                         None => [Complex64::new(0.0, 0.0); 4],
                     };
                     let c = 2.0 * scale * offset.sqrt();
-                    for (row, &xi) in samples.iter_mut().zip(load_positions_m) {
+                    for (p, &xi) in load_positions_m.iter().enumerate() {
                         let response = bays.load(xi);
-                        field.clear();
-                        match &waves {
-                            Some(w) => response.wave_stretches(quantity, w, xi, step_m, count, |range, parts| {
-                                let mut x = parts;
-                                for _ in range {
-                                    field.push(x[0] + x[1] + x[2] + x[3]);
-                                    for (x, z) in x.iter_mut().zip(&ratios) {
-                                        *x *= z;
-                                    }
+                        for (rows, &quantity) in samples.iter_mut().zip(quantities) {
+                            let row = &mut rows[p];
+                            field.clear();
+                            match &waves {
+                                Some(w) => {
+                                    let (component, scale) = bays.component(quantity);
+                                    response.wave_stretches(w, xi, step_m, count, |range, amplitudes| {
+                                        let mut x = w.parts(component, scale, &amplitudes);
+                                        for _ in range {
+                                            field.push(x[0] + x[1] + x[2] + x[3]);
+                                            for (x, z) in x.iter_mut().zip(&ratios) {
+                                                *x *= z;
+                                            }
+                                        }
+                                    })
                                 }
-                            }),
-                            None => response.field_along(quantity, xi, step_m, count, &mut field),
-                        }
-                        for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
-                            *h += c * (missed[k] * g).re;
-                            if k < mirror_count {
-                                *h += c * (missed[k].conj() * g).re;
+                                None => response.field_along(quantity, xi, step_m, count, &mut field),
+                            }
+                            for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
+                                *h += c * (missed[k] * g).re;
+                                if k < mirror_count {
+                                    *h += c * (missed[k].conj() * g).re;
+                                }
                             }
                         }
                     }
                 }
             }
         }
-        Ok(BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
+        Ok(samples
+            .into_iter()
+            .map(|samples| BayMovingGreen { speed_m_s, dt_s, load_positions_m: load_positions_m.to_vec(), samples })
+            .collect())
     }
 }
 
@@ -1073,6 +1129,11 @@ impl Waves {
         let condition = vectors.norm() * inverse.norm();
         (condition <= MAX_WAVE_CONDITION).then_some(Waves { exponents, vectors, inverse })
     }
+
+    /// Each wave's part of the state's `component`, times `scale`, for the waves' `amplitudes`.
+    fn parts(&self, component: usize, scale: f64, amplitudes: &[Complex64; 4]) -> [Complex64; 4] {
+        std::array::from_fn(|w| self.vectors[(component, w)] * amplitudes[w] * scale)
+    }
 }
 
 /// The free Euler rail at one frequency: EI·w'''' = mr·ω²·w, so w⁗ = b⁴·w in lengths of bays, with
@@ -1498,16 +1559,16 @@ impl PeriodicResponse {
         }
     }
 
-    /// `quantity` along x₀ + k·Δx, k = 0..`count`, x₀ the load's position and Δx ≥ 0, as the free
+    /// The field along x₀ + k·Δx, k = 0..`count`, x₀ the load's position and Δx ≥ 0, as the free
     /// rail's `waves`: for each stretch of free rail (after the load in its bay, then bay by bay) that
-    /// holds lags, calls `visit` with those lags and each wave's part of `quantity` at the first of
-    /// them; at lag k of the stretch wave w's part is that times e^(k_w·(k − k₀)·Δx/d). The
+    /// holds lags, calls `visit` with those lags and each wave's amplitude at the first of them
+    /// ([`Waves::parts`] turns them into a quantity's); at lag k of the stretch wave w's amplitude is
+    /// that times e^(k_w·(k − k₀)·Δx/d). The
     /// decaying and travelling waves' amplitudes come from the state at the stretch's start, the
     /// growing ones' from the state at its end (left of the next sleeper), so that neither is
     /// carried against its decay: their rounding stays that of those states.
     fn wave_stretches(
         &self,
-        quantity: ContactQuantity,
         waves: &Waves,
         x0_m: f64,
         step_m: f64,
@@ -1515,7 +1576,6 @@ impl PeriodicResponse {
         mut visit: impl FnMut(std::ops::Range<usize>, [Complex64; 4]),
     ) {
         let bays = &self.bays;
-        let (component, scale) = bays.component(quantity);
         // Left of a sleeper: the state right of it less the sleeper's jump.
         let before_sleeper = |mut y: Vec4| {
             let w = y[0];
@@ -1534,16 +1594,15 @@ impl PeriodicResponse {
             if k1 > k0 {
                 let (_, l0) = bays.track.bay_of(x0_m + step_m * k0 as f64);
                 let (from_start, from_end) = (waves.inverse * start, waves.inverse * before_sleeper(next));
-                let parts = std::array::from_fn(|w| {
+                let amplitudes = std::array::from_fn(|w| {
                     let k = waves.exponents[w];
-                    let amplitude = if k.re > 0.0 {
+                    if k.re > 0.0 {
                         from_end[w] * (k * (l0 - 1.0)).exp()
                     } else {
                         from_start[w] * (k * (l0 - start_at)).exp()
-                    };
-                    waves.vectors[(component, w)] * amplitude * scale
+                    }
                 });
-                visit(k0..k1, parts);
+                visit(k0..k1, amplitudes);
             }
             (j, k0) = (j + 1, k1);
             (start, start_at) = (next, 0.0);
@@ -1767,7 +1826,9 @@ mod tests {
         let ratios: [Complex64; 4] =
             std::array::from_fn(|w| (waves.exponents[w] * (step / r.bays.track.sleeper_spacing_m)).exp());
         let mut out = Vec::new();
-        r.wave_stretches(q, &waves, x0, step, count, |range, mut x| {
+        let (component, scale) = r.bays.component(q);
+        r.wave_stretches(&waves, x0, step, count, |range, amplitudes| {
+            let mut x = waves.parts(component, scale, &amplitudes);
             for _ in range {
                 out.push(x[0] + x[1] + x[2] + x[3]);
                 for (x, z) in x.iter_mut().zip(&ratios) {
@@ -1901,7 +1962,9 @@ mod tests {
         for t in both_rails(0.0) {
             for q in [ContactQuantity::Displacement, ContactQuantity::BendingMoment] {
                 for v in [5.0, 40.0] {
-                    let kernel = |route| t.contact_green_sums(q, v, 4e-5, 0.06, Some(5e-3), &grid, &xs, route).unwrap();
+                    let kernel = |route| {
+                        t.contact_green_sums(&[q], v, 4e-5, 0.06, Some(5e-3), &grid, &xs, route).unwrap().remove(0)
+                    };
                     let (waves, carried) = (kernel(Route::Waves), kernel(Route::Carried));
                     let peak = carried.samples.concat().iter().fold(0.0_f64, |a, h| a.max(h.abs()));
                     let e = waves
@@ -1987,6 +2050,41 @@ mod tests {
                 }
             }
             assert_eq!((seat, ballast), (s, g), "{count} frequencies");
+        }
+    }
+
+    #[test]
+    fn the_quantities_together_are_each_alone_and_long_steps_cross_whole_bays() {
+        let grid =
+            FrequencyGrid { max_frequency_hz: 3000.0, frequency_step_hz: 5.0, rule: FrequencyRule::EdgeCorrected };
+        let quantities = [ContactQuantity::Displacement, ContactQuantity::BendingMoment];
+        for t in both_rails(0.25) {
+            let xs = [0.25, 0.4, 0.7];
+            let together = t.causal_contact_greens(&quantities, 20.0, 4e-5, 0.02, &grid, &xs).unwrap();
+            for (q, g) in quantities.iter().zip(&together) {
+                assert_eq!(g, &t.causal_contact_green(*q, 20.0, 4e-5, 0.02, &grid, &xs).unwrap(), "{q:?}");
+            }
+            // Steps of half a bay (lags on the sleepers themselves, from ξ = 0.25 on one) and of
+            // 1.6 bays (whole bays without a lag): the waves' stretches against the carried state.
+            for (speed, dt) in [(15.0, 0.02), (48.0, 0.02)] {
+                for q in quantities {
+                    let kernel = |route| {
+                        t.contact_green_sums(&[q], speed, dt, 0.4, Some(0.1), &grid, &xs, route).unwrap().remove(0)
+                    };
+                    let (waves, carried) = (kernel(Route::Waves), kernel(Route::Carried));
+                    let peak = carried.samples.concat().iter().fold(0.0_f64, |a, h| a.max(h.abs()));
+                    let e = waves
+                        .samples
+                        .concat()
+                        .iter()
+                        .zip(carried.samples.concat())
+                        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()))
+                        / peak;
+                    println!("{:?}, {q:?}, {speed} m/s × {dt} s: within {e:.1e} of the peak", t.rail());
+                    // Measured 3.3e-14 at most.
+                    assert!(e < 5e-13, "{e:e}");
+                }
+            }
         }
     }
 }
