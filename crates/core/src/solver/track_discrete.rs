@@ -183,19 +183,14 @@ impl DiscretePlan {
         let frequency_step_hz = frequency_step_hz / FREQUENCY_REFINEMENT;
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::EdgeCorrected };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
-        let kernel = |q| -> Result<BayKernel> {
-            let t = discrete.causal_contact_green(q, speed_m_s, dt_s, horizon_s, &grid, &xs)?;
+        // The displacement and the moment together: each frequency's and position's work once.
+        let quantities = [ContactQuantity::Displacement, ContactQuantity::BendingMoment];
+        let greens = discrete.causal_contact_greens(&quantities, speed_m_s, dt_s, horizon_s, &grid, &xs)?;
+        let [displacement, moment] = <[_; 2]>::try_from(greens).expect("one kernel per quantity").map(|t| {
             let lags = t.samples[0].len();
-            Ok(BayKernel::new(positions, lags, t.samples.concat()))
-        };
-        Ok(DiscretePlan {
-            sleeper_spacing_m: d,
-            speed_m_s,
-            dt_s,
-            displacement: kernel(ContactQuantity::Displacement)?,
-            moment: kernel(ContactQuantity::BendingMoment)?,
-            sleepers,
-        })
+            BayKernel::new(positions, lags, t.samples.concat())
+        });
+        Ok(DiscretePlan { sleeper_spacing_m: d, speed_m_s, dt_s, displacement, moment, sleepers })
     }
 
     /// The displacement kernel above a sleeper (row 0), as a [`MovingGreen`].
