@@ -48,8 +48,11 @@
 //! Run on an idle machine: a concurrent build inflates every figure (see `load` in the JSON).
 //!
 //! `--profile-one [N]` runs only the paper case by the fast method N times (default 20) and prints
-//! the times, for a profiler: `valgrind --tool=callgrind target/release/wheelflat-bench
-//! --profile-one 3`, or `perf record -e cpu-clock -g target/release/wheelflat-bench --profile-one`.
+//! the times, then the medians of its parts (the track's Green's data, the moving Green's function,
+//! the fit, the load kernels, the time loop) and the fit, for a profiler: `valgrind
+//! --tool=callgrind target/release/wheelflat-bench --profile-one 3`, or `perf record -e cpu-clock
+//! -g target/release/wheelflat-bench --profile-one`. `--rail timoshenko` runs it on the Timoshenko
+//! rail.
 
 mod limits;
 
@@ -81,12 +84,23 @@ struct Args {
     /// Only run the paper case by the fast method N times (for a profiler).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with = "quick")]
     profile_one: Option<usize>,
+    /// With --profile-one: the rail of the paper case, "euler" (default) or "timoshenko".
+    #[arg(long, value_name = "MODEL", default_value = "euler", requires = "profile_one")]
+    rail: String,
 }
 
 fn main() {
     let args = <Args as clap::Parser>::parse();
     if let Some(n) = args.profile_one {
-        profile_one(n.max(1));
+        let rail = match args.rail.as_str() {
+            "euler" => wheelflat_core::RailModel::Euler,
+            "timoshenko" => wheelflat_core::RailModel::Timoshenko,
+            other => {
+                eprintln!("wheelflat-bench: --rail {other}: expected \"euler\" or \"timoshenko\"");
+                std::process::exit(2);
+            }
+        };
+        profile_one(n.max(1), rail);
         return;
     }
     if let Err(e) = run(args.quick) {
@@ -95,9 +109,12 @@ fn main() {
     }
 }
 
-/// Only the paper case by the fast method, N times: the profiler's workload.
-fn profile_one(n: usize) {
-    let (problem, method) = paper_case(SolverMethod::Fast);
+/// Only the paper case by the fast method on the given rail, N times: the profiler's workload; then
+/// the medians of its parts (the track's Green's data, the moving Green's function, the fit, the
+/// load kernels, the time loop).
+fn profile_one(n: usize, rail: wheelflat_core::RailModel) {
+    let case = Case { solver_method: SolverMethod::Fast, rail_model: rail, ..Case::default() };
+    let (problem, method) = case.resolve().expect("the paper case is valid");
     let mut times = Vec::new();
     for _ in 0..n {
         let t = Instant::now();
@@ -113,6 +130,32 @@ fn profile_one(n: usize) {
         1e3 * max(&times),
         s.summary.peak_force_n / 1e3
     );
+    let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let green = TrackGreen::new(&problem.track, f_max, df);
+    let moving = green.moving(v, dt, horizon);
+    let ms = |t: Vec<f64>| 1e3 * median(&t);
+    let t_green = ms(time_reps(n, 1, || {
+        black_box(TrackGreen::new(&problem.track, f_max, df));
+    }));
+    let t_moving = ms(time_reps(n, 1, || {
+        black_box(green.moving(v, dt, horizon));
+    }));
+    let t_fit = ms(time_reps(n, 1, || {
+        black_box(wheelflat_core::SpeedPlan::for_track(&problem.track, moving.clone()).fast_track());
+    }));
+    let t_loads = ms(time_reps(n, 1, || {
+        black_box(wheelflat_core::solver::loads::LoadKernels::fast(&green, v, dt, horizon));
+    }));
+    let plan = wheelflat_core::SpeedPlan::for_track(&problem.track, moving.clone());
+    let fit = plan.fast_track().fit().cloned();
+    let t_loop = ms(time_reps(n, 1, || {
+        black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
+    }));
+    println!(
+        "parts (medians): Green's data {t_green:.3} ms, moving Green {t_moving:.3} ms, fit {t_fit:.3} ms, load kernels {t_loads:.3} ms, time loop without loads {t_loop:.3} ms"
+    );
+    println!("fit: {fit:?}");
 }
 
 // ---------------------------------------------------------------------------------------------

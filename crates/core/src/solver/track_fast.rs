@@ -4,7 +4,9 @@
 //! The literal method sums w_n = a₀Pₙ + Σ_{j=1}^{L} a_j P_{n−j} over the whole horizon (L = N + 1
 //! taps, N = T/Δt). Here the same taps are split in three:
 //! - the head a_1..=a_H (H = 128 by default, 5 ms at the default Δt), where h is sharp: summed
-//!   directly;
+//!   directly. When the body after it finds no fit, H may be doubled and the fit tried again
+//!   ([`FitSettings::longest_head`]; the Timoshenko rail's settings do so, see
+//!   [`FitSettings::for_track`]);
 //! - the body a_{H+1}..=a_E, E = L − 2, replaced by f_j = Σ_m Re(c_m z_m^{j−H−1}): the poles z_m
 //!   by ESPRIT on a Hankel-like matrix of the body's taps, the amplitudes c_m by linear least squares
 //!   over the whole body. Each term is convolved by the recursion u ← z·u + P_{n−H} − z^{E−H}·P_{n−E},
@@ -20,7 +22,7 @@
 //! step |w_fast − w_literal| ≤ (ε₁ + ε_round)·Σ_j a_j·max|P|, for any force history: the bound,
 //! relative to the static deflection under the largest force, is ε₁ + ε_round, at most
 //! [`FitSettings::tolerance`] (10⁻⁶ by default). The fit is accepted only then; if no fit with at
-//! most [`FitSettings::max_terms`] terms meets it, the track falls back to the literal direct sum,
+//! most [`FitSettings::max_terms`] terms meets it (after any head tried), the track falls back to the literal direct sum,
 //! which it then reproduces bit for bit. [`FastTrack::fit`] says which, with the errors measured.
 //!
 //! The poles and amplitudes come from the general exponential fit of `crate::expfit`; this module
@@ -39,6 +41,9 @@ use num_complex::Complex64;
 pub struct FitSettings {
     /// H: the taps a_1..=a_H are summed directly.
     pub head: usize,
+    /// When no fit after the head H meets the tolerance, the head is doubled and the fit tried
+    /// again, up to this length (a head not longer than [`FitSettings::head`]: one head only).
+    pub longest_head: usize,
     /// The largest accepted error bound ε₁ + ε_round, relative to Σ_j a_j: ε₁ = Σ_j |f_j − a_j| / Σ_j a_j
     /// and ε_round bounds the rounding of the recursions. It bounds the rail displacement error
     /// relative to the static deflection under the largest force.
@@ -58,23 +63,44 @@ pub struct FitSettings {
 }
 
 impl FitSettings {
-    /// The settings for a track: the default for the Euler rail; for the Timoshenko rail a head of
-    /// 384 taps (15 ms at the default Δt) and up to 64 terms. Its kernel rings for a few
-    /// milliseconds near the shear cut-off (about 5.7 kHz, where the second wave's group velocity
-    /// falls to zero), which a short head leaves to the exponentials: with the Euler settings 29
-    /// of the 79 speeds of `track-models.json` (most above 24 m/s) find no fit within the
-    /// tolerance and fall back to the direct sum; with these, none does, with at most 36 terms.
+    /// The settings for a track: the default for the Euler rail (one head of 128 taps); for the
+    /// Timoshenko rail the same head first, doubled to 256 and then 512 taps when no fit meets the
+    /// tolerance, with at most 40 terms per head and a first cut at 10⁻⁹·σ₀.
+    ///
+    /// Why: the Timoshenko kernel rings for a few milliseconds near the shear cut-off (about
+    /// 5.7 kHz, where the second wave's group velocity falls to zero), so its Hankel matrix's
+    /// singular values fall slowly, and a fit within the tolerance needs more terms than the Euler
+    /// rail's (33-40 instead of about 22). With the Euler settings alone 29 of the 79 speeds of
+    /// `track-models.json` (most above 24 m/s) find no fit and fall back to the direct sum. With
+    /// these none does: 41 fit after 128 taps (up to 21.5 m/s but 10.5), the other 38 after 256
+    /// (none needs 512), with 33-40 terms, in 1.33 tries on average. The cut: at 10⁻⁷ (the Euler
+    /// rail's) it takes 2-4 tries below 22 m/s; at 10⁻⁹ the first count tried fits at 57 of the 79.
+    /// The 40 terms: the kernels that need more after 128 taps (44-55 terms at 22-40 m/s) take
+    /// 4-11 tries there, and fit with 32-38 after 256 in one to three. Each step costs about as
+    /// much as the Euler rail's (a head of 128 taps, a few more terms); a fixed head of 384 taps
+    /// with up to 64 terms, which also fits every speed, makes each step of the track about 40%
+    /// dearer.
     pub fn for_track(track: &crate::Track) -> FitSettings {
         match track.rail {
             crate::Rail::Euler => FitSettings::default(),
-            crate::Rail::Timoshenko(_) => FitSettings { head: 384, max_terms: 64, ..FitSettings::default() },
+            crate::Rail::Timoshenko(_) => {
+                FitSettings { longest_head: 512, max_terms: 40, first_cut: 1e-9, ..FitSettings::default() }
+            }
         }
     }
 }
 
 impl Default for FitSettings {
     fn default() -> FitSettings {
-        FitSettings { head: 128, tolerance: 1.0e-6, max_terms: 48, lag_pairs: 64, rows: 64, first_cut: 1e-7 }
+        FitSettings {
+            head: 128,
+            longest_head: 128,
+            tolerance: 1.0e-6,
+            max_terms: 48,
+            lag_pairs: 64,
+            rows: 64,
+            first_cut: 1e-7,
+        }
     }
 }
 
@@ -207,32 +233,68 @@ impl SpanSide for FastTrack {
 
 /// Fits the body of the taps; Err says why no fit is accepted.
 ///
+/// With the head H = [`FitSettings::head`] first: [`fit_with_head`]. If no fit meets the
+/// tolerance, the head is doubled and the body after it fitted again, up to
+/// [`FitSettings::longest_head`]: the first head that fits is taken, with the trials of all the
+/// heads counted in its report.
+fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
+    let mut h = s.head.max(1);
+    let (mut trials, mut reason) = (0, String::new());
+    loop {
+        match fit_with_head(taps, s, h) {
+            Ok((fit, mut report)) => {
+                report.trials += trials;
+                return Ok((fit, report));
+            }
+            // A longer head that leaves too short a body: the shorter head's reason stands.
+            Err(_) if h > s.head.max(1) && reason_is_structural(h, taps.len(), s) => return Err(reason),
+            Err((why, tried)) => {
+                trials += tried;
+                reason = if h > s.head.max(1) { format!("with a head of {h} taps: {why}") } else { why };
+                if 2 * h > s.longest_head {
+                    return Err(reason);
+                }
+                h *= 2;
+            }
+        }
+    }
+}
+
+/// Whether a head of h taps leaves too few of `taps` taps for a fit of the body.
+fn reason_is_structural(h: usize, taps: usize, s: &FitSettings) -> bool {
+    let l = taps - 1;
+    l < h + 3 || l - 2 - h < 4 * s.lag_pairs + s.rows
+}
+
+/// Fits the body of the taps after a head of h taps; Err says why no fit is accepted, with the
+/// number of term counts tried.
+///
 /// One SVD of the Hankel-like matrix of the body; then term counts M from its singular values
 /// (the number above first_cut·σ₀, then above ever lower cuts), each tried by ESPRIT and least
 /// squares and verified against the exact taps, the first that meets the tolerance taken. So M
 /// is the smallest of the tried counts that meets it.
-fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
+fn fit_with_head(taps: &[f64], s: &FitSettings, h: usize) -> Result<(Fit, FitReport), (String, usize)> {
+    let fail = |why: String| Err((why, 0));
     let l = taps.len() - 1;
-    let h = s.head.max(1);
     if l < h + 3 {
-        return Err("horizon shorter than the head".into());
+        return fail("horizon shorter than the head".into());
     }
     let e = l - 2;
     let y = &taps[h + 1..=e];
     let k = y.len();
     let c = s.lag_pairs;
     if c < 2 || s.rows < 2 || s.max_terms == 0 || k < 4 * c + s.rows {
-        return Err(format!("too few taps in the body ({k}) for the Hankel matrix"));
+        return fail(format!("too few taps in the body ({k}) for the Hankel matrix"));
     }
     let norm: f64 = taps.iter().sum();
     let peak = taps.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     if !(norm > 0.0 && norm.is_finite()) {
-        return Err("the taps do not sum to a positive compliance".into());
+        return fail("the taps do not sum to a positive compliance".into());
     }
     let sub = subspace(y, &lag_set(c, k / 2), s.rows);
     let sigma = &sub.sigma;
     if !(sigma[0] > 0.0 && sigma[0].is_finite()) {
-        return Err("the body of the taps is zero or not finite".into());
+        return fail("the body of the taps is zero or not finite".into());
     }
     let most = s.max_terms.min(sub.shifts.len() - 1).min(sigma.len() - 1);
     let mut last_reason = String::from("no admissible fit");
@@ -277,7 +339,7 @@ fn fit(taps: &[f64], s: &FitSettings) -> Result<(Fit, FitReport), String> {
             Err(why) => last_reason = format!("{m} terms: {why}"),
         }
     }
-    Err(last_reason)
+    Err((last_reason, trials))
 }
 
 /// The amplitudes of the given poles by [`least_squares`], then the errors against the exact taps.
@@ -677,20 +739,32 @@ mod tests {
     fn the_fit_reproduces_the_literal_convolution_within_its_bound() {
         let f = forces(30_000);
         let max_p = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-        for json in [r#"{"speed_m_s": 1}"#, r#"{"speed_m_s": 15}"#, r#"{"speed_m_s": 40, "pad_stiffness_n_m2": 2e8}"#] {
-            let (_, _, moving) = setup(json);
+        // The Euler rail, then the Timoshenko rail with its settings: at 15 m/s its kernel fits
+        // after the first head (128 taps), at 30 m/s after the doubled one (256).
+        let cases = [
+            (r#"{"speed_m_s": 1}"#, 128),
+            (r#"{"speed_m_s": 15}"#, 128),
+            (r#"{"speed_m_s": 40, "pad_stiffness_n_m2": 2e8}"#, 128),
+            (r#"{"speed_m_s": 15, "rail_model": "timoshenko"}"#, 128),
+            (r#"{"speed_m_s": 30, "rail_model": "timoshenko"}"#, 256),
+        ];
+        for (json, head) in cases {
+            let (problem, _, moving) = setup(json);
             let taps = product_rule_taps(&moving);
             let norm: f64 = taps.iter().sum();
-            let mut fast = FastTrack::new(&moving);
+            let settings = FitSettings::for_track(&problem.track);
+            let mut fast = FastTrack::with_settings(&moving, &settings);
             let report = fast.fit().expect("the default case fits").clone();
             assert!(!fast.is_direct());
+            assert_eq!(report.head, head, "{json}: {report:?}");
             let bound = report.l1_error + report.rounding_bound;
-            assert!(bound <= FitSettings::default().tolerance, "{json}: {report:?}");
+            assert!(bound <= settings.tolerance, "{json}: {report:?}");
             // The literal sum rounds too: a few ε per tap.
             let slack = 1e-13 * taps.iter().map(|a| a.abs()).sum::<f64>() * max_p;
             let (worst, _) = compare(&mut fast, &mut LiteralTrack::new(&moving), &f);
             println!(
-                "{json}: {} terms, bound {bound:.2e}, |Δw|/(Σa·max P) = {:.2e}",
+                "{json}: head {}, {} terms, bound {bound:.2e}, |Δw|/(Σa·max P) = {:.2e}",
+                report.head,
                 report.real_poles + 2 * report.complex_pairs,
                 worst / (norm * max_p)
             );
