@@ -503,10 +503,45 @@ impl Terms {
         self.step_plain(p_in, p_out)
     }
 
+    /// [`Terms::step_plain`] in explicit 4-wide operations, the same ones in the same order (the
+    /// compiler's own vectorization of it shuffles lanes, at a third of the speed).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn step_avx2(&mut self, p_in: f64, p_out: f64) -> f64 {
-        self.step_plain(p_in, p_out)
+        use std::arch::x86_64::*;
+        let n = self.zr.len();
+        // Every array has n values (push, pad): the loads and stores below stay inside them.
+        let same = [&self.zi, &self.cr, &self.ci, &self.dr, &self.di, &self.vr, &self.vi].iter().all(|v| v.len() == n);
+        assert!(same, "the terms' arrays differ in length");
+        let (pin, pout) = (_mm256_set1_pd(p_in), _mm256_set1_pd(p_out));
+        let mut acc = _mm256_setzero_pd();
+        let mut i = 0;
+        while i + 4 <= n {
+            // SAFETY: i + 4 <= n, the length of every array (asserted above).
+            unsafe {
+                let zr = _mm256_loadu_pd(self.zr.as_ptr().add(i));
+                let zi = _mm256_loadu_pd(self.zi.as_ptr().add(i));
+                let cr = _mm256_loadu_pd(self.cr.as_ptr().add(i));
+                let ci = _mm256_loadu_pd(self.ci.as_ptr().add(i));
+                let dr = _mm256_loadu_pd(self.dr.as_ptr().add(i));
+                let di = _mm256_loadu_pd(self.di.as_ptr().add(i));
+                let vr = _mm256_loadu_pd(self.vr.as_ptr().add(i));
+                let vi = _mm256_loadu_pd(self.vi.as_ptr().add(i));
+                // zr·vr − zi·vi + (cr·p_in − dr·p_out), and zr·vi + zi·vr + (ci·p_in − di·p_out).
+                let input_r = _mm256_sub_pd(_mm256_mul_pd(cr, pin), _mm256_mul_pd(dr, pout));
+                let input_i = _mm256_sub_pd(_mm256_mul_pd(ci, pin), _mm256_mul_pd(di, pout));
+                let nr = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(zr, vr), _mm256_mul_pd(zi, vi)), input_r);
+                let ni = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(zr, vi), _mm256_mul_pd(zi, vr)), input_i);
+                _mm256_storeu_pd(self.vr.as_mut_ptr().add(i), nr);
+                _mm256_storeu_pd(self.vi.as_mut_ptr().add(i), ni);
+                acc = _mm256_add_pd(acc, nr);
+            }
+            i += 4;
+        }
+        let mut lanes = [0.0; 4];
+        // SAFETY: four values into an array of four.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+        (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
     }
 
     #[inline(always)]
@@ -637,12 +672,17 @@ impl Recursive {
                 let end = node % self.cap + self.cap + 1 - self.h; // just after P_{node−H}
                 let window = &self.ring[end - self.k..end];
                 let t = &mut self.terms;
-                for &i in &self.slow {
-                    let z = Complex64::new(t.zr[i], t.zi[i]);
-                    let mut u = Complex64::new(0.0, 0.0);
-                    for &f in window {
-                        u = u * z + f;
+                // All the recomputed terms in one pass over the forces: each term's own
+                // operations are those of its own pass, but the terms' chains of products
+                // overlap instead of waiting on each other.
+                let z: Vec<Complex64> = self.slow.iter().map(|&i| Complex64::new(t.zr[i], t.zi[i])).collect();
+                let mut u = vec![Complex64::new(0.0, 0.0); z.len()];
+                for &f in window {
+                    for (u, z) in u.iter_mut().zip(&z) {
+                        *u = *u * z + f;
                     }
+                }
+                for (&i, u) in self.slow.iter().zip(u) {
                     let v = Complex64::new(t.cr[i], t.ci[i]) * u;
                     body += v.re - t.vr[i];
                     t.vr[i] = v.re;
