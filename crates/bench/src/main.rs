@@ -7,7 +7,8 @@
 //!    method: the whole `wheelflat_core::solve` (which builds the track's Green's data on the way),
 //!    `solve_moving` on an already sampled `MovingGreen` (the stepping plus, for the fast method,
 //!    its fit), their ratios, and the fast method's time loop alone (`solve_planned` on a fitted
-//!    `SpeedPlan`) per step;
+//!    `SpeedPlan`) per step; and the fast whole solve on the Timoshenko rail against the Euler one,
+//!    the two run alternately (median of 15 each), and their ratio;
 //! 2. building one track's Green's data, `TrackGreen::new`, and the extra cost of one new speed on
 //!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
 //!    per-speed setup of the track convolution (`solver::track_fast::FastTrack::new`, the
@@ -487,28 +488,49 @@ struct PaperCase {
     speedup: f64,
 }
 
-/// The paper case on the Timoshenko rail by the fast method, against the Euler one (`euler_ms`).
-fn timoshenko_paper_case(r: &mut Report, euler_ms: f64) -> Result<(), String> {
+/// The paper case on the Timoshenko rail by the fast method, against the Euler one: the two whole
+/// solves run alternately (after a warm-up of each), so that a change in the machine's load
+/// meanwhile falls on both; the ratio of their medians.
+fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
+    let (euler, fast) = paper_case(SolverMethod::Fast);
     let case = Case { rail_model: wheelflat_core::RailModel::Timoshenko, ..Case::default() };
-    let (problem, fast) = case.resolve().expect("the Timoshenko paper case is valid");
-    let t = time_reps(REPS_FAST, 2, || {
-        black_box(wheelflat_core::solve(&problem, &fast).unwrap());
-    });
-    let ms = r.timed(
-        "paper_case_timoshenko_fast_solve",
-        "paper case, Timoshenko rail, fast: solve (incl. track Green's data)",
-        &t,
+    let (problem, timoshenko_fast) = case.resolve().expect("the Timoshenko paper case is valid");
+    let (mut t_euler, mut t_timoshenko) = (Vec::new(), Vec::new());
+    for rep in 0..REPS_FAST + 2 {
+        for (p, m, samples) in [(&euler, &fast, &mut t_euler), (&problem, &timoshenko_fast, &mut t_timoshenko)] {
+            let t = Instant::now();
+            black_box(wheelflat_core::solve(p, m).unwrap());
+            if rep >= 2 {
+                samples.push(t.elapsed().as_secs_f64());
+            }
+        }
+    }
+    let euler_ms = r.timed(
+        "paper_case_euler_fast_solve_interleaved",
+        "paper case, Euler rail, fast: solve, alternating with the Timoshenko one",
+        &t_euler,
         1e3,
         "ms",
     );
-    let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
+    let ms = r.timed(
+        "paper_case_timoshenko_fast_solve",
+        "paper case, Timoshenko rail, fast: solve (incl. track Green's data)",
+        &t_timoshenko,
+        1e3,
+        "ms",
+    );
+    let green = TrackGreen::new(
+        &problem.track,
+        timoshenko_fast.green_max_frequency_hz,
+        timoshenko_fast.green_frequency_step_hz,
+    );
     let plan = wheelflat_core::SpeedPlan::for_track(
         &problem.track,
-        green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s),
+        green.moving(problem.speed_m_s, timoshenko_fast.time_step_s, timoshenko_fast.green_horizon_s),
     );
     let fit = plan.fast_track().fit().map_err(|e| format!("the Timoshenko paper case has no fit: {e}"))?;
     let note = Some(format!(
-        "its fit: {} terms, {} term counts tried (head {} taps)",
+        "the two solves alternating; its fit: {} terms, {} term counts tried (head {} taps)",
         2 * fit.complex_pairs + fit.real_poles,
         fit.trials,
         fit.head
@@ -629,7 +651,7 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
         "time-loop median / steps",
     );
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
-    timoshenko_paper_case(r, solve_fast)?;
+    timoshenko_paper_case(r)?;
 
     Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio })
 }
