@@ -65,26 +65,27 @@ pub struct FitSettings {
 impl FitSettings {
     /// The settings for a track: the default for the Euler rail (one head of 128 taps); for the
     /// Timoshenko rail the same head first, doubled to 256 and then 512 taps when no fit meets the
-    /// tolerance, with at most 40 terms per head and a first cut at 10⁻⁹·σ₀.
+    /// tolerance, with at most 40 terms per head and a first cut at 3·10⁻¹⁰·σ₀.
     ///
     /// Why: the Timoshenko kernel rings for a few milliseconds near the shear cut-off (about
     /// 5.7 kHz, where the second wave's group velocity falls to zero), so its Hankel matrix's
     /// singular values fall slowly, and a fit within the tolerance needs more terms than the Euler
-    /// rail's (33-40 instead of about 22). With the Euler settings alone 29 of the 79 speeds of
+    /// rail's (30-40 instead of about 22). With the Euler settings alone 29 of the 79 speeds of
     /// `track-models.json` (most above 24 m/s) find no fit and fall back to the direct sum. With
-    /// these none does: 41 fit after 128 taps (up to 21.5 m/s but 10.5), the other 38 after 256
-    /// (none needs 512), with 33-40 terms, in 1.33 tries on average. The cut: at 10⁻⁷ (the Euler
-    /// rail's) it takes 2-4 tries below 22 m/s; at 10⁻⁹ the first count tried fits at 57 of the 79.
-    /// The 40 terms: the kernels that need more after 128 taps (44-55 terms at 22-40 m/s) take
-    /// 4-11 tries there, and fit with 32-38 after 256 in one to three. Each step costs about as
-    /// much as the Euler rail's (a head of 128 taps, a few more terms); a fixed head of 384 taps
-    /// with up to 64 terms, which also fits every speed, makes each step of the track about 40%
-    /// dearer.
+    /// these none does: 40 fit after 128 taps (up to 21 m/s but 10.5), 38 after 256, one (32 m/s)
+    /// after 512, with 30-40 terms, the first count tried fitting at 73 of the 79 (1.11 tries on
+    /// average). The cut: at 10⁻⁷ (the Euler rail's) the fits after 128 taps take 2-6 tries. The
+    /// 40 terms: the kernels that need more after 128 taps (44-55 at 22-40 m/s) take 4-11 tries
+    /// there, and fit after 256 with 32-40 in one; with the cut, most of them have more than 40
+    /// singular values above it after 128 taps, so they go on to 256 without a try. Up to 21 m/s
+    /// each step then costs about as much as the Euler rail's (a head of 128 taps, 20 complex
+    /// terms against 11, which step 4 at a time). A fixed head of 384 taps with up to 64 terms
+    /// (the earlier setting) also fits every speed, but makes each step dearer.
     pub fn for_track(track: &crate::Track) -> FitSettings {
         match track.rail {
             crate::Rail::Euler => FitSettings::default(),
             crate::Rail::Timoshenko(_) => {
-                FitSettings { longest_head: 512, max_terms: 40, first_cut: 1e-9, ..FitSettings::default() }
+                FitSettings { longest_head: 512, max_terms: 40, first_cut: 3e-10, ..FitSettings::default() }
             }
         }
     }
