@@ -8,7 +8,7 @@
 //!    `solve_moving` on an already sampled `MovingGreen` (the stepping plus, for the fast method,
 //!    its fit), their ratios, and the fast method's time loop alone (`solve_planned` on a fitted
 //!    `SpeedPlan`) per step; and the fast whole solve on the Timoshenko rail against the Euler one,
-//!    the two run alternately (median of 15 each), and their ratio;
+//!    the two run alternately (31 pairs), and the median of the pairs' ratios;
 //! 2. building one track's Green's data, `TrackGreen::new`, and the extra cost of one new speed on
 //!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
 //!    per-speed setup of the track convolution (`solver::track_fast::FastTrack::new`, the
@@ -68,6 +68,8 @@ use wheelflat_sweep::sweep::{chunk_points, run_sweep, SweepOptions};
 
 /// Repetitions of the single-case timings (fast, cheap ones).
 const REPS_FAST: usize = 15;
+/// Pairs of alternating runs for a ratio of two fast solves.
+const REPS_PAIRED: usize = 31;
 /// Repetitions of the literal method (several times slower).
 const REPS_LITERAL: usize = 7;
 /// Repetitions of each study configuration.
@@ -489,14 +491,17 @@ struct PaperCase {
 }
 
 /// The paper case on the Timoshenko rail by the fast method, against the Euler one: the two whole
-/// solves run alternately (after a warm-up of each), so that a change in the machine's load
-/// meanwhile falls on both; the ratio of their medians.
+/// solves run alternately (after a warm-up of each), [`REPS_PAIRED`] pairs, and the target is the
+/// median of the pairs' ratios: a change in the machine's load falls on both runs of a pair (the
+/// ratio of the two medians swung from 1.07 to 1.32 between two runs with another core's worth of
+/// work on the machine; the pairs' median stayed within 1.03-1.05, the ratio of the minima within
+/// 1.04-1.09). The ratio of the minima is in the note.
 fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
     let (euler, fast) = paper_case(SolverMethod::Fast);
     let case = Case { rail_model: wheelflat_core::RailModel::Timoshenko, ..Case::default() };
     let (problem, timoshenko_fast) = case.resolve().expect("the Timoshenko paper case is valid");
     let (mut t_euler, mut t_timoshenko) = (Vec::new(), Vec::new());
-    for rep in 0..REPS_FAST + 2 {
+    for rep in 0..REPS_PAIRED + 2 {
         for (p, m, samples) in [(&euler, &fast, &mut t_euler), (&problem, &timoshenko_fast, &mut t_timoshenko)] {
             let t = Instant::now();
             black_box(wheelflat_core::solve(p, m).unwrap());
@@ -505,14 +510,16 @@ fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
             }
         }
     }
-    let euler_ms = r.timed(
+    let pairs: Vec<f64> = t_timoshenko.iter().zip(&t_euler).map(|(t, e)| t / e).collect();
+    let ratio_of_minima = min(&t_timoshenko) / min(&t_euler);
+    r.timed(
         "paper_case_euler_fast_solve_interleaved",
         "paper case, Euler rail, fast: solve, alternating with the Timoshenko one",
         &t_euler,
         1e3,
         "ms",
     );
-    let ms = r.timed(
+    r.timed(
         "paper_case_timoshenko_fast_solve",
         "paper case, Timoshenko rail, fast: solve (incl. track Green's data)",
         &t_timoshenko,
@@ -529,13 +536,20 @@ fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
         green.moving(problem.speed_m_s, timoshenko_fast.time_step_s, timoshenko_fast.green_horizon_s),
     );
     let fit = plan.fast_track().fit().map_err(|e| format!("the Timoshenko paper case has no fit: {e}"))?;
+    let ratio = r.timed(
+        "paper_case_timoshenko_ratio_pairs",
+        "paper case, fast: Timoshenko / Euler solve, pair by pair",
+        &pairs,
+        1.0,
+        "x",
+    );
     let note = Some(format!(
-        "the two solves alternating; its fit: {} terms, {} term counts tried (head {} taps)",
+        "median of {} alternating pairs' ratios (ratio of the minima {ratio_of_minima:.3}); its fit: {} terms, {} term counts tried (head {} taps)",
+        pairs.len(),
         2 * fit.complex_pairs + fit.real_poles,
         fit.trials,
         fit.head
     ));
-    let ratio = ms / euler_ms;
     r.target("paper_case_timoshenko_ratio", "paper case, fast: Timoshenko / Euler rail", ratio, "x", "<=", 1.2, note);
     Ok(())
 }
