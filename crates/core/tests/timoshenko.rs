@@ -124,7 +124,10 @@ fn timoshenko_peak_force_converges_in_time_step_and_frequency_grid() {
 
 #[test]
 fn the_fast_method_fits_the_timoshenko_kernel_at_every_speed_of_track_models() {
-    // With the Euler rail's fit settings, 29 of these 79 speeds fell back to the direct sum.
+    // With the Euler rail's fit settings, 29 of these 79 speeds fell back to the direct sum. With
+    // the Timoshenko rail's (a 128-tap head, doubled when no fit) none does: measured 40 after 128
+    // taps (the paper case's 15 m/s among them), 38 after 256, one after 512.
+    let mut heads = std::collections::BTreeMap::new();
     for i in 2..=80 {
         let v = 0.5 * i as f64;
         let (p, m) = case(&format!(r#"{{"rail_model": "timoshenko", "speed_m_s": {v}}}"#)).resolve().unwrap();
@@ -132,5 +135,13 @@ fn the_fast_method_fits_the_timoshenko_kernel_at_every_speed_of_track_models() {
         let plan = wheelflat_core::SpeedPlan::for_track(&p.track, green.moving(v, m.time_step_s, m.green_horizon_s));
         let fit = plan.fast_track().fit();
         assert!(fit.is_ok(), "{v} m/s: {fit:?}");
+        let head = fit.unwrap().head;
+        *heads.entry(head).or_insert(0) += 1;
+        if v == 15.0 {
+            // The paper case steps with the Euler rail's head: what keeps its cost near the Euler one.
+            assert_eq!(head, 128, "{fit:?}");
+        }
     }
+    println!("speeds per head: {heads:?}");
+    assert!(heads.get(&128).copied().unwrap_or(0) >= 30, "{heads:?}");
 }
