@@ -108,7 +108,7 @@ impl Default for FitSettings {
 /// What the fit gave: its size and its errors against the exact taps.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitReport {
-    /// H, the taps summed directly after a₀.
+    /// H, the taps summed directly after a₀: the head after which the fit was accepted.
     pub head: usize,
     /// The number of real poles.
     pub real_poles: usize,
@@ -129,7 +129,7 @@ pub struct FitReport {
     pub max_modulus: f64,
     /// σ_M/σ₀: the largest singular value of the Hankel matrix left out, relative to the largest.
     pub singular_ratio: f64,
-    /// How many term counts were tried.
+    /// How many term counts were tried (over every head tried, see [`FitSettings::longest_head`]).
     pub trials: usize,
 }
 
