@@ -22,8 +22,9 @@
 //! step |w_fast − w_literal| ≤ (ε₁ + ε_round)·Σ_j a_j·max|P|, for any force history: the bound,
 //! relative to the static deflection under the largest force, is ε₁ + ε_round, at most
 //! [`FitSettings::tolerance`] (10⁻⁶ by default). The fit is accepted only then; if no fit with at
-//! most [`FitSettings::max_terms`] terms meets it (after any head tried), the track falls back to the literal direct sum,
-//! which it then reproduces bit for bit. [`FastTrack::fit`] says which, with the errors measured.
+//! most [`FitSettings::max_terms`] terms meets it (after any head tried), the track falls back to
+//! the literal direct sum, which it then reproduces bit for bit. [`FastTrack::fit`] says which,
+//! with the errors measured.
 //!
 //! The poles and amplitudes come from the general exponential fit of `crate::expfit`; this module
 //! keeps what is the track's: the split of the taps, the acceptance of a fit against its error bound,
