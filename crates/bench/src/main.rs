@@ -7,7 +7,8 @@
 //!    method: the whole `wheelflat_core::solve` (which builds the track's Green's data on the way),
 //!    `solve_moving` on an already sampled `MovingGreen` (the stepping plus, for the fast method,
 //!    its fit), their ratios, and the fast method's time loop alone (`solve_planned` on a fitted
-//!    `SpeedPlan`) per step;
+//!    `SpeedPlan`) per step; and the fast whole solve on the Timoshenko rail against the Euler one,
+//!    the two run alternately (31 pairs), and the median of the pairs' ratios;
 //! 2. building one track's Green's data, `TrackGreen::new`, and the extra cost of one new speed on
 //!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
 //!    per-speed setup of the track convolution (`solver::track_fast::FastTrack::new`, the
@@ -48,8 +49,11 @@
 //! Run on an idle machine: a concurrent build inflates every figure (see `load` in the JSON).
 //!
 //! `--profile-one [N]` runs only the paper case by the fast method N times (default 20) and prints
-//! the times, for a profiler: `valgrind --tool=callgrind target/release/wheelflat-bench
-//! --profile-one 3`, or `perf record -e cpu-clock -g target/release/wheelflat-bench --profile-one`.
+//! the times, then the medians of its parts (the track's Green's data, the moving Green's function,
+//! the fit, the load kernels, the time loop) and the fit, for a profiler: `valgrind
+//! --tool=callgrind target/release/wheelflat-bench --profile-one 3`, or `perf record -e cpu-clock
+//! -g target/release/wheelflat-bench --profile-one`. `--rail timoshenko` runs it on the Timoshenko
+//! rail.
 
 mod discrete;
 mod limits;
@@ -65,6 +69,8 @@ use wheelflat_sweep::sweep::{chunk_points, run_sweep, SweepOptions};
 
 /// Repetitions of the single-case timings (fast, cheap ones).
 const REPS_FAST: usize = 15;
+/// Pairs of alternating runs for a ratio of two fast solves.
+const REPS_PAIRED: usize = 31;
 /// Repetitions of the literal method (several times slower).
 const REPS_LITERAL: usize = 7;
 /// Repetitions of each study configuration.
@@ -85,12 +91,23 @@ struct Args {
     /// Only run the paper case by the fast method N times (for a profiler).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with = "quick")]
     profile_one: Option<usize>,
+    /// With --profile-one: the rail of the paper case, "euler" (default) or "timoshenko".
+    #[arg(long, value_name = "MODEL", default_value = "euler", requires = "profile_one")]
+    rail: String,
 }
 
 fn main() {
     let args = <Args as clap::Parser>::parse();
     if let Some(n) = args.profile_one {
-        profile_one(n.max(1));
+        let rail = match args.rail.as_str() {
+            "euler" => wheelflat_core::RailModel::Euler,
+            "timoshenko" => wheelflat_core::RailModel::Timoshenko,
+            other => {
+                eprintln!("wheelflat-bench: --rail {other}: expected \"euler\" or \"timoshenko\"");
+                std::process::exit(2);
+            }
+        };
+        profile_one(n.max(1), rail);
         return;
     }
     if let Err(e) = run(args.quick, args.only.as_deref()) {
@@ -99,9 +116,12 @@ fn main() {
     }
 }
 
-/// Only the paper case by the fast method, N times: the profiler's workload.
-fn profile_one(n: usize) {
-    let (problem, method) = paper_case(SolverMethod::Fast);
+/// Only the paper case by the fast method on the given rail, N times: the profiler's workload; then
+/// the medians of its parts (the track's Green's data, the moving Green's function, the fit, the
+/// load kernels, the time loop).
+fn profile_one(n: usize, rail: wheelflat_core::RailModel) {
+    let case = Case { solver_method: SolverMethod::Fast, rail_model: rail, ..Case::default() };
+    let (problem, method) = case.resolve().expect("the paper case is valid");
     let mut times = Vec::new();
     for _ in 0..n {
         let t = Instant::now();
@@ -117,6 +137,32 @@ fn profile_one(n: usize) {
         1e3 * max(&times),
         s.summary.peak_force_n / 1e3
     );
+    let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let green = TrackGreen::new(&problem.track, f_max, df);
+    let moving = green.moving(v, dt, horizon);
+    let ms = |t: Vec<f64>| 1e3 * median(&t);
+    let t_green = ms(time_reps(n, 1, || {
+        black_box(TrackGreen::new(&problem.track, f_max, df));
+    }));
+    let t_moving = ms(time_reps(n, 1, || {
+        black_box(green.moving(v, dt, horizon));
+    }));
+    let t_fit = ms(time_reps(n, 1, || {
+        black_box(wheelflat_core::SpeedPlan::for_track(&problem.track, moving.clone()).fast_track());
+    }));
+    let t_loads = ms(time_reps(n, 1, || {
+        black_box(wheelflat_core::solver::loads::LoadKernels::fast(&green, v, dt, horizon));
+    }));
+    let plan = wheelflat_core::SpeedPlan::for_track(&problem.track, moving.clone());
+    let fit = plan.fast_track().fit().cloned();
+    let t_loop = ms(time_reps(n, 1, || {
+        black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
+    }));
+    println!(
+        "parts (medians): Green's data {t_green:.3} ms, moving Green {t_moving:.3} ms, fit {t_fit:.3} ms, load kernels {t_loads:.3} ms, time loop without loads {t_loop:.3} ms"
+    );
+    println!("fit: {fit:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -459,33 +505,66 @@ struct PaperCase {
     solve_fast_ms: f64,
 }
 
-/// The paper case on the Timoshenko rail by the fast method, against the Euler one (`euler_ms`).
-fn timoshenko_paper_case(r: &mut Report, euler_ms: f64) -> Result<(), String> {
+/// The paper case on the Timoshenko rail by the fast method, against the Euler one: the two whole
+/// solves run alternately (after a warm-up of each), [`REPS_PAIRED`] pairs, and the target is the
+/// median of the pairs' ratios: a change in the machine's load falls on both runs of a pair (the
+/// ratio of the two medians swung from 1.07 to 1.32 between two runs with another core's worth of
+/// work on the machine; the pairs' median stayed within 1.03-1.05, the ratio of the minima within
+/// 1.04-1.09). The ratio of the minima is in the note.
+fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
+    let (euler, fast) = paper_case(SolverMethod::Fast);
     let case = Case { rail_model: wheelflat_core::RailModel::Timoshenko, ..Case::default() };
-    let (problem, fast) = case.resolve().expect("the Timoshenko paper case is valid");
-    let t = time_reps(REPS_FAST, 2, || {
-        black_box(wheelflat_core::solve(&problem, &fast).unwrap());
-    });
-    let ms = r.timed(
-        "paper_case_timoshenko_fast_solve",
-        "paper case, Timoshenko rail, fast: solve (incl. track Green's data)",
-        &t,
+    let (problem, timoshenko_fast) = case.resolve().expect("the Timoshenko paper case is valid");
+    let (mut t_euler, mut t_timoshenko) = (Vec::new(), Vec::new());
+    for rep in 0..REPS_PAIRED + 2 {
+        for (p, m, samples) in [(&euler, &fast, &mut t_euler), (&problem, &timoshenko_fast, &mut t_timoshenko)] {
+            let t = Instant::now();
+            black_box(wheelflat_core::solve(p, m).unwrap());
+            if rep >= 2 {
+                samples.push(t.elapsed().as_secs_f64());
+            }
+        }
+    }
+    let pairs: Vec<f64> = t_timoshenko.iter().zip(&t_euler).map(|(t, e)| t / e).collect();
+    let ratio_of_minima = min(&t_timoshenko) / min(&t_euler);
+    r.timed(
+        "paper_case_euler_fast_solve_interleaved",
+        "paper case, Euler rail, fast: solve, alternating with the Timoshenko one",
+        &t_euler,
         1e3,
         "ms",
     );
-    let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
+    r.timed(
+        "paper_case_timoshenko_fast_solve",
+        "paper case, Timoshenko rail, fast: solve (incl. track Green's data)",
+        &t_timoshenko,
+        1e3,
+        "ms",
+    );
+    let green = TrackGreen::new(
+        &problem.track,
+        timoshenko_fast.green_max_frequency_hz,
+        timoshenko_fast.green_frequency_step_hz,
+    );
     let plan = wheelflat_core::SpeedPlan::for_track(
         &problem.track,
-        green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s),
+        green.moving(problem.speed_m_s, timoshenko_fast.time_step_s, timoshenko_fast.green_horizon_s),
     );
     let fit = plan.fast_track().fit().map_err(|e| format!("the Timoshenko paper case has no fit: {e}"))?;
+    let ratio = r.timed(
+        "paper_case_timoshenko_ratio_pairs",
+        "paper case, fast: Timoshenko / Euler solve, pair by pair",
+        &pairs,
+        1.0,
+        "x",
+    );
     let note = Some(format!(
-        "its fit: {} terms, {} term counts tried (head {} taps)",
+        "median of {} alternating pairs' ratios (ratio of the minima {ratio_of_minima:.3}); its fit: {} terms, {} term counts tried (head {} taps)",
+        pairs.len(),
         2 * fit.complex_pairs + fit.real_poles,
         fit.trials,
         fit.head
     ));
-    let ratio = ms / euler_ms;
     r.target("paper_case_timoshenko_ratio", "paper case, fast: Timoshenko / Euler rail", ratio, "x", "<=", 1.2, note);
     Ok(())
 }
@@ -601,7 +680,7 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
         "time-loop median / steps",
     );
     r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
-    timoshenko_paper_case(r, solve_fast)?;
+    timoshenko_paper_case(r)?;
 
     Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio, solve_fast_ms: solve_fast })
 }
