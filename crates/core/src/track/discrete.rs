@@ -392,7 +392,7 @@ impl DiscreteTrack {
 
     /// The causal form of [`DiscreteTrack::moving_contact_green`], for responses whose receptance
     /// falls slowly in frequency (the bending moment: as ω^(−1/2)), as
-    /// [`super::TrackGreen::moving_response`] does on the continuous track: the true kernel is
+    /// [`super::TrackGreen::moving_responses`] does on the continuous track: the true kernel is
     /// causal, so it is twice the even part of its spectrum's transform,
     /// h = (1/π)Re∫G(ξ + Vs, ξ, ω)(e^(iωs) + e^(−iωs))dω over 0 ≤ ω ≤ 2πf_max, whose truncation keeps
     /// the static value where the plain transform smears half of the sharp peak at lag 0 before it.
