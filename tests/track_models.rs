@@ -47,7 +47,7 @@ fn every_continuous_timoshenko_reference_run_through_simulate() {
     for ((field, tolerance), (d, case)) in fields.iter().zip(&worst) {
         println!("largest difference in {field}: {:.3}% ({case})", 100.0 * d);
         // Measured: 0.80% (contact force, 40 m/s, where the reference's own Δt error is 0.27%),
-        // 0.22% (moment), 1.06% (pad force, 40 m/s), 0.27% (ballast force).
+        // 0.19% (moment), 1.105% (pad force, 40 m/s), 0.27% (ballast force).
         assert!(*d < *tolerance, "{field}: largest difference {:.3}% at {case}", 100.0 * d);
     }
 }
@@ -59,8 +59,8 @@ fn sweep(study: &str, out: &Path) {
 #[test]
 fn track_models_study_by_both_methods_and_what_shear_does_to_the_impact() {
     let dir = tempfile::tempdir().unwrap();
-    // The continuous rows only: on sleepers every point costs a tabulation over the bay per speed
-    // (minutes for the whole study); tests/discrete.rs runs the discrete rows' methods.
+    // The continuous rows only: on sleepers both methods run the same time-variant sums (asserted
+    // bit for bit in crates/core/tests/discrete_solver.rs), and the test below runs them.
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(study("track-models.json")).unwrap()).unwrap();
     json["grid"]["support"] = serde_json::json!(["continuous"]);
@@ -180,7 +180,8 @@ fn track_models_on_sleepers_against_the_reference_and_the_continuous_track() {
     }
     assert_eq!(compared, 11, "8 Euler speeds and 3 Timoshenko ones");
     println!("track-models on sleepers: largest difference from the reference {:.3}% ({})", 100.0 * worst.0, worst.1);
-    assert!(worst.0 < 0.03, "{worst:?}");
+    // Measured 0.136% (Euler, 25 m/s); the issue allows 3%, this asserts about 10 times the measured.
+    assert!(worst.0 < 0.015, "{worst:?}");
     for m in ["euler", "timoshenko"] {
         for v in [1.0, 2.0, 5.0] {
             let (d, c) = (at(m, "discrete", v), at(m, "continuous", v));

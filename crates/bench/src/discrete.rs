@@ -9,7 +9,7 @@
 //!   against the continuous paper case's whole solve (target ≤ 10×), and whole from scratch
 //!   (`solve`): bounded by the time-variant sums, steps × lags per kernel row (the displacement's in
 //!   the loop, then the moment's and four sleepers' rail-seat and ballast forces).
-//! - `studies/track-models.json` (both rails × both supports) at 1 and 2 threads.
+//! - `studies/track-models.json` (both rails × both supports) at 2 threads, once.
 
 use crate::{time_reps, Report};
 use std::hint::black_box;
@@ -32,14 +32,14 @@ fn timed(r: &mut Report, key: &str, label: &str, samples: &[f64]) -> f64 {
 }
 
 /// Times the discrete paper case's parts against `continuous_ms`, the continuous paper case's whole
-/// fast solve, and the track-models study at 1 and 2 threads (the first two pools; once with `quick`).
+/// fast solve, and the track-models study at 2 threads (the second pool).
 pub fn bench_discrete(
     r: &mut Report,
     continuous_ms: f64,
     pools: &[(&str, rayon::ThreadPool)],
     root: &Path,
     tmp: &Path,
-    quick: bool,
+    _quick: bool,
 ) -> Result<(), String> {
     let case = Case { support: SupportModel::Discrete, ..Case::default() };
     let (problem, method) = case.resolve().map_err(|e| format!("the discrete paper case: {e}"))?;
@@ -100,22 +100,16 @@ pub fn bench_discrete(
     let path = root.join("studies").join("track-models.json");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let study = Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let reps = if quick { 1 } else { 2 };
-    for (slot, (threads, pool)) in pools.iter().take(2).enumerate() {
-        let mut times = Vec::new();
-        for rep in 0..reps {
-            let out_dir = tmp.join(format!("track-models-{slot}-{rep}"));
-            let _ = std::fs::remove_dir_all(&out_dir);
-            let opts = SweepOptions { out_dir: out_dir.clone(), progress: false, resume: false, shard: None };
-            let t0 = Instant::now();
-            let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| format!("track-models: {e}"))?;
-            let wall = t0.elapsed().as_secs_f64();
-            let _ = std::fs::remove_dir_all(&out_dir);
-            eprintln!("[bench] track-models: {threads}, run {}: {wall:.1} s ({} points)", rep + 1, report.points);
-            times.push(wall);
-        }
-        let key = format!("track_models_{}_threads", slot + 1);
-        r.timed(&key, &format!("studies/track-models.json, {threads}"), &times, 1.0, "s");
-    }
+    // Once, at 2 threads (the figure; the whole study takes minutes).
+    let (threads, pool) = &pools[1];
+    let out_dir = tmp.join("track-models");
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let opts = SweepOptions { out_dir: out_dir.clone(), progress: false, resume: false, shard: None };
+    let t0 = Instant::now();
+    let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| format!("track-models: {e}"))?;
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&out_dir);
+    eprintln!("[bench] track-models: {threads}: {wall:.1} s ({} points)", report.points);
+    r.timed("track_models_2_threads", &format!("studies/track-models.json (316 points), {threads}"), &[wall], 1.0, "s");
     Ok(())
 }
