@@ -346,8 +346,8 @@ impl Weights {
     }
 }
 
-/// Σᵢ K_{n,i}·qᵢ over the nodes a..b of `stretches`, for M kernels with the same rows at once, with
-/// `weights` and the rows for (sleeper, position) given by `row` (`None`: the kernels are 0 there).
+/// Σᵢ K_{n,i}·qᵢ over the nodes a..b of `stretches`, for M kernels at once, with `weights` and
+/// each kernel's row for (sleeper, position) given by `rows` (`None`: that kernel is 0 there).
 #[inline(always)]
 fn time_variant_sum<const M: usize>(
     kernels: [&BackToFront; M],
@@ -356,13 +356,13 @@ fn time_variant_sum<const M: usize>(
     weights: &Weights,
     n: usize,
     (a, b): (usize, usize),
-    row: impl Fn(i64, usize) -> Option<usize>,
+    rows: impl Fn(i64, usize) -> [Option<usize>; M],
 ) -> [f64; M] {
     let mut sum = [0.0; M];
     stretches.within(a, b, |r, from, to| {
         let (next, shift) = if r.position + 1 == positions { (0, 1) } else { (r.position + 1, 0) };
-        let (first, second) = (row(r.sleeper, r.position), row(r.sleeper + shift, next));
-        if first.is_none() && second.is_none() {
+        let (first, second) = (rows(r.sleeper, r.position), rows(r.sleeper + shift, next));
+        if first.iter().chain(&second).all(Option::is_none) {
             return;
         }
         fn window(k: &BackToFront, row: Option<usize>, n: usize, from: usize, to: usize) -> &[f64] {
@@ -371,11 +371,11 @@ fn time_variant_sum<const M: usize>(
                 None => &k.zeros[..to - from],
             }
         }
-        let part = two_row_dots(
+        let part: [f64; M] = two_row_dots(
             &weights.first[from..to],
             &weights.second[from..to],
-            kernels.map(|k| window(k, first, n, from, to)),
-            kernels.map(|k| window(k, second, n, from, to)),
+            std::array::from_fn(|m| window(kernels[m], first[m], n, from, to)),
+            std::array::from_fn(|m| window(kernels[m], second[m], n, from, to)),
         );
         for (s, p) in sum.iter_mut().zip(part) {
             *s += p;
@@ -388,20 +388,57 @@ fn time_variant_sum<const M: usize>(
 /// stretches are short, 15-125 nodes at 5-40 m/s: few lanes keep the scalar remainder short).
 #[inline(always)]
 fn two_row_dots<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
+    let len = x.len();
+    assert!(y.len() == len && a.iter().chain(&b).all(|r| r.len() == len), "rows of the weights' length");
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
+            // SAFETY: the CPU supports AVX2, checked just above, and every row has x's length.
             return unsafe { two_row_dots_avx2(x, y, a, b) };
         }
     }
     two_row_dots_plain(x, y, a, b)
 }
 
+/// [`two_row_dots_plain`] in AVX2 operations: each lane's products and sums are the same
+/// operations in the same order (no fused multiply-add), so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2, and `y` and every row must have `x`'s length.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn two_row_dots_avx2<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
-    two_row_dots_plain(x, y, a, b)
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+    const HALF: usize = ROW_LANES / 2;
+    let len = x.len();
+    let whole = len - len % ROW_LANES;
+    let mut acc = [[_mm256_setzero_pd(); 2]; M];
+    let mut k = 0;
+    while k < whole {
+        for (h, half) in [k, k + HALF].into_iter().enumerate() {
+            // SAFETY: half + 4 ≤ whole ≤ len, the length of every slice read.
+            unsafe {
+                let xv = _mm256_loadu_pd(x.as_ptr().add(half));
+                let yv = _mm256_loadu_pd(y.as_ptr().add(half));
+                for m in 0..M {
+                    let av = _mm256_loadu_pd(a[m].as_ptr().add(half));
+                    let bv = _mm256_loadu_pd(b[m].as_ptr().add(half));
+                    let term = _mm256_add_pd(_mm256_mul_pd(xv, av), _mm256_mul_pd(yv, bv));
+                    acc[m][h] = _mm256_add_pd(acc[m][h], term);
+                }
+            }
+        }
+        k += ROW_LANES;
+    }
+    let mut lanes = [[0.0; ROW_LANES]; M];
+    for m in 0..M {
+        // SAFETY: each half of the lanes holds 4 doubles.
+        unsafe {
+            _mm256_storeu_pd(lanes[m].as_mut_ptr(), acc[m][0]);
+            _mm256_storeu_pd(lanes[m].as_mut_ptr().add(HALF), acc[m][1]);
+        }
+    }
+    finish(lanes, whole, x, y, a, b)
 }
 
 /// The partial sums of [`two_row_dots`].
@@ -411,26 +448,39 @@ const ROW_LANES: usize = 8;
 fn two_row_dots_plain<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]; M]) -> [f64; M] {
     let len = x.len();
     let (y, a, b) = (&y[..len], a.map(|r| &r[..len]), b.map(|r| &r[..len]));
-    let mut acc = [[0.0; ROW_LANES]; M];
+    let mut lanes = [[0.0; ROW_LANES]; M];
     let whole = len - len % ROW_LANES;
     for k in (0..whole).step_by(ROW_LANES) {
         for m in 0..M {
             for l in 0..ROW_LANES {
-                acc[m][l] += x[k + l] * a[m][k + l] + y[k + l] * b[m][k + l];
+                lanes[m][l] += x[k + l] * a[m][k + l] + y[k + l] * b[m][k + l];
             }
         }
     }
+    finish(lanes, whole, x, y, a, b)
+}
+
+/// The lanes added in a fixed pairwise tree, then the remainder from `whole` on.
+#[inline(always)]
+fn finish<const M: usize>(
+    mut lanes: [[f64; ROW_LANES]; M],
+    whole: usize,
+    x: &[f64],
+    y: &[f64],
+    a: [&[f64]; M],
+    b: [&[f64]; M],
+) -> [f64; M] {
     let mut out = [0.0; M];
     for m in 0..M {
         let mut width = ROW_LANES;
         while width > 1 {
             width /= 2;
             for l in 0..width {
-                acc[m][l] += acc[m][l + width];
+                lanes[m][l] += lanes[m][l + width];
             }
         }
-        out[m] = acc[m][0];
-        for k in whole..len {
+        out[m] = lanes[m][0];
+        for k in whole..x.len() {
             out[m] += x[k] * a[m][k] + y[k] * b[m][k];
         }
     }
@@ -501,7 +551,7 @@ impl Side for DiscreteLiteral<'_> {
         let range = (start, n.saturating_sub(1));
         let [stored] =
             time_variant_sum([&kernel.reversed], kernel.positions, &self.stretches, &self.weights, n, range, |_, p| {
-                Some(p)
+                [Some(p)]
             });
         let d6 = self.dt_s / 6.0;
         let p1 = self.forces[n - 1];
@@ -567,7 +617,7 @@ pub(crate) fn convolve(kernel: &BayKernel, placement: Placement, dt_s: f64, p: &
     let placed = Placed::new(placement, kernel.positions, dt_s, p);
     for (n, y) in out.iter_mut().enumerate().skip(from) {
         let range = (n.saturating_sub(kernel.lags - 1), n);
-        let rows = |_, p| Some(p);
+        let rows = |_, p| [Some(p)];
         let [stored] =
             time_variant_sum([&kernel.reversed], kernel.positions, &placed.stretches, &placed.weights, n, range, rows);
         *y = stored + kernel_at(kernel, &placed.spots[n], n, n) * placed.own_weight(n);
@@ -675,14 +725,17 @@ pub(crate) fn sleeper_loads(
         let spot = &placed.spots[n];
         let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         for j in REPORTED_SLEEPERS.map(|r| spot.sleeper + r) {
-            // Sleeper j, numbered from the sleeper behind a force at (sleeper, position).
+            // Sleeper j, numbered from the sleeper behind a force at (sleeper, position): the
+            // rail-seat and ballast kernels' rows are the same, and one pass sums both (the four
+            // sleepers' eight sums in one pass spill the registers: slower, measured).
             let row = |sleeper: i64, position: usize| {
                 let r = j - sleeper;
                 (lo..=hi).contains(&r).then(|| position * count + (r - lo) as usize)
             };
+            let rows = |sleeper, position| [row(sleeper, position); 2];
             let (w, stretches) = (&placed.weights, &placed.stretches);
             let both = [&kernels.rail_seat, &kernels.ballast];
-            let [mut seat, mut ballast] = time_variant_sum(both, kernels.positions, stretches, w, n, range, row);
+            let [mut seat, mut ballast] = time_variant_sum(both, kernels.positions, stretches, w, n, range, rows);
             // Node n's own weight, as the last node.
             let q = placed.own_weight(n);
             if q != 0.0 {
@@ -705,4 +758,30 @@ pub(crate) fn sleeper_loads(
         out.ballast[n] = ballast_max;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vector kernel of the time-variant sums gives the plain code's bits, at every length
+    /// around its lanes' multiples, and the sums themselves.
+    #[test]
+    fn two_row_dots_give_the_plain_bits_and_the_sums() {
+        #[cfg(target_arch = "x86_64")]
+        assert!(std::arch::is_x86_feature_detected!("avx2"), "this machine runs the AVX2 kernel");
+        let value = |k: usize, seed: f64| ((k as f64 + seed) * 0.7548776662).sin() * (1.0 + k as f64 / 7.0);
+        for len in 0..=41 {
+            let col = |seed: f64| -> Vec<f64> { (0..len).map(|k| value(k, seed)).collect() };
+            let (x, y, a0, a1, b0, b1) = (col(0.1), col(0.2), col(0.3), col(0.4), col(0.5), col(0.6));
+            let (a, b) = ([a0.as_slice(), &a1], [b0.as_slice(), &b1]);
+            let fast = two_row_dots(&x, &y, a, b);
+            let plain = two_row_dots_plain(&x, &y, a, b);
+            assert_eq!(fast.map(f64::to_bits), plain.map(f64::to_bits), "length {len}");
+            for m in 0..2 {
+                let exact: f64 = (0..len).map(|k| x[k] * a[m][k] + y[k] * b[m][k]).sum();
+                assert!((fast[m] - exact).abs() <= 1e-13 * (1.0 + exact.abs()), "length {len}: {} {exact}", fast[m]);
+            }
+        }
+    }
 }
