@@ -1680,6 +1680,13 @@ mod tests {
         DiscreteTrack::new(Case::default().resolve().unwrap().0.track, d, 0.0).unwrap()
     }
 
+    /// max|a − b| over two tabulations, relative to b's peak.
+    fn apart(a: &BayMovingGreen, b: &BayMovingGreen) -> f64 {
+        let (a, b) = (a.samples.concat(), b.samples.concat());
+        let peak = b.iter().fold(0.0_f64, |m, h| m.max(h.abs()));
+        a.iter().zip(&b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / peak
+    }
+
     #[test]
     fn the_series_and_the_closed_form_agree_where_they_meet() {
         for b4 in [16.0, 16.5, 40.0] {
@@ -1965,15 +1972,7 @@ mod tests {
                     let kernel = |route| {
                         t.contact_green_sums(&[q], v, 4e-5, 0.06, Some(5e-3), &grid, &xs, route).unwrap().remove(0)
                     };
-                    let (waves, carried) = (kernel(Route::Waves), kernel(Route::Carried));
-                    let peak = carried.samples.concat().iter().fold(0.0_f64, |a, h| a.max(h.abs()));
-                    let e = waves
-                        .samples
-                        .concat()
-                        .iter()
-                        .zip(carried.samples.concat())
-                        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()))
-                        / peak;
+                    let e = apart(&kernel(Route::Waves), &kernel(Route::Carried));
                     println!("{:?}, {q:?}, {v} m/s: within {e:.1e} of the peak", t.rail());
                     // Measured 1.8e-12 at most (Euler, moment, 40 m/s; with 24 positions at 15 m/s,
                     // 1.3e-11).
@@ -2071,15 +2070,7 @@ mod tests {
                     let kernel = |route| {
                         t.contact_green_sums(&[q], speed, dt, 0.4, Some(0.1), &grid, &xs, route).unwrap().remove(0)
                     };
-                    let (waves, carried) = (kernel(Route::Waves), kernel(Route::Carried));
-                    let peak = carried.samples.concat().iter().fold(0.0_f64, |a, h| a.max(h.abs()));
-                    let e = waves
-                        .samples
-                        .concat()
-                        .iter()
-                        .zip(carried.samples.concat())
-                        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()))
-                        / peak;
+                    let e = apart(&kernel(Route::Waves), &kernel(Route::Carried));
                     println!("{:?}, {q:?}, {speed} m/s × {dt} s: within {e:.1e} of the peak", t.rail());
                     // Measured 3.3e-14 at most.
                     assert!(e < 5e-13, "{e:e}");
