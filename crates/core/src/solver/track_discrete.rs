@@ -13,11 +13,24 @@
 //! applied to the integrand's kernel K_n(τ) = h(tₙ − τ; Vτ) on the nodes: with K_{n,i} = h((n−i)Δt; ξᵢ),
 //! w_n = Σᵢ K_{n,i}·qᵢ, qᵢ = Δt(P_{i−1} + 4Pᵢ + P_{i+1})/6 for i < n and q_n = Δt(P_{n−1} + 2P_n)/6.
 //! On a uniform track (K_{n,i} = h_{n−i}) this is the continuous literal method's sum. It is affine
-//! in P_n with slope Δt(K_{n,n−1} + 2K_{n,n})/6, so [`Side`] is used as it is.
+//! in P_n with slope Δt(K_{n,n−1} + 2K_{n,n})/6, so the solver's `Side` is used as it is.
 //!
 //! The interpolation error: linear interpolation between positions Δℓ·d apart is off by at most
 //! (Δℓ·d)²/8·max|∂²h/∂ξ²|, so it falls as 1/P²: the tests measure it by halving the positions
 //! (`tests/discrete_solver.rs`).
+//!
+//! How the sums run: consecutive nodes share a bay position for d/(P·VΔt) steps (15-125 at
+//! 5-40 m/s), so over such a stretch each of a node's two rows is one dot product of the nodes'
+//! weights with a window of the row, stored back to front (`BackToFront`). A node's two rows,
+//! and a sleeper's rail-seat and ballast forces, are summed in one pass (`two_row_dots`, explicit
+//! AVX2 with the plain code's bits). Per step that is the displacement's sum in the time loop, then
+//! the moment's and four sleepers' two forces after it: ten sums of 1 501 lags and two rows, which
+//! bound a run's cost on a cached plan. Why no faster form (no exponential tail, no FFT, no
+//! truncation): the README's "Track models: discrete sleepers".
+//!
+//! The parts of a run: the sleepers' force kernels ([`SleeperKernels`]) depend on the track, Δt
+//! and the horizon only, so a sweep's cache holds them once per track and every speed's
+//! [`DiscretePlan`] shares them; the displacement and moment kernels are per speed.
 
 use super::loads::{Loads, Wanted};
 use super::{
