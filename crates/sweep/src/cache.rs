@@ -169,6 +169,19 @@ impl GreenCache {
         Some(kernels.clone())
     }
 
+    /// Builds, in parallel, the plan of the first of `points` with each plan key, at most `cap`
+    /// plans, and does each one's per-speed work ([`SpeedPlan::prepare`]): otherwise threads that
+    /// reach the same speed at the same moment wait on one another's plan, and building them
+    /// becomes serial. The plans past `cap` are built on demand.
+    pub fn prepare(&self, points: impl Iterator<Item = (Problem, Method)>, cap: usize) {
+        use rayon::prelude::*;
+        let mut seen = std::collections::HashSet::new();
+        let firsts: Vec<_> = points.filter(|(p, m)| seen.insert(plan_key(p, m))).take(cap).collect();
+        firsts.par_iter().for_each(|(problem, method)| {
+            self.plan(problem, method).prepare(method);
+        });
+    }
+
     /// How many discrete tracks' sleeper kernels were tabulated.
     pub fn sleeper_builds(&self) -> usize {
         self.sleeper_builds.load(Ordering::Relaxed)

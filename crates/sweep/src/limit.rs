@@ -25,7 +25,7 @@ use crate::atomic;
 use crate::cache::GreenCache;
 use crate::plot::{self, Series};
 use crate::study::{field_error, Axis, Budget, Study};
-use crate::sweep::{chunk_points, chunks, metadata, solve_point, SweepError};
+use crate::sweep::{check_same_run, chunk_points, chunks, metadata, solve_point, SweepError};
 use crate::table::{write_parquet, Column, Kind, Table};
 use crate::units::{format_number, unit};
 use rayon::prelude::*;
@@ -384,27 +384,6 @@ pub fn refusal(flag: &str) -> String {
     )
 }
 
-/// Builds the scan's plans in parallel before the searches, so threads reaching the same value at
-/// once do not wait on one another. Capped at half the cache, the rest being built on demand.
-fn prepare_plans(study: &Study, limit: &Limit, cache: &GreenCache) {
-    let mut seen = std::collections::HashSet::new();
-    let mut firsts = Vec::new();
-    'all: for &v in &limit.scan_values() {
-        for index in 0..study.count() {
-            let Ok((problem, method)) = case_at(study, limit, index, v).and_then(|c| c.resolve()) else { continue };
-            if seen.insert(crate::cache::plan_key(&problem, &method)) {
-                firsts.push((problem, method));
-                if firsts.len() >= crate::cache::MAX_MOVING_ENTRIES / 2 {
-                    break 'all;
-                }
-            }
-        }
-    }
-    firsts.par_iter().for_each(|(problem, method)| {
-        cache.plan(problem, method).prepare(method);
-    });
-}
-
 /// The schema of `limits.parquet`: every case parameter but the searched one, then the answer.
 pub fn schema(limit: &Limit) -> Vec<(String, Kind)> {
     let defaults = Case::default();
@@ -548,15 +527,7 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
     if opts.resume && output.exists() && !manifest_path.exists() {
         // A finished run: accepted when it is of this study and engine; nothing is computed.
         let (table, old) = crate::table::read_parquet(&output)?;
-        for key in ["wheelflat.study", "wheelflat.engine_version"] {
-            let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
-            if get(&old) != get(&meta) {
-                return Err(SweepError::Input(format!(
-                    "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
-                    output.display()
-                )));
-            }
-        }
+        check_same_run(&output, &old, &meta)?;
         let col = |n: &str| table.f64s(n).map(<[f64]>::to_vec).unwrap_or_default();
         let (lo, hi, ev) = (col(LIMIT_VALUE_COLUMN), col(EXCEEDED_VALUE_COLUMN), col(EVALUATIONS_COLUMN));
         let status = table.strs(STATUS_COLUMN).map(<[String]>::to_vec).unwrap_or_default();
@@ -598,7 +569,11 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
         chunks(count).into_iter().filter(|r| !r.clone().all(|i| saved.contains_key(&i))).collect();
     let cache = GreenCache::new();
     if !todo.is_empty() {
-        prepare_plans(study, limit, &cache);
+        // The scan's plans, built in parallel before the searches (half the cache: the rest on demand).
+        let scan = limit.scan_values();
+        let points = scan.iter().flat_map(|&v| (0..study.count()).map(move |index| (index, v)));
+        let cases = points.filter_map(|(index, v)| case_at(study, limit, index, v).and_then(|c| c.resolve()).ok());
+        cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES / 2);
     }
     let computed: Vec<(usize, LimitResult)> = todo
         .par_iter()

@@ -31,7 +31,6 @@ use crate::outputs::{finish_outputs, Finished};
 use crate::plot::PlotError;
 use crate::study::Study;
 use crate::table::{read_parquet, Table, TableError};
-use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -118,28 +117,6 @@ pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError +
     move |source| SweepError::Io { path: path.display().to_string(), source }
 }
 
-/// Builds the speed plans of the points to compute, in parallel, before the points run: otherwise
-/// threads that reach the same speed at the same moment wait for one another's plan, and plan
-/// building becomes serial. Plans past the cache's capacity are left to be built on demand.
-fn prepare_plans(study: &Study, todo: &[usize], all: &[std::ops::Range<usize>], cache: &GreenCache) {
-    let mut seen = std::collections::HashSet::new();
-    let mut first_points = Vec::new();
-    for &c in todo {
-        for i in all[c].clone() {
-            let Ok((problem, method)) = study.case(i).and_then(|case| case.resolve()) else { continue };
-            if seen.insert(crate::cache::plan_key(&problem, &method)) {
-                first_points.push((problem, method));
-                if first_points.len() >= crate::cache::MAX_MOVING_ENTRIES {
-                    break;
-                }
-            }
-        }
-    }
-    first_points.par_iter().for_each(|(problem, method)| {
-        cache.plan(problem, method).prepare(method);
-    });
-}
-
 /// The checkpoint manifest: what the parts belong to.
 fn manifest(study: &Study, shard: Option<Shard>) -> Value {
     json!({
@@ -188,18 +165,29 @@ fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
     Some(what.join("; "))
 }
 
-fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport, SweepError> {
-    let (table, meta) = read_parquet(output)?;
-    let expected = metadata(study);
+/// Refuses to resume from a finished output whose metadata `found` is of another study or engine
+/// version than `expected`.
+pub(crate) fn check_same_run(
+    output: &Path,
+    found: &[(String, String)],
+    expected: &[(String, String)],
+) -> Result<(), SweepError> {
     for key in ["wheelflat.study", "wheelflat.engine_version"] {
         let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
-        if get(&meta) != get(&expected) {
+        if get(found) != get(expected) {
             return Err(SweepError::Input(format!(
                 "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
                 output.display()
             )));
         }
     }
+    Ok(())
+}
+
+fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport, SweepError> {
+    let (table, meta) = read_parquet(output)?;
+    let expected = metadata(study);
+    check_same_run(output, &meta, &expected)?;
     let failures = table.strs(STATUS_COLUMN).map(|s| s.iter().filter(|x| *x != "ok").count()).unwrap_or(0);
     Ok(SweepReport {
         points: table.rows(),
@@ -307,7 +295,10 @@ fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<Swee
         None
     };
     let cache = GreenCache::new();
-    prepare_plans(study, &todo, &all, &cache);
+    // The points' plans, built in parallel before they run.
+    let indices = todo.iter().flat_map(|&c| all[c].clone());
+    let cases = indices.filter_map(|i| study.case(i).and_then(|case| case.resolve()).ok());
+    cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES);
     let computed = AtomicUsize::new(0);
     let columns = schema();
     // Workers take the chunks to compute in grid order and hand their rows to the assembler, which
