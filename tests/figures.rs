@@ -300,25 +300,14 @@ fn fast_method_within_5e_5_of_literal_on_every_point_of_fig7_and_fig8_and_the_lo
         for t in [&fast, &literal] {
             assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
         }
-        // NaN-safe: a NaN difference becomes infinite and fails.
-        let worst = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| rel(*x, *y))
-            .map(|d| if d.is_nan() { f64::INFINITY } else { d })
-            .fold(0.0_f64, f64::max);
+        let worst = largest_rel(a, b);
         println!("{name}: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
         // Measured 3.9e-6 (fig7) and 4.7e-6 (fig8): about 10 times that.
         assert!(worst < 5e-5, "{name}: {worst}");
         // The track loads and the dynamic factor: within 10⁻⁴ (relative) on every point.
         for field in ["peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m", "dynamic_factor"] {
             let (a, b) = (fast.f64s(field).unwrap(), literal.f64s(field).unwrap());
-            let worst = a
-                .iter()
-                .zip(b)
-                .map(|(x, y)| rel(*x, *y))
-                .map(|d| if d.is_nan() { f64::INFINITY } else { d })
-                .fold(0.0_f64, f64::max);
+            let worst = largest_rel(a, b);
             println!("{name}: largest fast/literal difference in {field} {worst:.2e}");
             assert!(worst < 1e-4, "{name}, {field}: {worst}");
         }

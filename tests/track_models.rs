@@ -79,8 +79,7 @@ fn track_models_study_by_both_methods_and_what_shear_does_to_the_impact() {
     let (a, b) = (fast.f64s("peak_force_n").unwrap(), literal.f64s("peak_force_n").unwrap());
     let model = fast.strs("rail_model").unwrap();
     let speed = fast.f64s("speed_m_s").unwrap();
-    let worst = a.iter().zip(b).map(|(x, y)| rel(*x, *y)).map(|d| if d.is_nan() { f64::INFINITY } else { d });
-    let worst = worst.fold(0.0_f64, f64::max);
+    let worst = largest_rel(a, b);
     println!("track-models: largest fast/literal difference in peak_force_n {worst:.2e} over {} points", a.len());
     assert!(worst < 1e-4, "{worst}");
     // The shear-flexible rail lowers the impact, more at speed (reference: 166.4 -> 160.8 kN at

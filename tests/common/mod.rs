@@ -44,6 +44,12 @@ pub fn rel(a: f64, b: f64) -> f64 {
     (a / b - 1.0).abs()
 }
 
+/// The largest [`rel`] over two columns, NaN-safe: a NaN difference counts as infinite (and fails).
+pub fn largest_rel(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| rel(*x, *y)).map(|d| if d.is_nan() { f64::INFINITY } else { d }).fold(0.0, f64::max)
+}
+
 /// Reads a reference CSV into rows of name → text.
 pub fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
     let text = std::fs::read_to_string(path)
