@@ -16,7 +16,7 @@ use std::hint::black_box;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
-use wheelflat_core::solver::track_discrete::{DiscretePlan, SleeperKernels, BAY_POSITIONS};
+use wheelflat_core::solver::track_discrete::{DiscretePlan, SleeperKernels};
 use wheelflat_core::{Case, SpeedPlan, SupportModel};
 use wheelflat_sweep::study::Study;
 use wheelflat_sweep::sweep::{run_sweep, SweepOptions};
@@ -44,11 +44,9 @@ pub fn bench_discrete(
     let case = Case { support: SupportModel::Discrete, ..Case::default() };
     let (problem, method) = case.resolve().map_err(|e| format!("the discrete paper case: {e}"))?;
     let track = &problem.track;
-    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
     let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
-    let sleepers = |_: ()| SleeperKernels::new(track, dt, horizon, f_max, df, BAY_POSITIONS);
     let t = time_reps(REPS_DISCRETE, 0, || {
-        black_box(sleepers(()).unwrap());
+        black_box(SleeperKernels::for_run(track, &method).unwrap());
     });
     timed(
         r,
@@ -56,7 +54,10 @@ pub fn bench_discrete(
         "discrete track's part: SleeperKernels::new (10 sleepers x 24 positions)",
         &t,
     );
-    let kernels = Arc::new(sleepers(()).map_err(|e| format!("the discrete paper case's sleeper kernels: {e}"))?);
+    let kernels = Arc::new(
+        SleeperKernels::for_run(track, &method)
+            .map_err(|e| format!("the discrete paper case's sleeper kernels: {e}"))?,
+    );
     let mut k = 0;
     let t = time_reps(REPS_DISCRETE, 0, || {
         k += 1; // never the same speed twice

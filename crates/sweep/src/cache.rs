@@ -158,11 +158,8 @@ impl GreenCache {
         let cell = self.sleepers.lock().expect("cache lock").entry(key).or_default().clone();
         let kernels = cell.get_or_init(|| {
             self.sleeper_builds.fetch_add(1, Ordering::Relaxed);
-            let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
-            let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
-            let bay = track_discrete::BAY_POSITIONS;
             Arc::new(
-                SleeperKernels::new(&track, dt, horizon, f_max, df, bay)
+                SleeperKernels::for_run(&track, method)
                     .expect("a validated case's discrete track tabulates its sleeper kernels"),
             )
         });

@@ -165,17 +165,9 @@ impl SpeedPlan {
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
         if track_discrete::sleepers(&problem.track).is_some() {
             let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
-            let bay = track_discrete::BAY_POSITIONS;
             let sleepers = match sleepers {
                 Some(s) => s,
-                None => std::sync::Arc::new(track_discrete::SleeperKernels::new(
-                    &problem.track,
-                    dt,
-                    horizon,
-                    f_max,
-                    df,
-                    bay,
-                )?),
+                None => std::sync::Arc::new(track_discrete::SleeperKernels::for_run(&problem.track, method)?),
             };
             if !sleepers.is_for(dt, horizon) {
                 return Err(Error::invalid(

@@ -266,10 +266,13 @@ struct OnSleepers<'a> {
 
 impl TrackLoads for OnSleepers<'_> {
     fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
-        let (plan, placement) = (self.plan, self.placement);
+        let plan = self.plan;
+        // The moment's and the sleepers' kernels have the same positions (`with_sleepers`): one
+        // placement of the forces serves both.
+        let placed = Placed::new(self.placement, plan.moment.positions, plan.dt_s, p);
         let mut at_contact = Loads::unknown(p.len());
-        at_contact.moment = convolve(&plan.moment, placement, plan.dt_s, p, wanted.from);
-        let sleepers = sleeper_loads(&plan.sleepers, placement, plan.dt_s, p, wanted.from);
+        at_contact.moment = convolve(&plan.moment, &placed, wanted.from);
+        let sleepers = sleeper_loads(&plan.sleepers, &placed, wanted.from);
         AllLoads { at_contact, sleepers }
     }
 }
@@ -597,6 +600,8 @@ impl Side for DiscreteLiteral<'_> {
 struct Placed<'p> {
     p: &'p [f64],
     d6: f64,
+    /// The positions per bay the spots are among.
+    positions: usize,
     spots: Vec<Spot>,
     stretches: Stretches,
     weights: Weights,
@@ -613,7 +618,7 @@ impl<'p> Placed<'p> {
             stretches.push(i, spot);
             weights.push(d6 * (at(i as isize - 1) + 4.0 * p[i] + at(i as isize + 1)), spot.alpha);
         }
-        Placed { p, d6, spots, stretches, weights }
+        Placed { p, d6, positions, spots, stretches, weights }
     }
 
     /// Node n's own weight as the last node: Δt(P_{n−1} + 2P_n)/6.
@@ -625,9 +630,9 @@ impl<'p> Placed<'p> {
 
 /// y_n = Σᵢ K_{n,i}·qᵢ (the module doc) at every step n ≥ `from` for the forces `p` (P_0 = 0), with
 /// `kernel` interpolated at the nodes' positions; 0 before `from`.
-pub(crate) fn convolve(kernel: &BayKernel, placement: Placement, dt_s: f64, p: &[f64], from: usize) -> Vec<f64> {
-    let mut out = vec![0.0; p.len()];
-    let placed = Placed::new(placement, kernel.positions, dt_s, p);
+fn convolve(kernel: &BayKernel, placed: &Placed, from: usize) -> Vec<f64> {
+    debug_assert_eq!(placed.positions, kernel.positions);
+    let mut out = vec![0.0; placed.p.len()];
     for (n, y) in out.iter_mut().enumerate().skip(from) {
         let range = (n.saturating_sub(kernel.lags - 1), n);
         let rows = |_, p| [Some(p)];
@@ -698,6 +703,14 @@ impl SleeperKernels {
 }
 
 impl SleeperKernels {
+    /// The kernels a run on `track` by `method` uses: at [`BAY_POSITIONS`], for its Δt, horizon
+    /// and frequency grid (errors as [`SleeperKernels::new`]).
+    pub fn for_run(track: &Track, method: &Method) -> Result<SleeperKernels> {
+        let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+        let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+        SleeperKernels::new(track, dt, horizon, f_max, df, BAY_POSITIONS)
+    }
+
     /// Whether they were tabulated for this Δt and horizon.
     pub fn is_for(&self, dt_s: f64, horizon_s: f64) -> bool {
         self.dt_s == dt_s && self.horizon_s == horizon_s
@@ -720,16 +733,10 @@ impl SleeperLoads {
 
 /// The rail-seat and ballast forces of the reported sleepers at every step n ≥ `from` (the
 /// largest of each over them), by the same time-variant product rule as [`convolve`]; 0 before.
-pub(crate) fn sleeper_loads(
-    kernels: &SleeperKernels,
-    placement: Placement,
-    dt_s: f64,
-    p: &[f64],
-    from: usize,
-) -> SleeperLoads {
-    let n_all = p.len();
+fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> SleeperLoads {
+    debug_assert_eq!(placed.positions, kernels.positions);
+    let n_all = placed.p.len();
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
-    let placed = Placed::new(placement, kernels.positions, dt_s, p);
     let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
     let count = (hi - lo + 1) as usize;
     let lags = kernels.rail_seat.lags;
