@@ -181,6 +181,8 @@ fn track_models_on_sleepers_against_the_reference_and_the_continuous_track() {
     println!("track-models on sleepers: largest difference from the reference {:.3}% ({})", 100.0 * worst.0, worst.1);
     // Measured 0.136% (Euler, 25 m/s); the issue allows 3%, this asserts about 10 times the measured.
     assert!(worst.0 < 0.015, "{worst:?}");
+    // At walking pace the sleepers are a physical bound, not an error: measured +0.016%, +0.052%,
+    // −0.007% (Euler, 1, 2, 5 m/s) and +0.046%, +0.37%, −0.22% (Timoshenko).
     for m in ["euler", "timoshenko"] {
         for v in [1.0, 2.0, 5.0] {
             let (d, c) = (at(m, "discrete", v), at(m, "continuous", v));
