@@ -25,6 +25,27 @@ pub(crate) struct Fit {
     pub pairs: Vec<(Complex64, Complex64)>,
 }
 
+/// [`subspace`] for several channels that share their poles (y_c,k ≈ Σ_m c_{c,m} z_m^k): each
+/// channel's rows of the Hankel-like matrix, stacked. The stacked matrix's row space is still
+/// spanned by the vectors (z_m^{l_q})_q, so ESPRIT on it finds the poles common to all the
+/// channels, each channel weighted by its size. All channels must have the same length.
+pub(crate) fn subspace_of_channels(channels: &[&[f64]], lags: &[usize], rows: usize) -> Subspace {
+    let k = channels[0].len();
+    debug_assert!(channels.iter().all(|y| y.len() == k));
+    let lag_span = *lags.last().unwrap();
+    let free = k - 1 - lag_span;
+    let rows = rows.min(free + 1).max(1);
+    let offsets: Vec<usize> =
+        (0..rows).map(|r| if rows == 1 { 0 } else { (r * free + (rows - 1) / 2) / (rows - 1) }).collect();
+    let stacked =
+        DMatrix::from_fn(rows * channels.len(), lags.len(), |r, q| channels[r / rows][offsets[r % rows] + lags[q]]);
+    let shifts: Vec<(usize, usize)> =
+        (0..lags.len()).filter_map(|i| lags.iter().position(|&l| l == lags[i] + 1).map(|j| (i, j))).collect();
+    // Tall when there are many channels: its V is wanted directly.
+    let svd = stacked.try_svd(false, true, SVD_CONVERGENCE, 0).expect("no iteration limit");
+    Subspace { v_t: svd.v_t.expect("v_t computed"), sigma: svd.singular_values, shifts }
+}
+
 /// The right singular vectors of a Hankel-like matrix of the samples, its singular values, and the
 /// column pairs (l, l + 1) that ESPRIT needs.
 pub(crate) struct Subspace {

@@ -212,11 +212,19 @@ impl SpeedPlan {
         }
     }
 
-    /// Does now what `method` would do on first use (the fast method's fit on a uniform track), so
-    /// that the runs sharing the plan find it done.
+    /// Does now what `method` would do on first use (the fast method's fit on a uniform track, or
+    /// of the sleepers' kernels on a discrete one, which the track's plans share), so that the runs
+    /// sharing the plan find it done.
     pub fn prepare(&self, method: &Method) {
-        if let (ModelPlan::Uniform(_), SolverMethod::Fast) = (&self.model, method.solver) {
-            self.fast_track();
+        match (&self.model, method.solver) {
+            (ModelPlan::Uniform(_), SolverMethod::Fast) => {
+                self.fast_track();
+            }
+            (ModelPlan::Sleepers(d), SolverMethod::Fast) => {
+                // A track without a fit runs the literal sums: nothing to report here.
+                let _ = d.sleepers.fits();
+            }
+            (_, SolverMethod::Literal) => {}
         }
     }
 

@@ -37,11 +37,14 @@ use super::{
     check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
 };
 use crate::error::{Error, Result};
-use crate::problem::{Method, Problem};
+use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
 use crate::vehicle::GreenSum;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
+
+mod sleeper_fit;
+pub use sleeper_fit::{ForceFit, SleeperFitReport, SleeperFits, SLEEPER_HEADS, SLEEPER_TOLERANCE};
 
 /// The fewest time steps in which the contact may cross a bay (the sleeper spacing at least
 /// this many V·Δt): below, the time steps would not resolve the sleeper passing V/d, nor the
@@ -253,7 +256,8 @@ impl TrackModel for DiscretePlan {
         let placement = Placement::new(sleepers, problem.speed_m_s, dt);
         let track = DiscreteLiteral::new(self, placement);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
-        run(problem, dt, EveryNode { track, vehicle }, &OnSleepers { plan: self, placement })
+        let fast = method.solver == SolverMethod::Fast;
+        run(problem, dt, EveryNode { track, vehicle }, &OnSleepers { plan: self, placement, fast })
     }
 }
 
@@ -262,6 +266,8 @@ impl TrackModel for DiscretePlan {
 struct OnSleepers<'a> {
     plan: &'a DiscretePlan,
     placement: Placement,
+    /// The fast method: the sleepers' forces by their fits' recursions, when they have one.
+    fast: bool,
 }
 
 impl TrackLoads for OnSleepers<'_> {
@@ -272,7 +278,10 @@ impl TrackLoads for OnSleepers<'_> {
         let placed = Placed::new(self.placement, plan.moment.positions, plan.dt_s, p);
         let mut at_contact = Loads::unknown(p.len());
         at_contact.moment = convolve(&plan.moment, &placed, wanted.from);
-        let sleepers = sleeper_loads(&plan.sleepers, &placed, wanted.from);
+        let sleepers = match (self.fast, plan.sleepers.fits()) {
+            (true, Ok(fits)) => sleeper_fit::sleeper_loads_fast(&plan.sleepers, fits, &placed, wanted.from),
+            _ => sleeper_loads(&plan.sleepers, &placed, wanted.from),
+        };
         AllLoads { at_contact, sleepers }
     }
 }
@@ -665,6 +674,8 @@ pub struct SleeperKernels {
     dt_s: f64,
     horizon_s: f64,
     grid_hz: (f64, f64),
+    /// The fast method's fits of the kernels' bodies, made on first use.
+    fits: OnceLock<std::result::Result<SleeperFits, String>>,
 }
 
 impl SleeperKernels {
@@ -698,6 +709,7 @@ impl SleeperKernels {
             dt_s,
             horizon_s,
             grid_hz: (max_frequency_hz, frequency_step_hz),
+            fits: OnceLock::new(),
         })
     }
 }
@@ -709,6 +721,12 @@ impl SleeperKernels {
         let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
         let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
         SleeperKernels::new(track, dt, horizon, f_max, df, BAY_POSITIONS)
+    }
+
+    /// The fast method's fits of the kernels' bodies (made on first use, then kept), or why there
+    /// are none: then the fast method takes the literal sums for the sleepers.
+    pub fn fits(&self) -> std::result::Result<&SleeperFits, &str> {
+        self.fits.get_or_init(|| SleeperFits::new(self)).as_ref().map_err(String::as_str)
     }
 
     /// Whether they were tabulated for this Δt and horizon.
@@ -734,14 +752,25 @@ impl SleeperLoads {
 /// The rail-seat and ballast forces of the reported sleepers at every step n ≥ `from` (the
 /// largest of each over them), by the same time-variant product rule as [`convolve`]; 0 before.
 fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> SleeperLoads {
+    reported_forces(kernels, placed, from, kernels.rail_seat.lags - 1, |_, _| None)
+}
+
+/// The reported sleepers' largest forces at every step n ≥ `from`: the direct sums over the lags
+/// 0..=`head`, plus `body(sleeper, n)`'s (rail-seat, ballast) forces from the lags after it, if any.
+fn reported_forces(
+    kernels: &SleeperKernels,
+    placed: &Placed,
+    from: usize,
+    head: usize,
+    body: impl Fn(i64, usize) -> Option<(f64, f64)>,
+) -> SleeperLoads {
     debug_assert_eq!(placed.positions, kernels.positions);
     let n_all = placed.p.len();
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
     let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
     let count = (hi - lo + 1) as usize;
-    let lags = kernels.rail_seat.lags;
     for n in from..n_all {
-        let range = (n.saturating_sub(lags - 1), n);
+        let range = (n.saturating_sub(head), n);
         let spot = &placed.spots[n];
         let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         for j in REPORTED_SLEEPERS.map(|r| spot.sleeper + r) {
@@ -770,6 +799,10 @@ fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> Slee
                 };
                 seat += own(&kernels.rail_seat);
                 ballast += own(&kernels.ballast);
+            }
+            if let Some((s, b)) = body(j, n) {
+                seat += s;
+                ballast += b;
             }
             seat_max = seat_max.max(seat);
             ballast_max = ballast_max.max(ballast);
