@@ -701,7 +701,9 @@ mod tests {
     }
 
     /// On any force history the fast forces are the literal ones within the fit's bound, and the
-    /// bound is the tolerance's.
+    /// bound is the tolerance's. Measured: Euler (head 128; 62 and 44 terms) 8.8·10⁻⁸ and 3.4·10⁻⁷
+    /// of the static force against bounds of 7.1·10⁻⁶ and 9.7·10⁻⁶; Timoshenko (head 512; 98 and
+    /// 62 terms) 2.3·10⁻⁸ and 6.9·10⁻⁸ against 7.9·10⁻⁶ and 6.9·10⁻⁶.
     #[test]
     fn the_fast_sleeper_forces_are_the_literal_ones_within_the_bound() {
         for (json, speed) in
@@ -726,16 +728,6 @@ mod tests {
             let rows =
                 |k: &BackToFront| k.samples.chunks_exact(k.lags).nth(static_row()).unwrap().iter().sum::<f64>() * dt;
             for from in [0, 5000] {
-                let (mut tl, mut tf) = (f64::INFINITY, f64::INFINITY);
-                for _ in 0..5 {
-                    let t0 = std::time::Instant::now();
-                    let _ = sleeper_loads(&kernels, &placed, from);
-                    tl = tl.min(t0.elapsed().as_secs_f64());
-                    let t0 = std::time::Instant::now();
-                    let _ = sleeper_loads_fast(&kernels, fits, &placed, from);
-                    tf = tf.min(t0.elapsed().as_secs_f64());
-                }
-                println!("literal {tl:.4}, fast {tf:.4}");
                 let literal = sleeper_loads(&kernels, &placed, from);
                 let fast = sleeper_loads_fast(&kernels, fits, &placed, from);
                 for (name, a, b, fit, k) in [
@@ -755,5 +747,16 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A horizon too short for a fit after the longest head: no fit, and the reason says so (the
+    /// fast method then takes the literal sums).
+    #[test]
+    fn a_horizon_too_short_for_a_fit_has_none() {
+        let (problem, method) = Case::from_json_str(r#"{"support": "discrete"}"#).unwrap().resolve().unwrap();
+        let (dt, f_max, df) = (method.time_step_s, method.green_max_frequency_hz, method.green_frequency_step_hz);
+        let kernels = SleeperKernels::new(&problem.track, dt, 0.02, f_max, df, 24).unwrap();
+        let why = kernels.fits().expect_err("no fit");
+        assert!(why.contains("too short"), "{why}");
     }
 }
