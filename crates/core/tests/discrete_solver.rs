@@ -2,7 +2,7 @@
 //! `../shared/reference/track/discrete.csv` and the discrete rows of `timoshenko.csv` through the
 //! library, the static state above a sleeper and at midspan (`checks.csv`), the sleeper-passing
 //! oscillation with no flat, the continuous limit of a short spacing, the interpolation across the
-//! bay, and the fast method on sleepers being the literal one.
+//! bay, and the fast method on sleepers being the literal one to rounding.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -233,10 +233,13 @@ fn the_interpolation_across_the_bay_converges() {
     assert!(d2 < 1e-3, "{d2}");
 }
 
-/// On sleepers the fast method runs the literal time-variant convolution: the same numbers, bit for
-/// bit.
+/// On sleepers the fast method takes the displacement's and the moment's sums by FFT: the literal
+/// method's numbers up to rounding, in every history column (relative to its largest value) and
+/// every summary field. The sums agree to 10⁻¹⁵ (the unit tests of `track_discrete::fft`), but a
+/// rounding's change moves a Newton iteration count of the contact, and the run carries it:
+/// measured 1.3·10⁻⁹ (contact force; the moment 1.9·10⁻¹⁰) in the history, 2.7·10⁻¹⁰ in the summary.
 #[test]
-fn on_sleepers_fast_is_the_literal_method() {
+fn on_sleepers_fast_is_the_literal_method_to_rounding() {
     let (problem, method) =
         resolve(r#"{"speed_m_s": 25.0, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.45}"#);
     let plan = plan(&problem, &method);
@@ -244,10 +247,29 @@ fn on_sleepers_fast_is_the_literal_method() {
     let fast = Method { solver: SolverMethod::Fast, ..method };
     let a = solve_planned(&problem, &literal, &plan).unwrap();
     let b = solve_planned(&problem, &fast, &plan).unwrap();
-    assert_eq!(a.summary.values().map(f64::to_bits), b.summary.values().map(f64::to_bits));
+    let mut worst_history = 0.0_f64;
     for ((name, x), (_, y)) in a.history.columns().into_iter().zip(b.history.columns()) {
-        assert!(x.iter().zip(y).all(|(x, y)| x.to_bits() == y.to_bits()), "{name}");
+        let scale = x.iter().filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mut worst = 0.0_f64;
+        for (u, v) in x.iter().zip(y) {
+            assert_eq!(u.is_nan(), v.is_nan(), "{name}: NaN in one method only");
+            if u.is_finite() {
+                worst = worst.max((u - v).abs() / scale);
+            }
+        }
+        println!("{name}: fast within {worst:.1e} of literal");
+        assert!(worst < 1e-8, "{name}: {worst:e}");
+        worst_history = worst_history.max(worst);
     }
+    let mut worst_summary = 0.0_f64;
+    for (u, v) in a.summary.values().into_iter().zip(b.summary.values()) {
+        assert_eq!(u.is_nan(), v.is_nan());
+        if u.is_finite() && u != 0.0 {
+            worst_summary = worst_summary.max(rel(v, u));
+        }
+    }
+    println!("fast/literal: history {worst_history:.1e}, summary {worst_summary:.1e}");
+    assert!(worst_summary < 3e-9, "{worst_summary:e}");
 }
 
 /// Bad sleepers are refused, naming the field: a spacing not above 0, an offset outside

@@ -121,7 +121,7 @@ pub(crate) fn direct(kernels: &LoadKernels, p: &[f64], wanted: Wanted) -> Loads 
 
 /// The FFT plans of the process, made once per size and shared (a plan is the FFT's twiddle
 /// factors and its choice of algorithm: the same for every caller, and slow to make).
-fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
+pub(crate) fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
     static PLANNER: OnceLock<Mutex<RealFftPlanner<f64>>> = OnceLock::new();
     PLANNER.get_or_init(|| Mutex::new(RealFftPlanner::new()))
 }

@@ -37,11 +37,13 @@ use super::{
     check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
 };
 use crate::error::{Error, Result};
-use crate::problem::{Method, Problem};
+use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
 use crate::vehicle::GreenSum;
 use std::sync::Arc;
+
+mod fft;
 
 /// The fewest time steps in which the contact may cross a bay (the sleeper spacing at least
 /// this many V·Δt): below, the time steps would not resolve the sleeper passing V/d, nor the
@@ -241,8 +243,9 @@ impl BackToFront {
     }
 }
 
-/// On sleepers both methods take the time-variant direct sums: the displacement's in the loop,
-/// then the moment's and the sleepers' forces.
+/// On sleepers the literal method takes the time-variant direct sums: the displacement's in the
+/// loop, then the moment's and the sleepers' forces. The fast method takes the displacement's and
+/// the moment's by partitioned FFT convolution ([`fft`]), the same sums up to rounding.
 impl TrackModel for DiscretePlan {
     fn solve<R: Record>(&self, _: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let Some(sleepers) = sleepers(&problem.track) else {
@@ -251,17 +254,28 @@ impl TrackModel for DiscretePlan {
         let dt = method.time_step_s;
         check_tail(self.displacement.tail_ratio(), MAX_TAIL_RATIO, method)?;
         let placement = Placement::new(sleepers, problem.speed_m_s, dt);
-        let track = DiscreteLiteral::new(self, placement);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
-        run(problem, dt, EveryNode { track, vehicle }, &OnSleepers { plan: self, placement })
+        let loads = OnSleepers { plan: self, placement, method: method.solver };
+        match method.solver {
+            SolverMethod::Literal => {
+                let track = DiscreteLiteral::new(self, placement);
+                run(problem, dt, EveryNode { track, vehicle }, &loads)
+            }
+            SolverMethod::Fast => {
+                let track = fft::DiscreteFast::new(self, placement);
+                run(problem, dt, EveryNode { track, vehicle }, &loads)
+            }
+        }
     }
 }
 
-/// The track loads on sleepers: the moment by the time-variant direct sum, the sleepers' largest
-/// forces; the per-metre loads do not apply (NaN).
+/// The track loads on sleepers: the moment by the time-variant direct sum (literal) or by FFT
+/// (fast), the sleepers' largest forces; the per-metre loads do not apply (NaN).
 struct OnSleepers<'a> {
     plan: &'a DiscretePlan,
     placement: Placement,
+    /// Which sums the moment takes.
+    method: SolverMethod,
 }
 
 impl TrackLoads for OnSleepers<'_> {
@@ -271,7 +285,10 @@ impl TrackLoads for OnSleepers<'_> {
         // placement of the forces serves both.
         let placed = Placed::new(self.placement, plan.moment.positions, plan.dt_s, p);
         let mut at_contact = Loads::unknown(p.len());
-        at_contact.moment = convolve(&plan.moment, &placed, wanted.from);
+        at_contact.moment = match self.method {
+            SolverMethod::Literal => convolve(&plan.moment, &placed, wanted.from),
+            SolverMethod::Fast => fft::convolve(&plan.moment, &placed, wanted.from),
+        };
         let sleepers = sleeper_loads(&plan.sleepers, &placed, wanted.from);
         AllLoads { at_contact, sleepers }
     }
@@ -531,12 +548,20 @@ pub(crate) struct DiscreteLiteral<'a> {
     weights: Weights,
     /// The next node's displacement less its slope times its force, once predicted.
     history: f64,
+    /// The largest lag summed (N for the whole sum; the fast side's head sums fewer).
+    head_lags: usize,
 }
 
 impl<'a> DiscreteLiteral<'a> {
     /// The direct sum on a plan's displacement kernel, the nodes placed by `placement`.
     pub fn new(plan: &'a DiscretePlan, placement: Placement) -> DiscreteLiteral<'a> {
+        DiscreteLiteral::with_head(plan, placement, plan.displacement.lags - 1)
+    }
+
+    /// As [`DiscreteLiteral::new`], summing only the lags up to `head_lags` (at most N).
+    fn with_head(plan: &'a DiscretePlan, placement: Placement, head_lags: usize) -> DiscreteLiteral<'a> {
         let kernel = &plan.displacement;
+        let head_lags = head_lags.min(kernel.lags - 1);
         let spots = vec![placement.spot(kernel.positions, 0), placement.spot(kernel.positions, 1)];
         DiscreteLiteral {
             kernel,
@@ -547,6 +572,7 @@ impl<'a> DiscreteLiteral<'a> {
             stretches: Stretches::default(),
             weights: Weights::default(),
             history: 0.0,
+            head_lags,
         }
     }
 
@@ -562,8 +588,8 @@ impl Side for DiscreteLiteral<'_> {
         let n = self.forces.len();
         let kernel = self.kernel;
         // Σ over the complete nodes within the horizon, i = max(0, n − N)..=n − 2 (a row on either
-        // side of a sleeper is the same: h is periodic in ξ).
-        let start = n.saturating_sub(kernel.lags - 1);
+        // side of a sleeper is the same: h is periodic in ξ); N the head's lags if fewer.
+        let start = n.saturating_sub(self.head_lags);
         let range = (start, n.saturating_sub(1));
         let [stored] =
             time_variant_sum([&kernel.reversed], kernel.positions, &self.stretches, &self.weights, n, range, |_, p| {

@@ -1,0 +1,423 @@
+//! The fast method's sums on sleepers (issue 14): the moment after the loop and the displacement in
+//! it, as sums of P time-invariant convolutions, by uniformly partitioned FFT convolution.
+//!
+//! The kernel K_{n,i} = h_{pᵢ}(n − i)·(1 − αᵢ) + h_{pᵢ+1}(n − i)·αᵢ is parameterised by the source's
+//! bay position, so with the per-row "placed force" signals F_r(i) (node i's weight on row r:
+//! qᵢ(1 − αᵢ) on row pᵢ, qᵢαᵢ on row pᵢ + 1, row P being row 0 of the next bay),
+//! y_n = Σ_r Σ_{i<n} h_r(n − i)·F_r(i) + K_{n,n}·q_n': the sources before n by P time-invariant
+//! convolutions, the last node n by its own weight q_n' = Δt(P_{n−1} + 2P_n)/6 as the literal sum.
+//!
+//! The convolutions are taken together in the frequency domain ([`Partitions`], [`Sources`]): with
+//! g_r(j) = h_r(j + 1) (the lags from 1 on) cut into partitions of B lags, and overlap-save blocks of
+//! B sources, output block m (y_{mB+1}..y_{mB+B}) is Σ_k Σ_r X_{r,m−k}·G_{r,k}, X the spectrum of
+//! source blocks m − k − 1 and m − k of row r, G that of row r's partition k: one inverse FFT per
+//! output block. Each row is active (nonzero) only while the contact is over its bay position, ~2/P
+//! of the time, so a source block's spectra are made, and multiplied, only for its active rows.
+//!
+//! - The moment after the loop ([`convolve`]) takes every partition.
+//! - The displacement in the loop ([`DiscreteFast`]) takes the partitions k ≥ 1 (lags > B, all from
+//!   complete sources when the output block starts), and sums the lags 0..=B directly, as the
+//!   literal method does.
+//!
+//! They are the literal sums up to the FFT's rounding (~10⁻¹⁵ of the sum of |terms| per bin; the
+//! tests measure 5·10⁻¹⁶ of the largest value and bound it at 5·10⁻¹⁵).
+
+use super::{kernel_at, BayKernel, DiscreteLiteral, DiscretePlan, Placed, Placement, Spot};
+use crate::solver::loads::planner;
+use crate::solver::{Prediction, RailAt, Side};
+use num_complex::Complex64;
+use realfft::{ComplexToReal, RealToComplex};
+use std::sync::Arc;
+
+/// The sources per block (and lags per partition) of the moment's convolution after the loop.
+pub const MOMENT_BLOCK: usize = 128;
+
+/// The sources per block (and lags per partition) of the displacement's convolution in the loop:
+/// lags up to this are summed directly at every step.
+pub const LOOP_BLOCK: usize = 64;
+
+/// One kernel's rows from lag 1 on, g_r(j) = h_r(j + 1), cut into partitions of B lags, each
+/// partition's spectrum (a 2B-point real FFT of its B lags and B zeros, divided by 2B: the inverse
+/// transform is not normalised), with the FFT plans.
+struct Partitions {
+    block: usize,
+    /// K, the partitions per row.
+    count: usize,
+    /// B + 1, the bins of a 2B-point real spectrum.
+    bins: usize,
+    /// Row r's partition k at ((r·K) + k)·bins.
+    spectra: Vec<Complex64>,
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+}
+
+impl Partitions {
+    fn new(kernel: &BayKernel, block: usize) -> Partitions {
+        let size = 2 * block;
+        let (forward, inverse) = {
+            let mut planner = planner().lock().unwrap_or_else(|e| e.into_inner());
+            (planner.plan_fft_forward(size), planner.plan_fft_inverse(size))
+        };
+        let count = (kernel.lags - 1).div_ceil(block);
+        let bins = block + 1;
+        let scale = 1.0 / size as f64;
+        let mut spectra = Vec::with_capacity(kernel.positions * count * bins);
+        let mut input = forward.make_input_vec();
+        let mut output = forward.make_output_vec();
+        let mut scratch = forward.make_scratch_vec();
+        for r in 0..kernel.positions {
+            let row = kernel.row(r);
+            for k in 0..count {
+                let lo = 1 + k * block;
+                let hi = (lo + block).min(kernel.lags);
+                input.fill(0.0);
+                for (x, h) in input.iter_mut().zip(&row[lo..hi]) {
+                    *x = h * scale;
+                }
+                forward.process_with_scratch(&mut input, &mut output, &mut scratch).expect("sizes from the plan");
+                spectra.extend_from_slice(&output);
+            }
+        }
+        Partitions { block, count, bins, spectra, forward, inverse }
+    }
+
+    fn spectrum(&self, row: usize, k: usize) -> &[Complex64] {
+        let at = (row * self.count + k) * self.bins;
+        &self.spectra[at..at + self.bins]
+    }
+}
+
+/// The spectra of one completed source block s: of each row active in block s − 1 or s, the FFT of
+/// its 2B samples over those two blocks.
+#[derive(Default)]
+struct BlockSpectra {
+    /// The block's index (to check the ring is read in step).
+    index: usize,
+    rows: Vec<usize>,
+    /// Row `rows[j]`'s spectrum at j·bins.
+    spectra: Vec<Complex64>,
+}
+
+/// The per-row signals F_r, block by block, and the spectra of the last K completed blocks.
+struct Sources {
+    block: usize,
+    rows: usize,
+    bins: usize,
+    /// Row r's last two blocks at r·2B: the one before at 0..B, the current at B..2B.
+    window: Vec<f64>,
+    /// Whether row r has a nonzero sample in the block before / the current block.
+    before: Vec<bool>,
+    current: Vec<bool>,
+    /// Samples in the current block.
+    fill: usize,
+    /// Blocks completed.
+    completed: usize,
+    /// Block s's spectra at s mod K.
+    ring: Vec<BlockSpectra>,
+    forward: Arc<dyn RealToComplex<f64>>,
+    input: Vec<f64>,
+    scratch: Vec<Complex64>,
+}
+
+impl Sources {
+    fn new(parts: &Partitions, rows: usize) -> Sources {
+        let (block, bins) = (parts.block, parts.bins);
+        Sources {
+            block,
+            rows,
+            bins,
+            window: vec![0.0; rows * 2 * block],
+            before: vec![false; rows],
+            current: vec![false; rows],
+            fill: 0,
+            completed: 0,
+            ring: (0..parts.count).map(|_| BlockSpectra::default()).collect(),
+            forward: parts.forward.clone(),
+            input: parts.forward.make_input_vec(),
+            scratch: parts.forward.make_scratch_vec(),
+        }
+    }
+
+    /// The next node's weights: `first` on row `spot.position`, `second` on the next row. When that
+    /// completes a block, its spectra are made if `transform` (a caller that will never read them
+    /// may skip them).
+    fn push(&mut self, spot: &Spot, first: f64, second: f64, transform: bool) {
+        let (b, at) = (self.block, self.fill);
+        let next = (spot.position + 1) % self.rows;
+        for (row, w) in [(spot.position, first), (next, second)] {
+            if w != 0.0 {
+                self.window[row * 2 * b + b + at] += w;
+                self.current[row] = true;
+            }
+        }
+        self.fill += 1;
+        if self.fill == b {
+            self.complete(transform);
+        }
+    }
+
+    fn complete(&mut self, transform: bool) {
+        let (b, bins) = (self.block, self.bins);
+        let index = self.completed;
+        let slot = index % self.ring.len();
+        let mut spectra = std::mem::take(&mut self.ring[slot]);
+        spectra.index = index;
+        spectra.rows.clear();
+        spectra.spectra.clear();
+        for r in 0..self.rows {
+            if !(self.before[r] || self.current[r]) {
+                continue;
+            }
+            let window = &mut self.window[r * 2 * b..(r + 1) * 2 * b];
+            if transform {
+                self.input.copy_from_slice(window);
+                spectra.rows.push(r);
+                let from = spectra.spectra.len();
+                spectra.spectra.resize(from + bins, Complex64::default());
+                self.forward
+                    .process_with_scratch(&mut self.input, &mut spectra.spectra[from..], &mut self.scratch)
+                    .expect("sizes from the plan");
+            }
+            // The current block becomes the one before.
+            let (old, new) = window.split_at_mut(b);
+            old.copy_from_slice(new);
+            new.fill(0.0);
+        }
+        self.ring[slot] = spectra;
+        std::mem::swap(&mut self.before, &mut self.current);
+        self.current.fill(false);
+        self.fill = 0;
+        self.completed += 1;
+    }
+}
+
+/// The accumulator and inverse FFT of output blocks.
+struct Outputs {
+    sum: Vec<Complex64>,
+    output: Vec<f64>,
+    scratch: Vec<Complex64>,
+}
+
+impl Outputs {
+    fn new(parts: &Partitions) -> Outputs {
+        Outputs {
+            sum: parts.inverse.make_input_vec(),
+            output: parts.inverse.make_output_vec(),
+            scratch: parts.inverse.make_scratch_vec(),
+        }
+    }
+
+    /// Σ_{i ≤ n−1} Σ_r g_r(n − 1 − i)·F_r(i) over the partitions k ≥ `first`, for n − 1 = mB..mB + B:
+    /// the last B samples of the inverse FFT of Σ_k Σ_r X_{r,m−k}·G_{r,k}. Needs the source blocks
+    /// up to m − `first` completed (and transformed where they are read).
+    fn block(&mut self, parts: &Partitions, sources: &Sources, m: usize, first: usize) -> &[f64] {
+        let bins = parts.bins;
+        debug_assert!(sources.completed + first > m, "output block {m} before its sources");
+        self.sum.fill(Complex64::default());
+        for k in first..parts.count.min(m + 1) {
+            let blocks = &sources.ring[(m - k) % sources.ring.len()];
+            debug_assert_eq!(blocks.index, m - k);
+            for (j, &r) in blocks.rows.iter().enumerate() {
+                let x = &blocks.spectra[j * bins..(j + 1) * bins];
+                for ((s, x), g) in self.sum.iter_mut().zip(x).zip(parts.spectrum(r, k)) {
+                    *s += x * g;
+                }
+            }
+        }
+        // Both factors are spectra of real sequences: the first and last bins are real.
+        self.sum[0].im = 0.0;
+        self.sum[bins - 1].im = 0.0;
+        parts
+            .inverse
+            .process_with_scratch(&mut self.sum, &mut self.output, &mut self.scratch)
+            .expect("sizes from the plan");
+        &self.output[parts.block..]
+    }
+}
+
+/// y_n = Σᵢ K_{n,i}·qᵢ at every step n ≥ `from` for the placed forces (0 before `from`), as the
+/// literal `convolve`, by the partitioned FFT convolution (the module doc). The blocks are on a
+/// fixed grid whatever `from`: each value is the same to the bit whether the whole history or only
+/// its end is asked for.
+pub(super) fn convolve(kernel: &BayKernel, placed: &Placed, from: usize) -> Vec<f64> {
+    debug_assert_eq!(placed.positions, kernel.positions);
+    let n_all = placed.p.len();
+    let mut out = vec![0.0; n_all];
+    if from >= n_all {
+        return out;
+    }
+    let parts = Partitions::new(kernel, MOMENT_BLOCK);
+    let b = parts.block;
+    let mut sources = Sources::new(&parts, kernel.positions);
+    let mut outputs = Outputs::new(&parts);
+    // Output block m holds y_{mB+1}..=y_{mB+B}; the first one wanted, and the first source block
+    // it reads.
+    let first_out = from.saturating_sub(1) / b;
+    let first_read = first_out.saturating_sub(parts.count - 1);
+    let last_out = (n_all - 1).saturating_sub(1) / b;
+    let (weights, spots) = (&placed.weights, &placed.spots);
+    for m in 0..=last_out {
+        let transform = m >= first_read;
+        for i in m * b..(m + 1) * b {
+            match i < n_all {
+                true => sources.push(&spots[i], weights.first[i], weights.second[i], transform),
+                false => sources.push(&spots[n_all - 1], 0.0, 0.0, transform),
+            }
+        }
+        if m < first_out {
+            continue;
+        }
+        let tail = outputs.block(&parts, &sources, m, 0);
+        for (t, y) in tail.iter().enumerate() {
+            let n = m * b + t + 1;
+            if n >= from && n < n_all {
+                out[n] = *y;
+            }
+        }
+    }
+    for (n, y) in out.iter_mut().enumerate().skip(from) {
+        *y += kernel_at(kernel, &placed.spots[n], n, n) * placed.own_weight(n);
+    }
+    out
+}
+
+/// The fast method's rail displacement at the contact on sleepers: the lags 0..=[`LOOP_BLOCK`]
+/// summed directly (the literal side over the last B nodes), the rest by the partitioned FFT
+/// convolution of the complete sources, one output block of B steps at a time (the module doc).
+pub(crate) struct DiscreteFast<'a> {
+    head: DiscreteLiteral<'a>,
+    parts: Partitions,
+    sources: Sources,
+    outputs: Outputs,
+    /// The tail of the output block `tail_block`: for n − 1 = mB + t, `tail[t]`.
+    tail: Vec<f64>,
+    tail_block: Option<usize>,
+}
+
+impl<'a> DiscreteFast<'a> {
+    /// The fast sum on a plan's displacement kernel, the nodes placed by `placement`.
+    pub fn new(plan: &'a DiscretePlan, placement: Placement) -> DiscreteFast<'a> {
+        let parts = Partitions::new(&plan.displacement, LOOP_BLOCK);
+        let head = DiscreteLiteral::with_head(plan, placement, parts.block);
+        let sources = Sources::new(&parts, plan.displacement.positions);
+        let outputs = Outputs::new(&parts);
+        DiscreteFast { head, tail: vec![0.0; parts.block], parts, sources, outputs, tail_block: None }
+    }
+}
+
+impl Side for DiscreteFast<'_> {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
+        let n = self.head.forces.len();
+        let (m, t) = ((n - 1) / self.parts.block, (n - 1) % self.parts.block);
+        if self.tail_block != Some(m) {
+            // The sources up to block m − 1 are complete: q_{mB−1} took P_{mB} (n ≥ mB + 1).
+            let tail = self.outputs.block(&self.parts, &self.sources, m, 1);
+            self.tail.copy_from_slice(tail);
+            self.tail_block = Some(m);
+        }
+        let head = self.head.predict();
+        self.head.history += self.tail[t];
+        Prediction { at_zero_force_m: self.head.history, ..head }
+    }
+
+    fn advance(&mut self, p: f64) -> RailAt {
+        let n = self.head.forces.len();
+        let rail = self.head.advance(p);
+        // q_{n−1} is complete now: a source of the tail.
+        let weights = &self.head.weights;
+        let (first, second) = (weights.first[n - 1], weights.second[n - 1]);
+        self.sources.push(&self.head.spots[n - 1], first, second, true);
+        rail
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::track::{Sleepers, Support, Track};
+    use crate::Case;
+
+    /// A force history with impacts and lost contact, several output blocks long and not a multiple
+    /// of one, P_0 = 0.
+    fn forces(len: usize) -> Vec<f64> {
+        (0..len)
+            .map(|i| {
+                let t = i as f64;
+                let k = i % 1700;
+                let impact = if k < 40 { 2e5 * (std::f64::consts::PI * k as f64 / 40.0).sin() } else { 0.0 };
+                if i == 0 || (k > 40 && k < 70) {
+                    0.0
+                } else {
+                    1e5 * (1.0 + 0.2 * (0.01 * t).sin()) + impact
+                }
+            })
+            .collect()
+    }
+
+    /// A discrete paper track's plan at `speed` with a short horizon (a quick tabulation).
+    fn plan(speed: f64, offset: f64) -> (DiscretePlan, Placement) {
+        let (problem, method) = Case::default().resolve().unwrap();
+        let sleepers = Sleepers { sleeper_spacing_m: 0.6, sleeper_offset_m: offset };
+        let track = Track { support: Support::Discrete(sleepers), ..problem.track };
+        let (dt, f, df) = (method.time_step_s, method.green_max_frequency_hz, method.green_frequency_step_hz);
+        let plan = DiscretePlan::new(&track, speed, dt, method.green_horizon_s, f, df, super::super::BAY_POSITIONS);
+        (plan.unwrap(), Placement::new(sleepers, speed, dt))
+    }
+
+    fn largest(x: &[f64]) -> f64 {
+        x.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+    }
+
+    /// The moment by FFT is the direct sum, within 5·10⁻¹⁵ of its largest value (measured
+    /// 5.4·10⁻¹⁶), from any step; 0
+    /// before it; and from any step the same bits as for the whole history.
+    #[test]
+    fn the_moment_by_fft_is_the_direct_sum() {
+        for (speed, offset) in [(15.0, 0.0), (40.0, 0.37)] {
+            let (plan, placement) = plan(speed, offset);
+            let p = forces(6_007);
+            let placed = Placed::new(placement, plan.moment.positions, plan.dt_s, &p);
+            let whole = convolve(&plan.moment, &placed, 0);
+            for from in [0, 1, 2, 129, 1000, 3333, 6006] {
+                let direct = super::super::convolve(&plan.moment, &placed, from);
+                let fast = convolve(&plan.moment, &placed, from);
+                let scale = largest(&direct);
+                let worst = direct.iter().zip(&fast).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale;
+                println!("{speed} m/s, from {from}: moment by FFT within {worst:.2e} of the direct sum");
+                assert!(worst < 5e-15, "{speed} m/s from {from}: {worst:e}");
+                assert!(fast[..from].iter().all(|v| *v == 0.0), "before {from}");
+                assert!(whole[from..].iter().zip(&fast[from..]).all(|(a, b)| a.to_bits() == b.to_bits()), "{from}");
+            }
+        }
+    }
+
+    /// The fast side's displacements, predicted and advanced on a forced history, are the literal
+    /// side's within 5·10⁻¹⁵ of their largest (measured 4.0·10⁻¹⁶); its compliances are the literal
+    /// side's (its head).
+    #[test]
+    fn the_fast_side_is_the_literal_side() {
+        for (speed, offset) in [(15.0, 0.11), (40.0, 0.0)] {
+            let (plan, placement) = plan(speed, offset);
+            let p = forces(5_003);
+            let (mut literal, mut fast) = (DiscreteLiteral::new(&plan, placement), DiscreteFast::new(&plan, placement));
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            let mut worst_compliance = 0.0_f64;
+            for &force in &p[1..] {
+                let (x, y) = (literal.predict(), fast.predict());
+                worst_compliance = worst_compliance.max((x.compliance_m_n - y.compliance_m_n).abs() / x.compliance_m_n);
+                a.push(x.at_zero_force_m);
+                b.push(y.at_zero_force_m);
+                a.push(literal.advance(force).rail_m);
+                b.push(fast.advance(force).rail_m);
+            }
+            let scale = largest(&a);
+            let worst = a.iter().zip(&b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / scale;
+            println!(
+                "{speed} m/s: the fast side within {worst:.2e} of the literal one (compliance {worst_compliance:.1e})"
+            );
+            assert!(worst < 5e-15, "{speed} m/s: {worst:e}");
+            assert_eq!(worst_compliance, 0.0, "{speed} m/s: the head is the literal side's");
+        }
+    }
+}
