@@ -8,7 +8,8 @@
 //! - The paper case on a cached plan (`solve_planned`, as a sweep runs every offset of a speed),
 //!   against the continuous paper case's whole solve (target ≤ 10×), and whole from scratch
 //!   (`solve`): bounded by the time-variant sums, steps × lags per kernel row (the displacement's in
-//!   the loop, then the moment's and four sleepers' rail-seat and ballast forces).
+//!   the loop, then the moment's and four sleepers' rail-seat and ballast forces; the fast method
+//!   takes the displacement's and the moment's by FFT), and the literal method on the same plan.
 //! - `studies/track-models.json` (both rails × both supports) at 2 threads, once.
 
 use crate::{time_reps, Report};
@@ -80,6 +81,18 @@ pub fn bench_discrete(
         r,
         "discrete_paper_case_solve_planned",
         "discrete paper case, fast: solve_planned (plan cached, as a sweep over offsets)",
+        &t,
+    );
+    // The literal method on the same plan (it serves both on sleepers), side by side: the fast
+    // method's FFT sums against the time-variant direct sums.
+    let literal = wheelflat_core::Method { solver: wheelflat_core::SolverMethod::Literal, ..method };
+    let t = time_reps(REPS_DISCRETE, 1, || {
+        black_box(wheelflat_core::solve_planned(&problem, &literal, &plan).unwrap());
+    });
+    timed(
+        r,
+        "discrete_paper_case_solve_planned_literal",
+        "discrete paper case, literal: solve_planned (the same plan)",
         &t,
     );
     let t = time_reps(REPS_DISCRETE.min(3), 0, || {

@@ -38,15 +38,16 @@ pub const LOOP_BLOCK: usize = 64;
 
 /// One kernel's rows from lag 1 on, g_r(j) = h_r(j + 1), cut into partitions of B lags, each
 /// partition's spectrum (a 2B-point real FFT of its B lags and B zeros, divided by 2B: the inverse
-/// transform is not normalised), with the FFT plans.
+/// transform is not normalised), with the FFT plans. A spectrum is stored split ([`split`]): its
+/// B + 1 real parts, then its B + 1 imaginary parts.
 struct Partitions {
     block: usize,
     /// K, the partitions per row.
     count: usize,
     /// B + 1, the bins of a 2B-point real spectrum.
     bins: usize,
-    /// Row r's partition k at ((r·K) + k)·bins.
-    spectra: Vec<Complex64>,
+    /// Row r's partition k at ((r·K) + k)·2·bins.
+    spectra: Vec<f64>,
     forward: Arc<dyn RealToComplex<f64>>,
     inverse: Arc<dyn ComplexToReal<f64>>,
 }
@@ -61,7 +62,7 @@ impl Partitions {
         let count = (kernel.lags - 1).div_ceil(block);
         let bins = block + 1;
         let scale = 1.0 / size as f64;
-        let mut spectra = Vec::with_capacity(kernel.positions * count * bins);
+        let mut spectra = Vec::with_capacity(kernel.positions * count * 2 * bins);
         let mut input = forward.make_input_vec();
         let mut output = forward.make_output_vec();
         let mut scratch = forward.make_scratch_vec();
@@ -75,15 +76,25 @@ impl Partitions {
                     *x = h * scale;
                 }
                 forward.process_with_scratch(&mut input, &mut output, &mut scratch).expect("sizes from the plan");
-                spectra.extend_from_slice(&output);
+                let from = spectra.len();
+                spectra.resize(from + 2 * bins, 0.0);
+                split(&output, &mut spectra[from..]);
             }
         }
         Partitions { block, count, bins, spectra, forward, inverse }
     }
 
-    fn spectrum(&self, row: usize, k: usize) -> &[Complex64] {
-        let at = (row * self.count + k) * self.bins;
-        &self.spectra[at..at + self.bins]
+    fn spectrum(&self, row: usize, k: usize) -> &[f64] {
+        let at = (row * self.count + k) * 2 * self.bins;
+        &self.spectra[at..at + 2 * self.bins]
+    }
+}
+
+/// A spectrum's real parts, then its imaginary parts, into `out` (twice its length).
+fn split(spectrum: &[Complex64], out: &mut [f64]) {
+    let (re, im) = out.split_at_mut(spectrum.len());
+    for ((r, i), z) in re.iter_mut().zip(im).zip(spectrum) {
+        (*r, *i) = (z.re, z.im);
     }
 }
 
@@ -94,8 +105,8 @@ struct BlockSpectra {
     /// The block's index (to check the ring is read in step).
     index: usize,
     rows: Vec<usize>,
-    /// Row `rows[j]`'s spectrum at j·bins.
-    spectra: Vec<Complex64>,
+    /// Row `rows[j]`'s spectrum at j·2·bins, split ([`split`]).
+    spectra: Vec<f64>,
 }
 
 /// The per-row signals F_r, block by block, and the spectra of the last K completed blocks.
@@ -116,6 +127,7 @@ struct Sources {
     ring: Vec<BlockSpectra>,
     forward: Arc<dyn RealToComplex<f64>>,
     input: Vec<f64>,
+    output: Vec<Complex64>,
     scratch: Vec<Complex64>,
 }
 
@@ -134,6 +146,7 @@ impl Sources {
             ring: (0..parts.count).map(|_| BlockSpectra::default()).collect(),
             forward: parts.forward.clone(),
             input: parts.forward.make_input_vec(),
+            output: parts.forward.make_output_vec(),
             scratch: parts.forward.make_scratch_vec(),
         }
     }
@@ -172,11 +185,12 @@ impl Sources {
             if transform {
                 self.input.copy_from_slice(window);
                 spectra.rows.push(r);
-                let from = spectra.spectra.len();
-                spectra.spectra.resize(from + bins, Complex64::default());
                 self.forward
-                    .process_with_scratch(&mut self.input, &mut spectra.spectra[from..], &mut self.scratch)
+                    .process_with_scratch(&mut self.input, &mut self.output, &mut self.scratch)
                     .expect("sizes from the plan");
+                let from = spectra.spectra.len();
+                spectra.spectra.resize(from + 2 * bins, 0.0);
+                split(&self.output, &mut spectra.spectra[from..]);
             }
             // The current block becomes the one before.
             let (old, new) = window.split_at_mut(b);
@@ -193,7 +207,9 @@ impl Sources {
 
 /// The accumulator and inverse FFT of output blocks.
 struct Outputs {
-    sum: Vec<Complex64>,
+    /// Σ X·G, split ([`split`]).
+    sum: Vec<f64>,
+    spectrum: Vec<Complex64>,
     output: Vec<f64>,
     scratch: Vec<Complex64>,
 }
@@ -201,7 +217,8 @@ struct Outputs {
 impl Outputs {
     fn new(parts: &Partitions) -> Outputs {
         Outputs {
-            sum: parts.inverse.make_input_vec(),
+            sum: vec![0.0; 2 * parts.bins],
+            spectrum: parts.inverse.make_input_vec(),
             output: parts.inverse.make_output_vec(),
             scratch: parts.inverse.make_scratch_vec(),
         }
@@ -211,27 +228,65 @@ impl Outputs {
     /// the last B samples of the inverse FFT of Σ_k Σ_r X_{r,m−k}·G_{r,k}. Needs the source blocks
     /// up to m − `first` completed (and transformed where they are read).
     fn block(&mut self, parts: &Partitions, sources: &Sources, m: usize, first: usize) -> &[f64] {
-        let bins = parts.bins;
         debug_assert!(sources.completed + first > m, "output block {m} before its sources");
-        self.sum.fill(Complex64::default());
-        for k in first..parts.count.min(m + 1) {
-            let blocks = &sources.ring[(m - k) % sources.ring.len()];
-            debug_assert_eq!(blocks.index, m - k);
-            for (j, &r) in blocks.rows.iter().enumerate() {
-                let x = &blocks.spectra[j * bins..(j + 1) * bins];
-                for ((s, x), g) in self.sum.iter_mut().zip(x).zip(parts.spectrum(r, k)) {
-                    *s += x * g;
-                }
-            }
+        accumulate(&mut self.sum, parts, sources, m, first);
+        let bins = parts.bins;
+        let (re, im) = self.sum.split_at(bins);
+        for ((z, r), i) in self.spectrum.iter_mut().zip(re).zip(im) {
+            *z = Complex64::new(*r, *i);
         }
         // Both factors are spectra of real sequences: the first and last bins are real.
-        self.sum[0].im = 0.0;
-        self.sum[bins - 1].im = 0.0;
+        self.spectrum[0].im = 0.0;
+        self.spectrum[bins - 1].im = 0.0;
         parts
             .inverse
-            .process_with_scratch(&mut self.sum, &mut self.output, &mut self.scratch)
+            .process_with_scratch(&mut self.spectrum, &mut self.output, &mut self.scratch)
             .expect("sizes from the plan");
         &self.output[parts.block..]
+    }
+}
+
+/// sum = Σ_k Σ_r X_{r,m−k}·G_{r,k} over the partitions k ≥ `first` (the products bin by bin, on
+/// split spectra): explicit AVX2 when the CPU has it, the plain code's bits.
+fn accumulate(sum: &mut [f64], parts: &Partitions, sources: &Sources, m: usize, first: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { accumulate_avx2(sum, parts, sources, m, first) };
+        }
+    }
+    accumulate_plain(sum, parts, sources, m, first)
+}
+
+/// [`accumulate_plain`] compiled for AVX2 (no fused multiply-add: the same operations per bin, so
+/// the same bits).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn accumulate_avx2(sum: &mut [f64], parts: &Partitions, sources: &Sources, m: usize, first: usize) {
+    accumulate_plain(sum, parts, sources, m, first)
+}
+
+#[inline(always)]
+fn accumulate_plain(sum: &mut [f64], parts: &Partitions, sources: &Sources, m: usize, first: usize) {
+    let bins = parts.bins;
+    sum.fill(0.0);
+    let (sum_re, sum_im) = sum.split_at_mut(bins);
+    for k in first..parts.count.min(m + 1) {
+        let blocks = &sources.ring[(m - k) % sources.ring.len()];
+        debug_assert_eq!(blocks.index, m - k);
+        for (x, &r) in blocks.spectra.chunks_exact(2 * bins).zip(&blocks.rows) {
+            let (x_re, x_im) = x.split_at(bins);
+            let (g_re, g_im) = parts.spectrum(r, k).split_at(bins);
+            let (sum_im, x_im, g_re, g_im) = (&mut sum_im[..bins], &x_im[..bins], &g_re[..bins], &g_im[..bins]);
+            for b in 0..bins {
+                sum_re[b] += x_re[b] * g_re[b] - x_im[b] * g_im[b];
+                sum_im[b] += x_re[b] * g_im[b] + x_im[b] * g_re[b];
+            }
+        }
     }
 }
 
@@ -240,13 +295,18 @@ impl Outputs {
 /// fixed grid whatever `from`: each value is the same to the bit whether the whole history or only
 /// its end is asked for.
 pub(super) fn convolve(kernel: &BayKernel, placed: &Placed, from: usize) -> Vec<f64> {
+    convolve_in_blocks(kernel, placed, from, MOMENT_BLOCK)
+}
+
+/// [`convolve`] in blocks of `block` sources.
+fn convolve_in_blocks(kernel: &BayKernel, placed: &Placed, from: usize, block: usize) -> Vec<f64> {
     debug_assert_eq!(placed.positions, kernel.positions);
     let n_all = placed.p.len();
     let mut out = vec![0.0; n_all];
     if from >= n_all {
         return out;
     }
-    let parts = Partitions::new(kernel, MOMENT_BLOCK);
+    let parts = Partitions::new(kernel, block);
     let b = parts.block;
     let mut sources = Sources::new(&parts, kernel.positions);
     let mut outputs = Outputs::new(&parts);
@@ -297,7 +357,12 @@ pub(crate) struct DiscreteFast<'a> {
 impl<'a> DiscreteFast<'a> {
     /// The fast sum on a plan's displacement kernel, the nodes placed by `placement`.
     pub fn new(plan: &'a DiscretePlan, placement: Placement) -> DiscreteFast<'a> {
-        let parts = Partitions::new(&plan.displacement, LOOP_BLOCK);
+        DiscreteFast::in_blocks(plan, placement, LOOP_BLOCK)
+    }
+
+    /// As [`DiscreteFast::new`], in blocks of `block` steps.
+    fn in_blocks(plan: &'a DiscretePlan, placement: Placement, block: usize) -> DiscreteFast<'a> {
+        let parts = Partitions::new(&plan.displacement, block);
         let head = DiscreteLiteral::with_head(plan, placement, parts.block);
         let sources = Sources::new(&parts, plan.displacement.positions);
         let outputs = Outputs::new(&parts);
