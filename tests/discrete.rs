@@ -1,6 +1,6 @@
 //! Discrete sleepers through the binary: `simulate` (summary fields, per-sleeper values, NaN and
 //! null for what does not apply) and `green` (the bay-position flag, the point receptance above a
-//! sleeper and at midspan with its pinned-pinned peak).
+//! sleeper and at midspan with its pinned-pinned peak), and `sleeper-position` by both methods.
 
 mod common;
 use common::*;
@@ -61,4 +61,36 @@ fn green_on_sleepers_writes_the_receptance_above_a_sleeper_and_at_midspan() {
     // Outside the bay: bad input.
     let bad = wheelflat(&["green", &s(&file), "--out", &s(&out), "--bay-position-m", "0.6"]);
     assert_eq!(bad.status.code(), Some(2), "{}", String::from_utf8_lossy(&bad.stderr));
+}
+
+/// `studies/sleeper-position.json` (5-40 m/s × 12 offsets across the bay) by both methods: on
+/// sleepers the fast method takes the displacement's and the moment's sums by FFT, the literal
+/// method's sums to rounding; the issue asks for 10⁻⁴ on every point's peak force. Measured: 1.9·10⁻⁹
+/// (peak force), 6.1·10⁻¹⁰ (moment), 5.9·10⁻¹⁰ (rail seat), 1.7·10⁻¹⁰ (ballast): a rounding's
+/// change moves a Newton iteration count of the contact, and the run carries it.
+#[test]
+fn sleeper_position_study_by_both_methods() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study("sleeper-position.json")).unwrap()).unwrap();
+    let mut peaks = Vec::new();
+    for method in ["fast", "literal"] {
+        json["base"]["solver_method"] = method.into();
+        let file = dir.path().join(format!("sleeper-position-{method}.json"));
+        std::fs::write(&file, json.to_string()).unwrap();
+        let out = dir.path().join(method);
+        ok(&["sweep", &s(&file), "--out", &s(&out), "--quiet", "--threads", "2"]);
+        let (t, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
+        assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
+        peaks.push(t);
+    }
+    let mut worst = 0.0_f64;
+    for field in ["peak_force_n", "peak_bending_moment_nm", "peak_rail_seat_force_n", "peak_ballast_force_n"] {
+        let (a, b) = (peaks[0].f64s(field).unwrap(), peaks[1].f64s(field).unwrap());
+        assert_eq!(a.len(), 96);
+        let d = largest_rel(a, b);
+        println!("sleeper-position: largest fast/literal difference in {field} {d:.2e} over {} points", a.len());
+        worst = worst.max(d);
+    }
+    assert!(worst < 2e-8, "{worst}");
 }

@@ -59,8 +59,9 @@ fn sweep(study: &str, out: &Path) {
 #[test]
 fn track_models_study_by_both_methods_and_what_shear_does_to_the_impact() {
     let dir = tempfile::tempdir().unwrap();
-    // The continuous rows only: on sleepers both methods run the same time-variant sums (asserted
-    // bit for bit in crates/core/tests/discrete_solver.rs), and the test below runs them.
+    // The continuous rows only: on sleepers the fast method's FFT sums are the literal ones to
+    // rounding (crates/core/tests/discrete_solver.rs; `sleeper-position` by both methods in
+    // tests/discrete.rs), and the test below runs them.
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(study("track-models.json")).unwrap()).unwrap();
     json["grid"]["support"] = serde_json::json!(["continuous"]);
