@@ -9,7 +9,8 @@
 //!   against the continuous paper case's whole solve (target ≤ 10×), and whole from scratch
 //!   (`solve`): bounded by the time-variant sums, steps × lags per kernel row (the displacement's in
 //!   the loop, then the moment's and four sleepers' rail-seat and ballast forces; the fast method
-//!   takes the displacement's and the moment's by FFT), and the literal method on the same plan.
+//!   takes the displacement's and the moment's by FFT), alternating with the literal method on the
+//!   same plan (the pairs' ratio).
 //! - `studies/track-models.json` (both rails × both supports) at 2 threads, once.
 
 use crate::{time_reps, Report};
@@ -24,6 +25,9 @@ use wheelflat_sweep::sweep::{run_sweep, SweepOptions};
 
 /// Repetitions of the discrete tabulations and solves (each 0.1-1 s).
 const REPS_DISCRETE: usize = 5;
+
+/// Pairs of the discrete paper case on a cached plan, fast and literal alternately.
+const REPS_DISCRETE_PAIRED: usize = 9;
 
 /// Records a timing and says it at once (these take seconds).
 fn timed(r: &mut Report, key: &str, label: &str, samples: &[f64]) -> f64 {
@@ -74,27 +78,40 @@ pub fn bench_discrete(
     let green = wheelflat_core::TrackGreen::new(track, f_max, df);
     let plan = SpeedPlan::from_parts(&green, Some(kernels), &problem, &method)
         .map_err(|e| format!("the discrete paper case's plan: {e}"))?;
-    let t = time_reps(REPS_DISCRETE, 1, || {
-        black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
-    });
+    // The fast and the literal method on the same plan (it serves both on sleepers), alternately
+    // after a warm-up of each: a change in the machine's load falls on both runs of a pair.
+    let literal = wheelflat_core::Method { solver: wheelflat_core::SolverMethod::Literal, ..method };
+    let (mut t_fast, mut t_literal) = (Vec::new(), Vec::new());
+    for rep in 0..REPS_DISCRETE_PAIRED + 1 {
+        for (m, samples) in [(&method, &mut t_fast), (&literal, &mut t_literal)] {
+            let t = Instant::now();
+            black_box(wheelflat_core::solve_planned(&problem, m, &plan).unwrap());
+            if rep >= 1 {
+                samples.push(t.elapsed().as_secs_f64());
+            }
+        }
+    }
     let planned_ms = timed(
         r,
         "discrete_paper_case_solve_planned",
         "discrete paper case, fast: solve_planned (plan cached, as a sweep over offsets)",
-        &t,
+        &t_fast,
     );
-    // The literal method on the same plan (it serves both on sleepers), side by side: the fast
-    // method's FFT sums against the time-variant direct sums.
-    let literal = wheelflat_core::Method { solver: wheelflat_core::SolverMethod::Literal, ..method };
-    let t = time_reps(REPS_DISCRETE, 1, || {
-        black_box(wheelflat_core::solve_planned(&problem, &literal, &plan).unwrap());
-    });
     timed(
         r,
         "discrete_paper_case_solve_planned_literal",
-        "discrete paper case, literal: solve_planned (the same plan)",
-        &t,
+        "discrete paper case, literal: solve_planned (the same plan, alternating with the fast one)",
+        &t_literal,
     );
+    let pairs: Vec<f64> = t_fast.iter().zip(&t_literal).map(|(f, l)| f / l).collect();
+    let ratio = r.timed(
+        "discrete_paper_case_fast_over_literal",
+        "discrete paper case on a cached plan: fast / literal, pair by pair",
+        &pairs,
+        1.0,
+        "x",
+    );
+    eprintln!("[bench] discrete paper case on a cached plan: fast / literal {ratio:.3} (median of the pairs)");
     let t = time_reps(REPS_DISCRETE.min(3), 0, || {
         black_box(wheelflat_core::solve(&problem, &method).unwrap());
     });

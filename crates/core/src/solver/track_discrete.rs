@@ -25,8 +25,9 @@
 //! and a sleeper's rail-seat and ballast forces, are summed in one pass (`two_row_dots`, explicit
 //! AVX2 with the plain code's bits). Per step that is the displacement's sum in the time loop, then
 //! the moment's and four sleepers' two forces after it: ten sums of 1 501 lags and two rows, which
-//! bound a run's cost on a cached plan. Why no faster form (no exponential tail, no FFT, no
-//! truncation): the README's "Track models: discrete sleepers".
+//! bound a run's cost on a cached plan. The fast method takes the displacement's and the moment's
+//! as sums of P time-invariant convolutions, by partitioned FFT ([`fft`]); why the others have no
+//! such form: the README's "Track models: discrete sleepers".
 //!
 //! The parts of a run: the sleepers' force kernels ([`SleeperKernels`]) depend on the track, Δt
 //! and the horizon only, so a sweep's cache holds them once per track and every speed's
