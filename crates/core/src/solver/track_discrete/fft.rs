@@ -436,7 +436,8 @@ mod tests {
 
     /// The moment by FFT is the direct sum, within 5·10⁻¹⁵ of its largest value (measured
     /// 5.4·10⁻¹⁶), from any step; 0
-    /// before it; and from any step the same bits as for the whole history.
+    /// before it; from any step the same bits as for the whole history; and the AVX2 products the
+    /// plain code's bits.
     #[test]
     fn the_moment_by_fft_is_the_direct_sum() {
         for (speed, offset) in [(15.0, 0.0), (40.0, 0.37)] {
@@ -453,6 +454,22 @@ mod tests {
                 assert!(worst < 5e-15, "{speed} m/s from {from}: {worst:e}");
                 assert!(fast[..from].iter().all(|v| *v == 0.0), "before {from}");
                 assert!(whole[from..].iter().zip(&fast[from..]).all(|(a, b)| a.to_bits() == b.to_bits()), "{from}");
+            }
+            // The vector accumulation of the products gives the plain code's bits, block by block.
+            let parts = Partitions::new(&plan.moment, MOMENT_BLOCK);
+            let mut sources = Sources::new(&parts, plan.moment.positions);
+            let (mut a, mut b) = (vec![0.0; 2 * parts.bins], vec![0.0; 2 * parts.bins]);
+            for m in 0..p.len() / parts.block {
+                for i in m * parts.block..(m + 1) * parts.block {
+                    sources.push(&placed.spots[i], placed.weights.first[i], placed.weights.second[i], true);
+                }
+                accumulate(&mut a, &parts, &sources, m, 0);
+                accumulate_plain(&mut b, &parts, &sources, m, 0);
+                assert!(a.iter().any(|x| *x != 0.0), "block {m}");
+                assert_eq!(
+                    a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                );
             }
         }
     }
