@@ -19,8 +19,9 @@
 //!   complete sources when the output block starts), and sums the lags 0..=B directly, as the
 //!   literal method does.
 //!
-//! They are the literal sums up to the FFT's rounding (~10⁻¹⁵ of the sum of |terms| per bin; the
-//! tests measure 5·10⁻¹⁶ of the largest value and bound it at 5·10⁻¹⁵).
+//! They are the literal sums up to the FFT's rounding: against the direct sums the tests measure
+//! 5·10⁻¹⁶ of the largest value (15 and 40 m/s) and bound it at 5·10⁻¹⁵. The block sizes are
+//! measured: blocks of a bay or more (1 000 steps at 15 m/s) have every row active, and are slower.
 
 use super::{kernel_at, BayKernel, DiscreteLiteral, DiscretePlan, Placed, Placement, Spot};
 use crate::solver::loads::planner;
