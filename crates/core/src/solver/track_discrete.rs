@@ -26,7 +26,7 @@
 //! AVX2 with the plain code's bits). Per step that is the displacement's sum in the time loop, then
 //! the moment's and four sleepers' two forces after it: ten sums of 1 501 lags and two rows, which
 //! bound a run's cost on a cached plan. The fast method takes the displacement's and the moment's
-//! as sums of P time-invariant convolutions, by partitioned FFT ([`fft`]); why the others have no
+//! as sums of P time-invariant convolutions, by partitioned FFT (`fft.rs`); why the others have no
 //! such form: the README's "Track models: discrete sleepers".
 //!
 //! The parts of a run: the sleepers' force kernels ([`SleeperKernels`]) depend on the track, Δt
