@@ -60,8 +60,8 @@ fn sweep(study: &str, out: &Path) {
 fn track_models_study_by_both_methods_and_what_shear_does_to_the_impact() {
     let dir = tempfile::tempdir().unwrap();
     // The continuous rows only: on sleepers the fast method's FFT sums are the literal ones to
-    // rounding (crates/core/tests/discrete_solver.rs; `sleeper-position` by both methods in
-    // tests/discrete.rs), and the test below runs them.
+    // rounding and its sleeper forces within their fits' bound (crates/core/tests/discrete_solver.rs;
+    // `sleeper-position` by both methods in tests/discrete.rs), and the test below runs them.
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(study("track-models.json")).unwrap()).unwrap();
     json["grid"]["support"] = serde_json::json!(["continuous"]);

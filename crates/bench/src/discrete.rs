@@ -2,15 +2,18 @@
 //! bounds it.
 //!
 //! - The track's part: the sleepers' force kernels (`SleeperKernels::new`), once per track, Δt and
-//!   horizon: bounded by frequencies × positions × tabulated sleepers × lags.
+//!   horizon: bounded by frequencies × positions × tabulated sleepers × lags; and for the fast
+//!   method their exponential fits (`SleeperFits::new`): one SVD of every row's stacked Hankel
+//!   matrix, then least squares per row for each term count tried.
 //! - A new speed: the displacement and moment kernels over a bay (`DiscretePlan::with_sleepers`):
 //!   bounded by frequencies × positions × lags, twice.
 //! - The paper case on a cached plan (`solve_planned`, as a sweep runs every offset of a speed),
-//!   against the continuous paper case's whole solve (target ≤ 10×), and whole from scratch
-//!   (`solve`): bounded by the time-variant sums, steps × lags per kernel row (the displacement's in
-//!   the loop, then the moment's and four sleepers' rail-seat and ballast forces; the fast method
-//!   takes the displacement's and the moment's by FFT), alternating with the literal method on the
-//!   same plan (the pairs' ratio).
+//!   against the continuous paper case's whole solve run beside it in each round (target ≤ 10×),
+//!   and whole from scratch (`solve`). The literal method is bounded by its time-variant sums,
+//!   steps × lags per kernel row (the displacement's in the loop, then the moment's and four
+//!   sleepers' rail-seat and ballast forces); the fast method by the direct heads and the FFT
+//!   blocks of the displacement and the moment, and the sleepers' heads and recursions. Both run
+//!   alternately on the same plan (the pairs' ratio).
 //! - `studies/track-models.json` (both rails × both supports) at 2 threads, once.
 
 use crate::{time_reps, Report};
@@ -18,7 +21,7 @@ use std::hint::black_box;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
-use wheelflat_core::solver::track_discrete::{DiscretePlan, SleeperKernels};
+use wheelflat_core::solver::track_discrete::{DiscretePlan, SleeperFits, SleeperKernels};
 use wheelflat_core::{Case, SpeedPlan, SupportModel};
 use wheelflat_sweep::study::Study;
 use wheelflat_sweep::sweep::{run_sweep, SweepOptions};
@@ -63,6 +66,24 @@ pub fn bench_discrete(
         SleeperKernels::for_run(track, &method)
             .map_err(|e| format!("the discrete paper case's sleeper kernels: {e}"))?,
     );
+    let t = time_reps(REPS_DISCRETE.min(3), 0, || {
+        black_box(SleeperFits::new(&kernels).unwrap());
+    });
+    timed(
+        r,
+        "discrete_track_sleeper_fits",
+        "discrete track's part, fast method: SleeperFits::new (the sleeper kernels' exponential fits)",
+        &t,
+    );
+    let fits = kernels.fits().map_err(|e| format!("the discrete paper case's sleeper fits: {e}"))?;
+    eprintln!(
+        "[bench] the sleeper fits: head {} lags, {} and {} terms (rail seat, ballast), bounds {:.1e} and {:.1e}",
+        fits.head,
+        fits.rail_seat.report.terms,
+        fits.ballast.report.terms,
+        fits.rail_seat.report.error_bound,
+        fits.ballast.report.error_bound
+    );
     let mut k = 0;
     let t = time_reps(REPS_DISCRETE, 0, || {
         k += 1; // never the same speed twice
@@ -80,8 +101,11 @@ pub fn bench_discrete(
         .map_err(|e| format!("the discrete paper case's plan: {e}"))?;
     // The fast and the literal method on the same plan (it serves both on sleepers), alternately
     // after a warm-up of each: a change in the machine's load falls on both runs of a pair.
+    // The continuous paper case's whole fast solve runs in each round too, for the target's ratio.
     let literal = wheelflat_core::Method { solver: wheelflat_core::SolverMethod::Literal, ..method };
-    let (mut t_fast, mut t_literal) = (Vec::new(), Vec::new());
+    let (continuous, continuous_method) =
+        Case::default().resolve().map_err(|e| format!("the continuous paper case: {e}"))?;
+    let (mut t_fast, mut t_literal, mut t_continuous) = (Vec::new(), Vec::new(), Vec::new());
     for rep in 0..REPS_DISCRETE_PAIRED + 1 {
         for (m, samples) in [(&method, &mut t_fast), (&literal, &mut t_literal)] {
             let t = Instant::now();
@@ -89,6 +113,11 @@ pub fn bench_discrete(
             if rep >= 1 {
                 samples.push(t.elapsed().as_secs_f64());
             }
+        }
+        let t = Instant::now();
+        black_box(wheelflat_core::solve(&continuous, &continuous_method).unwrap());
+        if rep >= 1 {
+            t_continuous.push(t.elapsed().as_secs_f64());
         }
     }
     let planned_ms = timed(
@@ -116,8 +145,16 @@ pub fn bench_discrete(
         black_box(wheelflat_core::solve(&problem, &method).unwrap());
     });
     timed(r, "discrete_paper_case_solve", "discrete paper case, fast: solve (whole, from scratch)", &t);
-    let note = Some(format!("the continuous paper case's whole fast solve: {continuous_ms:.2} ms"));
-    let ratio = planned_ms / continuous_ms;
+    // Each round's discrete run over the continuous one beside it: a change in the machine's load
+    // falls on both.
+    let mut rounds: Vec<f64> = t_fast.iter().zip(&t_continuous).map(|(d, c)| d / c).collect();
+    rounds.sort_by(f64::total_cmp);
+    let ratio = rounds[rounds.len() / 2];
+    let note = Some(format!(
+        "the median over {} rounds of the discrete fast run on a cached plan ({planned_ms:.1} ms at best) over the continuous paper case's whole fast solve beside it ({:.2} ms at best; {continuous_ms:.2} ms in the paper-case part)",
+        rounds.len(),
+        t_continuous.iter().fold(f64::INFINITY, |m, &x| m.min(x)) * 1e3
+    ));
     r.target(
         "discrete_paper_case_ratio",
         "discrete on a cached plan / continuous paper case",

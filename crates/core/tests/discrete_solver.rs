@@ -2,7 +2,8 @@
 //! `../shared/reference/track/discrete.csv` and the discrete rows of `timoshenko.csv` through the
 //! library, the static state above a sleeper and at midspan (`checks.csv`), the sleeper-passing
 //! oscillation with no flat, the continuous limit of a short spacing, the interpolation across the
-//! bay, and the fast method on sleepers being the literal one to rounding.
+//! bay, and the fast method on sleepers being the literal one to rounding (its sleepers' forces
+//! within their fits' bound).
 
 use std::collections::HashMap;
 use std::path::PathBuf;

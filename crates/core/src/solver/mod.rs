@@ -13,9 +13,10 @@
 //! The track loads at the contact (bending moment, sleeper displacement, pad and ballast forces)
 //! do not act back on the contact: both methods convolve them after the loop ([`loads`]).
 //!
-//! On discrete sleepers (`support = "discrete"`) both methods take the time-variant direct sum over
-//! kernels tabulated across a bay ([`track_discrete`]), dispatched in one place ([`SpeedPlan`]
-//! holds the bay's kernels, `dispatch` runs them).
+//! On discrete sleepers (`support = "discrete"`) the convolutions are time-variant, over kernels
+//! tabulated across a bay ([`track_discrete`]): the literal method by direct sums, the fast one by
+//! FFT (the displacement and the moment) and by exponential fits (the sleepers' forces),
+//! dispatched in one place ([`SpeedPlan`] holds the bay's kernels, `dispatch` runs them).
 
 mod contact;
 pub mod loads;
