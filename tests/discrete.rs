@@ -65,9 +65,11 @@ fn green_on_sleepers_writes_the_receptance_above_a_sleeper_and_at_midspan() {
 
 /// `studies/sleeper-position.json` (5-40 m/s × 12 offsets across the bay) by both methods: on
 /// sleepers the fast method takes the displacement's and the moment's sums by FFT, the literal
-/// method's sums to rounding; the issue asks for 10⁻⁴ on every point's peak force. Measured: 1.9·10⁻⁹
-/// (peak force), 6.1·10⁻¹⁰ (moment), 5.9·10⁻¹⁰ (rail seat), 1.7·10⁻¹⁰ (ballast): a rounding's
-/// change moves a Newton iteration count of the contact, and the run carries it.
+/// method's sums to rounding, and the sleepers' forces by their kernels' exponential fits, within
+/// the fits' bound (10⁻⁵ of the static force under the largest contact force); the issue asks for
+/// 10⁻⁴ on every point's peak force. Measured: 1.9·10⁻⁹ (peak force), 6.1·10⁻¹⁰ (moment): a
+/// rounding's change moves a Newton iteration count of the contact, and the run carries it;
+/// 6.8·10⁻⁸ (rail seat) and 2.4·10⁻⁷ (ballast), the fits.
 #[test]
 fn sleeper_position_study_by_both_methods() {
     let dir = tempfile::tempdir().unwrap();

@@ -2,7 +2,8 @@
 //!
 //! What it provides, with nothing railway-specific in it:
 //! - the poles z_m by ESPRIT ([`esprit`]) on the dominant right singular subspace of a Hankel-like
-//!   matrix of the samples ([`subspace`], its lags from [`lag_set`]);
+//!   matrix of the samples ([`subspace`], its lags from [`lag_set`]), or of several channels that
+//!   share their poles, stacked ([`subspace_of_channels`]);
 //! - the amplitudes c_m by linear least squares over all the samples ([`least_squares`]), from
 //!   normal equations whose Gram matrix of geometric columns is a closed form;
 //! - the fitted sum evaluated ([`Fit::eval`]), by power sums in four lanes of a fixed order.
@@ -10,7 +11,8 @@
 //! Why: a long, smooth kernel that is such a sum can be convolved recursively, one complex update
 //! per term and step, instead of a direct sum over all its taps. The fast track
 //! ([`crate::solver::track_fast`]) fits its kernel's body with it, then checks the fit against the
-//! exact taps before using it. Everything here is deterministic: the same samples give
+//! exact taps before using it; the fast method's sleeper forces on discrete sleepers fit all their
+//! kernel rows with one set of poles. Everything here is deterministic: the same samples give
 //! bit-identical poles and amplitudes.
 
 use nalgebra::{DMatrix, DVector};
@@ -128,6 +130,34 @@ pub(crate) fn esprit(sub: &Subspace, m: usize) -> Result<Vec<Complex64>, String>
         }
     }
     Ok(out)
+}
+
+/// The term counts to try, from a subspace's singular values σ: the number of them above cut·σ₀ for
+/// cut = `first_cut`, then ever lower by √10 down to 10⁻¹⁵, each count once, increasing, none
+/// above `most`.
+pub(crate) fn term_counts(sigma: &DVector<f64>, first_cut: f64, most: usize) -> Vec<usize> {
+    let (mut counts, mut previous, mut cut) = (Vec::new(), 0, first_cut);
+    while cut >= 1e-15 {
+        let m = (1..sigma.len()).find(|&m| sigma[m] <= cut * sigma[0]).unwrap_or(sigma.len() - 1);
+        cut /= 10f64.sqrt();
+        if m <= previous {
+            continue;
+        }
+        if m > most {
+            break;
+        }
+        previous = m;
+        counts.push(m);
+    }
+    counts
+}
+
+/// ESPRIT's `m` poles ([`esprit`]), less those that grow by more than 10⁴ over `k` samples: they
+/// fit nothing real.
+pub(crate) fn admissible_poles(sub: &Subspace, m: usize, k: usize) -> Result<Vec<Complex64>, String> {
+    let mut poles = esprit(sub, m)?;
+    poles.retain(|z| k as f64 * z.norm().ln() <= 1e4_f64.ln());
+    Ok(poles)
 }
 
 /// The least-squares amplitudes of the given poles over all of `y` (Im z ≥ 0; a complex pole

@@ -222,6 +222,24 @@ impl FastLoads {
     }
 }
 
+/// A force history for the convolutions' tests: 100 kN ± 20% with an impact (a 40-step half-sine
+/// of 200 kN) and 30 steps of lost contact every `period` steps, P_0 = 0.
+#[cfg(test)]
+pub(crate) fn test_forces(len: usize, period: usize) -> Vec<f64> {
+    (0..len)
+        .map(|i| {
+            let t = i as f64;
+            let k = i % period;
+            let impact = if k < 40 { 2e5 * (std::f64::consts::PI * k as f64 / 40.0).sin() } else { 0.0 };
+            if i == 0 || (k > 40 && k < 70) {
+                0.0
+            } else {
+                1e5 * (1.0 + 0.2 * (0.01 * t).sin()) + impact
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,18 +253,7 @@ mod tests {
         let fast = FastLoads::new(&kernels);
         // A force history with impacts and lost contact, longer than several blocks, not a
         // multiple of one, and P_0 = 0.
-        let p: Vec<f64> = (0..11_111)
-            .map(|i| {
-                let t = i as f64;
-                let impact =
-                    if i % 3000 < 40 { 2e5 * (std::f64::consts::PI * (i % 3000) as f64 / 40.0).sin() } else { 0.0 };
-                if i == 0 || (i % 3000 > 40 && i % 3000 < 70) {
-                    0.0
-                } else {
-                    1e5 * (1.0 + 0.2 * (0.01 * t).sin()) + impact
-                }
-            })
-            .collect();
+        let p = test_forces(11_111, 3000);
         for from in [0, 1, 5000] {
             let wanted = Wanted { from, sleeper: true };
             let (a, b) = (direct(&kernels, &p, wanted), fast.convolve(&p, wanted));

@@ -28,7 +28,7 @@
 //! bound the literal method's cost. The fast method takes the displacement's and the moment's as
 //! sums of P time-invariant convolutions, by partitioned FFT (`fft.rs`), and the sleepers' forces
 //! by a shared-pole exponential fit of their kernels' bodies, run per sleeper by recursions after a
-//! direct head ([`sleeper_fit`]'s doc: how, and its error bound); a track with no fit meeting the
+//! direct head (`sleeper_fit.rs`'s doc: how, and its error bound); a track with no fit meeting the
 //! bound takes the literal sums for them.
 //!
 //! The parts of a run: the sleepers' force kernels ([`SleeperKernels`]) depend on the track, Δt
@@ -251,8 +251,8 @@ impl BackToFront {
 
 /// On sleepers the literal method takes the time-variant direct sums: the displacement's in the
 /// loop, then the moment's and the sleepers' forces. The fast method takes the displacement's and
-/// the moment's by partitioned FFT convolution ([`fft`]), the same sums up to rounding, and the
-/// sleepers' forces by their kernels' exponential fits ([`sleeper_fit`]) when the track has one.
+/// the moment's by partitioned FFT convolution (`fft.rs`), the same sums up to rounding, and the
+/// sleepers' forces by their kernels' exponential fits (`sleeper_fit.rs`) when the track has one.
 impl TrackModel for DiscretePlan {
     fn solve<R: Record>(&self, _: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let Some(sleepers) = sleepers(&problem.track) else {
@@ -282,7 +282,7 @@ impl TrackModel for DiscretePlan {
 struct OnSleepers<'a> {
     plan: &'a DiscretePlan,
     placement: Placement,
-    /// Which sums the moment takes.
+    /// Which sums the moment and the sleepers' forces take.
     method: SolverMethod,
 }
 
@@ -297,11 +297,14 @@ impl TrackLoads for OnSleepers<'_> {
             SolverMethod::Literal => convolve(&plan.moment, &placed, wanted.from),
             SolverMethod::Fast => fft::convolve(&plan.moment, &placed, wanted.from),
         };
-        let sleepers = match (self.method, plan.sleepers.fits()) {
-            (SolverMethod::Fast, Ok(fits)) => {
-                sleeper_fit::sleeper_loads_fast(&plan.sleepers, fits, &placed, wanted.from)
-            }
-            _ => sleeper_loads(&plan.sleepers, &placed, wanted.from),
+        // The fit only for the fast method (the literal one never makes it), when the track has one.
+        let fits = match self.method {
+            SolverMethod::Fast => plan.sleepers.fits().ok(),
+            SolverMethod::Literal => None,
+        };
+        let sleepers = match fits {
+            Some(fits) => sleeper_fit::sleeper_loads_fast(&plan.sleepers, fits, &placed, wanted.from),
+            None => sleeper_loads(&plan.sleepers, &placed, wanted.from),
         };
         AllLoads { at_contact, sleepers }
     }
@@ -705,7 +708,7 @@ pub struct SleeperKernels {
     horizon_s: f64,
     grid_hz: (f64, f64),
     /// The fast method's fits of the kernels' bodies, made on first use.
-    fits: OnceLock<std::result::Result<SleeperFits, String>>,
+    fits: LazyFits,
 }
 
 impl SleeperKernels {
@@ -739,7 +742,7 @@ impl SleeperKernels {
             dt_s,
             horizon_s,
             grid_hz: (max_frequency_hz, frequency_step_hz),
-            fits: OnceLock::new(),
+            fits: LazyFits::default(),
         })
     }
 }
@@ -756,12 +759,23 @@ impl SleeperKernels {
     /// The fast method's fits of the kernels' bodies (made on first use, then kept), or why there
     /// are none: then the fast method takes the literal sums for the sleepers.
     pub fn fits(&self) -> std::result::Result<&SleeperFits, &str> {
-        self.fits.get_or_init(|| SleeperFits::new(self)).as_ref().map_err(String::as_str)
+        self.fits.0.get_or_init(|| SleeperFits::new(self)).as_ref().map_err(String::as_str)
     }
 
     /// Whether they were tabulated for this Δt and horizon.
     pub fn is_for(&self, dt_s: f64, horizon_s: f64) -> bool {
         self.dt_s == dt_s && self.horizon_s == horizon_s
+    }
+}
+
+/// The fits of a [`SleeperKernels`], made on first use. They follow from the kernels, so they take
+/// no part in comparing two: kernels are equal whether or not either has made its fits.
+#[derive(Debug, Clone, Default)]
+struct LazyFits(OnceLock<std::result::Result<SleeperFits, String>>);
+
+impl PartialEq for LazyFits {
+    fn eq(&self, _: &LazyFits) -> bool {
+        true
     }
 }
 
@@ -782,25 +796,14 @@ impl SleeperLoads {
 /// The rail-seat and ballast forces of the reported sleepers at every step n ≥ `from` (the
 /// largest of each over them), by the same time-variant product rule as [`convolve`]; 0 before.
 fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> SleeperLoads {
-    reported_forces(kernels, placed, from, kernels.rail_seat.lags - 1, |_, _| None)
-}
-
-/// The reported sleepers' largest forces at every step n ≥ `from`: the direct sums over the lags
-/// 0..=`head`, plus `body(sleeper, n)`'s (rail-seat, ballast) forces from the lags after it, if any.
-fn reported_forces(
-    kernels: &SleeperKernels,
-    placed: &Placed,
-    from: usize,
-    head: usize,
-    body: impl Fn(i64, usize) -> Option<(f64, f64)>,
-) -> SleeperLoads {
     debug_assert_eq!(placed.positions, kernels.positions);
     let n_all = placed.p.len();
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
     let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
     let count = (hi - lo + 1) as usize;
+    let lags = kernels.rail_seat.lags;
     for n in from..n_all {
-        let range = (n.saturating_sub(head), n);
+        let range = (n.saturating_sub(lags - 1), n);
         let spot = &placed.spots[n];
         let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         for j in REPORTED_SLEEPERS.map(|r| spot.sleeper + r) {
@@ -829,10 +832,6 @@ fn reported_forces(
                 };
                 seat += own(&kernels.rail_seat);
                 ballast += own(&kernels.ballast);
-            }
-            if let Some((s, b)) = body(j, n) {
-                seat += s;
-                ballast += b;
             }
             seat_max = seat_max.max(seat);
             ballast_max = ballast_max.max(ballast);

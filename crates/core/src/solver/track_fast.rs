@@ -33,7 +33,7 @@
 
 use super::track_literal::{dot, product_rule_taps, LiteralTrack, SpanWeights};
 use super::{Prediction, RailAt, Side, SpanSide};
-use crate::expfit::{esprit, lag_set, least_squares, subspace, Fit};
+use crate::expfit::{admissible_poles, lag_set, least_squares, subspace, term_counts, Fit};
 use crate::track::MovingGreen;
 use num_complex::Complex64;
 
@@ -301,29 +301,16 @@ fn fit_with_head(taps: &[f64], s: &FitSettings, h: usize) -> Result<(Fit, FitRep
     let most = s.max_terms.min(sub.shifts.len() - 1).min(sigma.len() - 1);
     let mut last_reason = String::from("no admissible fit");
     let mut trials = 0;
-    let mut previous = 0;
     // Term counts from the singular values: cut at first_cut·σ₀, then ever lower by √10.
-    let mut cut = s.first_cut;
-    while cut >= 1e-15 {
-        let m = (1..sigma.len()).find(|&m| sigma[m] <= cut * sigma[0]).unwrap_or(sigma.len() - 1);
-        cut /= 10f64.sqrt();
-        if m <= previous {
-            continue;
-        }
-        if m > most {
-            break;
-        }
-        previous = m;
+    for m in term_counts(sigma, s.first_cut, most) {
         trials += 1;
-        let mut poles = match esprit(&sub, m) {
+        let poles = match admissible_poles(&sub, m, k) {
             Ok(p) => p,
             Err(why) => {
                 last_reason = format!("{m} terms: {why}");
                 continue;
             }
         };
-        // A pole that grows by more than 1e4 over the body fits nothing real: drop it.
-        poles.retain(|z| k as f64 * z.norm().ln() <= 1e4_f64.ln());
         match amplitudes(y, &poles, norm, peak) {
             Ok((fit, mut report)) => {
                 report.head = h;

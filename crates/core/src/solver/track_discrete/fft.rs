@@ -248,7 +248,7 @@ impl Outputs {
 }
 
 /// sum = Σ_k Σ_r X_{r,m−k}·G_{r,k} over the partitions k ≥ `first` (the products bin by bin, on
-/// split spectra): explicit AVX2 when the CPU has it, the plain code's bits.
+/// split spectra): compiled for AVX2 when the CPU has it, with the plain code's bits.
 fn accumulate(sum: &mut [f64], parts: &Partitions, sources: &Sources, m: usize, first: usize) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -407,18 +407,7 @@ mod tests {
     /// A force history with impacts and lost contact, several output blocks long and not a multiple
     /// of one, P_0 = 0.
     fn forces(len: usize) -> Vec<f64> {
-        (0..len)
-            .map(|i| {
-                let t = i as f64;
-                let k = i % 1700;
-                let impact = if k < 40 { 2e5 * (std::f64::consts::PI * k as f64 / 40.0).sin() } else { 0.0 };
-                if i == 0 || (k > 40 && k < 70) {
-                    0.0
-                } else {
-                    1e5 * (1.0 + 0.2 * (0.01 * t).sin()) + impact
-                }
-            })
-            .collect()
+        crate::solver::loads::test_forces(len, 1700)
     }
 
     /// A discrete paper track's plan at `speed` with a short horizon (a quick tabulation).

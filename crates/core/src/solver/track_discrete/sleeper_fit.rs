@@ -21,15 +21,10 @@
 //! backwards in time, where they decay, and no recursion amplifies its rounding. Each sleeper's
 //! recursions run over the steps it is reported, started by a direct sum.
 //!
-//! **Error bound.** At every lag the body's largest error over the rows, summed over the lags and
-//! divided by the static rail-seat force of a unit load above a sleeper (Σ K of that row), is ε:
-//! the fast force differs from the literal one by at most ε times the static rail-seat force under
-//! the largest contact force, for any force history (the interpolation between two rows is a convex
-//! combination, and each node's weight is at most Δt·max P). A fit is accepted when ε ≤
-//! [`SLEEPER_TOLERANCE`]; otherwise the fast method takes the literal sums for the sleepers.
+//! **Error bound**: see [`SleeperFits`].
 
 use super::{BackToFront, Placed, SleeperKernels, SleeperLoads, REPORTED_SLEEPERS, TABULATED_SLEEPERS};
-use crate::expfit::{esprit, lag_set, least_squares, subspace_of_channels};
+use crate::expfit::{admissible_poles, lag_set, least_squares, subspace_of_channels, term_counts};
 use num_complex::Complex64;
 
 /// The heads tried, shortest first: the lags 0..=H of the sleepers' kernels are summed directly
@@ -37,7 +32,7 @@ use num_complex::Complex64;
 pub const SLEEPER_HEADS: [usize; 3] = [128, 256, 512];
 
 /// The largest accepted error bound ε of a fit of the sleepers' kernels, relative to the static
-/// rail-seat force under the largest contact force (the module doc).
+/// force under the largest contact force ([`SleeperFits`]).
 pub const SLEEPER_TOLERANCE: f64 = 1e-5;
 
 /// The most exponential terms tried (a complex-conjugate pair counts two).
@@ -46,8 +41,14 @@ const MAX_TERMS: usize = 100;
 /// c: the Hankel-like matrix has the lags 0..c, then c/2 pairs spread over half the body.
 const LAG_PAIRS: usize = 120;
 
+/// The first term count tried: the singular values above this fraction of the largest.
+const FIRST_CUT: f64 = 1e-4;
+
 /// The rows of each kernel row's Hankel-like matrix.
 const ROWS_PER_CHANNEL: usize = 8;
+
+// The fast path sums the reported sleepers four at once (one AVX2 register each force).
+const _: () = assert!(*REPORTED_SLEEPERS.end() - *REPORTED_SLEEPERS.start() + 1 == 4, "four reported sleepers");
 
 /// The terms of a recursion step at once (each set of terms is padded with zero terms to a
 /// multiple): four lanes of the vector unit.
@@ -58,9 +59,9 @@ const LANES: usize = 4;
 pub struct SleeperFitReport {
     /// The exponential terms (a complex-conjugate pair counts two).
     pub terms: usize,
-    /// Those run backwards in time (|z| > 1).
+    /// Those run backwards in time (|z| > 1), counted the same way.
     pub backward: usize,
-    /// ε, the error bound (the module doc).
+    /// ε, the error bound ([`SleeperFits`]).
     pub error_bound: f64,
 }
 
@@ -87,6 +88,18 @@ pub struct ForceFit {
 }
 
 /// Both forces' fits: what the fast method needs beyond [`SleeperKernels`].
+///
+/// Each kernel row's lags after a head of H are fitted by Re Σ_m c_{r,m} z_m^{lag−H−1}, the poles
+/// shared by all the rows, and convolved per sleeper by one recursion per term.
+///
+/// **Error bound.** At every lag the body's largest error over the rows, summed over the lags and
+/// divided by the sum of the row of a force above the sleeper itself (the static force of a unit
+/// load there: the rail-seat force's, which in statics is the ballast force's too), is ε: the fast
+/// force differs from the literal one by at most ε times the static force under the largest
+/// contact force, for any force history (the interpolation between two rows is a convex
+/// combination, and each node's weight is at most Δt·max P), plus the recursions' rounding
+/// (measured below 10⁻¹⁰ of it: the tests). A fit is accepted when ε ≤ [`SLEEPER_TOLERANCE`];
+/// otherwise the fast method takes the literal sums for the sleepers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SleeperFits {
     /// H: the lags 0..=H are summed directly.
@@ -202,6 +215,8 @@ impl HeadTable {
         let (a, b) = (&self.rail_seat[last..at + 4], &self.ballast[last..at + 4]);
         if AVX2 {
             #[cfg(target_arch = "x86_64")]
+            debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+            #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 is only asked for by `largest_avx2`, on a CPU that has it; the reads are
             // within `a` and `b`, which end 4 after the first node's sleepers.
             unsafe {
@@ -274,26 +289,15 @@ impl ForceFit {
         let sub = subspace_of_channels(&bodies, &lag_set(LAG_PAIRS, k / 2), ROWS_PER_CHANNEL);
         let sigma = &sub.sigma;
         let most = MAX_TERMS.min(sub.shifts.len() - 1).min(sigma.len() - 1);
-        let (mut previous, mut cut, mut last) = (0, 1e-4, String::from("no admissible fit"));
-        while cut >= 1e-15 {
-            let m = (1..sigma.len()).find(|&m| sigma[m] <= cut * sigma[0]).unwrap_or(sigma.len() - 1);
-            cut /= 10f64.sqrt();
-            if m <= previous {
-                continue;
-            }
-            if m > most {
-                break;
-            }
-            previous = m;
-            let mut poles = match esprit(&sub, m) {
+        let mut last = String::from("no admissible fit");
+        for m in term_counts(sigma, FIRST_CUT, most) {
+            let poles = match admissible_poles(&sub, m, k) {
                 Ok(p) => p,
                 Err(why) => {
                     last = format!("{m} terms: {why}");
                     continue;
                 }
             };
-            // A pole that grows by more than 1e4 over the body fits nothing real: drop it.
-            poles.retain(|z| k as f64 * z.norm().ln() <= 1e4_f64.ln());
             match ForceFit::with_poles(&bodies, &poles, norm, h) {
                 Ok(fit) if fit.report.error_bound <= SLEEPER_TOLERANCE => return Ok(fit),
                 Ok(fit) => {
@@ -361,7 +365,9 @@ impl ForceFit {
                 leave.push(finite(b));
             }
         }
-        let (backward_terms, forward) = (terms.iter().filter(|t| t.1).count(), forward.len());
+        // A pair counts two, as in `terms`.
+        let backward_terms = backward.iter().flatten().map(|&i| if pole(i).im == 0.0 { 1 } else { 2 }).sum();
+        let forward = forward.len();
         let report = SleeperFitReport {
             terms: poles.iter().map(|z| if z.im == 0.0 { 1 } else { 2 }).sum(),
             backward: backward_terms,
@@ -519,6 +525,8 @@ impl ForceFit {
         let l = [&lar[..len], &lbr[..len], &lai[..len], &lbi[..len]];
         if AVX2 {
             #[cfg(target_arch = "x86_64")]
+            debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+            #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 is only asked for by `bodies_avx2`, which runs on a CPU that has it; every
             // slice has `len` elements, a multiple of the lanes.
             return unsafe { step_avx2(vr, vi, zr, zi, e, l, wi, wo) };
@@ -620,6 +628,8 @@ pub(super) fn sleeper_loads_fast(
     let bodies: Vec<(i64, Bodies)> =
         windows.iter().map(|&(j, a, b)| (j, bodies(fits, placed, positions, j, (a, b)))).collect();
     let first_j = bodies.first().map_or(0, |b| b.0);
+    // The contact passes one sleeper at a time: consecutive sleepers, found by index below.
+    debug_assert!(bodies.iter().enumerate().all(|(k, b)| b.0 == first_j + k as i64));
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
     let body = |j: i64, n: usize| {
         let b = &bodies[(j - first_j) as usize].1;
@@ -686,18 +696,7 @@ mod tests {
 
     /// A force history with impacts and lost contact, longer than a few bays, P_0 = 0.
     fn forces(n: usize) -> Vec<f64> {
-        (0..n)
-            .map(|i| {
-                let t = i as f64;
-                let impact =
-                    if i % 3000 < 40 { 2e5 * (std::f64::consts::PI * (i % 3000) as f64 / 40.0).sin() } else { 0.0 };
-                if i == 0 || (i % 3000 > 40 && i % 3000 < 70) {
-                    0.0
-                } else {
-                    1e5 * (1.0 + 0.2 * (0.01 * t).sin()) + impact
-                }
-            })
-            .collect()
+        crate::solver::loads::test_forces(n, 3000)
     }
 
     /// On any force history the fast forces are the literal ones within the fit's bound, and the
@@ -711,15 +710,8 @@ mod tests {
         {
             let (problem, method) = Case::from_json_str(json).unwrap().resolve().unwrap();
             let kernels = SleeperKernels::for_run(&problem.track, &method).unwrap();
-            let t0 = std::time::Instant::now();
             let fits = kernels.fits().expect("a fit");
-            println!(
-                "fits in {:?}: head {} {:?} / {:?}",
-                t0.elapsed(),
-                fits.head,
-                fits.rail_seat.report,
-                fits.ballast.report
-            );
+            println!("head {}: {:?} / {:?}", fits.head, fits.rail_seat.report, fits.ballast.report);
             let dt = method.time_step_s;
             let p = forces(11_111);
             let max_p = p.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
@@ -746,6 +738,38 @@ mod tests {
                     assert!(worst <= (fit.report.error_bound + 1e-10) * scale, "{name}: {worst:e}");
                 }
             }
+        }
+    }
+
+    /// The recursions and the heads in AVX2 operations give the plain code's bits.
+    #[test]
+    fn the_avx2_recursions_and_heads_give_the_plain_bits() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(std::arch::is_x86_feature_detected!("avx2"), "this machine runs the AVX2 kernels");
+            let (problem, method) = Case::from_json_str(r#"{"support": "discrete"}"#).unwrap().resolve().unwrap();
+            let kernels = SleeperKernels::for_run(&problem.track, &method).unwrap();
+            let fits = kernels.fits().unwrap();
+            let dt = method.time_step_s;
+            let p = forces(6000);
+            let placed = Placed::new(Placement::new(sleepers(&problem.track).unwrap(), 15.0, dt), 24, dt, &p);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            // Windows starting before the first node and inside the history.
+            for (j, window) in [(0, (0, 2000)), (3, (1900, 4100)), (5, (3700, 6000))] {
+                let plain = bodies_plain(fits, &placed, 24, j, window);
+                // SAFETY: AVX2 is there (asserted above).
+                let wide = unsafe { bodies_avx2(fits, &placed, 24, j, window) };
+                assert_eq!(bits(&plain.rail_seat), bits(&wide.rail_seat), "sleeper {j}");
+                assert_eq!(bits(&plain.ballast), bits(&wide.ballast), "sleeper {j}");
+                assert!(plain.rail_seat.iter().any(|x| *x != 0.0));
+            }
+            let none = |_: i64, _: usize| (0.0, 0.0);
+            let (mut plain, mut wide) = (SleeperLoads::unknown(p.len()), SleeperLoads::unknown(p.len()));
+            largest::<false>(fits, &placed, 24, 100, &none, &mut plain);
+            // SAFETY: as above.
+            unsafe { largest_avx2(fits, &placed, 24, 100, &none, &mut wide) };
+            assert_eq!(bits(&plain.rail_seat[100..]), bits(&wide.rail_seat[100..]));
+            assert_eq!(bits(&plain.ballast[100..]), bits(&wide.ballast[100..]));
         }
     }
 
