@@ -171,16 +171,7 @@ pub(crate) fn least_squares(y: &[f64], poles: &[Complex64]) -> Result<Fit, Strin
         return Err("too few taps for the amplitudes".into());
     }
     let x = normal_equations(y, &real, &pairs).ok_or("singular normal equations")?;
-    let fit = Fit {
-        real: real.iter().enumerate().map(|(col, &z)| (z, x[col])).collect(),
-        // α Re z^k + β Im z^k = Re((α − iβ) z^k).
-        pairs: pairs
-            .iter()
-            .enumerate()
-            .map(|(i, &z)| (z, Complex64::new(x[real.len() + 2 * i], -x[real.len() + 2 * i + 1])))
-            .collect(),
-    };
-    Ok(fit)
+    Ok(fit_from(&real, &pairs, &x))
 }
 
 impl Fit {
@@ -305,57 +296,124 @@ fn geometric_sum(x: Complex64, x_n: Complex64, n: usize) -> Complex64 {
 /// every product of such columns summed over k is a combination of s₁ = Σ(pq)ᵏ and s₂ = Σ(pq̄)ᵏ,
 /// so each pair of poles needs those two sums once, from pᴷ and qᴷ computed once per pole.
 fn normal_equations(y: &[f64], real: &[f64], pairs: &[Complex64]) -> Option<DVector<f64>> {
-    let k = y.len();
-    let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs.iter().copied()).collect();
-    let nr = real.len();
-    // The first column of pole i; a complex pole's Im column follows it.
-    let column = |i: usize| if i < nr { i } else { nr + 2 * (i - nr) };
-    let power_k: Vec<Complex64> = poles.iter().map(|z| z.powu(k as u32)).collect();
-    let nb = nr + 2 * pairs.len();
-    let mut g = DMatrix::<f64>::zeros(nb, nb);
-    let mut set = |i: usize, j: usize, v: f64| {
-        g[(i, j)] = v;
-        g[(j, i)] = v;
-    };
-    for a in 0..poles.len() {
-        for b in 0..=a {
-            let (p, q) = (poles[a], poles[b]);
-            let s1 = geometric_sum(p * q, power_k[a] * power_k[b], k);
-            let s2 = geometric_sum(p * q.conj(), power_k[a] * power_k[b].conj(), k);
-            let (i, j) = (column(a), column(b));
-            // Re pᵏ Re qᵏ, Re pᵏ Im qᵏ, Im pᵏ Re qᵏ, Im pᵏ Im qᵏ.
-            set(i, j, 0.5 * (s1.re + s2.re));
-            if b >= nr {
-                set(i, j + 1, 0.5 * (s1.im - s2.im));
-            }
-            if a >= nr {
-                set(i + 1, j, 0.5 * (s1.im + s2.im));
+    NormalEquations::new(y.len(), real, pairs)?.solve(y)
+}
+
+/// The normal equations' left side for k samples and the given poles, factored once: every series
+/// of k samples is then fitted by its right side alone (the same operations as one fit, so the
+/// same bits).
+struct NormalEquations {
+    poles: Vec<Complex64>,
+    nr: usize,
+    /// The scaling of the columns to a unit diagonal.
+    d: Vec<f64>,
+    factor: Factor,
+}
+
+/// The scaled Gram matrix's factorisation: Cholesky, or LU where that fails.
+enum Factor {
+    Cholesky(nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>),
+    Lu(nalgebra::linalg::LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
+}
+
+impl NormalEquations {
+    fn new(k: usize, real: &[f64], pairs: &[Complex64]) -> Option<NormalEquations> {
+        let poles: Vec<Complex64> = real.iter().map(|&z| Complex64::new(z, 0.0)).chain(pairs.iter().copied()).collect();
+        let nr = real.len();
+        // The first column of pole i; a complex pole's Im column follows it.
+        let column = |i: usize| if i < nr { i } else { nr + 2 * (i - nr) };
+        let power_k: Vec<Complex64> = poles.iter().map(|z| z.powu(k as u32)).collect();
+        let nb = nr + 2 * pairs.len();
+        let mut g = DMatrix::<f64>::zeros(nb, nb);
+        let mut set = |i: usize, j: usize, v: f64| {
+            g[(i, j)] = v;
+            g[(j, i)] = v;
+        };
+        for a in 0..poles.len() {
+            for b in 0..=a {
+                let (p, q) = (poles[a], poles[b]);
+                let s1 = geometric_sum(p * q, power_k[a] * power_k[b], k);
+                let s2 = geometric_sum(p * q.conj(), power_k[a] * power_k[b].conj(), k);
+                let (i, j) = (column(a), column(b));
+                // Re pᵏ Re qᵏ, Re pᵏ Im qᵏ, Im pᵏ Re qᵏ, Im pᵏ Im qᵏ.
+                set(i, j, 0.5 * (s1.re + s2.re));
                 if b >= nr {
-                    set(i + 1, j + 1, 0.5 * (s2.re - s1.re));
+                    set(i, j + 1, 0.5 * (s1.im - s2.im));
+                }
+                if a >= nr {
+                    set(i + 1, j, 0.5 * (s1.im + s2.im));
+                    if b >= nr {
+                        set(i + 1, j + 1, 0.5 * (s2.re - s1.re));
+                    }
                 }
             }
         }
-    }
-    // Right side: Σ_k y_k Re z^k and Σ_k y_k Im z^k.
-    let (sr, si) = power_sums(&poles, y);
-    let mut rhs = DVector::<f64>::zeros(nb);
-    for i in 0..poles.len() {
-        rhs[column(i)] = sr[i];
-        if i >= nr {
-            rhs[column(i) + 1] = si[i];
+        let d: Vec<f64> = (0..nb).map(|i| 1.0 / g[(i, i)].sqrt()).collect();
+        if d.iter().any(|x| !x.is_finite()) {
+            return None;
         }
+        let gs = DMatrix::from_fn(nb, nb, |i, j| g[(i, j)] * d[i] * d[j]);
+        let factor = match gs.clone().cholesky() {
+            Some(ch) => Factor::Cholesky(ch),
+            None => Factor::Lu(gs.lu()),
+        };
+        Some(NormalEquations { poles, nr, d, factor })
     }
-    let d: Vec<f64> = (0..nb).map(|i| 1.0 / g[(i, i)].sqrt()).collect();
-    if d.iter().any(|x| !x.is_finite()) {
-        return None;
+
+    /// The amplitudes for the samples y (k of them, as made for).
+    fn solve(&self, y: &[f64]) -> Option<DVector<f64>> {
+        let (nr, nb) = (self.nr, self.d.len());
+        let column = |i: usize| if i < nr { i } else { nr + 2 * (i - nr) };
+        // Right side: Σ_k y_k Re z^k and Σ_k y_k Im z^k.
+        let (sr, si) = power_sums(&self.poles, y);
+        let mut rhs = DVector::<f64>::zeros(nb);
+        for i in 0..self.poles.len() {
+            rhs[column(i)] = sr[i];
+            if i >= nr {
+                rhs[column(i) + 1] = si[i];
+            }
+        }
+        let d = &self.d;
+        let rs = DVector::from_fn(nb, |i, _| rhs[i] * d[i]);
+        let x = match &self.factor {
+            Factor::Cholesky(ch) => ch.solve(&rs),
+            Factor::Lu(lu) => lu.solve(&rs)?,
+        };
+        Some(DVector::from_fn(nb, |i, _| x[i] * d[i]))
     }
-    let gs = DMatrix::from_fn(nb, nb, |i, j| g[(i, j)] * d[i] * d[j]);
-    let rs = DVector::from_fn(nb, |i, _| rhs[i] * d[i]);
-    let x = match gs.clone().cholesky() {
-        Some(ch) => ch.solve(&rs),
-        None => gs.lu().solve(&rs)?,
-    };
-    Some(DVector::from_fn(nb, |i, _| x[i] * d[i]))
+}
+
+/// [`least_squares`] for several series of the same length and the same poles: the normal
+/// equations' left side made and factored once (each fit's bits those of [`least_squares`] alone).
+pub(crate) fn least_squares_many(ys: &[&[f64]], poles: &[Complex64]) -> Result<Vec<Fit>, String> {
+    let real: Vec<f64> = poles.iter().filter(|z| z.im == 0.0).map(|z| z.re).collect();
+    let pairs: Vec<Complex64> = poles.iter().filter(|z| z.im != 0.0).copied().collect();
+    let Some(k) = ys.first().map(|y| y.len()) else { return Ok(Vec::new()) };
+    let nb = real.len() + 2 * pairs.len();
+    if k < 2 * nb {
+        return Err("too few taps for the amplitudes".into());
+    }
+    let system = NormalEquations::new(k, &real, &pairs).ok_or("singular normal equations")?;
+    ys.iter()
+        .map(|y| {
+            debug_assert_eq!(y.len(), k);
+            let x = system.solve(y).ok_or("singular normal equations")?;
+            Ok(fit_from(&real, &pairs, &x))
+        })
+        .collect()
+}
+
+/// The fit of the amplitudes x of the real poles, then of the pairs' Re and Im columns.
+fn fit_from(real: &[f64], pairs: &[Complex64], x: &DVector<f64>) -> Fit {
+    Fit {
+        real: real.iter().enumerate().map(|(col, &z)| (z, x[col])).collect(),
+        // α Re z^k + β Im z^k = Re((α − iβ) z^k).
+        pairs: pairs
+            .iter()
+            .enumerate()
+            .map(|(i, &z)| (z, Complex64::new(x[real.len() + 2 * i], -x[real.len() + 2 * i + 1])))
+            .collect(),
+    }
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@
 //! **Error bound**: see [`SleeperFits`].
 
 use super::{BackToFront, Placed, SleeperKernels, SleeperLoads, REPORTED_SLEEPERS, TABULATED_SLEEPERS};
-use crate::expfit::{admissible_poles, lag_set, least_squares, subspace_of_channels, term_counts};
+use crate::expfit::{admissible_poles, lag_set, least_squares_many, subspace_of_channels, term_counts};
 use num_complex::Complex64;
 
 /// The heads tried, shortest first: the lags 0..=H of the sleepers' kernels are summed directly
@@ -315,8 +315,7 @@ impl ForceFit {
         let mut worst = vec![0.0_f64; k];
         // Per row: the terms as (z, c), a real pole as a complex one with Im = 0.
         let mut amplitudes: Vec<Vec<(Complex64, Complex64)>> = Vec::with_capacity(bodies.len());
-        for body in bodies {
-            let fit = least_squares(body, poles)?;
+        for (body, fit) in bodies.iter().zip(least_squares_many(bodies, poles)?) {
             for ((w, f), y) in worst.iter_mut().zip(fit.eval(k)).zip(body.iter()) {
                 *w = w.max((f - y).abs());
             }
