@@ -145,6 +145,11 @@ pub fn bench_discrete(
         black_box(wheelflat_core::solve(&problem, &method).unwrap());
     });
     timed(r, "discrete_paper_case_solve", "discrete paper case, fast: solve (whole, from scratch)", &t);
+    // A one-off run pays for the fits: against the literal method's whole solve.
+    let t = time_reps(REPS_DISCRETE.min(3), 0, || {
+        black_box(wheelflat_core::solve(&problem, &literal).unwrap());
+    });
+    timed(r, "discrete_paper_case_solve_literal", "discrete paper case, literal: solve (whole, from scratch)", &t);
     // Each round's discrete run over the continuous one beside it: a change in the machine's load
     // falls on both.
     let mut rounds: Vec<f64> = t_fast.iter().zip(&t_continuous).map(|(d, c)| d / c).collect();
