@@ -23,8 +23,6 @@ use std::sync::Arc;
 use std::time::Instant;
 use wheelflat_core::solver::track_discrete::{DiscretePlan, SleeperFits, SleeperKernels};
 use wheelflat_core::{Case, SpeedPlan, SupportModel};
-use wheelflat_sweep::study::Study;
-use wheelflat_sweep::sweep::{run_sweep, SweepOptions};
 
 /// Repetitions of the discrete tabulations and solves (each 0.1-1 s).
 const REPS_DISCRETE: usize = 5;
@@ -170,18 +168,10 @@ pub fn bench_discrete(
         note,
     );
 
-    let path = root.join("studies").join("track-models.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let study = Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let study = crate::bundled_study(root, "track-models")?;
     // Once, at 2 threads (the figure; the whole study takes minutes).
     let (threads, pool) = &pools[1];
-    let out_dir = tmp.join("track-models");
-    let _ = std::fs::remove_dir_all(&out_dir);
-    let opts = SweepOptions { out_dir: out_dir.clone(), progress: false, resume: false, shard: None };
-    let t0 = Instant::now();
-    let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| format!("track-models: {e}"))?;
-    let wall = t0.elapsed().as_secs_f64();
-    let _ = std::fs::remove_dir_all(&out_dir);
+    let (report, wall) = crate::timed_sweep(&study, "track-models", pool, &tmp.join("track-models"))?;
     eprintln!("[bench] track-models: {threads}: {wall:.1} s ({} points)", report.points);
     r.timed("track_models_2_threads", &format!("studies/track-models.json (316 points), {threads}"), &[wall], 1.0, "s");
     Ok(())

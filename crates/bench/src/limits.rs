@@ -9,7 +9,6 @@ use serde_json::json;
 use std::path::Path;
 use std::time::Instant;
 use wheelflat_sweep::limit::{run_limit_study, LimitOptions};
-use wheelflat_sweep::study::Study;
 
 /// Repetitions of each thread count (each run is a few seconds).
 const REPS_LIMITS: usize = 3;
@@ -22,9 +21,7 @@ pub fn bench_limits(
     tmp: &Path,
     quick: bool,
 ) -> Result<(), String> {
-    let path = root.join("studies").join("speed-limits.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let study = Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let study = crate::bundled_study(root, "speed-limits")?;
     let reps = if quick { 1 } else { REPS_LIMITS };
     let mut times: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let mut runs = (0, 0, 0);

@@ -755,6 +755,29 @@ fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> 
 }
 
 /// The pools the study timings run on: 1 thread, 2 threads, and 1 thread on one core.
+/// The bundled study `studies/NAME.json` under the workspace `root`.
+fn bundled_study(root: &Path, name: &str) -> Result<Study, String> {
+    let path = root.join("studies").join(format!("{name}.json"));
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// One sweep of `study` in `pool` into a fresh `out_dir`, removed after: its report and wall time (s).
+fn timed_sweep(
+    study: &Study,
+    name: &str,
+    pool: &rayon::ThreadPool,
+    out_dir: &Path,
+) -> Result<(wheelflat_sweep::sweep::SweepReport, f64), String> {
+    let _ = std::fs::remove_dir_all(out_dir);
+    let opts = SweepOptions { out_dir: out_dir.to_path_buf(), progress: false, resume: false, shard: None };
+    let t0 = Instant::now();
+    let report = pool.install(|| run_sweep(study, &opts)).map_err(|e| format!("{name}: {e}"))?;
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(out_dir);
+    Ok((report, wall))
+}
+
 fn thread_pools() -> Vec<(&'static str, rayon::ThreadPool)> {
     let one_core = last_allowed_cpu();
     [("1 thread", 1usize, false), ("2 threads", 2, false), ("1 thread on one core", 1, true)]
@@ -779,20 +802,12 @@ fn studies_section(r: &mut Report, root: &Path, tmp: &Path) -> Result<(), String
     let mut walls: Map<String, Value> = Map::new();
     let mut medians = std::collections::HashMap::new();
     for name in ["fig7", "fig8", "pad-design"] {
-        let path = root.join("studies").join(format!("{name}.json"));
-        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let study = Study::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let study = bundled_study(root, name)?;
         let points = study.count();
         let mut times: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         for rep in 0..REPS_STUDY {
             for (slot, (threads, pool)) in pools.iter().enumerate() {
-                let out_dir = tmp.join(format!("{name}-{slot}-{rep}"));
-                let _ = std::fs::remove_dir_all(&out_dir);
-                let opts = SweepOptions { out_dir: out_dir.clone(), progress: false, resume: false, shard: None };
-                let t0 = Instant::now();
-                let report = pool.install(|| run_sweep(&study, &opts)).map_err(|e| format!("{name}: {e}"))?;
-                let wall = t0.elapsed().as_secs_f64();
-                let _ = std::fs::remove_dir_all(&out_dir);
+                let (report, wall) = timed_sweep(&study, name, pool, &tmp.join(format!("{name}-{slot}-{rep}")))?;
                 if report.failures > 0 {
                     eprintln!("[bench] warning: {name}: {} of {} points failed", report.failures, report.points);
                 }
