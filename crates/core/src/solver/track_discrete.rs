@@ -320,6 +320,17 @@ struct Spot {
     alpha: f64,
 }
 
+/// The bay position after `position` among `positions` per bay, and the sleepers it is past:
+/// 1 when it is row 0 of the next bay (the interpolation's second row).
+#[inline(always)]
+fn next_position(position: usize, positions: usize) -> (usize, i64) {
+    if position + 1 == positions {
+        (0, 1)
+    } else {
+        (position + 1, 0)
+    }
+}
+
 /// Consecutive nodes in one bay position: over them each row of a kernel is one dot product.
 #[derive(Debug, Clone, Copy)]
 struct Stretch {
@@ -409,7 +420,7 @@ fn time_variant_sum<const M: usize>(
 ) -> [f64; M] {
     let mut sum = [0.0; M];
     stretches.within(a, b, |r, from, to| {
-        let (next, shift) = if r.position + 1 == positions { (0, 1) } else { (r.position + 1, 0) };
+        let (next, shift) = next_position(r.position, positions);
         let (first, second) = (rows(r.sleeper, r.position), rows(r.sleeper + shift, next));
         if first.iter().chain(&second).all(Option::is_none) {
             return;
@@ -543,7 +554,7 @@ fn kernel_at(kernel: &BayKernel, spot: &Spot, i: usize, n: usize) -> f64 {
     if lag >= kernel.lags {
         return 0.0;
     }
-    let next = (spot.position + 1) % kernel.positions;
+    let (next, _) = next_position(spot.position, kernel.positions);
     let a = kernel.row(spot.position)[lag];
     let b = kernel.row(next)[lag];
     a + spot.alpha * (b - a)
@@ -821,8 +832,7 @@ fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> Slee
             // Node n's own weight, as the last node.
             let q = placed.own_weight(n);
             if q != 0.0 {
-                let next = spot.position + 1;
-                let (next, shift) = if next == kernels.positions { (0, 1) } else { (next, 0) };
+                let (next, shift) = next_position(spot.position, kernels.positions);
                 let at = |k: &BackToFront, sleeper, position| {
                     row(sleeper, position).map_or(0.0, |r| k.window(r, n, n, n + 1)[0])
                 };

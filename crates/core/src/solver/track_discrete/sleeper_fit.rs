@@ -23,7 +23,7 @@
 //!
 //! **Error bound**: see [`SleeperFits`].
 
-use super::{BackToFront, Placed, SleeperKernels, SleeperLoads, REPORTED_SLEEPERS, TABULATED_SLEEPERS};
+use super::{next_position, BackToFront, Placed, SleeperKernels, SleeperLoads, REPORTED_SLEEPERS, TABULATED_SLEEPERS};
 use crate::expfit::{admissible_poles, lag_set, least_squares_many, subspace_of_channels, term_counts};
 use num_complex::Complex64;
 
@@ -163,7 +163,7 @@ impl HeadTable {
             let r = first - sleeper - lo + HEAD_PAD as i64;
             (0..=width as i64 - 4).contains(&r).then_some(r as usize)
         };
-        let next = |position: usize| if position + 1 == positions { (0, 1) } else { (position + 1, 0) };
+        let next = |position: usize| next_position(position, positions);
         // The stored nodes n − H..n − 1, stretch by stretch: along one, each lag one row further.
         let (w1, w2) = (&placed.weights.first, &placed.weights.second);
         let mut runs: [(&[f64], usize); 2] = [(&[], 0); 2];
@@ -405,7 +405,7 @@ fn node_rows(placed: &Placed, positions: usize, zero: usize, j: i64, i: usize) -
             zero
         }
     };
-    let (next, shift) = if spot.position + 1 == positions { (0, 1) } else { (spot.position + 1, 0) };
+    let (next, shift) = next_position(spot.position, positions);
     (
         [row(spot.sleeper, spot.position), row(spot.sleeper + shift, next)],
         [placed.weights.first[i], placed.weights.second[i]],
