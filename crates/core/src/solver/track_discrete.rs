@@ -804,14 +804,21 @@ impl SleeperLoads {
     }
 }
 
+/// The row of [`SleeperKernels`] for sleeper j's force from a force at `position` behind
+/// `sleeper`, if the kernels tabulate that sleeper ([`TABULATED_SLEEPERS`], numbered from it).
+#[inline(always)]
+fn sleeper_row(j: i64, sleeper: i64, position: usize) -> Option<usize> {
+    let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
+    let r = j - sleeper;
+    (lo..=hi).contains(&r).then(|| position * (hi - lo + 1) as usize + (r - lo) as usize)
+}
+
 /// The rail-seat and ballast forces of the reported sleepers at every step n ≥ `from` (the
 /// largest of each over them), by the same time-variant product rule as [`convolve`]; 0 before.
 fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> SleeperLoads {
     debug_assert_eq!(placed.positions, kernels.positions);
     let n_all = placed.p.len();
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
-    let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
-    let count = (hi - lo + 1) as usize;
     let lags = kernels.rail_seat.lags;
     for n in from..n_all {
         let range = (n.saturating_sub(lags - 1), n);
@@ -821,10 +828,7 @@ fn sleeper_loads(kernels: &SleeperKernels, placed: &Placed, from: usize) -> Slee
             // Sleeper j, numbered from the sleeper behind a force at (sleeper, position): the
             // rail-seat and ballast kernels' rows are the same, and one pass sums both (the four
             // sleepers' eight sums in one pass spill the registers: slower, measured).
-            let row = |sleeper: i64, position: usize| {
-                let r = j - sleeper;
-                (lo..=hi).contains(&r).then(|| position * count + (r - lo) as usize)
-            };
+            let row = |sleeper, position| sleeper_row(j, sleeper, position);
             let rows = |sleeper, position| [row(sleeper, position); 2];
             let (w, stretches) = (&placed.weights, &placed.stretches);
             let both = [&kernels.rail_seat, &kernels.ballast];

@@ -23,7 +23,10 @@
 //!
 //! **Error bound**: see [`SleeperFits`].
 
-use super::{next_position, BackToFront, Placed, SleeperKernels, SleeperLoads, REPORTED_SLEEPERS, TABULATED_SLEEPERS};
+use super::{
+    next_position, sleeper_row, BackToFront, Placed, SleeperKernels, SleeperLoads, REPORTED_SLEEPERS,
+    TABULATED_SLEEPERS,
+};
 use crate::expfit::{admissible_poles, lag_set, least_squares_many, subspace_of_channels, term_counts};
 use num_complex::Complex64;
 
@@ -394,17 +397,8 @@ struct Bodies {
 /// Node i's two rows for sleeper j (the zero row when the kernels have none) and weights.
 #[inline(always)]
 fn node_rows(placed: &Placed, positions: usize, zero: usize, j: i64, i: usize) -> ([usize; 2], [f64; 2]) {
-    let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
-    let count = (hi - lo + 1) as usize;
     let spot = &placed.spots[i];
-    let row = |sleeper: i64, position: usize| {
-        let r = j - sleeper;
-        if (lo..=hi).contains(&r) {
-            position * count + (r - lo) as usize
-        } else {
-            zero
-        }
-    };
+    let row = |sleeper, position| sleeper_row(j, sleeper, position).unwrap_or(zero);
     let (next, shift) = next_position(spot.position, positions);
     (
         [row(spot.sleeper, spot.position), row(spot.sleeper + shift, next)],
