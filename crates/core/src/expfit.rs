@@ -34,18 +34,27 @@ pub(crate) struct Fit {
 pub(crate) fn subspace_of_channels(channels: &[&[f64]], lags: &[usize], rows: usize) -> Subspace {
     let k = channels[0].len();
     debug_assert!(channels.iter().all(|y| y.len() == k));
-    let lag_span = *lags.last().unwrap();
-    let free = k - 1 - lag_span;
-    let rows = rows.min(free + 1).max(1);
-    let offsets: Vec<usize> =
-        (0..rows).map(|r| if rows == 1 { 0 } else { (r * free + (rows - 1) / 2) / (rows - 1) }).collect();
+    let offsets = row_offsets(k, lags, rows);
+    let rows = offsets.len();
     let stacked =
         DMatrix::from_fn(rows * channels.len(), lags.len(), |r, q| channels[r / rows][offsets[r % rows] + lags[q]]);
-    let shifts: Vec<(usize, usize)> =
-        (0..lags.len()).filter_map(|i| lags.iter().position(|&l| l == lags[i] + 1).map(|j| (i, j))).collect();
+    let shifts = shift_pairs(lags);
     // Tall when there are many channels: its V is wanted directly.
     let svd = stacked.try_svd(false, true, SVD_CONVERGENCE, 0).expect("no iteration limit");
     Subspace { v_t: svd.v_t.expect("v_t computed"), sigma: svd.singular_values, shifts }
+}
+
+/// The starts of a Hankel-like matrix's rows (at most `rows`, at least one) for k samples: spread
+/// evenly over what the lags leave.
+fn row_offsets(k: usize, lags: &[usize], rows: usize) -> Vec<usize> {
+    let free = k - 1 - *lags.last().unwrap();
+    let rows = rows.min(free + 1).max(1);
+    (0..rows).map(|r| if rows == 1 { 0 } else { (r * free + (rows - 1) / 2) / (rows - 1) }).collect()
+}
+
+/// The column pairs (l, l + 1) among the lags: ESPRIT's shift equation, one row each.
+fn shift_pairs(lags: &[usize]) -> Vec<(usize, usize)> {
+    (0..lags.len()).filter_map(|i| lags.iter().position(|&l| l == lags[i] + 1).map(|j| (i, j))).collect()
 }
 
 /// The right singular vectors of a Hankel-like matrix of the samples, its singular values, and the
@@ -88,15 +97,9 @@ pub(crate) fn lag_set(c: usize, span: usize) -> Vec<usize> {
 /// what the lags leave of y. Y = Σ_m (c_m z_m^{o_r}) z_m^{l_q}: its row space is spanned by the
 /// vectors (z_m^{l_q})_q of the dominant terms.
 pub(crate) fn subspace(y: &[f64], lags: &[usize], rows: usize) -> Subspace {
-    let k = y.len();
-    let lag_span = *lags.last().unwrap();
-    let free = k - 1 - lag_span;
-    let rows = rows.min(free + 1).max(1);
-    let offsets: Vec<usize> =
-        (0..rows).map(|r| if rows == 1 { 0 } else { (r * free + (rows - 1) / 2) / (rows - 1) }).collect();
-    let hankel = DMatrix::from_fn(rows, lags.len(), |r, q| y[offsets[r] + lags[q]]);
-    let shifts: Vec<(usize, usize)> =
-        (0..lags.len()).filter_map(|i| lags.iter().position(|&l| l == lags[i] + 1).map(|j| (i, j))).collect();
+    let offsets = row_offsets(y.len(), lags, rows);
+    let hankel = DMatrix::from_fn(offsets.len(), lags.len(), |r, q| y[offsets[r] + lags[q]]);
+    let shifts = shift_pairs(lags);
     // The transpose is tall: nalgebra is faster on it, and its U is the V wanted here.
     let svd = hankel.transpose().try_svd(true, false, SVD_CONVERGENCE, 0).expect("no iteration limit");
     Subspace { v_t: svd.u.expect("u computed").transpose(), sigma: svd.singular_values, shifts }
