@@ -22,6 +22,7 @@ pub(crate) mod expfit;
 pub mod flat;
 pub mod json;
 pub mod problem;
+pub(crate) mod simd;
 pub mod solution;
 pub mod solver;
 pub mod track;

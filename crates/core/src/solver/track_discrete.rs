@@ -452,7 +452,7 @@ fn two_row_dots<const M: usize>(x: &[f64], y: &[f64], a: [&[f64]; M], b: [&[f64]
     assert!(y.len() == len && a.iter().chain(&b).all(|r| r.len() == len), "rows of the weights' length");
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above, and every row has x's length.
             return unsafe { two_row_dots_avx2(x, y, a, b) };
         }
@@ -865,7 +865,7 @@ mod tests {
     #[test]
     fn two_row_dots_give_the_plain_bits_and_the_sums() {
         #[cfg(target_arch = "x86_64")]
-        assert!(std::arch::is_x86_feature_detected!("avx2"), "this machine runs the AVX2 kernel");
+        assert!(crate::simd::level().has_avx2(), "this machine runs the AVX2 kernel");
         let value = |k: usize, seed: f64| ((k as f64 + seed) * 0.7548776662).sin() * (1.0 + k as f64 / 7.0);
         for len in 0..=41 {
             let col = |seed: f64| -> Vec<f64> { (0..len).map(|k| value(k, seed)).collect() };

@@ -484,7 +484,7 @@ impl Terms {
     fn step(&mut self, p_in: f64, p_out: f64) -> f64 {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if crate::simd::level().has_avx2() {
                 // SAFETY: the CPU supports AVX2, checked just above.
                 return unsafe { self.step_avx2(p_in, p_out) };
             }
@@ -941,7 +941,7 @@ mod tests {
         let mut plain = terms.clone();
         let sums: Vec<u64> = forces.windows(2).map(|p| plain.step_plain(p[1], p[0]).to_bits()).collect();
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::simd::level().has_avx2() {
             let mut wide = terms.clone();
             // SAFETY: the CPU supports AVX2, checked just above.
             let wide_sums: Vec<u64> =

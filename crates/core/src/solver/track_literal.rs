@@ -103,7 +103,7 @@ const DOT_LANES: usize = 16;
 pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { dot_avx2(x, y) };
         }

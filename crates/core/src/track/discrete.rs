@@ -675,7 +675,7 @@ fn trapezoid_sum(nodes: &[(f64, f64)], step_hz: f64, t_s: f64) -> Complex64 {
 /// last's. Rounding: about 2ε per product, k/4 products; the same bits with or without FMA.
 fn add_waves(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], z4: &[Complex64; 4]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if crate::simd::level().has_avx2_fma() {
         // SAFETY: the CPU has the features `add_waves_fma` is compiled for.
         return unsafe { add_waves_fma(out, x, z, z4) };
     }
@@ -878,7 +878,7 @@ fn add_sleeper_sums(
     coefficients: &[(Complex64, Complex64)],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if crate::simd::level().has_avx2() {
         // SAFETY: the CPU has the feature `add_sleeper_sums_avx2` is compiled for.
         return unsafe { add_sleeper_sums_avx2(seat, ballast, phases, coefficients) };
     }

@@ -360,16 +360,14 @@ enum Kernel {
 
 impl Kernel {
     fn detect() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Kernel::Wide;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Kernel::Fma;
-            }
+        let level = crate::simd::level();
+        if level.has_avx512() {
+            Kernel::Wide
+        } else if level.has_avx2_fma() {
+            Kernel::Fma
+        } else {
+            Kernel::Plain
         }
-        Kernel::Plain
     }
 }
 
@@ -597,10 +595,8 @@ mod tests {
         {
             // The kernel the engine runs on this machine is the one its features allow, and that
             // kernel is among those checked here.
-            let (avx512, fma) = (
-                std::arch::is_x86_feature_detected!("avx512f"),
-                std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
-            );
+            let level = crate::simd::level();
+            let (avx512, fma) = (level.has_avx512(), level.has_avx2_fma());
             let machine = super::Kernel::detect();
             let expected = if avx512 {
                 super::Kernel::Wide

@@ -252,7 +252,7 @@ impl Outputs {
 fn accumulate(sum: &mut [f64], parts: &Partitions, sources: &Sources, m: usize, first: usize) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { accumulate_avx2(sum, parts, sources, m, first) };
         }

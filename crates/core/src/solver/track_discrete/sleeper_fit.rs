@@ -218,7 +218,7 @@ impl HeadTable {
         let (a, b) = (&self.rail_seat[last..at + 4], &self.ballast[last..at + 4]);
         if AVX2 {
             #[cfg(target_arch = "x86_64")]
-            debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+            debug_assert!(crate::simd::level().has_avx2());
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 is only asked for by `largest_avx2`, on a CPU that has it; the reads are
             // within `a` and `b`, which end 4 after the first node's sleepers.
@@ -412,7 +412,7 @@ fn node_rows(placed: &Placed, positions: usize, zero: usize, j: i64, i: usize) -
 fn bodies(fits: &SleeperFits, placed: &Placed, positions: usize, j: i64, window: (usize, usize)) -> Bodies {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { bodies_avx2(fits, placed, positions, j, window) };
         }
@@ -518,7 +518,7 @@ impl ForceFit {
         let l = [&lar[..len], &lbr[..len], &lai[..len], &lbi[..len]];
         if AVX2 {
             #[cfg(target_arch = "x86_64")]
-            debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+            debug_assert!(crate::simd::level().has_avx2());
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 is only asked for by `bodies_avx2`, which runs on a CPU that has it; every
             // slice has `len` elements, a multiple of the lanes.
@@ -630,7 +630,7 @@ pub(super) fn sleeper_loads_fast(
     };
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
             unsafe { largest_avx2(fits, placed, positions, from, &body, &mut out) };
             return out;
@@ -739,7 +739,7 @@ mod tests {
     fn the_avx2_recursions_and_heads_give_the_plain_bits() {
         #[cfg(target_arch = "x86_64")]
         {
-            assert!(std::arch::is_x86_feature_detected!("avx2"), "this machine runs the AVX2 kernels");
+            assert!(crate::simd::level().has_avx2(), "this machine runs the AVX2 kernels");
             let (problem, method) = Case::from_json_str(r#"{"support": "discrete"}"#).unwrap().resolve().unwrap();
             let kernels = SleeperKernels::for_run(&problem.track, &method).unwrap();
             let fits = kernels.fits().unwrap();
