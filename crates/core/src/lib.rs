@@ -15,6 +15,7 @@
 //! (body, suspension, wheel), [`flat`] (the excitation), [`solver`] (contact and time-stepping),
 //! [`solution`] (what a run reports).
 #![deny(missing_docs)]
+#![warn(unsafe_op_in_unsafe_fn)]
 
 pub mod case;
 pub mod error;

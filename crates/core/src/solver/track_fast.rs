@@ -494,6 +494,9 @@ impl Terms {
 
     /// [`Terms::step_plain`] in explicit 4-wide operations, the same ones in the same order (the
     /// compiler's own vectorization of it shuffles lanes, at a third of the speed).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 ([`crate::simd::Level::has_avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn step_avx2(&mut self, p_in: f64, p_out: f64) -> f64 {

@@ -111,6 +111,10 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     dot_plain(x, y)
 }
 
+/// [`dot_plain`] compiled for AVX2: the same operations, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2 ([`crate::simd::Level::has_avx2`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn dot_avx2(x: &[f64], y: &[f64]) -> f64 {

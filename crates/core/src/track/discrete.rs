@@ -684,20 +684,26 @@ fn add_waves(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], z4: &[Compl
 
 /// [`add_waves`] with AVX2 and FMA: the four lanes of each wave in one register, the same
 /// operations in the same order as [`add_waves_plain`].
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA ([`crate::simd::Level::has_avx2_fma`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn add_waves_fma(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], z4: &[Complex64; 4]) {
     use std::arch::x86_64::*;
     let (re, im) = chains(x, z);
-    let mut r: [__m256d; 4] = std::array::from_fn(|w| _mm256_loadu_pd(re[w].as_ptr()));
-    let mut i: [__m256d; 4] = std::array::from_fn(|w| _mm256_loadu_pd(im[w].as_ptr()));
+    // SAFETY: each of `re[w]` and `im[w]` holds four values.
+    let mut r: [__m256d; 4] = std::array::from_fn(|w| unsafe { _mm256_loadu_pd(re[w].as_ptr()) });
+    // SAFETY: as above.
+    let mut i: [__m256d; 4] = std::array::from_fn(|w| unsafe { _mm256_loadu_pd(im[w].as_ptr()) });
     let zr: [__m256d; 4] = std::array::from_fn(|w| _mm256_set1_pd(z4[w].re));
     let zi: [__m256d; 4] = std::array::from_fn(|w| _mm256_set1_pd(z4[w].im));
     let mut chunks = out.chunks_exact_mut(4);
     for chunk in &mut chunks {
         let sum = _mm256_add_pd(_mm256_add_pd(r[0], r[1]), _mm256_add_pd(r[2], r[3]));
         let o = chunk.as_mut_ptr();
-        _mm256_storeu_pd(o, _mm256_add_pd(_mm256_loadu_pd(o), sum));
+        // SAFETY: `chunk` holds four values.
+        unsafe { _mm256_storeu_pd(o, _mm256_add_pd(_mm256_loadu_pd(o), sum)) };
         for w in 0..4 {
             let (a, b) = (r[w], i[w]);
             r[w] = _mm256_fmsub_pd(a, zr[w], _mm256_mul_pd(b, zi[w]));
@@ -706,7 +712,8 @@ unsafe fn add_waves_fma(out: &mut [f64], x: [Complex64; 4], z: &[Complex64; 4], 
     }
     let mut last = [[0.0; 4]; 4];
     for (w, l) in last.iter_mut().enumerate() {
-        _mm256_storeu_pd(l.as_mut_ptr(), r[w]);
+        // SAFETY: `l` holds four values.
+        unsafe { _mm256_storeu_pd(l.as_mut_ptr(), r[w]) };
     }
     for (l, o) in chunks.into_remainder().iter_mut().enumerate() {
         *o += (last[0][l] + last[1][l]) + (last[2][l] + last[3][l]);
@@ -886,6 +893,9 @@ fn add_sleeper_sums(
 }
 
 /// [`add_sleeper_sums`] with AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2 ([`crate::simd::Level::has_avx2`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn add_sleeper_sums_avx2(

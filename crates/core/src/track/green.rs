@@ -458,6 +458,9 @@ impl Block {
 }
 
 /// With AVX-512F: all the lanes at once.
+///
+/// # Safety
+/// The CPU must support AVX-512F ([`crate::simd::Level::has_avx512`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn sum_and_advance_avx512<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
@@ -466,6 +469,9 @@ unsafe fn sum_and_advance_avx512<const J: usize>(x0: &mut [f64], x1: &mut [f64],
 }
 
 /// With AVX2 and FMA: the same code, in 4-wide registers, its fused multiply-adds in hardware.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA ([`crate::simd::Level::has_avx2_fma`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn sum_and_advance_avx2<const J: usize>(x0: &mut [f64], x1: &mut [f64], a: &[f64], b: &[f64]) -> [f64; J] {
