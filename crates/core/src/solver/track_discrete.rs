@@ -1,4 +1,4 @@
-//! The rail on discrete sleepers (issue 14): the literal method as a time-variant convolution.
+//! The rail on discrete sleepers: the literal method as a time-variant convolution.
 //!
 //! On a periodic track the response at the moving contact to a force applied earlier depends on
 //! where in the bay that force acted: w(tₙ) = ∫ h(tₙ − τ; Vτ) P(τ) dτ, with h(s; ξ) the

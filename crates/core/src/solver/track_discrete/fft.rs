@@ -1,4 +1,4 @@
-//! The fast method's sums on sleepers (issue 14): the moment after the loop and the displacement in
+//! The fast method's sums on sleepers: the moment after the loop and the displacement in
 //! it, as sums of P time-invariant convolutions, by uniformly partitioned FFT convolution.
 //!
 //! The kernel K_{n,i} = h_{pᵢ}(n − i)·(1 − αᵢ) + h_{pᵢ+1}(n − i)·αᵢ is parameterised by the source's
@@ -20,8 +20,8 @@
 //!   literal method does.
 //!
 //! They are the literal sums up to the FFT's rounding: against the direct sums the tests measure
-//! 5·10⁻¹⁶ of the largest value (15 and 40 m/s) and bound it at 5·10⁻¹⁵. The block sizes are
-//! measured: blocks of a bay or more (1 000 steps at 15 m/s) have every row active, and are slower.
+//! 5·10⁻¹⁶ of the largest value (15 and 40 m/s) and bound it at 5·10⁻¹⁵. A block shorter than a
+//! bay keeps most rows inactive (`docs/performance-kernels.md`: the block sizes, measured).
 
 use super::{kernel_at, BayKernel, DiscreteLiteral, DiscretePlan, Placed, Placement, Spot};
 use crate::solver::loads::planner;
