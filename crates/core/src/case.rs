@@ -462,6 +462,25 @@ impl Case {
                     ),
                 ));
             }
+            // Past this spacing the Floquet solve over a bay loses its digits (track::discrete).
+            let rail = match self.rail_model {
+                RailModel::Euler => Rail::Euler,
+                RailModel::Timoshenko => Rail::Timoshenko(Timoshenko {
+                    rail_shear_modulus_pa: self.rail_shear_modulus_pa,
+                    rail_shear_coefficient: self.rail_shear_coefficient,
+                    rail_density_kg_m3: self.rail_density_kg_m3,
+                }),
+            };
+            let (e, i, m, f_max) = (
+                self.rail_youngs_modulus_pa,
+                self.rail_second_moment_m4,
+                self.rail_mass_kg_m,
+                self.green_max_frequency_hz,
+            );
+            let longest = crate::track::discrete::max_spacing_m(&rail, e, i, m, f_max);
+            if d > longest {
+                return Err(crate::track::discrete::spacing_error(&rail, d, shortest, longest, f_max));
+            }
         }
         Ok(())
     }

@@ -92,7 +92,10 @@ impl Bays {
         let mirror = Mat4::from_diagonal(&Vec4::new(1.0.into(), (-1.0).into(), 1.0.into(), (-1.0).into()));
         let mirrored = mirror * jump(-kappa);
         let left = Subspace::spanned_by(&[mirrored * right.basis[0], mirrored * right.basis[1]], &c);
-        let left_back = left.cell.try_inverse().expect("the growing multipliers are not 0");
+        // Singular only where the method does not hold (a bay longer than `max_spacing_m`, which
+        // the tabulations refuse): then the response is not finite, as at a pinned-pinned edge.
+        let left_back =
+            left.cell.try_inverse().unwrap_or_else(|| Mat2::from_element(Complex64::new(f64::NAN, f64::NAN)));
         Bays { track: *track, omega, rail, kappa, right, left, left_back }
     }
 

@@ -60,7 +60,12 @@
 //! independent solver's exact periodic beam (`checks.csv`, 10 digits, d = 0.6 m): within 1.4·10⁻¹⁰
 //! for the static deflection, moment and sleeper forces and 4.2·10⁻¹⁰ for the receptance at 0-2 kHz
 //! (Timoshenko 2.6·10⁻¹⁰ and 1.7·10⁻¹⁰); reciprocity G(x, ξ) = G(ξ, x) within 10⁻¹³ of the point
-//! receptance up to 1.3 kHz and 4·10⁻¹⁰ at 10 kHz.
+//! receptance up to 1.3 kHz and 4·10⁻¹⁰ at 10 kHz. So the method holds while the evanescent wave's
+//! growth across a bay, at every frequency of the transform, stays at most [`MAX_BAY_GROWTH`]
+//! nepers ([`max_spacing_m`]): there reciprocity holds to 10⁻⁵, and past about 18.7 nepers the
+//! split into decaying and growing waves itself fails. For the default track up to 10 kHz that is
+//! d ≤ 1.03 m (Euler) and d ≤ 3.03 m (Timoshenko, whose evanescent wave decays at most 4.95/m, at
+//! 2.6 kHz, and not at all above its cut-off).
 //!
 //! # The pinned-pinned resonance
 //!
@@ -129,6 +134,7 @@ use crate::{Error, Result};
 use floquet::Bays;
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use num_complex::Complex64;
+pub use rail::{max_spacing_m, spacing_error, MAX_BAY_GROWTH};
 
 type Mat4 = Matrix4<Complex64>;
 type Vec4 = Vector4<Complex64>;
@@ -276,7 +282,8 @@ impl DiscreteTrack {
     /// The response to a unit harmonic force at `load_position_m` at angular frequency `omega`
     /// (rad/s, 0 or above). At a pinned-pinned frequency itself (to rounding; see
     /// [`DiscreteTrack::pinned_pinned_frequencies_hz`]) the response between sleepers is unbounded, and
-    /// its values are not finite.
+    /// its values are not finite. On a bay longer than [`DiscreteTrack::max_spacing_m`] at ω the
+    /// values lose their digits, and may not be finite either (the tabulations refuse such a bay).
     pub fn response(&self, load_position_m: f64, omega: f64) -> PeriodicResponse {
         Bays::new(self, omega).load(load_position_m)
     }

@@ -2,7 +2,9 @@
 //! its four waves, and the growth of its evanescent wave across a bay, which bounds the spacing.
 
 use super::{DiscreteTrack, Mat4, Vec4};
+use crate::error::Shown;
 use crate::track::{Rail, Timoshenko, Track};
+use crate::{Error, Result};
 use nalgebra::Matrix4;
 use num_complex::Complex64;
 
@@ -273,4 +275,103 @@ impl FreeRail for RailField {
             RailField::Timoshenko(r) => r.waves(),
         }
     }
+}
+
+/// The largest growth, in nepers, of the free rail's evanescent wave across one bay at which the
+/// Floquet solve over a bay is trusted. Rounding in the bay matrix grows as that wave does, and the
+/// decaying subspace comes out within about ε·e^(1.6·growth): reciprocity G(x, ξ) = G(ξ, x) holds to
+/// 10⁻⁵ of the point receptance at 15 nepers on either rail (`tests/sleeper_spacing.rs`), while past
+/// about 18.7 nepers the split into decaying and growing waves fails
+/// (`docs/performance-kernels.md`).
+pub const MAX_BAY_GROWTH: f64 = 15.0;
+
+/// The decay rate κ (1/m) of the free rail's evanescent wave at ω (0 when it has none): the positive
+/// root s = κ² of EI·s² + ω²(ρI + EI·mr/κGA)·s + mr·ω²(ρI·ω²/κGA − 1) = 0 (Euler: ρI = 0 and
+/// κGA → ∞, so κ = β = (mr·ω²/EI)^(1/4)), without cancellation.
+fn evanescent_rate_per_m(
+    rail: &Rail,
+    bending_stiffness: f64,
+    rail_mass_kg_m: f64,
+    rail_second_moment_m4: f64,
+    omega: f64,
+) -> f64 {
+    let w2 = omega * omega;
+    let (b, c) = match rail {
+        Rail::Euler => (0.0, -rail_mass_kg_m * w2),
+        Rail::Timoshenko(s) => {
+            let kga = s.rail_shear_coefficient * s.rail_shear_modulus_pa * rail_mass_kg_m / s.rail_density_kg_m3;
+            let rho_i = s.rail_density_kg_m3 * rail_second_moment_m4;
+            (w2 * (rho_i + bending_stiffness * rail_mass_kg_m / kga), rail_mass_kg_m * w2 * (rho_i * w2 / kga - 1.0))
+        }
+    };
+    if c >= 0.0 {
+        return 0.0;
+    }
+    (-2.0 * c / (b + (b * b - 4.0 * bending_stiffness * c).sqrt())).sqrt()
+}
+
+/// The longest sleeper spacing (m) at which the discrete track's method holds for frequencies up to
+/// `max_frequency_hz`: [`MAX_BAY_GROWTH`] over the largest decay rate of the free rail's evanescent
+/// wave on 0..f_max (Euler: β at f_max; Timoshenko: its largest below the cut-off, found on a grid
+/// of 1 024 frequencies, within 10⁻⁵). The rail is `rail` with bending stiffness E·I, mass per metre
+/// `rail_mass_kg_m`.
+pub fn max_spacing_m(
+    rail: &Rail,
+    rail_youngs_modulus_pa: f64,
+    rail_second_moment_m4: f64,
+    rail_mass_kg_m: f64,
+    max_frequency_hz: f64,
+) -> f64 {
+    let ei = rail_youngs_modulus_pa * rail_second_moment_m4;
+    let rate =
+        |f: f64| evanescent_rate_per_m(rail, ei, rail_mass_kg_m, rail_second_moment_m4, 2.0 * std::f64::consts::PI * f);
+    let largest = match rail {
+        Rail::Euler => rate(max_frequency_hz),
+        Rail::Timoshenko(_) => {
+            const POINTS: usize = 1024;
+            (1..=POINTS).map(|i| rate(max_frequency_hz * i as f64 / POINTS as f64)).fold(0.0, f64::max)
+        }
+    };
+    MAX_BAY_GROWTH / largest
+}
+
+impl DiscreteTrack {
+    /// [`max_spacing_m`] for this track's rail.
+    pub fn max_spacing_m(&self, max_frequency_hz: f64) -> f64 {
+        let t = &self.track;
+        max_spacing_m(&t.rail, t.rail_youngs_modulus_pa, t.rail_second_moment_m4, t.rail_mass_kg_m, max_frequency_hz)
+    }
+
+    /// Refuses a spacing past [`DiscreteTrack::max_spacing_m`] for a transform up to
+    /// `max_frequency_hz`; the error names `sleeper_spacing_m`, its value and the allowed range.
+    pub(super) fn check_spacing(&self, max_frequency_hz: f64) -> Result<()> {
+        let longest = self.max_spacing_m(max_frequency_hz);
+        if self.sleeper_spacing_m <= longest {
+            return Ok(());
+        }
+        Err(spacing_error(&self.track.rail, self.sleeper_spacing_m, 0.0, longest, max_frequency_hz))
+    }
+}
+
+/// The error of a spacing past `longest_m`: the field, the value, the range [shortest_m, longest_m]
+/// (shown rounded inwards, so that the bounds shown are allowed) and why.
+pub fn spacing_error(rail: &Rail, spacing_m: f64, shortest_m: f64, longest_m: f64, max_frequency_hz: f64) -> Error {
+    let rail = match rail {
+        Rail::Euler => "Euler",
+        Rail::Timoshenko(_) => "Timoshenko",
+    };
+    // Inwards to 4 decimals (the lower bound less a rounding's worth, so that 0.0024 stays 0.0024).
+    let (low, high) = ((shortest_m * 1e4 * (1.0 - 1e-12)).ceil() / 1e4, (longest_m * 1e4).floor() / 1e4);
+    Error::invalid(
+        "sleeper_spacing_m",
+        spacing_m,
+        format!(
+            "must be in [{}, {}] m with the {rail} rail up to green_max_frequency_hz = {} Hz: on a longer bay the \
+             free rail's evanescent wave grows by more than e^{MAX_BAY_GROWTH} across it, and the Floquet solve \
+             over a bay loses its digits",
+            low.shown(),
+            high.shown(),
+            max_frequency_hz.shown()
+        ),
+    )
 }

@@ -138,6 +138,7 @@ impl DiscreteTrack {
         route: Route,
     ) -> Result<Vec<BayMovingGreen>> {
         check_grid(speed_m_s, dt_s, horizon_s, grid)?;
+        self.check_spacing(grid.max_frequency_hz)?;
         if let Some(span) = mirror_span_s {
             check_grid(speed_m_s, dt_s, span, grid)?;
         }
@@ -368,6 +369,7 @@ impl DiscreteTrack {
         sign: f64,
     ) -> Result<SleeperForceGreen> {
         check_grid(0.0, dt_s, horizon_s, grid)?;
+        self.check_spacing(grid.max_frequency_hz)?;
         let n = (horizon_s / dt_s + 1e-9).round() as usize;
         let df = grid.frequency_step_hz;
         let m_max = (grid.max_frequency_hz / df + 1e-9).floor() as usize;
