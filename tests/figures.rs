@@ -1,5 +1,5 @@
 //! Figs. 7 and 8 reproduced by running the bundled studies, as they are, through the binary; the
-//! features asserted are the paper's, as the independent solver of `../shared/reference/` shows
+//! features asserted are the paper's, as the independent solver of `tests/data/reference/` shows
 //! them. Also: the reference curves point by point, the Parquet file read back (in Rust and in
 //! Python), and bit-identical results whatever the thread count.
 
@@ -122,7 +122,7 @@ fn fig8_pads_and_loads() {
 
 #[test]
 fn reference_curves_point_by_point() {
-    let reference = root().join("..").join("shared").join("reference");
+    let reference = reference();
     let mut rows = read_csv(&reference.join("fig7.csv"));
     rows.extend(read_csv(&reference.join("fig8.csv")));
     // One zipped axis: every reference run, with its own speed, load, pad, model and passages.
@@ -140,7 +140,7 @@ fn reference_curves_point_by_point() {
         };
     let study = serde_json::json!({
         "name": "reference",
-        "description": "the runs of ../shared/reference",
+        "description": "the runs of tests/data/reference",
         "base": {"flat_shape": "rounded", "flat_length_m": 0.072, "flat_depth_m": 0.0006},
         "zip": [{
             "speed_m_s": col("speed_m_s", true),

@@ -1,5 +1,5 @@
 //! The Timoshenko rail through the binary: the independent solver's runs
-//! (`../shared/reference/track/timoshenko.csv`), the bundled `track-models` study by both methods,
+//! (`tests/data/reference/track/timoshenko.csv`), the bundled `track-models` study by both methods,
 //! shards, and the Green's function that `green` writes.
 
 mod common;
@@ -9,7 +9,7 @@ use wheelflat_sweep::table::read_parquet;
 
 #[test]
 fn every_continuous_timoshenko_reference_run_through_simulate() {
-    let reference = root().join("..").join("shared").join("reference").join("track").join("timoshenko.csv");
+    let reference = reference().join("track").join("timoshenko.csv");
     let rows: Vec<_> = read_csv(&reference)
         .into_iter()
         .filter(|r| r["support"] == "continuous" && r["flat_shape"] != "none")
@@ -160,7 +160,7 @@ fn track_models_on_sleepers_against_the_reference_and_the_continuous_track() {
     let at = |m: &str, sup: &str, v: f64| {
         (0..peak.len()).find(|&r| model[r] == m && support[r] == sup && speed[r] == v).map(|r| peak[r]).unwrap()
     };
-    let track = root().join("..").join("shared").join("reference").join("track");
+    let track = reference().join("track");
     let mut worst = (0.0_f64, String::new());
     let mut compared = 0;
     for file in ["discrete.csv", "timoshenko.csv"] {

@@ -10,6 +10,11 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The independent solvers' reference tables, bundled with the repository (tests/data/README.md).
+pub fn reference() -> PathBuf {
+    root().join("tests").join("data").join("reference")
+}
+
 pub fn wheelflat(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(args).current_dir(root()).output().expect("run wheelflat")
 }
@@ -53,7 +58,7 @@ pub fn largest_rel(a: &[f64], b: &[f64]) -> f64 {
 /// Reads a reference CSV into rows of name → text.
 pub fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
     let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+        .unwrap_or_else(|e| panic!("{}: {e} (the reference tables live in tests/data/reference)", path.display()));
     let mut lines = text.lines();
     let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     lines

@@ -1,5 +1,5 @@
 //! The rail on discrete sleepers (issue 14): the periodic track's receptance, moment and sleeper
-//! forces against the independent solver's exact periodic beam (`../shared/reference/track/checks.csv`),
+//! forces against the independent solver's exact periodic beam (`tests/data/reference/track/checks.csv`),
 //! the analytic pinned-pinned frequency, the continuous track as the spacing shrinks, reciprocity,
 //! periodicity, and Heckl's route (the free rail with the sleeper reactions) on a truncated track.
 

@@ -1,5 +1,5 @@
 //! The solver on discrete sleepers (issue 14): every row of the independent solver's
-//! `../shared/reference/track/discrete.csv` and the discrete rows of `timoshenko.csv` through the
+//! `tests/data/reference/track/discrete.csv` and the discrete rows of `timoshenko.csv` through the
 //! library, the static state above a sleeper and at midspan (`checks.csv`), the sleeper-passing
 //! oscillation with no flat, the continuous limit of a short spacing, the interpolation across the
 //! bay, and the fast method on sleepers being the literal one to rounding (its sleepers' forces
@@ -23,9 +23,9 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 fn reference_csv(name: &str) -> Vec<HashMap<String, String>> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/track").join(name);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/reference/track").join(name);
     let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+        .unwrap_or_else(|e| panic!("{}: {e} (the reference tables live in tests/data/reference)", path.display()));
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     lines.map(|l| header.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()

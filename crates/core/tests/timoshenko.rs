@@ -1,7 +1,7 @@
 //! The Timoshenko rail (`rail_model = "timoshenko"`): its closed-form receptance against an
 //! independent wavenumber integral, below and above the shear cut-off (measured within 3.3·10⁻⁶,
 //! the quadrature's own error; asserted 3·10⁻⁵); its Euler limit; the
-//! independent solver's static checks (`../shared/reference/track/checks.csv`); and convergence.
+//! independent solver's static checks (`tests/data/reference/track/checks.csv`); and convergence.
 
 use num_complex::Complex64;
 use std::f64::consts::PI;
