@@ -1102,6 +1102,8 @@ fn memory_study(n_points: usize) -> (Value, Value) {
 }
 
 /// The last CPU this process may run on (CPU 0 is where the system's own work tends to land).
+/// CPU affinity is Linux's (sched_getaffinity); elsewhere the bench runs without pinning.
+#[cfg(target_os = "linux")]
 fn last_allowed_cpu() -> usize {
     // SAFETY: cpu_set_t is plain data; sched_getaffinity only writes it.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
@@ -1113,7 +1115,14 @@ fn last_allowed_cpu() -> usize {
     0
 }
 
+/// Without Linux's CPU affinity there is no CPU to choose.
+#[cfg(not(target_os = "linux"))]
+fn last_allowed_cpu() -> usize {
+    0
+}
+
 /// Confines the calling thread (and the threads it starts) to one CPU.
+#[cfg(target_os = "linux")]
 fn pin_to_cpu(cpu: usize) {
     // SAFETY: as above; sched_setaffinity only reads the set.
     unsafe {
@@ -1123,6 +1132,13 @@ fn pin_to_cpu(cpu: usize) {
             eprintln!("[bench] warning: could not confine a thread to CPU {cpu}: {}", std::io::Error::last_os_error());
         }
     }
+}
+
+/// Without Linux's CPU affinity the "one core" run is not confined: it says so once.
+#[cfg(not(target_os = "linux"))]
+fn pin_to_cpu(_cpu: usize) {
+    static SAID: std::sync::Once = std::sync::Once::new();
+    SAID.call_once(|| eprintln!("[bench] note: CPU affinity is Linux-only; the one-core run is not pinned"));
 }
 
 /// The peak resident set so far of a live process (KiB), from /proc/PID/status.
