@@ -41,5 +41,8 @@ sleeper-position: build
 test:
 	bash .ci/test.sh
 
+# The benchmark: results/bench/bench.json. Its flags go in ARGS, e.g. `make bench ARGS=--quick`
+# (a 10 000-point memory sweep instead of 100 000) or `make bench ARGS="--only discrete"`.
+ARGS ?=
 bench:
-	$(CARGO) run --release --locked -p wheelflat-bench
+	$(CARGO) run --release --locked -p wheelflat-bench -- $(ARGS)
