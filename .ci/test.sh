@@ -2,10 +2,24 @@
 # `make test`: installs the tests' outside tools, starts Slurm, runs every test in release, stops Slurm.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# Python readers that a user's notebook would use, to open our Parquet files in the tests.
-if ! python3 -c "import pyarrow, polars, duckdb" 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check pyarrow polars duckdb
+# Python readers that a user's notebook would use, to open our Parquet files in the tests. They go
+# into a virtual environment under the build folder, never into the system Python (which PEP 668
+# distributions refuse); the tests run its interpreter, named by WHEELFLAT_PYTHON.
+VENV="${WHEELFLAT_VENV:-target/venv}"
+if ! "$VENV/bin/python" -c "import pyarrow, polars, duckdb" 2>/dev/null; then
+    if ! "$VENV/bin/python" -c "" 2>/dev/null; then
+        rm -rf "$VENV"
+        if ! python3 -m venv "$VENV"; then
+            # Debian ships the venv module's pip (ensurepip) apart, in python3-venv; CI runs as root.
+            rm -rf "$VENV"
+            apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv
+            python3 -m venv "$VENV"
+        fi
+    fi
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check pyarrow polars duckdb
 fi
+WHEELFLAT_PYTHON="$(cd "$VENV/bin" && pwd)/python"
+export WHEELFLAT_PYTHON
 # A real single-node Slurm for the scale-out test (tests/slurm.rs); it fails, saying why, without it.
 export SLURM_SCRATCH="${SLURM_SCRATCH:-/tmp/wheelflat-slurm}"
 if bash .ci/slurm-up.sh; then

@@ -366,10 +366,16 @@ json.dump(columns, sys.stdout)
         dataset = s(&one.join("dataset")),
         history = s(&run.join("history.parquet")),
     );
-    let out = std::process::Command::new("python3").arg("-c").arg(&script).output().expect("python3");
+    // `make test` installs the readers into a virtual environment (target/venv) and names its
+    // interpreter in WHEELFLAT_PYTHON; without it, the python3 on the PATH.
+    let python = std::env::var_os("WHEELFLAT_PYTHON").unwrap_or_else(|| "python3".into());
+    let out =
+        std::process::Command::new(&python).arg("-c").arg(&script).output().expect("run WHEELFLAT_PYTHON or python3");
     assert!(
         out.status.success(),
-        "the Python readers failed (make test installs pyarrow, polars and duckdb):\n{}",
+        "the Python readers failed in {} (make test installs pyarrow, polars and duckdb into target/venv \
+         and sets WHEELFLAT_PYTHON):\n{}",
+        python.to_string_lossy(),
         String::from_utf8_lossy(&out.stderr)
     );
     // The history as pyarrow read it, every value's bits as written.
