@@ -1,6 +1,6 @@
 //! The track loads at the contact (rail bending moment, sleeper displacement, pad and ballast
 //! forces per metre): their analytic static limits, the independent finite-element solver of
-//! `../shared/reference/track/track_response.csv`, and their convergence in Δt, f_max and df.
+//! `tests/data/reference/track/track_response.csv`, and their convergence in Δt, f_max and df.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -19,8 +19,9 @@ fn rel(a: f64, b: f64) -> f64 {
 /// foundation is two springs in series, k_eq = kr·kb/(kr + kb), and the beam on it gives
 /// M = P/(4β), pad force = ballast force = k_eq·w = Pβ/2 per metre and z_s = k_eq·w/kb, with
 /// β = (k_eq/(4EI))^(1/4). At the defaults: 14.84 kN·m and 84.2 kN/m (the reference's checks.csv:
-/// 14 842.04 N·m, 84 220.2 N/m). Measured: −0.007%, −0.027% (pad), +0.061% (ballast), +0.051%
-/// (sleeper), by both methods.
+/// 14 842.04 N·m, 84 220.2 N/m). Measured, by the fast and the literal method: moment −0.007%,
+/// pad −0.027% and −0.028%, ballast +0.064% and +0.061%, sleeper +0.053% and +0.051%; each is held
+/// to about 10 times its error (the ballast and sleeper to the 0.5% they had, 8-9 times theirs).
 #[test]
 fn static_limits_are_the_beam_on_the_series_foundation() {
     for method in ["fast", "literal"] {
@@ -38,15 +39,16 @@ fn static_limits_are_the_beam_on_the_series_foundation() {
         let sleeper = k_eq * w / t.ballast_stiffness_n_m2;
         let at_defaults = 100_000.0;
         assert!(rel(at_defaults / (4.0 * beta), 14_842.04) < 1e-6 && rel(at_defaults * beta / 2.0, 84_220.2) < 1e-6);
+        // (name, wheelflat, analytic, tolerance)
         let errors = [
-            ("rail_bending_moment_nm", h.rail_bending_moment_nm[last], moment),
-            ("pad_force_n_m", h.pad_force_n_m[last], force),
-            ("ballast_force_n_m", h.ballast_force_n_m[last], force),
-            ("sleeper_displacement_m", h.sleeper_displacement_m[last], sleeper),
+            ("rail_bending_moment_nm", h.rail_bending_moment_nm[last], moment, 7e-4),
+            ("pad_force_n_m", h.pad_force_n_m[last], force, 3e-3),
+            ("ballast_force_n_m", h.ballast_force_n_m[last], force, 5e-3),
+            ("sleeper_displacement_m", h.sleeper_displacement_m[last], sleeper, 5e-3),
         ];
-        for (name, got, want) in errors {
-            println!("{method}: {name} {got:.6e} vs analytic {want:.6e}: {:+.3}%", 100.0 * (got / want - 1.0));
-            assert!(rel(got, want) < 5e-3, "{method}: {name} = {got} vs {want}");
+        for (name, got, want, tolerance) in errors {
+            println!("{method}: {name} {got:.6e} vs analytic {want:.6e}: {:+.4}%", 100.0 * (got / want - 1.0));
+            assert!(rel(got, want) < tolerance, "{method}: {name} = {got} vs {want} (tolerance {tolerance:e})");
         }
     }
 }
@@ -74,9 +76,9 @@ fn signs_and_lengths_of_the_load_histories() {
 }
 
 fn reference_csv() -> Vec<HashMap<String, String>> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/track/track_response.csv");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/reference/track/track_response.csv");
     let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: {e} (../shared/reference must sit beside the repository)", path.display()));
+        .unwrap_or_else(|e| panic!("{}: {e} (the reference tables live in tests/data/reference)", path.display()));
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     lines.map(|l| header.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
@@ -150,8 +152,9 @@ fn every_row_of_the_reference_track_response_within_3_percent() {
 }
 
 /// Halving Δt, doubling f_max (at Δt = 20 µs, as Nyquist requires) or halving df each moves the
-/// steady peaks of the loads by less than 0.5%, as for the contact force (measured at most 0.050%,
-/// 0.017% and 0.0014%).
+/// steady peaks of the loads by little, each held to about 10 times its measured change:
+/// moment 5.0e-4, 1.7e-4, 3.1e-9; pad force 1.7e-4, 7.1e-5, 2.2e-9; ballast force 1.4e-4, 6.1e-5,
+/// 1.4e-10 (halving Δt, doubling f_max, halving df).
 #[test]
 fn the_load_peaks_converge_in_time_step_and_frequency_grid() {
     let peaks = |extra: &str| {
@@ -159,6 +162,8 @@ fn the_load_peaks_converge_in_time_step_and_frequency_grid() {
         [s.peak_bending_moment_nm, s.peak_pad_force_n_m, s.peak_ballast_force_n_m]
     };
     let names = ["peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m"];
+    // Per load: the tolerances of halving Δt, doubling f_max and halving df.
+    let tolerances = [[5e-3, 2e-3, 3e-8], [2e-3, 7e-4, 2e-8], [1.5e-3, 6e-4, 1.5e-9]];
     let base = peaks("");
     let half_dt = peaks(r#", "time_step_s": 2e-5"#);
     let double_f = peaks(r#", "time_step_s": 2e-5, "green_max_frequency_hz": 20000"#);
@@ -169,9 +174,9 @@ fn the_load_peaks_converge_in_time_step_and_frequency_grid() {
             ("doubling f_max", rel(double_f[i], half_dt[i])),
             ("halving df", rel(half_df[i], base[i])),
         ];
-        for (what, d) in changes {
-            println!("{}: {what} changes it by {:.4}%", names[i], 100.0 * d);
-            assert!(d < 5e-3, "{}: {what}: {d}", names[i]);
+        for ((what, d), tolerance) in changes.into_iter().zip(tolerances[i]) {
+            println!("{}: {what} changes it by {:.3e}", names[i], d);
+            assert!(d < tolerance, "{}: {what}: {d:e} (tolerance {tolerance:e})", names[i]);
         }
     }
 }
