@@ -430,21 +430,27 @@ fn run_chunks<T: Send>(
                 });
             })
         });
+        // Python is looked at every POLL, however often chunks arrive.
+        let mut looked = Instant::now();
         loop {
-            let received = py.detach(|| rx.lock().expect("receiver").recv_timeout(POLL));
+            let wait = POLL.saturating_sub(looked.elapsed());
+            let received = py.detach(|| rx.lock().expect("receiver").recv_timeout(wait));
             match received {
                 Ok((c, result)) => {
                     if let Err(e) = on_chunk(c, result) {
                         fail(e, &mut error);
                     }
-                    continue; // drain what is ready before looking at Python
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            if error.is_none() {
-                if let Err(e) = py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed))) {
-                    fail(e, &mut error);
+            if looked.elapsed() >= POLL {
+                looked = Instant::now();
+                if error.is_none() {
+                    let looked_at = py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed)));
+                    if let Err(e) = looked_at {
+                        fail(e, &mut error);
+                    }
                 }
             }
         }
@@ -454,10 +460,7 @@ fn run_chunks<T: Send>(
     });
     match error {
         Some(e) => Err(e),
-        None => {
-            let _ = py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed)));
-            py.check_signals()
-        }
+        None => py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed))),
     }
 }
 
