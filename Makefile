@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench fig7 fig8 pad-design limits map track-models sleeper-position build
+.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position build
 
 build:
 	$(CARGO) build --release --locked
@@ -43,3 +43,11 @@ test:
 
 bench:
 	$(CARGO) run --release --locked -p wheelflat-bench
+
+# The Python package in a fresh virtual environment (target/pyvenv), and its tests.
+python:
+	bash .ci/python-package.sh
+
+# simulate from Python against the engine's own solve; a 10 000-point sweep against the binary.
+python-bench: build
+	target/pyvenv/bin/python crates/python/bench.py

@@ -20,3 +20,5 @@ cargo clippy --workspace --all-targets --release --locked -- -D warnings
 # Every test, those marked #[ignore] for needing an outside tool (Slurm, the Python readers) too:
 # they fail, saying why, when their tool is missing.
 cargo test --release --locked --workspace -- --include-ignored
+# The Python package: its own virtual environment (target/pyvenv), wheel and pytest suite.
+bash .ci/python-package.sh

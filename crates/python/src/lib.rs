@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
-use wheelflat_core::{Case, Error, Summary};
+use wheelflat_core::{Case, Error, History, Summary};
 use wheelflat_sweep::cache::{GreenCache, MAX_MOVING_ENTRIES};
 use wheelflat_sweep::limit::{self as limits, LimitOptions, LimitResult};
 use wheelflat_sweep::study::Study;
@@ -95,6 +95,9 @@ fn build_case(case_text: Option<&str>, origin: Option<&str>, overrides: Option<&
     Ok(case)
 }
 
+/// A history's columns for Python: `[(name, array)]`.
+type Columns<'py> = Vec<(&'static str, Bound<'py, PyArray1<f64>>)>;
+
 /// Runs one case: `(summary.json's text, [(column, array)] of the history)`.
 #[pyfunction]
 #[pyo3(signature = (case_text, origin, overrides))]
@@ -103,7 +106,7 @@ fn simulate<'py>(
     case_text: Option<&str>,
     origin: Option<&str>,
     overrides: Option<&str>,
-) -> PyResult<(String, Vec<(&'static str, Bound<'py, PyArray1<f64>>)>)> {
+) -> PyResult<(String, Columns<'py>)> {
     let case = build_case(case_text, origin, overrides)?;
     let solution = py
         .detach(|| {
@@ -112,9 +115,49 @@ fn simulate<'py>(
         })
         .map_err(|e| core_err(origin, e))?;
     let summary = outputs::summary_json(&case, &solution.summary).to_string();
-    let columns =
-        solution.history.columns().into_iter().map(|(name, values)| (name, PyArray1::from_slice(py, values))).collect();
+    let columns = history_columns(solution.history).into_iter().map(|(n, v)| (n, PyArray1::from_vec(py, v))).collect();
     Ok((summary, columns))
+}
+
+/// The history's columns, moved out (NumPy takes the vectors as they are: copying 13 fresh
+/// columns of a 1.5 s run cost 2 to 9 ms of page faults, more than the budget of the call), named
+/// and ordered as [`History::columns`] (history.parquet's columns). Exhaustive: a column added
+/// to `History` does not compile until it is listed here. (The core could offer this as
+/// `History::into_columns`.)
+fn history_columns(history: History) -> Vec<(&'static str, Vec<f64>)> {
+    let names: Vec<&'static str> = history.columns().iter().map(|(n, _)| *n).collect();
+    let History {
+        t_s,
+        contact_force_n,
+        wheel_displacement_m,
+        body_displacement_m,
+        rail_displacement_m,
+        flat_drop_m,
+        hertz_deflection_m,
+        rail_bending_moment_nm,
+        sleeper_displacement_m,
+        pad_force_n_m,
+        ballast_force_n_m,
+        rail_seat_force_n,
+        sleeper_ballast_force_n,
+    } = history;
+    let columns = [
+        ("t_s", t_s),
+        ("contact_force_n", contact_force_n),
+        ("wheel_displacement_m", wheel_displacement_m),
+        ("body_displacement_m", body_displacement_m),
+        ("rail_displacement_m", rail_displacement_m),
+        ("flat_drop_m", flat_drop_m),
+        ("hertz_deflection_m", hertz_deflection_m),
+        ("rail_bending_moment_nm", rail_bending_moment_nm),
+        ("sleeper_displacement_m", sleeper_displacement_m),
+        ("pad_force_n_m", pad_force_n_m),
+        ("ballast_force_n_m", ballast_force_n_m),
+        ("rail_seat_force_n", rail_seat_force_n),
+        ("sleeper_ballast_force_n", sleeper_ballast_force_n),
+    ];
+    assert!(columns.iter().map(|(n, _)| *n).eq(names), "the history's columns in History::columns' order");
+    columns.into()
 }
 
 /// The engine's own cost of one case, for the benchmark: the median wall time (s) of `repeats`
@@ -236,7 +279,8 @@ fn si_unit(name: &str) -> &'static str {
 /// What the engine refuses for one parameter, in its own words: its messages for values below,
 /// at and far above any range (for a number), or for a name not among the choices.
 fn allowed(name: &str, default: &Value) -> Vec<String> {
-    let probes: Vec<Value> = if default.is_string() { vec![json!("?")] } else { vec![json!(-1.0), json!(0.0), json!(1e300)] };
+    let probes: Vec<Value> =
+        if default.is_string() { vec![json!("?")] } else { vec![json!(-1.0), json!(0.0), json!(1e300)] };
     let mut said = Vec::new();
     for probe in probes {
         let mut case = Case::default();
@@ -515,17 +559,27 @@ fn sweep<'py>(
         Some(rows_to_table(&columns, &rows))
     };
     let prepare = |todo: &[usize]| {
-        let cases = todo.iter().flat_map(|&c| all[c].clone()).filter_map(|i| study.case(i).and_then(|c| c.resolve()).ok());
+        let cases =
+            todo.iter().flat_map(|&c| all[c].clone()).filter_map(|i| study.case(i).and_then(|c| c.resolve()).ok());
         cache.prepare(cases, MAX_MOVING_ENTRIES);
     };
     let Some(dir) = out else {
         let todo: Vec<usize> = (0..all.len()).collect();
         let mut progress = Progress::new(callback, engine_bar, study.count(), "points");
         let mut got: Vec<Option<Table>> = vec![None; all.len()];
-        run_chunks(py, threads, &todo, &done, &mut progress, || prepare(&todo), compute, |c, t| {
-            got[c] = Some(t);
-            Ok(())
-        })?;
+        run_chunks(
+            py,
+            threads,
+            &todo,
+            &done,
+            &mut progress,
+            || prepare(&todo),
+            compute,
+            |c, t| {
+                got[c] = Some(t);
+                Ok(())
+            },
+        )?;
         let tables: Vec<&Table> = got.iter().map(|t| t.as_ref().expect("every chunk")).collect();
         let table = Table::concat(&tables).map_err(|e| RunError::new_err(e.to_string()))?;
         return table_to_py(py, &table);
@@ -550,13 +604,17 @@ fn sweep<'py>(
                 )));
             }
             // A changed study: the sweep crate refuses it below, saying what changed.
-            let saved = std::fs::read_to_string(&manifest_path).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
-            saved.is_some_and(|s| s.to_string() == now.to_string())
+            let saved =
+                std::fs::read_to_string(&manifest_path).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
+            let now_text = serde_json::to_string(&now).expect("json");
+            saved.is_some_and(|s| serde_json::to_string(&s).is_ok_and(|t| t == now_text))
         } else {
             if parts_dir.exists() {
-                std::fs::remove_dir_all(&parts_dir).map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
+                std::fs::remove_dir_all(&parts_dir)
+                    .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
             }
-            std::fs::create_dir_all(&parts_dir).map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
+            std::fs::create_dir_all(&parts_dir)
+                .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
             atomic::write_atomic(&manifest_path, serde_json::to_string_pretty(&now).expect("json").as_bytes())
                 .map_err(|e| RunError::new_err(format!("{}: {e}", manifest_path.display())))?;
             true
@@ -583,13 +641,22 @@ fn sweep<'py>(
                 pending.clear();
                 Ok(())
             };
-            let ran = run_chunks(py, threads, &todo, &done, &mut progress, || prepare(&todo), compute, |c, t| {
-                pending.push((c, t));
-                if pending.iter().map(|(_, t)| t.rows()).sum::<usize>() >= PART_POINTS {
-                    save(&mut pending)?;
-                }
-                Ok(())
-            });
+            let ran = run_chunks(
+                py,
+                threads,
+                &todo,
+                &done,
+                &mut progress,
+                || prepare(&todo),
+                compute,
+                |c, t| {
+                    pending.push((c, t));
+                    if pending.iter().map(|(_, t)| t.rows()).sum::<usize>() >= PART_POINTS {
+                        save(&mut pending)?;
+                    }
+                    Ok(())
+                },
+            );
             // Whatever stopped the run, the chunks computed are saved: a resume continues from them.
             let saved_rest = save(&mut pending);
             ran?;
@@ -699,9 +766,11 @@ fn limit<'py>(
             std::fs::read_to_string(&manifest_path).is_ok_and(|t| t.trim() == now)
         } else {
             if parts_dir.exists() {
-                std::fs::remove_dir_all(&parts_dir).map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
+                std::fs::remove_dir_all(&parts_dir)
+                    .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
             }
-            std::fs::create_dir_all(&parts_dir).map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
+            std::fs::create_dir_all(&parts_dir)
+                .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
             atomic::write_atomic(&manifest_path, now.as_bytes())
                 .map_err(|e| RunError::new_err(format!("{}: {e}", manifest_path.display())))?;
             true
@@ -711,8 +780,7 @@ fn limit<'py>(
             let todo: Vec<usize> = (0..all.len()).filter(|c| !saved.contains(&all[*c].start)).collect();
             done.store(count - todo.iter().map(|&c| all[c].len()).sum::<usize>(), Ordering::Relaxed);
             run_chunks(py, threads, &todo, &done, &mut progress, prepare, search, |c, results| {
-                let rows: Vec<Value> =
-                    all[c].clone().zip(&results).map(|(i, r)| limit_result_json(i, r)).collect();
+                let rows: Vec<Value> = all[c].clone().zip(&results).map(|(i, r)| limit_result_json(i, r)).collect();
                 let part = parts_dir.join(format!("part-{:06}.json", all[c].start));
                 atomic::write_atomic(&part, Value::Array(rows).to_string().as_bytes())
                     .map_err(|e| RunError::new_err(format!("{}: {e}", part.display())))
@@ -747,7 +815,9 @@ fn saved_limit_chunks(dir: &Path) -> std::collections::HashSet<usize> {
 /// crate's private `limit::result_json`), in combination order.
 fn saved_limit_results(dir: &Path, count: usize) -> PyResult<Vec<LimitResult>> {
     let mut saved: Vec<Option<LimitResult>> = vec![None; count];
-    let bad = |p: &Path| RunError::new_err(format!("{} is not a limit checkpoint; delete its folder to start over", p.display()));
+    let bad = |p: &Path| {
+        RunError::new_err(format!("{} is not a limit checkpoint; delete its folder to start over", p.display()))
+    };
     for entry in std::fs::read_dir(dir).map_err(|e| RunError::new_err(format!("{}: {e}", dir.display())))? {
         let path = entry.map_err(|e| RunError::new_err(format!("{}: {e}", dir.display())))?.path();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
