@@ -180,7 +180,12 @@ def test_an_interrupted_sweep_resumes_to_the_same_bits(tmp_path: Path) -> None:
     # The binary resumes a folder Python left, and Python one the binary would.
     both = tmp_path / "both"
     subprocess.run(["cp", "-r", str(out), str(both)], check=True)
+    changed = tmp_path / "changed"
+    subprocess.run(["cp", "-r", str(out), str(changed)], check=True)
     run_binary("sweep", path, "--out", both, "--resume", "--quiet")
+    # A changed study is refused, with what changed (the sweep crate's message).
+    with pytest.raises(wheelflat.InputError, match=r"cannot resume: the study has changed .*study `name`"):
+        wheelflat.sweep({**FIG7_COARSE, "name": "other"}, out=changed, progress=False, resume=True)
     assert (both / "peaks.parquet").read_bytes() == expected
     table = wheelflat.sweep(path, out=out, progress=False, resume=True)
     assert (out / "peaks.parquet").read_bytes() == expected
@@ -237,6 +242,25 @@ def test_a_limit_study_gives_the_binarys_limits(tmp_path: Path) -> None:
     # Shorter flats allow higher speeds (about 31 and 20 m/s for 60 and 80 mm fresh flats, 100 kN).
     assert 30.0 < limits[0] < 32.0 and 19.5 < limits[1] < 21.5, limits
     assert expected.column("status").to_pylist() == ["ok", "ok"]
+
+
+def test_an_interrupted_limit_study_resumes_to_the_same_bits(tmp_path: Path) -> None:
+    study = {**LIMITS_SUBSET, "name": "limits-four", "grid": {"flat_length_m": [0.05, 0.06, 0.07, 0.08]}}
+    path = write_json(tmp_path / "study.json", study)
+    run_binary("sweep", path, "--out", tmp_path / "bin", "--quiet")
+
+    def stop(done: int, total: int) -> None:
+        if done >= 1:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "py"
+    with pytest.raises(KeyboardInterrupt):
+        wheelflat.limit(path, out=out, threads=1, progress=stop)
+    assert (out / "limits.parts" / "manifest.json").exists() and not (out / "limits.parquet").exists()
+    with pytest.raises(wheelflat.InputError, match="holds checkpoints of an unfinished limit study"):
+        wheelflat.limit(path, out=out, progress=False)
+    wheelflat.limit(path, out=out, progress=False, resume=True)
+    assert (out / "limits.parquet").read_bytes() == (tmp_path / "bin" / "limits.parquet").read_bytes()
 
 
 # --- green ------------------------------------------------------------------------------------
