@@ -334,21 +334,32 @@ def test_the_history_is_read_by_pyarrow_polars_and_duckdb_without_a_copy() -> No
 
 
 def test_the_gil_is_released_while_the_engine_computes() -> None:
-    """Two simulate calls on two threads overlap: measured and printed (no timed assertion)."""
-    wheelflat.simulate(PAPER)
-    start = time.perf_counter()
+    """Two simulate calls on two threads overlap: measured and printed (no timed assertion).
+
+    The best of 5 of one call, and of two calls on two threads; with the GIL held the two would
+    take twice one call.
+    """
     one = wheelflat.simulate(PAPER).summary
-    single = time.perf_counter() - start
     results = []
-    threads = [threading.Thread(target=lambda: results.append(wheelflat.simulate(PAPER).summary)) for _ in range(2)]
-    start = time.perf_counter()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    double = time.perf_counter() - start
-    print(f"\none simulate {single * 1e3:.1f} ms; two on two threads {double * 1e3:.1f} ms ({double / single:.2f}x)")
-    assert results == [one, one]
+
+    def call() -> None:
+        results.append(wheelflat.simulate(PAPER).summary)
+
+    singles, pairs = [], []
+    for _ in range(5):
+        start = time.perf_counter()
+        call()
+        singles.append(time.perf_counter() - start)
+        threads = [threading.Thread(target=call) for _ in range(2)]
+        start = time.perf_counter()
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        pairs.append(time.perf_counter() - start)
+    single, pair = min(singles), min(pairs)
+    print(f"\none simulate {single * 1e3:.1f} ms; two on two threads {pair * 1e3:.1f} ms ({pair / single:.2f}x one)")
+    assert results == [one] * 15
 
 
 # --- the stub ---------------------------------------------------------------------------------
