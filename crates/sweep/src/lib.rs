@@ -17,7 +17,11 @@
 
 pub mod atomic;
 pub mod cache;
+pub mod columns;
 pub mod dataset;
+pub mod engine;
+pub mod error;
+pub mod job;
 pub mod limit;
 pub mod lock;
 pub mod map;

@@ -21,202 +21,35 @@
 //! values closer than `resolution` is not seen. The scan stops at its first exceedance, so every
 //! scan value below `limit_value` is at or below the threshold.
 
-use crate::atomic;
 use crate::cache::GreenCache;
+use crate::columns::POINT_COLUMN;
+pub use crate::columns::{
+    Status, EVALUATIONS_COLUMN, EXCEEDED_AT_FROM, EXCEEDED_VALUE_COLUMN, LIMIT_VALUE_COLUMN, NEVER_EXCEEDED,
+    STATUS_COLUMN,
+};
+use crate::engine::{guarded, solve_point};
+use crate::error::SweepError;
+use crate::job::fault::Fault;
+use crate::job::{check_same_run, chunks, manifest, Job, JobSpec, Parts, Start};
 use crate::plot::{self, Series};
-use crate::study::{field_error, Axis, Budget, Study};
-use crate::sweep::{check_same_run, chunk_points, chunks, metadata, solve_point, SweepError};
-use crate::table::{write_parquet, Column, Kind, Table};
+use crate::study::{metadata, Study};
+pub use crate::study::{Limit, LIMIT_KEYS};
+use crate::table::{read_parquet, write_parquet, Column, Kind, Table};
 use crate::units::{format_number, unit};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use wheelflat_core::{Case, Error, Result, Summary};
+use wheelflat_core::error::Shown;
+use wheelflat_core::{Case, Error, Result};
 
-/// The keys of a `limit` block.
-pub const LIMIT_KEYS: [&str; 7] = ["parameter", "from", "to", "resolution", "tolerance", "field", "threshold"];
-
-/// The highest value found with the field at or below the threshold (NaN for `exceeded at from`).
-pub const LIMIT_VALUE_COLUMN: &str = "limit_value";
-/// The lowest value found with the field above the threshold (NaN for `never exceeded`).
-pub const EXCEEDED_VALUE_COLUMN: &str = "exceeded_value";
-/// The runs a combination's search took.
-pub const EVALUATIONS_COLUMN: &str = "evaluations";
-/// `ok`, [`NEVER_EXCEEDED`], [`EXCEEDED_AT_FROM`], or the combination's error (the same name as
-/// a sweep's status column).
-pub use crate::sweep::STATUS_COLUMN;
-/// The status of a combination whose field stays at or below the threshold up to `to`.
-pub const NEVER_EXCEEDED: &str = "never exceeded";
-/// The status of a combination whose field is already above the threshold at `from`.
-pub const EXCEEDED_AT_FROM: &str = "exceeded at from";
 /// The limit table's file name.
 pub const LIMITS_FILE: &str = "limits.parquet";
 /// The limit chart's file name.
 pub const LIMITS_CHART: &str = "limits.svg";
 /// The end-of-run summary prints the table when it has at most this many rows.
 pub const MAX_PRINTED_ROWS: usize = 20;
-
-/// A parsed `limit` block.
-///
-/// Invariant: `parameter` is a numeric case parameter that takes any real value and is not one of
-/// the study's axes; `from < to`; `0 < tolerance <= resolution`; `field` is a summary field;
-/// `threshold` is finite.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Limit {
-    /// The case parameter searched, for example `speed_m_s`.
-    pub parameter: String,
-    /// The search starts here (the parameter's unit).
-    pub from: f64,
-    /// And ends here.
-    pub to: f64,
-    /// The scan's step.
-    pub resolution: f64,
-    /// The widest final interval.
-    pub tolerance: f64,
-    /// The summary field compared, for example `peak_force_n`.
-    pub field: String,
-    /// The field's limit, in its unit (N for a force).
-    pub threshold: f64,
-    /// The block as given (recorded in the outputs).
-    pub json: Value,
-}
-
-impl Limit {
-    /// The scan's values: `from`, then `from + k·resolution` below `to` (rounded as a grid's range
-    /// to 15 significant digits), then `to`.
-    pub fn scan_values(&self) -> Vec<f64> {
-        let n = scan_steps(self.from, self.to, self.resolution);
-        let range = crate::study::Values::Range { start: self.from, step: self.resolution, len: n + 1 };
-        // `from` exactly, then the rounded values strictly between it and `to`, then `to`.
-        let mut v = vec![self.from];
-        for k in 1..=n {
-            let x = range.get(k).as_f64().unwrap_or(f64::NAN);
-            if x > v[v.len() - 1] && x < self.to {
-                v.push(x);
-            }
-        }
-        v.push(self.to);
-        v
-    }
-
-    /// The runs a plain grid of the scan's resolution takes: combinations × scan values.
-    pub fn plain_grid_runs(&self, study: &Study) -> usize {
-        study.count() * self.scan_values().len()
-    }
-
-    /// The index of `field` in [`Summary::NAMES`].
-    fn field_index(&self) -> usize {
-        Summary::NAMES.iter().position(|n| *n == self.field).expect("checked when parsed")
-    }
-}
-
-/// The number of whole steps of `resolution` from `from` to `to`.
-fn scan_steps(from: f64, to: f64, resolution: f64) -> usize {
-    ((to - from) / resolution + 1e-9).floor().max(0.0) as usize
-}
-
-/// Parses and checks a `limit` block against the study's axes and base.
-pub(crate) fn parse_limit(v: &Value, axes: &[Axis], budget: &Budget) -> Result<Limit> {
-    let obj = v.as_object().ok_or_else(|| {
-        field_error("limit", v, "expected an object with parameter, from, to, resolution, tolerance, field, threshold")
-    })?;
-    for key in obj.keys() {
-        if !LIMIT_KEYS.contains(&key.as_str()) {
-            let hint = wheelflat_core::case::suggest(key, &LIMIT_KEYS)
-                .map(|s| format!("; did you mean `{s}`?"))
-                .unwrap_or_default();
-            return Err(field_error(
-                &format!("limit.{key}"),
-                &obj[key],
-                &format!("not a key of a limit block: expected {}{hint}", LIMIT_KEYS.join(", ")),
-            ));
-        }
-    }
-    let get = |key: &str| obj.get(key).unwrap_or(&Value::Null);
-    let text = |key: &str| -> Result<String> {
-        match get(key) {
-            Value::String(s) if !s.is_empty() => Ok(s.clone()),
-            other => Err(field_error(&format!("limit.{key}"), other, "expected a non-empty string (a name)")),
-        }
-    };
-    let number = |key: &str| -> Result<f64> {
-        get(key)
-            .as_f64()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| field_error(&format!("limit.{key}"), get(key), "expected a finite number"))
-    };
-    let parameter = text("parameter")?;
-    if !Case::NAMES.contains(&parameter.as_str()) {
-        let hint = wheelflat_core::case::suggest(&parameter, Case::NAMES)
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
-        return Err(field_error("limit.parameter", get("parameter"), &format!("not a case parameter{hint}")));
-    }
-    // A numeric parameter that takes any real value: a choice or a count cannot be bisected.
-    if Case::default().set(&parameter, &json!(1.5)).is_err() {
-        return Err(field_error(
-            "limit.parameter",
-            get("parameter"),
-            "must be a numeric case parameter that takes any real value (not a choice such as vehicle_model, nor the count flat_passages)",
-        ));
-    }
-    if let Some(axis) = axes.iter().find(|a| a.names.contains(&parameter)) {
-        let which = if axis.names.len() > 1 { "a zip group" } else { "the grid" };
-        return Err(field_error(
-            "limit.parameter",
-            get("parameter"),
-            &format!("is also an axis of the study ({which}): the limit searches it, so remove it from the axes"),
-        ));
-    }
-    let from = number("from")?;
-    let to = number("to")?;
-    if !(to > from) {
-        return Err(field_error("limit.to", get("to"), &format!("must be above limit.from = {from}")));
-    }
-    let resolution = number("resolution")?;
-    if !(resolution > 0.0) {
-        return Err(field_error("limit.resolution", get("resolution"), "must be above 0"));
-    }
-    let tolerance = number("tolerance")?;
-    if !(tolerance > 0.0) {
-        return Err(field_error("limit.tolerance", get("tolerance"), "must be above 0"));
-    }
-    if tolerance > resolution {
-        return Err(field_error(
-            "limit.tolerance",
-            get("tolerance"),
-            &format!("must be at most limit.resolution = {resolution} (the bisection narrows a scan interval)"),
-        ));
-    }
-    let field = text("field")?;
-    if !Summary::NAMES.contains(&field.as_str()) {
-        let hint = wheelflat_core::case::suggest(&field, &Summary::NAMES)
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
-        return Err(field_error(
-            "limit.field",
-            get("field"),
-            &format!("not a summary field: expected one of {}{hint}", Summary::NAMES.join(", ")),
-        ));
-    }
-    let threshold = number("threshold")?;
-    // The scan, over every combination, may run as many points as a grid may have.
-    let steps = scan_steps(from, to, resolution) as f64 + 2.0;
-    if steps * budget.points as f64 > budget.limit as f64 {
-        let what = if budget.stated { "max_points" } else { "the most points a study may have" };
-        return Err(field_error(
-            "limit.resolution",
-            get("resolution"),
-            &format!(
-                "gives {steps:.0} scan values × {} combinations, more runs than {what} ({})",
-                budget.points, budget.limit
-            ),
-        ));
-    }
-    Ok(Limit { parameter, from, to, resolution, tolerance, field, threshold, json: v.clone() })
-}
 
 /// One combination's answer.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,8 +60,8 @@ pub struct LimitResult {
     pub exceeded_value: f64,
     /// The runs the search took.
     pub evaluations: usize,
-    /// `ok`, [`NEVER_EXCEEDED`], [`EXCEEDED_AT_FROM`], or the error.
-    pub status: String,
+    /// [`Status::Ok`], [`Status::NeverExceeded`], [`Status::ExceededAtFrom`], or the error.
+    pub status: Status,
 }
 
 /// The case of combination `index` with the parameter at `value`.
@@ -249,7 +82,7 @@ pub fn check_cases(study: &Study, limit: &Limit) -> Result<()> {
                 Error::InvalidParameter { field, value, allowed } => Error::InvalidParameter {
                     field,
                     value,
-                    allowed: format!("{allowed} (searching {} = {v})", limit.parameter),
+                    allowed: format!("{allowed} (searching {} = {})", limit.parameter, v.shown()),
                 },
                 other => other,
             })?;
@@ -261,14 +94,20 @@ pub fn check_cases(study: &Study, limit: &Limit) -> Result<()> {
 /// Searches one combination.
 pub fn search(study: &Study, limit: &Limit, cache: &GreenCache, index: usize) -> LimitResult {
     let k = limit.field_index();
+    let fault = Fault::from_env().unwrap_or_default();
     let mut evaluations = 0;
-    let mut above = |v: f64| -> std::result::Result<bool, String> {
+    let mut above = |v: f64| -> std::result::Result<bool, Status> {
         evaluations += 1;
-        let case = case_at(study, limit, index, v).map_err(|e| e.to_string())?;
-        let summary = solve_point(cache, &case).map_err(|e| format!("{} = {v}: {e}", limit.parameter))?;
+        let at = || format!("{} = {}", limit.parameter, v.shown());
+        let case = case_at(study, limit, index, v).map_err(|e| Status::Failed(e.to_string()))?;
+        let summary = guarded(|| {
+            fault.at_point(index);
+            solve_point(cache, &case)
+        })
+        .map_err(|e| Status::Failed(format!("{}: {e}", at())))?;
         let x = summary.values()[k];
         if x.is_nan() {
-            return Err(format!("{} = {v}: {} is NaN", limit.parameter, limit.field));
+            return Err(Status::Failed(format!("{}: {} is NaN", at(), limit.field)));
         }
         Ok(x > limit.threshold)
     };
@@ -290,7 +129,7 @@ pub fn search(study: &Study, limit: &Limit, cache: &GreenCache, index: usize) ->
                 limit_value: limit.to,
                 exceeded_value: f64::NAN,
                 evaluations,
-                status: NEVER_EXCEEDED.into(),
+                status: Status::NeverExceeded,
             }
         }
         Some(0) => {
@@ -298,7 +137,7 @@ pub fn search(study: &Study, limit: &Limit, cache: &GreenCache, index: usize) ->
                 limit_value: f64::NAN,
                 exceeded_value: limit.from,
                 evaluations,
-                status: EXCEEDED_AT_FROM.into(),
+                status: Status::ExceededAtFrom,
             }
         }
         Some(i) => (scan[i - 1], scan[i]),
@@ -315,7 +154,7 @@ pub fn search(study: &Study, limit: &Limit, cache: &GreenCache, index: usize) ->
             Err(status) => return LimitResult { limit_value: lo, exceeded_value: hi, evaluations, status },
         }
     }
-    LimitResult { limit_value: lo, exceeded_value: hi, evaluations, status: "ok".into() }
+    LimitResult { limit_value: lo, exceeded_value: hi, evaluations, status: Status::Ok }
 }
 
 /// How a limit study runs.
@@ -422,7 +261,7 @@ pub fn limits_table(study: &Study, limit: &Limit, results: &[LimitResult]) -> Ta
             (LIMIT_VALUE_COLUMN, _) => t.push_f64(name, results.iter().map(|r| r.limit_value).collect()),
             (EXCEEDED_VALUE_COLUMN, _) => t.push_f64(name, results.iter().map(|r| r.exceeded_value).collect()),
             (EVALUATIONS_COLUMN, _) => t.push_f64(name, results.iter().map(|r| r.evaluations as f64).collect()),
-            (STATUS_COLUMN, _) => t.push_str(name, results.iter().map(|r| r.status.clone()).collect()),
+            (STATUS_COLUMN, _) => t.push_str(name, results.iter().map(|r| r.status.as_str().to_string()).collect()),
             (_, Kind::F64) => t.push_f64(name, cases.iter().map(|c| cell(c).as_f64().unwrap_or(f64::NAN)).collect()),
             (_, Kind::Str) => {
                 t.push_str(name, cases.iter().map(|c| cell(c).as_str().unwrap_or("").to_string()).collect())
@@ -442,70 +281,43 @@ pub fn limits_metadata(study: &Study, limit: &Limit) -> Vec<(String, String)> {
 /// The checkpoint folder of a limit study, in its output folder.
 pub const PARTS_DIR: &str = "limits.parts";
 
-/// What the checkpoints belong to.
-fn manifest(study: &Study) -> Value {
-    json!({
-        "study": study.json,
-        "engine_version": wheelflat_core::VERSION,
-        "combinations": study.count(),
-        "chunk_combinations": chunk_points(study.count()),
-    })
+/// The columns of a limit study's checkpoint part: the combination, then its answer, exact.
+fn part_table(indices: std::ops::Range<usize>, results: &[LimitResult]) -> Table {
+    let mut t = Table::new();
+    t.push_f64(POINT_COLUMN, indices.map(|i| i as f64).collect());
+    t.push_f64(LIMIT_VALUE_COLUMN, results.iter().map(|r| r.limit_value).collect());
+    t.push_f64(EXCEEDED_VALUE_COLUMN, results.iter().map(|r| r.exceeded_value).collect());
+    t.push_f64(EVALUATIONS_COLUMN, results.iter().map(|r| r.evaluations as f64).collect());
+    t.push_str(STATUS_COLUMN, results.iter().map(|r| r.status.as_str().to_string()).collect());
+    t
 }
 
-/// One saved result: exact (the numbers as their bits; NaN is not JSON).
-fn result_json(index: usize, r: &LimitResult) -> Value {
-    json!({"combination": index, "limit_value_bits": r.limit_value.to_bits(),
-           "exceeded_value_bits": r.exceeded_value.to_bits(), "evaluations": r.evaluations, "status": r.status})
-}
-
-fn result_from_json(v: &Value) -> Option<(usize, LimitResult)> {
-    Some((
-        v.get("combination")?.as_u64()? as usize,
-        LimitResult {
-            limit_value: f64::from_bits(v.get("limit_value_bits")?.as_u64()?),
-            exceeded_value: f64::from_bits(v.get("exceeded_value_bits")?.as_u64()?),
-            evaluations: v.get("evaluations")?.as_u64()? as usize,
-            status: v.get("status")?.as_str()?.to_string(),
-        },
-    ))
-}
-
-/// The results saved in the checkpoint folder, by combination.
-fn saved_results(dir: &Path) -> std::result::Result<HashMap<usize, LimitResult>, SweepError> {
-    let mut saved = HashMap::new();
-    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
-        let path = entry.map_err(io_err(dir))?.path();
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        if !(name.starts_with("part-") && name.ends_with(".json")) {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-        let rows: Vec<Value> = serde_json::from_str(&text).unwrap_or_default();
-        for row in &rows {
-            let (i, r) = result_from_json(row).ok_or_else(|| {
-                SweepError::Input(format!(
-                    "{} is not a limit checkpoint; delete its folder to start over",
-                    path.display()
-                ))
-            })?;
-            saved.insert(i, r);
-        }
-    }
-    Ok(saved)
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
-    move |source| SweepError::Io { path: path.display().to_string(), source }
+/// The answers a table holds (a checkpoint part, or a finished `limits.parquet`), in its row order.
+fn results_of(table: &Table) -> Vec<LimitResult> {
+    let col = |n: &str| table.f64s(n).map(<[f64]>::to_vec).unwrap_or_default();
+    let (lo, hi, ev) = (col(LIMIT_VALUE_COLUMN), col(EXCEEDED_VALUE_COLUMN), col(EVALUATIONS_COLUMN));
+    let status = table.strs(STATUS_COLUMN).map(<[String]>::to_vec).unwrap_or_default();
+    let rows = table.rows().min(lo.len()).min(hi.len()).min(ev.len()).min(status.len());
+    (0..rows)
+        .map(|i| LimitResult {
+            limit_value: lo[i],
+            exceeded_value: hi[i],
+            evaluations: ev[i] as usize,
+            status: Status::parse(&status[i]),
+        })
+        .collect()
 }
 
 /// Runs a limit study: the searches, `limits.parquet` and `limits.svg`; see the module docs.
 ///
-/// Checkpoints: the combinations are cut into chunks (as a grid's points are) and every finished
-/// chunk's results are saved at once in `limits.parts/part-NNNNNN.json` (atomically, exactly),
-/// with `limits.parts/manifest.json` recording the study and engine. `--resume` computes only
-/// the chunks not saved and writes the same `limits.parquet` as an uninterrupted run; a changed
-/// study is refused, as are left-over checkpoints without `--resume`. The checkpoints are removed
-/// once the table is written. `--shard` is refused (bad input).
+/// It is a job of the shared runner ([`crate::job`]), as a sweep is: it holds the lock of
+/// `limits.parquet` while it runs (a second run on the folder is refused, bad input), the
+/// combinations are cut into chunks (as a grid's points are) and every finished chunk's results
+/// are saved at once as a checkpoint part in `limits.parts/` (Parquet, exactly), with the
+/// manifest recording the study and engine. `--resume` computes only the chunks not saved and
+/// writes the same `limits.parquet` as an uninterrupted run; a changed study is refused, as are
+/// left-over checkpoints without `--resume`. The checkpoints are removed once the table is
+/// written. `--shard` is refused (bad input).
 pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Result<LimitReport, SweepError> {
     let start = Instant::now();
     let limit = study.limit.as_ref().ok_or_else(|| SweepError::Input("the study has no limit block".into()))?;
@@ -513,60 +325,37 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
         return Err(SweepError::Input(refusal("--shard")));
     }
     check_cases(study, limit).map_err(|e| SweepError::Input(e.to_string()))?;
-    let dir = &opts.out_dir;
-    atomic::check_writable(dir)
-        .map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
-    let output = dir.join(LIMITS_FILE);
-    let parts_dir = dir.join(PARTS_DIR);
-    let manifest_path = parts_dir.join("manifest.json");
-    atomic::remove_stale_temps(&parts_dir);
-    atomic::remove_stale_temps(&output);
-    let now = manifest(study);
+    let spec = JobSpec {
+        dir: &opts.out_dir,
+        output: LIMITS_FILE.to_string(),
+        parts: PARTS_DIR.to_string(),
+        manifest: manifest(study, None),
+        resume: opts.resume,
+        what: "limit study",
+    };
+    let (job, how) = Job::open(&spec)?;
+    let output = job.output().to_path_buf();
     let meta = limits_metadata(study, limit);
-    let mut saved = HashMap::new();
-    if opts.resume && output.exists() && !manifest_path.exists() {
-        // A finished run: accepted when it is of this study and engine; nothing is computed.
-        let (table, old) = crate::table::read_parquet(&output)?;
-        check_same_run(&output, &old, &meta)?;
-        let col = |n: &str| table.f64s(n).map(<[f64]>::to_vec).unwrap_or_default();
-        let (lo, hi, ev) = (col(LIMIT_VALUE_COLUMN), col(EXCEEDED_VALUE_COLUMN), col(EVALUATIONS_COLUMN));
-        let status = table.strs(STATUS_COLUMN).map(<[String]>::to_vec).unwrap_or_default();
-        for i in 0..table.rows().min(lo.len()).min(hi.len()).min(ev.len()).min(status.len()) {
-            let r = LimitResult {
-                limit_value: lo[i],
-                exceeded_value: hi[i],
-                evaluations: ev[i] as usize,
-                status: status[i].clone(),
-            };
-            saved.insert(i, r);
-        }
-    } else if manifest_path.exists() {
-        if !opts.resume {
-            return Err(SweepError::Input(format!(
-                "{} holds checkpoints of an unfinished limit study: run again with --resume to continue it, or delete that folder to start over",
-                parts_dir.display()
-            )));
-        }
-        let text = std::fs::read_to_string(&manifest_path).map_err(io_err(&manifest_path))?;
-        let expected = now.to_string();
-        if text.trim() != expected.as_str() {
-            return Err(SweepError::Input(format!(
-                "cannot resume: the study or engine has changed since the checkpoints in {} were written; delete that folder to start over",
-                parts_dir.display()
-            )));
-        }
-        saved = saved_results(&parts_dir)?;
-    } else {
-        if parts_dir.exists() {
-            std::fs::remove_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
-        }
-        std::fs::create_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
-        atomic::write_atomic(&manifest_path, now.to_string().as_bytes()).map_err(io_err(&manifest_path))?;
-    }
     let count = study.count();
-    let finished = saved.len() >= count && (0..count).all(|i| saved.contains_key(&i));
-    let todo: Vec<std::ops::Range<usize>> =
-        chunks(count).into_iter().filter(|r| !r.clone().all(|i| saved.contains_key(&i))).collect();
+    let all = chunks(count);
+    let mut saved: HashMap<usize, LimitResult> = HashMap::new();
+    let parts = Parts::new(job.parts_dir(), &all, &meta);
+    match how {
+        Start::Finished => {
+            // A finished run: accepted when it is of this study and engine; nothing is computed.
+            let (table, old) = read_parquet(&output)?;
+            check_same_run(&output, &old, &meta)?;
+            saved.extend(results_of(&table).into_iter().enumerate());
+        }
+        Start::Run => {
+            for (c, path) in parts.saved()? {
+                let rows = results_of(&parts.read(&path, c)?);
+                saved.extend(all[c].clone().zip(rows));
+            }
+        }
+    }
+    let finished = how == Start::Finished && (0..count).all(|i| saved.contains_key(&i));
+    let todo: Vec<usize> = (0..all.len()).filter(|&c| !all[c].clone().all(|i| saved.contains_key(&i))).collect();
     let cache = GreenCache::new();
     if !todo.is_empty() {
         // The scan's plans, built in parallel before the searches (half the cache: the rest on demand).
@@ -575,15 +364,14 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
         let cases = points.filter_map(|(index, v)| case_at(study, limit, index, v).and_then(|c| c.resolve()).ok());
         cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES / 2);
     }
+    // Chunks of combinations in parallel, each saved as its own checkpoint part once searched.
     let computed: Vec<(usize, LimitResult)> = todo
         .par_iter()
-        .map(|range| -> std::result::Result<Vec<(usize, LimitResult)>, SweepError> {
-            let results: Vec<(usize, LimitResult)> =
-                range.clone().map(|i| (i, search(study, limit, &cache, i))).collect();
-            let rows: Vec<Value> = results.iter().map(|(i, r)| result_json(*i, r)).collect();
-            let part = parts_dir.join(format!("part-{:06}.json", range.start));
-            atomic::write_atomic(&part, Value::Array(rows).to_string().as_bytes()).map_err(io_err(&part))?;
-            Ok(results)
+        .map(|&c| -> std::result::Result<Vec<(usize, LimitResult)>, SweepError> {
+            let range = all[c].clone();
+            let results: Vec<LimitResult> = range.clone().map(|i| search(study, limit, &cache, i)).collect();
+            parts.save(&mut [(c, &part_table(range.clone(), &results))])?;
+            Ok(range.zip(results).collect())
         })
         .collect::<std::result::Result<Vec<_>, _>>()?
         .into_iter()
@@ -598,21 +386,11 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
     if !finished {
         write_parquet(&output, &table, &meta, table.rows().max(1))?;
     }
-    let chart = dir.join(LIMITS_CHART);
-    let chart = limits_svg(&chart, study, limit, &table)
-        .map_err(|e| SweepError::Io {
-            path: chart.display().to_string(),
-            source: std::io::Error::other(e.to_string()),
-        })?
-        .then_some(chart);
-    if parts_dir.exists() {
-        // Retired in one atomic step (a rename), then deleted, as a sweep's checkpoints are.
-        let retired = atomic::temp_path(&parts_dir);
-        std::fs::rename(&parts_dir, &retired).map_err(io_err(&parts_dir))?;
-        std::fs::remove_dir_all(&retired).map_err(io_err(&retired))?;
-    }
-    let failures =
-        results.iter().filter(|r| !["ok", NEVER_EXCEEDED, EXCEEDED_AT_FROM].contains(&r.status.as_str())).count();
+    let chart = opts.out_dir.join(LIMITS_CHART);
+    let chart = limits_svg(&chart, study, limit, &table)?.then_some(chart);
+    job.retire()?;
+    drop(job); // the lock, held until the chart is written
+    let failures = results.iter().filter(|r| r.status.is_failure()).count();
     Ok(LimitReport {
         combinations: results.len(),
         computed: computed_combinations,
@@ -675,7 +453,8 @@ pub fn limits_svg(
                 series.len() - 1
             }
         };
-        let y = if ["ok", NEVER_EXCEEDED].contains(&status[r].as_str()) { ys[r] * yu.scale } else { f64::NAN };
+        let drawn = matches!(Status::parse(&status[r]), Status::Ok | Status::NeverExceeded);
+        let y = if drawn { ys[r] * yu.scale } else { f64::NAN };
         series[i].x.push(xs[r] * xu.scale);
         series[i].y.push(y);
     }
@@ -683,10 +462,10 @@ pub fn limits_svg(
         return Ok(false);
     }
     let mut notes = Vec::new();
-    if status.iter().any(|s| s == NEVER_EXCEEDED) {
+    if status.iter().any(|s| Status::parse(s) == Status::NeverExceeded) {
         notes.push(format!("never exceeded: drawn at {}", yu.show(limit.to)));
     }
-    if status.iter().any(|s| s == EXCEEDED_AT_FROM) {
+    if status.iter().any(|s| Status::parse(s) == Status::ExceededAtFrom) {
         notes.push(format!("exceeded at {}: not drawn", yu.show(limit.from)));
     }
     let title = format!(

@@ -16,14 +16,14 @@
 //! data-level="…">`, so the picture can be checked by a program as well as by eye.
 
 use crate::atomic::write_atomic;
-use crate::study::{field_error, Axis, Study};
-use crate::sweep::STATUS_COLUMN;
+use crate::columns::{Status, EXCEEDED_VALUE_COLUMN, LIMIT_VALUE_COLUMN, STATUS_COLUMN};
+pub use crate::study::{numeric_axes, MapBlock, MAP_KEYS};
+use crate::study::{Axis, Study};
 use crate::table::{read_parquet, Column, Table};
 use crate::units::{format_number, unit, Unit};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::Path;
-use wheelflat_core::{Case, Result};
 
 /// The field a map shows unless told otherwise.
 pub const DEFAULT_FIELD: &str = "peak_force_n";
@@ -31,8 +31,6 @@ pub const DEFAULT_FIELD: &str = "peak_force_n";
 pub const MAX_PANELS: usize = 16;
 /// The map's file name in a sweep's output folder.
 pub const MAP_FILE: &str = "map.svg";
-/// The keys of a study's `map` block.
-pub const MAP_KEYS: [&str; 4] = ["x", "y", "field", "levels"];
 
 /// Viridis (matplotlib's default colour map) at 0, 1/7, …, 1, interpolated linearly in RGB.
 pub const VIRIDIS: [[u8; 3]; 8] = [
@@ -59,89 +57,6 @@ pub fn viridis(t: f64) -> String {
         .map(|i| (VIRIDIS[k][i] as f64 + f * (VIRIDIS[k + 1][i] as f64 - VIRIDIS[k][i] as f64)).round() as u8)
         .collect();
     format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
-}
-
-/// A study's `map` block: what `sweep` draws in `map.svg` (each key optional: the first two
-/// numeric axes, `peak_force_n`, no contours).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct MapBlock {
-    /// The x axis.
-    pub x: Option<String>,
-    /// The y axis.
-    pub y: Option<String>,
-    /// The field shown.
-    pub field: Option<String>,
-    /// The contour levels (the field's SI unit).
-    pub levels: Vec<f64>,
-}
-
-/// True for a case parameter whose values are numbers.
-fn numeric_parameter(name: &str) -> bool {
-    Case::default().get(name).is_some_and(|v| !v.is_string())
-}
-
-/// The first names of the study's numeric axes, in order.
-pub fn numeric_axes(axes: &[Axis]) -> Vec<String> {
-    axes.iter().map(|a| a.names[0].clone()).filter(|n| numeric_parameter(n)).collect()
-}
-
-/// Parses and checks a study's `map` block.
-pub(crate) fn parse_map_block(v: &Value, axes: &[Axis]) -> Result<MapBlock> {
-    let obj = v
-        .as_object()
-        .ok_or_else(|| field_error("map", v, "expected an object with x, y, field and levels, each optional"))?;
-    for key in obj.keys() {
-        if !MAP_KEYS.contains(&key.as_str()) {
-            return Err(field_error(
-                &format!("map.{key}"),
-                &obj[key],
-                &format!("not a key of a map block: expected {}", MAP_KEYS.join(", ")),
-            ));
-        }
-    }
-    let name = |key: &str| -> Result<Option<String>> {
-        match obj.get(key) {
-            None | Some(Value::Null) => Ok(None),
-            Some(Value::String(s)) => Ok(Some(s.clone())),
-            Some(other) => Err(field_error(&format!("map.{key}"), other, "expected a name")),
-        }
-    };
-    let numeric = numeric_axes(axes);
-    let swept: Vec<&String> = axes.iter().flat_map(|a| &a.names).collect();
-    let mut block = MapBlock { x: name("x")?, y: name("y")?, field: name("field")?, levels: Vec::new() };
-    for (key, axis) in [("x", &block.x), ("y", &block.y)] {
-        if let Some(n) = axis {
-            if !swept.contains(&n) || !numeric_parameter(n) {
-                return Err(field_error(
-                    &format!("map.{key}"),
-                    &obj[key],
-                    &format!("must be a numeric swept parameter: one of {}", numeric.join(", ")),
-                ));
-            }
-        }
-    }
-    if numeric.len() < 2 && (block.x.is_none() || block.y.is_none()) {
-        return Err(field_error("map", v, "a map needs two numeric swept parameters; the study has fewer"));
-    }
-    if let Some(f) = &block.field {
-        if !wheelflat_core::Summary::NAMES.contains(&f.as_str()) {
-            return Err(field_error(
-                "map.field",
-                &obj["field"],
-                &format!("not a summary field: expected one of {}", wheelflat_core::Summary::NAMES.join(", ")),
-            ));
-        }
-    }
-    match obj.get("levels") {
-        None | Some(Value::Null) => {}
-        Some(Value::Array(list)) if list.iter().all(|x| x.as_f64().is_some_and(f64::is_finite)) => {
-            block.levels = list.iter().filter_map(Value::as_f64).collect();
-        }
-        Some(other) => return Err(field_error("map.levels", other, "expected a list of finite numbers")),
-    }
-    block.x = block.x.or_else(|| numeric.first().cloned());
-    block.y = block.y.or_else(|| numeric.iter().find(|n| Some(*n) != block.x.as_ref()).cloned());
-    Ok(block)
 }
 
 /// Why a map could not be drawn.
@@ -278,9 +193,7 @@ fn panels(table: &Table, axes: &[Axis], req: &MapRequest) -> std::result::Result
             present[j][i] = true;
             // `ok`, or a limit search's answer (`never exceeded`, `exceeded at from`), whose
             // missing value is NaN: a grid point's or a search's error is no value.
-            let ok = status.is_none_or(|s| {
-                ["ok", crate::limit::NEVER_EXCEEDED, crate::limit::EXCEEDED_AT_FROM].contains(&s[r].as_str())
-            });
+            let ok = status.is_none_or(|s| Status::parse(&s[r]).has_value());
             values[j][i] = if ok { vs[r] } else { f64::NAN };
         }
         out.push(Panel { title, xs: gx, ys: gy, values, present });
@@ -645,9 +558,9 @@ pub fn map_file(
 /// the searched parameter's (`speed limit (m/s)`).
 pub fn field_unit(study: &Study, field: &str) -> Unit {
     match (&study.limit, field) {
-        (Some(l), crate::limit::LIMIT_VALUE_COLUMN | crate::limit::EXCEEDED_VALUE_COLUMN) => {
+        (Some(l), LIMIT_VALUE_COLUMN | EXCEEDED_VALUE_COLUMN) => {
             let p = unit(&l.parameter);
-            let what = if field == crate::limit::LIMIT_VALUE_COLUMN { "limit" } else { "exceeded" };
+            let what = if field == LIMIT_VALUE_COLUMN { "limit" } else { "exceeded" };
             Unit { words: format!("{} {what}", p.words), ..p }
         }
         _ => unit(field),

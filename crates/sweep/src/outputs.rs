@@ -4,17 +4,15 @@
 //! These are what the `wheelflat` binary writes, as library functions, so that a program that
 //! embeds the engine writes the same files.
 
+use crate::error::{io_err, SweepError};
 use crate::plot::{self, PlotError};
-use crate::study::Study;
-use crate::sweep::SweepError;
+pub use crate::study::PEAK_REFINEMENT;
+use crate::study::{metadata, Study};
 use crate::table::{read_parquet, write_parquet_with, FloatEncoding, Kind, ParquetWriter, Table, TableError};
 use crate::{atomic, report};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use wheelflat_core::{Case, History, Method, Problem, Solution, Summary, TrackGreen};
-
-/// How peaks and the minimum are refined, as every output's metadata states it.
-pub const PEAK_REFINEMENT: &str = "parabola through the three samples around the extreme";
 
 /// Rows per row group of a history or a Green's function file.
 const SERIES_ROW_GROUP: usize = 1 << 16;
@@ -38,7 +36,7 @@ pub struct Finished {
 pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError> {
     let peaks = dir.join("peaks.parquet");
     let (table, _) = read_parquet(&peaks)?;
-    crate::dataset::write_dataset(&table, &dir.join("dataset"), &crate::sweep::metadata(study))?;
+    crate::dataset::write_dataset(&table, &dir.join("dataset"), &metadata(study))?;
     let chart_path = dir.join("peaks.svg");
     let chart =
         draw_peaks(&table, &study.swept_names(), &study.name, &chart_path, "peak_force_n")?.then_some(chart_path);
@@ -53,7 +51,7 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError>
         finished.choice_lines = lines;
         let text = serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n";
         let path = dir.join("choice.json");
-        atomic::write_atomic(&path, text.as_bytes()).map_err(crate::sweep::io_err(&path))?;
+        atomic::write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
         finished.choice = Some(path);
     }
     Ok(finished)

@@ -1,9 +1,9 @@
 //! What a finished sweep tells: the curves of a summary field against speed, and for a design study
 //! the best value of one parameter in each speed band, by one or more summary fields.
 
+use crate::columns::{Status, STATUS_COLUMN};
 use crate::plot::Series;
 use crate::study::Choose;
-use crate::sweep::STATUS_COLUMN;
 use crate::table::{Column, Table};
 use serde_json::{json, Map, Value};
 
@@ -36,7 +36,7 @@ pub fn series(table: &Table, swept: &[String], y: &str) -> Vec<Series> {
     let others: Vec<&String> = swept.iter().filter(|n| **n != x_name).collect();
     let mut out: Vec<Series> = Vec::new();
     for r in 0..table.rows() {
-        if status[r] != "ok" {
+        if !Status::parse(&status[r]).is_ok() {
             continue;
         }
         let label = if others.is_empty() {
@@ -97,7 +97,7 @@ pub fn best_by_band(table: &Table, choose: &Choose) -> Vec<BandChoice> {
     for band in bands.windows(2) {
         let (lo, hi) = (band[0], band[1]);
         let last = hi == *bands.last().unwrap_or(&hi);
-        let inside = |r: usize| status[r] == "ok" && v[r] >= lo && (v[r] < hi || (last && v[r] <= hi));
+        let inside = |r: usize| Status::parse(&status[r]).is_ok() && v[r] >= lo && (v[r] < hi || (last && v[r] <= hi));
         let mut worst: Vec<(f64, f64)> = Vec::new();
         for r in (0..table.rows()).filter(|&r| inside(r)) {
             match worst.iter_mut().find(|(x, _)| *x == c[r]) {

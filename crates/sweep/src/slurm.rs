@@ -1,8 +1,8 @@
 //! Scale-out on Slurm: the job-array script that runs a study one shard per task and then merges
 //! it, and its submission.
 
+use crate::error::{io_err, SweepError};
 use crate::study::Study;
-use crate::sweep::{io_err, SweepError};
 use std::path::{Path, PathBuf};
 
 /// A study's Slurm job: what `wheelflat slurm` is asked for.

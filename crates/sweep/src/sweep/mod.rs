@@ -1,4 +1,5 @@
-//! Running a study: the fan-out over threads, checkpoints, and the assembled `peaks.parquet`.
+//! Running a study's grid: the fan-out over threads and the assembled `peaks.parquet`, on the
+//! shared job runner ([`crate::job`]: the output's lock, the checkpoints, resumption).
 //!
 //! The grid is cut into chunks of consecutive points (their size depends only on the number of
 //! points, so a resumed or sharded run cuts it the same way). Threads take whole chunks, in grid
@@ -12,37 +13,34 @@
 //! points run, no compute thread waits on the disk, and memory holds a bounded number of chunks
 //! whatever the grid's size. The parts are removed once the output is in place.
 
-mod chunks;
 mod output;
-mod parts;
 mod rows;
 
-pub use chunks::{chunk_points, chunks, shard_chunks, Shard};
+pub use crate::columns::{POINT_COLUMN, REQUESTED_PASSAGES_COLUMN, STATUS_COLUMN};
+pub use crate::engine::solve_point;
+pub(crate) use crate::error::io_err;
+pub use crate::error::SweepError;
+pub use crate::job::{check_same_run, chunk_points, chunks, shard_chunks, Parts, Shard, PART_POINTS};
+pub use crate::study::metadata;
 use output::assemble;
-pub use output::{metadata, output_name, OutputWriter, ROW_GROUP_POINTS};
-pub use parts::{Parts, PART_POINTS};
+pub use output::{output_name, OutputWriter, ROW_GROUP_POINTS};
+pub use rows::schema;
+#[cfg(test)]
+pub(crate) use rows::test_rows;
 use rows::{row, rows_to_table};
-pub use rows::{schema, solve_point};
 
-use crate::atomic;
 use crate::cache::GreenCache;
-use crate::lock::{LockError, OutputLock};
+use crate::columns;
+use crate::engine::guarded;
+use crate::job::fault::Fault;
+use crate::job::{manifest, Job, JobSpec, Start};
 use crate::outputs::{finish_outputs, Finished};
-use crate::plot::PlotError;
 use crate::study::Study;
-use crate::table::{read_parquet, Table, TableError};
-use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
+use crate::table::{read_parquet, Table};
+use serde_json::Value;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-
-/// The columns of a sweep's output besides the case parameters: the point index and the status.
-pub const POINT_COLUMN: &str = "point";
-/// `ok`, or the error of that point.
-pub const STATUS_COLUMN: &str = "status";
-/// The `flat_passages` parameter as the case gave it (NaN when the run was set by `duration_s`):
-/// the `flat_passages` column holds the summary's count of the passages covered.
-pub const REQUESTED_PASSAGES_COLUMN: &str = "flat_passages_requested";
 
 /// How a sweep runs.
 #[derive(Debug, Clone)]
@@ -74,121 +72,12 @@ pub struct SweepReport {
     pub output: PathBuf,
 }
 
-/// Errors of a sweep run.
-#[derive(Debug, thiserror::Error)]
-pub enum SweepError {
-    /// Bad study or bad flag: nothing was computed.
-    #[error("{0}")]
-    Input(String),
-    /// Files could not be read or written (the table error itself, not wrapped in a second message).
-    #[error(transparent)]
-    Table(#[from] TableError),
-    /// An I/O error on a named path: the message names the path, the cause is the source.
-    #[error("{path}")]
-    Io {
-        /// The path.
-        path: String,
-        /// The error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The output is locked by another run ([`LockError::Held`], bad input: nothing was
-    /// written), or its lock file could not be made.
-    #[error(transparent)]
-    Lock(#[from] LockError),
-    /// A chart could not be drawn or written.
-    #[error(transparent)]
-    Plot(#[from] PlotError),
-    /// Something the run needed failed, not tied to one file (such as running `sbatch`).
-    #[error("{0}")]
-    Run(String),
-}
-
-impl SweepError {
-    /// Whether the error is the input's (a bad study, flag or folder, an output another run
-    /// holds): the binary's exit code 2.
-    pub fn is_input_error(&self) -> bool {
-        matches!(self, SweepError::Input(_) | SweepError::Lock(LockError::Held { .. }))
-    }
-}
-
-/// Turns an I/O error on `path` into a [`SweepError::Io`].
-pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
-    move |source| SweepError::Io { path: path.display().to_string(), source }
-}
-
-/// The checkpoint manifest: what the parts belong to.
-fn manifest(study: &Study, shard: Option<Shard>) -> Value {
-    json!({
-        "study": study.json,
-        "engine_version": wheelflat_core::VERSION,
-        "points": study.count(),
-        "chunk_points": chunk_points(study.count()),
-        "shard": shard.map(|s| json!([s.index, s.count])),
-    })
-}
-
-/// A JSON value as its text, in its own key order (which `Value`'s `==` ignores).
-fn as_text(v: &Value) -> String {
-    v.to_string()
-}
-
-/// Says what differs between a saved manifest and the current one.
-fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
-    // Compared as text: key order matters (the grid's order is the order of the points), and
-    // serde_json's maps compare equal whatever their order.
-    if as_text(saved) == as_text(now) {
-        return None;
-    }
-    let mut what = Vec::new();
-    for key in ["engine_version", "points", "chunk_points", "shard"] {
-        if saved.get(key) != now.get(key) {
-            what.push(format!("{key}: was {}, now {}", saved.get(key).unwrap_or(&Value::Null), now[key]));
-        }
-    }
-    let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
-    if as_text(&a) != as_text(&b) {
-        let keys: std::collections::BTreeSet<String> =
-            a.as_object().into_iter().chain(b.as_object()).flat_map(|m| m.keys().cloned()).collect();
-        for k in keys {
-            let (x, y) = (a.get(&k).map(Value::to_string), b.get(&k).map(Value::to_string));
-            if x != y {
-                let order = if a.get(&k) == b.get(&k) { " (the same entries in another order)" } else { "" };
-                what.push(format!(
-                    "study `{k}`{order}: was {}, now {}",
-                    x.unwrap_or_else(|| "absent".into()),
-                    y.unwrap_or_else(|| "absent".into())
-                ));
-            }
-        }
-    }
-    Some(what.join("; "))
-}
-
-/// Refuses to resume from a finished output whose metadata `found` is of another study or engine
-/// version than `expected`.
-pub(crate) fn check_same_run(
-    output: &Path,
-    found: &[(String, String)],
-    expected: &[(String, String)],
-) -> Result<(), SweepError> {
-    for key in ["wheelflat.study", "wheelflat.engine_version"] {
-        let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
-        if get(found) != get(expected) {
-            return Err(SweepError::Input(format!(
-                "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
-                output.display()
-            )));
-        }
-    }
-    Ok(())
-}
-
-fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport, SweepError> {
+fn finished(study: &Study, job: &Job, start: Instant) -> Result<SweepReport, SweepError> {
+    let output = job.output();
     let (table, meta) = read_parquet(output)?;
     let expected = metadata(study);
     check_same_run(output, &meta, &expected)?;
-    let failures = table.strs(STATUS_COLUMN).map(|s| s.iter().filter(|x| *x != "ok").count()).unwrap_or(0);
+    let failures = table.strs(STATUS_COLUMN).map(columns::failures).unwrap_or(0);
     Ok(SweepReport {
         points: table.rows(),
         failures,
@@ -203,8 +92,8 @@ fn finished(study: &Study, output: &Path, start: Instant) -> Result<SweepReport,
 /// lock of its output ([`crate::lock`]) while it runs: a second run on the same output is refused.
 pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
-    let _lock = check_and_lock(study, opts)?;
-    run_locked(study, opts, start)
+    let (job, how) = open(study, opts)?;
+    run_job(study, opts, &job, how, start)
 }
 
 /// [`run_sweep`], then, for a whole study (not a shard), the files after `peaks.parquet`: its
@@ -212,74 +101,55 @@ pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, Swee
 /// `wheelflat sweep` does.
 pub fn run_sweep_and_finish(study: &Study, opts: &SweepOptions) -> Result<(SweepReport, Option<Finished>), SweepError> {
     let start = Instant::now();
-    let _lock = check_and_lock(study, opts)?;
-    let report = run_locked(study, opts, start)?;
+    let (job, how) = open(study, opts)?;
+    let report = run_job(study, opts, &job, how, start)?;
     let finished = match opts.shard {
         None => Some(finish_outputs(study, &opts.out_dir)?),
         Some(_) => None,
     };
+    drop(job); // the lock, held until the last file is written
     Ok((report, finished))
 }
 
-/// Checks every point and the output folder before any work starts, then takes the output's lock
-/// before the folder is touched.
-fn check_and_lock(study: &Study, opts: &SweepOptions) -> Result<OutputLock, SweepError> {
+/// Checks every point before any work starts, then opens the job (the folder checked, its lock
+/// taken, the checkpoints ready).
+fn open(study: &Study, opts: &SweepOptions) -> Result<(Job, Start), SweepError> {
     study.check_points().map_err(|e| SweepError::Input(e.to_string()))?;
-    let dir = &opts.out_dir;
-    atomic::check_writable(dir)
-        .map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
-    Ok(OutputLock::acquire(dir, &output_name(opts.shard))?)
-}
-
-/// The sweep itself, its output's lock held.
-fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<SweepReport, SweepError> {
-    let dir = &opts.out_dir;
-    let output = dir.join(output_name(opts.shard));
-    let parts_dir = dir.join(match opts.shard {
+    let parts = match opts.shard {
         None => "parts".to_string(),
         Some(Shard { index, count }) => format!("shard-{index}-of-{count}.parts"),
-    });
-    let manifest_path = parts_dir.join("manifest.json");
-    let now = manifest(study, opts.shard);
-    // Checkpoint folders retired by a run killed while deleting them.
-    atomic::remove_stale_temps(&parts_dir);
-    // What a run killed while writing the output left behind.
-    atomic::remove_stale_temps(&output);
-    if opts.resume && output.exists() && !manifest_path.exists() {
+    };
+    let spec = JobSpec {
+        dir: &opts.out_dir,
+        output: output_name(opts.shard),
+        parts,
+        manifest: manifest(study, opts.shard),
+        resume: opts.resume,
+        what: "sweep",
+    };
+    Job::open(&spec)
+}
+
+/// The sweep itself, in an opened job.
+fn run_job(
+    study: &Study,
+    opts: &SweepOptions,
+    job: &Job,
+    how: Start,
+    start: Instant,
+) -> Result<SweepReport, SweepError> {
+    if how == Start::Finished {
         // A finished run: accept it if it is of this study and engine, compute nothing.
-        return finished(study, &output, start);
+        return finished(study, job, start);
     }
-    if manifest_path.exists() {
-        if !opts.resume {
-            return Err(SweepError::Input(format!(
-                "{} holds checkpoints of an unfinished sweep: run again with --resume to continue it, or delete that folder to start over",
-                parts_dir.display()
-            )));
-        }
-        let text = std::fs::read_to_string(&manifest_path).map_err(io_err(&manifest_path))?;
-        let saved: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
-        if let Some(diff) = manifest_difference(&saved, &now) {
-            return Err(SweepError::Input(format!(
-                "cannot resume: the study has changed since the checkpoints in {} were written ({diff}); delete that folder to start over",
-                parts_dir.display()
-            )));
-        }
-    } else {
-        // A fresh start: parts without a manifest cannot be trusted to belong to this study.
-        if parts_dir.exists() {
-            std::fs::remove_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
-        }
-        std::fs::create_dir_all(&parts_dir).map_err(io_err(&parts_dir))?;
-        atomic::write_atomic(&manifest_path, serde_json::to_string_pretty(&now).expect("json").as_bytes())
-            .map_err(io_err(&manifest_path))?;
-    }
+    let output = job.output().to_path_buf();
     let all = chunks(study.count());
     let mine: Vec<usize> = match opts.shard {
         None => (0..all.len()).collect(),
         Some(s) => shard_chunks(study, s.index, s.count),
     };
     let meta = metadata(study);
-    let parts = Parts::new(&parts_dir, &all, &meta);
+    let parts = Parts::new(job.parts_dir(), &all, &meta);
     let saved = parts.saved()?;
     let todo: Vec<usize> = mine.iter().copied().filter(|c| !saved.contains_key(c)).collect();
     let points: usize = mine.iter().map(|&c| all[c].len()).sum();
@@ -301,6 +171,7 @@ fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<Swee
     cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES);
     let computed = AtomicUsize::new(0);
     let columns = schema();
+    let fault = Fault::from_env().unwrap_or_default();
     // Workers take the chunks to compute in grid order and hand their rows to the assembler, which
     // saves them in parts (the checkpoints) as they come and appends the chunks to the output in
     // grid order. All the file I/O is on that thread: no worker waits on the disk.
@@ -320,7 +191,10 @@ fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<Swee
                             .clone()
                             .map(|i| {
                                 let case = study.case(i).expect("checked above");
-                                let outcome = solve_point(cache, &case);
+                                let outcome = guarded(|| {
+                                    fault.at_point(i);
+                                    solve_point(cache, &case)
+                                });
                                 if let Some(b) = bar {
                                     b.inc(1);
                                 }
@@ -342,11 +216,7 @@ fn run_locked(study: &Study, opts: &SweepOptions, start: Instant) -> Result<Swee
         b.finish_and_clear();
     }
     let failures = assembled?;
-    // Retire the checkpoints in one atomic step (a rename), then delete them: a kill in between
-    // leaves only a temporary folder, which the next run removes.
-    let retired = atomic::temp_path(&parts_dir);
-    std::fs::rename(&parts_dir, &retired).map_err(io_err(&parts_dir))?;
-    std::fs::remove_dir_all(&retired).map_err(io_err(&retired))?;
+    job.retire()?;
     Ok(SweepReport {
         points,
         failures,

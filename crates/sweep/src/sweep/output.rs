@@ -1,13 +1,12 @@
 //! The assembled output: chunks in grid order, from the workers or from the parts, into
 //! `peaks.parquet` (or a shard's file), in row groups of whole chunks.
 
-use super::parts::{Parts, PART_POINTS};
-use super::{schema, Shard, SweepError, STATUS_COLUMN};
-use crate::study::Study;
+use super::schema;
+use crate::columns::{self, STATUS_COLUMN};
+use crate::error::SweepError;
+use crate::job::{Parts, Shard, PART_POINTS};
 use crate::table::{Column, ParquetWriter, Table, TableError};
-use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use wheelflat_core::Case;
 
 /// Points a row group of the output holds at least (the last may hold fewer): consecutive chunks
 /// are gathered into one. A row group has a fixed cost for the assembler whatever its size, and
@@ -131,7 +130,7 @@ pub(super) fn assemble(
                 }
             };
             if let Some(Column::Str(status)) = part.column(STATUS_COLUMN) {
-                failures += status.iter().filter(|s| *s != "ok").count();
+                failures += columns::failures(status);
             }
             writer.push(part)?;
             written_below = c + 1;
@@ -159,28 +158,10 @@ pub fn output_name(shard: Option<Shard>) -> String {
     }
 }
 
-/// The key-value metadata of every output: the study, the engine version, the method settings.
-pub fn metadata(study: &Study) -> Vec<(String, String)> {
-    let mut base = Case::default();
-    let _ = base.apply(&study.base); // checked when the study was parsed
-    let base = base.to_json();
-    let method: serde_json::Map<String, Value> =
-        ["time_step_s", "green_horizon_s", "green_max_frequency_hz", "green_frequency_step_hz", "solver_method"]
-            .iter()
-            .map(|k| (k.to_string(), base[*k].clone()))
-            .collect();
-    vec![
-        ("wheelflat.study".to_string(), study.json.to_string()),
-        ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
-        ("wheelflat.method".to_string(), Value::Object(method).to_string()),
-        ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
-        ("wheelflat.peak_refinement".to_string(), crate::outputs::PEAK_REFINEMENT.to_string()),
-    ]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::job::Parts;
     use crate::sweep::rows::test_rows::chunk_table;
 
     /// The assembler saves the chunks it is sent in parts of at least PART_POINTS points, and

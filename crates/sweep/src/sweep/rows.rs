@@ -1,10 +1,10 @@
 //! One grid point's row of a sweep's table: the case parameters, the summary, the status.
 
-use super::{POINT_COLUMN, REQUESTED_PASSAGES_COLUMN, STATUS_COLUMN};
-use crate::cache::GreenCache;
+use crate::columns::{Status, POINT_COLUMN, REQUESTED_PASSAGES_COLUMN, STATUS_COLUMN};
+use crate::engine::PointError;
 use crate::table::{Kind, Table};
 use serde_json::{json, Value};
-use wheelflat_core::{solve_summary, Case, Error, Summary};
+use wheelflat_core::{Case, Summary};
 
 /// The schema of a sweep's table: point, every case parameter (with `flat_passages` as the
 /// summary's count), the remaining summary fields, and status.
@@ -30,7 +30,7 @@ pub(crate) fn row(
     schema: &[(String, Kind)],
     index: usize,
     case: &Case,
-    outcome: &Result<Summary, Error>,
+    outcome: &Result<Summary, PointError>,
 ) -> Vec<Value> {
     let filled = case.to_json();
     let summary = outcome.as_ref().ok();
@@ -39,10 +39,13 @@ pub(crate) fn row(
         .map(|(name, _)| match name.as_str() {
             POINT_COLUMN => json!(index),
             REQUESTED_PASSAGES_COLUMN => json!(case.flat_passages),
-            STATUS_COLUMN => json!(match outcome {
-                Ok(_) => "ok".to_string(),
-                Err(e) => e.to_string(),
-            }),
+            STATUS_COLUMN => {
+                let status = match outcome {
+                    Ok(_) => Status::Ok,
+                    Err(e) => Status::Failed(e.to_string()),
+                };
+                json!(status.as_str())
+            }
             n => {
                 match (Summary::NAMES.iter().position(|s| *s == n), summary) {
                     (Some(i), Some(s)) => json!(s.values()[i]),
@@ -65,13 +68,6 @@ pub(crate) fn rows_to_table(schema: &[(String, Kind)], rows: &[Vec<Value>]) -> T
     t
 }
 
-/// Solves one grid point; every failure becomes its status, so one bad point never stops a sweep.
-pub fn solve_point(cache: &GreenCache, case: &Case) -> Result<Summary, Error> {
-    let (problem, method) = case.resolve()?;
-    let plan = cache.plan(&problem, &method);
-    solve_summary(&problem, &method, &plan)
-}
-
 /// Test rows: every column of the schema, for chunks of a made-up grid.
 #[cfg(test)]
 pub(crate) mod test_rows {
@@ -88,7 +84,10 @@ pub(crate) mod test_rows {
                     .iter()
                     .map(|(name, kind)| match (name.as_str(), kind) {
                         (POINT_COLUMN, _) => json!(point as f64),
-                        (STATUS_COLUMN, _) => json!(if (c + r).is_multiple_of(5) { "failed" } else { "ok" }),
+                        (STATUS_COLUMN, _) => {
+                            json!(if (c + r).is_multiple_of(5) { Status::Failed("failed".into()) } else { Status::Ok }
+                                .as_str())
+                        }
                         (_, Kind::Str) => json!("x"),
                         (_, Kind::F64) => json!((c * 10 + r) as f64),
                     })

@@ -1,4 +1,5 @@
-//! Cutting a grid into chunks of consecutive points, and dealing the chunks to shards.
+//! Cutting a grid into chunks of consecutive points, and dealing the chunks to shards: the units
+//! a job's threads take, its checkpoints hold and its shards share.
 
 use crate::study::Study;
 

@@ -1,8 +1,13 @@
-//! Checkpoints: the chunks a run has computed, saved as they come in Parquet parts.
+//! Checkpoints: the chunks a run has computed, saved as they come in Parquet parts. Sweeps and
+//! limit studies save theirs alike: a part is a table with a [`POINT_COLUMN`] (the grid point, or
+//! the limit study's combination) and whatever else the run keeps per point.
 
-use super::{io_err, SweepError, POINT_COLUMN};
+use super::fault::{Fault, ABORT_EXIT_CODE, FAULT_VARIABLE};
+use crate::columns::POINT_COLUMN;
+use crate::error::{io_err, SweepError};
 use crate::table::{read_parquet, Table};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// Points a checkpoint part holds at least (the last one of a run may hold fewer): small chunks
 /// are saved several to a part. Every part costs a file, its fsyncs and a Parquet encoding on the
@@ -17,12 +22,17 @@ pub struct Parts<'a> {
     dir: &'a Path,
     chunks: &'a [std::ops::Range<usize>],
     pub(crate) meta: &'a [(String, String)],
+    /// The faults injected (tests only, [`super::fault`]).
+    fault: Fault,
+    /// Parts saved by this run; held while a part is saved, so that parts are saved one at a time.
+    saved_by_this_run: Mutex<usize>,
 }
 
 impl<'a> Parts<'a> {
     /// The parts in `dir` of a grid cut into `chunks`.
     pub fn new(dir: &'a Path, chunks: &'a [std::ops::Range<usize>], meta: &'a [(String, String)]) -> Parts<'a> {
-        Parts { dir, chunks, meta }
+        let fault = Fault::from_env().unwrap_or_default();
+        Parts { dir, chunks, meta, fault, saved_by_this_run: Mutex::new(0) }
     }
 
     /// Which chunks the parts already in the folder hold, and where.
@@ -43,13 +53,29 @@ impl<'a> Parts<'a> {
         Ok(saved)
     }
 
-    /// Saves chunks (their index and rows) as one part, atomically; returns its path.
+    /// Saves chunks (their index and rows) as one part, atomically; returns its path. Parts are
+    /// saved one at a time, from any thread.
     pub(crate) fn save(&self, chunks: &mut [(usize, &Table)]) -> Result<PathBuf, SweepError> {
+        let mut saved = self.saved_by_this_run.lock().unwrap_or_else(|e| e.into_inner());
         chunks.sort_by_key(|(c, _)| *c);
         let path = self.dir.join(format!("part-{:06}.parquet", chunks[0].0));
+        if self.fault.fail_write_after_part.is_some_and(|k| *saved >= k) {
+            let why = format!("{FAULT_VARIABLE}: injected write failure after part {}", *saved);
+            return Err(SweepError::Io { path: path.display().to_string(), source: std::io::Error::other(why) });
+        }
         let tables: Vec<&Table> = chunks.iter().map(|(_, t)| *t).collect();
         let table = Table::concat(&tables)?;
         crate::table::write_parquet(&path, &table, self.meta, table.rows().max(1))?;
+        *saved += 1;
+        if self.fault.abort_after_part == Some(*saved) {
+            eprintln!("wheelflat: fault: aborting after part {}", *saved);
+            std::process::exit(ABORT_EXIT_CODE);
+        }
+        if self.fault.hold_after_part == Some(*saved) {
+            use std::io::Read;
+            eprintln!("wheelflat: fault: holding after part {}", *saved);
+            let _ = std::io::stdin().read_to_end(&mut Vec::new());
+        }
         Ok(path)
     }
 
@@ -72,8 +98,8 @@ impl<'a> Parts<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sweep::chunks;
-    use crate::sweep::rows::test_rows::rows_of;
+    use crate::job::chunks;
+    use crate::sweep::test_rows::rows_of;
 
     /// A part may hold chunks that are not neighbours (a shard's), and the grid's last chunk may
     /// be shorter: `saved` and `read` find each of them.

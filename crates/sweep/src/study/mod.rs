@@ -1,5 +1,7 @@
 //! Study files: a base case, a grid of axes, optional zipped groups, and their expansion into
-//! grid points.
+//! grid points; a limit search's block and a map's block. Plain data, parsed and checked: what
+//! runs a study ([`crate::job`], [`crate::sweep`], [`crate::limit`]) and what draws it
+//! ([`crate::outputs`]) build on this, never the other way round.
 //!
 //! ```
 //! let study = wheelflat_sweep::study::Study::from_json_str(r#"{
@@ -13,8 +15,12 @@
 //! assert_eq!((points[1].speed_m_s, points[1].static_load_n), (10.0, 100000.0));
 //! ```
 
-pub use crate::limit::Limit;
-use serde_json::{Map, Value};
+mod limit;
+mod map;
+
+pub use limit::{Limit, LIMIT_KEYS};
+pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
+use serde_json::{json, Map, Value};
 use wheelflat_core::{Case, Error, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
@@ -110,7 +116,7 @@ pub struct Study {
     /// The limit search, if any: then the axes are the combinations searched (see [`crate::limit`]).
     pub limit: Option<Limit>,
     /// What `map.svg` shows, if the study says (see [`crate::map`]).
-    pub map: Option<crate::map::MapBlock>,
+    pub map: Option<MapBlock>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
@@ -248,7 +254,7 @@ impl Study {
         };
         let limit = match obj.get("limit") {
             None | Some(Value::Null) => None,
-            Some(v) => Some(crate::limit::parse_limit(v, &axes, &budget)?),
+            Some(v) => Some(limit::parse_limit(v, &axes, &budget)?),
         };
         if limit.is_some() && !choose.is_empty() {
             return Err(field_error(
@@ -259,7 +265,7 @@ impl Study {
         }
         let map = match obj.get("map") {
             None | Some(Value::Null) => None,
-            Some(v) => Some(crate::map::parse_map_block(v, &axes)?),
+            Some(v) => Some(map::parse_map_block(v, &axes)?),
         };
         Ok(Study { name, description, base, axes, max_points, choose, limit, map, json })
     }
@@ -328,6 +334,29 @@ impl Study {
             other => other,
         }
     }
+}
+
+/// How peaks and the minimum are refined, as every output's metadata states it.
+pub const PEAK_REFINEMENT: &str = "parabola through the three samples around the extreme";
+
+/// The key-value metadata of every output of `study`: the study, the engine version, the method
+/// settings, the swept names, how peaks are refined.
+pub fn metadata(study: &Study) -> Vec<(String, String)> {
+    let mut base = Case::default();
+    let _ = base.apply(&study.base); // checked when the study was parsed
+    let base = base.to_json();
+    let method: serde_json::Map<String, Value> =
+        ["time_step_s", "green_horizon_s", "green_max_frequency_hz", "green_frequency_step_hz", "solver_method"]
+            .iter()
+            .map(|k| (k.to_string(), base[*k].clone()))
+            .collect();
+    vec![
+        ("wheelflat.study".to_string(), study.json.to_string()),
+        ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
+        ("wheelflat.method".to_string(), Value::Object(method).to_string()),
+        ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
+        ("wheelflat.peak_refinement".to_string(), PEAK_REFINEMENT.to_string()),
+    ]
 }
 
 /// The running count of grid points against the study's limit.

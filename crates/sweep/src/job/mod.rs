@@ -1,0 +1,202 @@
+//! The one job runner that sweeps and limit studies share: an output folder locked for one
+//! writer, checkpoints of the chunks computed, and resumption from them.
+//!
+//! A job ([`Job::open`]) checks that its folder is writable, takes the lock of its output
+//! ([`crate::lock`]) before it touches the folder, removes what a killed run left at temporary
+//! names, and then either finds its output finished (`--resume` after a complete run: nothing to
+//! compute), continues from the checkpoints of an interrupted run of the same study (its
+//! manifest must be this run's, word for word, or resuming is refused saying what changed), or
+//! starts afresh with a new manifest. The run saves its chunks as checkpoint parts ([`Parts`]) as
+//! they come, and once its output is in place retires the parts in one atomic step
+//! ([`Job::retire`]). The lock is held until the job is dropped, so the files written after the
+//! table (charts, dataset) are under it too.
+//!
+//! What a job computes is the caller's: a sweep's rows ([`crate::sweep`]), a limit study's
+//! searches ([`crate::limit`]). Tests make a job stop, fail or wait at a chosen part with
+//! `WHEELFLAT_FAULT` ([`fault`]).
+
+pub mod chunks;
+pub mod fault;
+pub mod parts;
+
+pub use chunks::{chunk_points, chunks, shard_chunks, Shard};
+pub use parts::{Parts, PART_POINTS};
+
+use crate::atomic;
+use crate::error::{io_err, SweepError};
+use crate::lock::OutputLock;
+use crate::study::Study;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// What a job is, for [`Job::open`].
+#[derive(Debug, Clone)]
+pub struct JobSpec<'a> {
+    /// The output folder.
+    pub dir: &'a Path,
+    /// The output's file name in it (`peaks.parquet`, `shard-K-of-N.parquet`, `limits.parquet`):
+    /// also the name of its lock.
+    pub output: String,
+    /// The checkpoint folder's name in it.
+    pub parts: String,
+    /// What the checkpoints belong to ([`manifest`]).
+    pub manifest: Value,
+    /// Continue from the checkpoints of an interrupted run, or accept a finished output.
+    pub resume: bool,
+    /// What the job is called in messages (`sweep`, `limit study`).
+    pub what: &'static str,
+}
+
+/// How an opened job starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// `--resume` on a finished output: nothing to compute (the caller checks that the output is
+    /// of this study and engine, [`check_same_run`]).
+    Finished,
+    /// Compute what the checkpoint folder does not hold yet (all of it on a fresh start).
+    Run,
+}
+
+/// An opened job: its output's lock held, its checkpoint folder ready.
+#[derive(Debug)]
+pub struct Job {
+    _lock: OutputLock,
+    output: PathBuf,
+    parts_dir: PathBuf,
+}
+
+/// The checkpoint manifest of a study, or of one shard of it: what the parts belong to.
+pub fn manifest(study: &Study, shard: Option<Shard>) -> Value {
+    json!({
+        "study": study.json,
+        "engine_version": wheelflat_core::VERSION,
+        "points": study.count(),
+        "chunk_points": chunk_points(study.count()),
+        "shard": shard.map(|s| json!([s.index, s.count])),
+    })
+}
+
+/// Says what differs between a saved manifest and the current one.
+fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
+    // Compared as text: key order matters (the grid's order is the order of the points), and
+    // serde_json's maps compare equal whatever their order.
+    if saved.to_string() == now.to_string() {
+        return None;
+    }
+    let mut what = Vec::new();
+    for key in ["engine_version", "points", "chunk_points", "shard"] {
+        if saved.get(key) != now.get(key) {
+            what.push(format!("{key}: was {}, now {}", saved.get(key).unwrap_or(&Value::Null), now[key]));
+        }
+    }
+    let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
+    if a.to_string() != b.to_string() {
+        let keys: std::collections::BTreeSet<String> =
+            a.as_object().into_iter().chain(b.as_object()).flat_map(|m| m.keys().cloned()).collect();
+        for k in keys {
+            let (x, y) = (a.get(&k).map(Value::to_string), b.get(&k).map(Value::to_string));
+            if x != y {
+                let order = if a.get(&k) == b.get(&k) { " (the same entries in another order)" } else { "" };
+                what.push(format!(
+                    "study `{k}`{order}: was {}, now {}",
+                    x.unwrap_or_else(|| "absent".into()),
+                    y.unwrap_or_else(|| "absent".into())
+                ));
+            }
+        }
+    }
+    if what.is_empty() {
+        what.push("the manifest differs".into());
+    }
+    Some(what.join("; "))
+}
+
+/// Refuses to resume from a finished output whose metadata `found` is of another study or engine
+/// version than `expected`.
+pub fn check_same_run(
+    output: &Path,
+    found: &[(String, String)],
+    expected: &[(String, String)],
+) -> Result<(), SweepError> {
+    for key in ["wheelflat.study", "wheelflat.engine_version"] {
+        let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
+        if get(found) != get(expected) {
+            return Err(SweepError::Input(format!(
+                "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
+                output.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+impl Job {
+    /// Opens the job: see the module docs. Errors: a folder that cannot be written or a bad
+    /// `WHEELFLAT_FAULT` (bad input), an output another run holds ([`crate::lock::LockError::Held`]),
+    /// left-over checkpoints without `resume`, checkpoints of another study or engine.
+    pub fn open(spec: &JobSpec) -> Result<(Job, Start), SweepError> {
+        fault::Fault::from_env().map_err(SweepError::Input)?;
+        let dir = spec.dir;
+        atomic::check_writable(dir)
+            .map_err(|e| SweepError::Input(format!("output folder {} is not writable: {e}", dir.display())))?;
+        let lock = OutputLock::acquire(dir, &spec.output)?;
+        let job = Job { _lock: lock, output: dir.join(&spec.output), parts_dir: dir.join(&spec.parts) };
+        let (output, parts_dir) = (&job.output, &job.parts_dir);
+        let manifest_path = parts_dir.join("manifest.json");
+        // Checkpoint folders retired by a run killed while deleting them.
+        atomic::remove_stale_temps(parts_dir);
+        // What a run killed while writing the output left behind.
+        atomic::remove_stale_temps(output);
+        if spec.resume && output.exists() && !manifest_path.exists() {
+            return Ok((job, Start::Finished));
+        }
+        if manifest_path.exists() {
+            if !spec.resume {
+                return Err(SweepError::Input(format!(
+                    "{} holds checkpoints of an unfinished {}: run again with --resume to continue it, or delete that folder to start over",
+                    parts_dir.display(),
+                    spec.what
+                )));
+            }
+            let text = std::fs::read_to_string(&manifest_path).map_err(io_err(&manifest_path))?;
+            let saved: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
+            if let Some(diff) = manifest_difference(&saved, &spec.manifest) {
+                return Err(SweepError::Input(format!(
+                    "cannot resume: the study has changed since the checkpoints in {} were written ({diff}); delete that folder to start over",
+                    parts_dir.display()
+                )));
+            }
+        } else {
+            // A fresh start: parts without a manifest cannot be trusted to belong to this study.
+            if parts_dir.exists() {
+                std::fs::remove_dir_all(parts_dir).map_err(io_err(parts_dir))?;
+            }
+            std::fs::create_dir_all(parts_dir).map_err(io_err(parts_dir))?;
+            let text = serde_json::to_string_pretty(&spec.manifest).expect("json");
+            atomic::write_atomic(&manifest_path, text.as_bytes()).map_err(io_err(&manifest_path))?;
+        }
+        Ok((job, Start::Run))
+    }
+
+    /// The output file.
+    pub fn output(&self) -> &Path {
+        &self.output
+    }
+
+    /// The checkpoint folder.
+    pub fn parts_dir(&self) -> &Path {
+        &self.parts_dir
+    }
+
+    /// Retires the checkpoints once the output is in place: in one atomic step (a rename), then
+    /// deleted; a kill in between leaves only a temporary folder, which the next run removes.
+    pub fn retire(&self) -> Result<(), SweepError> {
+        if !self.parts_dir.exists() {
+            return Ok(());
+        }
+        let retired = atomic::temp_path(&self.parts_dir);
+        std::fs::rename(&self.parts_dir, &retired).map_err(io_err(&self.parts_dir))?;
+        std::fs::remove_dir_all(&retired).map_err(io_err(&retired))?;
+        Ok(())
+    }
+}
