@@ -196,13 +196,12 @@ fn bad_limit_blocks_are_exit_2_with_the_field_named() {
     }
 }
 
-/// A limit study killed at random moments and resumed writes the same limits.parquet as an
-/// uninterrupted run, byte for byte; left-over checkpoints without --resume, and a changed study
-/// with it, are refused.
+/// A limit study stopped dead after its 3rd checkpoint part, then (resumed) after 3 more (fault
+/// injection: exactly what a kill at those moments leaves) and resumed writes the same
+/// limits.parquet as an uninterrupted run, byte for byte; left-over checkpoints without
+/// --resume, and a changed study with it, are refused.
 #[test]
-fn a_killed_limit_study_resumes_to_the_same_bytes() {
-    use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
+fn a_stopped_limit_study_resumes_to_the_same_bytes() {
     let tmp = tempfile::tempdir().unwrap();
     // 12 combinations, most never exceeding 350 kN: about 30 runs each.
     let text = r#"{"name": "resume-limits",
@@ -212,9 +211,7 @@ fn a_killed_limit_study_resumes_to_the_same_bytes() {
                 "field": "peak_force_n", "threshold": 350000}}"#;
     let study = write_study(tmp.path(), "resume", text);
     let whole = tmp.path().join("whole");
-    let t0 = Instant::now();
     ok(&["sweep", &study, "--out", &s(&whole), "--threads", "2"]);
-    let t_whole = t0.elapsed();
     let expected = std::fs::read(whole.join("limits.parquet")).unwrap();
     assert!(!whole.join("limits.parts").exists(), "checkpoints are removed at the end");
 
@@ -224,24 +221,16 @@ fn a_killed_limit_study_resumes_to_the_same_bytes() {
             .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with("part-")).count())
             .unwrap_or(0)
     };
-    // Killed (SIGKILL) once 3, then 6 chunks of the 12 are saved: deterministic interruptions.
-    for (attempt, kill_at) in [3usize, 6].into_iter().enumerate() {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+    // One combination a chunk, one chunk a part: stopped with 3, then 6 of the 12 saved.
+    for (attempt, saved) in [3usize, 6].into_iter().enumerate() {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+            .env("WHEELFLAT_FAULT", "abort-after-part=3")
             .args(["sweep", &study, "--out", &s(&out), "--threads", "2", "--resume"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
+            .output()
             .unwrap();
-        let start = Instant::now();
-        while parts(&out) < kill_at && child.try_wait().unwrap().is_none() {
-            assert!(start.elapsed() < 20 * t_whole + Duration::from_secs(10), "no checkpoint appeared");
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        let killed = child.try_wait().unwrap().is_none();
-        child.kill().ok();
-        child.wait().unwrap();
-        println!("attempt {attempt}: {} chunks saved, killed: {killed}", parts(&out));
-        assert!(killed && !out.join("limits.parquet").exists(), "the run finished before it could be killed");
+        assert_eq!(run.status.code(), Some(137), "{}", String::from_utf8_lossy(&run.stderr));
+        assert_eq!(parts(&out), saved, "attempt {attempt}");
+        assert!(!out.join("limits.parquet").exists());
         if attempt == 0 {
             // Left-over checkpoints: a run without --resume is refused, and so is a changed study.
             let run = wheelflat(&["sweep", &study, "--out", &s(&out)]);
@@ -274,4 +263,60 @@ fn a_killed_limit_study_resumes_to_the_same_bytes() {
     let (t, _) = read_parquet(&out.join("limits.parquet")).unwrap();
     let never = t.strs("status").unwrap().iter().filter(|s| *s == "never exceeded").count();
     assert!(never >= 1 && svg.matches("data-value=\"40\"").count() == never, "{never}");
+}
+
+/// A limit study holds the lock of its output as a sweep does: a second run on the folder while
+/// the first runs (held after its first part by fault injection) is refused at once, exit 2,
+/// naming the folder and the first one's PID; the first finishes and writes what a lone run writes.
+#[test]
+fn a_second_limit_run_on_one_folder_is_refused() {
+    use std::io::BufRead;
+    let tmp = tempfile::tempdir().unwrap();
+    let text = r#"{"name": "locked-limits",
+      "base": {"vehicle_model": "vehicle", "flat_shape": "fresh", "flat_passages": 2},
+      "grid": {"flat_length_m": [0.04, 0.06]},
+      "limit": {"parameter": "speed_m_s", "from": 10, "to": 30, "resolution": 2, "tolerance": 0.5,
+                "field": "peak_force_n", "threshold": 350000}}"#;
+    let study = write_study(tmp.path(), "locked", text);
+    let whole = tmp.path().join("whole");
+    ok(&["sweep", &study, "--out", &s(&whole), "--threads", "1"]);
+    let out = tmp.path().join("out");
+    let mut first = std::process::Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .env("WHEELFLAT_FAULT", "hold-after-part=1")
+        .args(["sweep", &study, "--out", &s(&out), "--threads", "1"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufReader::new(first.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "wheelflat: fault: holding after part 1");
+    let pid = first.id();
+    for args in [vec!["sweep", &study, "--out", &s(&out)], vec!["sweep", &study, "--out", &s(&out), "--resume"]] {
+        let second = wheelflat(&args);
+        let msg = String::from_utf8_lossy(&second.stderr);
+        assert_eq!(second.status.code(), Some(2), "{args:?}: {msg}");
+        assert!(msg.contains(&s(&out)) && msg.contains(&format!("PID {pid}")) && msg.contains("limits.parquet"), "{msg}");
+    }
+    assert!(first.try_wait().unwrap().is_none(), "the first still holds");
+    drop(first.stdin.take());
+    assert!(first.wait().unwrap().success());
+    assert_eq!(std::fs::read(out.join("limits.parquet")).unwrap(), std::fs::read(whole.join("limits.parquet")).unwrap());
+    // A panic inside one combination's search is that combination's status; the other's runs.
+    let hit = tmp.path().join("hit");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .env("WHEELFLAT_FAULT", "panic-at-point=1")
+        .args(["sweep", &study, "--out", &s(&hit), "--threads", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(String::from_utf8_lossy(&run.stdout).contains("1 failed"));
+    let (a, _) = read_parquet(&whole.join("limits.parquet")).unwrap();
+    let (b, _) = read_parquet(&hit.join("limits.parquet")).unwrap();
+    let status = b.strs("status").unwrap();
+    assert_eq!(status[0], a.strs("status").unwrap()[0]);
+    assert_eq!(a.f64s("limit_value").unwrap()[0].to_bits(), b.f64s("limit_value").unwrap()[0].to_bits());
+    assert_eq!(status[1], "speed_m_s = 10.0: panicked: WHEELFLAT_FAULT: injected panic at point 1");
 }

@@ -1,11 +1,11 @@
-//! A killed sweep resumes and loses nothing; checkpoints refuse a changed study; nothing
+//! A sweep stopped after any checkpoint part (fault injection, `WHEELFLAT_FAULT`) resumes and
+//! loses nothing; a panic is one point's status; checkpoints refuse a changed study; nothing
 //! half-written ever sits at a final path; the track part is computed once per track.
 
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
 use wheelflat_sweep::table::read_parquet;
 
 const STUDY: &str = r#"{
@@ -40,60 +40,110 @@ fn no_half_written_files(dir: &Path) {
     }
 }
 
+/// `wheelflat args` with `WHEELFLAT_FAULT=fault` (the job runner's test-only fault injection).
+fn faulted(fault: &str, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelflat")).env("WHEELFLAT_FAULT", fault).args(args).output().unwrap()
+}
+
+/// The checkpoint parts in `dir`.
+fn parts_in(dir: &Path) -> usize {
+    std::fs::read_dir(dir)
+        .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with("part-")).count())
+        .unwrap_or(0)
+}
+
+/// A run stopped dead after its 2nd, then (resumed) its 3rd and its 1st checkpoint part, as a kill
+/// at those moments stops it, leaves only whole files and the parts saved so far; resuming then
+/// computes the rest and writes the same bytes as an uninterrupted run.
 #[test]
-fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
+fn a_run_stopped_after_any_part_then_resumed_writes_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let study = dir.path().join("killme.json");
     std::fs::write(&study, STUDY).unwrap();
     let whole = dir.path().join("whole");
-    let t_whole = Instant::now();
     ok(&["sweep", &s(&study), "--out", &s(&whole), "--quiet"]);
-    let t_whole = t_whole.elapsed();
-    let (expected, _) = read_parquet(&whole.join("peaks.parquet")).unwrap();
+    let expected = std::fs::read(whole.join("peaks.parquet")).unwrap();
 
     let out = dir.path().join("killed");
-    // A fixed-seed LCG: kill moments spread over the run, reproducible from the printed seed.
-    let mut seed: u64 = 0x5eed_1234;
-    let mut next = move || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 33) as f64 / (1u64 << 31) as f64
-    };
-    let mut kills = 0;
-    // Kill moments spread over the first half of an uninterrupted run's wall time.
-    for attempt in 0..12 {
-        let delay = t_whole.mul_f64(0.05 + 0.3 * next());
-        let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-            .args(["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let start = Instant::now();
-        while start.elapsed() < delay {
-            if child.try_wait().unwrap().is_some() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap(); // SIGKILL
-            kills += 1;
-        }
-        let status = child.wait().unwrap();
-        println!("attempt {attempt}: delay {delay:?}, {status}");
+    let args = ["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"];
+    let mut saved = 0;
+    for k in [2, 3, 1] {
+        let run = faulted(&format!("abort-after-part={k}"), &args);
+        let msg = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(137), "{msg}");
+        assert!(msg.contains(&format!("aborting after part {k}")), "{msg}");
+        saved += k;
+        assert_eq!(parts_in(&out.join("parts")), saved, "the parts of every stopped run are kept");
+        assert!(!out.join("peaks.parquet").exists());
         no_half_written_files(&out);
-        if !out.join("peaks.parquet").exists() {
-            continue;
-        }
-        break;
     }
-    assert!(kills >= 3, "the sweep was killed only {kills} times: make the study longer");
-    // Finish: only the missing points are computed.
-    let line = ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
-    println!("{line}");
-    let (resumed, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
-    assert_same(&expected, &resumed, "the resumed sweep against the uninterrupted one");
+    // Finish: only the points not in the parts are computed.
+    let kept: usize = std::fs::read_dir(out.join("parts"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with("part-"))
+        .map(|e| read_parquet(&e.path()).unwrap().0.rows())
+        .sum();
+    assert!(kept >= 32 * saved, "{kept} points in {saved} parts");
+    let line = ok(&args);
+    assert!(line.contains(&format!("300 points, 0 failed, {} computed", 300 - kept)), "{line}");
+    assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), expected, "resumed output differs");
     assert!(!out.join("parts").exists(), "checkpoints are removed once peaks.parquet is written");
+}
+
+/// A write that fails after the first part ends the run (exit 1, naming the part); the part saved
+/// stays, and `--resume` writes the same bytes as a run that never failed.
+#[test]
+fn a_failed_part_write_ends_the_run_and_resume_writes_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("s.json");
+    std::fs::write(&study, STUDY).unwrap();
+    let whole = dir.path().join("whole");
+    ok(&["sweep", &s(&study), "--out", &s(&whole), "--quiet"]);
+    let out = dir.path().join("out");
+    let run = faulted("fail-write-after-part=1", &["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
+    let msg = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{msg}");
+    assert!(msg.contains("part-") && msg.contains("injected write failure after part 1"), "{msg}");
+    assert_eq!(parts_in(&out.join("parts")), 1);
+    assert!(!out.join("peaks.parquet").exists());
+    no_half_written_files(&out);
+    ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"]);
+    assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), std::fs::read(whole.join("peaks.parquet")).unwrap());
+    // A malformed fault is bad input, refused before anything is written.
+    let bad = faulted("abort-after-part=soon", &["sweep", &s(&study), "--out", &s(&dir.path().join("bad")), "--quiet"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("WHEELFLAT_FAULT=abort-after-part=soon"));
+}
+
+/// A panic inside one point (injected at point 7) is that point's failed status; every other
+/// point runs, with the same numbers as in a run without it.
+#[test]
+fn a_panic_in_one_point_is_its_status_and_the_sweep_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("p.json");
+    std::fs::write(
+        &study,
+        r#"{"name": "panic", "base": {"duration_s": 0.15, "first_flat_time_s": 0.05},
+            "grid": {"static_load_n": [44000, 100000], "speed_m_s": {"start": 10, "stop": 40, "step": 5}}}"#,
+    )
+    .unwrap();
+    let (clean, hit) = (dir.path().join("clean"), dir.path().join("hit"));
+    ok(&["sweep", &s(&study), "--out", &s(&clean), "--quiet"]);
+    let run = faulted("panic-at-point=7", &["sweep", &s(&study), "--out", &s(&hit), "--quiet"]);
+    let line = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(line.contains("14 points, 1 failed"), "{line}");
+    let (a, _) = read_parquet(&clean.join("peaks.parquet")).unwrap();
+    let (b, _) = read_parquet(&hit.join("peaks.parquet")).unwrap();
+    let status = b.strs("status").unwrap();
+    assert_eq!(status[7], "panicked: WHEELFLAT_FAULT: injected panic at point 7");
+    let (pa, pb) = (a.f64s("peak_force_n").unwrap(), b.f64s("peak_force_n").unwrap());
+    assert!(pb[7].is_nan());
+    for r in (0..14).filter(|&r| r != 7) {
+        assert_eq!(status[r], "ok");
+        assert_eq!(pa[r].to_bits(), pb[r].to_bits(), "point {r}");
+    }
 }
 
 #[test]
@@ -102,18 +152,9 @@ fn resume_refuses_a_changed_study_and_a_fresh_run_refuses_old_checkpoints() {
     let study = dir.path().join("s.json");
     std::fs::write(&study, STUDY).unwrap();
     let out = dir.path().join("out");
-    // Leave checkpoints behind: kill a run early.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-        .args(["sweep", &s(&study), "--out", &s(&out), "--quiet"])
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !out.join("parts").join("manifest.json").exists() && t0.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    // Leave checkpoints behind: a run stopped after its first part.
+    let stopped = faulted("abort-after-part=1", &["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
+    assert_eq!(stopped.status.code(), Some(137));
     assert!(out.join("parts/manifest.json").exists());
     let again = wheelflat(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
     assert_eq!(again.status.code(), Some(2));

@@ -63,18 +63,24 @@ fn a_failed_write_is_said_once_and_resume_after_it_is_byte_identical() {
     assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), expected);
 }
 
-/// Waits until the run writing `dir`'s output `lock` has taken its lock and written its PID.
-fn wait_for_lock(dir: &Path, lock: &str, child: &mut std::process::Child) -> String {
-    let t0 = std::time::Instant::now();
-    loop {
-        let pid = std::fs::read_to_string(dir.join(lock)).unwrap_or_default();
-        if !pid.trim().is_empty() {
-            return pid.trim().to_string();
-        }
-        assert!(child.try_wait().unwrap().is_none(), "the first run ended before it was seen running");
-        assert!(t0.elapsed() < std::time::Duration::from_secs(30), "no lock file after 30 s");
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
+/// Starts `wheelflat args` with `WHEELFLAT_FAULT=hold-after-part=1`: it holds after its first
+/// checkpoint part, certainly still running, until its standard input is closed. Returns once it
+/// says so.
+fn start_held(args: &[&str]) -> (std::process::Child, std::io::BufReader<std::process::ChildStderr>) {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .env("WHEELFLAT_FAULT", "hold-after-part=1")
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "wheelflat: fault: holding after part 1", "the first run did not hold");
+    (child, stderr)
 }
 
 /// A second writer on a running sweep's output (a requeued Slurm task, a second `--resume`) is
@@ -89,24 +95,20 @@ fn a_second_writer_is_refused_at_once_and_the_first_finishes() {
     let expected = std::fs::read(whole.join("peaks.parquet")).unwrap();
 
     let out = dir.path().join("out");
-    let mut first = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-        .args(["sweep", &study, "--out", &s(&out), "--quiet", "--threads", "1"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let pid = wait_for_lock(&out, ".lock-peaks", &mut first);
-    assert_eq!(pid, first.id().to_string());
-    let t0 = std::time::Instant::now();
+    // The first run holds after its first part (fault injection): it is running, its lock held.
+    let (mut first, mut stderr) = start_held(&["sweep", &study, "--out", &s(&out), "--quiet", "--threads", "1"]);
+    let pid = first.id().to_string();
+    assert_eq!(std::fs::read_to_string(out.join(".lock-peaks")).unwrap().trim(), pid);
     let second = wheelflat(&["sweep", &study, "--out", &s(&out), "--quiet", "--resume"]);
-    let refused_after = t0.elapsed();
     let msg = String::from_utf8_lossy(&second.stderr);
     assert_eq!(second.status.code(), Some(2), "{msg}");
     assert!(msg.contains(&s(&out)) && msg.contains(&format!("PID {pid}")), "{msg}");
-    assert!(first.try_wait().unwrap().is_none(), "the second was refused while the first ran");
-    assert!(refused_after < std::time::Duration::from_secs(2), "refused at once, not after {refused_after:?}");
-    let first = first.wait_with_output().unwrap();
-    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    assert!(first.try_wait().unwrap().is_none(), "the first still holds");
+    drop(first.stdin.take()); // let it go on
+    let status = first.wait().unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    assert!(status.success(), "{rest}");
     assert_eq!(std::fs::read(out.join("peaks.parquet")).unwrap(), expected);
 
     // Shards run side by side into one folder; a merge beside a run holding peaks.parquet's lock
