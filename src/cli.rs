@@ -275,7 +275,10 @@ fn green(path: &Path, out: Option<PathBuf>, bay_position_m: Option<f64>) -> Resu
     if let Some(x) = bay_position_m {
         return Err(InputError(format!("--bay-position-m {x}: only for a case with support = \"discrete\"")).into());
     }
-    let samples = GreenSamples::new(&problem, &method);
+    let samples = GreenSamples::new(&problem, &method).map_err(|e| match e {
+        SweepError::Input(m) => anyhow::Error::new(InputError(format!("{}: {m}", path.display()))),
+        other => sweep_error(other),
+    })?;
     outputs::write_green(&dir, &case, &samples).map_err(sweep_error)?;
     let peak = samples.peak();
     println!("peak of g_w(0,0,t): {:.4} µm/(N·s) at t = {:.3} ms", peak.green_m_n_s * 1e6, peak.time_s * 1e3);

@@ -482,6 +482,29 @@ fn rows() -> Vec<Row> {
             Some("line 3"),
         ),
         study("study: not an object", "[1]", "expected a JSON object", None),
+        // ---- numbers in messages as JSON writes them, not 300 digits ------------------------------
+        study(
+            "study: a range from 1e-300 the wrong way",
+            r#"{"name": "a", "grid": {"speed_m_s": {"start": 1e-300, "stop": -1, "step": 1}}}"#,
+            "grid.speed_m_s.step",
+            Some("from start = 1e-300 towards stop = -1.0"),
+        ),
+        study(
+            "study: a limit from 1e-300 to below it",
+            r#"{"name": "a", "grid": {"static_load_n": [44000]}, "limit": {"parameter": "speed_m_s", "from": 1e-300, "to": -1, "resolution": 0.5, "tolerance": 0.05, "field": "peak_force_n", "threshold": 350000}}"#,
+            "limit.to",
+            Some("must be above limit.from = 1e-300"),
+        ),
+        // ---- green: its cost bounded as a sweep's moving Green's function is -----------------------
+        Row {
+            id: "green: a frequency step so fine its samples would take 45 minutes",
+            content: Some(r#"{"green_frequency_step_hz": 0.1}"#),
+            file_name: "case.json",
+            args: vec!["green", "{file}", "--out", "{out}"],
+            field: "`green_frequency_step_hz` = 0.1",
+            also: Some("4.50e10 products, more than the 1.6e8 allowed: give a frequency step of at least 1.677 Hz"),
+            names_file: true,
+        },
         // ---- flags -----------------------------------------------------------------------------
         flag("--threads 0", &["--threads", "0"], "--threads 0", Some("at least 1")),
         flag("--threads x", &["--threads", "x"], "--threads", Some("invalid value 'x'")),

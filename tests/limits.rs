@@ -298,12 +298,18 @@ fn a_second_limit_run_on_one_folder_is_refused() {
         let second = wheelflat(&args);
         let msg = String::from_utf8_lossy(&second.stderr);
         assert_eq!(second.status.code(), Some(2), "{args:?}: {msg}");
-        assert!(msg.contains(&s(&out)) && msg.contains(&format!("PID {pid}")) && msg.contains("limits.parquet"), "{msg}");
+        assert!(
+            msg.contains(&s(&out)) && msg.contains(&format!("PID {pid}")) && msg.contains("limits.parquet"),
+            "{msg}"
+        );
     }
     assert!(first.try_wait().unwrap().is_none(), "the first still holds");
     drop(first.stdin.take());
     assert!(first.wait().unwrap().success());
-    assert_eq!(std::fs::read(out.join("limits.parquet")).unwrap(), std::fs::read(whole.join("limits.parquet")).unwrap());
+    assert_eq!(
+        std::fs::read(out.join("limits.parquet")).unwrap(),
+        std::fs::read(whole.join("limits.parquet")).unwrap()
+    );
     // A panic inside one combination's search is that combination's status; the other's runs.
     let hit = tmp.path().join("hit");
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_wheelflat"))

@@ -24,6 +24,7 @@ use crate::units::{format_number, unit, Unit};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::Path;
+use wheelflat_core::error::Shown;
 
 /// The field a map shows unless told otherwise.
 pub const DEFAULT_FIELD: &str = "peak_force_n";
@@ -184,9 +185,9 @@ fn panels(table: &Table, axes: &[Axis], req: &MapRequest) -> std::result::Result
                 return Err(MapError::Input(format!(
                     "two rows at {} = {}, {} = {}{}: the table has an axis the study does not name; a map never averages",
                     req.x,
-                    xs[r],
+                    xs[r].shown(),
                     req.y,
-                    ys[r],
+                    ys[r].shown(),
                     if title.is_empty() { String::new() } else { format!(" ({title})") }
                 )));
             }

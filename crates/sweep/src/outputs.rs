@@ -12,6 +12,8 @@ use crate::table::{read_parquet, write_parquet_with, FloatEncoding, Kind, Parque
 use crate::{atomic, report};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+use wheelflat_core::case::MAX_GREEN_WORK;
+use wheelflat_core::error::Shown;
 use wheelflat_core::{Case, History, Method, Problem, Solution, Summary, TrackGreen};
 
 /// Rows per row group of a history or a Green's function file.
@@ -189,16 +191,48 @@ pub struct GreenSamples {
     pub moving_green_m_n_s: Vec<f64>,
 }
 
+/// The complex products [`GreenSamples::new`] computes: two functions, each at every sample up
+/// to 0.9/df and each sample a sum over the frequencies up to the highest. It grows as 1/df².
+pub fn green_samples_work(method: &Method) -> f64 {
+    let samples = (0.9 / method.green_frequency_step_hz / method.time_step_s).floor() + 1.0;
+    let frequencies = method.green_max_frequency_hz / method.green_frequency_step_hz + 1.0;
+    2.0 * samples * frequencies
+}
+
+/// Refuses a `wheelflat green` whose cost ([`green_samples_work`]) passes [`MAX_GREEN_WORK`],
+/// the bound a sweep's moving Green's function has: the error names `green_frequency_step_hz`,
+/// its value, and the smallest step that would be allowed.
+pub fn check_green_samples(method: &Method) -> Result<(), wheelflat_core::Error> {
+    let work = green_samples_work(method);
+    if work <= MAX_GREEN_WORK {
+        return Ok(());
+    }
+    let (df, dt, f_max) = (method.green_frequency_step_hz, method.time_step_s, method.green_max_frequency_hz);
+    // work ≈ 2 · (0.9 / (df·dt)) · (f_max / df): the step at which it equals the bound.
+    let df_min = (2.0 * 0.9 * f_max / (dt * MAX_GREEN_WORK)).sqrt();
+    Err(wheelflat_core::Error::invalid(
+        "green_frequency_step_hz",
+        df,
+        format!(
+            "`wheelflat green` samples g_w up to 0.9/df = {} s at time_step_s = {}: {work:.2e} products, more than the {MAX_GREEN_WORK:e} allowed: give a frequency step of at least {df_min:.3} Hz (or a longer time step)",
+            (0.9 / df).shown(),
+            dt.shown()
+        ),
+    ))
+}
+
 impl GreenSamples {
-    /// Computes the samples of `problem`'s track on `method`'s frequency grid and time step.
-    pub fn new(problem: &Problem, method: &Method) -> GreenSamples {
+    /// Computes the samples of `problem`'s track on `method`'s frequency grid and time step;
+    /// refused (bad input) when that costs more than [`check_green_samples`] allows.
+    pub fn new(problem: &Problem, method: &Method) -> Result<GreenSamples, SweepError> {
+        check_green_samples(method).map_err(|e| SweepError::Input(e.to_string()))?;
         let plan = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
         let dt = method.time_step_s;
         let n = (0.9 / method.green_frequency_step_hz / dt).floor() as usize;
         let t_s: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
         let green_m_n_s = t_s.iter().map(|&t| plan.green(0.0, t)).collect();
         let moving_green_m_n_s = t_s.iter().map(|&t| plan.green(problem.speed_m_s * t, t)).collect();
-        GreenSamples { t_s, green_m_n_s, moving_green_m_n_s }
+        Ok(GreenSamples { t_s, green_m_n_s, moving_green_m_n_s })
     }
 
     /// The largest |g_w(0, 0, t)| and its time: Fig. 3's peak.
@@ -267,7 +301,9 @@ pub fn write_green_discrete(
     let xi = bay_position_m.unwrap_or(0.0);
     if !(xi.is_finite() && (0.0..d).contains(&xi)) {
         return Err(SweepError::Input(format!(
-            "--bay-position-m {xi}: must be in [0, sleeper_spacing_m) = [0, {d}) m"
+            "--bay-position-m {}: must be in [0, sleeper_spacing_m) = [0, {}) m",
+            xi.shown(),
+            d.shown()
         )));
     }
     let input = |e: wheelflat_core::Error| SweepError::Input(e.to_string());

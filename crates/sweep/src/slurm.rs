@@ -32,6 +32,24 @@ pub fn shell_quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
+/// `path` as Slurm's file-name patterns take it: each `%` written `%%` (`%A`, `%a`, `%j` are
+/// Slurm's own).
+fn slurm_literal(path: &Path) -> String {
+    path.display().to_string().replace('%', "%%")
+}
+
+/// Refuses an output folder that an `#SBATCH` line cannot hold: sbatch reads a double-quoted
+/// argument, which holds spaces but neither `"` nor a line break.
+fn check_sbatch_path(dir: &Path) -> Result<(), SweepError> {
+    let text = dir.display().to_string();
+    if text.contains(['"', '\n', '\r']) {
+        return Err(SweepError::Input(format!(
+            "output folder {text:?}: a Slurm job's output folder cannot hold a double quote or a line break (sbatch reads it in double quotes)"
+        )));
+    }
+    Ok(())
+}
+
 impl SlurmJob {
     /// Checks the job's settings: they go into a shell script, so partition and time are limited
     /// to letters, digits and `- _ : . ,`.
@@ -68,7 +86,8 @@ impl SlurmJob {
         if let Some(t) = &self.time {
             s += &format!("#SBATCH --time={t}\n");
         }
-        s += &format!("#SBATCH --output={}/slurm-%A_%a.out\n", dir.display());
+        // Double-quoted: sbatch splits an #SBATCH line at spaces outside quotes.
+        s += &format!("#SBATCH --output=\"{}/slurm-%A_%a.out\"\n", slurm_literal(dir));
         s += "# One shard of the study per array task. --resume makes a re-submitted array finish only\n";
         s += "# the shards (and chunks) that did not complete. Task 0 submits the merge, to run after\n";
         s += "# every task has succeeded (unless WHEELFLAT_NO_MERGE_JOB is set: `wheelflat slurm --submit`\n";
@@ -76,7 +95,7 @@ impl SlurmJob {
         s += &format!("exe={}\nstudy={}\nout={}\n", q(exe), q(study_file), q(dir));
         s += "if [ \"${SLURM_ARRAY_TASK_ID}\" = \"0\" ] && [ -z \"${WHEELFLAT_NO_MERGE_JOB:-}\" ]; then\n";
         s += &format!(
-            "  sbatch --parsable --dependency=afterok:${{SLURM_ARRAY_JOB_ID}} --kill-on-invalid-dep=yes --job-name=wheelflat-{}-merge \\\n    --output=\"$out/slurm-merge-%j.out\"{} --wrap \"$(printf '%q merge %q' \"$exe\" \"$out\")\" > \"$out/merge-job-id\"\n",
+            "  sbatch --parsable --dependency=afterok:${{SLURM_ARRAY_JOB_ID}} --kill-on-invalid-dep=yes --job-name=wheelflat-{}-merge \\\n    --output=\"${{out//%/%%}}/slurm-merge-%j.out\"{} --wrap \"$(printf '%q merge %q' \"$exe\" \"$out\")\" > \"$out/merge-job-id\"\n",
             study.name,
             self.partition.as_ref().map(|p| format!(" --partition={p}")).unwrap_or_default()
         );
@@ -97,6 +116,7 @@ impl SlurmJob {
         study_file: &Path,
         dir: &Path,
     ) -> Result<PathBuf, SweepError> {
+        check_sbatch_path(dir)?;
         let path = into.join(format!("{}.sbatch", study.name));
         crate::atomic::write_atomic(&path, self.script(study, exe, study_file, dir).as_bytes())
             .map_err(io_err(&path))?;
@@ -121,7 +141,7 @@ impl SlurmJob {
         let wrap =
             format!("{} merge {}", shell_quote(&exe.display().to_string()), shell_quote(&dir.display().to_string()));
         let dep = format!("--dependency=afterok:{array}");
-        let log = format!("--output={}/slurm-merge-%j.out", dir.display());
+        let log = format!("--output={}/slurm-merge-%j.out", slurm_literal(dir));
         let mut args = vec!["--parsable", &dep, "--kill-on-invalid-dep=yes", &log];
         let part = self.partition.as_ref().map(|p| format!("--partition={p}"));
         if let Some(p) = &part {
@@ -152,13 +172,46 @@ mod tests {
             "#SBATCH --cpus-per-task=2",
             "#SBATCH --partition=short",
             "#SBATCH --time=01:00:00",
-            "#SBATCH --output=/out/slurm-%A_%a.out",
+            "#SBATCH --output=\"/out/slurm-%A_%a.out\"",
             r"study='/data/it'\''s.json'",
             "--dependency=afterok:${SLURM_ARRAY_JOB_ID}",
             "--shard \"${SLURM_ARRAY_TASK_ID}/4\" --threads \"${SLURM_CPUS_PER_TASK:-2}\" --quiet --resume",
         ] {
             assert!(s.contains(line), "{line} missing from\n{s}");
         }
+    }
+
+    /// The `#SBATCH` line's arguments as sbatch reads them: split at blanks outside double quotes,
+    /// the quotes removed.
+    fn sbatch_words(line: &str) -> Vec<String> {
+        let (mut words, mut word, mut quoted) = (Vec::new(), String::new(), false);
+        for c in line.trim_start_matches("#SBATCH").trim().chars() {
+            match c {
+                '"' => quoted = !quoted,
+                ' ' | '\t' if !quoted => words.extend((!word.is_empty()).then(|| std::mem::take(&mut word))),
+                c => word.push(c),
+            }
+        }
+        words.extend((!word.is_empty()).then_some(word));
+        words
+    }
+
+    /// An output folder with a space (and a `%`, Slurm's pattern character) is one argument of
+    /// `#SBATCH --output`, the folder as it is; the shell part quotes it as one word too.
+    #[test]
+    fn a_folder_with_a_space_is_one_output_argument() {
+        let job = SlurmJob { shards: 2, partition: None, time: None, cpus_per_task: 1 };
+        let dir = Path::new("/data/my results/50% run");
+        let s = job.script(&study(), Path::new("/opt/wf"), Path::new("/data/s.json"), dir);
+        let line = s.lines().find(|l| l.starts_with("#SBATCH --output=")).unwrap();
+        assert_eq!(sbatch_words(line), vec!["--output=/data/my results/50%% run/slurm-%A_%a.out".to_string()]);
+        assert!(s.contains("out='/data/my results/50% run'"), "{s}");
+        assert!(s.contains("--output=\"${out//%/%%}/slurm-merge-%j.out\""), "{s}");
+        // A folder an #SBATCH line cannot hold is refused, naming it.
+        let tmp = tempfile::tempdir().unwrap();
+        let bad = Path::new("/data/a\"b");
+        let e = job.write_script(tmp.path(), &study(), Path::new("/opt/wf"), Path::new("/s.json"), bad).unwrap_err();
+        assert!(matches!(&e, SweepError::Input(m) if m.contains("a\\\"b") && m.contains("double quote")), "{e}");
     }
 
     #[test]

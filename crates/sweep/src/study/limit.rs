@@ -3,6 +3,7 @@
 
 use super::{field_error, Axis, Budget, Study};
 use serde_json::{json, Value};
+use wheelflat_core::error::Shown;
 use wheelflat_core::{Case, Result, Summary};
 
 /// The keys of a `limit` block.
@@ -123,7 +124,7 @@ pub(crate) fn parse_limit(v: &Value, axes: &[Axis], budget: &Budget) -> Result<L
     let from = number("from")?;
     let to = number("to")?;
     if !(to > from) {
-        return Err(field_error("limit.to", get("to"), &format!("must be above limit.from = {from}")));
+        return Err(field_error("limit.to", get("to"), &format!("must be above limit.from = {}", from.shown())));
     }
     let resolution = number("resolution")?;
     if !(resolution > 0.0) {
@@ -137,7 +138,10 @@ pub(crate) fn parse_limit(v: &Value, axes: &[Axis], budget: &Budget) -> Result<L
         return Err(field_error(
             "limit.tolerance",
             get("tolerance"),
-            &format!("must be at most limit.resolution = {resolution} (the bisection narrows a scan interval)"),
+            &format!(
+                "must be at most limit.resolution = {} (the bisection narrows a scan interval)",
+                resolution.shown()
+            ),
         ));
     }
     let field = text("field")?;

@@ -21,6 +21,7 @@ mod map;
 pub use limit::{Limit, LIMIT_KEYS};
 pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
 use serde_json::{json, Map, Value};
+use wheelflat_core::error::Shown;
 use wheelflat_core::{Case, Error, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
@@ -503,7 +504,7 @@ fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Res
         return Err(field_error(
             &format!("{field}.step"),
             &range["step"],
-            &format!("has the wrong sign: it must go from start = {start} towards stop = {stop}"),
+            &format!("has the wrong sign: it must go from start = {} towards stop = {}", start.shown(), stop.shown()),
         ));
     }
     let n = ((stop - start) / step + 1e-9).floor();
