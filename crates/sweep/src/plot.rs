@@ -77,6 +77,11 @@ const MAX_MARKERS: usize = 200;
 /// Line width (px).
 const LINE_WIDTH: u32 = 2;
 
+/// The most series one chart draws: one per distinct colour of the palette. Past it, a chart is
+/// drawn as small multiples (one panel per series, the same axes), never as lines that share a
+/// colour; a sweep with two numeric axes also has its heat map ([`crate::map`]).
+pub const MAX_SERIES: usize = PALETTE.len();
+
 /// The colour of series `i`.
 fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
@@ -108,7 +113,8 @@ struct LegendEntry {
     dashed: bool,
 }
 
-/// Peak force against speed: one line with markers per series, legend, axis labels with units.
+/// Peak force against speed: one line with markers per series, legend, axis labels with units;
+/// more series than [`MAX_SERIES`] (the palette's colours) as small multiples, one panel each.
 ///
 /// `x` is the speed (m/s) and `y` the peak force (N), drawn in kN. The y axis starts at 0 (or
 /// lower, if a value is negative). Non-finite points are skipped, breaking the line. The legend
@@ -350,6 +356,10 @@ struct AxesRanges {
 
 /// The peaks chart as SVG text.
 fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
+    let descs = ("speed (m/s)", "peak contact force (kN)");
+    if series.len() > MAX_SERIES {
+        return render_small_multiples(title, descs, series, 1000.0, &[]);
+    }
     let AxesRanges { x: (x_lo, x_hi), y: (y_lo, y_hi) } = series_ranges(series, 1000.0)?;
 
     let legend_w = legend_width(series.iter().map(|s| s.label.chars().count()));
@@ -384,7 +394,8 @@ fn render_peaks(title: &str, series: &[Series]) -> Result<String, String> {
 }
 
 /// Lines with markers against a numeric x, for any quantity: one line per series, a legend to the
-/// right with `notes` (lines of text) under it, the axis descriptions as given. Values are drawn
+/// right with `notes` (lines of text) under it (more series than [`MAX_SERIES`]: small
+/// multiples, the notes under them), the axis descriptions as given. Values are drawn
 /// as given (already in display units); the y axis starts at 0 when every value is positive.
 /// Errors as [`peaks_svg`].
 pub fn lines_svg(
@@ -406,6 +417,9 @@ fn render_lines(
     series: &[Series],
     notes: &[String],
 ) -> Result<String, String> {
+    if series.len() > MAX_SERIES {
+        return render_small_multiples(title, (x_desc, y_desc), series, 1.0, notes);
+    }
     let AxesRanges { x: (x_lo, x_hi), y: (y_lo, y_hi) } = series_ranges(series, 1.0)?;
     let legend_w = legend_width(
         series.iter().map(|s| s.label.chars().count()).chain(notes.iter().map(|n| n.chars().count().saturating_sub(5))),
@@ -443,6 +457,51 @@ fn render_lines(
     Ok(svg)
 }
 
+/// More series than [`MAX_SERIES`] as small multiples: one panel per series, titled by its label,
+/// in a grid of about as many columns as rows, every panel on the same axes (y divided by
+/// `y_scale`) so that they compare at a glance; `notes` under the grid.
+fn render_small_multiples(
+    title: &str,
+    (x_desc, y_desc): (&str, &str),
+    series: &[Series],
+    y_scale: f64,
+    notes: &[String],
+) -> Result<String, String> {
+    let AxesRanges { x: (x_lo, x_hi), y: (y_lo, y_hi) } = series_ranges(series, y_scale)?;
+    let n = series.len();
+    let cols = (n as f64).sqrt().ceil() as usize;
+    let rows = n.div_ceil(cols);
+    let (panel_w, panel_h) = (380u32, 280u32);
+    let row_px = LABEL_SIZE + 10;
+    let notes_h = if notes.is_empty() { 0 } else { 10 + notes.len() as u32 * row_px };
+    let (width, height) = (cols as u32 * panel_w, 50 + rows as u32 * panel_h + notes_h);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(msg)?;
+        let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
+        let (grid, below) = root.split_vertically(rows as u32 * panel_h);
+        let panels = grid.split_evenly((rows, cols));
+        for (s, area) in series.iter().zip(&panels) {
+            let area = area.titled(&s.label, (FONT, LABEL_SIZE)).map_err(msg)?;
+            let mut chart = chart_with_ticks(&area, (x_lo..x_hi, x_desc), (y_lo..y_hi, y_desc), 60, (5, 5))?;
+            let columns = chart.plotting_area().dim_in_pixel().0 as usize;
+            let y: Vec<f64> = s.y.iter().map(|y| y / y_scale).collect();
+            let runs = thin(&s.x, &y, x_lo, x_hi, columns);
+            let points: usize = runs.iter().map(Vec::len).sum();
+            draw_runs(&mut chart, &runs, colour(0), false, (points <= MAX_MARKERS).then_some(Marker::Circle))?;
+        }
+        let text =
+            TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        for (k, note) in notes.iter().enumerate() {
+            let y = 10 + row_px as i32 / 2 + k as i32 * row_px as i32;
+            below.draw(&Text::new(note.clone(), (12, y), text.clone())).map_err(msg)?;
+        }
+        root.present().map_err(msg)?;
+    }
+    Ok(svg)
+}
+
 /// A chart on `area` with the x and y ranges and descriptions, its grid and tick labels drawn;
 /// `y_label_px` is the room for the y tick labels.
 fn chart<'a, DB: DrawingBackend>(
@@ -450,6 +509,17 @@ fn chart<'a, DB: DrawingBackend>(
     (x, x_desc): (std::ops::Range<f64>, &str),
     (y, y_desc): (std::ops::Range<f64>, &str),
     y_label_px: u32,
+) -> Result<Chart<'a, DB>, String> {
+    chart_with_ticks(area, (x, x_desc), (y, y_desc), y_label_px, (10, 8))
+}
+
+/// [`chart`] with `(x, y)` tick labels.
+fn chart_with_ticks<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    (x, x_desc): (std::ops::Range<f64>, &str),
+    (y, y_desc): (std::ops::Range<f64>, &str),
+    y_label_px: u32,
+    (x_ticks, y_ticks): (usize, usize),
 ) -> Result<Chart<'a, DB>, String> {
     let mut chart = ChartBuilder::on(area)
         .margin(12)
@@ -465,8 +535,8 @@ fn chart<'a, DB: DrawingBackend>(
         .label_style((FONT, LABEL_SIZE))
         .bold_line_style(RGBColor(215, 215, 215))
         .light_line_style(RGBColor(240, 240, 240))
-        .x_labels(10)
-        .y_labels(8)
+        .x_labels(x_ticks)
+        .y_labels(y_ticks)
         .draw()
         .map_err(msg)?;
     Ok(chart)
@@ -894,16 +964,174 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// A `<polyline>` of an SVG: its stroke colour, its width and its points (px).
+    #[derive(Debug)]
+    struct Polyline {
+        stroke: String,
+        width: String,
+        points: Vec<(f64, f64)>,
+    }
+
+    /// The value of attribute `name` in the element text `el`.
+    fn attr<'a>(el: &'a str, name: &str) -> Option<&'a str> {
+        let start = el.find(&format!(" {name}=\""))? + name.len() + 3;
+        Some(&el[start..start + el[start..].find('"')?])
+    }
+
+    /// Every polyline of an SVG.
+    fn polylines(svg: &str) -> Vec<Polyline> {
+        svg.split("<polyline")
+            .skip(1)
+            .map(|rest| {
+                let el = &rest[..rest.find("/>").unwrap()];
+                let points = attr(el, "points").unwrap().split_whitespace().map(|p| {
+                    let (x, y) = p.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                });
+                Polyline {
+                    stroke: attr(el, "stroke").unwrap().to_string(),
+                    width: attr(el, "stroke-width").unwrap().to_string(),
+                    points: points.collect(),
+                }
+            })
+            .collect()
+    }
+
+    /// The texts of an SVG, in order.
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .map(|rest| {
+                let body = &rest[rest.find('>').unwrap() + 1..];
+                body[..body.find("</text>").unwrap()].trim().to_string()
+            })
+            .collect()
+    }
+
+    /// The hex of a palette colour, as plotters writes it.
+    fn hex(c: RGBColor) -> String {
+        format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+    }
+
+    /// The data lines of a chart: polylines of the line width with more than the two points of a
+    /// legend entry, or lying in the plot area left of the legend.
+    fn data_lines(svg: &str, plot_right_px: f64) -> Vec<Polyline> {
+        polylines(svg)
+            .into_iter()
+            .filter(|p| p.width == LINE_WIDTH.to_string() && p.points.iter().all(|(x, _)| *x < plot_right_px))
+            .collect()
+    }
+
+    /// What the peaks chart draws: each series as one line of its own colour (the NaN breaks the
+    /// second into two runs), every point inside the plot area (the box of the axes), the
+    /// legend's labels in order at the right, the axis descriptions, and the highest point at
+    /// the top of the data: 100 kN + 3·4 kN/(m/s)·60 m/s = 340 kN, drawn above 300 kN's tick.
+    #[test]
+    fn the_peaks_chart_draws_each_series_in_its_own_colour_inside_the_axes() {
+        let series = sample_series();
+        let svg = render_peaks("t", &series).unwrap();
+        // The axes: the y axis is the black vertical line at the plot's left, the x axis the
+        // horizontal one at its bottom.
+        let black: Vec<Polyline> = polylines(&svg).into_iter().filter(|p| p.stroke == "#000000").collect();
+        let y_axis = black
+            .iter()
+            .find(|p| p.points.len() == 2 && p.points[0].0 == p.points[1].0 && p.points[1].1 - p.points[0].1 > 300.0)
+            .unwrap();
+        let (left, top, bottom) = (y_axis.points[0].0, y_axis.points[0].1, y_axis.points[1].1);
+        let lines = data_lines(&svg, 900.0);
+        let colours: Vec<String> = lines.iter().map(|l| l.stroke.clone()).collect();
+        assert_eq!(colours, vec![hex(PALETTE[0]), hex(PALETTE[1]), hex(PALETTE[1]), hex(PALETTE[2])], "{lines:?}");
+        // 12 points, the second series' fifth missing: 12, 4 + 7, 12.
+        let counts: Vec<usize> = lines.iter().map(|l| l.points.len()).collect();
+        assert_eq!(counts, vec![12, 4, 7, 12]);
+        for l in &lines {
+            for &(x, y) in &l.points {
+                assert!(x >= left && x <= 900.0 && y >= top && y <= bottom, "({x}, {y}) outside the plot area");
+            }
+            // Speed increases to the right.
+            assert!(l.points.windows(2).all(|w| w[1].0 > w[0].0));
+        }
+        // The legend: one entry per series, in order, right of the plot.
+        let t = texts(&svg);
+        let labels: Vec<&String> = t.iter().filter(|x| series.iter().any(|s| &s.label == *x)).collect();
+        assert_eq!(labels, series.iter().map(|s| &s.label).collect::<Vec<_>>());
+        assert!(t.contains(&"speed (m/s)".to_string()) && t.contains(&"peak contact force (kN)".to_string()));
+        // Where the highest point is drawn, read on the y ticks (the texts right-aligned left of
+        // the y axis): 100 kN + 3·4 kN/(m/s)·60 m/s = 820 kN, within a pixel.
+        let ticks: Vec<(f64, f64)> = svg
+            .split("<text")
+            .skip(1)
+            .filter(|el| el.contains("text-anchor=\"end\""))
+            .filter_map(|el| {
+                let value: f64 = el[el.find('>').unwrap() + 1..el.find("</text>").unwrap()].trim().parse().ok()?;
+                Some((value, attr(el, "y")?.parse().ok()?))
+            })
+            .collect();
+        assert!(ticks.len() >= 3, "{ticks:?}");
+        let ((v0, y0), (v1, y1)) = (ticks[0], ticks[ticks.len() - 1]);
+        let at = |kn: f64| y0 + (kn - v0) * (y1 - y0) / (v1 - v0);
+        let top_point = lines[3].points.iter().copied().fold((0.0, f64::MAX), |a, p| if p.1 < a.1 { p } else { a });
+        assert_eq!(top_point, *lines[3].points.last().unwrap(), "the highest is the fastest");
+        assert!(
+            (top_point.1 - at(820.0)).abs() <= 1.0,
+            "820 kN drawn at {} px, the ticks say {}",
+            top_point.1,
+            at(820.0)
+        );
+        assert!((lines[0].points[0].1 - at(120.0)).abs() <= 1.0, "series 1 at 5 m/s: 120 kN");
+    }
+
+    /// More series than colours are small multiples: one panel, one line and one title per
+    /// series, all lines of one colour, no two series in one panel.
+    #[test]
+    fn more_series_than_colours_are_small_multiples() {
+        let speeds: Vec<f64> = (1..=8).map(|k| 5.0 * k as f64).collect();
+        let series: Vec<Series> = (0..MAX_SERIES + 2)
+            .map(|i| Series {
+                label: format!("offset={i}"),
+                x: speeds.clone(),
+                y: speeds.iter().map(|v| 1e5 + 1e3 * (v + i as f64)).collect(),
+            })
+            .collect();
+        let svg = render_peaks("many", &series).unwrap();
+        let lines = data_lines(&svg, f64::MAX);
+        assert_eq!(lines.len(), series.len());
+        assert!(lines.iter().all(|l| l.stroke == hex(PALETTE[0]) && l.points.len() == 8));
+        let t = texts(&svg);
+        for s in &series {
+            assert_eq!(t.iter().filter(|x| **x == s.label).count(), 1, "{} titles one panel", s.label);
+        }
+        // 12 panels in 4 columns of 380 px and 3 rows: each line inside its own panel's column.
+        let width: f64 = attr(&svg[..svg.find('>').unwrap()], "width").unwrap().parse().unwrap();
+        assert_eq!(width, 4.0 * 380.0);
+        for (i, l) in lines.iter().enumerate() {
+            let col = (i % 4) as f64;
+            assert!(l.points.iter().all(|(x, _)| *x >= col * 380.0 && *x < (col + 1.0) * 380.0), "panel {i}");
+        }
+        // Up to the palette's size, one chart: as many lines as series, each its own colour.
+        let ten = render_peaks("ten", &series[..MAX_SERIES]).unwrap();
+        let lines = data_lines(&ten, 900.0);
+        let mut colours: Vec<String> = lines.iter().map(|l| l.stroke.clone()).collect();
+        colours.dedup();
+        assert_eq!(colours.len(), MAX_SERIES);
+    }
+
     #[test]
     fn single_point_and_flat_data_draw() {
-        let dir = temp_folder("degenerate");
-        let path = dir.join("one.svg");
         let one = Series { label: "one".into(), x: vec![20.0], y: vec![150_000.0] };
-        peaks_svg(&path, "one point", &[one]).unwrap();
+        let svg = render_peaks("one point", &[one]).unwrap();
+        // One point: no line, one marker (a circle, series 0), inside the drawing.
+        assert!(data_lines(&svg, 900.0).iter().all(|l| l.points.len() <= 1));
+        let circles: Vec<&str> = svg.split("<circle").skip(1).collect();
+        assert_eq!(
+            circles.iter().filter(|c| c.contains(&hex(PALETTE[0]))).count(),
+            2,
+            "the point and its legend marker"
+        );
         let zeros = vec![0.0; 10];
         let t: Vec<f64> = (0..10).map(f64::from).collect();
         let flat = history(t, zeros.clone(), zeros.clone(), zeros.clone(), zeros.clone(), zeros);
-        history_svg(&path, "flat", &flat).unwrap();
-        std::fs::remove_dir_all(&dir).unwrap();
+        let svg = render_history("flat", &flat).unwrap();
+        assert!(texts(&svg).contains(&"contact force (kN)".to_string()));
     }
 }
