@@ -4,28 +4,46 @@
 
 use proptest::prelude::*;
 use serde_json::{Map, Value};
-use wheelflat_core::Case;
-use wheelflat_sweep::study::Study;
+use wheelflat_core::{Case, FlatShape, RailModel, SolverMethod, SupportModel, VehicleModel};
+use wheelflat_sweep::study::{Study, CHOOSE_KEYS, LIMIT_KEYS, MAP_KEYS, RANGE_KEYS, STUDY_KEYS};
 
-/// The keys of a study file and of a range, besides the case parameters.
-const STUDY_KEYS: &[&str] = &[
-    "name",
-    "description",
-    "base",
-    "grid",
-    "zip",
-    "max_points",
-    "choose",
-    "start",
-    "stop",
-    "step",
-    "parameter",
-    "speed_bands_m_s",
-];
+/// The keys of a study file and of its blocks (range, choose, limit, map), besides the case
+/// parameters: the parser's own lists, so that a key added there is fuzzed here.
+fn study_keys() -> Vec<&'static str> {
+    let mut keys: Vec<&'static str> = [&STUDY_KEYS[..], &RANGE_KEYS, &CHOOSE_KEYS, &LIMIT_KEYS, &MAP_KEYS].concat();
+    keys.sort_unstable();
+    keys.dedup();
+    keys
+}
 
-/// The names of the enum parameters' values (and a few near misses).
-const CHOICES: &[&str] =
-    &["vehicle", "wheel_only", "rounded", "fresh", "none", "fast", "literal", "Vehicle", "car", ""];
+/// The values of every choice parameter (those whose default is a name), from the choice enums'
+/// `NAMES`, with near misses (capitalised, cut short, empty). Every choice parameter of the
+/// case's table must be one of these enums' (its default among its names): a new choice fails
+/// here until its enum is listed.
+fn choices() -> Vec<String> {
+    let enums: [&[&str]; 5] =
+        [&VehicleModel::NAMES, &FlatShape::NAMES, &SolverMethod::NAMES, &RailModel::NAMES, &SupportModel::NAMES];
+    let defaults = Case::default();
+    let mut values: Vec<String> = Vec::new();
+    for name in Case::NAMES {
+        let Some(Value::String(default)) = defaults.get(name) else { continue };
+        let names = enums.iter().find(|e| e.contains(&default.as_str()));
+        let names =
+            names.unwrap_or_else(|| panic!("the choice parameter {name} (default {default:?}) has no enum here"));
+        values.extend(names.iter().map(|n| n.to_string()));
+    }
+    let near: Vec<String> = values.iter().flat_map(|v| [v.to_uppercase(), v[..v.len() - 1].to_string()]).collect();
+    values.extend(near);
+    values.push(String::new());
+    values.sort();
+    values.dedup();
+    values
+}
+
+/// A choice's value, or a near miss.
+fn choice() -> impl Strategy<Value = Value> {
+    prop::sample::select(choices()).prop_map(Value::String)
+}
 
 /// Floats at the edges: the range limits, subnormals, signed zero, values that round to infinity
 /// when printed with 15 digits, and the thresholds of the checks.
@@ -67,7 +85,7 @@ const EXTREME: &[f64] = &[
 fn name() -> impl Strategy<Value = String> {
     prop_oneof![
         6 => prop::sample::select(Case::NAMES).prop_map(str::to_string),
-        2 => prop::sample::select(STUDY_KEYS).prop_map(str::to_string),
+        2 => prop::sample::select(study_keys()).prop_map(str::to_string),
         // Near misses: a real name with one character changed or dropped.
         1 => (prop::sample::select(Case::NAMES), any::<prop::sample::Index>(), any::<char>()).prop_map(|(n, i, c)| {
             let mut s: Vec<char> = n.chars().collect();
@@ -102,7 +120,7 @@ fn leaf() -> impl Strategy<Value = Value> {
         1 => Just(Value::Null),
         1 => any::<bool>().prop_map(Value::Bool),
         6 => number(),
-        2 => prop::sample::select(CHOICES).prop_map(|s| Value::String(s.to_string())),
+        2 => choice(),
         1 => name().prop_map(Value::String),
         1 => ".{0,8}".prop_map(Value::String),
     ]
@@ -120,7 +138,7 @@ fn json() -> impl Strategy<Value = Value> {
 
 /// An object of case parameters: mostly real names with leaf values.
 fn params() -> impl Strategy<Value = Map<String, Value>> {
-    let value = prop_oneof![6 => number(), 2 => prop::sample::select(CHOICES).prop_map(|s| Value::String(s.to_string())), 3 => leaf(), 1 => json()];
+    let value = prop_oneof![6 => number(), 2 => choice(), 3 => leaf(), 1 => json()];
     prop::collection::vec((name(), value), 0..6).prop_map(|kv| kv.into_iter().collect())
 }
 
@@ -160,6 +178,18 @@ fn study_like() -> impl Strategy<Value = Value> {
         prop_oneof![prop::collection::vec(number(), 0..5).prop_map(Value::Array), leaf()],
     )
         .prop_map(|(p, b)| serde_json::json!({"parameter": p, "speed_bands_m_s": b}));
+    // A limit block and a map block: their own keys (and near misses) with numbers, names or anything.
+    let block_value = || prop_oneof![4 => number(), 2 => name().prop_map(Value::String), 1 => leaf(), 1 => json()];
+    let limit_key = prop_oneof![6 => prop::sample::select(&LIMIT_KEYS[..]).prop_map(str::to_string), 1 => name()];
+    let limit = prop_oneof![
+        6 => prop::collection::vec((limit_key, block_value()), 0..8).prop_map(|kv| Value::Object(kv.into_iter().collect())),
+        1 => json(),
+    ];
+    let map_key = prop_oneof![6 => prop::sample::select(&MAP_KEYS[..]).prop_map(str::to_string), 1 => name()];
+    let map = prop_oneof![
+        6 => prop::collection::vec((map_key, block_value()), 0..5).prop_map(|kv| Value::Object(kv.into_iter().collect())),
+        1 => json(),
+    ];
     let study_name = prop_oneof![8 => "[a-z0-9][a-z0-9_.-]{0,7}".prop_map(Value::String), 1 => "[a-z0-9_./ -]{0,8}".prop_map(Value::String), 1 => leaf()];
     let description = prop_oneof![4 => ".{0,10}".prop_map(Value::String), 1 => leaf()];
     (
@@ -171,8 +201,9 @@ fn study_like() -> impl Strategy<Value = Value> {
         prop::option::weighted(0.3, prop_oneof![number(), leaf()]),
         prop::option::weighted(0.2, choose),
         prop::option::weighted(0.1, (name(), json())),
+        (prop::option::weighted(0.25, limit), prop::option::weighted(0.25, map)),
     )
-        .prop_map(|(name, description, base, grid, zip, max_points, choose, extra)| {
+        .prop_map(|(name, description, base, grid, zip, max_points, choose, extra, (limit, map))| {
             let mut m = Map::new();
             m.insert("name".into(), name);
             let mut put = |k: &str, v: Option<Value>| {
@@ -186,6 +217,8 @@ fn study_like() -> impl Strategy<Value = Value> {
             put("zip", zip);
             put("max_points", max_points);
             put("choose", choose);
+            put("limit", limit);
+            put("map", map);
             if let Some((k, v)) = extra {
                 m.insert(k, v);
             }

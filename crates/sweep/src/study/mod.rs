@@ -122,7 +122,9 @@ pub struct Study {
     pub json: Value,
 }
 
-const STUDY_KEYS: [&str; 9] = ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map"];
+/// The keys of a study file.
+pub const STUDY_KEYS: [&str; 9] =
+    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
 /// `field` (a summary field, `peak_force_n` when left out) in each band of speeds
@@ -136,6 +138,11 @@ pub struct Choose {
     /// The summary field whose worst value over a band is minimised, for example `peak_force_n`.
     pub field: String,
 }
+
+/// The keys of a range (`{"start": …, "stop": …, "step": …}`).
+pub const RANGE_KEYS: [&str; 3] = ["start", "stop", "step"];
+/// The keys of a `choose` object.
+pub const CHOOSE_KEYS: [&str; 3] = ["parameter", "speed_bands_m_s", "field"];
 
 /// The field a choice minimises when its `"field"` is left out.
 pub const DEFAULT_CHOOSE_FIELD: &str = "peak_force_n";
@@ -417,7 +424,7 @@ fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
         ));
     }
     for key in v.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default() {
-        if !["parameter", "speed_bands_m_s", "field"].contains(&key.as_str()) {
+        if !CHOOSE_KEYS.contains(&key.as_str()) {
             return Err(field_error(
                 &format!("choose.{key}"),
                 &v[&key],
@@ -486,7 +493,7 @@ fn axis_values(field: &str, spec: &Value, budget: &Budget) -> Result<Values> {
 
 fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Result<Values> {
     for k in range.keys() {
-        if !["start", "stop", "step"].contains(&k.as_str()) {
+        if !RANGE_KEYS.contains(&k.as_str()) {
             return Err(field_error(&format!("{field}.{k}"), &range[k], "a range has only start, stop and step"));
         }
     }
