@@ -1,10 +1,18 @@
 //! The sweep driver of wheelflat: study files and their grids ([`study`]), the track
-//! Green's-function cache ([`cache`]), the parallel fan-out with checkpoints ([`sweep`]), the
-//! merge of shards ([`merge`]) and the Slurm job array ([`slurm`]), and the outputs: Parquet
-//! ([`table`], [`dataset`]), SVG ([`plot`]), what a finished sweep tells ([`report`]) and the
-//! files of every command ([`outputs`]), all written atomically ([`atomic`]) by one writer at a
-//! time ([`lock`]). Everything the `wheelflat` binary does is here; the binary parses the command
-//! line and turns errors into messages and exit codes.
+//! Green's-function cache ([`cache`]) and the engine that solves one point ([`engine`]), the
+//! one checkpointed, locked job runner ([`job`]) that sweeps ([`sweep`]) and limit searches
+//! ([`limit`]) share, the merge of shards ([`merge`]) and the Slurm job array ([`slurm`]), and
+//! the outputs: Parquet ([`table`], [`dataset`]), SVG ([`plot`], [`map`]), what a finished sweep
+//! tells ([`report`]) and the files of every command ([`outputs`]), all written atomically
+//! ([`atomic`]) by one writer at a time ([`lock`]). Everything the `wheelflat` binary does is
+//! here; the binary parses the command line and turns errors into messages and exit codes.
+//!
+//! The layers, each using only those before it (no import circle): the study description (plain
+//! data: grid, zip, `choose`, `limit` and `map` blocks) → the engine (cache, a point's case to its
+//! summary, a panic kept to its point) → the job runner (output lock, manifest, resumption,
+//! checkpoint parts; sweeps and limit searches on it) → the outputs (tables, charts, dataset).
+//! The names of the outputs' columns and a point's [`columns::Status`] are shared by all, as is
+//! the one error type ([`error::SweepError`]).
 //!
 //! The key design decision: a sweep is cut into chunks of consecutive grid points, whose size
 //! depends only on the number of points, and every finished chunk goes to disk at once as its own

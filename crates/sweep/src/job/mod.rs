@@ -76,11 +76,16 @@ pub fn manifest(study: &Study, shard: Option<Shard>) -> Value {
     })
 }
 
+/// A JSON value as its text, in its own key order (which `Value`'s `==` ignores).
+fn as_text(v: &Value) -> String {
+    v.to_string()
+}
+
 /// Says what differs between a saved manifest and the current one.
 fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
     // Compared as text: key order matters (the grid's order is the order of the points), and
     // serde_json's maps compare equal whatever their order.
-    if saved.to_string() == now.to_string() {
+    if as_text(saved) == as_text(now) {
         return None;
     }
     let mut what = Vec::new();
@@ -90,7 +95,7 @@ fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
         }
     }
     let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
-    if a.to_string() != b.to_string() {
+    if as_text(&a) != as_text(&b) {
         let keys: std::collections::BTreeSet<String> =
             a.as_object().into_iter().chain(b.as_object()).flat_map(|m| m.keys().cloned()).collect();
         for k in keys {
