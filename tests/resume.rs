@@ -10,7 +10,7 @@ use wheelflat_sweep::table::read_parquet;
 
 const STUDY: &str = r#"{
   "name": "killme",
-  "description": "a sweep long enough to be killed a few times",
+  "description": "a sweep of ten checkpoint parts or so, to be stopped after several",
   "base": {"flat_passages": 4, "time_step_s": 4e-5},
   "grid": {
     "pad_stiffness_n_m2": [2e8, 4e8],

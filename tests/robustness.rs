@@ -7,7 +7,7 @@ use common::*;
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// 300 points, about half a second on 2 threads: long enough to start a second writer beside it.
+/// 300 points: ten checkpoint parts or so, and an output larger than a part.
 const STUDY: &str = r#"{
   "name": "robust",
   "description": "a sweep for the robustness tests",
