@@ -273,6 +273,7 @@ fn green(path: &Path, out: Option<PathBuf>, bay_position_m: Option<f64>) -> Resu
         return Ok(());
     }
     if let Some(x) = bay_position_m {
+        let x = wheelflat_core::error::Shown::shown(&x);
         return Err(InputError(format!("--bay-position-m {x}: only for a case with support = \"discrete\"")).into());
     }
     let samples = GreenSamples::new(&problem, &method).map_err(|e| match e {
