@@ -205,3 +205,50 @@ impl Job {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study(text: &str) -> Study {
+        Study::from_json_str(text).unwrap()
+    }
+
+    /// A fresh job writes its manifest; a second one without `resume` is refused (the left-over
+    /// checkpoints named), with `resume` and another study is refused saying what changed, and
+    /// with `resume` and the same study continues. Once the output is in place and the parts
+    /// retired, `resume` finds it finished. Each job holds the output's lock while it lives.
+    #[test]
+    fn a_job_starts_continues_refuses_and_finishes() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = study(r#"{"name": "a", "grid": {"speed_m_s": [10, 20]}}"#);
+        let b = study(r#"{"name": "a", "grid": {"speed_m_s": [10, 30]}}"#);
+        let spec = |s: &Study, resume: bool| JobSpec {
+            dir: dir.path(),
+            output: "out.parquet".into(),
+            parts: "out.parts".into(),
+            manifest: manifest(s, None),
+            resume,
+            what: "test job",
+        };
+        let (job, start) = Job::open(&spec(&a, false)).unwrap();
+        assert_eq!(start, Start::Run);
+        assert!(job.parts_dir().join("manifest.json").exists());
+        // Held: a second opening while the first lives is refused as bad input.
+        let held = Job::open(&spec(&a, true)).unwrap_err();
+        assert!(held.is_input_error() && held.to_string().contains("out.parquet"), "{held}");
+        drop(job);
+        let fresh = Job::open(&spec(&a, false)).unwrap_err().to_string();
+        assert!(fresh.contains("unfinished test job") && fresh.contains("--resume"), "{fresh}");
+        let changed = Job::open(&spec(&b, true)).unwrap_err().to_string();
+        assert!(changed.contains("has changed") && changed.contains("study `grid`"), "{changed}");
+        let (job, start) = Job::open(&spec(&a, true)).unwrap();
+        assert_eq!(start, Start::Run);
+        std::fs::write(job.output(), b"done").unwrap();
+        job.retire().unwrap();
+        assert!(!job.parts_dir().exists());
+        drop(job);
+        let (_job, start) = Job::open(&spec(&a, true)).unwrap();
+        assert_eq!(start, Start::Finished);
+    }
+}
