@@ -149,12 +149,12 @@ fn profile_one(n: usize, rail: wheelflat_core::RailModel) {
         black_box(green.moving(v, dt, horizon));
     }));
     let t_fit = ms(time_reps(n, 1, || {
-        black_box(wheelflat_core::SpeedPlan::for_track(&problem.track, moving.clone()).fast_track());
+        black_box(wheelflat_core::SpeedPlan::for_run(&problem, &method, moving.clone()).unwrap().fast_track());
     }));
     let t_loads = ms(time_reps(n, 1, || {
         black_box(wheelflat_core::solver::loads::LoadKernels::fast(&green, v, dt, horizon));
     }));
-    let plan = wheelflat_core::SpeedPlan::for_track(&problem.track, moving.clone());
+    let plan = wheelflat_core::SpeedPlan::for_run(&problem, &method, moving.clone()).expect("a plan for the paper case");
     let fit = plan.fast_track().fit().cloned();
     let t_loop = ms(time_reps(n, 1, || {
         black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
@@ -546,10 +546,12 @@ fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
         timoshenko_fast.green_max_frequency_hz,
         timoshenko_fast.green_frequency_step_hz,
     );
-    let plan = wheelflat_core::SpeedPlan::for_track(
-        &problem.track,
+    let plan = wheelflat_core::SpeedPlan::for_run(
+        &problem,
+        &timoshenko_fast,
         green.moving(problem.speed_m_s, timoshenko_fast.time_step_s, timoshenko_fast.green_horizon_s),
-    );
+    )
+    .map_err(|e| e.to_string())?;
     let fit = plan.fast_track().fit().map_err(|e| format!("the Timoshenko paper case has no fit: {e}"))?;
     let ratio = r.timed(
         "paper_case_timoshenko_ratio_pairs",
@@ -641,7 +643,7 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
         1e3,
         "ms",
     );
-    let plan = wheelflat_core::SpeedPlan::new(moving.clone());
+    let plan = wheelflat_core::SpeedPlan::for_run(&problem, &fast, moving.clone()).map_err(|e| e.to_string())?;
     plan.fast_track();
     let t = time_reps(REPS_FAST, 2, || {
         black_box(wheelflat_core::solve_planned(&problem, &fast, &plan).unwrap());

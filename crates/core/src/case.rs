@@ -230,13 +230,8 @@ pub fn unknown_parameter(name: &str) -> Error {
     Error::UnknownParameter { name: name.to_string(), suggestion: suggest(name, Case::NAMES) }
 }
 
-/// Turns a serde_json error into the core's error, with its line and column.
-pub fn json_error(e: &serde_json::Error) -> Error {
-    let message = e.to_string();
-    // serde_json appends " at line L column C"; keep only the description.
-    let message = message.split(" at line ").next().unwrap_or(&message).to_string();
-    Error::Json { line: e.line(), column: e.column(), message }
-}
+/// Turns a serde_json error into the core's error (kept here too: [`crate::json::json_error`]).
+pub use crate::json::json_error;
 
 impl Case {
     /// Parses a case from JSON text: one flat object of parameter names, each given once.

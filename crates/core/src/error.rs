@@ -45,6 +45,19 @@ pub enum Error {
         /// What is allowed instead.
         allowed: String,
     },
+    /// A speed plan used for a run it was not made for (another speed, time step, horizon,
+    /// frequency grid or track than its [`crate::PlanKey`]): its kernels would give another run's
+    /// physics without any sign of it.
+    #[error("the speed plan was made for {field} = {plan}, but the run has {field} = {run}: make a plan for this run")]
+    PlanMismatch {
+        /// What differs: `speed_m_s`, `time_step_s`, `green_horizon_s`, `green_max_frequency_hz`,
+        /// `green_frequency_step_hz` or `track`.
+        field: String,
+        /// The plan's value, as text.
+        plan: String,
+        /// The run's value, as text.
+        run: String,
+    },
     /// The per-step contact equation did not converge.
     #[error("the contact solve did not converge at t = {time_s} s after {iterations} iterations")]
     NotConverged {

@@ -11,27 +11,11 @@ pub enum FlatShape {
     None,
 }
 
-impl FlatShape {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 3] = ["rounded", "fresh", "none"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "rounded" => Some(FlatShape::Rounded),
-            "fresh" => Some(FlatShape::Fresh),
-            "none" => Some(FlatShape::None),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            FlatShape::Rounded => "rounded",
-            FlatShape::Fresh => "fresh",
-            FlatShape::None => "none",
-        }
-    }
-}
+crate::choice::choice_names! { FlatShape {
+    Rounded => "rounded",
+    Fresh => "fresh",
+    None => "none",
+} }
 
 /// A flat on a wheel of radius R, first met at `first_time_s` and then once a revolution.
 ///

@@ -83,10 +83,18 @@ pub fn parse(text: &str) -> Result<Value> {
                     let key = rest.split(" at line ").next().unwrap_or(rest).to_string();
                     Err(Error::DuplicateKey { key, line: e.line() })
                 }
-                None => Err(crate::case::json_error(&e)),
+                None => Err(json_error(&e)),
             }
         }
     }
+}
+
+/// Turns a serde_json error into the core's error, with its line and column.
+pub fn json_error(e: &serde_json::Error) -> Error {
+    let message = e.to_string();
+    // serde_json appends " at line L column C"; keep only the description.
+    let message = message.split(" at line ").next().unwrap_or(&message).to_string();
+    Error::Json { line: e.line(), column: e.column(), message }
 }
 
 #[cfg(test)]

@@ -17,11 +17,13 @@
 #![deny(missing_docs)]
 
 pub mod case;
+mod choice;
 pub mod error;
 pub(crate) mod expfit;
 pub mod flat;
 pub mod json;
 pub mod problem;
+pub mod side;
 pub mod solution;
 pub mod solver;
 pub mod track;

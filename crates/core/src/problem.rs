@@ -66,25 +66,10 @@ pub enum SolverMethod {
     Fast,
 }
 
-impl SolverMethod {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["fast", "literal"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "fast" => Some(SolverMethod::Fast),
-            "literal" => Some(SolverMethod::Literal),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            SolverMethod::Fast => "fast",
-            SolverMethod::Literal => "literal",
-        }
-    }
-}
+crate::choice::choice_names! { SolverMethod {
+    Fast => "fast",
+    Literal => "literal",
+} }
 
 /// The numerical settings: time step, Green's-function horizon and frequency grid, algorithm.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -72,79 +72,80 @@ impl History {
     }
 }
 
-/// The summary of a run, named as in MODEL.md.
-///
-/// Peaks and the minimum are refined by a parabola through the three samples around the extreme
-/// sample; the loss of contact is the longest run of P = 0, its ends placed where the linearly
-/// interpolated Hertz deflection crosses zero.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Summary {
-    /// The largest P over the steady passages (N).
-    pub peak_force_n: f64,
-    /// When it occurs (s).
-    pub time_of_peak_s: f64,
-    /// The largest P during the first flat passage (N).
-    pub first_impact_peak_n: f64,
-    /// The largest P from the first flat time to the end of the run (N).
-    pub max_force_n: f64,
-    /// The smallest P over the steady passages (N).
-    pub min_force_n: f64,
-    /// The longest continuous interval with P = 0 over the steady passages (s).
-    pub loss_of_contact_s: f64,
-    /// How many flat passages the run covered.
-    pub flat_passages: u32,
-    /// The largest rail bending moment at the contact over the steady passages (N·m), sagging
-    /// positive.
-    pub peak_bending_moment_nm: f64,
-    /// The largest pad force per metre at the contact over the steady passages (N/m).
-    pub peak_pad_force_n_m: f64,
-    /// The largest ballast force per metre at the contact over the steady passages (N/m).
-    pub peak_ballast_force_n_m: f64,
-    /// `peak_force_n` / `static_load_n`.
-    pub dynamic_factor: f64,
-    /// On discrete sleepers, the largest rail-seat (pad) force of any single sleeper over the
-    /// steady passages (N); NaN (null in JSON) on the continuous foundation.
-    pub peak_rail_seat_force_n: f64,
-    /// On discrete sleepers, the largest ballast force under any single sleeper over the steady
-    /// passages (N); NaN (null in JSON) on the continuous foundation.
-    pub peak_ballast_force_n: f64,
+/// Declares [`Summary`], its [`Summary::NAMES`] and [`Summary::values`] from one list of fields:
+/// the struct (and its serde shape), the names (the Parquet columns and the summary's JSON keys)
+/// and the values cannot disagree in order or membership.
+macro_rules! summary_fields {
+    ($(#[$meta:meta])* pub struct Summary { $( $(#[doc = $doc:literal])* pub $name:ident : $t:ty, )* }) => {
+        $(#[$meta])*
+        pub struct Summary {
+            $( $(#[doc = $doc])* pub $name: $t, )*
+        }
+
+        impl Summary {
+            /// The summary's field names, in order (also the Parquet columns of a sweep).
+            pub const NAMES: [&'static str; [$(stringify!($name)),*].len()] = [$(stringify!($name)),*];
+
+            /// The summary's values in the order of [`Summary::NAMES`].
+            pub fn values(&self) -> [f64; Summary::NAMES.len()] {
+                [$( SummaryValue::value(self.$name) ),*]
+            }
+        }
+    };
 }
 
-impl Summary {
-    /// The summary's field names, in order (also the Parquet columns of a sweep).
-    pub const NAMES: [&'static str; 13] = [
-        "peak_force_n",
-        "time_of_peak_s",
-        "first_impact_peak_n",
-        "max_force_n",
-        "min_force_n",
-        "loss_of_contact_s",
-        "flat_passages",
-        "peak_bending_moment_nm",
-        "peak_pad_force_n_m",
-        "peak_ballast_force_n_m",
-        "dynamic_factor",
-        "peak_rail_seat_force_n",
-        "peak_ballast_force_n",
-    ];
+/// A summary field's value as a number (counts as they are).
+trait SummaryValue {
+    fn value(self) -> f64;
+}
+impl SummaryValue for f64 {
+    fn value(self) -> f64 {
+        self
+    }
+}
+impl SummaryValue for u32 {
+    fn value(self) -> f64 {
+        f64::from(self)
+    }
+}
 
-    /// The summary's values in the order of [`Summary::NAMES`].
-    pub fn values(&self) -> [f64; 13] {
-        [
-            self.peak_force_n,
-            self.time_of_peak_s,
-            self.first_impact_peak_n,
-            self.max_force_n,
-            self.min_force_n,
-            self.loss_of_contact_s,
-            self.flat_passages as f64,
-            self.peak_bending_moment_nm,
-            self.peak_pad_force_n_m,
-            self.peak_ballast_force_n_m,
-            self.dynamic_factor,
-            self.peak_rail_seat_force_n,
-            self.peak_ballast_force_n,
-        ]
+summary_fields! {
+    /// The summary of a run, named as in MODEL.md.
+    ///
+    /// Peaks and the minimum are refined by a parabola through the three samples around the extreme
+    /// sample; the loss of contact is the longest run of P = 0, its ends placed where the linearly
+    /// interpolated Hertz deflection crosses zero.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+    pub struct Summary {
+        /// The largest P over the steady passages (N).
+        pub peak_force_n: f64,
+        /// When it occurs (s).
+        pub time_of_peak_s: f64,
+        /// The largest P during the first flat passage (N).
+        pub first_impact_peak_n: f64,
+        /// The largest P from the first flat time to the end of the run (N).
+        pub max_force_n: f64,
+        /// The smallest P over the steady passages (N).
+        pub min_force_n: f64,
+        /// The longest continuous interval with P = 0 over the steady passages (s).
+        pub loss_of_contact_s: f64,
+        /// How many flat passages the run covered.
+        pub flat_passages: u32,
+        /// The largest rail bending moment at the contact over the steady passages (N·m), sagging
+        /// positive.
+        pub peak_bending_moment_nm: f64,
+        /// The largest pad force per metre at the contact over the steady passages (N/m).
+        pub peak_pad_force_n_m: f64,
+        /// The largest ballast force per metre at the contact over the steady passages (N/m).
+        pub peak_ballast_force_n_m: f64,
+        /// `peak_force_n` / `static_load_n`.
+        pub dynamic_factor: f64,
+        /// On discrete sleepers, the largest rail-seat (pad) force of any single sleeper over the
+        /// steady passages (N); NaN (null in JSON) on the continuous foundation.
+        pub peak_rail_seat_force_n: f64,
+        /// On discrete sleepers, the largest ballast force under any single sleeper over the steady
+        /// passages (N); NaN (null in JSON) on the continuous foundation.
+        pub peak_ballast_force_n: f64,
     }
 }
 

@@ -132,7 +132,7 @@ fn the_fast_method_fits_the_timoshenko_kernel_at_every_speed_of_track_models() {
         let v = 0.5 * i as f64;
         let (p, m) = case(&format!(r#"{{"rail_model": "timoshenko", "speed_m_s": {v}}}"#)).resolve().unwrap();
         let green = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
-        let plan = wheelflat_core::SpeedPlan::for_track(&p.track, green.moving(v, m.time_step_s, m.green_horizon_s));
+        let plan = wheelflat_core::SpeedPlan::for_run(&p, &m, green.moving(v, m.time_step_s, m.green_horizon_s)).unwrap();
         let fit = plan.fast_track().fit();
         assert!(fit.is_ok(), "{v} m/s: {fit:?}");
         let head = fit.unwrap().head;

@@ -240,6 +240,61 @@ pub(crate) fn test_forces(len: usize, period: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The track loads of a model, convolved from a run's contact forces once its time loop is done.
+pub(crate) trait TrackLoads {
+    /// The loads at every step wanted, NaN where the model has none.
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads;
+}
+
+/// Every track load a run reports, at each step.
+pub(crate) struct AllLoads {
+    /// At the contact: the bending moment and, on a continuous foundation, the per-metre loads.
+    pub at_contact: Loads,
+    /// On discrete sleepers, their largest forces.
+    pub sleepers: SleeperLoads,
+}
+
+/// No kernels: every load is NaN.
+pub(crate) struct NoLoads;
+
+impl TrackLoads for NoLoads {
+    fn convolve(&self, p: &[f64], _: Wanted) -> AllLoads {
+        AllLoads { at_contact: Loads::unknown(p.len()), sleepers: SleeperLoads::unknown(p.len()) }
+    }
+}
+
+/// The literal direct sums.
+impl TrackLoads for LoadKernels {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        AllLoads {
+            at_contact: direct(self, p, wanted),
+            sleepers: SleeperLoads::unknown(p.len()),
+        }
+    }
+}
+
+/// The fast method's FFT convolution.
+impl TrackLoads for FastLoads {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        let at_contact = FastLoads::convolve(self, p, wanted);
+        AllLoads { at_contact, sleepers: SleeperLoads::unknown(p.len()) }
+    }
+}
+
+/// The largest rail-seat and ballast forces over the reported sleepers at every step (N).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SleeperLoads {
+    pub rail_seat: Vec<f64>,
+    pub ballast: Vec<f64>,
+}
+
+impl SleeperLoads {
+    /// Not computed: NaN.
+    pub fn unknown(n: usize) -> SleeperLoads {
+        SleeperLoads { rail_seat: vec![f64::NAN; n], ballast: vec![f64::NAN; n] }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,3 +334,4 @@ mod tests {
         assert_eq!(no_sleeper.moment, fast.convolve(&p, Wanted { from: 0, sleeper: true }).moment);
     }
 }
+

@@ -39,6 +39,7 @@ use super::loads::{Loads, Wanted};
 use super::{
     check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
 };
+pub(crate) use super::loads::SleeperLoads;
 use crate::error::{Error, Result};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
@@ -777,6 +778,26 @@ impl SleeperKernels {
     pub fn is_for(&self, dt_s: f64, horizon_s: f64) -> bool {
         self.dt_s == dt_s && self.horizon_s == horizon_s
     }
+
+    /// The track they were tabulated for, its sleepers at offset 0.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// Δt (s).
+    pub fn time_step_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// T, the horizon (s).
+    pub fn horizon_s(&self) -> f64 {
+        self.horizon_s
+    }
+
+    /// The frequency grid (f_max, df) (Hz).
+    pub fn frequency_grid_hz(&self) -> (f64, f64) {
+        self.grid_hz
+    }
 }
 
 /// The fits of a [`SleeperKernels`], made on first use. They follow from the kernels, so they take
@@ -787,20 +808,6 @@ struct LazyFits(OnceLock<std::result::Result<SleeperFits, String>>);
 impl PartialEq for LazyFits {
     fn eq(&self, _: &LazyFits) -> bool {
         true
-    }
-}
-
-/// The largest rail-seat and ballast forces over the reported sleepers at every step (N).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct SleeperLoads {
-    pub rail_seat: Vec<f64>,
-    pub ballast: Vec<f64>,
-}
-
-impl SleeperLoads {
-    /// Not computed: NaN.
-    pub fn unknown(n: usize) -> SleeperLoads {
-        SleeperLoads { rail_seat: vec![f64::NAN; n], ballast: vec![f64::NAN; n] }
     }
 }
 

@@ -21,25 +21,10 @@ pub enum RailModel {
     Timoshenko,
 }
 
-impl RailModel {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["euler", "timoshenko"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "euler" => Some(RailModel::Euler),
-            "timoshenko" => Some(RailModel::Timoshenko),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            RailModel::Euler => "euler",
-            RailModel::Timoshenko => "timoshenko",
-        }
-    }
-}
+crate::choice::choice_names! { RailModel {
+    Euler => "euler",
+    Timoshenko => "timoshenko",
+} }
 
 /// The track's parameters, all per metre of rail (MODEL.md).
 ///

@@ -32,22 +32,7 @@ pub enum SupportModel {
     Discrete,
 }
 
-impl SupportModel {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["continuous", "discrete"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "continuous" => Some(SupportModel::Continuous),
-            "discrete" => Some(SupportModel::Discrete),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            SupportModel::Continuous => "continuous",
-            SupportModel::Discrete => "discrete",
-        }
-    }
-}
+crate::choice::choice_names! { SupportModel {
+    Continuous => "continuous",
+    Discrete => "discrete",
+} }

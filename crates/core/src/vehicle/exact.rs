@@ -1,7 +1,7 @@
 //! The vehicle integrated exactly for a force that is linear inside each step.
 
 use super::{Vehicle, VehicleModel};
-use crate::solver::{Prediction, VehicleAt};
+use crate::side::{Prediction, VehicleAt};
 use nalgebra::{Matrix4, Matrix6, Vector4};
 
 /// Steps the vehicle's state x = [z_b, z_w, ż_b, ż_w] exactly over Δt for a wheel force

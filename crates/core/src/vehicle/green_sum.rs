@@ -1,7 +1,7 @@
 //! The convolution of eq. 22 with the closed-form Green's matrix, as the paper evaluates it.
 
 use super::Vehicle;
-use crate::solver::{Prediction, VehicleAt};
+use crate::side::{Prediction, VehicleAt};
 
 /// Σᵢ ∫ g(tₙ − τ) u(τ) dτ over the steps, with u and the node-sampled g both linear in each step.
 ///

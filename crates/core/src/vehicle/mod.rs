@@ -21,25 +21,10 @@ pub enum VehicleModel {
     WheelOnly,
 }
 
-impl VehicleModel {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["vehicle", "wheel_only"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "vehicle" => Some(VehicleModel::Vehicle),
-            "wheel_only" => Some(VehicleModel::WheelOnly),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            VehicleModel::Vehicle => "vehicle",
-            VehicleModel::WheelOnly => "wheel_only",
-        }
-    }
-}
+crate::choice::choice_names! { VehicleModel {
+    Vehicle => "vehicle",
+    WheelOnly => "wheel_only",
+} }
 
 /// The vehicle's parameters. The force on it is {0, P0 − P(t)}: the body's weight is carried by the
 /// preloaded spring and the static load acts on the wheel (eq. 2).

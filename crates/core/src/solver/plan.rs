@@ -1,0 +1,319 @@
+//! [`SpeedPlan`]: everything a run needs that depends on the track and the speed (with Δt and the
+//! horizon) but not on the vehicle, the flat or the load, with the key it was made for
+//! ([`PlanKey`]), checked on every use.
+
+use super::loads::{FastLoads, LoadKernels};
+use super::record::Record;
+use super::time_loop::Run;
+use super::{track_discrete, track_fast};
+use crate::error::{Error, Result, Shown};
+use crate::problem::{Method, Problem, SolverMethod};
+use crate::track::{MovingGreen, Track, TrackGreen};
+
+/// Refuses Green's data made for another track or frequency grid than the run's: it would give
+/// another track's response without any sign of it.
+fn check_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<()> {
+    if green.track() != &problem.track {
+        return Err(Error::invalid(
+            "track",
+            format!("{:?}", problem.track),
+            format!("the Green's data given is for another track, {:?}", green.track()),
+        ));
+    }
+    let grid = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    if green.frequency_grid() != grid {
+        return Err(Error::invalid(
+            "green_max_frequency_hz, green_frequency_step_hz",
+            grid_shown(grid),
+            format!("the Green's data given is for another frequency grid, {}", grid_shown(green.frequency_grid())),
+        ));
+    }
+    Ok(())
+}
+
+/// A frequency grid (f_max, df) as a message shows it.
+fn grid_shown((f_max, df): (f64, f64)) -> String {
+    format!("({}, {}) Hz", f_max.shown(), df.shown())
+}
+
+/// What a [`SpeedPlan`] was made for: its kernels hold for this speed, Δt and horizon, on this
+/// track and frequency grid, and for nothing else. On discrete sleepers the track is keyed with
+/// its sleepers at offset 0: the kernels are tabulated across a bay, so one plan serves every
+/// offset.
+///
+/// [`solve_planned`](crate::solve_planned) and [`solve_summary`](crate::solve_summary) check it
+/// against the run ([`PlanKey::check`]) and refuse a plan made for another one with
+/// [`Error::PlanMismatch`]. The sweep's cache keys its plans by it ([`crate::cache`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanKey {
+    pub(crate) speed_m_s: f64,
+    pub(crate) time_step_s: f64,
+    pub(crate) green_horizon_s: f64,
+    pub(crate) green_max_frequency_hz: f64,
+    pub(crate) green_frequency_step_hz: f64,
+    pub(crate) track: Track,
+}
+
+impl PlanKey {
+    /// The key of this run's plan: its speed, Δt, horizon, frequency grid and track (sleepers at
+    /// offset 0).
+    pub fn for_run(problem: &Problem, method: &Method) -> PlanKey {
+        PlanKey {
+            speed_m_s: problem.speed_m_s,
+            time_step_s: method.time_step_s,
+            green_horizon_s: method.green_horizon_s,
+            green_max_frequency_hz: method.green_max_frequency_hz,
+            green_frequency_step_hz: method.green_frequency_step_hz,
+            track: track_discrete::at_offset_zero(&problem.track),
+        }
+    }
+
+    /// V (m/s).
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed_m_s
+    }
+    /// Δt (s).
+    pub fn time_step_s(&self) -> f64 {
+        self.time_step_s
+    }
+    /// T, the Green's functions' horizon (s).
+    pub fn green_horizon_s(&self) -> f64 {
+        self.green_horizon_s
+    }
+    /// The upper limit of the inverse Fourier integral (Hz).
+    pub fn green_max_frequency_hz(&self) -> f64 {
+        self.green_max_frequency_hz
+    }
+    /// Its frequency step (Hz).
+    pub fn green_frequency_step_hz(&self) -> f64 {
+        self.green_frequency_step_hz
+    }
+    /// The track, its sleepers (if any) at offset 0.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// Refuses a run that this key's plan was not made for: [`Error::PlanMismatch`] names the
+    /// first part that differs (`speed_m_s`, `time_step_s`, `green_horizon_s`,
+    /// `green_max_frequency_hz`, `green_frequency_step_hz` or `track`) with both values.
+    pub fn check(&self, problem: &Problem, method: &Method) -> Result<()> {
+        let run = PlanKey::for_run(problem, method);
+        let numbers = [
+            ("speed_m_s", self.speed_m_s, run.speed_m_s),
+            ("time_step_s", self.time_step_s, run.time_step_s),
+            ("green_horizon_s", self.green_horizon_s, run.green_horizon_s),
+            ("green_max_frequency_hz", self.green_max_frequency_hz, run.green_max_frequency_hz),
+            ("green_frequency_step_hz", self.green_frequency_step_hz, run.green_frequency_step_hz),
+        ];
+        for (field, plan, run) in numbers {
+            if plan.to_bits() != run.to_bits() {
+                return Err(Error::PlanMismatch { field: field.to_string(), plan: plan.shown(), run: run.shown() });
+            }
+        }
+        if self.track != run.track {
+            return Err(Error::PlanMismatch {
+                field: "track".to_string(),
+                plan: format!("{:?}", self.track),
+                run: format!("{:?}", run.track),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Everything a run needs that depends on the track and the speed (with Δt and the horizon) but
+/// not on the vehicle, the flat or the load: the sampled moving-contact Green's function and, made
+/// on first use by the fast method, its fitted recursive convolution. A sweep keeps one per speed
+/// and shares it across threads; every run starts from a fresh copy of the convolution at rest.
+///
+/// A plan carries the key it was made for ([`PlanKey`]), and a run with another speed, Δt,
+/// horizon, frequency grid or track is refused ([`Error::PlanMismatch`]): on sleepers especially,
+/// the kernels are for the plan's speed while the forces' placement follows the run's.
+///
+/// With the track loads' kernels too ([`SpeedPlan::from_green`]), the run reports the loads: for
+/// the literal method the full kernels, for the fast one their spectra (of the kernels with the
+/// banded tail of [`LoadKernels::fast`]).
+#[derive(Debug)]
+pub struct SpeedPlan {
+    key: PlanKey,
+    pub(crate) moving: MovingGreen,
+    settings: track_fast::FitSettings,
+    fast: std::sync::OnceLock<track_fast::FastTrack>,
+    /// The track model's own part (then on sleepers `moving` is the kernel above a sleeper).
+    model: ModelPlan,
+}
+
+/// Each track model's part of a [`SpeedPlan`]: one arm per model, each a [`TrackModel`].
+#[derive(Debug)]
+enum ModelPlan {
+    /// A uniform track (the continuous foundation, either rail): the loads' kernels, if any.
+    Uniform(Uniform),
+    /// Discrete sleepers: the kernels over a bay.
+    Sleepers(track_discrete::DiscretePlan),
+}
+
+/// A uniform track's loads: their full kernels (made for the literal method) or their spectra
+/// (for the fast one), or neither (the loads are NaN).
+#[derive(Debug, Default)]
+pub(crate) struct Uniform {
+    pub(crate) loads: Option<LoadKernels>,
+    pub(crate) fast_loads: Option<FastLoads>,
+}
+
+/// A track model as the solver sees it: for one run, its side of the contact and the track loads
+/// it convolves after the time loop. The time loop ([`super::run`]), the contact and the summary
+/// are the same for every model: a new one implements this and is one more arm of [`ModelPlan`].
+pub(crate) trait TrackModel {
+    /// Runs the time loop with this model's track side and loads, on `plan`'s kernels.
+    fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>>;
+}
+
+impl SpeedPlan {
+    /// A plan for this run around a moving-contact Green's function sampled for it (its speed,
+    /// Δt and horizon, on its track and frequency grid, as [`TrackGreen::moving`] gives it),
+    /// without the track loads (their outputs are NaN); its fast convolution is fitted with
+    /// [`track_fast::FitSettings::for_track`]. Refused when `moving` is sampled at another Δt.
+    pub fn for_run(problem: &Problem, method: &Method, moving: MovingGreen) -> Result<SpeedPlan> {
+        let settings = track_fast::FitSettings::for_track(&problem.track);
+        SpeedPlan::with_settings(problem, method, moving, settings)
+    }
+
+    /// As [`SpeedPlan::for_run`], the fast convolution fitted with these settings.
+    pub fn with_settings(
+        problem: &Problem,
+        method: &Method,
+        moving: MovingGreen,
+        settings: track_fast::FitSettings,
+    ) -> Result<SpeedPlan> {
+        let key = PlanKey::for_run(problem, method);
+        if moving.dt_s.to_bits() != key.time_step_s.to_bits() {
+            return Err(Error::PlanMismatch {
+                field: "time_step_s".to_string(),
+                plan: moving.dt_s.shown(),
+                run: key.time_step_s.shown(),
+            });
+        }
+        Ok(SpeedPlan::keyed(key, moving, settings, ModelPlan::Uniform(Uniform::default())))
+    }
+
+    fn keyed(key: PlanKey, moving: MovingGreen, settings: track_fast::FitSettings, model: ModelPlan) -> SpeedPlan {
+        SpeedPlan { key, moving, settings, fast: std::sync::OnceLock::new(), model }
+    }
+
+    /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
+    /// track loads for `method`'s solver (a plan serves one solver); refused when `green` is for
+    /// another track or frequency grid.
+    pub fn from_green(green: &TrackGreen, problem: &Problem, method: &Method) -> Result<SpeedPlan> {
+        SpeedPlan::from_parts(green, None, problem, method)
+    }
+
+    /// As [`SpeedPlan::from_green`], and on discrete sleepers around their force kernels when given
+    /// (the track's part, shared by every speed: [`track_discrete::SleeperKernels`]; tabulated here
+    /// when not); refused when either is for another track, grid, Δt or horizon.
+    pub fn from_parts(
+        green: &TrackGreen,
+        sleepers: Option<std::sync::Arc<track_discrete::SleeperKernels>>,
+        problem: &Problem,
+        method: &Method,
+    ) -> Result<SpeedPlan> {
+        check_green(green, problem, method)?;
+        let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
+        if track_discrete::sleepers(&problem.track).is_some() {
+            let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let sleepers = match sleepers {
+                Some(s) => s,
+                None => std::sync::Arc::new(track_discrete::SleeperKernels::for_run(&problem.track, method)?),
+            };
+            if !sleepers.is_for(dt, horizon) {
+                return Err(Error::invalid(
+                    "time_step_s, green_horizon_s",
+                    format!("{}, {}", dt.shown(), horizon.shown()),
+                    "the sleeper kernels given are for another time step or horizon",
+                ));
+            }
+            let discrete = track_discrete::DiscretePlan::with_sleepers(&problem.track, v, f_max, df, sleepers)?;
+            return Ok(SpeedPlan::on_sleepers(discrete));
+        }
+        let settings = track_fast::FitSettings::for_track(&problem.track);
+        let model = ModelPlan::Uniform(match method.solver {
+            SolverMethod::Literal => Uniform { loads: Some(LoadKernels::new(green, v, dt, horizon)), fast_loads: None },
+            SolverMethod::Fast => {
+                Uniform { loads: None, fast_loads: Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))) }
+            }
+        });
+        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving(v, dt, horizon), settings, model))
+    }
+
+    /// The plan of a run on discrete sleepers, around its kernels over a bay; its key is theirs
+    /// (their speed, Δt, horizon, frequency grid and track).
+    pub fn on_sleepers(discrete: track_discrete::DiscretePlan) -> SpeedPlan {
+        let sleepers = &discrete.sleepers;
+        let (green_max_frequency_hz, green_frequency_step_hz) = sleepers.frequency_grid_hz();
+        let key = PlanKey {
+            speed_m_s: discrete.speed_m_s,
+            time_step_s: discrete.dt_s,
+            green_horizon_s: sleepers.horizon_s(),
+            green_max_frequency_hz,
+            green_frequency_step_hz,
+            track: *sleepers.track(),
+        };
+        let moving = discrete.above_sleeper();
+        SpeedPlan::keyed(key, moving, track_fast::FitSettings::default(), ModelPlan::Sleepers(discrete))
+    }
+
+    /// What the plan was made for.
+    pub fn key(&self) -> &PlanKey {
+        &self.key
+    }
+
+    /// The kernels over a bay, on discrete sleepers.
+    pub fn discrete(&self) -> Option<&track_discrete::DiscretePlan> {
+        match &self.model {
+            ModelPlan::Sleepers(d) => Some(d),
+            ModelPlan::Uniform(_) => None,
+        }
+    }
+
+    /// The track loads' full kernels, when the plan has them (made for the literal method).
+    pub fn load_kernels(&self) -> Option<&LoadKernels> {
+        match &self.model {
+            ModelPlan::Uniform(u) => u.loads.as_ref(),
+            ModelPlan::Sleepers(_) => None,
+        }
+    }
+
+    /// Does now what `method` would do on first use (the fast method's fit on a uniform track, or
+    /// of the sleepers' kernels on a discrete one, which the track's plans share), so that the runs
+    /// sharing the plan find it done.
+    pub fn prepare(&self, method: &Method) {
+        match (&self.model, method.solver) {
+            (ModelPlan::Uniform(_), SolverMethod::Fast) => {
+                self.fast_track();
+            }
+            (ModelPlan::Sleepers(d), SolverMethod::Fast) => {
+                // A track without a fit runs the literal sums: nothing to report here.
+                let _ = d.sleepers.fits();
+            }
+            (_, SolverMethod::Literal) => {}
+        }
+    }
+
+    /// The sampled moving-contact Green's function.
+    pub fn moving(&self) -> &MovingGreen {
+        &self.moving
+    }
+
+    /// The fast method's convolution at rest, fitted on first use.
+    pub fn fast_track(&self) -> &track_fast::FastTrack {
+        self.fast.get_or_init(|| track_fast::FastTrack::with_settings(&self.moving, &self.settings))
+    }
+}
+
+/// Runs the plan's track model for this run, once the plan's key is checked against it.
+pub(crate) fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
+    plan.key.check(problem, method)?;
+    match &plan.model {
+        ModelPlan::Uniform(u) => u.solve(plan, problem, method),
+        ModelPlan::Sleepers(d) => d.solve(plan, problem, method),
+    }
+}

@@ -1,0 +1,38 @@
+//! The summary of MODEL.md from a run's contact force, Hertz deflection and track loads.
+
+use super::loads::AllLoads;
+use crate::problem::Problem;
+use crate::solution::{longest_loss, refined_extreme, Summary, Windows};
+
+
+/// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
+/// t = i·Δt.
+pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], all: &AllLoads, w: Windows) -> Summary {
+    let (loads, sleepers) = (&all.at_contact, &all.sleepers);
+    let steady_peak = |y: &[f64]| refined_extreme(dt, y, w.steady.clone(), 1.0).0;
+    let peak_bending_moment_nm = steady_peak(&loads.moment);
+    let peak_pad_force_n_m = steady_peak(&loads.pad);
+    let peak_ballast_force_n_m = steady_peak(&loads.ballast);
+    let peak_rail_seat_force_n = steady_peak(&sleepers.rail_seat);
+    let peak_ballast_force_n = steady_peak(&sleepers.ballast);
+    let (peak_force_n, time_of_peak_s) = refined_extreme(dt, p, w.steady.clone(), 1.0);
+    let (first_impact_peak_n, _) = refined_extreme(dt, p, w.first.clone(), 1.0);
+    let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
+    let (min_force_n, _) = refined_extreme(dt, p, w.steady.clone(), -1.0);
+    let loss_of_contact_s = longest_loss(dt, p, delta, w.steady);
+    Summary {
+        peak_force_n,
+        time_of_peak_s,
+        first_impact_peak_n,
+        max_force_n,
+        min_force_n,
+        loss_of_contact_s,
+        flat_passages: w.passages,
+        peak_bending_moment_nm,
+        peak_pad_force_n_m,
+        peak_ballast_force_n_m,
+        dynamic_factor: peak_force_n / problem.vehicle.static_load_n,
+        peak_rail_seat_force_n,
+        peak_ballast_force_n,
+    }
+}

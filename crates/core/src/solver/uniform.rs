@@ -1,0 +1,60 @@
+//! The uniform track (the continuous foundation, under either rail) as a [`TrackModel`]: its side
+//! is the time-invariant convolution with one moving-contact Green's function, by direct sums
+//! (`literal`) or by the fitted recursive form (`fast`), and its loads are the four kernels'
+//! convolutions after the loop.
+
+use super::check_horizon;
+use super::loads::{FastLoads, NoLoads, TrackLoads};
+use super::plan::{SpeedPlan, TrackModel, Uniform};
+use super::record::Record;
+use super::sides::{EveryNode, WithSpans};
+use super::time_loop::{run, Idle, Run};
+use super::track_literal;
+use crate::error::{Error, Result};
+use crate::problem::{Method, Problem, SolverMethod};
+use crate::vehicle::{ExactStepper, GreenSum};
+
+
+impl TrackModel for Uniform {
+    fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
+        let dt = method.time_step_s;
+        check_horizon(&plan.moving, method)?;
+        match method.solver {
+            SolverMethod::Literal => {
+                let track = track_literal::LiteralTrack::new(&plan.moving);
+                let vehicle = GreenSum::new(&problem.vehicle, dt);
+                let loads: &dyn TrackLoads = match (&self.loads, &self.fast_loads) {
+                    (Some(k), _) => k,
+                    (None, Some(_)) => {
+                        return Err(Error::invalid(
+                            "solver_method",
+                            "literal",
+                            "this speed plan was made for the fast method: make one for the literal method",
+                        ))
+                    }
+                    (None, None) => &NoLoads,
+                };
+                run(problem, dt, EveryNode { track, vehicle }, loads)
+            }
+            SolverMethod::Fast => {
+                let idle = Idle::DEFAULT;
+                let mut track = plan.fast_track().clone();
+                let spans = track.enable_span(idle.span_steps);
+                let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
+                vehicle.enable_span(idle.span_steps);
+                // A plan made for the literal method has the full kernels: the fast convolution of
+                // those is the literal one to rounding.
+                let made;
+                let loads: &dyn TrackLoads = match (&self.fast_loads, &self.loads) {
+                    (Some(f), _) => f,
+                    (None, Some(k)) => {
+                        made = FastLoads::new(k);
+                        &made
+                    }
+                    (None, None) => &NoLoads,
+                };
+                run(problem, dt, WithSpans { track, vehicle, idle: spans.then_some(idle) }, loads)
+            }
+        }
+    }
+}
