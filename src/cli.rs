@@ -259,7 +259,7 @@ fn green(path: &Path, out: Option<PathBuf>, bay_position_m: Option<f64>) -> Resu
     let dir = default_dir(out, &stem(path));
     writable(&dir)?;
     let (problem, method) = case.resolve()?;
-    if let wheelflat_core::Support::Discrete(sleepers) = problem.track.support {
+    if let wheelflat_core::Support::Discrete(sleepers) = problem.track().support() {
         let written = outputs::write_green_discrete(&dir, &case, &problem, &method, sleepers, bay_position_m)
             .map_err(sweep_error)?;
         println!(

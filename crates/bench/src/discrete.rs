@@ -49,8 +49,8 @@ pub fn bench_discrete(
 ) -> Result<(), String> {
     let case = Case { support: SupportModel::Discrete, ..Case::default() };
     let (problem, method) = case.resolve().map_err(|e| format!("the discrete paper case: {e}"))?;
-    let track = &problem.track;
-    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let track = problem.track();
+    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
     let t = time_reps(REPS_DISCRETE, 0, || {
         black_box(SleeperKernels::for_run(track, &method).unwrap());
     });
@@ -85,7 +85,7 @@ pub fn bench_discrete(
     let mut k = 0;
     let t = time_reps(REPS_DISCRETE, 0, || {
         k += 1; // never the same speed twice
-        let v = problem.speed_m_s + 0.0173 * k as f64;
+        let v = problem.speed_m_s() + 0.0173 * k as f64;
         black_box(DiscretePlan::with_sleepers(track, v, f_max, df, kernels.clone()).unwrap());
     });
     timed(
@@ -100,7 +100,7 @@ pub fn bench_discrete(
     // The fast and the literal method on the same plan (it serves both on sleepers), alternately
     // after a warm-up of each: a change in the machine's load falls on both runs of a pair.
     // The continuous paper case's whole fast solve runs in each round too, for the target's ratio.
-    let literal = wheelflat_core::Method { solver: wheelflat_core::SolverMethod::Literal, ..method };
+    let literal = method.with_solver(wheelflat_core::SolverMethod::Literal);
     let (continuous, continuous_method) =
         Case::default().resolve().map_err(|e| format!("the continuous paper case: {e}"))?;
     let (mut t_fast, mut t_literal, mut t_continuous) = (Vec::new(), Vec::new(), Vec::new());

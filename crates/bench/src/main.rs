@@ -137,13 +137,13 @@ fn profile_one(n: usize, rail: wheelflat_core::RailModel) {
         1e3 * max(&times),
         s.summary.peak_force_n / 1e3
     );
-    let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
-    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
-    let green = TrackGreen::new(&problem.track, f_max, df);
+    let (v, dt, horizon) = (problem.speed_m_s(), method.time_step_s(), method.green_horizon_s());
+    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
+    let green = TrackGreen::new(problem.track(), f_max, df);
     let moving = green.moving(v, dt, horizon);
     let ms = |t: Vec<f64>| 1e3 * median(&t);
     let t_green = ms(time_reps(n, 1, || {
-        black_box(TrackGreen::new(&problem.track, f_max, df));
+        black_box(TrackGreen::new(problem.track(), f_max, df));
     }));
     let t_moving = ms(time_reps(n, 1, || {
         black_box(green.moving(v, dt, horizon));
@@ -154,7 +154,8 @@ fn profile_one(n: usize, rail: wheelflat_core::RailModel) {
     let t_loads = ms(time_reps(n, 1, || {
         black_box(wheelflat_core::solver::loads::LoadKernels::fast(&green, v, dt, horizon));
     }));
-    let plan = wheelflat_core::SpeedPlan::for_run(&problem, &method, moving.clone()).expect("a plan for the paper case");
+    let plan =
+        wheelflat_core::SpeedPlan::for_run(&problem, &method, moving.clone()).expect("a plan for the paper case");
     let fit = plan.fast_track().fit().cloned();
     let t_loop = ms(time_reps(n, 1, || {
         black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
@@ -542,14 +543,14 @@ fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
         "ms",
     );
     let green = TrackGreen::new(
-        &problem.track,
-        timoshenko_fast.green_max_frequency_hz,
-        timoshenko_fast.green_frequency_step_hz,
+        problem.track(),
+        timoshenko_fast.green_max_frequency_hz(),
+        timoshenko_fast.green_frequency_step_hz(),
     );
     let plan = wheelflat_core::SpeedPlan::for_run(
         &problem,
         &timoshenko_fast,
-        green.moving(problem.speed_m_s, timoshenko_fast.time_step_s, timoshenko_fast.green_horizon_s),
+        green.moving(problem.speed_m_s(), timoshenko_fast.time_step_s(), timoshenko_fast.green_horizon_s()),
     )
     .map_err(|e| e.to_string())?;
     let fit = plan.fast_track().fit().map_err(|e| format!("the Timoshenko paper case has no fit: {e}"))?;
@@ -575,7 +576,7 @@ fn timoshenko_paper_case(r: &mut Report) -> Result<(), String> {
 fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     let (problem, fast) = paper_case(SolverMethod::Fast);
     let (_, literal) = paper_case(SolverMethod::Literal);
-    let steps = (problem.end_time_s() / fast.time_step_s - 1e-9).ceil();
+    let steps = (problem.end_time_s() / fast.time_step_s() - 1e-9).ceil();
     let check =
         wheelflat_core::solve(&problem, &fast).map_err(|e| format!("the paper case fails by the fast method: {e}"))?;
     let check_lit = wheelflat_core::solve(&problem, &literal)
@@ -607,8 +608,8 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     // The same work without the track loads (bending moment, sleeper, pad and ballast): the
     // Green's data, the moving Green's function and `solve_moving`, which has no load kernels.
     let t = time_reps(REPS_FAST, 2, || {
-        let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
-        let moving = green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s);
+        let green = TrackGreen::new(problem.track(), fast.green_max_frequency_hz(), fast.green_frequency_step_hz());
+        let moving = green.moving(problem.speed_m_s(), fast.time_step_s(), fast.green_horizon_s());
         black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
     });
     let without_loads = r.timed(
@@ -631,8 +632,8 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     });
     let solve_lit =
         r.timed("paper_case_literal_solve", "paper case, literal: solve (incl. track Green's data)", &t, 1e3, "ms");
-    let green = TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz);
-    let moving = green.moving(problem.speed_m_s, fast.time_step_s, fast.green_horizon_s);
+    let green = TrackGreen::new(problem.track(), fast.green_max_frequency_hz(), fast.green_frequency_step_hz());
+    let moving = green.moving(problem.speed_m_s(), fast.time_step_s(), fast.green_horizon_s());
     let t = time_reps(REPS_FAST, 2, || {
         black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
     });
@@ -692,7 +693,7 @@ fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> 
     let PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio, .. } = paper;
     let (solve_lit, ratio) = (*solve_lit, *ratio);
     let t = time_reps(REPS_FAST, 1, || {
-        black_box(TrackGreen::new(&problem.track, fast.green_max_frequency_hz, fast.green_frequency_step_hz));
+        black_box(TrackGreen::new(problem.track(), fast.green_max_frequency_hz(), fast.green_frequency_step_hz()));
     });
     let track_green_ms = r.timed("track_green_new", "TrackGreen::new (one track, 0-10 kHz step 10 Hz)", &t, 1e3, "ms");
     let new_speed = |k: usize| 15.0 + 0.0173 * (k + 1) as f64; // never the same speed twice
@@ -700,7 +701,7 @@ fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> 
     let mut fallbacks = 0;
     for k in 0..REPS_FAST + 1 {
         let t0 = Instant::now();
-        let m = green.moving(new_speed(k), fast.time_step_s, fast.green_horizon_s);
+        let m = green.moving(new_speed(k), fast.time_step_s(), fast.green_horizon_s());
         let t1 = Instant::now();
         let direct = fast_track_setup(&m);
         let t2 = Instant::now();
@@ -728,11 +729,11 @@ fn track_green_section(r: &mut Report, paper: &PaperCase) -> Result<(), String> 
         flat_shape: wheelflat_core::FlatShape::None,
         flat_length_m: 0.0062,
         first_flat_time_s: 0.0,
-        duration_s: 10.0 * fast.time_step_s,
+        duration_s: 10.0 * fast.time_step_s(),
         ..Case::default()
     };
     let (short_p, short_m) = short.resolve().map_err(|e| format!("the 10-step case: {e}"))?;
-    let short_moving = green.moving(short_p.speed_m_s, short_m.time_step_s, short_m.green_horizon_s);
+    let short_moving = green.moving(short_p.speed_m_s(), short_m.time_step_s(), short_m.green_horizon_s());
     let t = time_reps(REPS_FAST, 1, || {
         black_box(wheelflat_core::solve_moving(&short_p, &short_m, &short_moving).unwrap());
     });

@@ -5,7 +5,7 @@
 //! summary's echo all use these names. A [`Case`] is split into the physics ([`Problem`]) and the
 //! numerical settings ([`Method`]) by [`Case::resolve`].
 
-use crate::error::{Error, Result};
+use crate::error::{shown_fixed, Error, Result, Shown};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
 use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
@@ -417,8 +417,8 @@ impl Case {
                 self.static_load_n,
                 format!(
                     "the default body mass P0/g − Mw = {} kg is not positive; raise the load above {} N or set body_mass_kg",
-                    self.body_mass(),
-                    self.wheel_mass_kg * GRAVITY_M_S2
+                    self.body_mass().shown(),
+                    (self.wheel_mass_kg * GRAVITY_M_S2).shown()
                 ),
             ));
         }
@@ -440,7 +440,7 @@ impl Case {
             return Err(Error::invalid(
                 "sleeper_offset_m",
                 offset,
-                format!("must be in [0, sleeper_spacing_m) = [0, {d}) m"),
+                format!("must be in [0, sleeper_spacing_m) = [0, {}) m", d.shown()),
             ));
         }
         if self.support == SupportModel::Discrete {
@@ -450,10 +450,11 @@ impl Case {
                     "sleeper_spacing_m",
                     d,
                     format!(
-                        "must be at least {shortest} m at this speed and time step: the contact must take at least {} \
+                        "must be at least {} m at this speed and time step: the contact must take at least {} \
                          time steps to cross a bay (V·Δt = {} m), to resolve the sleeper passing",
+                        shortest.shown(),
                         crate::solver::track_discrete::MIN_STEPS_PER_BAY,
-                        self.speed_m_s * self.time_step_s
+                        (self.speed_m_s * self.time_step_s).shown()
                     ),
                 ));
             }
@@ -468,14 +469,17 @@ impl Case {
             return Err(Error::invalid(
                 "flat_length_m",
                 self.flat_length_m,
-                format!("must be below the wheel circumference 2πR = {circumference:.6} m"),
+                format!("must be below the wheel circumference 2πR = {} m", shown_fixed(circumference, 6)),
             ));
         }
         if self.flat_shape == FlatShape::Fresh && self.flat_length_m >= 2.0 * r {
             return Err(Error::invalid(
                 "flat_length_m",
                 self.flat_length_m,
-                format!("a fresh flat is a chord: its length must be below the wheel diameter 2R = {} m", 2.0 * r),
+                format!(
+                    "a fresh flat is a chord: its length must be below the wheel diameter 2R = {} m",
+                    (2.0 * r).shown()
+                ),
             ));
         }
         if let Some(e) = self.flat_depth_m {
@@ -483,7 +487,7 @@ impl Case {
                 return Err(Error::invalid(
                     "flat_depth_m",
                     e,
-                    format!("must be above 0 and below the wheel radius {r} m"),
+                    format!("must be above 0 and below the wheel radius {} m", r.shown()),
                 ));
             }
             if self.flat_shape == FlatShape::Fresh {
@@ -510,21 +514,21 @@ impl Case {
             return Err(Error::invalid(
                 "time_step_s",
                 dt,
-                format!("must be below green_horizon_s = {} s", self.green_horizon_s),
+                format!("must be below green_horizon_s = {} s", self.green_horizon_s.shown()),
             ));
         }
         if df >= f_max {
             return Err(Error::invalid(
                 "green_frequency_step_hz",
                 df,
-                format!("must be below green_max_frequency_hz = {f_max} Hz"),
+                format!("must be below green_max_frequency_hz = {} Hz", f_max.shown()),
             ));
         }
         if f_max / df > 1.0e6 {
             return Err(Error::invalid(
                 "green_frequency_step_hz",
                 df,
-                format!("gives {:.0} frequencies; at most 1e6 are allowed (raise the step)", f_max / df),
+                format!("gives {} frequencies; at most 1e6 are allowed (raise the step)", shown_fixed(f_max / df, 0)),
             ));
         }
         // The discrete inverse transform is periodic with period 1/df: the horizon must fit in it.
@@ -534,7 +538,7 @@ impl Case {
                 self.green_horizon_s,
                 format!(
                     "must be below 1/green_frequency_step_hz = {} s, the period of the discrete inverse transform",
-                    1.0 / df
+                    (1.0 / df).shown()
                 ),
             ));
         }
@@ -556,7 +560,8 @@ impl Case {
                 "duration_s",
                 self.duration_s,
                 format!(
-                    "must be at least first_flat_time_s + flat_length_m/speed_m_s = {first_crossing} s, so that the flat crosses the contact once"
+                    "must be at least first_flat_time_s + flat_length_m/speed_m_s = {} s, so that the flat crosses the contact once",
+                    first_crossing.shown()
                 ),
             ));
         }
@@ -564,7 +569,7 @@ impl Case {
             return Err(Error::invalid(
                 "green_frequency_step_hz",
                 df,
-                format!("must divide green_max_frequency_hz = {f_max} Hz a whole number of times"),
+                format!("must divide green_max_frequency_hz = {} Hz a whole number of times", f_max.shown()),
             ));
         }
         let end = self.end_time_s();
@@ -572,7 +577,11 @@ impl Case {
             return Err(Error::invalid(
                 "time_step_s",
                 dt,
-                format!("the run of {end} s would take {:.3e} steps; at most {MAX_STEPS:e} are allowed", end / dt),
+                format!(
+                    "the run of {} s would take {:.3e} steps; at most {MAX_STEPS:e} are allowed",
+                    end.shown(),
+                    end / dt
+                ),
             ));
         }
         // The moving Green's function costs (frequencies) × (lags) complex products.
@@ -582,9 +591,9 @@ impl Case {
                 "green_frequency_step_hz",
                 df,
                 format!(
-                    "with green_horizon_s / time_step_s = {:.0} lags, {:.0} frequencies need {work:.2e} products per speed; at most {MAX_GREEN_WORK:e} are allowed (100 times the default): raise the frequency step or the time step",
-                    self.green_horizon_s / dt,
-                    f_max / df
+                    "with green_horizon_s / time_step_s = {} lags, {} frequencies need {work:.2e} products per speed; at most {MAX_GREEN_WORK:e} are allowed (100 times the default): raise the frequency step or the time step",
+                    shown_fixed(self.green_horizon_s / dt, 0),
+                    shown_fixed(f_max / df, 0)
                 ),
             ));
         }
@@ -596,7 +605,7 @@ impl Case {
                     dt,
                     format!(
                         "the wheel rolls {per_step:.3e} m a step, more than a tenth of the flat ({} m): lower it below {:.3e} s",
-                        self.flat_length_m,
+                        self.flat_length_m.shown(),
                         self.flat_length_m / 10.0 / self.speed_m_s
                     ),
                 ));

@@ -59,7 +59,7 @@ pub enum Error {
         run: String,
     },
     /// The per-step contact equation did not converge.
-    #[error("the contact solve did not converge at t = {time_s} s after {iterations} iterations")]
+    #[error("the contact solve did not converge at t = {} s after {iterations} iterations", .time_s.shown())]
     NotConverged {
         /// Simulated time of the failing step.
         time_s: f64,
@@ -67,7 +67,7 @@ pub enum Error {
         iterations: usize,
     },
     /// A non-finite value or an unbounded response appeared during the run.
-    #[error("the response diverged at t = {time_s} s: {what}")]
+    #[error("the response diverged at t = {} s: {what}", .time_s.shown())]
     Diverged {
         /// Simulated time where it was detected.
         time_s: f64,
@@ -87,6 +87,16 @@ impl Shown for f64 {
         serde_json::Number::from_f64(*self).map(|n| n.to_string()).unwrap_or_else(|| self.to_string())
     }
 }
+/// `x` with `decimals` decimals, as `{:.N}` writes it, while that is short; past 10¹⁵ in size (where
+/// `{:.N}` writes every digit), as [`Shown`] writes it.
+pub fn shown_fixed(x: f64, decimals: usize) -> String {
+    if x.abs() < 1e15 {
+        format!("{x:.decimals$}")
+    } else {
+        x.shown()
+    }
+}
+
 impl Shown for serde_json::Value {
     fn shown(&self) -> String {
         self.to_string()

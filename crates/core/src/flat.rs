@@ -1,5 +1,7 @@
 //! The wheel flat: the drop z_r of the wheel centre as the flat rolls over a rigid rail.
 
+use crate::error::{Error, Result, Shown};
+
 /// The flat's profile family.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum FlatShape {
@@ -23,7 +25,7 @@ crate::choice::choice_names! { FlatShape {
 ///
 /// ```
 /// use wheelflat_core::{Flat, FlatShape};
-/// let flat = Flat { shape: FlatShape::Rounded, length_m: 0.072, depth_m: 0.0006, wheel_radius_m: 0.42, first_time_s: 0.1 };
+/// let flat = Flat::new(FlatShape::Rounded, 0.072, 0.0006, 0.42, 0.1).unwrap();
 /// // Mid-flat, the rounded profile reaches its full depth.
 /// assert!((flat.drop_in_passage(0.036) - 0.0006).abs() < 1e-15);
 /// assert_eq!(flat.drop_in_passage(0.08), 0.0);
@@ -31,18 +33,74 @@ crate::choice::choice_names! { FlatShape {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flat {
     /// The profile family.
-    pub shape: FlatShape,
+    pub(crate) shape: FlatShape,
     /// 2l (m).
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// e (m). For a fresh flat this is R − sqrt(R² − l²).
-    pub depth_m: f64,
+    pub(crate) depth_m: f64,
     /// R (m).
-    pub wheel_radius_m: f64,
+    pub(crate) wheel_radius_m: f64,
     /// When the flat first reaches the rail (s).
-    pub first_time_s: f64,
+    pub(crate) first_time_s: f64,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Flat {
+    /// The profile family.
+    pub fn shape(&self) -> FlatShape {
+        self.shape
+    }
+
+    /// 2l (m).
+    pub fn length_m(&self) -> f64 {
+        self.length_m
+    }
+
+    /// e (m). For a fresh flat this is R − sqrt(R² − l²).
+    pub fn depth_m(&self) -> f64 {
+        self.depth_m
+    }
+
+    /// R (m).
+    pub fn wheel_radius_m(&self) -> f64 {
+        self.wheel_radius_m
+    }
+
+    /// When the flat first reaches the rail (s).
+    pub fn first_time_s(&self) -> f64 {
+        self.first_time_s
+    }
 }
 
 impl Flat {
+    /// A flat of length 2l = `length_m` and depth e = `depth_m` on a wheel of radius R =
+    /// `wheel_radius_m`, first met at `first_time_s`. Refused (naming the case parameter, the value
+    /// and the range) unless R > 0, 0 < 2l < 2πR, 0 < e < R and `first_time_s` ≥ 0, all finite.
+    pub fn new(shape: FlatShape, length_m: f64, depth_m: f64, wheel_radius_m: f64, first_time_s: f64) -> Result<Flat> {
+        if !(wheel_radius_m.is_finite() && wheel_radius_m > 0.0) {
+            return Err(Error::invalid("wheel_radius_m", wheel_radius_m, "must be a finite number above 0"));
+        }
+        let circumference = 2.0 * std::f64::consts::PI * wheel_radius_m;
+        if !(length_m.is_finite() && length_m > 0.0 && length_m < circumference) {
+            return Err(Error::invalid(
+                "flat_length_m",
+                length_m,
+                format!("must be above 0 and below the wheel circumference 2πR = {} m", circumference.shown()),
+            ));
+        }
+        if !(depth_m.is_finite() && depth_m > 0.0 && depth_m < wheel_radius_m) {
+            return Err(Error::invalid(
+                "flat_depth_m",
+                depth_m,
+                format!("must be above 0 and below the wheel radius {} m", wheel_radius_m.shown()),
+            ));
+        }
+        if !(first_time_s.is_finite() && first_time_s >= 0.0) {
+            return Err(Error::invalid("first_flat_time_s", first_time_s, "must be a finite number, 0 or above"));
+        }
+        Ok(Flat { shape, length_m, depth_m, wheel_radius_m, first_time_s })
+    }
+
     /// The depth of a fresh flat of length 2l on a wheel of radius R: R − sqrt(R² − l²).
     pub fn fresh_depth(radius_m: f64, length_m: f64) -> f64 {
         let l = 0.5 * length_m;
@@ -71,7 +129,7 @@ impl Flat {
     ///
     /// ```
     /// use wheelflat_core::{Flat, FlatShape};
-    /// let flat = Flat { shape: FlatShape::Rounded, length_m: 0.072, depth_m: 0.0006, wheel_radius_m: 0.42, first_time_s: 0.1 };
+    /// let flat = Flat::new(FlatShape::Rounded, 0.072, 0.0006, 0.42, 0.1).unwrap();
     /// assert!(flat.clear_between(0.0, 0.099, 15.0));
     /// assert!(!flat.clear_between(0.09, 0.101, 15.0));
     /// // The passage ends 4.8 ms later; the next begins one revolution (175.9 ms) after the first.

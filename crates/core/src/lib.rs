@@ -16,6 +16,7 @@
 //! [`solution`] (what a run reports).
 #![deny(missing_docs)]
 
+pub mod cache;
 pub mod case;
 mod choice;
 pub mod error;
@@ -29,12 +30,13 @@ pub mod solver;
 pub mod track;
 pub mod vehicle;
 
+pub use cache::GreenCache;
 pub use case::Case;
 pub use error::{Error, Result};
 pub use flat::{Flat, FlatShape};
 pub use problem::{Method, Problem, RunLength, SolverMethod};
 pub use solution::{History, Solution, Summary};
-pub use solver::{solve, solve_moving, solve_planned, solve_summary, solve_with, SpeedPlan};
+pub use solver::{solve, solve_moving, solve_planned, solve_summary, solve_with, PlanKey, SpeedPlan};
 pub use track::{
     MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
 };

@@ -32,17 +32,50 @@ impl RunLength {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
     /// The vehicle above the contact.
-    pub vehicle: Vehicle,
+    pub(crate) vehicle: Vehicle,
     /// The track below it.
-    pub track: Track,
+    pub(crate) track: Track,
     /// C_H (N/m^1.5).
-    pub hertz_constant_n_m1_5: f64,
+    pub(crate) hertz_constant_n_m1_5: f64,
     /// The wheel flat.
-    pub flat: Flat,
+    pub(crate) flat: Flat,
     /// V (m/s).
-    pub speed_m_s: f64,
+    pub(crate) speed_m_s: f64,
     /// How long the run lasts.
-    pub run: RunLength,
+    pub(crate) run: RunLength,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Problem {
+    /// The vehicle above the contact.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The track below it.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// C_H (N/m^1.5).
+    pub fn hertz_constant_n_m1_5(&self) -> f64 {
+        self.hertz_constant_n_m1_5
+    }
+
+    /// The wheel flat.
+    pub fn flat(&self) -> &Flat {
+        &self.flat
+    }
+
+    /// V (m/s).
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed_m_s
+    }
+
+    /// How long the run lasts.
+    pub fn run(&self) -> RunLength {
+        self.run
+    }
 }
 
 impl Problem {
@@ -75,13 +108,47 @@ crate::choice::choice_names! { SolverMethod {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Method {
     /// Δt (s).
-    pub time_step_s: f64,
+    pub(crate) time_step_s: f64,
     /// T: the track Green's function is zero beyond this lag (s).
-    pub green_horizon_s: f64,
+    pub(crate) green_horizon_s: f64,
     /// Upper limit of the inverse Fourier integral (Hz).
-    pub green_max_frequency_hz: f64,
+    pub(crate) green_max_frequency_hz: f64,
     /// Its frequency step (Hz).
-    pub green_frequency_step_hz: f64,
+    pub(crate) green_frequency_step_hz: f64,
     /// The time-stepping algorithm.
-    pub solver: SolverMethod,
+    pub(crate) solver: SolverMethod,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Method {
+    /// The same settings with another time-stepping algorithm (any setting valid for one is valid
+    /// for the other).
+    pub fn with_solver(self, solver: SolverMethod) -> Method {
+        Method { solver, ..self }
+    }
+
+    /// Δt (s).
+    pub fn time_step_s(&self) -> f64 {
+        self.time_step_s
+    }
+
+    /// T: the track Green's function is zero beyond this lag (s).
+    pub fn green_horizon_s(&self) -> f64 {
+        self.green_horizon_s
+    }
+
+    /// Upper limit of the inverse Fourier integral (Hz).
+    pub fn green_max_frequency_hz(&self) -> f64 {
+        self.green_max_frequency_hz
+    }
+
+    /// Its frequency step (Hz).
+    pub fn green_frequency_step_hz(&self) -> f64 {
+        self.green_frequency_step_hz
+    }
+
+    /// The time-stepping algorithm.
+    pub fn solver(&self) -> SolverMethod {
+        self.solver
+    }
 }

@@ -5,7 +5,6 @@
 //! These are plain values shared by the vehicle, the track models and the solver's time loop: they
 //! sit below all three, so that none of them imports another to speak to the loop.
 
-
 /// A side's displacement at the next node, affine in the next contact force P.
 ///
 /// The sign convention, once for every side: P pushes the two sides apart, the rail down and the

@@ -10,7 +10,7 @@ use wheelflat_core::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyG
 use wheelflat_core::{Case, Rail, Timoshenko, Track, TrackGreen};
 
 fn track() -> Track {
-    Case::default().resolve().unwrap().0.track
+    *Case::default().resolve().unwrap().0.track()
 }
 
 fn discrete(d: f64, offset: f64) -> DiscreteTrack {
@@ -125,7 +125,7 @@ fn receptance_equals_the_reference_transfer_matrices_up_to_2_khz() {
 fn the_midspan_receptance_peaks_at_the_pinned_pinned_frequency() {
     let t = discrete(0.6, 0.0);
     let tr = track();
-    let f_pp = (PI / 0.6_f64).powi(2) * (tr.bending_stiffness() / tr.rail_mass_kg_m).sqrt() / (2.0 * PI);
+    let f_pp = (PI / 0.6_f64).powi(2) * (tr.bending_stiffness() / tr.rail_mass_kg_m()).sqrt() / (2.0 * PI);
     assert!((f_pp - 1285.330128).abs() < 1e-5, "{f_pp}");
     let scan = |step: f64, xi: f64| -> Vec<(f64, f64)> {
         (0..=(600.0 / step) as usize)
@@ -285,14 +285,14 @@ fn the_sleeper_forces_balance_the_load_and_the_rails_inertia() {
             }
         }
         let seats: Complex64 = (-bays..bays).map(|j| r.rail_seat_force(j)).sum();
-        let expected = 1.0 + tr.rail_mass_kg_m * om * om * integral;
+        let expected = 1.0 + tr.rail_mass_kg_m() * om * om * integral;
         let e = (seats - expected).norm() / seats.norm().max(1.0);
         println!("{f} Hz: Σ R_j = {seats:.6e}, 1 + mr·ω²·∫w = {expected:.6e} ({e:.1e})");
         // Measured 4e-11 at most (2500 Hz: the far bays' share).
         assert!(e < 5e-10, "{f} Hz: {e:e}");
         for j in [-1, 0, 1, 4] {
             let z = r.sleeper_displacement(j);
-            let inertia = -tr.sleeper_mass_kg_m * d * om * om * z;
+            let inertia = -tr.sleeper_mass_kg_m() * d * om * om * z;
             let residual = r.rail_seat_force(j) - r.ballast_force(j) - inertia;
             assert!(residual.norm() <= 1e-12 * r.rail_seat_force(0).norm(), "sleeper {j}: {residual}");
         }
@@ -305,7 +305,7 @@ fn the_sleeper_forces_balance_the_load_and_the_rails_inertia() {
 /// Returns G(x, ξ) and the reactions R_j = K_s·w_j, j = −n..=n.
 fn heckl(tr: &Track, d: f64, n: i64, x: f64, xi: f64, om: f64) -> (Complex64, Vec<Complex64>) {
     let ei = tr.bending_stiffness();
-    let beta = (tr.rail_mass_kg_m * om * om / ei).sqrt().sqrt();
+    let beta = (tr.rail_mass_kg_m() * om * om / ei).sqrt().sqrt();
     let i = Complex64::i();
     let g0 = |x: f64| -((-beta * x.abs()).exp() + i * (-i * beta * x.abs()).exp()) / (4.0 * ei * beta.powi(3));
     let ks = d * tr.foundation_stiffness(om);
@@ -532,8 +532,8 @@ fn timoshenko_static_deflection_tends_to_the_continuous_track() {
 fn timoshenko_midspan_receptance_peaks_at_its_pinned_pinned_frequency() {
     // The free Timoshenko rail's lower branch at k = π/d: (mr·ω² − κGA·k²)(ρI·ω² − EI·k² − κGA) = (κGA·k)².
     let tr = track();
-    let (ei, mr) = (tr.bending_stiffness(), tr.rail_mass_kg_m);
-    let (kga, rho_i) = (0.4 * 8.1e10 * mr / 7850.0, 7850.0 * tr.rail_second_moment_m4);
+    let (ei, mr) = (tr.bending_stiffness(), tr.rail_mass_kg_m());
+    let (kga, rho_i) = (0.4 * 8.1e10 * mr / 7850.0, 7850.0 * tr.rail_second_moment_m4());
     let k = PI / 0.6;
     // a·Ω² + b·Ω + c = 0 in Ω = ω².
     let (a, b, c) = (

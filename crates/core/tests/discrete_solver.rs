@@ -58,7 +58,7 @@ fn resolve(json: &str) -> (Problem, Method) {
 
 /// The speed plan of a case (on sleepers: its kernels over a bay).
 fn plan(problem: &Problem, method: &Method) -> SpeedPlan {
-    let green = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let green = TrackGreen::new(problem.track(), method.green_max_frequency_hz(), method.green_frequency_step_hz());
     SpeedPlan::from_green(&green, problem, method).expect("plan")
 }
 
@@ -221,9 +221,9 @@ fn the_interpolation_across_the_bay_converges() {
     let peaks: Vec<f64> = counts
         .iter()
         .map(|&positions| {
-            let t = &problem.track;
-            let (v, dt, h) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
-            let (f, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let t = problem.track();
+            let (v, dt, h) = (problem.speed_m_s(), method.time_step_s(), method.green_horizon_s());
+            let (f, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
             let plan = SpeedPlan::on_sleepers(DiscretePlan::new(t, v, dt, h, f, df, positions).unwrap());
             solve_planned(&problem, &method, &plan).unwrap().summary.peak_force_n
         })
@@ -244,8 +244,8 @@ fn on_sleepers_fast_is_the_literal_method_to_rounding() {
     let (problem, method) =
         resolve(r#"{"speed_m_s": 25.0, "flat_passages": 2, "support": "discrete", "sleeper_offset_m": 0.45}"#);
     let plan = plan(&problem, &method);
-    let literal = Method { solver: SolverMethod::Literal, ..method };
-    let fast = Method { solver: SolverMethod::Fast, ..method };
+    let literal = method.with_solver(SolverMethod::Literal);
+    let fast = method.with_solver(SolverMethod::Fast);
     let a = solve_planned(&problem, &literal, &plan).unwrap();
     let b = solve_planned(&problem, &fast, &plan).unwrap();
     let mut worst_history = 0.0_f64;
@@ -334,12 +334,12 @@ fn sleeper_kernels_for_another_track_or_time_step_are_refused() {
     let resolve = |json: &str| wheelflat_core::Case::from_json_str(json).unwrap().resolve().unwrap();
     let base = r#""support": "discrete", "green_max_frequency_hz": 2000"#;
     let (problem, method) = resolve(&format!("{{{base}}}"));
-    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
-    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
-    let kernels = Arc::new(SleeperKernels::new(&problem.track, dt, horizon, f_max, df, BAY_POSITIONS).unwrap());
+    let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
+    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
+    let kernels = Arc::new(SleeperKernels::new(problem.track(), dt, horizon, f_max, df, BAY_POSITIONS).unwrap());
     let plan = |json: &str| {
         let (p, m) = resolve(json);
-        let green = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+        let green = wheelflat_core::TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
         wheelflat_core::SpeedPlan::from_parts(&green, Some(kernels.clone()), &p, &m).map(|_| ())
     };
     // Another offset is the same track's part.

@@ -26,7 +26,7 @@ fn static_limits_are_the_beam_on_the_series_foundation() {
     for method in ["fast", "literal"] {
         let s = run(&format!(r#"{{"flat_shape": "none", "duration_s": 1.5, "solver_method": "{method}"}}"#));
         let (p, _) = Case::default().resolve().unwrap();
-        let t = p.track;
+        let t = p.track();
         let h = &s.history;
         let last = h.t_s.len() - 1;
         let load = h.contact_force_n[last];
@@ -35,7 +35,7 @@ fn static_limits_are_the_beam_on_the_series_foundation() {
         let w = t.static_deflection(load);
         let moment = load / (4.0 * beta);
         let force = load * beta / 2.0;
-        let sleeper = k_eq * w / t.ballast_stiffness_n_m2;
+        let sleeper = k_eq * w / t.ballast_stiffness_n_m2();
         let at_defaults = 100_000.0;
         assert!(rel(at_defaults / (4.0 * beta), 14_842.04) < 1e-6 && rel(at_defaults * beta / 2.0, 84_220.2) < 1e-6);
         let errors = [
@@ -182,11 +182,9 @@ fn the_load_peaks_converge_in_time_step_and_frequency_grid() {
 #[test]
 fn literal_and_fast_loads_agree_on_the_paper_case_and_a_flat_with_loss_of_contact() {
     for json in ["{}", r#"{"speed_m_s": 20, "flat_length_m": 0.12, "flat_depth_m": 0.0016, "duration_s": 0.6}"#] {
-        let (p, mut m) = Case::from_json_str(json).unwrap().resolve().unwrap();
-        m.solver = SolverMethod::Literal;
-        let a = solve(&p, &m).unwrap();
-        m.solver = SolverMethod::Fast;
-        let b = solve(&p, &m).unwrap();
+        let (p, m) = Case::from_json_str(json).unwrap().resolve().unwrap();
+        let a = solve(&p, &m.with_solver(SolverMethod::Literal)).unwrap();
+        let b = solve(&p, &m.with_solver(SolverMethod::Fast)).unwrap();
         let fields = [
             (a.summary.peak_bending_moment_nm, b.summary.peak_bending_moment_nm),
             (a.summary.peak_pad_force_n_m, b.summary.peak_pad_force_n_m),
@@ -203,13 +201,14 @@ fn literal_and_fast_loads_agree_on_the_paper_case_and_a_flat_with_loss_of_contac
 #[test]
 fn solve_with_refuses_green_data_of_another_track_or_grid() {
     let (p, m) = Case::from_json_str(r#"{"duration_s": 0.2}"#).unwrap().resolve().unwrap();
-    let right = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+    let right = wheelflat_core::TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
     assert!(wheelflat_core::solve_with(&p, &m, &right).is_ok());
-    let other_track = wheelflat_core::Track { pad_stiffness_n_m2: 2e8, ..p.track };
-    let wrong = wheelflat_core::TrackGreen::new(&other_track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+    let other_track = *Case::from_json_str(r#"{"pad_stiffness_n_m2": 2e8}"#).unwrap().resolve().unwrap().0.track();
+    let wrong = wheelflat_core::TrackGreen::new(&other_track, m.green_max_frequency_hz(), m.green_frequency_step_hz());
     let err = wheelflat_core::solve_with(&p, &m, &wrong).unwrap_err();
     assert!(err.to_string().contains("another track"), "{err}");
-    let wrong = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, 2.0 * m.green_frequency_step_hz);
+    let wrong =
+        wheelflat_core::TrackGreen::new(p.track(), m.green_max_frequency_hz(), 2.0 * m.green_frequency_step_hz());
     let err = wheelflat_core::solve_with(&p, &m, &wrong).unwrap_err();
     assert!(err.to_string().contains("another frequency grid"), "{err}");
 }

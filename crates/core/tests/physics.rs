@@ -10,14 +10,14 @@ fn case(json: &str) -> Case {
 
 fn default_plan() -> (wheelflat_core::Problem, wheelflat_core::Method, TrackGreen) {
     let (p, m) = Case::default().resolve().unwrap();
-    let g = TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
+    let g = TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
     (p, m, g)
 }
 
 #[test]
 fn fig3_point_green_function_peak_and_decay() {
     let (_, m, g) = default_plan();
-    let dt = m.time_step_s;
+    let dt = m.time_step_s();
     let samples: Vec<(f64, f64)> = (0..2250).map(|k| (k as f64 * dt, g.green(0.0, k as f64 * dt))).collect();
     let peak = samples.iter().fold(0.0_f64, |a, s| a.max(s.1.abs()));
     // Paper: 5.15 µm/(N·s); MODEL.md: 5.18 with the per-metre track values.
@@ -30,10 +30,10 @@ fn fig3_point_green_function_peak_and_decay() {
 fn receptance_matches_the_wavenumber_integral() {
     // G(0, ω) = (1/2π) ∫ dk / (EI k⁴ + k_f(ω) − mr ω²): an independent route to eq. 18.
     let (p, _, _) = default_plan();
-    let t = p.track;
+    let t = p.track();
     for f in [0.0, 70.0, 400.0, 1500.0] {
         let om = 2.0 * std::f64::consts::PI * f;
-        let d0 = t.foundation_stiffness(om) - t.rail_mass_kg_m * om * om;
+        let d0 = t.foundation_stiffness(om) - t.rail_mass_kg_m() * om * om;
         let ei = t.bending_stiffness();
         let (kmax, n) = (400.0, 400_000);
         let dk = kmax / n as f64;
@@ -66,14 +66,14 @@ fn static_limit_start_up_frequency_and_settling() {
     let (p, m) = c.resolve().unwrap();
     let s = solve(&p, &m).unwrap();
     let h = &s.history;
-    let p0 = p.vehicle.static_load_n;
+    let p0 = p.vehicle().static_load_n();
     let last = h.t_s.len() - 1;
     let settled = h.contact_force_n[last];
     // Measured 4.5·10⁻⁶.
     assert!((settled / p0 - 1.0).abs() < 5e-5, "P settles to {settled}");
     // The moving load at 15 m/s is far below the track's critical speed: the static deflection.
     let w = h.rail_displacement_m[last];
-    let analytic = p.track.static_deflection(p0);
+    let analytic = p.track().static_deflection(p0);
     assert!((w / analytic - 1.0).abs() < 5e-3, "rail deflection {w} vs analytic {analytic}");
     // The start-up transient rings at the wheel-on-rail frequency, about 70 Hz.
     let f = transient_frequency_hz(&h.contact_force_n, &h.t_s, p0, 0.09);
@@ -89,7 +89,7 @@ fn flat_passages_start_at_first_flat_time_and_recur_every_revolution() {
         .filter(|&i| h.flat_drop_m[i - 1] == 0.0 && h.flat_drop_m[i] > 0.0)
         .map(|i| h.t_s[i - 1])
         .collect();
-    assert!((starts[0] - 0.1).abs() < m.time_step_s, "first passage at {}", starts[0]);
+    assert!((starts[0] - 0.1).abs() < m.time_step_s(), "first passage at {}", starts[0]);
     for w in starts.windows(2) {
         assert!((w[1] - w[0] - 0.1759).abs() < 1e-4, "passage interval {}", w[1] - w[0]);
     }
@@ -125,10 +125,10 @@ fn fresh_flat_depth_and_growth_with_length() {
             .unwrap();
         let l = length / 2.0;
         let e = r - (r * r - l * l).sqrt();
-        assert!((p.flat.depth_m - e).abs() < 1e-12 * e);
-        assert!((p.flat.drop_in_passage(l) - e).abs() < 1e-12 * e, "mid-chord drop");
-        assert_eq!(p.flat.drop_in_passage(0.0), 0.0);
-        assert!(p.flat.drop_in_passage(length).abs() < 1e-15);
+        assert!((p.flat().depth_m() - e).abs() < 1e-12 * e);
+        assert!((p.flat().drop_in_passage(l) - e).abs() < 1e-12 * e, "mid-chord drop");
+        assert_eq!(p.flat().drop_in_passage(0.0), 0.0);
+        assert!(p.flat().drop_in_passage(length).abs() < 1e-15);
         let s = solve(&p, &m).unwrap();
         let max_drop = s.history.flat_drop_m.iter().fold(0.0_f64, |a, &x| a.max(x));
         // Sampled every VΔt = 0.6 mm, the largest sampled drop is within a sample of the depth.
@@ -141,15 +141,17 @@ fn fresh_flat_depth_and_growth_with_length() {
 }
 
 fn vehicles() -> Vec<Vehicle> {
-    let base = Case::default().resolve().unwrap().0.vehicle;
-    let (mw, mb, k) = (base.wheel_mass_kg, base.body_mass_kg, base.suspension_stiffness_n_m);
+    let base = *Case::default().resolve().unwrap().0.vehicle();
+    let (mw, mb, k) = (base.wheel_mass_kg(), base.body_mass_kg(), base.suspension_stiffness_n_m());
     let critical = 2.0 * (k * mw * mb / (mw + mb)).sqrt();
+    let with = |model, c| Vehicle::new(model, base.static_load_n(), mw, mb, k, c).unwrap();
+    let vehicle = wheelflat_core::VehicleModel::Vehicle;
     vec![
-        base,                                                               // over-damped (the default)
-        Vehicle { suspension_damping_n_s_m: critical, ..base },             // critically damped
-        Vehicle { suspension_damping_n_s_m: 0.999_999 * critical, ..base }, // near β = 0
-        Vehicle { suspension_damping_n_s_m: 0.1 * critical, ..base },       // under-damped
-        Vehicle { model: wheelflat_core::VehicleModel::WheelOnly, ..base },
+        base,                                // over-damped (the default)
+        with(vehicle, critical),             // critically damped
+        with(vehicle, 0.999_999 * critical), // near β = 0
+        with(vehicle, 0.1 * critical),       // under-damped
+        with(wheelflat_core::VehicleModel::WheelOnly, base.suspension_damping_n_s_m()),
     ]
 }
 
@@ -171,7 +173,7 @@ fn vehicle_green_sum_equals_the_direct_sum_of_eq22() {
             let at = sum.advance(p[step]);
             let (zb, zw) = (at.body_m, at.wheel_m);
             // Eq. 22 directly: Σᵢ ∫ g(tₙ − τ) u(τ) dτ, u = P0 − P and g linear in each step.
-            let u = |i: usize| v.static_load_n - p[i];
+            let u = |i: usize| v.static_load_n() - p[i];
             let g = |k: usize| v.green_matrix(k as f64 * dt);
             let (mut db, mut dw) = (0.0, 0.0);
             for i in 1..=step {
@@ -184,7 +186,7 @@ fn vehicle_green_sum_equals_the_direct_sum_of_eq22() {
                 dw += w(1);
             }
             let scale = dw.abs().max(1e-12);
-            assert!((zw - dw).abs() < 1e-9 * scale, "{:?} step {step}: {zw} vs {dw}", v.suspension_damping_n_s_m);
+            assert!((zw - dw).abs() < 1e-9 * scale, "{:?} step {step}: {zw} vs {dw}", v.suspension_damping_n_s_m());
             assert!((zb - db).abs() < 1e-9 * scale, "body, step {step}: {zb} vs {db}");
         }
     }
@@ -206,7 +208,7 @@ fn vehicle_exact_stepper_and_green_sum_agree_to_second_order() {
             worst
         };
         let (e1, e2) = (err(4e-5), err(2e-5));
-        eprintln!("c = {}: {e1:e} -> {e2:e}", v.suspension_damping_n_s_m);
+        eprintln!("c = {}: {e1:e} -> {e2:e}", v.suspension_damping_n_s_m());
         // The wheel moves about 1 mm under these forces: agreement to a few parts per million.
         assert!(e1 < 1e-8, "difference {e1} m at Δt = 40 µs");
         assert!(e2 < 0.3 * e1 || e1 < 1e-14, "not second order: {e1} -> {e2}");
@@ -215,11 +217,9 @@ fn vehicle_exact_stepper_and_green_sum_agree_to_second_order() {
 
 #[test]
 fn literal_and_fast_methods_agree_on_the_paper_case() {
-    let (p, mut m) = Case::default().resolve().unwrap();
-    m.solver = SolverMethod::Literal;
-    let lit = solve(&p, &m).unwrap().summary;
-    m.solver = SolverMethod::Fast;
-    let fast = solve(&p, &m).unwrap().summary;
+    let (p, m) = Case::default().resolve().unwrap();
+    let lit = solve(&p, &m.with_solver(SolverMethod::Literal)).unwrap().summary;
+    let fast = solve(&p, &m.with_solver(SolverMethod::Fast)).unwrap().summary;
     // Measured 1.6·10⁻⁶.
     let d = (fast.peak_force_n / lit.peak_force_n - 1.0).abs();
     assert!(d < 2e-5, "fast {} N, literal {} N: {d:e}", fast.peak_force_n, lit.peak_force_n);

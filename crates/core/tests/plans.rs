@@ -6,7 +6,7 @@ use wheelflat_core::{solve, solve_planned, solve_summary, Case, Error, Method, P
 use wheelflat_core::{Summary, TrackGreen};
 
 fn resolve(json: &str) -> (Problem, Method) {
-    Case::from_json_str(json).expect("valid case").resolve().expect("resolves")
+    Case::from_json_str(json).expect("valid case").resolve().unwrap_or_else(|e| panic!("{json}: {e}"))
 }
 
 fn plan(problem: &Problem, method: &Method) -> SpeedPlan {
@@ -47,7 +47,7 @@ fn a_plan_for_another_speed_or_time_step_is_refused_on_the_continuous_track() {
 
         let finer = format!(r#"{{"speed_m_s": 20, "time_step_s": 2e-5, "solver_method": "{solver}", {SHORT}}}"#);
         let (p, finer) = resolve(&finer);
-        assert_eq!(solve_planned(&p, &finer, &plan).unwrap_err(), mismatch("time_step_s", "4e-5", "2e-5"));
+        assert_eq!(solve_planned(&p, &finer, &plan).unwrap_err(), mismatch("time_step_s", "0.00004", "0.00002"));
 
         let longer = format!(r#"{{"speed_m_s": 20, "green_horizon_s": 0.08, "solver_method": "{solver}", {SHORT}}}"#);
         let (p, longer) = resolve(&longer);
@@ -58,7 +58,10 @@ fn a_plan_for_another_speed_or_time_step_is_refused_on_the_continuous_track() {
         ));
         let e = solve_planned(&stiffer, &m, &plan).unwrap_err();
         assert!(matches!(&e, Error::PlanMismatch { field, .. } if field == "track"), "{e}");
-        assert!(e.to_string().contains("pad_stiffness_n_m2: 400000000.0") && e.to_string().contains("500000000.0"), "{e}");
+        assert!(
+            e.to_string().contains("pad_stiffness_n_m2: 400000000.0") && e.to_string().contains("500000000.0"),
+            "{e}"
+        );
 
         // The matching plan: solve's bits (solve makes the same plan on the way).
         let planned = solve_planned(&problem, &method, &plan).unwrap();
@@ -72,7 +75,7 @@ fn a_plan_for_another_speed_or_time_step_is_refused_on_the_continuous_track() {
 /// at offset 0), with `solve`'s bits at each.
 #[test]
 fn a_plan_for_another_speed_or_time_step_is_refused_on_sleepers() {
-    let sleepers = r#""support": "discrete", "flat_shape": "none", "duration_s": 0.05"#;
+    let sleepers = r#""support": "discrete", "first_flat_time_s": 0.01, "duration_s": 0.05"#;
     let (problem, method) = resolve(&format!(r#"{{"speed_m_s": 20, {sleepers}}}"#));
     let plan = plan(&problem, &method);
     assert!(plan.discrete().is_some());
@@ -81,12 +84,12 @@ fn a_plan_for_another_speed_or_time_step_is_refused_on_sleepers() {
     let (faster, m) = resolve(&format!(r#"{{"speed_m_s": 20.5, {sleepers}}}"#));
     assert_eq!(solve_planned(&faster, &m, &plan).unwrap_err(), mismatch("speed_m_s", "20.0", "20.5"));
     let (p, finer) = resolve(&format!(r#"{{"speed_m_s": 20, "time_step_s": 3e-5, {sleepers}}}"#));
-    assert_eq!(solve_summary(&p, &finer, &plan).unwrap_err(), mismatch("time_step_s", "4e-5", "3e-5"));
+    assert_eq!(solve_summary(&p, &finer, &plan).unwrap_err(), mismatch("time_step_s", "0.00004", "0.00003"));
     let (p, m) = resolve(&format!(r#"{{"speed_m_s": 20, "sleeper_spacing_m": 0.65, {sleepers}}}"#));
     let e = solve_planned(&p, &m, &plan).unwrap_err();
     assert!(matches!(&e, Error::PlanMismatch { field, .. } if field == "track"), "{e}");
     // A continuous track is another track.
-    let (p, m) = resolve(&format!(r#"{{"speed_m_s": 20, "flat_shape": "none", "duration_s": 0.05}}"#));
+    let (p, m) = resolve(r#"{"speed_m_s": 20, "first_flat_time_s": 0.01, "duration_s": 0.05}"#);
     assert!(matches!(solve_planned(&p, &m, &plan), Err(Error::PlanMismatch { .. })));
 
     for offset in [0.0, 0.3] {
@@ -104,7 +107,10 @@ fn a_moving_green_function_of_another_time_step_makes_no_plan() {
     let green = TrackGreen::new(problem.track(), method.green_max_frequency_hz(), method.green_frequency_step_hz());
     let (v, horizon) = (problem.speed_m_s(), method.green_horizon_s());
     let coarse = green.moving(v, 5e-5, horizon);
-    assert_eq!(SpeedPlan::for_run(&problem, &method, coarse).unwrap_err(), mismatch("time_step_s", "5e-5", "4e-5"));
+    assert_eq!(
+        SpeedPlan::for_run(&problem, &method, coarse).unwrap_err(),
+        mismatch("time_step_s", "0.00005", "0.00004")
+    );
     let moving = green.moving(v, method.time_step_s(), horizon);
     let plan = SpeedPlan::for_run(&problem, &method, moving.clone()).unwrap();
     let planned = solve_planned(&problem, &method, &plan).unwrap();

@@ -12,7 +12,7 @@ fn case(json: &str) -> Case {
 }
 
 fn timoshenko_track() -> Track {
-    case(r#"{"rail_model": "timoshenko"}"#).resolve().unwrap().0.track
+    *case(r#"{"rail_model": "timoshenko"}"#).resolve().unwrap().0.track()
 }
 
 /// (1/π)∫₀^∞ f(k) dk by Simpson's rule after k = c·tan(u), which maps the line onto [0, π/2) with a
@@ -41,17 +41,17 @@ fn line_integral(f: impl Fn(f64) -> Complex64) -> Complex64 {
 #[test]
 fn receptance_and_moment_match_the_wavenumber_integral_below_and_above_the_shear_cut_off() {
     let t = timoshenko_track();
-    let Rail::Timoshenko(rail) = t.rail else { panic!("not a Timoshenko rail") };
-    let shear = rail.shear_stiffness_n(t.rail_mass_kg_m);
+    let Rail::Timoshenko(rail) = t.rail() else { panic!("not a Timoshenko rail") };
+    let shear = rail.shear_stiffness_n(t.rail_mass_kg_m());
     let ei = t.bending_stiffness();
-    let cutoff = rail.cutoff_hz(t.rail_mass_kg_m, t.rail_second_moment_m4);
+    let cutoff = rail.cutoff_hz(t.rail_mass_kg_m(), t.rail_second_moment_m4());
     assert!((cutoff - 5677.2).abs() < 0.1, "shear cut-off {cutoff} Hz");
     for f in [0.0, 70.0, 400.0, 1500.0, 4000.0, 6500.0, 9500.0] {
         let om = 2.0 * PI * f;
         // The Timoshenko beam's dynamic stiffness with e^(ikx): D(k) = κGA k² + a − (κGA k)²/(EI k² + b),
         // after θ is eliminated; the moment is M = EI·κGA·k²/(EI k² + b)·W.
-        let a = t.foundation_stiffness(om) - t.rail_mass_kg_m * om * om;
-        let b = shear - rail.rotary_inertia_kg_m(t.rail_second_moment_m4) * om * om;
+        let a = t.foundation_stiffness(om) - t.rail_mass_kg_m() * om * om;
+        let b = shear - rail.rotary_inertia_kg_m(t.rail_second_moment_m4()) * om * om;
         let d = |k: f64| shear * k * k + a - (shear * k).powi(2) / (ei * k * k + b);
         let w = line_integral(|k| 1.0 / d(k));
         let m = line_integral(|k| ei * shear * k * k / (ei * k * k + b) / d(k));
@@ -73,7 +73,7 @@ fn static_deflection_and_moment_equal_the_independent_solver() {
     let m = 1e5 * t.moment_terms(0.0).iter().sum::<Complex64>().re;
     assert!((w / 0.585267e-3 - 1.0).abs() < 1e-5, "static deflection {w}");
     assert!((m / 14418.2 - 1.0).abs() < 1e-5, "static moment {m}");
-    let euler = Case::default().resolve().unwrap().0.track;
+    let euler = *Case::default().resolve().unwrap().0.track();
     assert!((w / euler.static_deflection(1e5) - 1.087).abs() < 1e-3);
 }
 
@@ -84,9 +84,9 @@ fn a_stiff_shear_and_no_rotary_inertia_give_the_euler_rail() {
     let stiff_problem = stiff.resolve().unwrap().0;
     for f in [0.0, 100.0, 1000.0, 5000.0, 10_000.0] {
         let om = 2.0 * PI * f;
-        let (g_e, g_t) = (euler.track.receptance(0.0, om), stiff_problem.track.receptance(0.0, om));
+        let (g_e, g_t) = (euler.track().receptance(0.0, om), stiff_problem.track().receptance(0.0, om));
         let (m_e, m_t): (Complex64, Complex64) =
-            (euler.track.moment_terms(om).iter().sum(), stiff_problem.track.moment_terms(om).iter().sum());
+            (euler.track().moment_terms(om).iter().sum(), stiff_problem.track().moment_terms(om).iter().sum());
         // Measured at most 1.7·10⁻¹⁰, for both.
         assert!((g_t - g_e).norm() < 2e-9 * g_e.norm(), "f = {f}: {g_t} vs {g_e}");
         assert!((m_t - m_e).norm() < 2e-9 * m_e.norm(), "f = {f}: {m_t} vs {m_e}");
@@ -131,8 +131,9 @@ fn the_fast_method_fits_the_timoshenko_kernel_at_every_speed_of_track_models() {
     for i in 2..=80 {
         let v = 0.5 * i as f64;
         let (p, m) = case(&format!(r#"{{"rail_model": "timoshenko", "speed_m_s": {v}}}"#)).resolve().unwrap();
-        let green = wheelflat_core::TrackGreen::new(&p.track, m.green_max_frequency_hz, m.green_frequency_step_hz);
-        let plan = wheelflat_core::SpeedPlan::for_run(&p, &m, green.moving(v, m.time_step_s, m.green_horizon_s)).unwrap();
+        let green = wheelflat_core::TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
+        let plan =
+            wheelflat_core::SpeedPlan::for_run(&p, &m, green.moving(v, m.time_step_s(), m.green_horizon_s())).unwrap();
         let fit = plan.fast_track().fit();
         assert!(fit.is_ok(), "{v} m/s: {fit:?}");
         let head = fit.unwrap().head;

@@ -22,7 +22,7 @@
 //! scan value below `limit_value` is at or below the threshold.
 
 use crate::atomic;
-use crate::cache::GreenCache;
+use crate::cache::{GreenCache, PrepareInParallel};
 use crate::plot::{self, Series};
 use crate::study::{field_error, Axis, Budget, Study};
 use crate::sweep::{check_same_run, chunk_points, chunks, metadata, solve_point, SweepError};

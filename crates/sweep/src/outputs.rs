@@ -194,12 +194,12 @@ pub struct GreenSamples {
 impl GreenSamples {
     /// Computes the samples of `problem`'s track on `method`'s frequency grid and time step.
     pub fn new(problem: &Problem, method: &Method) -> GreenSamples {
-        let plan = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
-        let dt = method.time_step_s;
-        let n = (0.9 / method.green_frequency_step_hz / dt).floor() as usize;
+        let plan = TrackGreen::new(problem.track(), method.green_max_frequency_hz(), method.green_frequency_step_hz());
+        let dt = method.time_step_s();
+        let n = (0.9 / method.green_frequency_step_hz() / dt).floor() as usize;
         let t_s: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
         let green_m_n_s = t_s.iter().map(|&t| plan.green(0.0, t)).collect();
-        let moving_green_m_n_s = t_s.iter().map(|&t| plan.green(problem.speed_m_s * t, t)).collect();
+        let moving_green_m_n_s = t_s.iter().map(|&t| plan.green(problem.speed_m_s() * t, t)).collect();
         GreenSamples { t_s, green_m_n_s, moving_green_m_n_s }
     }
 
@@ -273,12 +273,12 @@ pub fn write_green_discrete(
         )));
     }
     let input = |e: wheelflat_core::Error| SweepError::Input(e.to_string());
-    let track = DiscreteTrack::new(problem.track, d, 0.0).map_err(input)?;
-    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let track = DiscreteTrack::new(*problem.track(), d, 0.0).map_err(input)?;
+    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
     let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule: FrequencyRule::EdgeCorrected };
-    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+    let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
     let point = track.moving_green(0.0, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
-    let moving = track.moving_green(problem.speed_m_s, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
+    let moving = track.moving_green(problem.speed_m_s(), dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
     let t_s: Vec<f64> = (0..point.len()).map(|k| k as f64 * dt).collect();
     let samples = GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving };
     let peak = samples.peak();

@@ -266,10 +266,7 @@ impl TrackLoads for NoLoads {
 /// The literal direct sums.
 impl TrackLoads for LoadKernels {
     fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
-        AllLoads {
-            at_contact: direct(self, p, wanted),
-            sleepers: SleeperLoads::unknown(p.len()),
-        }
+        AllLoads { at_contact: direct(self, p, wanted), sleepers: SleeperLoads::unknown(p.len()) }
     }
 }
 
@@ -334,4 +331,3 @@ mod tests {
         assert_eq!(no_sleeper.moment, fast.convolve(&p, Wanted { from: 0, sleeper: true }).moment);
     }
 }
-

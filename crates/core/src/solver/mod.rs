@@ -18,7 +18,6 @@
 //! FFT (the displacement and the moment) and by exponential fits (the sleepers' forces),
 //! dispatched in one place ([`SpeedPlan`] holds the bay's kernels, `dispatch` runs them).
 
-
 mod contact;
 pub mod loads;
 mod plan;
@@ -61,7 +60,7 @@ pub const MAX_TAIL_RATIO: f64 = 0.01;
 /// let case = wheelflat_core::Case::from_json_str(r#"{"duration_s": 0.2, "speed_m_s": 30}"#).unwrap();
 /// let (problem, method) = case.resolve().unwrap();
 /// let solution = wheelflat_core::solve(&problem, &method).unwrap();
-/// assert!(solution.summary.peak_force_n > problem.vehicle.static_load_n);
+/// assert!(solution.summary.peak_force_n > problem.vehicle().static_load_n());
 /// ```
 pub fn solve(problem: &Problem, method: &Method) -> Result<Solution> {
     let green = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
@@ -83,7 +82,6 @@ pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) ->
     solve_planned(problem, method, &SpeedPlan::for_run(problem, method, moving.clone())?)
 }
 
-
 /// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
 pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
     let run = dispatch::<History>(problem, method, plan)?;
@@ -96,7 +94,6 @@ pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
     dispatch::<ForSummary>(problem, method, plan).map(|run| run.summary)
 }
 
-
 fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
     check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, method)
 }
@@ -107,8 +104,8 @@ fn check_tail(ratio: f64, limit: f64, method: &Method) -> Result<()> {
             "green_horizon_s",
             method.green_horizon_s,
             format!(
-                "too short for the track's decay: |g_w| at the horizon is {:.2}% of its peak (at most {}% is allowed); raise it",
-                100.0 * ratio,
+                "too short for the track's decay: |g_w| at the horizon is {}% of its peak (at most {}% is allowed); raise it",
+                crate::error::shown_fixed(100.0 * ratio, 2),
                 100.0 * limit
             ),
         ));

@@ -4,7 +4,6 @@
 use super::loads::AllLoads;
 use crate::solution::History;
 
-
 /// One node's values as the time loop records them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Step {

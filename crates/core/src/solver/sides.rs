@@ -7,7 +7,6 @@ use super::time_loop::Idle;
 use crate::side::{Prediction, RailAt, VehicleAt};
 use crate::vehicle::{ExactStepper, GreenSum};
 
-
 /// One side of the contact (the vehicle or the track) whose displacement at the next node is
 /// affine in the next force: the time loop asks each side for its [`Prediction`], solves the
 /// contact, and hands the force back.

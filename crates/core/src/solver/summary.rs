@@ -4,7 +4,6 @@ use super::loads::AllLoads;
 use crate::problem::Problem;
 use crate::solution::{longest_loss, refined_extreme, Summary, Windows};
 
-
 /// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
 pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], all: &AllLoads, w: Windows) -> Summary {

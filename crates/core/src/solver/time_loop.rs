@@ -7,7 +7,7 @@ use super::loads::{TrackLoads, Wanted};
 use super::record::{Record, Step};
 use super::sides::Sides;
 use super::summary::summarize;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Shown};
 use crate::problem::Problem;
 use crate::solution::{Summary, Windows};
 #[cfg(test)]
@@ -17,7 +17,6 @@ use {
     crate::side::{RailAt, VehicleAt},
     crate::solution::{History, Solution},
 };
-
 
 /// How the fast method steps idle rolling: in spans of m steps, the contact solved at the span's
 /// end only and the forces in between taken linear. Both sides convolve such forces exactly, so the
@@ -97,7 +96,7 @@ pub(crate) fn run<R: Record>(
         if !(d.is_finite() && c.is_finite() && c > 0.0) {
             return Err(Error::Diverged {
                 time_s: t,
-                what: format!("the contact equation's terms are {d} m and {c} m/N"),
+                what: format!("the contact equation's terms are {} m and {} m/N", d.shown(), c.shown()),
             });
         }
         // The Hertz deflection is smooth in time: extrapolate it to start Newton close to the root.
@@ -110,7 +109,7 @@ pub(crate) fn run<R: Record>(
         };
         let p = solve_contact(d, c, c_h, guess).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
         if !(p.is_finite() && p < bound) {
-            return Err(Error::Diverged { time_s: t, what: format!("contact force {p} N") });
+            return Err(Error::Diverged { time_s: t, what: format!("contact force {} N", p.shown()) });
         }
         delta_before = delta;
         delta = d - c * p;
@@ -191,7 +190,6 @@ fn windows(problem: &Problem, dt: f64, n: usize) -> Windows {
     let flat = &problem.flat;
     Windows::new(n, dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s)
 }
-
 
 /// The time loop with the whole history, for tests that compare sides.
 #[cfg(test)]

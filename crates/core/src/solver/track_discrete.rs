@@ -35,12 +35,12 @@
 //! and the horizon only, so a sweep's cache holds them once per track and every speed's
 //! [`DiscretePlan`] shares them; the displacement and moment kernels are per speed.
 
+pub(crate) use super::loads::SleeperLoads;
 use super::loads::{Loads, Wanted};
 use super::{
     check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
 };
-pub(crate) use super::loads::SleeperLoads;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
@@ -195,7 +195,7 @@ impl DiscretePlan {
         if sleepers.track != at_offset_zero(track) || sleepers.grid_hz != (max_frequency_hz, frequency_step_hz) {
             return Err(Error::invalid(
                 "track",
-                format!("{track:?} on 0-{max_frequency_hz} Hz step {frequency_step_hz} Hz"),
+                format!("{track:?} on 0-{} Hz step {} Hz", max_frequency_hz.shown(), frequency_step_hz.shown()),
                 format!("the sleeper kernels given are for another, {:?} on {:?} Hz", sleepers.track, sleepers.grid_hz),
             ));
         }

@@ -14,7 +14,6 @@ use crate::error::{Error, Result};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::vehicle::{ExactStepper, GreenSum};
 
-
 impl TrackModel for Uniform {
     fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let dt = method.time_step_s;

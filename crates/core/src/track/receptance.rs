@@ -32,25 +32,78 @@ crate::choice::choice_names! { RailModel {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Track {
     /// E (Pa).
-    pub rail_youngs_modulus_pa: f64,
+    pub(crate) rail_youngs_modulus_pa: f64,
     /// I (m⁴).
-    pub rail_second_moment_m4: f64,
+    pub(crate) rail_second_moment_m4: f64,
     /// mr (kg/m).
-    pub rail_mass_kg_m: f64,
+    pub(crate) rail_mass_kg_m: f64,
     /// kr (N/m²).
-    pub pad_stiffness_n_m2: f64,
+    pub(crate) pad_stiffness_n_m2: f64,
     /// cr (N·s/m²).
-    pub pad_damping_n_s_m2: f64,
+    pub(crate) pad_damping_n_s_m2: f64,
     /// ms (kg/m).
-    pub sleeper_mass_kg_m: f64,
+    pub(crate) sleeper_mass_kg_m: f64,
     /// kb (N/m²).
-    pub ballast_stiffness_n_m2: f64,
+    pub(crate) ballast_stiffness_n_m2: f64,
     /// cb (N·s/m²).
-    pub ballast_damping_n_s_m2: f64,
+    pub(crate) ballast_damping_n_s_m2: f64,
     /// The rail's beam model.
-    pub rail: Rail,
+    pub(crate) rail: Rail,
     /// The rail's support: the continuous foundation or discrete sleepers.
-    pub support: super::Support,
+    pub(crate) support: super::Support,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Track {
+    /// E (Pa).
+    pub fn rail_youngs_modulus_pa(&self) -> f64 {
+        self.rail_youngs_modulus_pa
+    }
+
+    /// I (m⁴).
+    pub fn rail_second_moment_m4(&self) -> f64 {
+        self.rail_second_moment_m4
+    }
+
+    /// mr (kg/m).
+    pub fn rail_mass_kg_m(&self) -> f64 {
+        self.rail_mass_kg_m
+    }
+
+    /// kr (N/m²).
+    pub fn pad_stiffness_n_m2(&self) -> f64 {
+        self.pad_stiffness_n_m2
+    }
+
+    /// cr (N·s/m²).
+    pub fn pad_damping_n_s_m2(&self) -> f64 {
+        self.pad_damping_n_s_m2
+    }
+
+    /// ms (kg/m).
+    pub fn sleeper_mass_kg_m(&self) -> f64 {
+        self.sleeper_mass_kg_m
+    }
+
+    /// kb (N/m²).
+    pub fn ballast_stiffness_n_m2(&self) -> f64 {
+        self.ballast_stiffness_n_m2
+    }
+
+    /// cb (N·s/m²).
+    pub fn ballast_damping_n_s_m2(&self) -> f64 {
+        self.ballast_damping_n_s_m2
+    }
+
+    /// The rail's beam model.
+    pub fn rail(&self) -> Rail {
+        self.rail
+    }
+
+    /// The rail's support: the continuous foundation or discrete sleepers.
+    pub fn support(&self) -> super::Support {
+        self.support
+    }
 }
 
 impl Track {

@@ -33,17 +33,50 @@ crate::choice::choice_names! { VehicleModel {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vehicle {
     /// Body + suspension + wheel, or the wheel alone.
-    pub model: VehicleModel,
+    pub(crate) model: VehicleModel,
     /// P0 (N).
-    pub static_load_n: f64,
+    pub(crate) static_load_n: f64,
     /// Mw (kg).
-    pub wheel_mass_kg: f64,
+    pub(crate) wheel_mass_kg: f64,
     /// Mb (kg); unused by the wheel-only model.
-    pub body_mass_kg: f64,
+    pub(crate) body_mass_kg: f64,
     /// k (N/m).
-    pub suspension_stiffness_n_m: f64,
+    pub(crate) suspension_stiffness_n_m: f64,
     /// c (N·s/m).
-    pub suspension_damping_n_s_m: f64,
+    pub(crate) suspension_damping_n_s_m: f64,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Vehicle {
+    /// Body + suspension + wheel, or the wheel alone.
+    pub fn model(&self) -> VehicleModel {
+        self.model
+    }
+
+    /// P0 (N).
+    pub fn static_load_n(&self) -> f64 {
+        self.static_load_n
+    }
+
+    /// Mw (kg).
+    pub fn wheel_mass_kg(&self) -> f64 {
+        self.wheel_mass_kg
+    }
+
+    /// Mb (kg); unused by the wheel-only model.
+    pub fn body_mass_kg(&self) -> f64 {
+        self.body_mass_kg
+    }
+
+    /// k (N/m).
+    pub fn suspension_stiffness_n_m(&self) -> f64 {
+        self.suspension_stiffness_n_m
+    }
+
+    /// c (N·s/m).
+    pub fn suspension_damping_n_s_m(&self) -> f64 {
+        self.suspension_damping_n_s_m
+    }
 }
 
 /// How the suspension's relative mode decays: φ(t) of eq. 14 in its three forms.
@@ -100,6 +133,47 @@ impl RelativeMode {
 }
 
 impl Vehicle {
+    /// A vehicle of this model: P0 = `static_load_n` (N), Mw = `wheel_mass_kg`, Mb = `body_mass_kg`
+    /// (kg; unused, and not checked, for the wheel-only model), k = `suspension_stiffness_n_m` (N/m) and c =
+    /// `suspension_damping_n_s_m` (N·s/m). Refused (naming the case parameter, the value and the
+    /// range) unless P0, the masses and k are finite and above 0, and c finite and 0 or above.
+    pub fn new(
+        model: VehicleModel,
+        static_load_n: f64,
+        wheel_mass_kg: f64,
+        body_mass_kg: f64,
+        suspension_stiffness_n_m: f64,
+        suspension_damping_n_s_m: f64,
+    ) -> crate::Result<Vehicle> {
+        let positive = [
+            ("static_load_n", static_load_n),
+            ("wheel_mass_kg", wheel_mass_kg),
+            ("suspension_stiffness_n_m", suspension_stiffness_n_m),
+        ];
+        // The wheel-only model has no body: its mass is not used.
+        let body = (model == VehicleModel::Vehicle).then_some(("body_mass_kg", body_mass_kg));
+        for (field, x) in positive.into_iter().chain(body) {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(crate::Error::invalid(field, x, "must be a finite number above 0"));
+            }
+        }
+        if !(suspension_damping_n_s_m.is_finite() && suspension_damping_n_s_m >= 0.0) {
+            return Err(crate::Error::invalid(
+                "suspension_damping_n_s_m",
+                suspension_damping_n_s_m,
+                "must be a finite number, 0 or above",
+            ));
+        }
+        Ok(Vehicle {
+            model,
+            static_load_n,
+            wheel_mass_kg,
+            body_mass_kg,
+            suspension_stiffness_n_m,
+            suspension_damping_n_s_m,
+        })
+    }
+
     /// The total mass that the contact carries, Mw + Mb, or Mw alone for the wheel-only model.
     pub fn total_mass_kg(&self) -> f64 {
         match self.model {

@@ -25,7 +25,7 @@ use rows::{row, rows_to_table};
 pub use rows::{schema, solve_point};
 
 use crate::atomic;
-use crate::cache::GreenCache;
+use crate::cache::{GreenCache, PrepareInParallel};
 use crate::lock::{LockError, OutputLock};
 use crate::outputs::{finish_outputs, Finished};
 use crate::plot::PlotError;
