@@ -298,7 +298,7 @@ impl DiscreteTrack {
     ///
     /// ```
     /// use wheelflat_core::track::discrete::DiscreteTrack;
-    /// let track = wheelflat_core::Case::default().resolve().unwrap().0.track;
+    /// let track = *wheelflat_core::Case::default().resolve().unwrap().0.track();
     /// let discrete = DiscreteTrack::new(track, 0.6, 0.0).unwrap();
     /// // Statically, 100 kN above a sleeper deflects the rail 0.532425 mm (the reference's exact value).
     /// let w = 1e5 * discrete.receptance(0.0, 0.0, 0.0).re;

@@ -194,7 +194,7 @@ impl Track {
     ///
     /// ```
     /// use wheelflat_core::Track;
-    /// let track = wheelflat_core::Case::default().resolve().unwrap().0.track;
+    /// let track = *wheelflat_core::Case::default().resolve().unwrap().0.track();
     /// // At ω = 0 the point receptance is the static compliance of the beam on the foundation.
     /// let g0 = track.receptance(0.0, 0.0);
     /// assert!((g0.re - track.static_deflection(1.0)).abs() < 1e-9 * g0.re);
