@@ -93,6 +93,8 @@ macro_rules! case_params {
     ($( $(#[doc = $doc:literal])* $name:ident : $t:ty = $default:expr, )*) => {
         /// One run's parameters, named and defaulted as in MODEL.md.
         ///
+        /// Plain data, the settings a user fills in: its fields are public, any values may be set.
+        ///
         /// Invariant: a `Case` may hold any values; [`Case::resolve`] checks them all and is the only
         /// way to a [`Problem`] and a [`Method`].
         ///

@@ -21,7 +21,8 @@ crate::choice::choice_names! { FlatShape {
 
 /// A flat on a wheel of radius R, first met at `first_time_s` and then once a revolution.
 ///
-/// Invariant: 0 < 2l < 2πR and 0 < e < R (checked by [`crate::Case::resolve`]).
+/// Invariant: 0 < 2l < 2πR and 0 < e < R (checked by [`Flat::new`] and [`crate::Case::resolve`],
+/// the only ways to one: the fields are private to the crate, read by accessors of the same names).
 ///
 /// ```
 /// use wheelflat_core::{Flat, FlatShape};

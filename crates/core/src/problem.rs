@@ -28,7 +28,9 @@ impl RunLength {
 
 /// The physics of one run: vehicle, track, contact, flat and speed. All SI.
 ///
-/// Invariant: built by [`crate::Case::resolve`], so every value is in its allowed range.
+/// Invariant: built by [`crate::Case::resolve`], so every value is in its allowed range. The
+/// fields are private to the crate (read them with the accessors of the same names), so no other
+/// way to a `Problem` exists.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
     /// The vehicle above the contact.
@@ -105,6 +107,10 @@ crate::choice::choice_names! { SolverMethod {
 } }
 
 /// The numerical settings: time step, Green's-function horizon and frequency grid, algorithm.
+///
+/// Invariant: built by [`crate::Case::resolve`], which checks them together (Δt against the
+/// horizon, the grid and the flat); the fields are private to the crate (read them with the
+/// accessors of the same names), and [`Method::with_solver`] is the one change allowed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Method {
     /// Δt (s).

@@ -2,7 +2,7 @@
 //! node: its displacement there, affine in the next contact force ([`Prediction`]), and its
 //! displacements once the force is known ([`VehicleAt`], [`RailAt`]).
 //!
-//! These are plain values shared by the vehicle, the track models and the solver's time loop: they
+//! These are plain values (public fields, no invariant) shared by the vehicle, the track models and the solver's time loop: they
 //! sit below all three, so that none of them imports another to speak to the loop.
 
 /// A side's displacement at the next node, affine in the next contact force P.

@@ -3,6 +3,8 @@
 use serde::Serialize;
 
 /// Every step's values, from t = 0. All vectors have the same length.
+///
+/// Plain output data (public fields): a run's result, read as it is; nothing is built from it.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct History {
     /// t (s).
@@ -115,6 +117,9 @@ summary_fields! {
     /// Peaks and the minimum are refined by a parabola through the three samples around the extreme
     /// sample; the loss of contact is the longest run of P = 0, its ends placed where the linearly
     /// interpolated Hertz deflection crosses zero.
+    ///
+    /// Plain output data (public fields), declared once by `summary_fields!` with its names and
+    /// values.
     #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
     pub struct Summary {
         /// The largest P over the steady passages (N).
@@ -149,7 +154,7 @@ summary_fields! {
     }
 }
 
-/// The result of [`crate::solve`].
+/// The result of [`crate::solve`]: plain output data (public fields).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
     /// Every step's values.

@@ -31,6 +31,9 @@ use {
 /// estimate is local, not a bound on the carried error: measured over whole histories, P moves by
 /// about 1-4 times the tolerance during idle rolling, and the summary, whose extremes fall in the
 /// impacts, by far less (the `track_fast` tests).
+///
+/// A plain setting (public fields), checked where it is used: a span longer than the fast track's
+/// head is not enabled ([`super::track_fast::FastTrack::enable_span`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Idle {
     /// m, the steps in a span (at most the fast track's head, H).

@@ -28,7 +28,9 @@ crate::choice::choice_names! { RailModel {
 
 /// The track's parameters, all per metre of rail (MODEL.md).
 ///
-/// Invariant: E, I, masses and stiffnesses are positive; dampings are 0 or above, not both 0.
+/// Invariant: E, I, masses and stiffnesses are positive; dampings are 0 or above, not both 0
+/// (checked by [`crate::Case::resolve`], the only way to a track: the fields are private to the
+/// crate, read by accessors of the same names).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Track {
     /// E (Pa).

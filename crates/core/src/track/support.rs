@@ -14,7 +14,9 @@ pub enum Support {
 /// Where the sleepers of a discretely supported track are.
 ///
 /// Invariant: the spacing is finite and above 0, the offset in [0, spacing) (checked by
-/// [`crate::Case::resolve`] and [`super::discrete::DiscreteTrack::new`]).
+/// [`crate::Case::resolve`] and [`super::discrete::DiscreteTrack::new`]). Plain data with public
+/// fields, unlike [`super::Track`]: a value built by hand is checked where a track is made from it,
+/// and inside a `Track` it is always valid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sleepers {
     /// d (m).

@@ -36,7 +36,9 @@ use num_complex::Complex64;
 /// The shear and inertia data of a Timoshenko rail (the bending stiffness EI and the mass per
 /// metre come from [`super::Track`]).
 ///
-/// Invariant: all three values are positive (checked by [`crate::Case::resolve`]).
+/// Invariant: all three values are positive (checked by [`crate::Case::resolve`]). Plain data with
+/// public fields, unlike [`super::Track`]: a value built by hand is checked where a track is made
+/// from it ([`super::discrete::DiscreteTrack::new`]), and inside a `Track` it is always valid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timoshenko {
     /// G, the shear modulus (Pa).

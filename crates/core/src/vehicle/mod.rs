@@ -29,7 +29,9 @@ crate::choice::choice_names! { VehicleModel {
 /// The vehicle's parameters. The force on it is {0, P0 − P(t)}: the body's weight is carried by the
 /// preloaded spring and the static load acts on the wheel (eq. 2).
 ///
-/// Invariant: masses and stiffness are positive, damping is 0 or above.
+/// Invariant: masses and stiffness are positive, damping is 0 or above (checked by [`Vehicle::new`]
+/// and [`crate::Case::resolve`], the only ways to one: the fields are private to the crate, read by
+/// accessors of the same names).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vehicle {
     /// Body + suspension + wheel, or the wheel alone.
