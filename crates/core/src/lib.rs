@@ -12,8 +12,15 @@
 //! nothing: the sweep driver and the binary do that.
 //!
 //! The stages are laid out as the physics flows: [`track`] (beam and foundation), [`vehicle`]
-//! (body, suspension, wheel), [`flat`] (the excitation), [`solver`] (contact and time-stepping),
-//! [`solution`] (what a run reports).
+//! (body, suspension, wheel), [`flat`] (the excitation), [`side`] (what each side tells the time
+//! loop), [`solver`] (contact and time-stepping), [`solution`] (what a run reports). Above them,
+//! [`cache`] shares the Green's data and speed plans of many runs ([`GreenCache`], thread-safe, no
+//! threads of its own), so that any program embeds the engine without the sweep's Parquet or plots.
+//!
+//! The physics types ([`Problem`], [`Method`], [`Vehicle`], [`Track`], [`Flat`]) keep their fields
+//! private behind accessors of the same names: [`Case::resolve`] (or a validated constructor) is
+//! the only way to one, so their documented invariants hold. A [`SpeedPlan`] carries the key it
+//! was made for ([`PlanKey`]) and refuses any other run ([`Error::PlanMismatch`]).
 #![deny(missing_docs)]
 
 pub mod cache;

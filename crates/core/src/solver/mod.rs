@@ -17,6 +17,15 @@
 //! tabulated across a bay ([`track_discrete`]): the literal method by direct sums, the fast one by
 //! FFT (the displacement and the moment) and by exponential fits (the sleepers' forces),
 //! dispatched in one place ([`SpeedPlan`] holds the bay's kernels, `dispatch` runs them).
+//!
+//! The files, by job: this one, the public entry points ([`solve`], [`solve_with`],
+//! [`solve_moving`], [`solve_planned`], [`solve_summary`]); `plan.rs`, the [`SpeedPlan`] and the
+//! key it is checked by ([`PlanKey`]); `uniform.rs` and [`track_discrete`], the track models;
+//! `sides.rs`, the two sides of the contact as the loop steps them (their values,
+//! [`Prediction`], [`VehicleAt`] and [`RailAt`], live below in [`crate::side`]); `time_loop.rs`,
+//! the loop itself and the spans ([`Idle`]); `record.rs`, what the loop keeps (the whole
+//! [`History`] or only what the summary reads); `summary.rs`, the summary; [`loads`], the track
+//! loads after the loop.
 
 mod contact;
 pub mod loads;
