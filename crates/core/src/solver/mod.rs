@@ -29,6 +29,7 @@
 
 mod contact;
 pub mod loads;
+mod model;
 mod plan;
 mod record;
 mod sides;
@@ -42,10 +43,10 @@ mod uniform;
 pub use crate::side::{Prediction, RailAt, VehicleAt};
 pub use contact::solve_contact;
 pub use plan::{PlanKey, SpeedPlan};
-pub use time_loop::Idle;
+pub use sides::Idle;
 
 pub(crate) use loads::{AllLoads, TrackLoads};
-pub(crate) use plan::TrackModel;
+pub(crate) use model::{ContactKernel, TrackModel};
 pub(crate) use record::Record;
 pub(crate) use sides::{EveryNode, Side, SpanSide};
 pub(crate) use time_loop::{run, Run};

@@ -3,8 +3,10 @@
 //! ([`PlanKey`]), checked on every use.
 
 use super::loads::{FastLoads, LoadKernels};
+use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
 use super::time_loop::Run;
+use super::uniform::Uniform;
 use super::{track_discrete, track_fast};
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
@@ -136,36 +138,20 @@ impl PlanKey {
 #[derive(Debug)]
 pub struct SpeedPlan {
     key: PlanKey,
-    pub(crate) moving: MovingGreen,
-    settings: track_fast::FitSettings,
-    fast: std::sync::OnceLock<track_fast::FastTrack>,
-    /// The track model's own part (then on sleepers `moving` is the kernel above a sleeper).
+    /// The kernel at the contact (on sleepers, above a sleeper) and its fast fit.
+    kernel: ContactKernel,
+    /// The track model's own part.
     model: ModelPlan,
 }
 
-/// Each track model's part of a [`SpeedPlan`]: one arm per model, each a [`TrackModel`].
+/// Each track model's part of a [`SpeedPlan`]: one arm per model, each a
+/// [`TrackModel`](super::model::TrackModel).
 #[derive(Debug)]
 enum ModelPlan {
     /// A uniform track (the continuous foundation, either rail): the loads' kernels, if any.
     Uniform(Uniform),
     /// Discrete sleepers: the kernels over a bay.
     Sleepers(track_discrete::DiscretePlan),
-}
-
-/// A uniform track's loads: their full kernels (made for the literal method) or their spectra
-/// (for the fast one), or neither (the loads are NaN).
-#[derive(Debug, Default)]
-pub(crate) struct Uniform {
-    pub(crate) loads: Option<LoadKernels>,
-    pub(crate) fast_loads: Option<FastLoads>,
-}
-
-/// A track model as the solver sees it: for one run, its side of the contact and the track loads
-/// it convolves after the time loop. The time loop ([`super::run`]), the contact and the summary
-/// are the same for every model: a new one implements this and is one more arm of [`ModelPlan`].
-pub(crate) trait TrackModel {
-    /// Runs the time loop with this model's track side and loads, on `plan`'s kernels.
-    fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>>;
 }
 
 impl SpeedPlan {
@@ -197,7 +183,7 @@ impl SpeedPlan {
     }
 
     fn keyed(key: PlanKey, moving: MovingGreen, settings: track_fast::FitSettings, model: ModelPlan) -> SpeedPlan {
-        SpeedPlan { key, moving, settings, fast: std::sync::OnceLock::new(), model }
+        SpeedPlan { key, kernel: ContactKernel::new(moving, settings), model }
     }
 
     /// The plan for this problem's speed, time step and horizon on a track's Green's data, with the
@@ -300,12 +286,12 @@ impl SpeedPlan {
 
     /// The sampled moving-contact Green's function.
     pub fn moving(&self) -> &MovingGreen {
-        &self.moving
+        &self.kernel.moving
     }
 
     /// The fast method's convolution at rest, fitted on first use.
     pub fn fast_track(&self) -> &track_fast::FastTrack {
-        self.fast.get_or_init(|| track_fast::FastTrack::with_settings(&self.moving, &self.settings))
+        self.kernel.fast_track()
     }
 }
 
@@ -313,7 +299,7 @@ impl SpeedPlan {
 pub(crate) fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
     plan.key.check(problem, method)?;
     match &plan.model {
-        ModelPlan::Uniform(u) => u.solve(plan, problem, method),
-        ModelPlan::Sleepers(d) => d.solve(plan, problem, method),
+        ModelPlan::Uniform(u) => u.solve(&plan.kernel, problem, method),
+        ModelPlan::Sleepers(d) => d.solve(&plan.kernel, problem, method),
     }
 }

@@ -1,9 +1,8 @@
 //! The two sides of the contact as the time loop steps them: each [`Side`] predicts its
 //! displacement at the next node ([`Prediction`]) and takes the force back; [`Sides`] pairs a
 //! vehicle side with a track side, node by node ([`EveryNode`]) or with spans of idle rolling
-//! ([`WithSpans`]).
+//! ([`WithSpans`], in the spans' setting [`Idle`]).
 
-use super::time_loop::Idle;
 use crate::side::{Prediction, RailAt, VehicleAt};
 use crate::vehicle::{ExactStepper, GreenSum};
 
@@ -126,5 +125,40 @@ impl<T: SpanSide<At = RailAt>, V: SpanSide<At = VehicleAt>> Sides for WithSpans<
     }
     fn advance_span(&mut self, _: (), p: f64) -> (VehicleAt, RailAt) {
         (self.vehicle.advance_span(p), self.track.advance_span(p))
+    }
+}
+
+/// How the fast method steps idle rolling: in spans of m steps, the contact solved at the span's
+/// end only and the forces in between taken linear. Both sides convolve such forces exactly, so the
+/// error made is that of the linear interpolation of P inside each span, carried forward by the
+/// two sides' responses.
+///
+/// A span is taken only when no flat reaches the contact in it or in the span after, when P is
+/// above P0/2, and when P is so smooth that the local estimate of the interpolation error,
+/// h²|P''|/8 over the span h = mΔt, is at most `tolerance`·P0: from the last 2m steps' second
+/// differences before the first span, from the last three span nodes after. So the impact and its
+/// ringing are stepped at every Δt, and the spans start once the response has settled. The
+/// estimate is local, not a bound on the carried error: measured over whole histories, P moves by
+/// about 1-4 times the tolerance during idle rolling, and the summary, whose extremes fall in the
+/// impacts, by far less (the `track_fast` tests).
+///
+/// A plain setting (public fields), checked where it is used: a span longer than the fast track's
+/// head is not enabled ([`super::track_fast::FastTrack::enable_span`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Idle {
+    /// m, the steps in a span (at most the fast track's head, H).
+    pub span_steps: usize,
+    /// The largest estimated interpolation error of P over a span, relative to P0.
+    pub tolerance: f64,
+}
+
+impl Idle {
+    /// The fast method's setting: spans of 8 steps (320 µs at the default Δt), 10⁻⁵·P0.
+    pub const DEFAULT: Idle = Idle { span_steps: 8, tolerance: 1.0e-5 };
+
+    /// Whether an estimated interpolation error (N) is within the tolerance for a load of
+    /// `static_load_n` (false for NaN).
+    pub(crate) fn within(&self, estimate_n: f64, static_load_n: f64) -> bool {
+        estimate_n <= self.tolerance * static_load_n
     }
 }

@@ -38,7 +38,7 @@
 pub(crate) use super::loads::SleeperLoads;
 use super::loads::{Loads, Wanted};
 use super::{
-    check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
+    check_tail, run, AllLoads, ContactKernel, EveryNode, Prediction, RailAt, Record, Run, Side, TrackLoads, TrackModel,
 };
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
@@ -255,7 +255,7 @@ impl BackToFront {
 /// the moment's by partitioned FFT convolution (`fft.rs`), the same sums up to rounding, and the
 /// sleepers' forces by their kernels' exponential fits (`sleeper_fit.rs`) when the track has one.
 impl TrackModel for DiscretePlan {
-    fn solve<R: Record>(&self, _: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
+    fn solve<R: Record>(&self, _: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let Some(sleepers) = sleepers(&problem.track) else {
             return Err(Error::invalid("support", "\"continuous\"", "this speed plan was made for discrete sleepers"));
         };

@@ -4,23 +4,31 @@
 //! convolutions after the loop.
 
 use super::check_horizon;
-use super::loads::{FastLoads, NoLoads, TrackLoads};
-use super::plan::{SpeedPlan, TrackModel, Uniform};
+use super::loads::{FastLoads, LoadKernels, NoLoads, TrackLoads};
+use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
-use super::sides::{EveryNode, WithSpans};
-use super::time_loop::{run, Idle, Run};
+use super::sides::{EveryNode, Idle, WithSpans};
+use super::time_loop::{run, Run};
 use super::track_literal;
 use crate::error::{Error, Result};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::vehicle::{ExactStepper, GreenSum};
 
+/// A uniform track's loads: their full kernels (made for the literal method) or their spectra
+/// (for the fast one), or neither (the loads are NaN).
+#[derive(Debug, Default)]
+pub(crate) struct Uniform {
+    pub(crate) loads: Option<LoadKernels>,
+    pub(crate) fast_loads: Option<FastLoads>,
+}
+
 impl TrackModel for Uniform {
-    fn solve<R: Record>(&self, plan: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
+    fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let dt = method.time_step_s;
-        check_horizon(&plan.moving, method)?;
+        check_horizon(&kernel.moving, method)?;
         match method.solver {
             SolverMethod::Literal => {
-                let track = track_literal::LiteralTrack::new(&plan.moving);
+                let track = track_literal::LiteralTrack::new(&kernel.moving);
                 let vehicle = GreenSum::new(&problem.vehicle, dt);
                 let loads: &dyn TrackLoads = match (&self.loads, &self.fast_loads) {
                     (Some(k), _) => k,
@@ -37,7 +45,7 @@ impl TrackModel for Uniform {
             }
             SolverMethod::Fast => {
                 let idle = Idle::DEFAULT;
-                let mut track = plan.fast_track().clone();
+                let mut track = kernel.fast_track().clone();
                 let spans = track.enable_span(idle.span_steps);
                 let mut vehicle = ExactStepper::new(&problem.vehicle, dt);
                 vehicle.enable_span(idle.span_steps);

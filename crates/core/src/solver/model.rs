@@ -1,0 +1,41 @@
+//! What every track model shares, below the plan that holds one and the models themselves: the
+//! moving-contact kernel at the contact with its fast fit ([`ContactKernel`]), and the one trait a
+//! track model implements ([`TrackModel`]).
+
+use super::record::Record;
+use super::time_loop::Run;
+use super::track_fast::{FastTrack, FitSettings};
+use crate::error::Result;
+use crate::problem::{Method, Problem};
+use crate::track::MovingGreen;
+use std::sync::OnceLock;
+
+/// The sampled moving-contact Green's function at the contact (on sleepers, the kernel above a
+/// sleeper) and, made on first use by the fast method, its fitted recursive convolution.
+#[derive(Debug)]
+pub(crate) struct ContactKernel {
+    pub(crate) moving: MovingGreen,
+    settings: FitSettings,
+    fast: OnceLock<FastTrack>,
+}
+
+impl ContactKernel {
+    /// The kernel, its fast convolution to be fitted with `settings`.
+    pub(crate) fn new(moving: MovingGreen, settings: FitSettings) -> ContactKernel {
+        ContactKernel { moving, settings, fast: OnceLock::new() }
+    }
+
+    /// The fast method's convolution at rest, fitted on first use.
+    pub(crate) fn fast_track(&self) -> &FastTrack {
+        self.fast.get_or_init(|| FastTrack::with_settings(&self.moving, &self.settings))
+    }
+}
+
+/// A track model as the solver sees it: for one run, its side of the contact and the track loads
+/// it convolves after the time loop. The time loop ([`super::run`]), the contact and the summary
+/// are the same for every model: a new one implements this and is one more arm of the plan's
+/// models.
+pub(crate) trait TrackModel {
+    /// Runs the time loop with this model's track side and loads, on the plan's contact kernel.
+    fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>>;
+}
