@@ -45,8 +45,21 @@ pub enum Error {
         /// What is allowed instead.
         allowed: String,
     },
+    /// A speed plan used for a run it was not made for (another speed, time step, horizon,
+    /// frequency grid or track than its [`crate::PlanKey`]): its kernels would give another run's
+    /// physics without any sign of it.
+    #[error("the speed plan was made for {field} = {plan}, but the run has {field} = {run}: make a plan for this run")]
+    PlanMismatch {
+        /// What differs: `speed_m_s`, `time_step_s`, `green_horizon_s`, `green_max_frequency_hz`,
+        /// `green_frequency_step_hz` or `track`.
+        field: String,
+        /// The plan's value, as text.
+        plan: String,
+        /// The run's value, as text.
+        run: String,
+    },
     /// The per-step contact equation did not converge.
-    #[error("the contact solve did not converge at t = {time_s} s after {iterations} iterations")]
+    #[error("the contact solve did not converge at t = {} s after {iterations} iterations", .time_s.shown())]
     NotConverged {
         /// Simulated time of the failing step.
         time_s: f64,
@@ -54,7 +67,7 @@ pub enum Error {
         iterations: usize,
     },
     /// A non-finite value or an unbounded response appeared during the run.
-    #[error("the response diverged at t = {time_s} s: {what}")]
+    #[error("the response diverged at t = {} s: {what}", .time_s.shown())]
     Diverged {
         /// Simulated time where it was detected.
         time_s: f64,
@@ -74,6 +87,16 @@ impl Shown for f64 {
         serde_json::Number::from_f64(*self).map(|n| n.to_string()).unwrap_or_else(|| self.to_string())
     }
 }
+/// `x` with `decimals` decimals, as `{:.N}` writes it, while that is short; past 10¹⁵ in size (where
+/// `{:.N}` writes every digit), as [`Shown`] writes it.
+pub fn shown_fixed(x: f64, decimals: usize) -> String {
+    if x.abs() < 1e15 {
+        format!("{x:.decimals$}")
+    } else {
+        x.shown()
+    }
+}
+
 impl Shown for serde_json::Value {
     fn shown(&self) -> String {
         self.to_string()

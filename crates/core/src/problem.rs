@@ -28,21 +28,56 @@ impl RunLength {
 
 /// The physics of one run: vehicle, track, contact, flat and speed. All SI.
 ///
-/// Invariant: built by [`crate::Case::resolve`], so every value is in its allowed range.
+/// Invariant: built by [`crate::Case::resolve`], so every value is in its allowed range. The
+/// fields are private to the crate (read them with the accessors of the same names), so no other
+/// way to a `Problem` exists.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
     /// The vehicle above the contact.
-    pub vehicle: Vehicle,
+    pub(crate) vehicle: Vehicle,
     /// The track below it.
-    pub track: Track,
+    pub(crate) track: Track,
     /// C_H (N/m^1.5).
-    pub hertz_constant_n_m1_5: f64,
+    pub(crate) hertz_constant_n_m1_5: f64,
     /// The wheel flat.
-    pub flat: Flat,
+    pub(crate) flat: Flat,
     /// V (m/s).
-    pub speed_m_s: f64,
+    pub(crate) speed_m_s: f64,
     /// How long the run lasts.
-    pub run: RunLength,
+    pub(crate) run: RunLength,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Problem {
+    /// The vehicle above the contact.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The track below it.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// C_H (N/m^1.5).
+    pub fn hertz_constant_n_m1_5(&self) -> f64 {
+        self.hertz_constant_n_m1_5
+    }
+
+    /// The wheel flat.
+    pub fn flat(&self) -> &Flat {
+        &self.flat
+    }
+
+    /// V (m/s).
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed_m_s
+    }
+
+    /// How long the run lasts.
+    pub fn run(&self) -> RunLength {
+        self.run
+    }
 }
 
 impl Problem {
@@ -66,37 +101,60 @@ pub enum SolverMethod {
     Fast,
 }
 
-impl SolverMethod {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["fast", "literal"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "fast" => Some(SolverMethod::Fast),
-            "literal" => Some(SolverMethod::Literal),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            SolverMethod::Fast => "fast",
-            SolverMethod::Literal => "literal",
-        }
-    }
-}
+crate::choice::choice_names! { SolverMethod {
+    Fast => "fast",
+    Literal => "literal",
+} }
 
 /// The numerical settings: time step, Green's-function horizon and frequency grid, algorithm.
+///
+/// Invariant: built by [`crate::Case::resolve`], which checks them together (Δt against the
+/// horizon, the grid and the flat); the fields are private to the crate (read them with the
+/// accessors of the same names), and [`Method::with_solver`] is the one change allowed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Method {
     /// Δt (s).
-    pub time_step_s: f64,
+    pub(crate) time_step_s: f64,
     /// T: the track Green's function is zero beyond this lag (s).
-    pub green_horizon_s: f64,
+    pub(crate) green_horizon_s: f64,
     /// Upper limit of the inverse Fourier integral (Hz).
-    pub green_max_frequency_hz: f64,
+    pub(crate) green_max_frequency_hz: f64,
     /// Its frequency step (Hz).
-    pub green_frequency_step_hz: f64,
+    pub(crate) green_frequency_step_hz: f64,
     /// The time-stepping algorithm.
-    pub solver: SolverMethod,
+    pub(crate) solver: SolverMethod,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Method {
+    /// The same settings with another time-stepping algorithm (any setting valid for one is valid
+    /// for the other).
+    pub fn with_solver(self, solver: SolverMethod) -> Method {
+        Method { solver, ..self }
+    }
+
+    /// Δt (s).
+    pub fn time_step_s(&self) -> f64 {
+        self.time_step_s
+    }
+
+    /// T: the track Green's function is zero beyond this lag (s).
+    pub fn green_horizon_s(&self) -> f64 {
+        self.green_horizon_s
+    }
+
+    /// Upper limit of the inverse Fourier integral (Hz).
+    pub fn green_max_frequency_hz(&self) -> f64 {
+        self.green_max_frequency_hz
+    }
+
+    /// Its frequency step (Hz).
+    pub fn green_frequency_step_hz(&self) -> f64 {
+        self.green_frequency_step_hz
+    }
+
+    /// The time-stepping algorithm.
+    pub fn solver(&self) -> SolverMethod {
+        self.solver
+    }
 }

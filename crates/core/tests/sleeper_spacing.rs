@@ -9,7 +9,7 @@ use wheelflat_core::{solve, Case, Error, Rail, Timoshenko, Track};
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
 fn track() -> Track {
-    Case::default().resolve().unwrap().0.track
+    *Case::default().resolve().unwrap().0.track()
 }
 
 fn section() -> Timoshenko {

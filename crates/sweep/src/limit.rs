@@ -21,7 +21,7 @@
 //! values closer than `resolution` is not seen. The scan stops at its first exceedance, so every
 //! scan value below `limit_value` is at or below the threshold.
 
-use crate::cache::GreenCache;
+use crate::cache::{GreenCache, PrepareInParallel};
 use crate::columns::POINT_COLUMN;
 pub use crate::columns::{
     Status, EVALUATIONS_COLUMN, EXCEEDED_AT_FROM, EXCEEDED_VALUE_COLUMN, LIMIT_VALUE_COLUMN, NEVER_EXCEEDED,

@@ -194,8 +194,8 @@ pub struct GreenSamples {
 /// The complex products [`GreenSamples::new`] computes: two functions, each at every sample up
 /// to 0.9/df and each sample a sum over the frequencies up to the highest. It grows as 1/df².
 pub fn green_samples_work(method: &Method) -> f64 {
-    let samples = (0.9 / method.green_frequency_step_hz / method.time_step_s).floor() + 1.0;
-    let frequencies = method.green_max_frequency_hz / method.green_frequency_step_hz + 1.0;
+    let samples = (0.9 / method.green_frequency_step_hz() / method.time_step_s()).floor() + 1.0;
+    let frequencies = method.green_max_frequency_hz() / method.green_frequency_step_hz() + 1.0;
     2.0 * samples * frequencies
 }
 
@@ -207,7 +207,7 @@ pub fn check_green_samples(method: &Method) -> Result<(), wheelflat_core::Error>
     if work <= MAX_GREEN_WORK {
         return Ok(());
     }
-    let (df, dt, f_max) = (method.green_frequency_step_hz, method.time_step_s, method.green_max_frequency_hz);
+    let (df, dt, f_max) = (method.green_frequency_step_hz(), method.time_step_s(), method.green_max_frequency_hz());
     // work ≈ 2 · (0.9 / (df·dt)) · (f_max / df): the step at which it equals the bound.
     let df_min = (2.0 * 0.9 * f_max / (dt * MAX_GREEN_WORK)).sqrt();
     Err(wheelflat_core::Error::invalid(
@@ -226,12 +226,12 @@ impl GreenSamples {
     /// refused (bad input) when that costs more than [`check_green_samples`] allows.
     pub fn new(problem: &Problem, method: &Method) -> Result<GreenSamples, SweepError> {
         check_green_samples(method).map_err(|e| SweepError::Input(e.to_string()))?;
-        let plan = TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
-        let dt = method.time_step_s;
-        let n = (0.9 / method.green_frequency_step_hz / dt).floor() as usize;
+        let plan = TrackGreen::new(problem.track(), method.green_max_frequency_hz(), method.green_frequency_step_hz());
+        let dt = method.time_step_s();
+        let n = (0.9 / method.green_frequency_step_hz() / dt).floor() as usize;
         let t_s: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
         let green_m_n_s = t_s.iter().map(|&t| plan.green(0.0, t)).collect();
-        let moving_green_m_n_s = t_s.iter().map(|&t| plan.green(problem.speed_m_s * t, t)).collect();
+        let moving_green_m_n_s = t_s.iter().map(|&t| plan.green(problem.speed_m_s() * t, t)).collect();
         Ok(GreenSamples { t_s, green_m_n_s, moving_green_m_n_s })
     }
 
@@ -307,12 +307,12 @@ pub fn write_green_discrete(
         )));
     }
     let input = |e: wheelflat_core::Error| SweepError::Input(e.to_string());
-    let track = DiscreteTrack::new(problem.track, d, 0.0).map_err(input)?;
-    let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+    let track = DiscreteTrack::new(*problem.track(), d, 0.0).map_err(input)?;
+    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
     let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule: FrequencyRule::EdgeCorrected };
-    let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+    let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
     let point = track.moving_green(0.0, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
-    let moving = track.moving_green(problem.speed_m_s, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
+    let moving = track.moving_green(problem.speed_m_s(), dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
     let t_s: Vec<f64> = (0..point.len()).map(|k| k as f64 * dt).collect();
     let samples = GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving };
     let peak = samples.peak();

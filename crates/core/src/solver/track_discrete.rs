@@ -35,11 +35,12 @@
 //! and the horizon only, so a sweep's cache holds them once per track and every speed's
 //! [`DiscretePlan`] shares them; the displacement and moment kernels are per speed.
 
+pub(crate) use super::loads::SleeperLoads;
 use super::loads::{Loads, Wanted};
 use super::{
-    check_tail, run, AllLoads, EveryNode, Prediction, RailAt, Record, Run, Side, SpeedPlan, TrackLoads, TrackModel,
+    check_tail, run, AllLoads, ContactKernel, EveryNode, Prediction, RailAt, Record, Run, Side, TrackLoads, TrackModel,
 };
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::{MovingGreen, Sleepers, Support, Track};
@@ -194,7 +195,7 @@ impl DiscretePlan {
         if sleepers.track != at_offset_zero(track) || sleepers.grid_hz != (max_frequency_hz, frequency_step_hz) {
             return Err(Error::invalid(
                 "track",
-                format!("{track:?} on 0-{max_frequency_hz} Hz step {frequency_step_hz} Hz"),
+                format!("{track:?} on 0-{} Hz step {} Hz", max_frequency_hz.shown(), frequency_step_hz.shown()),
                 format!("the sleeper kernels given are for another, {:?} on {:?} Hz", sleepers.track, sleepers.grid_hz),
             ));
         }
@@ -254,7 +255,7 @@ impl BackToFront {
 /// the moment's by partitioned FFT convolution (`fft.rs`), the same sums up to rounding, and the
 /// sleepers' forces by their kernels' exponential fits (`sleeper_fit.rs`) when the track has one.
 impl TrackModel for DiscretePlan {
-    fn solve<R: Record>(&self, _: &SpeedPlan, problem: &Problem, method: &Method) -> Result<Run<R>> {
+    fn solve<R: Record>(&self, _: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let Some(sleepers) = sleepers(&problem.track) else {
             return Err(Error::invalid("support", "\"continuous\"", "this speed plan was made for discrete sleepers"));
         };
@@ -777,6 +778,26 @@ impl SleeperKernels {
     pub fn is_for(&self, dt_s: f64, horizon_s: f64) -> bool {
         self.dt_s == dt_s && self.horizon_s == horizon_s
     }
+
+    /// The track they were tabulated for, its sleepers at offset 0.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// Δt (s).
+    pub fn time_step_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// T, the horizon (s).
+    pub fn horizon_s(&self) -> f64 {
+        self.horizon_s
+    }
+
+    /// The frequency grid (f_max, df) (Hz).
+    pub fn frequency_grid_hz(&self) -> (f64, f64) {
+        self.grid_hz
+    }
 }
 
 /// The fits of a [`SleeperKernels`], made on first use. They follow from the kernels, so they take
@@ -787,20 +808,6 @@ struct LazyFits(OnceLock<std::result::Result<SleeperFits, String>>);
 impl PartialEq for LazyFits {
     fn eq(&self, _: &LazyFits) -> bool {
         true
-    }
-}
-
-/// The largest rail-seat and ballast forces over the reported sleepers at every step (N).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct SleeperLoads {
-    pub rail_seat: Vec<f64>,
-    pub ballast: Vec<f64>,
-}
-
-impl SleeperLoads {
-    /// Not computed: NaN.
-    pub fn unknown(n: usize) -> SleeperLoads {
-        SleeperLoads { rail_seat: vec![f64::NAN; n], ballast: vec![f64::NAN; n] }
     }
 }
 

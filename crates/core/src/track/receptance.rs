@@ -21,51 +21,91 @@ pub enum RailModel {
     Timoshenko,
 }
 
-impl RailModel {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["euler", "timoshenko"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "euler" => Some(RailModel::Euler),
-            "timoshenko" => Some(RailModel::Timoshenko),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            RailModel::Euler => "euler",
-            RailModel::Timoshenko => "timoshenko",
-        }
-    }
-}
+crate::choice::choice_names! { RailModel {
+    Euler => "euler",
+    Timoshenko => "timoshenko",
+} }
 
 /// The track's parameters, all per metre of rail (MODEL.md).
 ///
-/// Invariant: E, I, masses and stiffnesses are positive; dampings are 0 or above, not both 0.
+/// Invariant: E, I, masses and stiffnesses are positive; dampings are 0 or above, not both 0
+/// (checked by [`crate::Case::resolve`], the only way to a track: the fields are private to the
+/// crate, read by accessors of the same names).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Track {
     /// E (Pa).
-    pub rail_youngs_modulus_pa: f64,
+    pub(crate) rail_youngs_modulus_pa: f64,
     /// I (m⁴).
-    pub rail_second_moment_m4: f64,
+    pub(crate) rail_second_moment_m4: f64,
     /// mr (kg/m).
-    pub rail_mass_kg_m: f64,
+    pub(crate) rail_mass_kg_m: f64,
     /// kr (N/m²).
-    pub pad_stiffness_n_m2: f64,
+    pub(crate) pad_stiffness_n_m2: f64,
     /// cr (N·s/m²).
-    pub pad_damping_n_s_m2: f64,
+    pub(crate) pad_damping_n_s_m2: f64,
     /// ms (kg/m).
-    pub sleeper_mass_kg_m: f64,
+    pub(crate) sleeper_mass_kg_m: f64,
     /// kb (N/m²).
-    pub ballast_stiffness_n_m2: f64,
+    pub(crate) ballast_stiffness_n_m2: f64,
     /// cb (N·s/m²).
-    pub ballast_damping_n_s_m2: f64,
+    pub(crate) ballast_damping_n_s_m2: f64,
     /// The rail's beam model.
-    pub rail: Rail,
+    pub(crate) rail: Rail,
     /// The rail's support: the continuous foundation or discrete sleepers.
-    pub support: super::Support,
+    pub(crate) support: super::Support,
+}
+
+/// Read access to the fields (they are private: the invariants above hold for every value).
+impl Track {
+    /// E (Pa).
+    pub fn rail_youngs_modulus_pa(&self) -> f64 {
+        self.rail_youngs_modulus_pa
+    }
+
+    /// I (m⁴).
+    pub fn rail_second_moment_m4(&self) -> f64 {
+        self.rail_second_moment_m4
+    }
+
+    /// mr (kg/m).
+    pub fn rail_mass_kg_m(&self) -> f64 {
+        self.rail_mass_kg_m
+    }
+
+    /// kr (N/m²).
+    pub fn pad_stiffness_n_m2(&self) -> f64 {
+        self.pad_stiffness_n_m2
+    }
+
+    /// cr (N·s/m²).
+    pub fn pad_damping_n_s_m2(&self) -> f64 {
+        self.pad_damping_n_s_m2
+    }
+
+    /// ms (kg/m).
+    pub fn sleeper_mass_kg_m(&self) -> f64 {
+        self.sleeper_mass_kg_m
+    }
+
+    /// kb (N/m²).
+    pub fn ballast_stiffness_n_m2(&self) -> f64 {
+        self.ballast_stiffness_n_m2
+    }
+
+    /// cb (N·s/m²).
+    pub fn ballast_damping_n_s_m2(&self) -> f64 {
+        self.ballast_damping_n_s_m2
+    }
+
+    /// The rail's beam model.
+    pub fn rail(&self) -> Rail {
+        self.rail
+    }
+
+    /// The rail's support: the continuous foundation or discrete sleepers.
+    pub fn support(&self) -> super::Support {
+        self.support
+    }
 }
 
 impl Track {
@@ -156,7 +196,7 @@ impl Track {
     ///
     /// ```
     /// use wheelflat_core::Track;
-    /// let track = wheelflat_core::Case::default().resolve().unwrap().0.track;
+    /// let track = *wheelflat_core::Case::default().resolve().unwrap().0.track();
     /// // At ω = 0 the point receptance is the static compliance of the beam on the foundation.
     /// let g0 = track.receptance(0.0, 0.0);
     /// assert!((g0.re - track.static_deflection(1.0)).abs() < 1e-9 * g0.re);

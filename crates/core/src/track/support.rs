@@ -14,7 +14,9 @@ pub enum Support {
 /// Where the sleepers of a discretely supported track are.
 ///
 /// Invariant: the spacing is finite and above 0, the offset in [0, spacing) (checked by
-/// [`crate::Case::resolve`] and [`super::discrete::DiscreteTrack::new`]).
+/// [`crate::Case::resolve`] and [`super::discrete::DiscreteTrack::new`]). Plain data with public
+/// fields, unlike [`super::Track`]: a value built by hand is checked where a track is made from it,
+/// and inside a `Track` it is always valid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sleepers {
     /// d (m).
@@ -32,22 +34,7 @@ pub enum SupportModel {
     Discrete,
 }
 
-impl SupportModel {
-    /// The names used in case files.
-    pub const NAMES: [&'static str; 2] = ["continuous", "discrete"];
-    /// Parses a case-file name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "continuous" => Some(SupportModel::Continuous),
-            "discrete" => Some(SupportModel::Discrete),
-            _ => None,
-        }
-    }
-    /// The case-file name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            SupportModel::Continuous => "continuous",
-            SupportModel::Discrete => "discrete",
-        }
-    }
-}
+crate::choice::choice_names! { SupportModel {
+    Continuous => "continuous",
+    Discrete => "discrete",
+} }

@@ -29,7 +29,7 @@ pub use rows::schema;
 pub(crate) use rows::test_rows;
 use rows::{row, rows_to_table};
 
-use crate::cache::GreenCache;
+use crate::cache::{GreenCache, PrepareInParallel};
 use crate::columns;
 use crate::engine::guarded;
 use crate::job::fault::Fault;
