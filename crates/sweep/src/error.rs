@@ -30,6 +30,10 @@ pub enum SweepError {
     /// A chart could not be drawn or written.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// The caller cancelled the run ([`crate::job::Control::cancel`]): the chunks finished are
+    /// saved as checkpoints, which a resumed run continues.
+    #[error("cancelled: the points computed are saved as checkpoints; resume to continue")]
+    Cancelled,
     /// Something the run needed failed, not tied to one file (such as running `sbatch`).
     #[error("{0}")]
     Run(String),

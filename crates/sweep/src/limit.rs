@@ -30,7 +30,8 @@ pub use crate::columns::{
 use crate::engine::{guarded, solve_point};
 use crate::error::SweepError;
 use crate::job::fault::Fault;
-use crate::job::{check_same_run, chunks, manifest, Job, JobSpec, Parts, Start};
+pub use crate::job::Control;
+use crate::job::{check_same_run, chunks, manifest, Job, JobSpec, Parts, Start, Tally};
 use crate::plot::{self, Series};
 use crate::study::{metadata, Study};
 pub use crate::study::{Limit, LIMIT_KEYS};
@@ -319,6 +320,18 @@ fn results_of(table: &Table) -> Vec<LimitResult> {
 /// left-over checkpoints without `--resume`. The checkpoints are removed once the table is
 /// written. `--shard` is refused (bad input).
 pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Result<LimitReport, SweepError> {
+    run_limit_study_with(study, opts, Control::default())
+}
+
+/// [`run_limit_study`], watched and stoppable through `control` ([`Control`]; progress counts
+/// combinations): a cancelled run saves its finished chunks and ends with
+/// [`SweepError::Cancelled`], a folder `resume` continues. What the Python binding's
+/// `wheelflat.limit(study, out=...)` does.
+pub fn run_limit_study_with(
+    study: &Study,
+    opts: &LimitOptions,
+    control: Control,
+) -> std::result::Result<LimitReport, SweepError> {
     let start = Instant::now();
     let limit = study.limit.as_ref().ok_or_else(|| SweepError::Input("the study has no limit block".into()))?;
     if opts.shard.is_some() {
@@ -358,18 +371,15 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
     let todo: Vec<usize> = (0..all.len()).filter(|&c| !all[c].clone().all(|i| saved.contains_key(&i))).collect();
     let cache = GreenCache::new();
     if !todo.is_empty() {
-        // The scan's plans, built in parallel before the searches (half the cache: the rest on demand).
-        let scan = limit.scan_values();
-        let points = scan.iter().flat_map(|&v| (0..study.count()).map(move |index| (index, v)));
-        let cases = points.filter_map(|(index, v)| case_at(study, limit, index, v).and_then(|c| c.resolve()).ok());
-        cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES / 2);
+        prepare_scan(study, limit, &cache);
     }
+    let tally = Tally::new(control, count - todo.iter().map(|&c| all[c].len()).sum::<usize>(), count, None);
     // Chunks of combinations in parallel, each saved as its own checkpoint part once searched.
     let computed: Vec<(usize, LimitResult)> = todo
         .par_iter()
         .map(|&c| -> std::result::Result<Vec<(usize, LimitResult)>, SweepError> {
             let range = all[c].clone();
-            let results: Vec<LimitResult> = range.clone().map(|i| search(study, limit, &cache, i)).collect();
+            let results = search_chunk(study, limit, &cache, range.clone(), &tally).ok_or(SweepError::Cancelled)?;
             parts.save(&mut [(c, &part_table(range.clone(), &results))])?;
             Ok(range.zip(results).collect())
         })
@@ -377,6 +387,7 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
         .into_iter()
         .flatten()
         .collect();
+    drop(tally);
     let computed_combinations = computed.len();
     saved.extend(computed);
     let results: Vec<LimitResult> = (0..count)
@@ -403,6 +414,51 @@ pub fn run_limit_study(study: &Study, opts: &LimitOptions) -> std::result::Resul
         chart,
         printed: (results.len() <= MAX_PRINTED_ROWS).then(|| table_text(study, limit, &table)),
     })
+}
+
+/// Runs a limit study in memory and returns its table: the rows `limits.parquet` would hold, the
+/// same bits, with nothing written to disk. Watched and stoppable through `control`; a cancelled
+/// run returns [`SweepError::Cancelled`] and keeps nothing. What the Python binding's
+/// `wheelflat.limit(study)` does.
+pub fn limit_table(study: &Study, control: Control) -> std::result::Result<Table, SweepError> {
+    let limit = study.limit.as_ref().ok_or_else(|| SweepError::Input("the study has no limit block".into()))?;
+    check_cases(study, limit).map_err(|e| SweepError::Input(e.to_string()))?;
+    let all = chunks(study.count());
+    let cache = GreenCache::new();
+    prepare_scan(study, limit, &cache);
+    let tally = Tally::new(control, 0, study.count(), None);
+    let results: Option<Vec<Vec<LimitResult>>> =
+        all.par_iter().map(|range| search_chunk(study, limit, &cache, range.clone(), &tally)).collect();
+    let results: Vec<LimitResult> = results.ok_or(SweepError::Cancelled)?.into_iter().flatten().collect();
+    Ok(limits_table(study, limit, &results))
+}
+
+/// The scan's plans, built in parallel before the searches (half the cache: the rest on demand).
+fn prepare_scan(study: &Study, limit: &Limit, cache: &GreenCache) {
+    let scan = limit.scan_values();
+    let points = scan.iter().flat_map(|&v| (0..study.count()).map(move |index| (index, v)));
+    let cases = points.filter_map(|(index, v)| case_at(study, limit, index, v).and_then(|c| c.resolve()).ok());
+    cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES / 2);
+}
+
+/// The searches of the combinations `range` (one chunk), or `None` when the run is cancelled
+/// before one of them.
+fn search_chunk(
+    study: &Study,
+    limit: &Limit,
+    cache: &GreenCache,
+    range: std::ops::Range<usize>,
+    tally: &Tally,
+) -> Option<Vec<LimitResult>> {
+    let mut results = Vec::with_capacity(range.len());
+    for i in range {
+        if tally.cancelled() {
+            return None;
+        }
+        results.push(search(study, limit, cache, i));
+        tally.one_done();
+    }
+    Some(results)
 }
 
 /// The swept names the chart and the printed table show: the first name of each axis (a zip

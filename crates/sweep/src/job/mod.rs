@@ -12,7 +12,10 @@
 //! table (charts, dataset) are under it too.
 //!
 //! What a job computes is the caller's: a sweep's rows ([`crate::sweep`]), a limit study's
-//! searches ([`crate::limit`]). Tests make a job stop, fail or wait at a chosen part with
+//! searches ([`crate::limit`]). A caller (the Python binding) watches and stops a run through its
+//! [`Control`]: a progress callback, and a cancel flag looked at before each point. A cancelled
+//! run saves the chunks it finished and ends with [`SweepError::Cancelled`], leaving its folder
+//! as a killed run leaves it: the manifest and the parts, which `--resume` continues. Tests make a job stop, fail or wait at a chosen part with
 //! `WHEELFLAT_FAULT` ([`fault`]).
 
 pub mod chunks;
@@ -28,6 +31,84 @@ use crate::lock::OutputLock;
 use crate::study::Study;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// How a caller watches and stops a run (none of it by default: what the binary does).
+#[derive(Clone, Copy, Default)]
+pub struct Control<'a> {
+    /// Called from the workers after each point as `(done, total)`: the points (a limit study's
+    /// combinations) of this run's share finished so far, those of the checkpoints included.
+    pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+    /// Set by the caller to stop the run: the workers look at it before each point, an unfinished
+    /// chunk is dropped, the finished ones are saved, and the run ends with
+    /// [`SweepError::Cancelled`].
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+impl std::fmt::Debug for Control<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Control")
+            .field("progress", &self.progress.is_some())
+            .field("cancel", &self.cancel.map(|c| c.load(Ordering::Relaxed)))
+            .finish()
+    }
+}
+
+impl Control<'_> {
+    /// Whether the caller has asked the run to stop.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+}
+
+/// A run's count of finished points, told to its [`Control`] and to its progress bar.
+pub(crate) struct Tally<'a> {
+    control: Control<'a>,
+    done: AtomicUsize,
+    total: usize,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl<'a> Tally<'a> {
+    /// `done` of `total` points already finished; a bar on stderr labelled `label` if one is given.
+    pub(crate) fn new(control: Control<'a>, done: usize, total: usize, label: Option<&str>) -> Tally<'a> {
+        let bar = label.map(|label| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            let template = format!("{{bar:40}} {{pos}}/{{len}} {label}  {{per_sec}}  ETA {{eta}}");
+            bar.set_style(indicatif::ProgressStyle::with_template(&template).expect("template"));
+            bar.set_position(done as u64);
+            bar
+        });
+        if let Some(report) = control.progress {
+            report(done, total);
+        }
+        Tally { control, done: AtomicUsize::new(done), total, bar }
+    }
+
+    /// Whether the caller has asked the run to stop (looked at before each point).
+    pub(crate) fn cancelled(&self) -> bool {
+        self.control.cancelled()
+    }
+
+    /// One more point finished.
+    pub(crate) fn one_done(&self) {
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some(b) = &self.bar {
+            b.inc(1);
+        }
+        if let Some(report) = self.control.progress {
+            report(done, self.total);
+        }
+    }
+}
+
+impl Drop for Tally<'_> {
+    fn drop(&mut self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
 
 /// What a job is, for [`Job::open`].
 #[derive(Debug, Clone)]

@@ -33,10 +33,12 @@ use crate::cache::{GreenCache, PrepareInParallel};
 use crate::columns;
 use crate::engine::guarded;
 use crate::job::fault::Fault;
-use crate::job::{manifest, Job, JobSpec, Start};
+pub use crate::job::Control;
+use crate::job::{manifest, Job, JobSpec, Start, Tally};
 use crate::outputs::{finish_outputs, Finished};
 use crate::study::Study;
-use crate::table::{read_parquet, Table};
+use crate::table::{read_parquet, Kind, Table};
+use rayon::prelude::*;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -91,24 +93,94 @@ fn finished(study: &Study, job: &Job, start: Instant) -> Result<SweepReport, Swe
 /// Runs a study (or one shard of it) and writes its Parquet file; see the module docs. Holds the
 /// lock of its output ([`crate::lock`]) while it runs: a second run on the same output is refused.
 pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport, SweepError> {
+    run_sweep_with(study, opts, Control::default())
+}
+
+/// [`run_sweep`], watched and stoppable through `control` ([`Control`]): a cancelled run saves
+/// its finished chunks and ends with [`SweepError::Cancelled`], a folder `resume` continues.
+pub fn run_sweep_with(study: &Study, opts: &SweepOptions, control: Control) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
     let (job, how) = open(study, opts)?;
-    run_job(study, opts, &job, how, start)
+    run_job(study, opts, &job, how, start, control)
 }
 
 /// [`run_sweep`], then, for a whole study (not a shard), the files after `peaks.parquet`: its
 /// chart, dataset and design answer ([`finish_outputs`]), all under the output's lock. What
 /// `wheelflat sweep` does.
 pub fn run_sweep_and_finish(study: &Study, opts: &SweepOptions) -> Result<(SweepReport, Option<Finished>), SweepError> {
+    run_sweep_and_finish_with(study, opts, Control::default())
+}
+
+/// [`run_sweep_and_finish`], watched and stoppable through `control` (see [`run_sweep_with`]):
+/// what the Python binding's `wheelflat.sweep(study, out=...)` does.
+pub fn run_sweep_and_finish_with(
+    study: &Study,
+    opts: &SweepOptions,
+    control: Control,
+) -> Result<(SweepReport, Option<Finished>), SweepError> {
     let start = Instant::now();
     let (job, how) = open(study, opts)?;
-    let report = run_job(study, opts, &job, how, start)?;
+    let report = run_job(study, opts, &job, how, start, control)?;
     let finished = match opts.shard {
         None => Some(finish_outputs(study, &opts.out_dir)?),
         Some(_) => None,
     };
     drop(job); // the lock, held until the last file is written
     Ok((report, finished))
+}
+
+/// Runs a whole study in memory and returns its table: the rows `peaks.parquet` would hold, the
+/// same bits, with nothing written to disk (no folder, no lock, no checkpoints). Watched and
+/// stoppable through `control`; a cancelled run returns [`SweepError::Cancelled`] and keeps
+/// nothing. What the Python binding's `wheelflat.sweep(study)` does.
+pub fn sweep_table(study: &Study, control: Control) -> Result<Table, SweepError> {
+    study.check_points().map_err(|e| SweepError::Input(e.to_string()))?;
+    let all = chunks(study.count());
+    let todo: Vec<usize> = (0..all.len()).collect();
+    let cache = GreenCache::new();
+    prepare(study, &all, &todo, &cache);
+    let (columns, fault) = (schema(), Fault::from_env().unwrap_or_default());
+    let tally = Tally::new(control, 0, study.count(), None);
+    let tables: Option<Vec<Table>> =
+        todo.par_iter().map(|&c| compute_chunk(study, &columns, all[c].clone(), &cache, fault, &tally)).collect();
+    let tables = tables.ok_or(SweepError::Cancelled)?;
+    if tables.is_empty() {
+        return Ok(rows_to_table(&columns, &[]));
+    }
+    Ok(Table::concat(&tables.iter().collect::<Vec<_>>())?)
+}
+
+/// The plans of the chunks `todo`'s points, built in parallel before they run.
+fn prepare(study: &Study, all: &[std::ops::Range<usize>], todo: &[usize], cache: &GreenCache) {
+    let indices = todo.iter().flat_map(|&c| all[c].clone());
+    let cases = indices.filter_map(|i| study.case(i).and_then(|case| case.resolve()).ok());
+    cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES);
+}
+
+/// The rows of the points `range` (one chunk), or `None` when the run is cancelled before one of
+/// them.
+fn compute_chunk(
+    study: &Study,
+    columns: &[(String, Kind)],
+    range: std::ops::Range<usize>,
+    cache: &GreenCache,
+    fault: Fault,
+    tally: &Tally,
+) -> Option<Table> {
+    let mut rows: Vec<Vec<Value>> = Vec::with_capacity(range.len());
+    for i in range {
+        if tally.cancelled() {
+            return None;
+        }
+        let case = study.case(i).expect("checked above");
+        let outcome = guarded(|| {
+            fault.at_point(i);
+            solve_point(cache, &case)
+        });
+        tally.one_done();
+        rows.push(row(columns, i, &case, &outcome));
+    }
+    Some(rows_to_table(columns, &rows))
 }
 
 /// Checks every point before any work starts, then opens the job (the folder checked, its lock
@@ -137,6 +209,7 @@ fn run_job(
     job: &Job,
     how: Start,
     start: Instant,
+    control: Control,
 ) -> Result<SweepReport, SweepError> {
     if how == Start::Finished {
         // A finished run: accept it if it is of this study and engine, compute nothing.
@@ -153,22 +226,10 @@ fn run_job(
     let saved = parts.saved()?;
     let todo: Vec<usize> = mine.iter().copied().filter(|c| !saved.contains_key(c)).collect();
     let points: usize = mine.iter().map(|&c| all[c].len()).sum();
-    let bar = if opts.progress {
-        let bar = indicatif::ProgressBar::new(points as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}")
-                .expect("template"),
-        );
-        bar.set_position((points - todo.iter().map(|&c| all[c].len()).sum::<usize>()) as u64);
-        Some(bar)
-    } else {
-        None
-    };
+    let done_before = points - todo.iter().map(|&c| all[c].len()).sum::<usize>();
+    let tally = Tally::new(control, done_before, points, opts.progress.then_some("points"));
     let cache = GreenCache::new();
-    // The points' plans, built in parallel before they run.
-    let indices = todo.iter().flat_map(|&c| all[c].clone());
-    let cases = indices.filter_map(|i| study.case(i).and_then(|case| case.resolve()).ok());
-    cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES);
+    prepare(study, &all, &todo, &cache);
     let computed = AtomicUsize::new(0);
     let columns = schema();
     let fault = Fault::from_env().unwrap_or_default();
@@ -183,26 +244,15 @@ fn run_job(
         rayon::scope(|s| {
             for _ in 0..threads {
                 let tx = tx.clone();
-                let (next, all, todo, columns, cache, bar, computed) =
-                    (&next, &all, &todo, &columns, &cache, &bar, &computed);
+                let (next, all, todo, columns, cache, tally, computed) =
+                    (&next, &all, &todo, &columns, &cache, &tally, &computed);
                 s.spawn(move |_| {
                     while let Some(&c) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
-                        let rows: Vec<Vec<Value>> = all[c]
-                            .clone()
-                            .map(|i| {
-                                let case = study.case(i).expect("checked above");
-                                let outcome = guarded(|| {
-                                    fault.at_point(i);
-                                    solve_point(cache, &case)
-                                });
-                                if let Some(b) = bar {
-                                    b.inc(1);
-                                }
-                                row(columns, i, &case, &outcome)
-                            })
-                            .collect();
-                        computed.fetch_add(rows.len(), Ordering::Relaxed);
-                        if tx.send((c, rows_to_table(columns, &rows))).is_err() {
+                        let Some(table) = compute_chunk(study, columns, all[c].clone(), cache, fault, tally) else {
+                            break; // cancelled: the chunk is not finished
+                        };
+                        computed.fetch_add(table.rows(), Ordering::Relaxed);
+                        if tx.send((c, table)).is_err() {
                             break; // the assembler has stopped on an error
                         }
                     }
@@ -212,10 +262,12 @@ fn run_job(
         drop(tx);
         assembler.join().expect("the assembler does not panic")
     });
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let failures = assembled?;
+    drop(tally);
+    let failures = match assembled {
+        // The assembler saved every chunk it was sent and stopped short of the output.
+        Err(_) if control.cancelled() => return Err(SweepError::Cancelled),
+        other => other?,
+    };
     job.retire()?;
     Ok(SweepReport {
         points,
