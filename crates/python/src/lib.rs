@@ -20,20 +20,16 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use serde_json::{json, Map, Value};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{mpsc, Mutex};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
-use wheelflat_core::{Case, Error, History, Summary};
-use wheelflat_sweep::cache::{GreenCache, MAX_MOVING_ENTRIES};
-use wheelflat_sweep::limit::{self as limits, LimitOptions, LimitResult};
+use wheelflat_core::{Case, Error, History};
+use wheelflat_sweep::limit::{self as limits, LimitOptions};
 use wheelflat_sweep::study::Study;
-use wheelflat_sweep::sweep::{
-    chunk_points, chunks, metadata, output_name, run_sweep_and_finish, schema, solve_point, Parts, SweepError,
-    SweepOptions, PART_POINTS, POINT_COLUMN, REQUESTED_PASSAGES_COLUMN, STATUS_COLUMN,
-};
-use wheelflat_sweep::table::{read_parquet, write_parquet, Column, Kind, Table};
-use wheelflat_sweep::{atomic, error_chain, lock::OutputLock, outputs};
+use wheelflat_sweep::sweep::{run_sweep_and_finish_with, sweep_table, Control, SweepError, SweepOptions};
+use wheelflat_sweep::table::{read_parquet, Column, Table};
+use wheelflat_sweep::{error_chain, outputs};
 
 pyo3::create_exception!(
     _wheelflat,
@@ -193,7 +189,7 @@ fn green<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let case = build_case(case_text, origin, overrides)?;
     let (problem, method) = case.resolve().map_err(|e| core_err(origin, e))?;
-    let samples = match problem.track.support {
+    let samples = match problem.track().support() {
         wheelflat_core::Support::Discrete(sleepers) => {
             use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule};
             let d = sleepers.sleeper_spacing_m;
@@ -203,15 +199,15 @@ fn green<'py>(
             }
             py.detach(|| -> Result<outputs::GreenSamples, Error> {
                 // As `wheelflat green` on sleepers (wheelflat_sweep::outputs::write_green_discrete).
-                let track = DiscreteTrack::new(problem.track, d, 0.0)?;
+                let track = DiscreteTrack::new(problem.track().clone(), d, 0.0)?;
                 let grid = FrequencyGrid {
-                    max_frequency_hz: method.green_max_frequency_hz,
-                    frequency_step_hz: method.green_frequency_step_hz,
+                    max_frequency_hz: method.green_max_frequency_hz(),
+                    frequency_step_hz: method.green_frequency_step_hz(),
                     rule: FrequencyRule::EdgeCorrected,
                 };
-                let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+                let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
                 let point = track.moving_green(0.0, dt, horizon, &grid, &[xi])?.samples.remove(0);
-                let moving = track.moving_green(problem.speed_m_s, dt, horizon, &grid, &[xi])?.samples.remove(0);
+                let moving = track.moving_green(problem.speed_m_s(), dt, horizon, &grid, &[xi])?.samples.remove(0);
                 let t_s = (0..point.len()).map(|k| k as f64 * dt).collect();
                 Ok(outputs::GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving })
             })
@@ -221,7 +217,7 @@ fn green<'py>(
             if let Some(x) = bay_position_m {
                 return Err(input(format!("bay_position_m = {x}: only for a case with support = \"discrete\"")));
             }
-            py.detach(|| outputs::GreenSamples::new(&problem, &method))
+            py.detach(|| outputs::GreenSamples::new(&problem, &method)).map_err(|e| sweep_err(origin, e))?
         }
     };
     let out = PyDict::new(py);
@@ -342,69 +338,38 @@ fn table_to_py<'py>(py: Python<'py>, table: &Table) -> PyResult<Vec<(String, Bou
         .collect()
 }
 
-/// One point's row of a sweep's table: what `wheelflat_sweep::sweep`'s (crate-private) `row` and
-/// `rows_to_table` make, column for column.
-fn point_row(columns: &[(String, Kind)], index: usize, case: &Case, outcome: &Result<Summary, Error>) -> Vec<Value> {
-    let filled = case.to_json();
-    columns
-        .iter()
-        .map(|(name, _)| match name.as_str() {
-            POINT_COLUMN => json!(index),
-            REQUESTED_PASSAGES_COLUMN => json!(case.flat_passages),
-            STATUS_COLUMN => json!(match outcome {
-                Ok(_) => "ok".to_string(),
-                Err(e) => e.to_string(),
-            }),
-            n => match (Summary::NAMES.iter().position(|s| *s == n), outcome) {
-                (Some(i), Ok(s)) => json!(s.values()[i]),
-                (Some(_), Err(_)) => Value::Null,
-                (None, _) => filled.get(n).cloned().unwrap_or(Value::Null),
-            },
-        })
-        .collect()
-}
-
-fn rows_to_table(columns: &[(String, Kind)], rows: &[Vec<Value>]) -> Table {
-    let mut t = Table::new();
-    for (c, (name, kind)) in columns.iter().enumerate() {
-        match kind {
-            Kind::F64 => t.push_f64(name, rows.iter().map(|r| r[c].as_f64().unwrap_or(f64::NAN)).collect()),
-            Kind::Str => t.push_str(name, rows.iter().map(|r| r[c].as_str().unwrap_or("").to_string()).collect()),
-        }
-    }
-    t
-}
-
 /// How the calling thread reports progress: a Python callable `(done, total)`, the engine's own
 /// bar on stderr, or nothing.
 struct Progress {
     callback: Option<Py<PyAny>>,
     bar: Option<indicatif::ProgressBar>,
-    total: usize,
-    shown: usize,
+    shown: (usize, usize),
 }
 
 impl Progress {
-    fn new(callback: Option<Py<PyAny>>, engine_bar: bool, total: usize, label: &str) -> Progress {
+    fn new(callback: Option<Py<PyAny>>, engine_bar: bool, label: &str) -> Progress {
         let bar = engine_bar.then(|| {
-            let bar = indicatif::ProgressBar::new(total as u64);
+            let bar = indicatif::ProgressBar::new(0);
             let template = format!("{{bar:40}} {{pos}}/{{len}} {label}  {{per_sec}}  ETA {{eta}}");
             bar.set_style(indicatif::ProgressStyle::with_template(&template).expect("template"));
             bar
         });
-        Progress { callback, bar, total, shown: usize::MAX }
+        Progress { callback, bar, shown: (usize::MAX, usize::MAX) }
     }
 
-    fn report(&mut self, py: Python<'_>, done: usize) -> PyResult<()> {
-        if done == self.shown {
+    /// Reports `done` of `total`, if the engine has said anything (`total` is `usize::MAX` until
+    /// then) and it is news.
+    fn report(&mut self, py: Python<'_>, done: usize, total: usize) -> PyResult<()> {
+        if total == usize::MAX || (done, total) == self.shown {
             return Ok(());
         }
-        self.shown = done;
+        self.shown = (done, total);
         if let Some(bar) = &self.bar {
+            bar.set_length(total as u64);
             bar.set_position(done as u64);
         }
         if let Some(cb) = &self.callback {
-            cb.call1(py, (done, self.total))?;
+            cb.call1(py, (done, total))?;
         }
         Ok(())
     }
@@ -418,109 +383,78 @@ impl Drop for Progress {
     }
 }
 
-/// Runs `work` on the chunks `todo` on a pool of `threads` (all cores when `None`), after
-/// `prepare`, and hands each finished chunk to `on_chunk` on the calling thread, which also reports
-/// progress (`done` counts the points, including those done before) and checks for signals every
-/// [`POLL`]. On an error there (Ctrl-C, a callback's exception, a failed `on_chunk`), the workers
-/// stop before their next point; the chunks they finished still reach `on_chunk`; then the first
-/// error is returned. `work` returns `None` for a chunk it stopped.
-#[allow(clippy::too_many_arguments)]
-fn run_chunks<T: Send>(
+/// Runs `work` (an entry point of `wheelflat_sweep`) with the GIL released, on a pool of
+/// `threads` (all cores when `None`), while the calling thread looks at Python every [`POLL`]:
+/// it reports the engine's progress and checks for signals. On an error there (Ctrl-C, a
+/// callback's exception) it sets the run's cancel flag, waits for the run to stop (the workers
+/// look at the flag before each point; a run into a folder saves its finished chunks, as a
+/// killed run leaves them) and returns that error.
+fn run_observed<T: Send>(
     py: Python<'_>,
     threads: Option<usize>,
-    todo: &[usize],
-    done: &AtomicUsize,
-    progress: &mut Progress,
-    prepare: impl FnOnce() + Send,
-    work: impl Fn(usize, &AtomicBool) -> Option<T> + Sync,
-    mut on_chunk: impl FnMut(usize, T) -> PyResult<()>,
-) -> PyResult<()> {
+    mut progress: Progress,
+    origin: Option<&str>,
+    work: impl FnOnce(Control) -> Result<T, SweepError> + Send,
+) -> PyResult<T> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| RunError::new_err(format!("cannot start the thread pool: {e}")))?;
     let cancel = AtomicBool::new(false);
-    let next = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::channel::<(usize, T)>();
-    let rx = Mutex::new(rx);
-    let mut error: Option<PyErr> = None;
-    let fail = |e: PyErr, error: &mut Option<PyErr>| {
-        cancel.store(true, Ordering::Relaxed);
-        error.get_or_insert(e);
+    let (done, total) = (AtomicUsize::new(0), AtomicUsize::new(usize::MAX));
+    let told = |d: usize, t: usize| {
+        done.fetch_max(d, Ordering::Relaxed);
+        total.store(t, Ordering::Relaxed);
     };
-    std::thread::scope(|scope| {
-        let (cancel, next, work) = (&cancel, &next, &work);
-        let workers = scope.spawn(move || {
-            pool.install(|| {
-                prepare();
-                let threads = rayon::current_num_threads();
-                rayon::scope(|s| {
-                    for _ in 0..threads {
-                        let tx = tx.clone();
-                        s.spawn(move |_| {
-                            while !cancel.load(Ordering::Relaxed) {
-                                let Some(&c) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                                match work(c, cancel) {
-                                    Some(result) => {
-                                        if tx.send((c, result)).is_err() {
-                                            break;
-                                        }
-                                    }
-                                    None => break,
-                                }
-                            }
-                        });
-                    }
-                });
-            })
+    let control = Control { progress: Some(&told), cancel: Some(&cancel) };
+    let look = |progress: &mut Progress| {
+        py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed), total.load(Ordering::Relaxed)))
+    };
+    let mut error: Option<PyErr> = None;
+    let ran = std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel::<()>();
+        let rx = std::sync::Mutex::new(rx);
+        let run = scope.spawn(move || {
+            let result = pool.install(|| work(control));
+            drop(tx);
+            result
         });
-        // Python is looked at every POLL, however often chunks arrive.
-        let mut looked = Instant::now();
-        loop {
-            let wait = POLL.saturating_sub(looked.elapsed());
-            let received = py.detach(|| rx.lock().expect("receiver").recv_timeout(wait));
-            match received {
-                Ok((c, result)) => {
-                    if let Err(e) = on_chunk(c, result) {
-                        fail(e, &mut error);
-                    }
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {}
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
-            }
-            if looked.elapsed() >= POLL {
-                looked = Instant::now();
-                if error.is_none() {
-                    let looked_at = py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed)));
-                    if let Err(e) = looked_at {
-                        fail(e, &mut error);
-                    }
+        while let Err(mpsc::RecvTimeoutError::Timeout) = py.detach(|| rx.lock().expect("receiver").recv_timeout(POLL)) {
+            if error.is_none() {
+                if let Err(e) = look(&mut progress) {
+                    cancel.store(true, Ordering::Relaxed);
+                    error = Some(e);
                 }
             }
         }
-        if workers.join().is_err() {
-            error.get_or_insert_with(|| RunError::new_err("a worker thread panicked"));
-        }
+        run.join()
     });
-    match error {
-        Some(e) => Err(e),
-        None => py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed))),
+    let ran = ran.map_err(|_| RunError::new_err("a worker thread panicked"))?;
+    if let Some(e) = error {
+        return Err(e);
     }
+    let value = ran.map_err(|e| sweep_err(origin, e))?;
+    look(&mut progress)?;
+    Ok(value)
 }
 
-/// The checkpoint manifest of a whole (unsharded) sweep: what the sweep crate's (private)
-/// `manifest` writes in `parts/manifest.json`.
-fn sweep_manifest(study: &Study) -> Value {
-    json!({
-        "study": study.json,
-        "engine_version": wheelflat_core::VERSION,
-        "points": study.count(),
-        "chunk_points": chunk_points(study.count()),
-        "shard": Value::Null,
-    })
+/// Checks the arguments of a sweep or a limit study; the study.
+fn study_of(study_text: &str, origin: Option<&str>, threads: Option<usize>, limit: bool) -> PyResult<Study> {
+    let study = Study::from_json_str(study_text).map_err(|e| core_err(origin, e))?;
+    match (study.limit.is_some(), limit) {
+        (true, false) => return Err(input("the study has a limit block: run it with wheelflat.limit")),
+        (false, true) => return Err(input("the study has no limit block: give one, or run it with wheelflat.sweep")),
+        _ => {}
+    }
+    if threads == Some(0) {
+        return Err(input("threads = 0: expected at least 1 thread, or None for all cores"));
+    }
+    Ok(study)
 }
 
-/// Runs a study (no limit block): the peaks table as columns. With `out`, the binary's folder.
+/// Runs a study (no limit block): the peaks table as columns. With `out`, the binary's folder
+/// (`wheelflat_sweep::sweep::run_sweep_and_finish_with`); without it, nothing written
+/// (`sweep_table`).
 #[pyfunction]
 #[pyo3(signature = (study_text, origin, out, threads, callback, engine_bar, resume))]
 #[allow(clippy::too_many_arguments)]
@@ -534,161 +468,23 @@ fn sweep<'py>(
     engine_bar: bool,
     resume: bool,
 ) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let study = Study::from_json_str(study_text).map_err(|e| core_err(origin, e))?;
-    if study.limit.is_some() {
-        return Err(input("the study has a limit block: run it with wheelflat.limit"));
-    }
-    if threads == Some(0) {
-        return Err(input("threads = 0: expected at least 1 thread, or None for all cores"));
-    }
-    study.check_points().map_err(|e| core_err(origin, e))?;
-    let all = chunks(study.count());
-    let columns = schema();
-    let cache = GreenCache::new();
-    let done = AtomicUsize::new(0);
-    let compute = |c: usize, cancel: &AtomicBool| -> Option<Table> {
-        let mut rows = Vec::with_capacity(all[c].len());
-        for i in all[c].clone() {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            let case = study.case(i).expect("checked above");
-            rows.push(point_row(&columns, i, &case, &solve_point(&cache, &case)));
-            done.fetch_add(1, Ordering::Relaxed);
+    let study = study_of(study_text, origin, threads, false)?;
+    let progress = Progress::new(callback, engine_bar, "points");
+    let table = match out {
+        None => run_observed(py, threads, progress, origin, |control| sweep_table(&study, control))?,
+        Some(dir) => {
+            let opts = SweepOptions { out_dir: dir, progress: false, resume, shard: None };
+            let (report, _) = run_observed(py, threads, progress, origin, |control| {
+                run_sweep_and_finish_with(&study, &opts, control)
+            })?;
+            read_parquet(&report.output).map_err(|e| sweep_err(origin, e.into()))?.0
         }
-        Some(rows_to_table(&columns, &rows))
     };
-    let prepare = |todo: &[usize]| {
-        let cases =
-            todo.iter().flat_map(|&c| all[c].clone()).filter_map(|i| study.case(i).and_then(|c| c.resolve()).ok());
-        cache.prepare(cases, MAX_MOVING_ENTRIES);
-    };
-    let Some(dir) = out else {
-        let todo: Vec<usize> = (0..all.len()).collect();
-        let mut progress = Progress::new(callback, engine_bar, study.count(), "points");
-        let mut got: Vec<Option<Table>> = vec![None; all.len()];
-        run_chunks(
-            py,
-            threads,
-            &todo,
-            &done,
-            &mut progress,
-            || prepare(&todo),
-            compute,
-            |c, t| {
-                got[c] = Some(t);
-                Ok(())
-            },
-        )?;
-        let tables: Vec<&Table> = got.iter().map(|t| t.as_ref().expect("every chunk")).collect();
-        let table = Table::concat(&tables).map_err(|e| RunError::new_err(e.to_string()))?;
-        return table_to_py(py, &table);
-    };
-    let err = |e: SweepError| sweep_err(origin, e);
-    let output = dir.join(output_name(None));
-    let parts_dir = dir.join("parts");
-    let manifest_path = parts_dir.join("manifest.json");
-    let finished_before = resume && output.exists() && !manifest_path.exists();
-    if !finished_before {
-        atomic::check_writable(&dir)
-            .map_err(|e| input(format!("output folder {} is not writable: {e}", dir.display())))?;
-        let lock = OutputLock::acquire(&dir, &output_name(None)).map_err(|e| err(e.into()))?;
-        atomic::remove_stale_temps(&parts_dir);
-        atomic::remove_stale_temps(&output);
-        let now = sweep_manifest(&study);
-        let fill = if manifest_path.exists() {
-            if !resume {
-                return Err(input(format!(
-                    "{} holds checkpoints of an unfinished sweep: run again with resume=True to continue it, or delete that folder to start over",
-                    parts_dir.display()
-                )));
-            }
-            // A changed study: the sweep crate refuses it below, saying what changed.
-            let saved =
-                std::fs::read_to_string(&manifest_path).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
-            let now_text = serde_json::to_string(&now).expect("json");
-            saved.is_some_and(|s| serde_json::to_string(&s).is_ok_and(|t| t == now_text))
-        } else {
-            if parts_dir.exists() {
-                std::fs::remove_dir_all(&parts_dir)
-                    .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
-            }
-            std::fs::create_dir_all(&parts_dir)
-                .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
-            atomic::write_atomic(&manifest_path, serde_json::to_string_pretty(&now).expect("json").as_bytes())
-                .map_err(|e| RunError::new_err(format!("{}: {e}", manifest_path.display())))?;
-            true
-        };
-        if fill {
-            let meta = metadata(&study);
-            let parts = Parts::new(&parts_dir, &all, &meta);
-            let saved = parts.saved().map_err(err)?;
-            let todo: Vec<usize> = (0..all.len()).filter(|c| !saved.contains_key(c)).collect();
-            done.store(saved.keys().map(|&c| all[c].len()).sum(), Ordering::Relaxed);
-            let mut progress = Progress::new(callback, engine_bar, study.count(), "points");
-            // Chunks received and not yet saved: saved as one part once they hold PART_POINTS.
-            let mut pending: Vec<(usize, Table)> = Vec::new();
-            let save = |pending: &mut Vec<(usize, Table)>| -> PyResult<()> {
-                if pending.is_empty() {
-                    return Ok(());
-                }
-                // As the sweep crate's `Parts::save`: the chunks in order, named by the first.
-                pending.sort_by_key(|(c, _)| *c);
-                let path = parts_dir.join(format!("part-{:06}.parquet", pending[0].0));
-                let tables: Vec<&Table> = pending.iter().map(|(_, t)| t).collect();
-                let table = Table::concat(&tables).map_err(|e| RunError::new_err(e.to_string()))?;
-                write_parquet(&path, &table, &meta, table.rows().max(1)).map_err(|e| err(e.into()))?;
-                pending.clear();
-                Ok(())
-            };
-            let ran = run_chunks(
-                py,
-                threads,
-                &todo,
-                &done,
-                &mut progress,
-                || prepare(&todo),
-                compute,
-                |c, t| {
-                    pending.push((c, t));
-                    if pending.iter().map(|(_, t)| t.rows()).sum::<usize>() >= PART_POINTS {
-                        save(&mut pending)?;
-                    }
-                    Ok(())
-                },
-            );
-            // Whatever stopped the run, the chunks computed are saved: a resume continues from them.
-            let saved_rest = save(&mut pending);
-            ran?;
-            saved_rest?;
-        }
-        drop(lock);
-    }
-    // Every chunk is in the checkpoints: the sweep crate assembles peaks.parquet from them (the
-    // binary's bytes), writes the dataset and charts, and retires the checkpoints.
-    let opts = SweepOptions { out_dir: dir.clone(), progress: false, resume: true, shard: None };
-    py.detach(|| run_sweep_and_finish(&study, &opts)).map_err(err)?;
-    let (table, _) = read_parquet(&output).map_err(|e| err(e.into()))?;
     table_to_py(py, &table)
 }
 
-/// The limit checkpoint manifest: what the sweep crate's (private) `limit::manifest` writes.
-fn limit_manifest(study: &Study) -> Value {
-    json!({
-        "study": study.json,
-        "engine_version": wheelflat_core::VERSION,
-        "combinations": study.count(),
-        "chunk_combinations": chunk_points(study.count()),
-    })
-}
-
-/// One saved limit result, as the sweep crate's (private) `limit::result_json` writes it.
-fn limit_result_json(index: usize, r: &LimitResult) -> Value {
-    json!({"combination": index, "limit_value_bits": r.limit_value.to_bits(),
-           "exceeded_value_bits": r.exceeded_value.to_bits(), "evaluations": r.evaluations, "status": r.status})
-}
-
-/// Runs a limit study: the limits table as columns. With `out`, the binary's folder.
+/// Runs a limit study: the limits table as columns. With `out`, the binary's folder
+/// (`wheelflat_sweep::limit::run_limit_study_with`); without it, nothing written (`limit_table`).
 #[pyfunction]
 #[pyo3(signature = (study_text, origin, out, threads, callback, engine_bar, resume))]
 #[allow(clippy::too_many_arguments)]
@@ -702,155 +498,19 @@ fn limit<'py>(
     engine_bar: bool,
     resume: bool,
 ) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let study = Study::from_json_str(study_text).map_err(|e| core_err(origin, e))?;
-    let Some(block) = study.limit.as_ref() else {
-        return Err(input("the study has no limit block: give one, or run it with wheelflat.sweep"));
-    };
-    if threads == Some(0) {
-        return Err(input("threads = 0: expected at least 1 thread, or None for all cores"));
-    }
-    limits::check_cases(&study, block).map_err(|e| core_err(origin, e))?;
-    let count = study.count();
-    let all = chunks(count);
-    let cache = GreenCache::new();
-    let done = AtomicUsize::new(0);
-    let search = |c: usize, cancel: &AtomicBool| -> Option<Vec<LimitResult>> {
-        let mut results = Vec::with_capacity(all[c].len());
-        for i in all[c].clone() {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            results.push(limits::search(&study, block, &cache, i));
-            done.fetch_add(1, Ordering::Relaxed);
-        }
-        Some(results)
-    };
-    // As run_limit_study: the scan's plans, built in parallel first (half the cache).
-    let prepare = || {
-        let scan = block.scan_values();
-        let cases = scan.iter().flat_map(|&v| (0..count).map(move |i| (i, v))).filter_map(|(i, v)| {
-            let mut case = study.case(i).ok()?;
-            case.set(&block.parameter, &json!(v)).ok()?;
-            case.resolve().ok()
-        });
-        cache.prepare(cases, MAX_MOVING_ENTRIES / 2);
-    };
-    let mut progress = Progress::new(callback, engine_bar, count, "combinations");
-    let Some(dir) = out else {
-        let todo: Vec<usize> = (0..all.len()).collect();
-        let mut got: Vec<Option<Vec<LimitResult>>> = vec![None; all.len()];
-        run_chunks(py, threads, &todo, &done, &mut progress, prepare, search, |c, r| {
-            got[c] = Some(r);
-            Ok(())
-        })?;
-        let results: Vec<LimitResult> = got.into_iter().flat_map(|r| r.expect("every chunk")).collect();
-        return table_to_py(py, &limits::limits_table(&study, block, &results));
-    };
-    let err = |e: SweepError| sweep_err(origin, e);
-    let output = dir.join(limits::LIMITS_FILE);
-    let parts_dir = dir.join(limits::PARTS_DIR);
-    let manifest_path = parts_dir.join("manifest.json");
-    let finished_before = resume && output.exists() && !manifest_path.exists();
-    if !finished_before {
-        atomic::check_writable(&dir)
-            .map_err(|e| input(format!("output folder {} is not writable: {e}", dir.display())))?;
-        atomic::remove_stale_temps(&parts_dir);
-        let now = limit_manifest(&study).to_string();
-        let fill = if manifest_path.exists() {
-            if !resume {
-                return Err(input(format!(
-                    "{} holds checkpoints of an unfinished limit study: run again with resume=True to continue it, or delete that folder to start over",
-                    parts_dir.display()
-                )));
-            }
-            std::fs::read_to_string(&manifest_path).is_ok_and(|t| t.trim() == now)
-        } else {
-            if parts_dir.exists() {
-                std::fs::remove_dir_all(&parts_dir)
-                    .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
-            }
-            std::fs::create_dir_all(&parts_dir)
-                .map_err(|e| RunError::new_err(format!("{}: {e}", parts_dir.display())))?;
-            atomic::write_atomic(&manifest_path, now.as_bytes())
-                .map_err(|e| RunError::new_err(format!("{}: {e}", manifest_path.display())))?;
-            true
-        };
-        if fill {
-            let saved = saved_limit_chunks(&parts_dir);
-            let todo: Vec<usize> = (0..all.len()).filter(|c| !saved.contains(&all[*c].start)).collect();
-            done.store(count - todo.iter().map(|&c| all[c].len()).sum::<usize>(), Ordering::Relaxed);
-            run_chunks(py, threads, &todo, &done, &mut progress, prepare, search, |c, results| {
-                let rows: Vec<Value> = all[c].clone().zip(&results).map(|(i, r)| limit_result_json(i, r)).collect();
-                let part = parts_dir.join(format!("part-{:06}.json", all[c].start));
-                atomic::write_atomic(&part, Value::Array(rows).to_string().as_bytes())
-                    .map_err(|e| RunError::new_err(format!("{}: {e}", part.display())))
+    let study = study_of(study_text, origin, threads, true)?;
+    let progress = Progress::new(callback, engine_bar, "combinations");
+    let table = match out {
+        None => run_observed(py, threads, progress, origin, |control| limits::limit_table(&study, control))?,
+        Some(dir) => {
+            let opts = LimitOptions { out_dir: dir, resume, shard: None };
+            let report = run_observed(py, threads, progress, origin, |control| {
+                limits::run_limit_study_with(&study, &opts, control)
             })?;
-            // limits.parquet from the checkpoints, as run_limit_study writes it: that function does
-            // not write it when every combination comes from checkpoints (see the crate's report).
-            let results = saved_limit_results(&parts_dir, count)?;
-            let table = limits::limits_table(&study, block, &results);
-            let meta = limits::limits_metadata(&study, block);
-            write_parquet(&output, &table, &meta, table.rows().max(1)).map_err(|e| err(e.into()))?;
+            read_parquet(&report.output).map_err(|e| sweep_err(origin, e.into()))?.0
         }
-    }
-    // Every combination is in the checkpoints: the sweep crate writes limits.parquet and the chart.
-    let opts = LimitOptions { out_dir: dir.clone(), resume: true, shard: None };
-    py.detach(|| limits::run_limit_study(&study, &opts)).map_err(err)?;
-    let (table, _) = read_parquet(&output).map_err(|e| err(e.into()))?;
-    table_to_py(py, &table)
-}
-
-/// The first combination of each limit checkpoint part in `dir` (parts hold whole chunks).
-fn saved_limit_chunks(dir: &Path) -> std::collections::HashSet<usize> {
-    let names = std::fs::read_dir(dir).into_iter().flatten().flatten().map(|e| e.file_name());
-    names
-        .filter_map(|n| {
-            let n = n.to_string_lossy().into_owned();
-            n.strip_prefix("part-")?.strip_suffix(".json")?.parse().ok()
-        })
-        .collect()
-}
-
-/// Every combination's result from the limit checkpoint parts in `dir` (the format of the sweep
-/// crate's private `limit::result_json`), in combination order.
-fn saved_limit_results(dir: &Path, count: usize) -> PyResult<Vec<LimitResult>> {
-    let mut saved: Vec<Option<LimitResult>> = vec![None; count];
-    let bad = |p: &Path| {
-        RunError::new_err(format!("{} is not a limit checkpoint; delete its folder to start over", p.display()))
     };
-    for entry in std::fs::read_dir(dir).map_err(|e| RunError::new_err(format!("{}: {e}", dir.display())))? {
-        let path = entry.map_err(|e| RunError::new_err(format!("{}: {e}", dir.display())))?.path();
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        if !(name.starts_with("part-") && name.ends_with(".json")) {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).map_err(|e| RunError::new_err(format!("{}: {e}", path.display())))?;
-        let rows: Vec<Value> = serde_json::from_str(&text).map_err(|_| bad(&path))?;
-        for v in rows {
-            let bits = |k: &str| v.get(k).and_then(Value::as_u64).map(f64::from_bits);
-            let (Some(i), Some(lo), Some(hi), Some(ev), Some(status)) = (
-                v.get("combination").and_then(Value::as_u64),
-                bits("limit_value_bits"),
-                bits("exceeded_value_bits"),
-                v.get("evaluations").and_then(Value::as_u64),
-                v.get("status").and_then(Value::as_str),
-            ) else {
-                return Err(bad(&path));
-            };
-            let slot = saved.get_mut(i as usize).ok_or_else(|| bad(&path))?;
-            *slot = Some(LimitResult {
-                limit_value: lo,
-                exceeded_value: hi,
-                evaluations: ev as usize,
-                status: status.to_string(),
-            });
-        }
-    }
-    saved
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| r.ok_or_else(|| RunError::new_err(format!("combination {i} was not computed"))))
-        .collect()
+    table_to_py(py, &table)
 }
 
 /// The case a case file and keyword overrides resolve to: the JSON object's text, defaults filled.
