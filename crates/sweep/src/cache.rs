@@ -11,14 +11,32 @@ pub trait PrepareInParallel {
     /// plans, and does each one's per-speed work ([`wheelflat_core::SpeedPlan::prepare`]):
     /// otherwise threads that reach the same speed at the same moment wait on one another's plan,
     /// and building them becomes serial. The plans past `cap` are built on demand.
-    fn prepare(&self, points: impl Iterator<Item = (Problem, Method)>, cap: usize);
+    fn prepare(&self, points: impl Iterator<Item = (Problem, Method)>, cap: usize) {
+        self.prepare_unless(points, cap, &|| false);
+    }
+
+    /// [`PrepareInParallel::prepare`], skipping the plans not yet begun once `stop` says so (a
+    /// cancelled run: it computes no point, so needs no plan).
+    fn prepare_unless(
+        &self,
+        points: impl Iterator<Item = (Problem, Method)>,
+        cap: usize,
+        stop: &(dyn Fn() -> bool + Sync),
+    );
 }
 
 impl PrepareInParallel for GreenCache {
-    fn prepare(&self, points: impl Iterator<Item = (Problem, Method)>, cap: usize) {
+    fn prepare_unless(
+        &self,
+        points: impl Iterator<Item = (Problem, Method)>,
+        cap: usize,
+        stop: &(dyn Fn() -> bool + Sync),
+    ) {
         use rayon::prelude::*;
         GreenCache::distinct_plans(points, cap).par_iter().for_each(|(problem, method)| {
-            self.prepare_plan(problem, method);
+            if !stop() {
+                self.prepare_plan(problem, method);
+            }
         });
     }
 }

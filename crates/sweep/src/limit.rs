@@ -371,7 +371,7 @@ pub fn run_limit_study_with(
     let todo: Vec<usize> = (0..all.len()).filter(|&c| !all[c].clone().all(|i| saved.contains_key(&i))).collect();
     let cache = GreenCache::new();
     if !todo.is_empty() {
-        prepare_scan(study, limit, &cache);
+        prepare_scan(study, limit, &cache, control);
     }
     let tally = Tally::new(control, count - todo.iter().map(|&c| all[c].len()).sum::<usize>(), count, None);
     // Chunks of combinations in parallel, each saved as its own checkpoint part once searched.
@@ -425,7 +425,7 @@ pub fn limit_table(study: &Study, control: Control) -> std::result::Result<Table
     check_cases(study, limit).map_err(|e| SweepError::Input(e.to_string()))?;
     let all = chunks(study.count());
     let cache = GreenCache::new();
-    prepare_scan(study, limit, &cache);
+    prepare_scan(study, limit, &cache, control);
     let tally = Tally::new(control, 0, study.count(), None);
     let results: Option<Vec<Vec<LimitResult>>> =
         all.par_iter().map(|range| search_chunk(study, limit, &cache, range.clone(), &tally)).collect();
@@ -433,12 +433,13 @@ pub fn limit_table(study: &Study, control: Control) -> std::result::Result<Table
     Ok(limits_table(study, limit, &results))
 }
 
-/// The scan's plans, built in parallel before the searches (half the cache: the rest on demand).
-fn prepare_scan(study: &Study, limit: &Limit, cache: &GreenCache) {
+/// The scan's plans, built in parallel before the searches (half the cache: the rest on demand),
+/// unless the run is cancelled meanwhile.
+fn prepare_scan(study: &Study, limit: &Limit, cache: &GreenCache, control: Control) {
     let scan = limit.scan_values();
     let points = scan.iter().flat_map(|&v| (0..study.count()).map(move |index| (index, v)));
     let cases = points.filter_map(|(index, v)| case_at(study, limit, index, v).and_then(|c| c.resolve()).ok());
-    cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES / 2);
+    cache.prepare_unless(cases, crate::cache::MAX_MOVING_ENTRIES / 2, &|| control.cancelled());
 }
 
 /// The searches of the combinations `range` (one chunk), or `None` when the run is cancelled

@@ -138,7 +138,7 @@ pub fn sweep_table(study: &Study, control: Control) -> Result<Table, SweepError>
     let all = chunks(study.count());
     let todo: Vec<usize> = (0..all.len()).collect();
     let cache = GreenCache::new();
-    prepare(study, &all, &todo, &cache);
+    prepare(study, &all, &todo, &cache, control);
     let (columns, fault) = (schema(), Fault::from_env().unwrap_or_default());
     let tally = Tally::new(control, 0, study.count(), None);
     let tables: Option<Vec<Table>> =
@@ -150,11 +150,12 @@ pub fn sweep_table(study: &Study, control: Control) -> Result<Table, SweepError>
     Ok(Table::concat(&tables.iter().collect::<Vec<_>>())?)
 }
 
-/// The plans of the chunks `todo`'s points, built in parallel before they run.
-fn prepare(study: &Study, all: &[std::ops::Range<usize>], todo: &[usize], cache: &GreenCache) {
+/// The plans of the chunks `todo`'s points, built in parallel before they run (unless the run is
+/// cancelled meanwhile).
+fn prepare(study: &Study, all: &[std::ops::Range<usize>], todo: &[usize], cache: &GreenCache, control: Control) {
     let indices = todo.iter().flat_map(|&c| all[c].clone());
     let cases = indices.filter_map(|i| study.case(i).and_then(|case| case.resolve()).ok());
-    cache.prepare(cases, crate::cache::MAX_MOVING_ENTRIES);
+    cache.prepare_unless(cases, crate::cache::MAX_MOVING_ENTRIES, &|| control.cancelled());
 }
 
 /// The rows of the points `range` (one chunk), or `None` when the run is cancelled before one of
@@ -229,7 +230,7 @@ fn run_job(
     let done_before = points - todo.iter().map(|&c| all[c].len()).sum::<usize>();
     let tally = Tally::new(control, done_before, points, opts.progress.then_some("points"));
     let cache = GreenCache::new();
-    prepare(study, &all, &todo, &cache);
+    prepare(study, &all, &todo, &cache, control);
     let computed = AtomicUsize::new(0);
     let columns = schema();
     let fault = Fault::from_env().unwrap_or_default();
