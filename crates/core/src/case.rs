@@ -24,8 +24,62 @@ pub const MAX_GREEN_WORK: f64 = 1.6e8;
 
 /// A parameter value as the JSON files hold it: a number, a name, or null for "use the default".
 trait ParamValue: Sized {
+    /// What kind of value the parameter takes.
+    const KIND: ParameterKind = ParameterKind::Number;
+    /// The names a choice takes (none for a number).
+    const CHOICES: &'static [&'static str] = &[];
     fn from_json(field: &str, v: &Value) -> Result<Self>;
     fn to_json(&self) -> Value;
+}
+
+/// What kind of value a case parameter takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParameterKind {
+    /// A number (JSON number; some may be null for a derived default).
+    Number,
+    /// A whole number (`flat_passages`).
+    Integer,
+    /// One of a list of names ([`ParameterInfo::choices`]).
+    Choice,
+}
+
+impl ParameterKind {
+    /// `number`, `integer` or `choice`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ParameterKind::Number => "number",
+            ParameterKind::Integer => "integer",
+            ParameterKind::Choice => "choice",
+        }
+    }
+}
+
+/// One case parameter as its one declaration in this file states it ([`Case::PARAMETERS`]). Its
+/// allowed range is what [`Case::resolve`] checks and says in its messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParameterInfo {
+    /// The parameter's name (as case files and Parquet columns spell it).
+    pub name: &'static str,
+    /// Its SI unit (`m/s`, `N/m²`), empty for a name or a pure number.
+    pub unit: &'static str,
+    /// What kind of value it takes.
+    pub kind: ParameterKind,
+    /// The names it takes, for a choice.
+    pub choices: &'static [&'static str],
+    /// Its doc comment, one line of text per line of the comment.
+    pub doc: &'static str,
+}
+
+impl ParameterInfo {
+    /// Its default as JSON (null where the default is derived from other parameters).
+    pub fn default_json(&self) -> Value {
+        Case::default().get(self.name).unwrap_or(Value::Null)
+    }
+
+    /// Its doc comment as one line of text.
+    pub fn meaning(&self) -> String {
+        self.doc.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ")
+    }
 }
 
 impl ParamValue for f64 {
@@ -50,6 +104,7 @@ impl ParamValue for Option<f64> {
 }
 
 impl ParamValue for Option<u32> {
+    const KIND: ParameterKind = ParameterKind::Integer;
     fn from_json(field: &str, v: &Value) -> Result<Self> {
         if v.is_null() {
             return Ok(None);
@@ -71,6 +126,8 @@ impl ParamValue for Option<u32> {
 macro_rules! choice_param {
     ($t:ty) => {
         impl ParamValue for $t {
+            const KIND: ParameterKind = ParameterKind::Choice;
+            const CHOICES: &'static [&'static str] = &<$t>::NAMES;
             fn from_json(field: &str, v: &Value) -> Result<Self> {
                 let allowed = format!("expected one of {}", <$t>::NAMES.map(|n| format!("\"{n}\"")).join(", "));
                 let s = v.as_str().ok_or_else(|| Error::invalid(field, v, allowed.clone()))?;
@@ -90,7 +147,7 @@ choice_param!(SupportModel);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
-    ($( $(#[doc = $doc:literal])* $name:ident : $t:ty = $default:expr, )*) => {
+    ($( $(#[doc = $doc:literal])* $name:ident : $t:ty = $default:expr => $unit:literal, )*) => {
         /// One run's parameters, named and defaulted as in MODEL.md.
         ///
         /// Plain data, the settings a user fills in: its fields are public, any values may be set.
@@ -118,6 +175,16 @@ macro_rules! case_params {
             /// Every parameter name, in MODEL.md's order.
             pub const NAMES: &'static [&'static str] = &[$( stringify!($name), )*];
 
+            /// Every parameter as declared here, in MODEL.md's order: its name, unit, kind, choices
+            /// and doc comment ([`ParameterInfo`]).
+            pub const PARAMETERS: &'static [ParameterInfo] = &[$( ParameterInfo {
+                name: stringify!($name),
+                unit: $unit,
+                kind: <$t as ParamValue>::KIND,
+                choices: <$t as ParamValue>::CHOICES,
+                doc: concat!($( $doc, "\n", )*),
+            }, )*];
+
             /// Sets one parameter from a JSON value; `null` restores the default.
             pub fn set(&mut self, name: &str, value: &Value) -> Result<()> {
                 match name {
@@ -142,76 +209,76 @@ macro_rules! case_params {
 
 case_params! {
     /// V, the running speed (m/s).
-    speed_m_s: f64 = 15.0,
+    speed_m_s: f64 = 15.0 => "m/s",
     /// `"vehicle"` (body, suspension and wheel) or `"wheel_only"`.
-    vehicle_model: VehicleModel = VehicleModel::Vehicle,
+    vehicle_model: VehicleModel = VehicleModel::Vehicle => "",
     /// P0, the static wheel load (N).
-    static_load_n: f64 = 100_000.0,
+    static_load_n: f64 = 100_000.0 => "N",
     /// Mw, the wheel mass (kg).
-    wheel_mass_kg: f64 = 750.0,
+    wheel_mass_kg: f64 = 750.0 => "kg",
     /// Mb, the body mass carried by the wheel (kg); `None` means P0/g − Mw.
-    body_mass_kg: Option<f64> = None,
+    body_mass_kg: Option<f64> = None => "kg",
     /// k, the suspension stiffness (N/m).
-    suspension_stiffness_n_m: f64 = 1.37e6,
+    suspension_stiffness_n_m: f64 = 1.37e6 => "N/m",
     /// c, the suspension damping (N·s/m).
-    suspension_damping_n_s_m: f64 = 9.0e4,
+    suspension_damping_n_s_m: f64 = 9.0e4 => "N·s/m",
     /// R, the wheel radius (m).
-    wheel_radius_m: f64 = 0.42,
+    wheel_radius_m: f64 = 0.42 => "m",
     /// E, the rail's Young's modulus (Pa).
-    rail_youngs_modulus_pa: f64 = 2.1e11,
+    rail_youngs_modulus_pa: f64 = 2.1e11 => "Pa",
     /// I, the rail's second moment of area (m⁴).
-    rail_second_moment_m4: f64 = 23.14e-6,
+    rail_second_moment_m4: f64 = 23.14e-6 => "m⁴",
     /// mr, the rail mass per metre (kg/m).
-    rail_mass_kg_m: f64 = 56.0,
+    rail_mass_kg_m: f64 = 56.0 => "kg/m",
     /// kr, the pad stiffness per metre of rail (N/m²).
-    pad_stiffness_n_m2: f64 = 4.0e8,
+    pad_stiffness_n_m2: f64 = 4.0e8 => "N/m²",
     /// cr, the pad damping per metre of rail (N·s/m²).
-    pad_damping_n_s_m2: f64 = 9.0e4,
+    pad_damping_n_s_m2: f64 = 9.0e4 => "N·s/m²",
     /// ms, the sleeper mass per metre of rail (kg/m).
-    sleeper_mass_kg_m: f64 = 184.0,
+    sleeper_mass_kg_m: f64 = 184.0 => "kg/m",
     /// kb, the ballast stiffness per metre of rail (N/m²).
-    ballast_stiffness_n_m2: f64 = 2.57e8,
+    ballast_stiffness_n_m2: f64 = 2.57e8 => "N/m²",
     /// cb, the ballast damping per metre of rail (N·s/m²).
-    ballast_damping_n_s_m2: f64 = 1.17e5,
+    ballast_damping_n_s_m2: f64 = 1.17e5 => "N·s/m²",
     /// C_H, the Hertz constant (N/m^1.5).
-    hertz_constant_n_m1_5: f64 = 8.4318e10,
+    hertz_constant_n_m1_5: f64 = 8.4318e10 => "N/m^1.5",
     /// `"rounded"`, `"fresh"` or `"none"`.
-    flat_shape: FlatShape = FlatShape::Rounded,
+    flat_shape: FlatShape = FlatShape::Rounded => "",
     /// 2l, the flat length (m).
-    flat_length_m: f64 = 0.072,
+    flat_length_m: f64 = 0.072 => "m",
     /// e, the flat depth (m); `None` means 0.6 mm for a rounded flat and R − sqrt(R² − l²) for a fresh one.
-    flat_depth_m: Option<f64> = None,
+    flat_depth_m: Option<f64> = None => "m",
     /// When the wheel first reaches the flat (s).
-    first_flat_time_s: f64 = 0.1,
+    first_flat_time_s: f64 = 0.1 => "s",
     /// The simulated time (s), unless `flat_passages` is set.
-    duration_s: f64 = 1.5,
+    duration_s: f64 = 1.5 => "s",
     /// When set, the run lasts until this many flat passages are complete.
-    flat_passages: Option<u32> = None,
+    flat_passages: Option<u32> = None => "",
     /// Δt (s).
-    time_step_s: f64 = 4.0e-5,
+    time_step_s: f64 = 4.0e-5 => "s",
     /// T, the track Green's function horizon (s).
-    green_horizon_s: f64 = 0.06,
+    green_horizon_s: f64 = 0.06 => "s",
     /// Upper limit of the inverse Fourier integral (Hz).
-    green_max_frequency_hz: f64 = 10_000.0,
+    green_max_frequency_hz: f64 = 10_000.0 => "Hz",
     /// Frequency step of the inverse Fourier integral (Hz).
-    green_frequency_step_hz: f64 = 10.0,
+    green_frequency_step_hz: f64 = 10.0 => "Hz",
     /// `"fast"` or `"literal"` (the paper's algorithm, kept as the reference).
-    solver_method: SolverMethod = SolverMethod::Fast,
+    solver_method: SolverMethod = SolverMethod::Fast => "",
     /// `"euler"` (the paper's rail) or `"timoshenko"` (shear deformation and rotary inertia).
-    rail_model: RailModel = RailModel::Euler,
+    rail_model: RailModel = RailModel::Euler => "",
     /// G, the rail's shear modulus (Pa; Timoshenko).
-    rail_shear_modulus_pa: f64 = 8.1e10,
+    rail_shear_modulus_pa: f64 = 8.1e10 => "Pa",
     /// κ, the rail section's shear coefficient (Timoshenko).
-    rail_shear_coefficient: f64 = 0.4,
+    rail_shear_coefficient: f64 = 0.4 => "",
     /// ρ, the rail steel's density (kg/m³): area mr/ρ, rotary inertia ρI per metre (Timoshenko).
-    rail_density_kg_m3: f64 = 7850.0,
+    rail_density_kg_m3: f64 = 7850.0 => "kg/m³",
     /// `"continuous"` (the paper's foundation) or `"discrete"` (a sleeper every `sleeper_spacing_m`).
-    support: SupportModel = SupportModel::Continuous,
+    support: SupportModel = SupportModel::Continuous => "",
     /// d, the sleeper spacing (m; discrete support).
-    sleeper_spacing_m: f64 = 0.6,
+    sleeper_spacing_m: f64 = 0.6 => "m",
     /// The position of sleeper 0, in [0, spacing): the sleepers are at offset + j·d, the wheel at
     /// x = 0 at t = 0 (m; discrete support).
-    sleeper_offset_m: f64 = 0.0,
+    sleeper_offset_m: f64 = 0.0 => "m",
 }
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
@@ -647,5 +714,51 @@ impl Case {
             Some(n) => RunLength::Passages(n),
             None => RunLength::Duration(self.duration_s),
         }
+    }
+}
+
+#[cfg(test)]
+mod parameter_table {
+    use super::*;
+
+    /// The table is the struct's declaration: every name in order, each unit the one its name's
+    /// suffix spells, the kinds and choices of the values the parser takes, every doc comment.
+    #[test]
+    fn the_parameter_table_is_the_declaration() {
+        let names: Vec<&str> = Case::PARAMETERS.iter().map(|p| p.name).collect();
+        assert_eq!(names, Case::NAMES);
+        let by = |n: &str| Case::PARAMETERS.iter().find(|p| p.name == n).unwrap();
+        assert_eq!((by("speed_m_s").unit, by("speed_m_s").default_json()), ("m/s", serde_json::json!(15.0)));
+        assert_eq!(by("pad_stiffness_n_m2").unit, "N/m²");
+        assert_eq!(by("body_mass_kg").default_json(), Value::Null);
+        assert_eq!(by("flat_passages").kind, ParameterKind::Integer);
+        assert_eq!(
+            (by("support").kind, by("support").choices),
+            (ParameterKind::Choice, &["continuous", "discrete"][..])
+        );
+        assert_eq!(by("time_step_s").meaning(), "Δt (s).");
+        assert_eq!(
+            by("sleeper_offset_m").meaning(),
+            "The position of sleeper 0, in [0, spacing): the sleepers are at offset + j·d, the wheel at x = 0 at t = 0 (m; discrete support)."
+        );
+        for p in Case::PARAMETERS {
+            assert!(!p.meaning().is_empty(), "{}", p.name);
+            assert_eq!(p.kind == ParameterKind::Choice, !p.choices.is_empty(), "{}", p.name);
+            if let Value::String(s) = p.default_json() {
+                assert!(p.choices.contains(&s.as_str()), "{}", p.name);
+            }
+        }
+        // Without a unit: the choices, a count and a ratio.
+        let unitless: Vec<&str> = Case::PARAMETERS.iter().filter(|p| p.unit.is_empty()).map(|p| p.name).collect();
+        let expected = [
+            "vehicle_model",
+            "flat_shape",
+            "flat_passages",
+            "solver_method",
+            "rail_model",
+            "rail_shear_coefficient",
+            "support",
+        ];
+        assert_eq!(unitless, expected);
     }
 }

@@ -40,7 +40,7 @@ pub mod track;
 pub mod vehicle;
 
 pub use cache::GreenCache;
-pub use case::Case;
+pub use case::{Case, ParameterInfo, ParameterKind};
 pub use error::{Error, Result};
 pub use flat::{Flat, FlatShape};
 pub use problem::{Method, Problem, RunLength, SolverMethod};
