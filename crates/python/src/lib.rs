@@ -227,51 +227,6 @@ fn green<'py>(
     Ok(out)
 }
 
-/// Every case parameter's meaning as its doc comment in core's `case_params!` table (case.rs), read
-/// from that file when this module is compiled: (name, meaning).
-fn parameter_docs() -> Vec<(String, String)> {
-    const CASE_RS: &str = include_str!("../../core/src/case.rs");
-    let table = CASE_RS.split("case_params! {").nth(1).unwrap_or("");
-    let table = table.split("\n}").next().unwrap_or("");
-    let mut docs = Vec::new();
-    let mut doc = String::new();
-    for line in table.lines().map(str::trim) {
-        if let Some(text) = line.strip_prefix("///") {
-            if !doc.is_empty() {
-                doc.push(' ');
-            }
-            doc.push_str(text.trim());
-        } else if let Some((name, _)) = line.split_once(':') {
-            if !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-                docs.push((name.to_string(), std::mem::take(&mut doc)));
-            }
-        }
-    }
-    docs
-}
-
-/// A parameter's SI unit, read from its name's suffix (names carry their unit).
-fn si_unit(name: &str) -> &'static str {
-    const SUFFIXES: [(&str, &str); 15] = [
-        ("_n_s_m2", "N·s/m²"),
-        ("_n_s_m", "N·s/m"),
-        ("_n_m1_5", "N/m^1.5"),
-        ("_kg_m3", "kg/m³"),
-        ("_n_m2", "N/m²"),
-        ("_kg_m", "kg/m"),
-        ("_n_m", "N/m"),
-        ("_m_s", "m/s"),
-        ("_m4", "m⁴"),
-        ("_hz", "Hz"),
-        ("_pa", "Pa"),
-        ("_kg", "kg"),
-        ("_n", "N"),
-        ("_m", "m"),
-        ("_s", "s"),
-    ];
-    SUFFIXES.iter().find(|(s, _)| name.ends_with(s)).map_or("", |(_, u)| u)
-}
-
 /// What the engine refuses for one parameter, in its own words: its messages for values below,
 /// at and far above any range (for a number), or for a name not among the choices.
 fn allowed(name: &str, default: &Value) -> Vec<String> {
@@ -290,33 +245,16 @@ fn allowed(name: &str, default: &Value) -> Vec<String> {
     said
 }
 
-/// Every case parameter, in MODEL.md's order: `[{name, default, unit, kind, choices, allowed,
-/// meaning}]` as JSON text.
+/// Every case parameter, in MODEL.md's order, from core's one table ([`Case::PARAMETERS`]):
+/// `[{name, default, unit, kind, choices, allowed, meaning}]` as JSON text.
 #[pyfunction]
 fn parameters() -> String {
-    let defaults = Case::default();
-    let filled = defaults.to_json();
-    let docs = parameter_docs();
-    let list: Vec<Value> = Case::NAMES
+    let filled = Case::default().to_json();
+    let list: Vec<Value> = Case::PARAMETERS
         .iter()
-        .map(|name| {
-            let default = defaults.get(name).unwrap_or(Value::Null);
-            let allowed = allowed(name, &filled[*name]);
-            let choices: Vec<String> = allowed
-                .iter()
-                .filter_map(|a| a.strip_prefix("expected one of "))
-                .flat_map(|list| list.split(", ").map(|s| s.trim_matches('"').to_string()))
-                .collect();
-            let kind = if !choices.is_empty() {
-                "choice"
-            } else if *name == "flat_passages" {
-                "integer"
-            } else {
-                "number"
-            };
-            let meaning = docs.iter().find(|(n, _)| n == name).map(|(_, d)| d.clone()).unwrap_or_default();
-            json!({"name": name, "default": default, "unit": si_unit(name), "kind": kind,
-                   "choices": choices, "allowed": allowed, "meaning": meaning})
+        .map(|p| {
+            json!({"name": p.name, "default": p.default_json(), "unit": p.unit, "kind": p.kind.as_str(),
+                   "choices": p.choices, "allowed": allowed(p.name, &filled[p.name]), "meaning": p.meaning()})
         })
         .collect();
     Value::Array(list).to_string()
@@ -408,7 +346,8 @@ fn run_observed<T: Send>(
     };
     let control = Control { progress: Some(&told), cancel: Some(&cancel) };
     let look = |progress: &mut Progress| {
-        py.check_signals().and_then(|()| progress.report(py, done.load(Ordering::Relaxed), total.load(Ordering::Relaxed)))
+        py.check_signals()
+            .and_then(|()| progress.report(py, done.load(Ordering::Relaxed), total.load(Ordering::Relaxed)))
     };
     let mut error: Option<PyErr> = None;
     let ran = std::thread::scope(|scope| {

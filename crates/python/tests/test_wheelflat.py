@@ -196,7 +196,9 @@ def test_an_interrupted_sweep_resumes_to_the_same_bits(tmp_path: Path) -> None:
 def test_ctrl_c_stops_a_sweep_and_leaves_a_resumable_folder(tmp_path: Path) -> None:
     """A real SIGINT (as Ctrl-C sends) while the engine computes: KeyboardInterrupt, then resume."""
     out = tmp_path / "out"
-    study = STUDIES / "fig7.json"  # 158 points: seconds on one thread
+    # fig7 at a fifth of its speed step: 790 points, seconds on one thread (fig7 itself takes 0.5 s).
+    fig7 = json.loads((STUDIES / "fig7.json").read_text())
+    study = {**fig7, "grid": {**fig7["grid"], "speed_m_s": {"start": 1.0, "stop": 40.0, "step": 0.1}}}
     timer = threading.Timer(0.5, _thread.interrupt_main)
     raised = None
     start = time.perf_counter()
