@@ -191,27 +191,13 @@ fn green<'py>(
     let (problem, method) = case.resolve().map_err(|e| core_err(origin, e))?;
     let samples = match problem.track().support() {
         wheelflat_core::Support::Discrete(sleepers) => {
-            use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule};
             let d = sleepers.sleeper_spacing_m;
             let xi = bay_position_m.unwrap_or(0.0);
             if !(xi.is_finite() && (0.0..d).contains(&xi)) {
                 return Err(input(format!("bay_position_m = {xi}: must be in [0, sleeper_spacing_m) = [0, {d}) m")));
             }
-            py.detach(|| -> Result<outputs::GreenSamples, Error> {
-                // As `wheelflat green` on sleepers (wheelflat_sweep::outputs::write_green_discrete).
-                let track = DiscreteTrack::new(problem.track().clone(), d, 0.0)?;
-                let grid = FrequencyGrid {
-                    max_frequency_hz: method.green_max_frequency_hz(),
-                    frequency_step_hz: method.green_frequency_step_hz(),
-                    rule: FrequencyRule::EdgeCorrected,
-                };
-                let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
-                let point = track.moving_green(0.0, dt, horizon, &grid, &[xi])?.samples.remove(0);
-                let moving = track.moving_green(problem.speed_m_s(), dt, horizon, &grid, &[xi])?.samples.remove(0);
-                let t_s = (0..point.len()).map(|k| k as f64 * dt).collect();
-                Ok(outputs::GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving })
-            })
-            .map_err(|e| core_err(origin, e))?
+            py.detach(|| outputs::GreenSamples::discrete(&problem, &method, sleepers, xi))
+                .map_err(|e| sweep_err(origin, e))?
         }
         _ => {
             if let Some(x) = bay_position_m {

@@ -222,6 +222,30 @@ pub fn check_green_samples(method: &Method) -> Result<(), wheelflat_core::Error>
 }
 
 impl GreenSamples {
+    /// The samples of `problem`'s track on the `sleepers` (its discrete support) for a force at
+    /// `bay_position_m` from the sleeper behind it (in [0, spacing), the caller's check), from
+    /// its moving Green's function at rest and at the problem's speed. What `wheelflat green`
+    /// writes for a discrete track; errors of the track model are bad input.
+    pub fn discrete(
+        problem: &Problem,
+        method: &Method,
+        sleepers: wheelflat_core::Sleepers,
+        bay_position_m: f64,
+    ) -> Result<GreenSamples, SweepError> {
+        use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule};
+        let xi = bay_position_m;
+        let input = |e: wheelflat_core::Error| SweepError::Input(e.to_string());
+        let track = DiscreteTrack::new(*problem.track(), sleepers.sleeper_spacing_m, 0.0).map_err(input)?;
+        let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
+        let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule: FrequencyRule::EdgeCorrected };
+        let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
+        let point = track.moving_green(0.0, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
+        let moving =
+            track.moving_green(problem.speed_m_s(), dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
+        let t_s: Vec<f64> = (0..point.len()).map(|k| k as f64 * dt).collect();
+        Ok(GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving })
+    }
+
     /// Computes the samples of `problem`'s track on `method`'s frequency grid and time step;
     /// refused (bad input) when that costs more than [`check_green_samples`] allows.
     pub fn new(problem: &Problem, method: &Method) -> Result<GreenSamples, SweepError> {
@@ -296,7 +320,6 @@ pub fn write_green_discrete(
     sleepers: wheelflat_core::Sleepers,
     bay_position_m: Option<f64>,
 ) -> Result<DiscreteGreenWritten, SweepError> {
-    use wheelflat_core::track::discrete::{DiscreteTrack, FrequencyGrid, FrequencyRule};
     let d = sleepers.sleeper_spacing_m;
     let xi = bay_position_m.unwrap_or(0.0);
     if !(xi.is_finite() && (0.0..d).contains(&xi)) {
@@ -306,21 +329,16 @@ pub fn write_green_discrete(
             d.shown()
         )));
     }
-    let input = |e: wheelflat_core::Error| SweepError::Input(e.to_string());
-    let track = DiscreteTrack::new(*problem.track(), d, 0.0).map_err(input)?;
-    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
-    let grid = FrequencyGrid { max_frequency_hz: f_max, frequency_step_hz: df, rule: FrequencyRule::EdgeCorrected };
-    let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
-    let point = track.moving_green(0.0, dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
-    let moving = track.moving_green(problem.speed_m_s(), dt, horizon, &grid, &[xi]).map_err(input)?.samples.remove(0);
-    let t_s: Vec<f64> = (0..point.len()).map(|k| k as f64 * dt).collect();
-    let samples = GreenSamples { t_s, green_m_n_s: point, moving_green_m_n_s: moving };
+    let samples = GreenSamples::discrete(problem, method, sleepers, xi)?;
     let peak = samples.peak();
     let mut meta = vec![("wheelflat.case".to_string(), Value::Object(case.to_json()).to_string())];
     meta.push(("wheelflat.bay_position_m".to_string(), xi.to_string()));
     let path = dir.join("green.parquet");
     write_parquet_with(&path, &samples.table(), &meta, SERIES_ROW_GROUP, FloatEncoding::ByteStreamSplit)?;
     // The point receptance above a sleeper and at midspan.
+    let track = wheelflat_core::track::discrete::DiscreteTrack::new(*problem.track(), d, 0.0)
+        .map_err(|e| SweepError::Input(e.to_string()))?;
+    let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
     let m_max = (f_max / df + 1e-9).floor() as usize;
     let f: Vec<f64> = (0..=m_max).map(|m| m as f64 * df).collect();
     let mut receptance = Table::new();
