@@ -7,13 +7,17 @@
 //! (the float columns) and lists of `str`, which the Python side wraps as a `pyarrow.Table`.
 //!
 //! The key design decision: every computation runs with the GIL released, on the engine's own
-//! thread pool, while the calling thread stays in Python. It waits for the workers' chunks in
-//! slices of [`POLL`], and between them reports progress and checks for signals, so Ctrl-C (or an
-//! exception raised by a progress callback) stops a sweep within a point's time: the workers see a
-//! cancel flag before each point. A sweep with an output folder saves its chunks as checkpoint
-//! parts as they come, exactly as the binary does, then lets `wheelflat_sweep` assemble the folder
-//! (`peaks.parquet`, the dataset, the charts) from them: an interrupted sweep leaves a folder that
-//! `resume=True` (or `wheelflat sweep --resume`) continues, and a finished one the binary's bytes.
+//! thread pool, while the calling thread stays in Python, and the engine is run only through the
+//! sweep crate's public entry points ([`wheelflat_sweep::sweep::sweep_table`],
+//! [`wheelflat_sweep::sweep::run_sweep_and_finish_with`], [`wheelflat_sweep::limit::limit_table`],
+//! [`wheelflat_sweep::limit::run_limit_study_with`]): rows, manifests, checkpoint parts and the
+//! output folder are the binary's own code, never copied here. The calling thread waits for the
+//! run in slices of [`POLL`], and between them reports the progress the run's [`Control`]
+//! callback counted and checks for signals; on Ctrl-C (or an exception raised by a progress
+//! callback) it sets the run's cancel flag, which the workers look at before each point. A
+//! cancelled run into a folder saves its finished chunks and leaves what a killed binary leaves,
+//! which `resume=True` (or `wheelflat sweep --resume`) continues; a finished one has the binary's
+//! bytes.
 
 use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
