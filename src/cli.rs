@@ -29,7 +29,7 @@ struct Cli {
 enum Command {
     /// Run one case: history.parquet, summary.json and history.svg in the output folder.
     Simulate {
-        /// The case file: one JSON object of MODEL.md's parameters.
+        /// The case file: one JSON object of docs/model.md's parameters.
         case: PathBuf,
         /// Output folder [default: results/<case file name>/].
         #[arg(long)]

@@ -1,5 +1,5 @@
-//! The paper's numbers (MODEL.md), reproduced by the binary on the bundled case files, with the
-//! defaults of MODEL.md. Nothing is tuned: the case files hold only speed and flat.
+//! The paper's numbers (docs/model.md), reproduced by the binary on the bundled case files, with the
+//! defaults of docs/model.md. Nothing is tuned: the case files hold only speed and flat.
 
 mod common;
 use common::*;

@@ -1,4 +1,4 @@
-//! The case: one flat set of named parameters, as in MODEL.md.
+//! The case: one flat set of named parameters, as in docs/model.md.
 //!
 //! This file is the single source of truth for every parameter's name, type, default (the paper's
 //! numerical application) and allowed range. Case files, study files, Parquet columns and the
@@ -12,7 +12,7 @@ use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko,
 use crate::vehicle::{Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 
-/// g, used only to derive the default body mass from the static load (MODEL.md: g = 10 m/s²).
+/// g, used only to derive the default body mass from the static load (docs/model.md: g = 10 m/s²).
 pub const GRAVITY_M_S2: f64 = 10.0;
 
 /// The largest number of time steps one run may take (it bounds the memory of one history).
@@ -91,7 +91,7 @@ choice_param!(SupportModel);
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
     ($( $(#[doc = $doc:literal])* $name:ident : $t:ty = $default:expr, )*) => {
-        /// One run's parameters, named and defaulted as in MODEL.md.
+        /// One run's parameters, named and defaulted as in docs/model.md.
         ///
         /// Plain data, the settings a user fills in: its fields are public, any values may be set.
         ///
@@ -115,7 +115,7 @@ macro_rules! case_params {
         }
 
         impl Case {
-            /// Every parameter name, in MODEL.md's order.
+            /// Every parameter name, in docs/model.md's order.
             pub const NAMES: &'static [&'static str] = &[$( stringify!($name), )*];
 
             /// Sets one parameter from a JSON value; `null` restores the default.
@@ -354,7 +354,7 @@ impl Case {
         Ok((problem, method))
     }
 
-    /// Checks every parameter against its allowed range (see MODEL.md and the README).
+    /// Checks every parameter against its allowed range (see docs/model.md and the README).
     pub fn validate(&self) -> Result<()> {
         let positive = [
             ("speed_m_s", self.speed_m_s),

@@ -27,7 +27,7 @@ pub enum Error {
         /// The line of its second occurrence, from 1.
         line: usize,
     },
-    /// A name that is not a parameter of MODEL.md.
+    /// A name that is not a parameter of docs/model.md.
     #[error("unknown parameter `{name}`{}", suggestion.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default())]
     UnknownParameter {
         /// The name as given.
@@ -38,7 +38,7 @@ pub enum Error {
     /// A parameter with a value of the wrong type or outside its allowed range.
     #[error("parameter `{field}` = {value}: {allowed}")]
     InvalidParameter {
-        /// The parameter's name, as in MODEL.md.
+        /// The parameter's name, as in docs/model.md.
         field: String,
         /// The offending value, as text.
         value: String,

@@ -5,7 +5,7 @@ use crate::error::{Error, Result, Shown};
 /// The flat's profile family.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum FlatShape {
-    /// z_r = (e/2)(1 − cos(2πs/2l)) over 0 ≤ s ≤ 2l (eq. 9, as MODEL.md fixes it).
+    /// z_r = (e/2)(1 − cos(2πs/2l)) over 0 ≤ s ≤ 2l (eq. 9, as docs/model.md fixes it).
     Rounded,
     /// The two circular arcs of Fig. 2: the wheel pivots about each edge of the chord in turn.
     Fresh,

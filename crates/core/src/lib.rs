@@ -1,7 +1,7 @@
-//! The physics and numerics of wheelflat: the wheel-flat/rail impact model of MODEL.md, solved in
+//! The physics and numerics of wheelflat: the wheel-flat/rail impact model of docs/model.md, solved in
 //! the time domain with Green's functions.
 //!
-//! A [`Case`] (the flat JSON object of MODEL.md's parameters) resolves into a [`Problem`] (vehicle,
+//! A [`Case`] (the flat JSON object of docs/model.md's parameters) resolves into a [`Problem`] (vehicle,
 //! track, contact, flat, speed) and a [`Method`] (time step, Green's-function horizon, frequency
 //! grid, algorithm); [`solve`] turns the two into a [`Solution`] (history and summary).
 //!

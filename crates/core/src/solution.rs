@@ -1,4 +1,4 @@
-//! The solution of one run: its time history and the summary of MODEL.md.
+//! The solution of one run: its time history and the summary of docs/model.md.
 
 use serde::Serialize;
 
@@ -112,7 +112,7 @@ impl SummaryValue for u32 {
 }
 
 summary_fields! {
-    /// The summary of a run, named as in MODEL.md.
+    /// The summary of a run, named as in docs/model.md.
     ///
     /// Peaks and the minimum are refined by a parabola through the three samples around the extreme
     /// sample; the loss of contact is the longest run of P = 0, its ends placed where the linearly
@@ -159,7 +159,7 @@ summary_fields! {
 pub struct Solution {
     /// Every step's values.
     pub history: History,
-    /// The summary of MODEL.md.
+    /// The summary of docs/model.md.
     pub summary: Summary,
     /// At how many steps the contact equation was solved: all of them by the literal method; by
     /// the fast method, those outside the spans of idle rolling, plus one per span (the steps

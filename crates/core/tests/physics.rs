@@ -1,4 +1,4 @@
-//! The model's analytic limits and the paper's track and vehicle numbers (MODEL.md), checked on
+//! The model's analytic limits and the paper's track and vehicle numbers (docs/model.md), checked on
 //! the library. The paper's impact forces are checked through the binary in the root `tests/`.
 
 use wheelflat_core::vehicle::{ExactStepper, GreenSum};
@@ -20,7 +20,7 @@ fn fig3_point_green_function_peak_and_decay() {
     let dt = m.time_step_s();
     let samples: Vec<(f64, f64)> = (0..2250).map(|k| (k as f64 * dt, g.green(0.0, k as f64 * dt))).collect();
     let peak = samples.iter().fold(0.0_f64, |a, s| a.max(s.1.abs()));
-    // Paper: 5.15 µm/(N·s); MODEL.md: 5.18 with the per-metre track values.
+    // Paper: 5.15 µm/(N·s); docs/model.md: 5.18 with the per-metre track values.
     assert!((peak / 5.15e-6 - 1.0).abs() < 0.01, "peak {peak}");
     let late = samples.iter().filter(|s| s.0 > 0.06).fold(0.0_f64, |a, s| a.max(s.1.abs()));
     assert!(late < 1e-3 * peak, "|g_w| after 60 ms is {late}, peak {peak}");
@@ -136,7 +136,7 @@ fn fresh_flat_depth_and_growth_with_length() {
         assert!(s.summary.peak_force_n > last, "impact force must rise with flat length");
         last = s.summary.peak_force_n;
     }
-    // 2l = 72 mm: 1.54 mm deep (MODEL.md).
+    // 2l = 72 mm: 1.54 mm deep (docs/model.md).
     assert!((wheelflat_core::Flat::fresh_depth(0.42, 0.072) - 1.54e-3).abs() < 0.01e-3);
 }
 

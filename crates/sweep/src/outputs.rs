@@ -80,7 +80,7 @@ pub fn history_table(history: &History) -> Table {
     table
 }
 
-/// The summary fields of MODEL.md, then the full case with its defaults filled in, the engine's
+/// The summary fields of docs/model.md, then the full case with its defaults filled in, the engine's
 /// version and how peaks are refined: `summary.json`.
 pub fn summary_json(case: &Case, summary: &Summary) -> Value {
     let mut m = serde_json::to_value(summary).expect("summary serialises");

@@ -1,10 +1,10 @@
-//! The summary of MODEL.md from a run's contact force, Hertz deflection and track loads.
+//! The summary of docs/model.md from a run's contact force, Hertz deflection and track loads.
 
 use super::loads::AllLoads;
 use crate::problem::Problem;
 use crate::solution::{longest_loss, refined_extreme, Summary, Windows};
 
-/// The summary of MODEL.md from the contact force, the Hertz deflection and the track loads at
+/// The summary of docs/model.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
 pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], all: &AllLoads, w: Windows) -> Summary {
     let (loads, sleepers) = (&all.at_contact, &all.sleepers);

@@ -26,7 +26,7 @@ crate::choice::choice_names! { RailModel {
     Timoshenko => "timoshenko",
 } }
 
-/// The track's parameters, all per metre of rail (MODEL.md).
+/// The track's parameters, all per metre of rail (docs/model.md).
 ///
 /// Invariant: E, I, masses and stiffnesses are positive; dampings are 0 or above, not both 0
 /// (checked by [`crate::Case::resolve`], the only way to a track: the fields are private to the

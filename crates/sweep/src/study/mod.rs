@@ -105,7 +105,7 @@ pub struct Study {
     pub name: String,
     /// What the study is for.
     pub description: String,
-    /// The base case, as given (parameters left out take MODEL.md's defaults).
+    /// The base case, as given (parameters left out take docs/model.md's defaults).
     pub base: Map<String, Value>,
     /// The axes, slowest first: the grid's in the file's order, then the zip groups.
     pub axes: Vec<Axis>,
