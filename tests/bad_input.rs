@@ -495,6 +495,12 @@ fn rows() -> Vec<Row> {
             "limit.to",
             Some("must be above limit.from = 1e-300"),
         ),
+        study(
+            "study: a range of 1e300 values counted short",
+            r#"{"name": "a", "grid": {"speed_m_s": {"start": 0, "stop": 1e300, "step": 1}}}"#,
+            "`grid.speed_m_s.step`",
+            Some("gives 1e+300 values: more values than a study may have"),
+        ),
         // ---- green: its cost bounded as a sweep's moving Green's function is -----------------------
         Row {
             id: "green: a frequency step so fine its samples would take 45 minutes",
@@ -502,7 +508,7 @@ fn rows() -> Vec<Row> {
             file_name: "case.json",
             args: vec!["green", "{file}", "--out", "{out}"],
             field: "`green_frequency_step_hz` = 0.1",
-            also: Some("4.50e10 products, more than the 1.6e8 allowed: give a frequency step of at least 1.677 Hz"),
+            also: Some("4.50e10 products, more than the 1.6e8 allowed: give a frequency step of at least 2.0 Hz"),
             names_file: true,
         },
         Row {

@@ -40,7 +40,7 @@ fn paper_15ms_72mm_case() {
 }
 
 /// `peak_tol`: the relative tolerance on the peak, about 10 times what is measured against its
-/// source (README, "Reproducing the paper").
+/// source (docs/model.md, "The paper's numbers, reproduced").
 fn check_fig6(file: &str, peak_n: f64, peak_tol: f64, loss_s: f64) {
     let dir = tempfile::tempdir().unwrap();
     let s = simulate_json(file, dir.path());

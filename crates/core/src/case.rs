@@ -354,7 +354,7 @@ impl Case {
         Ok((problem, method))
     }
 
-    /// Checks every parameter against its allowed range (see docs/model.md and the README).
+    /// Checks every parameter against its allowed range (docs/model.md lists them).
     pub fn validate(&self) -> Result<()> {
         let positive = [
             ("speed_m_s", self.speed_m_s),

@@ -51,7 +51,7 @@ pub enum Error {
     #[error("the speed plan was made for {field} = {plan}, but the run has {field} = {run}: make a plan for this run")]
     PlanMismatch {
         /// What differs: `speed_m_s`, `time_step_s`, `green_horizon_s`, `green_max_frequency_hz`,
-        /// `green_frequency_step_hz` or `track`.
+        /// `green_frequency_step_hz`, `track` or `support`.
         field: String,
         /// The plan's value, as text.
         plan: String,

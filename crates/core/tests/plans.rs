@@ -116,3 +116,27 @@ fn a_moving_green_function_of_another_time_step_makes_no_plan() {
     let planned = solve_planned(&problem, &method, &plan).unwrap();
     assert_eq!(bits(&planned), bits(&wheelflat_core::solve_moving(&problem, &method, &moving).unwrap()));
 }
+
+/// A moving Green's function over another horizon than the run's makes no plan, and neither does
+/// one for a track on sleepers, whose kernels vary over a bay (`solve_moving` would otherwise run
+/// the continuous model on it without a word).
+#[test]
+fn a_moving_green_function_of_another_horizon_or_for_sleepers_makes_no_plan() {
+    let (problem, method) = resolve(&format!("{{{SHORT}}}"));
+    let green = TrackGreen::new(problem.track(), method.green_max_frequency_hz(), method.green_frequency_step_hz());
+    let (v, dt) = (problem.speed_m_s(), method.time_step_s());
+    let short = green.moving(v, dt, 0.03);
+    match SpeedPlan::for_run(&problem, &method, short).unwrap_err() {
+        Error::PlanMismatch { field, run, .. } => {
+            assert_eq!((field.as_str(), run.as_str()), ("green_horizon_s", "0.06"))
+        }
+        other => panic!("{other}"),
+    }
+    let (on_sleepers, m) = resolve(&format!(r#"{{{SHORT}, "support": "discrete"}}"#));
+    let moving = green.moving(v, dt, m.green_horizon_s());
+    match SpeedPlan::for_run(&on_sleepers, &m, moving.clone()).unwrap_err() {
+        Error::PlanMismatch { field, .. } => assert_eq!(field, "support"),
+        other => panic!("{other}"),
+    }
+    assert!(matches!(wheelflat_core::solve_moving(&on_sleepers, &m, &moving).unwrap_err(), Error::PlanMismatch { .. }));
+}

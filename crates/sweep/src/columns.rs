@@ -82,11 +82,6 @@ impl std::fmt::Display for Status {
     }
 }
 
-/// The statuses of a `status` column.
-pub fn statuses(cells: &[String]) -> Vec<Status> {
-    cells.iter().map(|s| Status::parse(s)).collect()
-}
-
 /// How many cells of a `status` column are failures.
 pub fn failures(cells: &[String]) -> usize {
     cells.iter().filter(|s| Status::parse(s).is_failure()).count()

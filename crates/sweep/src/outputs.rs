@@ -194,29 +194,53 @@ pub struct GreenSamples {
 /// The complex products [`GreenSamples::new`] computes: two functions, each at every sample up
 /// to 0.9/df and each sample a sum over the frequencies up to the highest. It grows as 1/df².
 pub fn green_samples_work(method: &Method) -> f64 {
-    let samples = (0.9 / method.green_frequency_step_hz() / method.time_step_s()).floor() + 1.0;
-    let frequencies = method.green_max_frequency_hz() / method.green_frequency_step_hz() + 1.0;
+    samples_work(method.green_frequency_step_hz(), method.time_step_s(), method.green_max_frequency_hz())
+}
+
+fn samples_work(df: f64, dt: f64, f_max: f64) -> f64 {
+    let samples = (0.9 / df / dt).floor() + 1.0;
+    let frequencies = f_max / df + 1.0;
     2.0 * samples * frequencies
+}
+
+/// The smallest frequency step whose samples cost at most [`MAX_GREEN_WORK`] and that divides
+/// `f_max` a whole number of times (as a case requires): a round one (1, 1.25, 2, 2.5, 4 or 5
+/// times a power of ten) when one of those divides it, else f_max/n for the largest such n.
+fn smallest_allowed_step(dt: f64, f_max: f64) -> f64 {
+    let fits = |df: f64| samples_work(df, dt, f_max) <= MAX_GREEN_WORK;
+    let divides = |df: f64| {
+        let n = f_max / df;
+        (n - n.round()).abs() <= 1e-9 * n && n.round() >= 1.0
+    };
+    let round = (-3..=6).flat_map(|k| [1.0, 1.25, 2.0, 2.5, 4.0, 5.0].map(|m| m * 10f64.powi(k)));
+    if let Some(df) = round.filter(|&df| fits(df) && divides(df)).reduce(f64::min) {
+        return df;
+    }
+    let mut n = (f_max / (2.0 * 0.9 * f_max / (dt * MAX_GREEN_WORK)).sqrt()).floor().max(1.0);
+    while n > 1.0 && !fits(f_max / n) {
+        n -= 1.0;
+    }
+    f_max / n
 }
 
 /// Refuses a `wheelflat green` whose cost ([`green_samples_work`]) passes [`MAX_GREEN_WORK`],
 /// the bound a sweep's moving Green's function has: the error names `green_frequency_step_hz`,
-/// its value, and the smallest step that would be allowed.
+/// its value, and the smallest step that is allowed (and divides `green_max_frequency_hz`).
 pub fn check_green_samples(method: &Method) -> Result<(), wheelflat_core::Error> {
     let work = green_samples_work(method);
     if work <= MAX_GREEN_WORK {
         return Ok(());
     }
     let (df, dt, f_max) = (method.green_frequency_step_hz(), method.time_step_s(), method.green_max_frequency_hz());
-    // work ≈ 2 · (0.9 / (df·dt)) · (f_max / df): the step at which it equals the bound.
-    let df_min = (2.0 * 0.9 * f_max / (dt * MAX_GREEN_WORK)).sqrt();
+    let allowed = smallest_allowed_step(dt, f_max);
     Err(wheelflat_core::Error::invalid(
         "green_frequency_step_hz",
         df,
         format!(
-            "`wheelflat green` samples g_w up to 0.9/df = {} s at time_step_s = {}: {work:.2e} products, more than the {MAX_GREEN_WORK:e} allowed: give a frequency step of at least {df_min:.3} Hz (or a longer time step)",
+            "`wheelflat green` samples g_w up to 0.9/df = {} s at time_step_s = {}: {work:.2e} products, more than the {MAX_GREEN_WORK:e} allowed: give a frequency step of at least {} Hz (or a longer time step)",
             (0.9 / df).shown(),
-            dt.shown()
+            dt.shown(),
+            allowed.shown()
         ),
     ))
 }

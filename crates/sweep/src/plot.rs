@@ -474,7 +474,10 @@ fn render_small_multiples(
     let (panel_w, panel_h) = (380u32, 280u32);
     let row_px = LABEL_SIZE + 10;
     let notes_h = if notes.is_empty() { 0 } else { 10 + notes.len() as u32 * row_px };
-    let title_px = series.iter().map(|s| s.label.split(", ").count()).max().unwrap_or(1) as u32 * row_px;
+    // A panel's title: its label, one line per `name=value` (a long label would run into the
+    // next panel's).
+    let title_lines = series.iter().map(|s| s.label.split(", ").count()).max().unwrap_or(1) as u32;
+    let title_px = title_lines * row_px;
     let panel_h = panel_h + title_px;
     let (width, height) = (cols as u32 * panel_w, 50 + rows as u32 * panel_h + notes_h);
     let mut svg = String::new();
@@ -484,9 +487,6 @@ fn render_small_multiples(
         let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
         let (grid, below) = root.split_vertically(rows as u32 * panel_h);
         let panels = grid.split_evenly((rows, cols));
-        // A panel's title: its label, one line per `name=value` (a long label would run into the
-        // next panel's).
-        let title_lines = series.iter().map(|s| s.label.split(", ").count()).max().unwrap_or(1) as u32;
         let centred =
             TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
         for (s, area) in series.iter().zip(&panels) {

@@ -46,6 +46,7 @@ pub use plan::{PlanKey, SpeedPlan};
 pub use sides::Idle;
 
 pub(crate) use loads::{AllLoads, TrackLoads};
+pub use model::MAX_TAIL_RATIO;
 pub(crate) use model::{ContactKernel, TrackModel};
 pub(crate) use record::Record;
 pub(crate) use sides::{EveryNode, Side, SpanSide};
@@ -53,16 +54,12 @@ pub(crate) use time_loop::{run, Run};
 #[cfg(test)]
 pub(crate) use time_loop::{run_solution, run_solution_idle};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::problem::{Method, Problem};
 use crate::solution::{History, Solution, Summary};
 use crate::track::{MovingGreen, TrackGreen};
 use plan::dispatch;
 use record::ForSummary;
-
-/// The largest |h| near the horizon, relative to its peak, that a run accepts (see
-/// [`MovingGreen::tail_ratio`]): a horizon too short for the track's decay is refused.
-pub const MAX_TAIL_RATIO: f64 = 0.01;
 
 /// Solves one run, computing the track's Green's function on the way.
 ///
@@ -102,23 +99,4 @@ pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
 /// history (what a sweep needs: less memory, fewer page faults).
 pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Summary> {
     dispatch::<ForSummary>(problem, method, plan).map(|run| run.summary)
-}
-
-fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
-    check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, method)
-}
-
-fn check_tail(ratio: f64, limit: f64, method: &Method) -> Result<()> {
-    if !(ratio <= limit) {
-        return Err(Error::invalid(
-            "green_horizon_s",
-            method.green_horizon_s,
-            format!(
-                "too short for the track's decay: |g_w| at the horizon is {}% of its peak (at most {}% is allowed); raise it",
-                crate::error::shown_fixed(100.0 * ratio, 2),
-                100.0 * limit
-            ),
-        ));
-    }
-    Ok(())
 }

@@ -5,7 +5,7 @@
 use super::record::Record;
 use super::time_loop::Run;
 use super::track_fast::{FastTrack, FitSettings};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::problem::{Method, Problem};
 use crate::track::MovingGreen;
 use std::sync::OnceLock;
@@ -38,4 +38,30 @@ impl ContactKernel {
 pub(crate) trait TrackModel {
     /// Runs the time loop with this model's track side and loads, on the plan's contact kernel.
     fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>>;
+}
+
+/// The largest |h| near the horizon, relative to its peak, that a run accepts (see
+/// [`MovingGreen::tail_ratio`]): a horizon too short for the track's decay is refused.
+pub const MAX_TAIL_RATIO: f64 = 0.01;
+
+/// Refuses a horizon too short for the track's decay ([`MAX_TAIL_RATIO`]).
+pub(crate) fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
+    check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, method)
+}
+
+/// Refuses a kernel whose largest |h| over the last tenth of the horizon is above `limit` of its
+/// peak, naming `green_horizon_s`.
+pub(crate) fn check_tail(ratio: f64, limit: f64, method: &Method) -> Result<()> {
+    if !(ratio <= limit) {
+        return Err(Error::invalid(
+            "green_horizon_s",
+            method.green_horizon_s,
+            format!(
+                "too short for the track's decay: |g_w| at the horizon is {}% of its peak (at most {}% is allowed); raise it",
+                crate::error::shown_fixed(100.0 * ratio, 2),
+                100.0 * limit
+            ),
+        ));
+    }
+    Ok(())
 }

@@ -158,7 +158,10 @@ impl SpeedPlan {
     /// A plan for this run around a moving-contact Green's function sampled for it (its speed,
     /// Δt and horizon, on its track and frequency grid, as [`TrackGreen::moving`] gives it),
     /// without the track loads (their outputs are NaN); its fast convolution is fitted with
-    /// [`track_fast::FitSettings::for_track`]. Refused when `moving` is sampled at another Δt.
+    /// [`track_fast::FitSettings::for_track`]. Refused when `moving` is sampled at another Δt or
+    /// over another horizon, and on discrete sleepers (whose kernels vary over a bay: use
+    /// [`SpeedPlan::from_green`]). A `MovingGreen` does not record its speed: that it was sampled
+    /// at the problem's speed is the caller's word.
     pub fn for_run(problem: &Problem, method: &Method, moving: MovingGreen) -> Result<SpeedPlan> {
         let settings = track_fast::FitSettings::for_track(&problem.track);
         SpeedPlan::with_settings(problem, method, moving, settings)
@@ -172,11 +175,26 @@ impl SpeedPlan {
         settings: track_fast::FitSettings,
     ) -> Result<SpeedPlan> {
         let key = PlanKey::for_run(problem, method);
+        if track_discrete::sleepers(&problem.track).is_some() {
+            return Err(Error::PlanMismatch {
+                field: "support".to_string(),
+                plan: "\"continuous\" (one moving-contact Green's function)".to_string(),
+                run: "\"discrete\"".to_string(),
+            });
+        }
         if moving.dt_s.to_bits() != key.time_step_s.to_bits() {
             return Err(Error::PlanMismatch {
                 field: "time_step_s".to_string(),
                 plan: moving.dt_s.shown(),
                 run: key.time_step_s.shown(),
+            });
+        }
+        let lags = crate::track::lags(key.time_step_s, key.green_horizon_s);
+        if moving.samples.len() != lags + 1 {
+            return Err(Error::PlanMismatch {
+                field: "green_horizon_s".to_string(),
+                plan: (moving.dt_s * (moving.samples.len() as f64 - 1.0)).shown(),
+                run: key.green_horizon_s.shown(),
             });
         }
         Ok(SpeedPlan::keyed(key, moving, settings, ModelPlan::Uniform(Uniform::default())))

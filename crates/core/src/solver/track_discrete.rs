@@ -37,9 +37,8 @@
 
 pub(crate) use super::loads::SleeperLoads;
 use super::loads::{Loads, Wanted};
-use super::{
-    check_tail, run, AllLoads, ContactKernel, EveryNode, Prediction, RailAt, Record, Run, Side, TrackLoads, TrackModel,
-};
+use super::model::check_tail;
+use super::{run, AllLoads, ContactKernel, EveryNode, Prediction, RailAt, Record, Run, Side, TrackLoads, TrackModel};
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};

@@ -3,8 +3,8 @@
 //! (`literal`) or by the fitted recursive form (`fast`), and its loads are the four kernels'
 //! convolutions after the loop.
 
-use super::check_horizon;
 use super::loads::{FastLoads, LoadKernels, NoLoads, TrackLoads};
+use super::model::check_horizon;
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
 use super::sides::{EveryNode, Idle, WithSpans};

@@ -302,7 +302,7 @@ impl TrackGreen {
 }
 
 /// N, the lags of a horizon: samples j = 0..=N.
-fn lags(dt_s: f64, horizon_s: f64) -> usize {
+pub(crate) fn lags(dt_s: f64, horizon_s: f64) -> usize {
     (horizon_s / dt_s + 1e-9).round() as usize
 }
 

@@ -10,6 +10,7 @@ mod receptance;
 mod support;
 pub mod timoshenko;
 
+pub(crate) use green::lags;
 pub use green::{MovingGreen, Response, TrackGreen};
 pub use receptance::{Rail, RailModel, Track};
 pub use support::{Sleepers, Support, SupportModel};

@@ -12,7 +12,7 @@ use std::sync::Mutex;
 /// Points a checkpoint part holds at least (the last one of a run may hold fewer): small chunks
 /// are saved several to a part. Every part costs a file, its fsyncs and a Parquet encoding on the
 /// assembler thread, which shares the cores with the workers, so parts of a few points would cost
-/// the sweep's compute time (README, Performance). The chunks themselves (what threads take, what
+/// the sweep's compute time (docs/performance.md). The chunks themselves (what threads take, what
 /// shards are dealt) stay as small as they are.
 pub const PART_POINTS: usize = 32;
 

@@ -21,7 +21,7 @@ mod map;
 pub use limit::{Limit, LIMIT_KEYS};
 pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
 use serde_json::{json, Map, Value};
-use wheelflat_core::error::Shown;
+use wheelflat_core::error::{shown_fixed, Shown};
 use wheelflat_core::{Case, Error, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
@@ -394,12 +394,18 @@ impl Budget {
         let points = len * self.points as f64;
         if self.stated {
             let allowed = format!(
-                "the grid has {points:.0} points ({field} has {len:.0} values), more than max_points = {}",
+                "the grid has {} points ({field} has {} values), more than max_points = {}",
+                shown_fixed(points, 0),
+                shown_fixed(len, 0),
                 self.limit
             );
             field_error("max_points", &Value::from(self.limit), &allowed)
         } else {
-            let allowed = format!("{len:.0} values: more values than a study may have ({} points in all)", self.limit);
+            let allowed = format!(
+                "{} values: more values than a study may have ({} points in all)",
+                shown_fixed(len, 0),
+                self.limit
+            );
             field_error(field, &Value::from(points), &allowed)
         }
     }
@@ -519,8 +525,11 @@ fn range_values(field: &str, range: &Map<String, Value>, budget: &Budget) -> Res
         if budget.stated {
             return Err(budget.over(field, n + 1.0));
         }
-        let allowed =
-            format!("gives {:.0} values: more values than a study may have ({} points in all)", n + 1.0, budget.limit);
+        let allowed = format!(
+            "gives {} values: more values than a study may have ({} points in all)",
+            shown_fixed(n + 1.0, 0),
+            budget.limit
+        );
         return Err(field_error(&format!("{field}.step"), &range["step"], &allowed));
     }
     let len = n as usize + 1;
