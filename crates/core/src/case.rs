@@ -295,14 +295,16 @@ impl Case {
     pub fn resolve(&self) -> Result<(Problem, Method)> {
         self.validate()?;
         let c = self.filled();
-        let vehicle = Vehicle {
-            model: c.vehicle_model,
-            static_load_n: c.static_load_n,
-            wheel_mass_kg: c.wheel_mass_kg,
-            body_mass_kg: c.body_mass(),
-            suspension_stiffness_n_m: c.suspension_stiffness_n_m,
-            suspension_damping_n_s_m: c.suspension_damping_n_s_m,
-        };
+        // The vehicle's and the flat's own constructors: their checks are a part of `validate`'s,
+        // which has passed, so these cannot fail; they are the one way to either.
+        let vehicle = Vehicle::new(
+            c.vehicle_model,
+            c.static_load_n,
+            c.wheel_mass_kg,
+            c.body_mass(),
+            c.suspension_stiffness_n_m,
+            c.suspension_damping_n_s_m,
+        )?;
         let track = Track {
             rail_youngs_modulus_pa: c.rail_youngs_modulus_pa,
             rail_second_moment_m4: c.rail_second_moment_m4,
@@ -328,13 +330,7 @@ impl Case {
                 }),
             },
         };
-        let flat = Flat {
-            shape: c.flat_shape,
-            length_m: c.flat_length_m,
-            depth_m: c.flat_depth(),
-            wheel_radius_m: c.wheel_radius_m,
-            first_time_s: c.first_flat_time_s,
-        };
+        let flat = Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?;
         let run = c.run_length();
         let problem = Problem {
             vehicle,
