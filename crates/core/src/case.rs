@@ -1,4 +1,4 @@
-//! The case: one flat set of named parameters, as in MODEL.md.
+//! The case: one flat set of named parameters, as in docs/model.md.
 //!
 //! This file is the single source of truth for every parameter's name, type, default (the paper's
 //! numerical application) and allowed range. Case files, study files, Parquet columns and the
@@ -12,7 +12,7 @@ use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko,
 use crate::vehicle::{Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 
-/// g, used only to derive the default body mass from the static load (MODEL.md: g = 10 m/s²).
+/// g, used only to derive the default body mass from the static load (docs/model.md: g = 10 m/s²).
 pub const GRAVITY_M_S2: f64 = 10.0;
 
 /// The largest number of time steps one run may take (it bounds the memory of one history).
@@ -148,7 +148,7 @@ choice_param!(SupportModel);
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
     ($( $(#[doc = $doc:literal])* $name:ident : $t:ty = $default:expr => $unit:literal, )*) => {
-        /// One run's parameters, named and defaulted as in MODEL.md.
+        /// One run's parameters, named and defaulted as in docs/model.md.
         ///
         /// Plain data, the settings a user fills in: its fields are public, any values may be set.
         ///
@@ -172,10 +172,10 @@ macro_rules! case_params {
         }
 
         impl Case {
-            /// Every parameter name, in MODEL.md's order.
+            /// Every parameter name, in docs/model.md's order.
             pub const NAMES: &'static [&'static str] = &[$( stringify!($name), )*];
 
-            /// Every parameter as declared here, in MODEL.md's order: its name, unit, kind, choices
+            /// Every parameter as declared here, in docs/model.md's order: its name, unit, kind, choices
             /// and doc comment ([`ParameterInfo`]).
             pub const PARAMETERS: &'static [ParameterInfo] = &[$( ParameterInfo {
                 name: stringify!($name),
@@ -362,14 +362,16 @@ impl Case {
     pub fn resolve(&self) -> Result<(Problem, Method)> {
         self.validate()?;
         let c = self.filled();
-        let vehicle = Vehicle {
-            model: c.vehicle_model,
-            static_load_n: c.static_load_n,
-            wheel_mass_kg: c.wheel_mass_kg,
-            body_mass_kg: c.body_mass(),
-            suspension_stiffness_n_m: c.suspension_stiffness_n_m,
-            suspension_damping_n_s_m: c.suspension_damping_n_s_m,
-        };
+        // The vehicle's and the flat's own constructors: their checks are a part of `validate`'s,
+        // which has passed, so these cannot fail; they are the one way to either.
+        let vehicle = Vehicle::new(
+            c.vehicle_model,
+            c.static_load_n,
+            c.wheel_mass_kg,
+            c.body_mass(),
+            c.suspension_stiffness_n_m,
+            c.suspension_damping_n_s_m,
+        )?;
         let track = Track {
             rail_youngs_modulus_pa: c.rail_youngs_modulus_pa,
             rail_second_moment_m4: c.rail_second_moment_m4,
@@ -395,13 +397,7 @@ impl Case {
                 }),
             },
         };
-        let flat = Flat {
-            shape: c.flat_shape,
-            length_m: c.flat_length_m,
-            depth_m: c.flat_depth(),
-            wheel_radius_m: c.wheel_radius_m,
-            first_time_s: c.first_flat_time_s,
-        };
+        let flat = Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?;
         let run = c.run_length();
         let problem = Problem {
             vehicle,
@@ -421,7 +417,7 @@ impl Case {
         Ok((problem, method))
     }
 
-    /// Checks every parameter against its allowed range (see MODEL.md and the README).
+    /// Checks every parameter against its allowed range (docs/model.md lists them).
     pub fn validate(&self) -> Result<()> {
         let positive = [
             ("speed_m_s", self.speed_m_s),

@@ -27,7 +27,7 @@ pub enum Error {
         /// The line of its second occurrence, from 1.
         line: usize,
     },
-    /// A name that is not a parameter of MODEL.md.
+    /// A name that is not a parameter of docs/model.md.
     #[error("unknown parameter `{name}`{}", suggestion.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default())]
     UnknownParameter {
         /// The name as given.
@@ -38,7 +38,7 @@ pub enum Error {
     /// A parameter with a value of the wrong type or outside its allowed range.
     #[error("parameter `{field}` = {value}: {allowed}")]
     InvalidParameter {
-        /// The parameter's name, as in MODEL.md.
+        /// The parameter's name, as in docs/model.md.
         field: String,
         /// The offending value, as text.
         value: String,
@@ -51,7 +51,7 @@ pub enum Error {
     #[error("the speed plan was made for {field} = {plan}, but the run has {field} = {run}: make a plan for this run")]
     PlanMismatch {
         /// What differs: `speed_m_s`, `time_step_s`, `green_horizon_s`, `green_max_frequency_hz`,
-        /// `green_frequency_step_hz` or `track`.
+        /// `green_frequency_step_hz`, `track` or `support`.
         field: String,
         /// The plan's value, as text.
         plan: String,

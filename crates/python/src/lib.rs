@@ -235,7 +235,7 @@ fn allowed(name: &str, default: &Value) -> Vec<String> {
     said
 }
 
-/// Every case parameter, in MODEL.md's order, from core's one table ([`Case::PARAMETERS`]):
+/// Every case parameter, in docs/model.md's order, from core's one table ([`Case::PARAMETERS`]):
 /// `[{name, default, unit, kind, choices, allowed, meaning}]` as JSON text.
 #[pyfunction]
 fn parameters() -> String {

@@ -8,7 +8,7 @@ The engine of the ``wheelflat`` binary (Rust, Green's functions), with the same 
 - :func:`green` returns the track's Green's functions as NumPy arrays;
 - :func:`parameters` lists every case parameter: name, default, unit, allowed range and meaning.
 
-A case is a dict of MODEL.md's parameters or the path of a case file; keyword arguments override
+A case is a dict of docs/model.md's parameters or the path of a case file; keyword arguments override
 it. A study is a dict or the path of a study file, as ``wheelflat sweep`` reads. Bad input raises
 :class:`InputError` (a ``ValueError``) with the engine's message, which names the parameter, its
 value and what is allowed. The engine computes with the GIL released, on its own threads.
@@ -102,7 +102,7 @@ class Result:
     """One run's result, as ``wheelflat simulate`` writes it.
 
     Attributes:
-        summary: ``summary.json`` as a dict: the summary fields of MODEL.md (``peak_force_n``,
+        summary: ``summary.json`` as a dict: the summary fields of docs/model.md (``peak_force_n``,
             ``time_of_peak_s``, ...; ``None`` where the file has ``null``, such as the per-sleeper
             forces on a continuous foundation), ``case`` (the resolved case, every parameter with
             its default filled in), ``engine_version`` and ``peak_refinement``.
@@ -210,7 +210,7 @@ def green(case: CaseSource = None, /, *, bay_position_m: Optional[float] = None,
 
 
 def parameters() -> List[Dict[str, Any]]:
-    """Every case parameter, in MODEL.md's order, from the engine's one parameter table.
+    """Every case parameter, in docs/model.md's order, from the engine's one parameter table.
 
     Each is a dict: ``name``; ``default`` (``None`` where the default is derived: the body mass
     from the load, the flat depth from its shape); ``unit`` (SI, from the name's suffix);
