@@ -38,7 +38,6 @@ use crate::job::{manifest, Job, JobSpec, Start, Tally};
 use crate::outputs::{finish_outputs, Finished};
 use crate::study::Study;
 use crate::table::{read_parquet, Kind, Table};
-use rayon::prelude::*;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -141,8 +140,25 @@ pub fn sweep_table(study: &Study, control: Control) -> Result<Table, SweepError>
     prepare(study, &all, &todo, &cache, control);
     let (columns, fault) = (schema(), Fault::from_env().unwrap_or_default());
     let tally = Tally::new(control, 0, study.count(), None);
+    // As a run into a folder: threads take the chunks in grid order.
+    let next = AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Table>>> = todo.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads() {
+            let (next, all, todo, columns, cache, tally, slots) =
+                (&next, &all, &todo, &columns, &cache, &tally, &slots);
+            s.spawn(move |_| {
+                while let Some(&c) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let Some(table) = compute_chunk(study, columns, all[c].clone(), cache, fault, tally) else {
+                        break; // cancelled
+                    };
+                    *slots[c].lock().unwrap_or_else(|e| e.into_inner()) = Some(table);
+                }
+            });
+        }
+    });
     let tables: Option<Vec<Table>> =
-        todo.par_iter().map(|&c| compute_chunk(study, &columns, all[c].clone(), &cache, fault, &tally)).collect();
+        slots.into_iter().map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner())).collect();
     let tables = tables.ok_or(SweepError::Cancelled)?;
     if tables.is_empty() {
         return Ok(rows_to_table(&columns, &[]));
