@@ -31,8 +31,33 @@ const LIMIT: &str = r#"{"name": "control-limit", "base": {"duration_s": 0.15, "f
     "limit": {"parameter": "speed_m_s", "from": 5, "to": 40, "resolution": 5, "tolerance": 1,
               "field": "peak_force_n", "threshold": 200000}}"#;
 
-fn one_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(f)
+/// A cancel flag the progress callback sets once `at` points are done.
+struct CancelAt {
+    flag: AtomicBool,
+    at: usize,
+}
+
+impl CancelAt {
+    fn new(at: usize) -> CancelAt {
+        CancelAt { flag: AtomicBool::new(false), at }
+    }
+
+    fn told(&self, done: usize) {
+        if done == self.at {
+            self.flag.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Runs `run` on one thread, cancelled once `at` points are done: it must end cancelled.
+fn cancelled_at<T: Send + std::fmt::Debug>(at: usize, run: impl FnOnce(Control) -> Result<T, SweepError> + Send) {
+    let stop = CancelAt::new(at);
+    let told = |done: usize, _: usize| stop.told(done);
+    let control = Control { progress: Some(&told), cancel: Some(&stop.flag) };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let stopped = pool.install(|| run(control)).unwrap_err();
+    assert!(matches!(stopped, SweepError::Cancelled), "{stopped}");
+    assert!(!stopped.is_input_error());
 }
 
 fn options(dir: &std::path::Path, resume: bool) -> SweepOptions {
@@ -55,16 +80,7 @@ fn a_sweep_in_memory_is_the_folders_table_and_a_cancelled_one_resumes_to_its_byt
     assert_eq!((seen[0], *seen.last().unwrap(), seen.len()), ((0, 14), (14, 14), 15));
     // Cancelled after 5 points on one thread: the 5 finished points are saved, nothing else.
     let cut = root.path().join("cut");
-    let cancel = AtomicBool::new(false);
-    let stop_at_5 = |done: usize, _: usize| {
-        if done == 5 {
-            cancel.store(true, Ordering::Relaxed);
-        }
-    };
-    let control = Control { progress: Some(&stop_at_5), cancel: Some(&cancel) };
-    let stopped = one_thread(|| run_sweep_with(&study, &options(&cut, false), control)).unwrap_err();
-    assert!(matches!(stopped, SweepError::Cancelled), "{stopped}");
-    assert!(!stopped.is_input_error());
+    cancelled_at(5, |control| run_sweep_with(&study, &options(&cut, false), control));
     assert!(cut.join("parts/manifest.json").exists() && !cut.join("peaks.parquet").exists());
     let parts: Vec<_> = std::fs::read_dir(cut.join("parts"))
         .unwrap()
@@ -100,15 +116,7 @@ fn a_limit_study_in_memory_is_the_folders_table_and_a_cancelled_one_resumes_to_i
     assert_eq!(bits(&limit_table(&study, Control::default()).unwrap()), bits(&expected));
     // Cancelled after one combination on one thread: its part is saved, the table is not written.
     let cut = root.path().join("cut");
-    let cancel = AtomicBool::new(false);
-    let stop_at_1 = |done: usize, _: usize| {
-        if done == 1 {
-            cancel.store(true, Ordering::Relaxed);
-        }
-    };
-    let control = Control { progress: Some(&stop_at_1), cancel: Some(&cancel) };
-    let stopped = one_thread(|| run_limit_study_with(&study, &opts(&cut, false), control)).unwrap_err();
-    assert!(matches!(stopped, SweepError::Cancelled), "{stopped}");
+    cancelled_at(1, |control| run_limit_study_with(&study, &opts(&cut, false), control));
     assert!(cut.join("limits.parts/manifest.json").exists() && !cut.join("limits.parquet").exists());
     let resumed = run_limit_study(&study, &opts(&cut, true)).unwrap();
     assert_eq!(resumed.computed, 2);
