@@ -168,3 +168,25 @@ fn a_duplicate_key_in_a_case_or_a_study_is_bad_input_naming_the_key_and_its_line
     let r = wheelflat(&["slurm", &s(&study), "--shards", "2", "--out", &s(&out)]);
     assert_eq!(r.status.code(), Some(2));
 }
+
+/// A plan that panics while the sweep builds its plans ahead (in parallel, before any point) does
+/// not end the sweep: the points that need it build it again in their own solve, so every point
+/// is computed and the output is the same bytes as a run without the fault.
+#[test]
+fn a_panic_while_plans_are_built_ahead_ends_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path());
+    let whole = dir.path().join("whole");
+    ok(&["sweep", &study, "--out", &s(&whole), "--quiet"]);
+    let hit = dir.path().join("hit");
+    let run = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .args(["sweep", &study, "--out", &s(&hit), "--quiet"])
+        .env("WHEELFLAT_FAULT", "panic-preparing-plan=3")
+        .output()
+        .expect("run wheelflat");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("injected panic preparing plan 3"), "the fault fired: {stderr}");
+    let read = |d: &Path| std::fs::read(d.join("peaks.parquet")).unwrap();
+    assert_eq!(read(&hit), read(&whole), "the same bytes");
+}

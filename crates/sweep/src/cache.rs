@@ -12,16 +12,21 @@ pub trait PrepareInParallel {
     /// otherwise threads that reach the same speed at the same moment wait on one another's plan,
     /// and building them becomes serial. The plans past `cap` are built on demand.
     fn prepare(&self, points: impl Iterator<Item = (Problem, Method)>, cap: usize) {
-        self.prepare_unless(points, cap, &|| false);
+        self.prepare_unless(points, cap, &|_| false);
     }
 
     /// [`PrepareInParallel::prepare`], skipping the plans not yet begun once `stop` says so (a
-    /// cancelled run: it computes no point, so needs no plan).
+    /// cancelled run: it computes no point, so needs no plan); `stop` is told the plan's index
+    /// among those prepared.
+    ///
+    /// A plan whose building fails, or panics, is only not prepared: the first point that needs
+    /// it builds it again inside its own guarded solve, whose failure is that point's status, so
+    /// no plan ends the run here.
     fn prepare_unless(
         &self,
         points: impl Iterator<Item = (Problem, Method)>,
         cap: usize,
-        stop: &(dyn Fn() -> bool + Sync),
+        stop: &(dyn Fn(usize) -> bool + Sync),
     );
 }
 
@@ -30,13 +35,16 @@ impl PrepareInParallel for GreenCache {
         &self,
         points: impl Iterator<Item = (Problem, Method)>,
         cap: usize,
-        stop: &(dyn Fn() -> bool + Sync),
+        stop: &(dyn Fn(usize) -> bool + Sync),
     ) {
         use rayon::prelude::*;
-        GreenCache::distinct_plans(points, cap).par_iter().for_each(|(problem, method)| {
-            if !stop() {
-                self.prepare_plan(problem, method);
-            }
+        GreenCache::distinct_plans(points, cap).par_iter().enumerate().for_each(|(k, (problem, method))| {
+            // A panic here is left to the points (see above); the cache's cells stay unset.
+            let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                if !stop(k) {
+                    self.prepare_plan(problem, method);
+                }
+            }));
         });
     }
 }

@@ -439,7 +439,11 @@ fn prepare_scan(study: &Study, limit: &Limit, cache: &GreenCache, control: Contr
     let scan = limit.scan_values();
     let points = scan.iter().flat_map(|&v| (0..study.count()).map(move |index| (index, v)));
     let cases = points.filter_map(|(index, v)| case_at(study, limit, index, v).and_then(|c| c.resolve()).ok());
-    cache.prepare_unless(cases, crate::cache::MAX_MOVING_ENTRIES / 2, &|| control.cancelled());
+    let fault = Fault::from_env().unwrap_or_default();
+    cache.prepare_unless(cases, crate::cache::MAX_MOVING_ENTRIES / 2, &|k| {
+        fault.at_plan(k);
+        control.cancelled()
+    });
 }
 
 /// The searches of the combinations `range` (one chunk), or `None` when the run is cancelled

@@ -14,6 +14,8 @@
 //!   certainly still running, for the tests of the output's lock.
 //! - `panic-at-point=N`: grid point N (a sweep's point, a limit study's combination) panics
 //!   inside its computation.
+//! - `panic-preparing-plan=K`: the K-th of the plans built ahead of the points (in parallel, before
+//!   them) panics; the points that need it build it again, so the run goes on.
 //!
 //! Unset or empty, nothing happens. A malformed value is refused as bad input.
 
@@ -36,6 +38,8 @@ pub struct Fault {
     pub hold_after_part: Option<usize>,
     /// `panic-at-point=N`.
     pub panic_at_point: Option<usize>,
+    /// `panic-preparing-plan=K`.
+    pub panic_preparing_plan: Option<usize>,
 }
 
 impl Fault {
@@ -45,7 +49,7 @@ impl Fault {
         for entry in text.split(',').map(str::trim).filter(|e| !e.is_empty()) {
             let bad = || {
                 format!(
-                    "{FAULT_VARIABLE}={text}: `{entry}` is not a fault: expected abort-after-part=K, fail-write-after-part=K, hold-after-part=K or panic-at-point=N (whole numbers)"
+                    "{FAULT_VARIABLE}={text}: `{entry}` is not a fault: expected abort-after-part=K, fail-write-after-part=K, hold-after-part=K, panic-at-point=N or panic-preparing-plan=K (whole numbers)"
                 )
             };
             let (name, n) = entry.split_once('=').ok_or_else(bad)?;
@@ -55,6 +59,7 @@ impl Fault {
                 "fail-write-after-part" => &mut fault.fail_write_after_part,
                 "hold-after-part" => &mut fault.hold_after_part,
                 "panic-at-point" => &mut fault.panic_at_point,
+                "panic-preparing-plan" => &mut fault.panic_preparing_plan,
                 _ => return Err(bad()),
             };
             *slot = Some(n);
@@ -66,6 +71,13 @@ impl Fault {
     pub fn from_env() -> Result<Fault, String> {
         static FAULT: OnceLock<Result<Fault, String>> = OnceLock::new();
         FAULT.get_or_init(|| Fault::parse(&std::env::var(FAULT_VARIABLE).unwrap_or_default())).clone()
+    }
+
+    /// Panics when `k` is the plan built ahead that was asked to panic.
+    pub fn at_plan(&self, k: usize) {
+        if self.panic_preparing_plan == Some(k) {
+            panic!("{FAULT_VARIABLE}: injected panic preparing plan {k}");
+        }
     }
 
     /// Panics when `index` is the point asked to panic.

@@ -171,7 +171,11 @@ pub fn sweep_table(study: &Study, control: Control) -> Result<Table, SweepError>
 fn prepare(study: &Study, all: &[std::ops::Range<usize>], todo: &[usize], cache: &GreenCache, control: Control) {
     let indices = todo.iter().flat_map(|&c| all[c].clone());
     let cases = indices.filter_map(|i| study.case(i).and_then(|case| case.resolve()).ok());
-    cache.prepare_unless(cases, crate::cache::MAX_MOVING_ENTRIES, &|| control.cancelled());
+    let fault = Fault::from_env().unwrap_or_default();
+    cache.prepare_unless(cases, crate::cache::MAX_MOVING_ENTRIES, &|k| {
+        fault.at_plan(k);
+        control.cancelled()
+    });
 }
 
 /// The rows of the points `range` (one chunk), or `None` when the run is cancelled before one of
