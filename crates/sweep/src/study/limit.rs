@@ -1,7 +1,7 @@
 //! A study's `limit` block: plain data, parsed and checked against the study's axes (the search
 //! itself is [`crate::limit`]'s).
 
-use super::{field_error, Axis, Budget, Study};
+use super::axes::{field_error, Axis, Budget};
 use serde_json::{json, Value};
 use wheelflat_core::error::Shown;
 use wheelflat_core::{Case, Result, Summary};
@@ -39,7 +39,7 @@ impl Limit {
     /// to 15 significant digits), then `to`.
     pub fn scan_values(&self) -> Vec<f64> {
         let n = scan_steps(self.from, self.to, self.resolution);
-        let range = super::Values::Range { start: self.from, step: self.resolution, len: n + 1 };
+        let range = super::axes::Values::Range { start: self.from, step: self.resolution, len: n + 1 };
         // `from` exactly, then the rounded values strictly between it and `to`, then `to`.
         let mut v = vec![self.from];
         for k in 1..=n {
@@ -50,11 +50,6 @@ impl Limit {
         }
         v.push(self.to);
         v
-    }
-
-    /// The runs a plain grid of the scan's resolution takes: combinations × scan values.
-    pub fn plain_grid_runs(&self, study: &Study) -> usize {
-        study.count() * self.scan_values().len()
     }
 
     /// The index of `field` in [`Summary::NAMES`].

@@ -1,7 +1,7 @@
 //! A study's `map` block: which two axes and which field `map.svg` shows (the drawing is
 //! [`crate::map`]'s).
 
-use super::{field_error, Axis};
+use super::axes::{field_error, Axis};
 use serde_json::Value;
 use wheelflat_core::{Case, Result};
 

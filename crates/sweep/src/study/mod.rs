@@ -15,9 +15,12 @@
 //! assert_eq!((points[1].speed_m_s, points[1].static_load_n), (10.0, 100000.0));
 //! ```
 
+mod axes;
 mod limit;
 mod map;
 
+pub(crate) use axes::{field_error, Budget};
+pub use axes::{Axis, Values};
 pub use limit::{Limit, LIMIT_KEYS};
 pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
 use serde_json::{json, Map, Value};
@@ -26,75 +29,6 @@ use wheelflat_core::{Case, Error, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
 pub const DEFAULT_MAX_POINTS: usize = 10_000_000;
-
-/// One parameter's values along an axis: a list, or a range kept as start, step and length (so a
-/// long range takes no memory).
-#[derive(Debug, Clone, PartialEq)]
-pub enum Values {
-    /// The values as listed.
-    List(Vec<Value>),
-    /// start + k·step for k = 0..len, rounded to 15 significant digits.
-    Range {
-        /// The first value.
-        start: f64,
-        /// The step, not 0.
-        step: f64,
-        /// The number of values, at least 1.
-        len: usize,
-    },
-}
-
-impl Values {
-    /// The number of values.
-    pub fn len(&self) -> usize {
-        match self {
-            Values::List(v) => v.len(),
-            Values::Range { len, .. } => *len,
-        }
-    }
-
-    /// True when there are no values.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The k-th value.
-    pub fn get(&self, k: usize) -> Value {
-        match self {
-            Values::List(v) => v[k].clone(),
-            Values::Range { start, step, .. } => {
-                let raw = start + k as f64 * step;
-                // 0.1·3 is 0.3, not 0.30000000000000004; near ±f64::MAX keep the unrounded value.
-                let x: f64 = format!("{raw:.14e}").parse().unwrap_or(raw);
-                let x = if x.is_finite() { x } else { raw };
-                serde_json::Number::from_f64(x).map(Value::Number).unwrap_or(Value::Null)
-            }
-        }
-    }
-}
-
-/// One axis of the Cartesian product: one or more parameters that take their values together.
-///
-/// Invariant: every column has the same, non-zero length.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Axis {
-    /// The parameter names (one for a grid axis, several for a zip group).
-    pub names: Vec<String>,
-    /// `columns[i]` holds the values of `names[i]`.
-    pub columns: Vec<Values>,
-}
-
-impl Axis {
-    /// The number of positions along the axis.
-    pub fn len(&self) -> usize {
-        self.columns[0].len()
-    }
-
-    /// True when the axis has no positions (never, for a parsed study).
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
 
 /// A parsed study file.
 ///
@@ -147,8 +81,11 @@ pub const CHOOSE_KEYS: [&str; 3] = ["parameter", "speed_bands_m_s", "field"];
 /// The field a choice minimises when its `"field"` is left out.
 pub const DEFAULT_CHOOSE_FIELD: &str = "peak_force_n";
 
-pub(crate) fn field_error(field: &str, value: &Value, allowed: &str) -> Error {
-    Error::invalid(field, value, allowed)
+impl Limit {
+    /// The runs a plain grid of the scan's resolution takes: combinations × scan values.
+    pub fn plain_grid_runs(&self, study: &Study) -> usize {
+        study.count() * self.scan_values().len()
+    }
 }
 
 impl Study {
@@ -365,50 +302,6 @@ pub fn metadata(study: &Study) -> Vec<(String, String)> {
         ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
         ("wheelflat.peak_refinement".to_string(), PEAK_REFINEMENT.to_string()),
     ]
-}
-
-/// The running count of grid points against the study's limit.
-pub(crate) struct Budget {
-    pub(crate) limit: usize,
-    pub(crate) stated: bool,
-    pub(crate) points: usize,
-}
-
-impl Budget {
-    /// How many values the next axis may have.
-    fn room(&self) -> usize {
-        self.limit / self.points
-    }
-
-    /// Counts an axis of `len` values in.
-    fn take(&mut self, field: &str, len: usize) -> Result<()> {
-        if len > self.room() {
-            return Err(self.over(field, len as f64));
-        }
-        self.points *= len;
-        Ok(())
-    }
-
-    /// The error for an axis of `len` values that does not fit.
-    fn over(&self, field: &str, len: f64) -> Error {
-        let points = len * self.points as f64;
-        if self.stated {
-            let allowed = format!(
-                "the grid has {} points ({field} has {} values), more than max_points = {}",
-                shown_fixed(points, 0),
-                shown_fixed(len, 0),
-                self.limit
-            );
-            field_error("max_points", &Value::from(self.limit), &allowed)
-        } else {
-            let allowed = format!(
-                "{} values: more values than a study may have ({} points in all)",
-                shown_fixed(len, 0),
-                self.limit
-            );
-            field_error(field, &Value::from(points), &allowed)
-        }
-    }
 }
 
 fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
