@@ -356,6 +356,18 @@ impl Case {
         }
     }
 
+    /// The rail model with its section's data (the Timoshenko rail's G, κ and ρ).
+    fn rail(&self) -> Rail {
+        match self.rail_model {
+            RailModel::Euler => Rail::Euler,
+            RailModel::Timoshenko => Rail::Timoshenko(Timoshenko {
+                rail_shear_modulus_pa: self.rail_shear_modulus_pa,
+                rail_shear_coefficient: self.rail_shear_coefficient,
+                rail_density_kg_m3: self.rail_density_kg_m3,
+            }),
+        }
+    }
+
     /// Checks every parameter and splits the case into the physics and the numerical method.
     ///
     /// Errors name the field, the value and the allowed range; nothing is computed before all pass.
@@ -381,14 +393,7 @@ impl Case {
             sleeper_mass_kg_m: c.sleeper_mass_kg_m,
             ballast_stiffness_n_m2: c.ballast_stiffness_n_m2,
             ballast_damping_n_s_m2: c.ballast_damping_n_s_m2,
-            rail: match c.rail_model {
-                RailModel::Euler => Rail::Euler,
-                RailModel::Timoshenko => Rail::Timoshenko(Timoshenko {
-                    rail_shear_modulus_pa: c.rail_shear_modulus_pa,
-                    rail_shear_coefficient: c.rail_shear_coefficient,
-                    rail_density_kg_m3: c.rail_density_kg_m3,
-                }),
-            },
+            rail: c.rail(),
             support: match c.support {
                 SupportModel::Continuous => Support::Continuous,
                 SupportModel::Discrete => Support::Discrete(Sleepers {
@@ -524,14 +529,7 @@ impl Case {
                 ));
             }
             // Past this spacing the Floquet solve over a bay loses its digits (track::discrete).
-            let rail = match self.rail_model {
-                RailModel::Euler => Rail::Euler,
-                RailModel::Timoshenko => Rail::Timoshenko(Timoshenko {
-                    rail_shear_modulus_pa: self.rail_shear_modulus_pa,
-                    rail_shear_coefficient: self.rail_shear_coefficient,
-                    rail_density_kg_m3: self.rail_density_kg_m3,
-                }),
-            };
+            let rail = self.rail();
             let (e, i, m, f_max) = (
                 self.rail_youngs_modulus_pa,
                 self.rail_second_moment_m4,

@@ -300,12 +300,7 @@ def sweep(
     text, origin = _study_text(study)
     if "limit" in json.loads(text):
         return limit(study, out=out, threads=threads, progress=progress, resume=resume)
-    callback, engine_bar, close = _progress(progress, "point")
-    try:
-        columns = _native.sweep(text, origin, _out(out), threads, callback, engine_bar, resume)
-    finally:
-        close()
-    return _table(columns)
+    return _run(_native.sweep, text, origin, out, threads, progress, "point", resume)
 
 
 def limit(
@@ -338,9 +333,15 @@ def limit(
         doc = json.loads(text)
         doc["limit"] = dict(limit)
         text = _dumps(doc, "study")
-    callback, engine_bar, close = _progress(progress, "combination")
+    return _run(_native.limit, text, origin, out, threads, progress, "combination", resume)
+
+
+def _run(native: Any, text: str, origin: Optional[str], out: Any, threads: Optional[int],
+         progress: Progress, unit: str, resume: bool) -> pyarrow.Table:
+    """Runs a native sweep or limit study with its progress shown in `unit`s: the table."""
+    callback, engine_bar, close = _progress(progress, unit)
     try:
-        columns = _native.limit(text, origin, _out(out), threads, callback, engine_bar, resume)
+        columns = native(text, origin, _out(out), threads, callback, engine_bar, resume)
     finally:
         close()
     return _table(columns)
