@@ -6,11 +6,15 @@
 //! [`ExactStepper`] integrates the same linear system exactly for a piecewise-linear force. Each
 //! checks the other in the tests.
 
+mod bogie;
 mod exact;
 mod green_sum;
+mod multibody;
 
+pub use bogie::{dof as bogie_dof, Bogie};
 pub use exact::ExactStepper;
 pub use green_sum::GreenSum;
+pub use multibody::{Connection, MultiBody, MultiStepper, Predictions};
 
 /// Which vehicle model sits above the contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
