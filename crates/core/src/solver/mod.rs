@@ -41,7 +41,7 @@ mod track_literal;
 mod uniform;
 
 pub use crate::side::{Prediction, RailAt, VehicleAt};
-pub use contact::solve_contact;
+pub use contact::{solve_contact, solve_contacts};
 pub use plan::{PlanKey, SpeedPlan};
 pub use sides::Idle;
 
