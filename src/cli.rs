@@ -356,6 +356,12 @@ fn say_finished(finished: &Finished) {
     for line in &finished.choice_lines {
         println!("{line}");
     }
+    if let Some(path) = &finished.statistics {
+        eprintln!("wheelflat: statistics over realisations in {}", path.display());
+        if finished.statistics_chart.is_none() {
+            eprintln!("wheelflat: note: no statistics chart: no numeric axis besides the realisations' or no value");
+        }
+    }
 }
 
 fn no_chart_note() {

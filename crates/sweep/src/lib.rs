@@ -38,6 +38,7 @@ pub mod outputs;
 pub mod plot;
 pub mod report;
 pub mod slurm;
+pub mod statistics;
 pub mod study;
 pub mod sweep;
 pub mod table;

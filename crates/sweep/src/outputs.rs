@@ -32,6 +32,11 @@ pub struct Finished {
     /// Why `map.svg` was not drawn, when the study has two numeric axes but the map does not apply
     /// (too many panels, say).
     pub map_note: Option<String>,
+    /// `statistics.parquet`, when the study has a `statistics` block.
+    pub statistics: Option<PathBuf>,
+    /// `statistics.svg`, when it has one and there is something to draw (a numeric axis besides
+    /// the realisations', a finite value).
+    pub statistics_chart: Option<PathBuf>,
 }
 
 /// After `peaks.parquet`: the partitioned dataset, the chart, and the design answer if asked.
@@ -47,7 +52,18 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError>
         crate::map::MapError::Input(m) => SweepError::Input(m),
         e => SweepError::Run(e.to_string()),
     })?;
-    let mut finished = Finished { chart, choice: None, choice_lines: Vec::new(), map_note };
+    let mut finished =
+        Finished { chart, choice: None, choice_lines: Vec::new(), map_note, statistics: None, statistics_chart: None };
+    if let Some(block) = &study.statistics {
+        let stats = crate::statistics::statistics_table(&table, study, block);
+        let path = dir.join(crate::statistics::STATISTICS_FILE);
+        write_parquet_with(&path, &stats, &metadata(study), 1 << 16, FloatEncoding::Dictionary)?;
+        finished.statistics = Some(path);
+        let chart = dir.join(crate::statistics::STATISTICS_CHART);
+        if crate::statistics::draw_statistics(&stats, study, block, &chart)? {
+            finished.statistics_chart = Some(chart);
+        }
+    }
     if !study.choose.is_empty() {
         let (lines, doc) = report::choices(&table, &study.choose);
         finished.choice_lines = lines;

@@ -409,6 +409,119 @@ pub fn lines_svg(
     write(path, &svg)
 }
 
+/// One band of a statistics chart ([`bands_svg`]): a centre line, a band between `low` and
+/// `high`, and a lighter one between `min` and `max`, all at the abscissae `x`, in display units.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Band {
+    /// The legend text.
+    pub label: String,
+    /// The abscissae.
+    pub x: Vec<f64>,
+    /// The centre line (a median or a mean).
+    pub centre: Vec<f64>,
+    /// The dark band's lower edge.
+    pub low: Vec<f64>,
+    /// The dark band's upper edge.
+    pub high: Vec<f64>,
+    /// The light band's lower edge.
+    pub min: Vec<f64>,
+    /// The light band's upper edge.
+    pub max: Vec<f64>,
+}
+
+/// Bands against a numeric x: per band, the light band (min to max), the dark band (low to high)
+/// and the centre line with markers, in the band's colour, sorted by x; the legend and `notes` to
+/// the right. At most [`MAX_SERIES`] bands are drawn (a note says how many more the table has).
+/// A point with a non-finite edge leaves a gap in that band. Errors as [`peaks_svg`].
+pub fn bands_svg(
+    path: &Path,
+    title: &str,
+    (x_desc, y_desc): (&str, &str),
+    bands: &[Band],
+    notes: &[String],
+) -> Result<(), PlotError> {
+    let svg = render_bands(title, x_desc, y_desc, bands, notes).map_err(|message| draw_error(path, message))?;
+    write(path, &svg)
+}
+
+/// The bands chart as SVG text.
+fn render_bands(title: &str, x_desc: &str, y_desc: &str, bands: &[Band], notes: &[String]) -> Result<String, String> {
+    let mut notes = notes.to_vec();
+    if bands.len() > MAX_SERIES {
+        notes.push(format!("{} more combinations in the table", bands.len() - MAX_SERIES));
+    }
+    let shown = &bands[..bands.len().min(MAX_SERIES)];
+    // The axes from every edge (the widest is min to max).
+    let edges: Vec<Series> = shown
+        .iter()
+        .flat_map(|b| {
+            [&b.min, &b.max, &b.centre].map(|y| Series { label: b.label.clone(), x: b.x.clone(), y: y.clone() })
+        })
+        .collect();
+    for b in shown {
+        let n = b.x.len();
+        if [&b.centre, &b.low, &b.high, &b.min, &b.max].iter().any(|v| v.len() != n) {
+            return Err(format!("band \"{}\": its columns differ in length", b.label));
+        }
+    }
+    let AxesRanges { x: (x_lo, x_hi), y: (y_lo, y_hi) } = series_ranges(&edges, 1.0)?;
+    let legend_w = legend_width(
+        shown.iter().map(|b| b.label.chars().count()).chain(notes.iter().map(|n| n.chars().count().saturating_sub(5))),
+    );
+    let (plot_w, height) = (900u32, 600u32);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (plot_w + legend_w, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(msg)?;
+        let root = root.titled(title, (FONT, TITLE_SIZE)).map_err(msg)?;
+        let (left, right) = root.split_horizontally(plot_w);
+        let mut chart = chart(&left, (x_lo..x_hi, x_desc), (y_lo..y_hi, y_desc), 70)?;
+        let mut entries = Vec::new();
+        // Every band first, then every line, so that no band covers another's line.
+        let sorted = |b: &Band| {
+            let mut order: Vec<usize> = (0..b.x.len()).collect();
+            order.sort_by(|&p, &q| b.x[p].total_cmp(&b.x[q]));
+            order
+        };
+        for (i, b) in shown.iter().enumerate() {
+            let order = sorted(b);
+            for (lo, hi, alpha) in [(&b.min, &b.max, 0.12), (&b.low, &b.high, 0.3)] {
+                // One polygon per run of finite edges: up along the upper edge, back along the lower.
+                let finite = |k: &usize| [b.x[*k], lo[*k], hi[*k]].iter().all(|v| v.is_finite());
+                for run in order.split(|k| !finite(k)).filter(|r| !r.is_empty()) {
+                    let mut outline: Vec<(f64, f64)> = run.iter().map(|&k| (b.x[k], hi[k])).collect();
+                    outline.extend(run.iter().rev().map(|&k| (b.x[k], lo[k])));
+                    chart.draw_series(std::iter::once(Polygon::new(outline, colour(i).mix(alpha)))).map_err(msg)?;
+                }
+            }
+        }
+        for (i, b) in shown.iter().enumerate() {
+            let order = sorted(b);
+            let xs: Vec<f64> = order.iter().map(|&k| b.x[k]).collect();
+            let ys: Vec<f64> = order.iter().map(|&k| b.centre[k]).collect();
+            let runs = thin(&xs, &ys, x_lo, x_hi, usize::MAX / 4);
+            draw_runs(&mut chart, &runs, colour(i), false, Some(marker(i)))?;
+            entries.push(LegendEntry {
+                label: b.label.clone(),
+                colour: colour(i),
+                marker: Some(marker(i)),
+                dashed: false,
+            });
+        }
+        let top = chart.plotting_area().get_base_pixel().1 - right.get_base_pixel().1;
+        draw_legend(&right, top, &entries)?;
+        let text =
+            TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        let row = LABEL_SIZE as i32 + 10;
+        for (k, note) in notes.iter().enumerate() {
+            let y = top + row / 2 + (entries.len() + 1 + k) as i32 * row;
+            right.draw(&Text::new(note.clone(), (6, y), text.clone())).map_err(msg)?;
+        }
+        root.present().map_err(msg)?;
+    }
+    Ok(svg)
+}
+
 /// The lines chart as SVG text.
 fn render_lines(
     title: &str,

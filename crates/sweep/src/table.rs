@@ -202,6 +202,17 @@ impl Table {
             .collect();
         Table { names: self.names.clone(), columns }
     }
+
+    /// The columns named `names`, in that order (names the table lacks are left out).
+    pub fn select(&self, names: &[String]) -> Table {
+        let mut out = Table::new();
+        for n in names {
+            if let Some(c) = self.column(n) {
+                out.push(n, c.clone());
+            }
+        }
+        out
+    }
 }
 
 /// Errors

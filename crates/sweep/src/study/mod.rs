@@ -18,12 +18,14 @@
 mod axes;
 mod limit;
 mod map;
+mod statistics;
 
 pub(crate) use axes::{field_error, Budget};
 pub use axes::{Axis, Values};
 pub use limit::{Limit, LIMIT_KEYS};
 pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
 use serde_json::{json, Map, Value};
+pub use statistics::{StatisticsBlock, DEFAULT_QUANTILES, DEFAULT_STATISTICS_FIELDS, STATISTICS_KEYS};
 use wheelflat_core::error::{shown_fixed, Shown};
 use wheelflat_core::{Case, Error, Result, Summary};
 
@@ -52,13 +54,16 @@ pub struct Study {
     pub limit: Option<Limit>,
     /// What `map.svg` shows, if the study says (see [`crate::map`]).
     pub map: Option<MapBlock>,
+    /// The statistics over realisations that `statistics.parquet` gives, if the study asks (see
+    /// [`crate::statistics`]).
+    pub statistics: Option<StatisticsBlock>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
 
 /// The keys of a study file.
-pub const STUDY_KEYS: [&str; 9] =
-    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map"];
+pub const STUDY_KEYS: [&str; 10] =
+    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map", "statistics"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
 /// `field` (a summary field, `peak_force_n` when left out) in each band of speeds
@@ -212,7 +217,18 @@ impl Study {
             None | Some(Value::Null) => None,
             Some(v) => Some(map::parse_map_block(v, &axes)?),
         };
-        Ok(Study { name, description, base, axes, max_points, choose, limit, map, json })
+        let statistics = match obj.get("statistics") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(statistics::parse_statistics(v, &axes)?),
+        };
+        if limit.is_some() && statistics.is_some() {
+            return Err(field_error(
+                "statistics",
+                &obj["statistics"],
+                "a limit study has no grid of points to summarise: give either `statistics` or `limit`",
+            ));
+        }
+        Ok(Study { name, description, base, axes, max_points, choose, limit, map, statistics, json })
     }
 
     /// The number of grid points.
