@@ -262,6 +262,65 @@ impl TrackGreen {
             .collect()
     }
 
+    /// As [`TrackGreen::moving_responses`], at a fixed distance from the moving load: h(s) =
+    /// g(V·s + `offset_m`, s), the response at a point moving with the load `offset_m` ahead of it
+    /// (behind it when negative). These are a bogie's cross kernels: the leading wheel feels the
+    /// trailing wheel's force a metres behind it through g(V·s + a, s), the trailing wheel the
+    /// leading one's through g(V·s − a, s).
+    ///
+    /// Each term c·e^(λ|x| + iωs) at x = V·s + offset is the same recurrence as at the load: for
+    /// x ≥ 0, c·e^(λ·offset) stepped by z = e^((λV + iω)Δt); for an offset behind the load, while
+    /// x < 0 (s < −offset/V), c·e^(−λ·offset) stepped by e^((−λV + iω)Δt), and after it the load's
+    /// steps again. Away from the load the kernels are smooth at lag 0 (the spectra fall as
+    /// e^(Re λ·|offset|)), so every response is the plain sum, with no causal mirror.
+    pub fn moving_at_offset(
+        &self,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        offset_m: f64,
+    ) -> Vec<MovingGreen> {
+        let n = lags(dt_s, horizon_s);
+        let count = self.omega.len();
+        // The lags at which the point is still behind the load's position at the time of the
+        // impulse (x < 0): 0..behind.
+        let behind = if offset_m < 0.0 { ((-offset_m / (speed_m_s * dt_s)).ceil() as usize).min(n + 1) } else { 0 };
+        let ahead_steps = self.steps(speed_m_s, dt_s, 1.0, count, n + 1 - behind > ANCHOR);
+        let behind_steps = (behind > 0).then(|| {
+            // e^((−λV + iω)Δt): the same form with the wave number's sign turned.
+            let e = |i: usize| (-self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
+            Steps {
+                z: (0..count).map(|i| e(i).exp()).collect(),
+                anchor: if behind > ANCHOR { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
+            }
+        });
+        responses
+            .iter()
+            .map(|&r| {
+                let coef = &self.coef[r.index()];
+                let mut samples = Vec::with_capacity(n + 1);
+                if let Some(steps) = &behind_steps {
+                    let start: Vec<Complex64> =
+                        coef.iter().zip(&self.lambda).map(|(c, l)| c * (-l * offset_m).exp()).collect();
+                    samples.extend(self.sums(Kernel::detect(), &start, steps, behind - 1, dt_s).samples);
+                }
+                if behind <= n {
+                    // From lag `behind` on: x = V·s + offset ≥ 0.
+                    let s0 = behind as f64 * dt_s;
+                    let start: Vec<Complex64> = coef
+                        .iter()
+                        .zip(&self.lambda)
+                        .zip(&self.omega)
+                        .map(|((c, l), om)| c * (l * (speed_m_s * s0 + offset_m) + Complex64::new(0.0, om * s0)).exp())
+                        .collect();
+                    samples.extend(self.sums(Kernel::detect(), &start, &ahead_steps, n - behind, dt_s).samples);
+                }
+                MovingGreen { dt_s, samples }
+            })
+            .collect()
+    }
+
     /// The step factors of the first `count` terms at `speed_m_s` and `dt_s`: z = exp((λV + iω)Δt),
     /// with e^(iωt) turned into e^(−iωt) when `sign` is −1, and, when the sums restart (`anchored`),
     /// z^ANCHOR.
@@ -567,6 +626,29 @@ impl MovingGreen {
 #[cfg(test)]
 mod tests {
     use crate::Case;
+
+    #[test]
+    fn kernels_at_an_offset_are_the_greens_function_at_that_distance() {
+        use super::{lags, Response};
+        let track = Case::default().resolve().unwrap().0.track;
+        let green = super::TrackGreen::new(&track, 4000.0, 20.0);
+        let (v, dt, horizon) = (30.0, 1.0e-4, 0.02);
+        for offset in [3.0, -3.0, -0.5, 0.0] {
+            let kernels = green.moving_at_offset(&Response::ALL, v, dt, horizon, offset);
+            for (r, k) in Response::ALL.iter().zip(&kernels) {
+                assert_eq!(k.samples.len(), lags(dt, horizon) + 1);
+                let scale = k.samples.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                for j in [0, 1, 7, 16, 17, 50, 200] {
+                    let s = j as f64 * dt;
+                    let direct = green.response_green(*r, v * s + offset, s);
+                    assert!((k.samples[j] - direct).abs() <= 1e-9 * scale, "{r:?} at {offset} m, lag {j}: {} against {direct}", k.samples[j]);
+                }
+            }
+        }
+        // At no offset, the rail's displacement is the moving-contact kernel itself.
+        let at_load = green.moving_at_offset(&[Response::RailDisplacement], v, dt, horizon, 0.0);
+        assert_eq!(at_load[0], green.moving(v, dt, horizon));
+    }
 
     #[test]
     fn the_recurrence_matches_each_terms_own_exponential() {
