@@ -9,7 +9,7 @@ use crate::error::{shown_fixed, Error, Result, Shown};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
 use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
-use crate::vehicle::{Vehicle, VehicleModel};
+use crate::vehicle::{Bogie, FlatWheel, Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 
 /// g, used only to derive the default body mass from the static load (docs/model.md: g = 10 m/s²).
@@ -144,6 +144,7 @@ choice_param!(FlatShape);
 choice_param!(SolverMethod);
 choice_param!(RailModel);
 choice_param!(SupportModel);
+choice_param!(FlatWheel);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
@@ -210,13 +211,15 @@ macro_rules! case_params {
 case_params! {
     /// V, the running speed (m/s).
     speed_m_s: f64 = 15.0 => "m/s",
-    /// `"vehicle"` (body, suspension and wheel) or `"wheel_only"`.
+    /// `"vehicle"` (body, suspension and wheel), `"wheel_only"`, or `"bogie"` (two wheels on one
+    /// rail under a bogie frame).
     vehicle_model: VehicleModel = VehicleModel::Vehicle => "",
     /// P0, the static wheel load (N).
     static_load_n: f64 = 100_000.0 => "N",
     /// Mw, the wheel mass (kg).
     wheel_mass_kg: f64 = 750.0 => "kg",
-    /// Mb, the body mass carried by the wheel (kg); `None` means P0/g − Mw.
+    /// Mb, the body mass carried by the wheel (kg); `None` means P0/g − Mw (for the bogie, its
+    /// share on this bogie side, 2·P0/g − 2·Mw − Mf).
     body_mass_kg: Option<f64> = None => "kg",
     /// k, the suspension stiffness (N/m).
     suspension_stiffness_n_m: f64 = 1.37e6 => "N/m",
@@ -279,6 +282,22 @@ case_params! {
     /// The position of sleeper 0, in [0, spacing): the sleepers are at offset + j·d, the wheel at
     /// x = 0 at t = 0 (m; discrete support).
     sleeper_offset_m: f64 = 0.0 => "m",
+    /// a, the bogie's axle spacing: the trailing wheel is at x = V·t − a (m; bogie).
+    axle_spacing_m: f64 = 3.0 => "m",
+    /// k1, each wheel's primary suspension to the frame (N/m; bogie).
+    primary_stiffness_n_m: f64 = 2.4e6 => "N/m",
+    /// c1, each wheel's primary damping (N·s/m; bogie).
+    primary_damping_n_s_m: f64 = 3.0e4 => "N·s/m",
+    /// Mf, the half bogie frame on this rail (kg; bogie).
+    bogie_mass_kg: f64 = 2815.0 => "kg",
+    /// Jf, the half frame's pitch inertia about its centre (kg·m²; bogie).
+    bogie_pitch_inertia_kg_m2: f64 = 4744.0 => "kg·m²",
+    /// k2, the secondary suspension between the frame's centre and the body (N/m; bogie).
+    secondary_stiffness_n_m: f64 = 0.886e6 => "N/m",
+    /// c2, the secondary damping (N·s/m; bogie).
+    secondary_damping_n_s_m: f64 = 4.5e4 => "N·s/m",
+    /// `"leading"` or `"trailing"`: which wheel of the bogie has the flat (bogie).
+    flat_wheel: FlatWheel = FlatWheel::Leading => "",
 }
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
@@ -337,14 +356,35 @@ impl Case {
         let mut c = self.clone();
         // The wheel-only model has no body: its default mass is shown only where it is a mass.
         let mb = self.body_mass();
-        c.body_mass_kg = if mb > 0.0 || self.vehicle_model == VehicleModel::Vehicle { Some(mb) } else { None };
+        c.body_mass_kg = if mb > 0.0 || self.vehicle_model != VehicleModel::WheelOnly { Some(mb) } else { None };
         c.flat_depth_m = Some(self.flat_depth());
         c
     }
 
-    /// Mb: the given value, or P0/g − Mw.
+    /// Mb: the given value, or P0/g − Mw (for the bogie 2·P0/g − 2·Mw − Mf, its share on this
+    /// bogie side).
     pub fn body_mass(&self) -> f64 {
-        self.body_mass_kg.unwrap_or(self.static_load_n / GRAVITY_M_S2 - self.wheel_mass_kg)
+        self.body_mass_kg.unwrap_or(match self.vehicle_model {
+            VehicleModel::Bogie => {
+                Bogie::default_body_mass_kg(self.static_load_n, self.wheel_mass_kg, self.bogie_mass_kg)
+            }
+            _ => self.static_load_n / GRAVITY_M_S2 - self.wheel_mass_kg,
+        })
+    }
+
+    /// The bogie of a `"bogie"` case (its parameters, the body mass resolved), else `None`.
+    pub fn bogie(&self) -> Option<Bogie> {
+        (self.vehicle_model == VehicleModel::Bogie).then(|| Bogie {
+            axle_spacing_m: self.axle_spacing_m,
+            wheel_mass_kg: self.wheel_mass_kg,
+            primary_stiffness_n_m: self.primary_stiffness_n_m,
+            primary_damping_n_s_m: self.primary_damping_n_s_m,
+            bogie_mass_kg: self.bogie_mass_kg,
+            bogie_pitch_inertia_kg_m2: self.bogie_pitch_inertia_kg_m2,
+            secondary_stiffness_n_m: self.secondary_stiffness_n_m,
+            secondary_damping_n_s_m: self.secondary_damping_n_s_m,
+            body_mass_kg: self.body_mass(),
+        })
     }
 
     /// e: the given value, or the shape's default.
@@ -404,8 +444,10 @@ impl Case {
         };
         let flat = Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?;
         let run = c.run_length();
+        let bogie = c.bogie().map(|bogie| crate::problem::BogieSetup { bogie, flat_wheel: c.flat_wheel });
         let problem = Problem {
             vehicle,
+            bogie,
             track,
             hertz_constant_n_m1_5: c.hertz_constant_n_m1_5,
             flat,
@@ -491,10 +533,58 @@ impl Case {
                     (self.wheel_mass_kg * GRAVITY_M_S2).shown()
                 ),
             ));
+        } else if self.vehicle_model == VehicleModel::Bogie && self.body_mass() <= 0.0 {
+            return Err(Error::invalid(
+                "static_load_n",
+                self.static_load_n,
+                format!(
+                    "the bogie's default body mass 2·P0/g − 2·Mw − Mf = {} kg is not positive; raise the load above {} N or set body_mass_kg",
+                    self.body_mass().shown(),
+                    ((2.0 * self.wheel_mass_kg + self.bogie_mass_kg) * GRAVITY_M_S2 / 2.0).shown()
+                ),
+            ));
         }
+        self.validate_bogie()?;
         self.validate_flat()?;
         self.validate_support()?;
         self.validate_numerics()
+    }
+
+    /// The bogie's parameters (checked whatever the vehicle model, so that a swept value fails
+    /// the same way on every model): the spacing in (0, 100] m, masses, inertia and stiffnesses
+    /// finite and above 0, dampings 0 or above; a bogie runs on the continuous foundation only
+    /// (its sleepers' time-variant cross kernels are not made yet).
+    fn validate_bogie(&self) -> Result<()> {
+        let positive = [
+            ("primary_stiffness_n_m", self.primary_stiffness_n_m),
+            ("bogie_mass_kg", self.bogie_mass_kg),
+            ("bogie_pitch_inertia_kg_m2", self.bogie_pitch_inertia_kg_m2),
+            ("secondary_stiffness_n_m", self.secondary_stiffness_n_m),
+        ];
+        for (field, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(Error::invalid(field, x, "must be a finite number above 0"));
+            }
+        }
+        for (field, x) in [
+            ("primary_damping_n_s_m", self.primary_damping_n_s_m),
+            ("secondary_damping_n_s_m", self.secondary_damping_n_s_m),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(Error::invalid(field, x, "must be a finite number, 0 or above"));
+            }
+        }
+        if !(self.axle_spacing_m.is_finite() && self.axle_spacing_m > 0.0 && self.axle_spacing_m <= 100.0) {
+            return Err(Error::invalid("axle_spacing_m", self.axle_spacing_m, "must be in (0, 100] m"));
+        }
+        if self.vehicle_model == VehicleModel::Bogie && self.support == SupportModel::Discrete {
+            return Err(Error::invalid(
+                "support",
+                "discrete",
+                "the bogie runs on the continuous foundation only in this version (\"continuous\")",
+            ));
+        }
+        Ok(())
     }
 
     /// The sleepers: spacing finite and above 0 and long enough for the discrete method's

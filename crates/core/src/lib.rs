@@ -44,7 +44,7 @@ pub use case::{Case, ParameterInfo, ParameterKind};
 pub use error::{Error, Result};
 pub use flat::{Flat, FlatShape};
 pub use problem::{Method, Problem, RunLength, SolverMethod};
-pub use solution::{History, Solution, Summary};
+pub use solution::{BogieHistory, History, Solution, Summary};
 pub use solver::{solve, solve_moving, solve_planned, solve_summary, solve_with, PlanKey, SpeedPlan};
 pub use track::{
     MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,

@@ -2,7 +2,16 @@
 
 use crate::flat::Flat;
 use crate::track::Track;
-use crate::vehicle::Vehicle;
+use crate::vehicle::{Bogie, FlatWheel, Vehicle};
+
+/// A bogie run's vehicle beyond [`Vehicle`]: the bogie and which of its wheels has the flat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BogieSetup {
+    /// The bogie's parameters.
+    pub bogie: Bogie,
+    /// The wheel with the flat.
+    pub flat_wheel: FlatWheel,
+}
 
 /// How long a run lasts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,8 +42,10 @@ impl RunLength {
 /// way to a `Problem` exists.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
-    /// The vehicle above the contact.
+    /// The vehicle above the contact (for a bogie, the flat wheel's load and masses).
     pub(crate) vehicle: Vehicle,
+    /// The bogie, when the vehicle is one: then the run has two contacts.
+    pub(crate) bogie: Option<BogieSetup>,
     /// The track below it.
     pub(crate) track: Track,
     /// C_H (N/m^1.5).
@@ -52,6 +63,11 @@ impl Problem {
     /// The vehicle above the contact.
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
+    }
+
+    /// The bogie, when the vehicle is one.
+    pub fn bogie(&self) -> Option<&BogieSetup> {
+        self.bogie.as_ref()
     }
 
     /// The track below it.

@@ -37,13 +37,32 @@ pub struct History {
     /// On discrete sleepers, the largest ballast force under any sleeper near the contact (N),
     /// positive in compression; NaN on the continuous foundation.
     pub sleeper_ballast_force_n: Vec<f64>,
+    /// A bogie's further columns (the other wheel, the frame); `None` for the one-wheel models,
+    /// whose histories have no such columns.
+    pub bogie: Option<BogieHistory>,
+}
+
+/// A bogie run's history beyond the flat wheel's: the other wheel and the frame, at every step
+/// (the body is [`History::body_displacement_m`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BogieHistory {
+    /// The other (round) wheel's contact force (N), positive in compression.
+    pub other_wheel_contact_force_n: Vec<f64>,
+    /// Its displacement (m), downward.
+    pub other_wheel_displacement_m: Vec<f64>,
+    /// The rail's displacement under it (m), downward.
+    pub other_wheel_rail_displacement_m: Vec<f64>,
+    /// z_f, the frame's centre (m), downward.
+    pub bogie_displacement_m: Vec<f64>,
+    /// θ, the frame's pitch (rad), nose-down positive.
+    pub bogie_pitch_rad: Vec<f64>,
 }
 
 impl History {
     /// The columns with their public names (the `history.parquet` columns), in order. A new
     /// column added here reaches every output that writes a history.
     pub fn columns(&self) -> Vec<(&'static str, &[f64])> {
-        vec![
+        let mut columns: Vec<(&'static str, &[f64])> = vec![
             ("t_s", &self.t_s),
             ("contact_force_n", &self.contact_force_n),
             ("wheel_displacement_m", &self.wheel_displacement_m),
@@ -57,7 +76,17 @@ impl History {
             ("ballast_force_n_m", &self.ballast_force_n_m),
             ("rail_seat_force_n", &self.rail_seat_force_n),
             ("sleeper_ballast_force_n", &self.sleeper_ballast_force_n),
-        ]
+        ];
+        if let Some(b) = &self.bogie {
+            columns.extend([
+                ("other_wheel_contact_force_n", &b.other_wheel_contact_force_n[..]),
+                ("other_wheel_displacement_m", &b.other_wheel_displacement_m),
+                ("other_wheel_rail_displacement_m", &b.other_wheel_rail_displacement_m),
+                ("bogie_displacement_m", &b.bogie_displacement_m),
+                ("bogie_pitch_rad", &b.bogie_pitch_rad),
+            ]);
+        }
+        columns
     }
 
     /// The time loop's columns in the order t, P, z_w, z_b, w, z_r, δ (the loads come after it).
@@ -151,6 +180,12 @@ summary_fields! {
         /// On discrete sleepers, the largest ballast force under any single sleeper over the steady
         /// passages (N); NaN (null in JSON) on the continuous foundation.
         pub peak_ballast_force_n: f64,
+        /// For a bogie, the largest force of the other (round) wheel over the flat wheel's steady
+        /// passages (N); NaN (null in JSON) for the one-wheel models.
+        pub other_wheel_peak_force_n: f64,
+        /// For a bogie, the other wheel's smallest force over the same passages (N); NaN for the
+        /// one-wheel models.
+        pub other_wheel_min_force_n: f64,
     }
 }
 

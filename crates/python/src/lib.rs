@@ -140,8 +140,9 @@ fn history_columns(history: History) -> Vec<(&'static str, Vec<f64>)> {
         ballast_force_n_m,
         rail_seat_force_n,
         sleeper_ballast_force_n,
+        bogie,
     } = history;
-    let columns = [
+    let mut columns = vec![
         ("t_s", t_s),
         ("contact_force_n", contact_force_n),
         ("wheel_displacement_m", wheel_displacement_m),
@@ -156,8 +157,24 @@ fn history_columns(history: History) -> Vec<(&'static str, Vec<f64>)> {
         ("rail_seat_force_n", rail_seat_force_n),
         ("sleeper_ballast_force_n", sleeper_ballast_force_n),
     ];
+    if let Some(b) = bogie {
+        let wheelflat_core::BogieHistory {
+            other_wheel_contact_force_n,
+            other_wheel_displacement_m,
+            other_wheel_rail_displacement_m,
+            bogie_displacement_m,
+            bogie_pitch_rad,
+        } = b;
+        columns.extend([
+            ("other_wheel_contact_force_n", other_wheel_contact_force_n),
+            ("other_wheel_displacement_m", other_wheel_displacement_m),
+            ("other_wheel_rail_displacement_m", other_wheel_rail_displacement_m),
+            ("bogie_displacement_m", bogie_displacement_m),
+            ("bogie_pitch_rad", bogie_pitch_rad),
+        ]);
+    }
     assert!(columns.iter().map(|(n, _)| *n).eq(names), "the history's columns in History::columns' order");
-    columns.into()
+    columns
 }
 
 /// The engine's own cost of one case, for the benchmark: the median wall time (s) of `repeats`

@@ -27,6 +27,7 @@
 //! [`History`] or only what the summary reads); `summary.rs`, the summary; [`loads`], the track
 //! loads after the loop.
 
+mod bogie;
 mod contact;
 pub mod loads;
 mod model;
@@ -91,6 +92,9 @@ pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) ->
 
 /// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
 pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
+    if problem.bogie.is_some() {
+        return plan::dispatch_bogie(problem, method, plan);
+    }
     let run = dispatch::<History>(problem, method, plan)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }
@@ -98,5 +102,8 @@ pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
 /// The summary alone, as [`solve_planned`] gives it, bit for bit, without keeping the whole
 /// history (what a sweep needs: less memory, fewer page faults).
 pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Summary> {
+    if problem.bogie.is_some() {
+        return plan::dispatch_bogie(problem, method, plan).map(|s| s.summary);
+    }
     dispatch::<ForSummary>(problem, method, plan).map(|run| run.summary)
 }

@@ -54,6 +54,8 @@ pub struct PlanKey {
     pub(crate) green_max_frequency_hz: f64,
     pub(crate) green_frequency_step_hz: f64,
     pub(crate) track: Track,
+    /// A bogie's axle spacing (its cross kernels depend on it); `None` for one wheel.
+    pub(crate) axle_spacing_m: Option<f64>,
 }
 
 impl PlanKey {
@@ -67,6 +69,7 @@ impl PlanKey {
             green_max_frequency_hz: method.green_max_frequency_hz,
             green_frequency_step_hz: method.green_frequency_step_hz,
             track: track_discrete::at_offset_zero(&problem.track),
+            axle_spacing_m: problem.bogie.map(|b| b.bogie.axle_spacing_m),
         }
     }
 
@@ -94,6 +97,10 @@ impl PlanKey {
     pub fn track(&self) -> &Track {
         &self.track
     }
+    /// A bogie's axle spacing (m), for a bogie's plan.
+    pub fn axle_spacing_m(&self) -> Option<f64> {
+        self.axle_spacing_m
+    }
 
     /// Refuses a run that this key's plan was not made for: [`Error::PlanMismatch`] names the
     /// first part that differs (`speed_m_s`, `time_step_s`, `green_horizon_s`,
@@ -117,6 +124,14 @@ impl PlanKey {
                 field: "track".to_string(),
                 plan: format!("{:?}", self.track),
                 run: format!("{:?}", run.track),
+            });
+        }
+        if self.axle_spacing_m.map(f64::to_bits) != run.axle_spacing_m.map(f64::to_bits) {
+            let shown = |a: Option<f64>| a.map_or("none (one wheel)".to_string(), |a| a.shown());
+            return Err(Error::PlanMismatch {
+                field: "axle_spacing_m".to_string(),
+                plan: shown(self.axle_spacing_m),
+                run: shown(run.axle_spacing_m),
             });
         }
         Ok(())
@@ -197,6 +212,14 @@ impl SpeedPlan {
                 run: key.green_horizon_s.shown(),
             });
         }
+        if problem.bogie.is_some() {
+            return Err(Error::PlanMismatch {
+                field: "vehicle_model".to_string(),
+                plan: "one wheel (one moving-contact Green's function)".to_string(),
+                run: "\"bogie\" (its cross kernels need the track's Green's data: use SpeedPlan::from_green)"
+                    .to_string(),
+            });
+        }
         Ok(SpeedPlan::keyed(key, moving, settings, ModelPlan::Uniform(Uniform::default())))
     }
 
@@ -239,11 +262,21 @@ impl SpeedPlan {
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let settings = track_fast::FitSettings::for_track(&problem.track);
-        let model = ModelPlan::Uniform(match method.solver {
-            SolverMethod::Literal => Uniform { loads: Some(LoadKernels::new(green, v, dt, horizon)), fast_loads: None },
-            SolverMethod::Fast => {
-                Uniform { loads: None, fast_loads: Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))) }
+        let model = ModelPlan::Uniform(match (problem.bogie, method.solver) {
+            // A bogie's loads are its own kernels' (the cross kernels hold both wheels').
+            (Some(b), _) => Uniform {
+                loads: None,
+                fast_loads: None,
+                cross: Some(Box::new(super::bogie::CrossKernels::new(green, v, dt, horizon, b.bogie.axle_spacing_m))),
+            },
+            (None, SolverMethod::Literal) => {
+                Uniform { loads: Some(LoadKernels::new(green, v, dt, horizon)), fast_loads: None, cross: None }
             }
+            (None, SolverMethod::Fast) => Uniform {
+                loads: None,
+                fast_loads: Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))),
+                cross: None,
+            },
         });
         Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving(v, dt, horizon), settings, model))
     }
@@ -260,6 +293,7 @@ impl SpeedPlan {
             green_max_frequency_hz,
             green_frequency_step_hz,
             track: *sleepers.track(),
+            axle_spacing_m: None,
         };
         let moving = discrete.above_sleeper();
         SpeedPlan::keyed(key, moving, track_fast::FitSettings::default(), ModelPlan::Sleepers(discrete))
@@ -291,8 +325,11 @@ impl SpeedPlan {
     /// sharing the plan find it done.
     pub fn prepare(&self, method: &Method) {
         match (&self.model, method.solver) {
-            (ModelPlan::Uniform(_), SolverMethod::Fast) => {
+            (ModelPlan::Uniform(u), SolverMethod::Fast) => {
                 self.fast_track();
+                if let Some(cross) = &u.cross {
+                    cross.prepare();
+                }
             }
             (ModelPlan::Sleepers(d), SolverMethod::Fast) => {
                 // A track without a fit runs the literal sums: nothing to report here.
@@ -310,6 +347,22 @@ impl SpeedPlan {
     /// The fast method's convolution at rest, fitted on first use.
     pub fn fast_track(&self) -> &track_fast::FastTrack {
         self.kernel.fast_track()
+    }
+}
+
+/// A bogie's run on the plan (its key checked first): refused unless the plan holds the bogie's
+/// cross kernels (a uniform track's plan made for a bogie).
+pub(crate) fn dispatch_bogie(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<crate::Solution> {
+    plan.key.check(problem, method)?;
+    match &plan.model {
+        ModelPlan::Uniform(Uniform { cross: Some(cross), .. }) => {
+            super::bogie::solve(problem, method, &plan.kernel, cross)
+        }
+        _ => Err(Error::invalid(
+            "support",
+            "discrete",
+            "the bogie runs on the continuous foundation only in this version (\"continuous\")",
+        )),
     }
 }
 

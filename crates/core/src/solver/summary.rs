@@ -33,5 +33,8 @@ pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], al
         dynamic_factor: peak_force_n / problem.vehicle.static_load_n,
         peak_rail_seat_force_n,
         peak_ballast_force_n,
+        // A bogie's run sets these from its other wheel.
+        other_wheel_peak_force_n: f64::NAN,
+        other_wheel_min_force_n: f64::NAN,
     }
 }

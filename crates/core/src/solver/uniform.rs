@@ -20,10 +20,15 @@ use crate::vehicle::{ExactStepper, GreenSum};
 pub(crate) struct Uniform {
     pub(crate) loads: Option<LoadKernels>,
     pub(crate) fast_loads: Option<FastLoads>,
+    /// A bogie's kernels from one wheel to the other (made for bogie runs only).
+    pub(crate) cross: Option<Box<super::bogie::CrossKernels>>,
 }
 
 impl TrackModel for Uniform {
     fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
+        if problem.bogie.is_some() {
+            return Err(Error::invalid("vehicle_model", "bogie", "a bogie's run is solved by solve_bogie, not here"));
+        }
         let dt = method.time_step_s;
         check_horizon(&kernel.moving, method)?;
         match method.solver {

@@ -292,7 +292,11 @@ impl TrackGreen {
             let e = |i: usize| (-self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
             Steps {
                 z: (0..count).map(|i| e(i).exp()).collect(),
-                anchor: if behind > ANCHOR { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
+                anchor: if behind > ANCHOR {
+                    (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect()
+                } else {
+                    Vec::new()
+                },
             }
         });
         responses
@@ -641,7 +645,11 @@ mod tests {
                 for j in [0, 1, 7, 16, 17, 50, 200] {
                     let s = j as f64 * dt;
                     let direct = green.response_green(*r, v * s + offset, s);
-                    assert!((k.samples[j] - direct).abs() <= 1e-9 * scale, "{r:?} at {offset} m, lag {j}: {} against {direct}", k.samples[j]);
+                    assert!(
+                        (k.samples[j] - direct).abs() <= 1e-9 * scale,
+                        "{r:?} at {offset} m, lag {j}: {} against {direct}",
+                        k.samples[j]
+                    );
                 }
             }
         }

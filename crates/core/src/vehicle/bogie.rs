@@ -30,6 +30,30 @@ pub struct Bogie {
     pub body_mass_kg: f64,
 }
 
+/// Which wheel of a bogie has the flat; the other is round.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FlatWheel {
+    /// The leading wheel, at x = V·t.
+    Leading,
+    /// The trailing wheel, at x = V·t − a.
+    Trailing,
+}
+
+crate::choice::choice_names! { FlatWheel {
+    Leading => "leading",
+    Trailing => "trailing",
+} }
+
+impl FlatWheel {
+    /// The flat wheel's contact in the [`MultiBody`]'s order (0 leading, 1 trailing).
+    pub fn contact(self) -> usize {
+        match self {
+            FlatWheel::Leading => 0,
+            FlatWheel::Trailing => 1,
+        }
+    }
+}
+
 /// The bogie's degrees of freedom, in the [`MultiBody`]'s order: the leading wheel z1, the
 /// trailing wheel z2, the frame's bounce z_f, its pitch θ (positive nose-down) and the body z_b.
 pub mod dof {

@@ -49,7 +49,7 @@ impl ExactStepper {
         let mw = vehicle.wheel_mass_kg;
         // The wheel-only model is the same system with no suspension and no force on the body.
         let (mb, k, c) = match vehicle.model {
-            VehicleModel::Vehicle => {
+            VehicleModel::Vehicle | VehicleModel::Bogie => {
                 (vehicle.body_mass_kg, vehicle.suspension_stiffness_n_m, vehicle.suspension_damping_n_s_m)
             }
             VehicleModel::WheelOnly => (1.0, 0.0, 0.0),

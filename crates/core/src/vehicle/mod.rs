@@ -11,7 +11,7 @@ mod exact;
 mod green_sum;
 mod multibody;
 
-pub use bogie::{dof as bogie_dof, Bogie};
+pub use bogie::{dof as bogie_dof, Bogie, FlatWheel};
 pub use exact::ExactStepper;
 pub use green_sum::GreenSum;
 pub use multibody::{Connection, MultiBody, MultiStepper, Predictions};
@@ -23,11 +23,16 @@ pub enum VehicleModel {
     Vehicle,
     /// The wheel alone, pressed by the constant static load.
     WheelOnly,
+    /// Two wheels on one rail under a bogie frame and its share of the body ([`Bogie`]): the
+    /// run's vehicle is then a [`MultiBody`], and its [`Vehicle`] holds only the load and the
+    /// masses of the flat wheel's side.
+    Bogie,
 }
 
 crate::choice::choice_names! { VehicleModel {
     Vehicle => "vehicle",
     WheelOnly => "wheel_only",
+    Bogie => "bogie",
 } }
 
 /// The vehicle's parameters. The force on it is {0, P0 − P(t)}: the body's weight is carried by the
@@ -157,7 +162,7 @@ impl Vehicle {
             ("suspension_stiffness_n_m", suspension_stiffness_n_m),
         ];
         // The wheel-only model has no body: its mass is not used.
-        let body = (model == VehicleModel::Vehicle).then_some(("body_mass_kg", body_mass_kg));
+        let body = (model != VehicleModel::WheelOnly).then_some(("body_mass_kg", body_mass_kg));
         for (field, x) in positive.into_iter().chain(body) {
             if !(x.is_finite() && x > 0.0) {
                 return Err(crate::Error::invalid(field, x, "must be a finite number above 0"));
@@ -183,7 +188,8 @@ impl Vehicle {
     /// The total mass that the contact carries, Mw + Mb, or Mw alone for the wheel-only model.
     pub fn total_mass_kg(&self) -> f64 {
         match self.model {
-            VehicleModel::Vehicle => self.wheel_mass_kg + self.body_mass_kg,
+            // (The bogie's one-wheel view: its vehicle is stepped as a MultiBody, not by this.)
+            VehicleModel::Vehicle | VehicleModel::Bogie => self.wheel_mass_kg + self.body_mass_kg,
             VehicleModel::WheelOnly => self.wheel_mass_kg,
         }
     }
@@ -192,7 +198,7 @@ impl Vehicle {
     pub fn relative_mode(&self) -> Option<RelativeMode> {
         match self.model {
             VehicleModel::WheelOnly => None,
-            VehicleModel::Vehicle => {
+            VehicleModel::Vehicle | VehicleModel::Bogie => {
                 let (mw, mb) = (self.wheel_mass_kg, self.body_mass_kg);
                 let inv = (mw + mb) / (mw * mb);
                 let alpha = 0.5 * self.suspension_damping_n_s_m * inv;

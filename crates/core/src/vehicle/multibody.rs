@@ -69,7 +69,7 @@ impl MultiBody {
     /// [`super::ExactStepper`].
     pub fn from_vehicle(vehicle: &Vehicle) -> MultiBody {
         let (mb, k, c) = match vehicle.model {
-            VehicleModel::Vehicle => {
+            VehicleModel::Vehicle | VehicleModel::Bogie => {
                 (vehicle.body_mass_kg, vehicle.suspension_stiffness_n_m, vehicle.suspension_damping_n_s_m)
             }
             VehicleModel::WheelOnly => (1.0, 0.0, 0.0),
