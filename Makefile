@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position build
+.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position bogie build
 
 build:
 	$(CARGO) build --release --locked
@@ -36,6 +36,10 @@ track-models: build
 
 sleeper-position: build
 	$(BIN) sweep studies/sleeper-position.json
+
+# The one-wheel vehicle against the bogie (flat leading, trailing): results/bogie/peaks.svg.
+bogie: build
+	$(BIN) sweep studies/bogie.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:

@@ -842,6 +842,7 @@ mod parameter_table {
             "rail_model",
             "rail_shear_coefficient",
             "support",
+            "flat_wheel",
         ];
         assert_eq!(unitless, expected);
     }

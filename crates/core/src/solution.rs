@@ -58,6 +58,19 @@ pub struct BogieHistory {
     pub bogie_pitch_rad: Vec<f64>,
 }
 
+impl BogieHistory {
+    /// Every column, in [`History::columns`]' order.
+    pub(crate) fn columns_mut(&mut self) -> [&mut Vec<f64>; 5] {
+        [
+            &mut self.other_wheel_contact_force_n,
+            &mut self.other_wheel_displacement_m,
+            &mut self.other_wheel_rail_displacement_m,
+            &mut self.bogie_displacement_m,
+            &mut self.bogie_pitch_rad,
+        ]
+    }
+}
+
 impl History {
     /// The columns with their public names (the `history.parquet` columns), in order. A new
     /// column added here reaches every output that writes a history.

@@ -16,15 +16,15 @@
 //! at t = 0 and the run is quiet until the flat.
 
 use super::contact::solve_contacts;
-use super::loads::{convolve_direct, AllLoads, Loads, SleeperLoads};
+use super::loads::{direct, AllLoads, FastLoads, LoadKernels, Loads, SleeperLoads, Wanted};
 use super::model::{check_horizon, ContactKernel};
 use super::summary::summarize;
-use super::track_fast::{FastTrack, FitSettings};
+use super::track_fast::FitSettings;
 use super::track_literal::{product_rule_taps, LiteralTrack};
-use super::Side;
+use super::{Idle, Side, SpanSide};
 use crate::error::{Error, Result, Shown};
 use crate::problem::{BogieSetup, Method, Problem, SolverMethod};
-use crate::side::RailAt;
+use crate::side::{Prediction, RailAt};
 use crate::solution::{refined_extreme, BogieHistory, History, Solution, Summary, Windows};
 use crate::track::{MovingGreen, Response, TrackGreen};
 use crate::vehicle::{bogie_dof, MultiStepper};
@@ -40,16 +40,17 @@ const LOADS: [Response; 4] =
 pub(crate) struct CrossKernels {
     /// a (m).
     axle_spacing_m: f64,
-    /// g(V·s + a, s): at the leading wheel from the trailing wheel's force, with its fast form.
-    ahead: ContactKernel,
-    /// g(V·s − a, s): at the trailing wheel from the leading wheel's force, with its fast form.
-    behind: ContactKernel,
-    /// The loads at a wheel from its own force (the full kernels, with their causal mirror).
-    own_loads: Vec<MovingGreen>,
-    /// The loads at the leading wheel from the trailing one's force (offset +a).
-    loads_ahead: Vec<MovingGreen>,
-    /// The loads at the trailing wheel from the leading one's force (offset −a).
-    loads_behind: Vec<MovingGreen>,
+    /// g(V·s + a, s): at the leading wheel from the trailing wheel's force, with its fast form, and
+    /// the sign it is stored with (the kernel is `sign`·the stored one).
+    ahead: (ContactKernel, f64),
+    /// g(V·s − a, s): at the trailing wheel from the leading wheel's force, likewise.
+    behind: (ContactKernel, f64),
+    /// The loads at a wheel from its own force (the full kernels, with their causal mirror), at the
+    /// leading wheel from the trailing one's force (offset +a), and at the trailing wheel from the
+    /// leading one's (offset −a).
+    loads: [LoadKernels; 3],
+    /// The same, by FFT (the fast method's), made on first use.
+    fast_loads: OnceLock<[FastLoads; 3]>,
     /// The tap sums of the own and the cross displacement kernels: the rail's steady deflection
     /// per newton under a wheel from its own load and from the other's (m/N).
     steady: OnceLock<[f64; 3]>,
@@ -59,26 +60,87 @@ impl CrossKernels {
     /// The kernels of a bogie of axle spacing `axle_spacing_m` at this speed, Δt and horizon.
     pub(crate) fn new(green: &TrackGreen, speed_m_s: f64, dt_s: f64, horizon_s: f64, axle_spacing_m: f64) -> Self {
         let settings = FitSettings::for_track(green.track());
+        // The far wheel's load lifts the rail here (w(a) < 0 statically): the fast form is fitted
+        // to the kernel negated, whose taps sum to a positive compliance as the fit expects.
         let one = |offset: f64| {
             let k = green.moving_at_offset(&[Response::RailDisplacement], speed_m_s, dt_s, horizon_s, offset);
-            ContactKernel::new(k.into_iter().next().expect("one kernel"), settings)
+            let mut k = k.into_iter().next().expect("one kernel");
+            let sign = if steady(&k) < 0.0 { -1.0 } else { 1.0 };
+            k.samples.iter_mut().for_each(|h| *h *= sign);
+            (ContactKernel::new(k, settings), sign)
         };
         CrossKernels {
             axle_spacing_m,
             ahead: one(axle_spacing_m),
             behind: one(-axle_spacing_m),
-            own_loads: green.moving_responses(&LOADS, speed_m_s, dt_s, horizon_s),
-            loads_ahead: green.moving_at_offset(&LOADS, speed_m_s, dt_s, horizon_s, axle_spacing_m),
-            loads_behind: green.moving_at_offset(&LOADS, speed_m_s, dt_s, horizon_s, -axle_spacing_m),
+            loads: [
+                load_kernels(green.moving_responses(&LOADS, speed_m_s, dt_s, horizon_s)),
+                load_kernels(green.moving_at_offset(&LOADS, speed_m_s, dt_s, horizon_s, axle_spacing_m)),
+                load_kernels(green.moving_at_offset(&LOADS, speed_m_s, dt_s, horizon_s, -axle_spacing_m)),
+            ],
+            fast_loads: OnceLock::new(),
             steady: OnceLock::new(),
         }
     }
 
     /// Fits the fast convolutions now (see [`super::SpeedPlan::prepare`]).
     pub(crate) fn prepare(&self) {
-        self.ahead.fast_track();
-        self.behind.fast_track();
+        self.ahead.0.fast_track();
+        self.behind.0.fast_track();
+        self.fast_loads();
     }
+
+    fn fast_loads(&self) -> &[FastLoads; 3] {
+        self.fast_loads.get_or_init(|| self.loads.each_ref().map(FastLoads::new))
+    }
+}
+
+/// The four loads' kernels, in [`LOADS`]' order.
+fn load_kernels(kernels: Vec<MovingGreen>) -> LoadKernels {
+    let [moment, sleeper, pad, ballast]: [MovingGreen; 4] = kernels.try_into().expect("four loads");
+    LoadKernels { moment, sleeper, pad, ballast }
+}
+
+/// A convolution of a kernel stored as `sign` times the true one: fed `sign`·q, it gives the
+/// true kernel's response to q.
+struct Signed<T> {
+    inner: T,
+    sign: f64,
+}
+
+impl<T: SpanSide<At = RailAt>> SpanSide for Signed<T> {
+    fn predict_span(&mut self) -> Prediction {
+        let p = self.inner.predict_span();
+        Prediction { at_zero_force_m: p.at_zero_force_m, compliance_m_n: self.sign * p.compliance_m_n }
+    }
+    fn advance_span(&mut self, q: f64) -> RailAt {
+        self.inner.advance_span(self.sign * q)
+    }
+}
+
+impl<T: Side<At = RailAt>> Side for Signed<T> {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
+        let p = self.inner.predict();
+        Prediction { at_zero_force_m: p.at_zero_force_m, compliance_m_n: self.sign * p.compliance_m_n }
+    }
+    fn advance(&mut self, q: f64) -> RailAt {
+        self.inner.advance(self.sign * q)
+    }
+}
+
+/// Whether a span of `idle` from node `c` can be taken: as the one wheel's (see [`Idle`]), for
+/// both forces, and with the flat clear of the contact over this span and the next.
+fn span_fits(problem: &Problem, forces: [&[f64]; 2], idle: Idle, c: usize, quiet: usize, dt: f64) -> bool {
+    let m = idle.span_steps;
+    let p0 = problem.vehicle.static_load_n;
+    if quiet < 2 * m {
+        return false;
+    }
+    let smooth =
+        forces.iter().all(|p| p[c] > 0.5 * p0 && idle.within((p[c] - 2.0 * p[c - m] + p[c - 2 * m]).abs() / 8.0, p0));
+    let t = c as f64 * dt;
+    smooth && problem.flat.clear_between(t, t + (2 * m) as f64 * dt, problem.speed_m_s)
 }
 
 /// The tap sum of a kernel: its steady response per newton of a constant force (m/N).
@@ -87,7 +149,15 @@ fn steady(moving: &MovingGreen) -> f64 {
 }
 
 /// One run of a bogie on a uniform track: the plan's own kernel and the bogie's cross kernels.
-pub(crate) fn solve(problem: &Problem, method: &Method, own: &ContactKernel, cross: &CrossKernels) -> Result<Solution> {
+/// With `whole_history` false only the summary is wanted: the loads are convolved over its steady
+/// passages alone (their history is 0 before).
+pub(crate) fn solve(
+    problem: &Problem,
+    method: &Method,
+    own: &ContactKernel,
+    cross: &CrossKernels,
+    whole_history: bool,
+) -> Result<Solution> {
     let setup = problem.bogie.as_ref().expect("a bogie run");
     check_horizon(&own.moving, method)?;
     if cross.axle_spacing_m.to_bits() != setup.bogie.axle_spacing_m.to_bits() {
@@ -99,27 +169,37 @@ pub(crate) fn solve(problem: &Problem, method: &Method, own: &ContactKernel, cro
     }
     match method.solver {
         SolverMethod::Literal => {
-            let make = |k: &ContactKernel| LiteralTrack::new(&k.moving);
-            let tracks = [[make(own), make(&cross.ahead)], [make(&cross.behind), make(own)]];
-            run(problem, method.time_step_s, setup, tracks, own, cross)
+            let make = |(k, sign): (&ContactKernel, f64)| Signed { inner: LiteralTrack::new(&k.moving), sign };
+            let (ahead, behind) = ((&cross.ahead.0, cross.ahead.1), (&cross.behind.0, cross.behind.1));
+            let tracks = [[make((own, 1.0)), make(ahead)], [make(behind), make((own, 1.0))]];
+            run(problem, method.time_step_s, setup, tracks, None, own, cross, None, whole_history)
         }
         SolverMethod::Fast => {
-            let make = |k: &ContactKernel| k.fast_track().clone();
-            let tracks: [[FastTrack; 2]; 2] = [[make(own), make(&cross.ahead)], [make(&cross.behind), make(own)]];
-            run(problem, method.time_step_s, setup, tracks, own, cross)
+            let make = |(k, sign): (&ContactKernel, f64)| Signed { inner: k.fast_track().clone(), sign };
+            let (ahead, behind) = ((&cross.ahead.0, cross.ahead.1), (&cross.behind.0, cross.behind.1));
+            let mut tracks = [[make((own, 1.0)), make(ahead)], [make(behind), make((own, 1.0))]];
+            // Spans of idle rolling, when every convolution steps them.
+            let idle = Idle::DEFAULT;
+            let spans = tracks.iter_mut().flatten().all(|t| t.inner.enable_span(idle.span_steps));
+            let idle = spans.then_some(idle);
+            run(problem, method.time_step_s, setup, tracks, idle, own, cross, Some(cross.fast_loads()), whole_history)
         }
     }
 }
 
 /// The bogie's time loop with the convolutions `tracks[i][k]` (at contact i, of contact k's force
-/// deviation).
-fn run<T: Side<At = RailAt>>(
+/// deviation); the loads by the direct sums, or by FFT when `fast_loads` are given.
+#[allow(clippy::too_many_arguments)]
+fn run<T: SpanSide<At = RailAt>>(
     problem: &Problem,
     dt: f64,
     setup: &BogieSetup,
     mut tracks: [[T; 2]; 2],
+    idle: Option<Idle>,
     own: &ContactKernel,
     cross: &CrossKernels,
+    fast_loads: Option<&[FastLoads; 3]>,
+    whole_history: bool,
 ) -> Result<Solution> {
     let body = setup.bogie.multibody().expect("a validated bogie");
     let p0 = problem.vehicle.static_load_n;
@@ -128,8 +208,13 @@ fn run<T: Side<At = RailAt>>(
     let flat = setup.flat_wheel.contact();
     let other = 1 - flat;
     let mut vehicle = MultiStepper::new(&body, dt, p0, &[p0, p0]);
-    let &[own_steady, ahead_steady, behind_steady] =
-        cross.steady.get_or_init(|| [steady(&own.moving), steady(&cross.ahead.moving), steady(&cross.behind.moving)]);
+    if let Some(idle) = idle {
+        vehicle.enable_span(idle.span_steps);
+    }
+    let &[own_steady, ahead_steady, behind_steady] = cross.steady.get_or_init(|| {
+        let (ahead, behind) = (&cross.ahead, &cross.behind);
+        [steady(&own.moving), ahead.1 * steady(&ahead.0.moving), behind.1 * steady(&behind.0.moving)]
+    });
     // The rail's steady deflection under each wheel, from both loads, and the static Hertz
     // deflection: the static state the deviations are taken from.
     let rail_static = [p0 * (own_steady + ahead_steady), p0 * (own_steady + behind_steady)];
@@ -145,29 +230,72 @@ fn run<T: Side<At = RailAt>>(
     let bound = 1.0e3 * p0;
     let mut force = [p0, p0];
     let mut dev_force: [Vec<f64>; 2] = [Vec::with_capacity(steps + 1), Vec::with_capacity(steps + 1)];
-    let record =
-        |h: &mut History, b: &mut BogieHistory, t: f64, p: [f64; 2], z: &[f64], w: [f64; 2], zr: f64, delta: f64| {
-            h.t_s.push(t);
-            h.contact_force_n.push(p[flat]);
-            h.wheel_displacement_m.push(wheel_static[flat] + z[flat]);
-            h.body_displacement_m.push(frame_static + z[bogie_dof::BODY]);
-            h.rail_displacement_m.push(rail_static[flat] + w[flat]);
-            h.flat_drop_m.push(zr);
-            h.hertz_deflection_m.push(delta);
-            b.other_wheel_contact_force_n.push(p[other]);
-            b.other_wheel_displacement_m.push(wheel_static[other] + z[other]);
-            b.other_wheel_rail_displacement_m.push(rail_static[other] + w[other]);
-            b.bogie_displacement_m.push(frame_static + z[bogie_dof::FRAME]);
-            b.bogie_pitch_rad.push(pitch_static + z[bogie_dof::PITCH]);
-        };
-    record(&mut h, &mut b, 0.0, force, &[0.0; 5], [0.0; 2], problem.flat.drop_at(0.0, v), delta_static);
-    for q in &mut dev_force {
-        q.push(0.0);
+    for v in h.columns_mut().into_iter().chain(b.columns_mut()) {
+        v.reserve_exact(steps + 1);
     }
-    for n in 1..=steps {
-        let t = n as f64 * dt;
-        let pv = vehicle.predict();
-        let pr = [[tracks[0][0].predict(), tracks[0][1].predict()], [tracks[1][0].predict(), tracks[1][1].predict()]];
+    // Each contact's Hertz deflection at the last two nodes, and the steps between them: the
+    // next one's guess is their linear extrapolation, as for one wheel.
+    let (mut deflection, mut deflection_before) = ([delta_static; 2], [delta_static; 2]);
+    let mut last_len = 1;
+    // One node's recorded values: t, the two forces, the flat wheel's z, w, z_r and δ, then the
+    // other wheel's z and w, and the frame's bounce, pitch and the body.
+    let node = |t: f64, p: [f64; 2], z: &[f64], w: [f64; 2], zr: f64, delta: f64| -> [f64; 12] {
+        [
+            t,
+            p[flat],
+            p[other],
+            wheel_static[flat] + z[flat],
+            rail_static[flat] + w[flat],
+            zr,
+            delta,
+            wheel_static[other] + z[other],
+            rail_static[other] + w[other],
+            frame_static + z[bogie_dof::FRAME],
+            pitch_static + z[bogie_dof::PITCH],
+            frame_static + z[bogie_dof::BODY],
+        ]
+    };
+    let push = |h: &mut History, b: &mut BogieHistory, dev: &mut [Vec<f64>; 2], x: [f64; 12]| {
+        h.t_s.push(x[0]);
+        h.contact_force_n.push(x[1]);
+        b.other_wheel_contact_force_n.push(x[2]);
+        h.wheel_displacement_m.push(x[3]);
+        h.rail_displacement_m.push(x[4]);
+        h.flat_drop_m.push(x[5]);
+        h.hertz_deflection_m.push(x[6]);
+        b.other_wheel_displacement_m.push(x[7]);
+        b.other_wheel_rail_displacement_m.push(x[8]);
+        b.bogie_displacement_m.push(x[9]);
+        b.bogie_pitch_rad.push(x[10]);
+        h.body_displacement_m.push(x[11]);
+        dev[flat].push(x[1] - p0);
+        dev[other].push(x[2] - p0);
+    };
+    let mut last = node(0.0, force, &[0.0; 5], [0.0; 2], problem.flat.drop_at(0.0, v), delta_static);
+    push(&mut h, &mut b, &mut dev_force, last);
+    // Consecutive single steps on which both forces were smooth (see [`Idle`]).
+    let mut quiet = 0;
+    let mut solved = 0;
+    let mut n = 1;
+    while n <= steps {
+        let span = idle.filter(|idle| {
+            n + idle.span_steps <= steps + 1
+                && span_fits(problem, [&h.contact_force_n, &b.other_wheel_contact_force_n], *idle, n - 1, quiet, dt)
+        });
+        let len = span.map_or(1, |idle| idle.span_steps);
+        let t = (n - 1 + len) as f64 * dt;
+        let (pv, pr) = if span.is_some() {
+            let pr = [
+                [tracks[0][0].predict_span(), tracks[0][1].predict_span()],
+                [tracks[1][0].predict_span(), tracks[1][1].predict_span()],
+            ];
+            (vehicle.predict_span(), pr)
+        } else {
+            (
+                vehicle.predict(),
+                [[tracks[0][0].predict(), tracks[0][1].predict()], [tracks[1][0].predict(), tracks[1][1].predict()]],
+            )
+        };
         let zr = problem.flat.drop_at(t, v);
         // δ_i = δ0 + z_i − w_i − z_r,i, with z_i and w_i affine in the next forces: D_i − Σ_k c_ik·P_k.
         let mut d = [0.0; 2];
@@ -186,20 +314,56 @@ fn run<T: Side<At = RailAt>>(
                 what: format!("the contact equations' terms are {d:?} m and {c:?} m/N"),
             });
         }
-        solve_contacts(&d, &c, c_h, &mut force).map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
+        let ratio = len as f64 / last_len as f64;
+        let guess: [f64; 2] = std::array::from_fn(|i| {
+            let (now, before) = (deflection[i], deflection_before[i]);
+            if before > 0.0 {
+                now + (now - before) * ratio
+            } else {
+                now
+            }
+        });
+        solve_contacts(&d, &c, c_h, &guess, &mut force)
+            .map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
         if !force.iter().all(|p| p.is_finite() && *p < bound) {
             return Err(Error::Diverged { time_s: t, what: format!("contact forces {force:?} N") });
         }
-        let z = vehicle.advance(&force);
+        let z = if span.is_some() { vehicle.advance_span(&force) } else { vehicle.advance(&force) };
         let mut w = [0.0; 2];
         for (i, row) in tracks.iter_mut().enumerate() {
-            w[i] = row.iter_mut().zip(force).map(|(tr, p)| tr.advance(p - p0).rail_m).sum();
+            w[i] = row
+                .iter_mut()
+                .zip(force)
+                .map(|(tr, p)| if span.is_some() { tr.advance_span(p - p0) } else { tr.advance(p - p0) }.rail_m)
+                .sum();
         }
-        let delta = d[flat] - c[2 * flat] * force[0] - c[2 * flat + 1] * force[1];
-        for (q, p) in dev_force.iter_mut().zip(force) {
-            q.push(p - p0);
+        deflection_before = deflection;
+        deflection = std::array::from_fn(|i| d[i] - c[2 * i] * force[0] - c[2 * i + 1] * force[1]);
+        let delta = deflection[flat];
+        let now = node(t, force, z, w, zr, delta);
+        // Inside a span the forces are linear, as both sides took them; the other values are
+        // recorded on the same line (those nodes were never solved), z_r is 0 throughout.
+        for i in 1..len {
+            let f = i as f64 / len as f64;
+            let mut x: [f64; 12] = std::array::from_fn(|k| last[k] + f * (now[k] - last[k]));
+            x[0] = (n - 1 + i) as f64 * dt;
+            push(&mut h, &mut b, &mut dev_force, x);
         }
-        record(&mut h, &mut b, t, force, z.as_slice(), w, zr, delta);
+        push(&mut h, &mut b, &mut dev_force, now);
+        if let (Some(idle), 1) = (idle, len) {
+            // h²|P''|/8 over a span from this step's second difference, for both forces.
+            let m = idle.span_steps as f64;
+            let smooth = [&h.contact_force_n, &b.other_wheel_contact_force_n].iter().all(|p| {
+                let k = p.len() - 1;
+                let second = if k >= 2 { (p[k] - 2.0 * p[k - 1] + p[k - 2]).abs() } else { f64::INFINITY };
+                idle.within(second * m * m / 8.0, p0) && p[k] > 0.0
+            });
+            quiet = if smooth { quiet + 1 } else { 0 };
+        }
+        solved += 1;
+        last = now;
+        last_len = len;
+        n += len;
     }
     let windows = Windows::new(
         h.t_s.len(),
@@ -208,15 +372,27 @@ fn run<T: Side<At = RailAt>>(
         problem.revolution_s(),
         problem.flat.length_m / problem.speed_m_s,
     );
-    let cross_loads = if flat == 0 { &cross.loads_ahead } else { &cross.loads_behind };
-    let load = |r: usize| -> Vec<f64> {
-        let mine = convolve_direct(&cross.own_loads[r], &dev_force[flat], 0);
-        let theirs = convolve_direct(&cross_loads[r], &dev_force[other], 0);
-        let base = p0 * (steady(&cross.own_loads[r]) + steady(&cross_loads[r]));
-        mine.iter().zip(&theirs).map(|(a, b)| base + a + b).collect()
+    // The loads at the flat wheel: its own force's and the other's (kernel 1 at the leading
+    // wheel, 2 at the trailing one), on the deviations, plus P0 times both kernels' tap sums.
+    let theirs = if flat == 0 { 1 } else { 2 };
+    let wanted = Wanted { from: if whole_history { 0 } else { windows.steady.start }, sleeper: whole_history };
+    let convolve = |k: usize, dp: &[f64]| match fast_loads {
+        Some(f) => f[k].convolve(dp, wanted),
+        None => direct(&cross.loads[k], dp, wanted),
     };
+    let (mine, other_loads) = (convolve(0, &dev_force[flat]), convolve(theirs, &dev_force[other]));
+    let sum = |a: Vec<f64>, b: &[f64], ka: &MovingGreen, kb: &MovingGreen| -> Vec<f64> {
+        let base = p0 * (steady(ka) + steady(kb));
+        a.into_iter().zip(b).enumerate().map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y }).collect()
+    };
+    let (k0, k1) = (&cross.loads[0], &cross.loads[theirs]);
     let loads = AllLoads {
-        at_contact: Loads { moment: load(0), sleeper: load(1), pad: load(2), ballast: load(3) },
+        at_contact: Loads {
+            moment: sum(mine.moment, &other_loads.moment, &k0.moment, &k1.moment),
+            sleeper: sum(mine.sleeper, &other_loads.sleeper, &k0.sleeper, &k1.sleeper),
+            pad: sum(mine.pad, &other_loads.pad, &k0.pad, &k1.pad),
+            ballast: sum(mine.ballast, &other_loads.ballast, &k0.ballast, &k1.ballast),
+        },
         sleepers: SleeperLoads::unknown(h.t_s.len()),
     };
     let other_steady = windows.steady.clone();
@@ -230,5 +406,5 @@ fn run<T: Side<At = RailAt>>(
     h.rail_seat_force_n = loads.sleepers.rail_seat;
     h.sleeper_ballast_force_n = loads.sleepers.ballast;
     h.bogie = Some(b);
-    Ok(Solution { history: h, summary, solved_steps: steps })
+    Ok(Solution { history: h, summary, solved_steps: solved })
 }

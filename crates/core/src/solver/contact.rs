@@ -61,7 +61,8 @@ pub const MAX_SWEEPS: usize = 50;
 
 /// Solves the N coupled contact equations P_i = C_H·max(D_i − Σ_j c_ij·P_j, 0)^(3/2), P_i ≥ 0, for
 /// the step's affine displacements (`compliance_m_n` is c, row-major, N×N), into `forces_n`
-/// (which holds the guesses, the last step's forces, on entry).
+/// (which holds the last step's forces on entry); `deflection_guess_m` are the first sweep's
+/// guesses of each Hertz deflection (as [`solve_contact`]'s `guess`, 0 for none).
 ///
 /// By nonlinear Gauss-Seidel: each sweep solves contact i alone ([`solve_contact`]) with the other
 /// forces as they stand. Each contact's force falls as another's rises, by at most
@@ -75,13 +76,22 @@ pub const MAX_SWEEPS: usize = 50;
 /// use wheelflat_core::solver::{solve_contact, solve_contacts};
 /// let (d, c, ch) = ([1e-4, -1e-6], [1e-9, 1e-15, 1e-15, 1e-9], 8.4318e10);
 /// let mut p = [0.0; 2];
-/// solve_contacts(&d, &c, ch, &mut p).unwrap();
+/// solve_contacts(&d, &c, ch, &[0.0; 2], &mut p).unwrap();
 /// assert_eq!(p[1], 0.0); // the second wheel is off the rail
 /// assert!((p[0] - solve_contact(d[0], c[0], ch, 0.0).unwrap()).abs() < 1e-9 * p[0]);
 /// ```
-pub fn solve_contacts(d: &[f64], compliance_m_n: &[f64], c_h: f64, forces_n: &mut [f64]) -> Result<usize, usize> {
+pub fn solve_contacts(
+    d: &[f64],
+    compliance_m_n: &[f64],
+    c_h: f64,
+    deflection_guess_m: &[f64],
+    forces_n: &mut [f64],
+) -> Result<usize, usize> {
     let n = d.len();
-    assert!(compliance_m_n.len() == n * n && forces_n.len() == n, "N displacements, N×N compliances, N forces");
+    assert!(
+        compliance_m_n.len() == n * n && forces_n.len() == n && deflection_guess_m.len() == n,
+        "N displacements, N×N compliances, N guesses, N forces"
+    );
     let c = |i: usize, j: usize| compliance_m_n[i * n + j];
     for i in 0..n {
         let off: f64 = (0..n).filter(|&j| j != i).map(|j| c(i, j).abs()).sum();
@@ -95,7 +105,8 @@ pub fn solve_contacts(d: &[f64], compliance_m_n: &[f64], c_h: f64, forces_n: &mu
         for i in 0..n {
             let others: f64 = (0..n).filter(|&j| j != i).map(|j| c(i, j) * forces_n[j]).sum();
             let d_i = d[i] - others;
-            let guess = d_i - c(i, i) * forces_n[i];
+            // Later sweeps start from the deflection at the force just found: a step or two.
+            let guess = if sweep == 1 { deflection_guess_m[i] } else { d_i - c(i, i) * forces_n[i] };
             let p = solve_contact(d_i, c(i, i), c_h, guess).map_err(|_| sweep)?;
             change = change.max((p - forces_n[i]).abs());
             largest = largest.max(p);
@@ -129,7 +140,7 @@ mod tests {
         let c = [1.0e-9, 1.0e-12, 1.0e-12, 1.2e-9];
         for d in [[1e-4, 2e-4], [1e-4, -1e-7], [-1e-7, 3e-5], [-1e-6, -1e-6], [5e-5, 1e-9]] {
             let mut p = [0.0; 2];
-            let sweeps = solve_contacts(&d, &c, ch, &mut p).unwrap();
+            let sweeps = solve_contacts(&d, &c, ch, &[0.0; 2], &mut p).unwrap();
             assert!(residual(&d, &c, ch, &p) < 1e-10, "{d:?}: {p:?}");
             assert!(sweeps <= 6, "{sweeps} sweeps");
             for i in 0..2 {
@@ -141,7 +152,7 @@ mod tests {
         // Uncoupled, each contact is the scalar equation's own root (to the roundoff: the second
         // sweep starts Newton from another guess).
         let mut p = [0.0; 2];
-        solve_contacts(&[1e-4, 2e-4], &[1e-9, 0.0, 0.0, 1.2e-9], ch, &mut p).unwrap();
+        solve_contacts(&[1e-4, 2e-4], &[1e-9, 0.0, 0.0, 1.2e-9], ch, &[0.0; 2], &mut p).unwrap();
         let alone = solve_contact(1e-4, 1e-9, ch, 0.0).unwrap();
         assert!((p[0] - alone).abs() <= 1e-14 * alone, "{} against {alone}", p[0]);
     }
@@ -149,6 +160,6 @@ mod tests {
     #[test]
     fn a_coupling_too_strong_to_contract_is_refused() {
         let mut p = [0.0; 2];
-        assert!(solve_contacts(&[1e-4, 1e-4], &[1e-9, 6e-10, 6e-10, 1e-9], 8.4318e10, &mut p).is_err());
+        assert!(solve_contacts(&[1e-4, 1e-4], &[1e-9, 6e-10, 6e-10, 1e-9], 8.4318e10, &[0.0; 2], &mut p).is_err());
     }
 }

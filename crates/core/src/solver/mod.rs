@@ -93,7 +93,7 @@ pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) ->
 /// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
 pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
     if problem.bogie.is_some() {
-        return plan::dispatch_bogie(problem, method, plan);
+        return plan::dispatch_bogie(problem, method, plan, true);
     }
     let run = dispatch::<History>(problem, method, plan)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
@@ -103,7 +103,7 @@ pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Re
 /// history (what a sweep needs: less memory, fewer page faults).
 pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Summary> {
     if problem.bogie.is_some() {
-        return plan::dispatch_bogie(problem, method, plan).map(|s| s.summary);
+        return plan::dispatch_bogie(problem, method, plan, false).map(|s| s.summary);
     }
     dispatch::<ForSummary>(problem, method, plan).map(|run| run.summary)
 }

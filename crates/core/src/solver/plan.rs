@@ -352,11 +352,16 @@ impl SpeedPlan {
 
 /// A bogie's run on the plan (its key checked first): refused unless the plan holds the bogie's
 /// cross kernels (a uniform track's plan made for a bogie).
-pub(crate) fn dispatch_bogie(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<crate::Solution> {
+pub(crate) fn dispatch_bogie(
+    problem: &Problem,
+    method: &Method,
+    plan: &SpeedPlan,
+    whole_history: bool,
+) -> Result<crate::Solution> {
     plan.key.check(problem, method)?;
     match &plan.model {
         ModelPlan::Uniform(Uniform { cross: Some(cross), .. }) => {
-            super::bogie::solve(problem, method, &plan.kernel, cross)
+            super::bogie::solve(problem, method, &plan.kernel, cross, whole_history)
         }
         _ => Err(Error::invalid(
             "support",

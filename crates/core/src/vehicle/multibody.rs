@@ -149,17 +149,24 @@ pub struct Predictions {
     pub compliance_m_n: DMatrix<f64>,
 }
 
-/// x⁺ = Φx + Γ₀u + Γ₁u⁺ over one interval, for inputs linear inside it.
+/// x⁺ = Φx + Γ₀u + Γ₁u⁺ over one interval, for inputs linear inside it, with the rows of the
+/// contacts' degrees of freedom kept apart for the predictions.
 #[derive(Debug, Clone)]
 struct Update {
     phi: DMatrix<f64>,
     gamma_now: DMatrix<f64>,
     gamma_next: DMatrix<f64>,
+    /// Φ's rows of the contacts' degrees of freedom (N × 2n).
+    contact_phi: DMatrix<f64>,
+    /// Γ₀'s rows of them (N × N).
+    contact_gamma_now: DMatrix<f64>,
+    /// Γ₁'s rows of them (N × N): the compliance, the same at every step.
+    compliance: DMatrix<f64>,
 }
 
 impl Update {
     /// Van Loan: exp of [[A, B, 0], [0, 0, I/h], [0, 0, 0]]·h holds Φ and the two input blocks.
-    fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, h: f64) -> Update {
+    fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, h: f64, contact_dofs: &[usize]) -> Update {
         let (s, m) = (a.nrows(), b.ncols());
         let mut big = DMatrix::zeros(s + 2 * m, s + 2 * m);
         big.view_mut((0, 0), (s, s)).copy_from(a);
@@ -169,8 +176,18 @@ impl Update {
         }
         let e = (big * h).exp();
         let gamma_a = e.view((0, s), (s, m)).into_owned();
-        let gamma_b = e.view((0, s + m), (s, m)).into_owned();
-        Update { phi: e.view((0, 0), (s, s)).into_owned(), gamma_now: gamma_a - &gamma_b, gamma_next: gamma_b }
+        let gamma_next = e.view((0, s + m), (s, m)).into_owned();
+        let gamma_now = gamma_a - &gamma_next;
+        let phi = e.view((0, 0), (s, s)).into_owned();
+        let rows = |x: &DMatrix<f64>| DMatrix::from_fn(contact_dofs.len(), x.ncols(), |i, j| x[(contact_dofs[i], j)]);
+        Update {
+            contact_phi: rows(&phi),
+            contact_gamma_now: rows(&gamma_now),
+            compliance: rows(&gamma_next),
+            phi,
+            gamma_now,
+            gamma_next,
+        }
     }
 }
 
@@ -186,7 +203,10 @@ pub struct MultiStepper {
     dofs: usize,
     contact_dofs: Vec<usize>,
     state: DVector<f64>,
+    /// The next state, as it is computed (kept to reuse its memory).
+    next: DVector<f64>,
     u_now: DVector<f64>,
+    u_next: DVector<f64>,
     static_load_n: f64,
 }
 
@@ -198,23 +218,26 @@ impl MultiStepper {
     pub fn new(body: &MultiBody, dt_s: f64, static_load_n: f64, start_forces_n: &[f64]) -> MultiStepper {
         assert_eq!(start_forces_n.len(), body.contacts(), "one start force per contact");
         let (a, b) = body.state_space();
+        let n = body.dofs();
         MultiStepper {
-            step: Update::new(&a, &b, dt_s),
+            step: Update::new(&a, &b, dt_s, &body.contact_dofs),
             span: None,
             a,
             b,
             dt_s,
-            dofs: body.dofs(),
+            dofs: n,
             contact_dofs: body.contact_dofs.clone(),
-            state: DVector::zeros(2 * body.dofs()),
+            state: DVector::zeros(2 * n),
+            next: DVector::zeros(2 * n),
             u_now: DVector::from_iterator(start_forces_n.len(), start_forces_n.iter().map(|p| static_load_n - p)),
+            u_next: DVector::zeros(start_forces_n.len()),
             static_load_n,
         }
     }
 
     /// Makes the update over spans of `m_steps`·Δt, for [`MultiStepper::predict_span`].
     pub fn enable_span(&mut self, m_steps: usize) {
-        self.span = Some(Update::new(&self.a, &self.b, self.dt_s * m_steps as f64));
+        self.span = Some(Update::new(&self.a, &self.b, self.dt_s * m_steps as f64, &self.contact_dofs));
     }
 
     /// The contacts' displacements at the next node, affine in the next forces.
@@ -229,32 +252,36 @@ impl MultiStepper {
 
     /// Advances one step with the next node's contact forces (one per contact); returns the
     /// displacements of every degree of freedom there.
-    pub fn advance(&mut self, p_next: &[f64]) -> DVector<f64> {
+    pub fn advance(&mut self, p_next: &[f64]) -> &[f64] {
         self.state_after(false, p_next)
     }
 
     /// As [`MultiStepper::advance`], over one span.
-    pub fn advance_span(&mut self, p_next: &[f64]) -> DVector<f64> {
+    pub fn advance_span(&mut self, p_next: &[f64]) -> &[f64] {
         self.state_after(true, p_next)
     }
 
     fn predict_with(&self, s: &Update) -> Predictions {
-        let free = &s.phi * &self.state + &s.gamma_now * &self.u_now;
         let n = self.contact_dofs.len();
-        let compliance = DMatrix::from_fn(n, n, |i, j| s.gamma_next[(self.contact_dofs[i], j)]);
         let at_zero = DVector::from_fn(n, |i, _| {
-            let d = self.contact_dofs[i];
-            free[d] + (0..n).map(|j| s.gamma_next[(d, j)]).sum::<f64>() * self.static_load_n
+            let free = s.contact_phi.row(i).dot(&self.state.transpose())
+                + s.contact_gamma_now.row(i).dot(&self.u_now.transpose());
+            free + s.compliance.row(i).sum() * self.static_load_n
         });
-        Predictions { at_zero_force_m: at_zero, compliance_m_n: compliance }
+        Predictions { at_zero_force_m: at_zero, compliance_m_n: s.compliance.clone() }
     }
 
-    fn state_after(&mut self, span: bool, p_next: &[f64]) -> DVector<f64> {
+    fn state_after(&mut self, span: bool, p_next: &[f64]) -> &[f64] {
         let s = if span { self.span.as_ref().expect("span enabled") } else { &self.step };
-        let u_next = DVector::from_iterator(p_next.len(), p_next.iter().map(|p| self.static_load_n - p));
-        self.state = &s.phi * &self.state + &s.gamma_now * &self.u_now + &s.gamma_next * &u_next;
-        self.u_now = u_next;
-        self.state.rows(0, self.dofs).into_owned()
+        for (u, p) in self.u_next.iter_mut().zip(p_next) {
+            *u = self.static_load_n - p;
+        }
+        self.next.gemv(1.0, &s.phi, &self.state, 0.0);
+        self.next.gemv(1.0, &s.gamma_now, &self.u_now, 1.0);
+        self.next.gemv(1.0, &s.gamma_next, &self.u_next, 1.0);
+        std::mem::swap(&mut self.state, &mut self.next);
+        std::mem::swap(&mut self.u_now, &mut self.u_next);
+        &self.state.as_slice()[..self.dofs]
     }
 }
 
@@ -295,14 +322,14 @@ mod tests {
         let mut s = MultiStepper::new(&body, 4.0e-5, 1.0e5, &[1.0e5]);
         for _ in 0..1000 {
             let z = s.advance(&[1.0e5]);
-            assert!(z.amax() < 1e-18);
+            assert!(z.iter().all(|x| x.abs() < 1e-18));
         }
         // With 1 N less contact force, held, and nothing under the wheel, the whole vehicle falls
         // at 1/(Mw + Mb) m/s²: z = t²/(2(Mw + Mb)) once the suspension's transient has died out.
         let mut s = MultiStepper::new(&body, 1.0e-3, 1.0e5, &[1.0e5 - 1.0]);
-        let mut z = DVector::zeros(2);
+        let mut z = vec![0.0; 2];
         for _ in 0..20_000 {
-            z = s.advance(&[1.0e5 - 1.0]);
+            z = s.advance(&[1.0e5 - 1.0]).to_vec();
         }
         let t: f64 = 20.0;
         let expected = t * t / (2.0 * 10_750.0);
