@@ -256,12 +256,14 @@ case_params! {
     flat_passages: Option<u32> = None => "",
     /// Δt (s).
     time_step_s: f64 = 4.0e-5 => "s",
-    /// T, the track Green's function horizon (s).
-    green_horizon_s: f64 = 0.06 => "s",
+    /// T, the track Green's function horizon (s); null (the default) chooses it from the track,
+    /// automatically: 0.06 s for the paper's track (docs/numerics.md#the-horizon-chosen-from-the-track).
+    green_horizon_s: Option<f64> = None => "s",
     /// Upper limit of the inverse Fourier integral (Hz).
     green_max_frequency_hz: f64 = 10_000.0 => "Hz",
-    /// Frequency step of the inverse Fourier integral (Hz).
-    green_frequency_step_hz: f64 = 10.0 => "Hz",
+    /// Frequency step of the inverse Fourier integral (Hz); null (the default) derives it from the
+    /// horizon, automatically: 0.6/T, at most 10 Hz, dividing `green_max_frequency_hz`.
+    green_frequency_step_hz: Option<f64> = None => "Hz",
     /// `"fast"` or `"literal"` (the paper's algorithm, kept as the reference).
     solver_method: SolverMethod = SolverMethod::Fast => "",
     /// `"euler"` (the paper's rail) or `"timoshenko"` (shear deformation and rotary inertia).
@@ -339,6 +341,11 @@ impl Case {
         let mb = self.body_mass();
         c.body_mass_kg = if mb > 0.0 || self.vehicle_model == VehicleModel::Vehicle { Some(mb) } else { None };
         c.flat_depth_m = Some(self.flat_depth());
+        // The Green's function's settings as the run takes them (left null if the case is invalid).
+        if let Ok((t, df)) = self.validate().and_then(|_| self.green_settings()) {
+            c.green_horizon_s = Some(t);
+            c.green_frequency_step_hz = Some(df);
+        }
         c
     }
 
@@ -368,6 +375,47 @@ impl Case {
         }
     }
 
+    /// The track the case describes (its values unchecked: [`Case::validate`] checks them).
+    fn track(&self) -> Track {
+        Track {
+            rail_youngs_modulus_pa: self.rail_youngs_modulus_pa,
+            rail_second_moment_m4: self.rail_second_moment_m4,
+            rail_mass_kg_m: self.rail_mass_kg_m,
+            pad_stiffness_n_m2: self.pad_stiffness_n_m2,
+            pad_damping_n_s_m2: self.pad_damping_n_s_m2,
+            sleeper_mass_kg_m: self.sleeper_mass_kg_m,
+            ballast_stiffness_n_m2: self.ballast_stiffness_n_m2,
+            ballast_damping_n_s_m2: self.ballast_damping_n_s_m2,
+            rail: self.rail(),
+            support: match self.support {
+                SupportModel::Continuous => Support::Continuous,
+                SupportModel::Discrete => Support::Discrete(Sleepers {
+                    sleeper_spacing_m: self.sleeper_spacing_m,
+                    sleeper_offset_m: self.sleeper_offset_m,
+                }),
+            },
+        }
+    }
+
+    /// The Green's function's horizon T and frequency step df the run takes (s, Hz): each as given,
+    /// or, left out (null), chosen from the track ([`crate::numerics::automatic_horizon`]: 0.06 s
+    /// for the paper's track) and derived from T ([`crate::numerics::frequency_step_for`]: 10 Hz at
+    /// 0.06 s). The track's parameters must be valid ([`Case::validate`] checks them first).
+    ///
+    /// Errors: no automatic horizon holds for the track (`green_horizon_s`), or the probe's own.
+    pub fn green_settings(&self) -> Result<(f64, f64)> {
+        let f_max = self.green_max_frequency_hz;
+        let horizon = match self.green_horizon_s {
+            Some(t) => t,
+            None => crate::numerics::automatic_horizon(&self.track(), f_max)?.green_horizon_s,
+        };
+        let step = match self.green_frequency_step_hz {
+            Some(df) => df,
+            None => crate::numerics::frequency_step_for(horizon, f_max),
+        };
+        Ok((horizon, step))
+    }
+
     /// Checks every parameter and splits the case into the physics and the numerical method.
     ///
     /// Errors name the field, the value and the allowed range; nothing is computed before all pass.
@@ -384,24 +432,7 @@ impl Case {
             c.suspension_stiffness_n_m,
             c.suspension_damping_n_s_m,
         )?;
-        let track = Track {
-            rail_youngs_modulus_pa: c.rail_youngs_modulus_pa,
-            rail_second_moment_m4: c.rail_second_moment_m4,
-            rail_mass_kg_m: c.rail_mass_kg_m,
-            pad_stiffness_n_m2: c.pad_stiffness_n_m2,
-            pad_damping_n_s_m2: c.pad_damping_n_s_m2,
-            sleeper_mass_kg_m: c.sleeper_mass_kg_m,
-            ballast_stiffness_n_m2: c.ballast_stiffness_n_m2,
-            ballast_damping_n_s_m2: c.ballast_damping_n_s_m2,
-            rail: c.rail(),
-            support: match c.support {
-                SupportModel::Continuous => Support::Continuous,
-                SupportModel::Discrete => Support::Discrete(Sleepers {
-                    sleeper_spacing_m: c.sleeper_spacing_m,
-                    sleeper_offset_m: c.sleeper_offset_m,
-                }),
-            },
-        };
+        let track = c.track();
         let flat = Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?;
         let run = c.run_length();
         let problem = Problem {
@@ -412,11 +443,12 @@ impl Case {
             speed_m_s: c.speed_m_s,
             run,
         };
+        let (green_horizon_s, green_frequency_step_hz) = self.green_settings()?;
         let method = Method {
             time_step_s: c.time_step_s,
-            green_horizon_s: c.green_horizon_s,
+            green_horizon_s,
             green_max_frequency_hz: c.green_max_frequency_hz,
-            green_frequency_step_hz: c.green_frequency_step_hz,
+            green_frequency_step_hz,
             solver: c.solver_method,
         };
         Ok((problem, method))
@@ -440,9 +472,7 @@ impl Case {
             ("flat_length_m", self.flat_length_m),
             ("duration_s", self.duration_s),
             ("time_step_s", self.time_step_s),
-            ("green_horizon_s", self.green_horizon_s),
             ("green_max_frequency_hz", self.green_max_frequency_hz),
-            ("green_frequency_step_hz", self.green_frequency_step_hz),
             ("rail_shear_modulus_pa", self.rail_shear_modulus_pa),
             ("rail_shear_coefficient", self.rail_shear_coefficient),
             ("rail_density_kg_m3", self.rail_density_kg_m3),
@@ -450,6 +480,19 @@ impl Case {
         for (field, x) in positive {
             if !(x.is_finite() && x > 0.0) {
                 return Err(Error::invalid(field, x, "must be a finite number above 0"));
+            }
+        }
+        let automatic =
+            [("green_horizon_s", self.green_horizon_s), ("green_frequency_step_hz", self.green_frequency_step_hz)];
+        for (field, x) in automatic {
+            if let Some(x) = x {
+                if !(x.is_finite() && x > 0.0) {
+                    return Err(Error::invalid(
+                        field,
+                        x,
+                        "must be a finite number above 0, or null for the automatic choice",
+                    ));
+                }
             }
         }
         let non_negative = [
@@ -494,7 +537,8 @@ impl Case {
         }
         self.validate_flat()?;
         self.validate_support()?;
-        self.validate_numerics()
+        let (horizon, step) = self.green_settings()?;
+        self.validate_numerics(horizon, step)
     }
 
     /// The sleepers: spacing finite and above 0 and long enough for the discrete method's
@@ -588,15 +632,29 @@ impl Case {
         Ok(())
     }
 
-    fn validate_numerics(&self) -> Result<()> {
+    /// The numerical settings' checks, with the horizon and frequency step the run takes.
+    fn validate_numerics(&self, horizon_s: f64, df: f64) -> Result<()> {
         let dt = self.time_step_s;
         let f_max = self.green_max_frequency_hz;
-        let df = self.green_frequency_step_hz;
-        if dt >= self.green_horizon_s {
+        // An explicit step too coarse for the automatic horizon: the step is the one given.
+        if self.green_horizon_s.is_none() && self.green_frequency_step_hz.is_some() && horizon_s * df >= 1.0 {
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                df,
+                format!(
+                    "must be below 1/green_horizon_s = {} Hz: the horizon chosen for this track is {} s (leave the step \
+                     out to have it derived, {} Hz)",
+                    (1.0 / horizon_s).shown(),
+                    horizon_s.shown(),
+                    crate::numerics::frequency_step_for(horizon_s, f_max).shown()
+                ),
+            ));
+        }
+        if dt >= horizon_s {
             return Err(Error::invalid(
                 "time_step_s",
                 dt,
-                format!("must be below green_horizon_s = {} s", self.green_horizon_s.shown()),
+                format!("must be below green_horizon_s = {} s", horizon_s.shown()),
             ));
         }
         if df >= f_max {
@@ -614,10 +672,10 @@ impl Case {
             ));
         }
         // The discrete inverse transform is periodic with period 1/df: the horizon must fit in it.
-        if self.green_horizon_s >= 1.0 / df {
+        if horizon_s >= 1.0 / df {
             return Err(Error::invalid(
                 "green_horizon_s",
-                self.green_horizon_s,
+                horizon_s,
                 format!(
                     "must be below 1/green_frequency_step_hz = {} s, the period of the discrete inverse transform",
                     (1.0 / df).shown()
@@ -667,14 +725,14 @@ impl Case {
             ));
         }
         // The moving Green's function costs (frequencies) × (lags) complex products.
-        let work = (f_max / df + 1.0) * (self.green_horizon_s / dt + 1.0);
+        let work = (f_max / df + 1.0) * (horizon_s / dt + 1.0);
         if work > MAX_GREEN_WORK {
             return Err(Error::invalid(
                 "green_frequency_step_hz",
                 df,
                 format!(
                     "with green_horizon_s / time_step_s = {} lags, {} frequencies need {work:.2e} products per speed; at most {MAX_GREEN_WORK:e} are allowed (100 times the default): raise the frequency step or the time step",
-                    shown_fixed(self.green_horizon_s / dt, 0),
+                    shown_fixed(horizon_s / dt, 0),
                     shown_fixed(f_max / df, 0)
                 ),
             ));

@@ -31,6 +31,7 @@ pub mod error;
 pub(crate) mod expfit;
 pub mod flat;
 pub mod json;
+pub mod numerics;
 pub mod problem;
 pub mod side;
 pub(crate) mod simd;

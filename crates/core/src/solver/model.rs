@@ -45,19 +45,22 @@ pub(crate) trait TrackModel {
 pub const MAX_TAIL_RATIO: f64 = 0.01;
 
 /// Refuses a horizon too short for the track's decay ([`MAX_TAIL_RATIO`]).
-pub(crate) fn check_horizon(moving: &MovingGreen, method: &Method) -> Result<()> {
-    check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, method)
+pub(crate) fn check_horizon(moving: &MovingGreen, problem: &Problem, method: &Method) -> Result<()> {
+    check_tail(moving.tail_ratio(), MAX_TAIL_RATIO, problem, method)
 }
 
 /// Refuses a kernel whose largest |h| over the last tenth of the horizon is above `limit` of its
-/// peak, naming `green_horizon_s`.
-pub(crate) fn check_tail(ratio: f64, limit: f64, method: &Method) -> Result<()> {
+/// peak, naming `green_horizon_s` and what to raise it to ([`crate::numerics::raise_advice`]: the
+/// automatic choice for the track when it is longer).
+pub(crate) fn check_tail(ratio: f64, limit: f64, problem: &Problem, method: &Method) -> Result<()> {
     if !(ratio <= limit) {
+        let advice =
+            crate::numerics::raise_advice(&problem.track, method.green_horizon_s, method.green_max_frequency_hz);
         return Err(Error::invalid(
             "green_horizon_s",
             method.green_horizon_s,
             format!(
-                "too short for the track's decay: |g_w| at the horizon is {}% of its peak (at most {}% is allowed); raise it",
+                "too short for the track's decay: |g_w| at the horizon is {}% of its peak (at most {}% is allowed); {advice}",
                 crate::error::shown_fixed(100.0 * ratio, 2),
                 100.0 * limit
             ),

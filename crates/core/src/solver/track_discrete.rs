@@ -259,7 +259,7 @@ impl TrackModel for DiscretePlan {
             return Err(Error::invalid("support", "\"continuous\"", "this speed plan was made for discrete sleepers"));
         };
         let dt = method.time_step_s;
-        check_tail(self.displacement.tail_ratio(), MAX_TAIL_RATIO, method)?;
+        check_tail(self.displacement.tail_ratio(), MAX_TAIL_RATIO, problem, method)?;
         let placement = Placement::new(sleepers, problem.speed_m_s, dt);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
         let loads = OnSleepers { plan: self, placement, method: method.solver };

@@ -25,7 +25,7 @@ pub(crate) struct Uniform {
 impl TrackModel for Uniform {
     fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
         let dt = method.time_step_s;
-        check_horizon(&kernel.moving, method)?;
+        check_horizon(&kernel.moving, problem, method)?;
         match method.solver {
             SolverMethod::Literal => {
                 let track = track_literal::LiteralTrack::new(&kernel.moving);
