@@ -233,7 +233,7 @@ pub fn raise_advice(track: &Track, horizon_s: f64, max_frequency_hz: f64) -> Str
     } else {
         ""
     };
-    format!("raise it to {} s with green_frequency_step_hz {} Hz{how}", t.shown(), df.shown())
+    format!("raise it to {t} s with green_frequency_step_hz {df} Hz{how}")
 }
 
 #[cfg(test)]

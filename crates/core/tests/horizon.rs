@@ -8,7 +8,7 @@
 use wheelflat_core::cache::{plan_key, track_key, Key};
 use wheelflat_core::numerics::{self, tail_limit, tail_ratio};
 use wheelflat_core::solver::track_discrete::BAY_POSITIONS;
-use wheelflat_core::{Case, Error};
+use wheelflat_core::Case;
 
 fn case(json: &str) -> Case {
     Case::from_json_str(json).unwrap()
@@ -129,19 +129,19 @@ fn no_discrete_timoshenko_track_of_the_grid_is_refused_at_the_defaults() {
     assert!(worst < 0.025, "{worst}");
 }
 
-/// The corners of the validated range on sleepers at the fastest speed, and the spacing's corners
+/// The corners of the validated range on sleepers with the stiffest pad at the fastest speed, and the spacing's corners
 /// (0.55 and 0.65 m) on the stiffest pad with the Timoshenko rail (the largest ringing) at both
 /// speeds.
 #[test]
 fn the_corners_on_sleepers_are_accepted_at_40_m_s_and_the_spacings_at_both_ends() {
     for rail in ["euler", "timoshenko"] {
-        for kr in [1e8, 1e9] {
-            for kb in [1e8, 5e8] {
-                for cb in [2e4, 1.17e5] {
-                    let json = grid_json(rail, "discrete", kr, kb, cb, "");
-                    let (r, limit, t) = run_tail(&case(&json), 40.0);
-                    assert!(r <= limit, "{json} at 40 m/s: {r} at T = {t}");
-                }
+        // The stiffest pad rings the most between sleepers (the softest is checked at 1 m/s).
+        let kr = 1e9;
+        for kb in [1e8, 5e8] {
+            for cb in [2e4, 1.17e5] {
+                let json = grid_json(rail, "discrete", kr, kb, cb, "");
+                let (r, limit, t) = run_tail(&case(&json), 40.0);
+                assert!(r <= limit, "{json} at 40 m/s: {r} at T = {t}");
             }
         }
     }
@@ -174,7 +174,7 @@ fn the_issues_refused_case_runs_at_the_defaults_and_its_refusal_names_the_horizo
     assert_eq!((m.green_horizon_s(), m.green_frequency_step_hz()), (0.06, 10.0));
     let err = wheelflat_core::solve(&p, &m).unwrap_err();
     let text = err.to_string();
-    assert!(matches!(err, Error::Invalid { .. }), "{text}");
+    assert_eq!(err.field(), Some("green_horizon_s"), "{text}");
     assert!(text.contains("green_horizon_s") && text.contains("3.11%"), "{text}");
     assert!(text.contains("raise it to 0.12 s with green_frequency_step_hz 5 Hz"), "{text}");
 }
