@@ -183,7 +183,12 @@ fn rows() -> Vec<Row> {
             "`green_horizon_s`",
             Some("1/green_frequency_step_hz"),
         ),
-        case("horizon above 1/df", r#"{"green_horizon_s": 0.5}"#, "`green_horizon_s`", Some("period")),
+        case(
+            "horizon above 1/df",
+            r#"{"green_horizon_s": 0.5, "green_frequency_step_hz": 10}"#,
+            "`green_horizon_s`",
+            Some("period"),
+        ),
         case(
             "frequency step above the maximum",
             r#"{"green_frequency_step_hz": 20000}"#,

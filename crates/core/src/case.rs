@@ -636,20 +636,6 @@ impl Case {
     fn validate_numerics(&self, horizon_s: f64, df: f64) -> Result<()> {
         let dt = self.time_step_s;
         let f_max = self.green_max_frequency_hz;
-        // An explicit step too coarse for the automatic horizon: the step is the one given.
-        if self.green_horizon_s.is_none() && self.green_frequency_step_hz.is_some() && horizon_s * df >= 1.0 {
-            return Err(Error::invalid(
-                "green_frequency_step_hz",
-                df,
-                format!(
-                    "must be below 1/green_horizon_s = {} Hz: the horizon chosen for this track is {} s (leave the step \
-                     out to have it derived, {} Hz)",
-                    (1.0 / horizon_s).shown(),
-                    horizon_s.shown(),
-                    crate::numerics::frequency_step_for(horizon_s, f_max).shown()
-                ),
-            ));
-        }
         if dt >= horizon_s {
             return Err(Error::invalid(
                 "time_step_s",
@@ -662,6 +648,20 @@ impl Case {
                 "green_frequency_step_hz",
                 df,
                 format!("must be below green_max_frequency_hz = {} Hz", f_max.shown()),
+            ));
+        }
+        // An explicit step too coarse for the automatic horizon: the step is the one given.
+        if self.green_horizon_s.is_none() && self.green_frequency_step_hz.is_some() && horizon_s * df >= 1.0 {
+            return Err(Error::invalid(
+                "green_frequency_step_hz",
+                df,
+                format!(
+                    "must be below 1/green_horizon_s = {} Hz: the horizon chosen for this track is {} s (leave the step \
+                     out to have it derived, {} Hz)",
+                    (1.0 / horizon_s).shown(),
+                    horizon_s.shown(),
+                    crate::numerics::frequency_step_for(horizon_s, f_max).shown()
+                ),
             ));
         }
         if f_max / df > 1.0e6 {

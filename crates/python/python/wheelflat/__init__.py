@@ -213,7 +213,8 @@ def parameters() -> List[Dict[str, Any]]:
     """Every case parameter, in docs/model.md's order, from the engine's one parameter table.
 
     Each is a dict: ``name``; ``default`` (``None`` where the default is derived: the body mass
-    from the load, the flat depth from its shape); ``unit`` (SI, from the name's suffix);
+    from the load, the flat depth from its shape; and where it is automatic: the Green's-function
+    horizon, chosen from the track, and the frequency step, from the horizon); ``unit`` (SI, from the name's suffix);
     ``kind`` (``"number"``, ``"integer"`` or ``"choice"``); ``choices`` (for a choice);
     ``allowed`` (the engine's own words for the values it refuses); ``meaning``.
     ``pandas.DataFrame(wheelflat.parameters())`` shows them as a table.
