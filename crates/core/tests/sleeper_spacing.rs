@@ -47,11 +47,13 @@ fn a_spacing_past_the_bound_is_refused_by_name_value_and_range() {
         refusal(r#"{"support": "discrete", "sleeper_spacing_m": 3.1, "rail_model": "timoshenko"}"#);
     assert_eq!((field.as_str(), value.as_str()), ("sleeper_spacing_m", "3.1"));
     assert!(allowed.starts_with("must be in [0.0024, 3.0292] m with the Timoshenko rail"), "{allowed}");
-    let case = r#"{"support": "discrete", "sleeper_spacing_m": 3.0, "rail_model": "timoshenko"}"#;
+    // (A horizon given: the automatic one is validated for bays of 0.55-0.65 m, docs/numerics.md.)
+    let case =
+        r#"{"support": "discrete", "sleeper_spacing_m": 3.0, "rail_model": "timoshenko", "green_horizon_s": 0.06}"#;
     assert!(Case::from_json_str(case).unwrap().validate().is_ok());
     // A lower f_max allows longer bays (Euler: β grows as sqrt(f), so twice the spacing at a quarter).
     let case = r#"{"support": "discrete", "sleeper_spacing_m": 2.0, "green_max_frequency_hz": 2500,
-                   "time_step_s": 2e-4, "green_frequency_step_hz": 10}"#;
+                   "time_step_s": 2e-4, "green_frequency_step_hz": 10, "green_horizon_s": 0.06}"#;
     assert!(Case::from_json_str(case).unwrap().validate().is_ok());
     // The continuous track has no bays: the spacing is not bounded there.
     let case = r#"{"support": "continuous", "sleeper_spacing_m": 3.0}"#;
