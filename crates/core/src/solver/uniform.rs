@@ -30,7 +30,7 @@ impl TrackModel for Uniform {
             return Err(Error::invalid("vehicle_model", "bogie", "a bogie's run is solved by solve_bogie, not here"));
         }
         let dt = method.time_step_s;
-        check_horizon(&kernel.moving, method)?;
+        check_horizon(&kernel.moving, problem, method)?;
         match method.solver {
             SolverMethod::Literal => {
                 let track = track_literal::LiteralTrack::new(&kernel.moving);
