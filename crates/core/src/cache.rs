@@ -19,7 +19,7 @@
 
 use crate::problem::{Method, Problem};
 use crate::solver::track_discrete::{self, at_offset_zero, SleeperKernels};
-use crate::solver::{PlanKey, SpeedPlan};
+use crate::solver::{LoadSet, PlanKey, SpeedPlan};
 use crate::track::{Track, TrackGreen};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -86,9 +86,11 @@ pub fn sleepers_key(problem: &Problem, method: &Method) -> SleepersKey {
     SleepersKey { track, time_step_s: method.time_step_s, green_horizon_s: method.green_horizon_s }
 }
 
-/// A thread-safe cache of track plans and of their moving-contact Green's functions.
+/// A thread-safe cache of track plans and of their moving-contact Green's functions, the plans
+/// made with the kernels of one [`LoadSet`] (every load unless [`GreenCache::for_loads`] says).
 #[derive(Default)]
 pub struct GreenCache {
+    loads: LoadSet,
     tracks: Mutex<HashMap<Key, Arc<OnceLock<Arc<TrackGreen>>>>>,
     moving: Mutex<HashMap<Key, Arc<OnceLock<Arc<SpeedPlan>>>>>,
     sleepers: Mutex<HashMap<Key, Arc<OnceLock<Arc<SleeperKernels>>>>>,
@@ -97,9 +99,20 @@ pub struct GreenCache {
 }
 
 impl GreenCache {
-    /// An empty cache.
+    /// An empty cache; its plans have every load's kernels.
     pub fn new() -> GreenCache {
         GreenCache::default()
+    }
+
+    /// An empty cache whose plans have the kernels of `loads` only
+    /// ([`SpeedPlan::from_parts_for`]): what a sweep that needs only some summary fields keeps.
+    pub fn for_loads(loads: LoadSet) -> GreenCache {
+        GreenCache { loads, ..GreenCache::default() }
+    }
+
+    /// The loads its plans are made for.
+    pub fn loads(&self) -> LoadSet {
+        self.loads
     }
 
     /// The plan for this problem's track on this method's frequency grid, built on first use.
@@ -128,7 +141,7 @@ impl GreenCache {
             let track = self.track(problem, method);
             let sleepers = self.sleepers(problem, method);
             Arc::new(
-                SpeedPlan::from_parts(&track, sleepers, problem, method)
+                SpeedPlan::from_parts_for(&track, sleepers, problem, method, self.loads)
                     .expect("the cache keys the track, the grid, the time step and the horizon"),
             )
         };

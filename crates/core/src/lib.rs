@@ -45,7 +45,9 @@ pub use error::{Error, Result};
 pub use flat::{Flat, FlatShape};
 pub use problem::{Method, Problem, RunLength, SolverMethod};
 pub use solution::{History, Solution, Summary};
-pub use solver::{solve, solve_moving, solve_planned, solve_summary, solve_with, PlanKey, SpeedPlan};
+pub use solver::{
+    solve, solve_moving, solve_planned, solve_summary, solve_summary_for, solve_with, LoadSet, PlanKey, SpeedPlan,
+};
 pub use track::{
     MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
 };

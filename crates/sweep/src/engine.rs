@@ -4,7 +4,7 @@
 //! study: an error of the model, and a panic too (caught here, as [`PointError::Panicked`]).
 
 use crate::cache::GreenCache;
-use wheelflat_core::{solve_summary, Case, Error, Summary};
+use wheelflat_core::{solve_summary_for, Case, Error, Summary};
 
 /// Why a point has no summary.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -17,12 +17,13 @@ pub enum PointError {
     Panicked(String),
 }
 
-/// Solves one point; every failure, a panic included, is the point's error.
+/// Solves one point, with the track loads of the cache's plans ([`GreenCache::loads`]: the others'
+/// fields are NaN); every failure, a panic included, is the point's error.
 pub fn solve_point(cache: &GreenCache, case: &Case) -> Result<Summary, PointError> {
     guarded(|| {
         let (problem, method) = case.resolve()?;
         let plan = cache.plan(&problem, &method);
-        Ok(solve_summary(&problem, &method, &plan)?)
+        Ok(solve_summary_for(&problem, &method, &plan, cache.loads())?)
     })
 }
 

@@ -92,7 +92,14 @@ pub fn check_cases(study: &Study, limit: &Limit) -> Result<()> {
     Ok(())
 }
 
-/// Searches one combination.
+/// The track loads a search computes: only those its field reads (a search reads nothing else of
+/// a summary), so a limit on the contact force computes none.
+pub fn search_loads(limit: &Limit) -> wheelflat_core::LoadSet {
+    wheelflat_core::LoadSet::for_summary_fields(&[&limit.field]).expect("a limit's field is a summary field")
+}
+
+/// Searches one combination, with the loads of the cache's plans ([`search_loads`] when the
+/// cache is made for it).
 pub fn search(study: &Study, limit: &Limit, cache: &GreenCache, index: usize) -> LimitResult {
     let k = limit.field_index();
     let fault = Fault::from_env().unwrap_or_default();
@@ -369,7 +376,7 @@ pub fn run_limit_study_with(
     }
     let finished = how == Start::Finished && (0..count).all(|i| saved.contains_key(&i));
     let todo: Vec<usize> = (0..all.len()).filter(|&c| !all[c].clone().all(|i| saved.contains_key(&i))).collect();
-    let cache = GreenCache::new();
+    let cache = GreenCache::for_loads(search_loads(limit));
     if !todo.is_empty() {
         prepare_scan(study, limit, &cache, control);
     }
@@ -424,7 +431,7 @@ pub fn limit_table(study: &Study, control: Control) -> std::result::Result<Table
     let limit = study.limit.as_ref().ok_or_else(|| SweepError::Input("the study has no limit block".into()))?;
     check_cases(study, limit).map_err(|e| SweepError::Input(e.to_string()))?;
     let all = chunks(study.count());
-    let cache = GreenCache::new();
+    let cache = GreenCache::for_loads(search_loads(limit));
     prepare_scan(study, limit, &cache, control);
     let tally = Tally::new(control, 0, study.count(), None);
     let results: Option<Vec<Vec<LimitResult>>> =

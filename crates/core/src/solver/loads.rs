@@ -7,6 +7,14 @@
 //! displacement ([`product_rule_taps`]): y_n = Σ_{j=0}^{L} a_j P_{n−j}. The literal method sums it
 //! directly; the fast method multiplies spectra (overlap-save with a real FFT), which is the same
 //! sum up to rounding.
+//!
+//! Only what is asked is computed ([`LoadSet`]): a plan holds the kernels of its set of loads, a
+//! run convolves those of them it is asked for, and a load not computed is NaN (its summary field
+//! without a scan, its history column filled when a history is kept). The buffers of a run (the
+//! FFT's and the load columns a summary reads and drops) are kept per thread and reused
+//! ([`take_column`]): a sweep's runs then allocate and free no large block each, which on Linux
+//! made the allocator give the pages back and take them again, one page fault per 4 kB, most of
+//! the 0.3.0 sweep's extra time.
 
 use super::track_literal::{dot, product_rule_taps};
 use crate::track::{MovingGreen, Response, TrackGreen};
@@ -17,6 +25,114 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// The four loads, in the order of [`LoadKernels`]' fields.
 const LOADS: [Response; 4] =
     [Response::RailBendingMoment, Response::SleeperDisplacement, Response::PadForce, Response::BallastForce];
+
+/// Which track loads a plan makes kernels for and a run computes: the four loads at the contact
+/// and, on discrete sleepers, the sleepers' largest forces. A load left out is NaN in the summary
+/// and the history, and costs nothing.
+///
+/// ```
+/// use wheelflat_core::solver::loads::LoadSet;
+/// let set = LoadSet::for_summary_fields(&["peak_force_n", "peak_pad_force_n_m"]).unwrap();
+/// assert!(set.pad_force && !set.bending_moment && !set.ballast_force && !set.sleeper_forces);
+/// assert_eq!(LoadSet::for_summary_fields(&["peak_force_n"]).unwrap(), LoadSet::NONE);
+/// assert!(LoadSet::for_summary_fields(&["peak_forse_n"]).is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct LoadSet {
+    /// The rail's bending moment at the contact (`rail_bending_moment_nm`, `peak_bending_moment_nm`).
+    pub bending_moment: bool,
+    /// The sleeper's displacement at the contact (`sleeper_displacement_m`; no summary field).
+    pub sleeper_displacement: bool,
+    /// The pad force per metre at the contact (`pad_force_n_m`, `peak_pad_force_n_m`).
+    pub pad_force: bool,
+    /// The ballast force per metre at the contact (`ballast_force_n_m`, `peak_ballast_force_n_m`).
+    pub ballast_force: bool,
+    /// On discrete sleepers, the largest rail-seat and ballast forces of the sleepers near the
+    /// contact (`rail_seat_force_n`, `sleeper_ballast_force_n` and their peaks).
+    pub sleeper_forces: bool,
+}
+
+impl Default for LoadSet {
+    /// Every load: [`LoadSet::ALL`].
+    fn default() -> LoadSet {
+        LoadSet::ALL
+    }
+}
+
+impl LoadSet {
+    /// Every load (what [`crate::solve`] and [`crate::solve_summary`] compute).
+    pub const ALL: LoadSet = LoadSet {
+        bending_moment: true,
+        sleeper_displacement: true,
+        pad_force: true,
+        ballast_force: true,
+        sleeper_forces: true,
+    };
+    /// No load: a run then costs what one of the contact force alone does.
+    pub const NONE: LoadSet = LoadSet {
+        bending_moment: false,
+        sleeper_displacement: false,
+        pad_force: false,
+        ballast_force: false,
+        sleeper_forces: false,
+    };
+
+    /// The summary fields that read a track load, each with the load it reads.
+    pub const SUMMARY_FIELDS: [&'static str; 5] = [
+        "peak_bending_moment_nm",
+        "peak_pad_force_n_m",
+        "peak_ballast_force_n_m",
+        "peak_rail_seat_force_n",
+        "peak_ballast_force_n",
+    ];
+
+    /// The loads that these summary fields read (the contact force's fields read none); an
+    /// unknown name is refused, naming it and the summary's fields.
+    pub fn for_summary_fields<S: AsRef<str>>(names: &[S]) -> crate::Result<LoadSet> {
+        let mut set = LoadSet::NONE;
+        for name in names {
+            match name.as_ref() {
+                "peak_bending_moment_nm" => set.bending_moment = true,
+                "peak_pad_force_n_m" => set.pad_force = true,
+                "peak_ballast_force_n_m" => set.ballast_force = true,
+                "peak_rail_seat_force_n" | "peak_ballast_force_n" => set.sleeper_forces = true,
+                other if crate::Summary::NAMES.contains(&other) => {}
+                other => {
+                    return Err(crate::Error::invalid(
+                        "fields",
+                        format!("{other:?}"),
+                        format!("a summary field: one of {}", crate::Summary::NAMES.join(", ")),
+                    ))
+                }
+            }
+        }
+        Ok(set)
+    }
+
+    /// The loads in both sets.
+    pub fn and(self, other: LoadSet) -> LoadSet {
+        LoadSet {
+            bending_moment: self.bending_moment && other.bending_moment,
+            sleeper_displacement: self.sleeper_displacement && other.sleeper_displacement,
+            pad_force: self.pad_force && other.pad_force,
+            ballast_force: self.ballast_force && other.ballast_force,
+            sleeper_forces: self.sleeper_forces && other.sleeper_forces,
+        }
+    }
+
+    /// Whether any load at the contact is in the set (the uniform track's loads).
+    pub fn any_at_contact(self) -> bool {
+        self.at_contact().iter().any(|&b| b)
+    }
+
+    /// The loads at the contact, in the order of [`LOADS`].
+    fn at_contact(self) -> [bool; 4] {
+        [self.bending_moment, self.sleeper_displacement, self.pad_force, self.ballast_force]
+    }
+
+    /// What a summary reads: every load but the sleeper's displacement, which has no field.
+    pub(crate) const SUMMARY: LoadSet = LoadSet { sleeper_displacement: false, ..LoadSet::ALL };
+}
 
 /// The moving-contact Green's functions of the four loads at one speed, Δt and horizon.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,30 +178,32 @@ pub const FAST_HEAD_S: f64 = 5.0e-3;
 /// the first, tapered to 0 at the second by a raised cosine.
 pub const FAST_BAND_HZ: (f64, f64) = (1500.0, 3000.0);
 
-/// The load histories at every step (the same length as the force history). Where a load was not
-/// asked for the values are 0, and before the first step asked for 0 or computed; with no
-/// kernels, NaN.
-#[derive(Debug, Clone, PartialEq)]
+/// The load histories at every step (the same length as the force history): `None` where a load
+/// was not computed (not asked for, or no kernels: NaN in the outputs); the values before the
+/// first step asked for are 0 or computed.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub(crate) struct Loads {
-    pub moment: Vec<f64>,
-    pub sleeper: Vec<f64>,
-    pub pad: Vec<f64>,
-    pub ballast: Vec<f64>,
+    pub moment: Option<Vec<f64>>,
+    pub sleeper: Option<Vec<f64>>,
+    pub pad: Option<Vec<f64>>,
+    pub ballast: Option<Vec<f64>>,
 }
 
 impl Loads {
-    /// Loads of `n` steps that cannot be computed (no kernels): NaN.
-    pub fn unknown(n: usize) -> Loads {
-        Loads {
-            moment: vec![f64::NAN; n],
-            sleeper: vec![f64::NAN; n],
-            pad: vec![f64::NAN; n],
-            ballast: vec![f64::NAN; n],
-        }
+    /// No load computed.
+    pub fn unknown() -> Loads {
+        Loads::default()
     }
 
-    fn all_mut(&mut self) -> [&mut Vec<f64>; 4] {
+    fn all_mut(&mut self) -> [&mut Option<Vec<f64>>; 4] {
         [&mut self.moment, &mut self.sleeper, &mut self.pad, &mut self.ballast]
+    }
+
+    /// Gives the columns back to this thread's pool ([`give_column`]).
+    pub fn recycle(self) {
+        for v in [self.moment, self.sleeper, self.pad, self.ballast].into_iter().flatten() {
+            give_column(v);
+        }
     }
 }
 
@@ -94,8 +212,57 @@ impl Loads {
 pub(crate) struct Wanted {
     /// The first step whose loads are needed.
     pub from: usize,
-    /// Whether the sleeper's displacement is (the summary has no field of it).
-    pub sleeper: bool,
+    /// Which loads are.
+    pub loads: LoadSet,
+}
+
+impl Wanted {
+    /// As asked, only the loads of `set` too.
+    pub fn and(self, set: LoadSet) -> Wanted {
+        Wanted { from: self.from, loads: self.loads.and(set) }
+    }
+}
+
+/// The most columns a thread keeps for reuse.
+const POOL_COLUMNS: usize = 16;
+
+thread_local! {
+    /// This thread's columns for reuse (see the module's doc).
+    static POOL: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A column of `n` values `fill`, in a buffer of this thread's pool when one is there.
+pub(crate) fn take_column(n: usize, fill: f64) -> Vec<f64> {
+    let mut v = take_buffer(n);
+    v.resize(n, fill);
+    v
+}
+
+/// An empty column with room for `n` values, from this thread's pool when one is there.
+pub(crate) fn take_buffer(n: usize) -> Vec<f64> {
+    let reused = POOL.with(|pool| {
+        let mut pool = pool.borrow_mut();
+        // The smallest buffer with room enough, else the largest (it grows once).
+        let best = (0..pool.len())
+            .filter(|&i| pool[i].capacity() >= n)
+            .min_by_key(|&i| pool[i].capacity())
+            .or_else(|| (0..pool.len()).max_by_key(|&i| pool[i].capacity()));
+        best.map(|i| pool.swap_remove(i))
+    });
+    let mut v = reused.unwrap_or_default();
+    v.clear();
+    v.reserve_exact(n);
+    v
+}
+
+/// Gives a column back to this thread's pool (dropped when the pool is full).
+pub(crate) fn give_column(v: Vec<f64>) {
+    POOL.with(|pool| {
+        let mut pool = pool.borrow_mut();
+        if pool.len() < POOL_COLUMNS {
+            pool.push(v);
+        }
+    });
 }
 
 /// The product-rule convolution y_n = Σ_{j=0}^{min(n, L)} a_j P_{n−j} for n in `from..p.len()`,
@@ -112,9 +279,9 @@ pub(crate) fn convolve_direct(moving: &MovingGreen, p: &[f64], from: usize) -> V
 
 /// The loads by the direct sums.
 pub(crate) fn direct(kernels: &LoadKernels, p: &[f64], wanted: Wanted) -> Loads {
-    let mut loads = Loads { moment: Vec::new(), sleeper: Vec::new(), pad: Vec::new(), ballast: Vec::new() };
-    for (i, (out, k)) in loads.all_mut().into_iter().zip(kernels.all()).enumerate() {
-        *out = if i == 1 && !wanted.sleeper { vec![0.0; p.len()] } else { convolve_direct(k, p, wanted.from) };
+    let mut loads = Loads::unknown();
+    for ((out, k), asked) in loads.all_mut().into_iter().zip(kernels.all()).zip(wanted.loads.at_contact()) {
+        *out = asked.then(|| convolve_direct(k, p, wanted.from));
     }
     loads
 }
@@ -126,9 +293,10 @@ pub(crate) fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
     PLANNER.get_or_init(|| Mutex::new(RealFftPlanner::new()))
 }
 
-/// The fast method's convolution of the four loads: the kernels' product-rule taps and the FFT
-/// plans, made once per speed plan. The taps' spectra are made per run (four FFTs, cheap beside the run),
-/// not kept: a sweep keeps up to 2048 plans, and the spectra would be 2.7 times the taps' memory.
+/// The fast method's convolution of the loads: the kernels' product-rule taps and the FFT plans,
+/// made once per speed plan, for the loads of its [`LoadSet`]. The taps' spectra are made per run
+/// (one FFT per load asked, cheap beside the run), not kept: a sweep keeps up to 2048 plans, and
+/// the spectra would be 2.7 times the taps' memory.
 ///
 /// Overlap-save: with F the FFT size and L + 1 taps, each block takes the forces
 /// P_{n₀−L}..P_{n₀+F−L−1} (zero outside the history), multiplies their spectrum by each kernel's
@@ -138,8 +306,9 @@ pub struct FastLoads {
     size: usize,
     /// L + 1, the taps of each kernel.
     taps: usize,
-    /// Each kernel's taps a_0..=a_L, divided by F (the inverse transform is not normalised).
-    kernel_taps: [Vec<f64>; 4],
+    /// Each kernel's taps a_0..=a_L, divided by F (the inverse transform is not normalised), in
+    /// the order of [`LOADS`]; `None` for a load the plan has no kernel of.
+    kernel_taps: [Option<Vec<f64>>; 4],
     forward: Arc<dyn RealToComplex<f64>>,
     inverse: Arc<dyn ComplexToReal<f64>>,
 }
@@ -150,74 +319,144 @@ impl std::fmt::Debug for FastLoads {
     }
 }
 
+/// One thread's FFT buffers for [`FastLoads::convolve`], for one FFT size (see the module's doc).
+struct FftScratch {
+    size: usize,
+    input: Vec<f64>,
+    spectrum: Vec<Complex64>,
+    product: Vec<Complex64>,
+    output: Vec<f64>,
+    scratch_f: Vec<Complex64>,
+    scratch_i: Vec<Complex64>,
+    /// The kernels' spectra, in the order of [`LOADS`].
+    kernels: [Vec<Complex64>; 4],
+}
+
+thread_local! {
+    static FFT_SCRATCH: std::cell::RefCell<Option<FftScratch>> = const { std::cell::RefCell::new(None) };
+}
+
 impl FastLoads {
     /// The four kernels' product-rule taps, and the plans of the smallest power of two at least
     /// four times their length (so that each block yields at least three quarters of its samples).
     pub fn new(kernels: &LoadKernels) -> FastLoads {
-        let taps = product_rule_taps(&kernels.moment).len();
+        FastLoads::from_kernels(kernels.all().map(Some))
+    }
+
+    /// The fast method's kernels of the loads at the contact in `loads` only ([`LoadKernels::fast`]
+    /// for those, the same to the bit), or `None` when there is none.
+    pub fn for_loads(
+        green: &TrackGreen,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        loads: LoadSet,
+    ) -> Option<FastLoads> {
+        let asked: Vec<Response> = LOADS.iter().zip(loads.at_contact()).filter(|(_, a)| *a).map(|(r, _)| *r).collect();
+        if asked.is_empty() {
+            return None;
+        }
+        let head = (FAST_HEAD_S / dt_s).round() as usize + 1;
+        let mut made =
+            green.moving_responses_banded(&asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ).into_iter();
+        let kernels: [Option<MovingGreen>; 4] = loads.at_contact().map(|a| if a { made.next() } else { None });
+        Some(FastLoads::from_kernels([0, 1, 2, 3].map(|k| kernels[k].as_ref())))
+    }
+
+    fn from_kernels(kernels: [Option<&MovingGreen>; 4]) -> FastLoads {
+        let first = kernels.iter().flatten().next().expect("at least one kernel");
+        let taps = product_rule_taps(first).len();
         let size = (4 * taps).next_power_of_two();
         let (forward, inverse) = {
             let mut planner = planner().lock().unwrap_or_else(|e| e.into_inner());
             (planner.plan_fft_forward(size), planner.plan_fft_inverse(size))
         };
         let scale = 1.0 / size as f64;
-        let kernel_taps = kernels.all().map(|k| product_rule_taps(k).into_iter().map(|a| a * scale).collect());
+        let kernel_taps = kernels.map(|k| k.map(|k| product_rule_taps(k).into_iter().map(|a| a * scale).collect()));
         FastLoads { size, taps, kernel_taps, forward, inverse }
+    }
+
+    /// The loads this plan has kernels of.
+    pub fn loads(&self) -> LoadSet {
+        let [bending_moment, sleeper_displacement, pad_force, ballast_force] =
+            [0, 1, 2, 3].map(|k| self.kernel_taps[k].is_some());
+        LoadSet { bending_moment, sleeper_displacement, pad_force, ballast_force, sleeper_forces: false }
+    }
+
+    /// This thread's buffers for this plan's FFT size, made on first use.
+    fn with_scratch<T>(&self, f: impl FnOnce(&mut FftScratch) -> T) -> T {
+        FFT_SCRATCH.with(|cell| {
+            let mut cell = cell.borrow_mut();
+            if cell.as_ref().is_none_or(|s| s.size != self.size) {
+                *cell = Some(FftScratch {
+                    size: self.size,
+                    input: self.forward.make_input_vec(),
+                    spectrum: self.forward.make_output_vec(),
+                    product: self.inverse.make_input_vec(),
+                    output: self.inverse.make_output_vec(),
+                    scratch_f: self.forward.make_scratch_vec(),
+                    scratch_i: self.inverse.make_scratch_vec(),
+                    kernels: std::array::from_fn(|_| self.forward.make_output_vec()),
+                });
+            }
+            f(cell.as_mut().expect("made above"))
+        })
     }
 
     /// The loads of the force history `p` from step `wanted.from` on.
     pub(crate) fn convolve(&self, p: &[f64], wanted: Wanted) -> Loads {
+        self.with_scratch(|scratch| self.convolve_in(p, wanted, scratch))
+    }
+
+    fn convolve_in(&self, p: &[f64], wanted: Wanted, s: &mut FftScratch) -> Loads {
         let n = p.len();
         let (f, l) = (self.size, self.taps - 1);
         let block = f - l;
-        let mut loads = Loads { moment: vec![0.0; n], sleeper: vec![0.0; n], pad: vec![0.0; n], ballast: vec![0.0; n] };
-        let mut input = self.forward.make_input_vec();
-        let mut spectrum = self.forward.make_output_vec();
-        let mut product = self.inverse.make_input_vec();
-        let mut output = self.inverse.make_output_vec();
-        let mut scratch_f = self.forward.make_scratch_vec();
-        let mut scratch_i = self.inverse.make_scratch_vec();
+        let asked = wanted.loads.at_contact();
+        let on: [bool; 4] = [0, 1, 2, 3].map(|k| asked[k] && self.kernel_taps[k].is_some());
+        let mut loads = Loads::unknown();
+        if !on.iter().any(|&b| b) {
+            return loads;
+        }
+        let FftScratch { input, spectrum, product, output, scratch_f, scratch_i, kernels, .. } = s;
+        for k in 0..4 {
+            if let (true, Some(taps)) = (on[k], &self.kernel_taps[k]) {
+                input.fill(0.0);
+                input[..taps.len()].copy_from_slice(taps);
+                self.forward.process_with_scratch(input, &mut kernels[k], scratch_f).expect("sizes from the plan");
+            }
+        }
+        let mut outs: [Option<Vec<f64>>; 4] = on.map(|b| b.then(|| take_column(n, 0.0)));
         // Blocks on a fixed grid, whatever `from`: each value is then the same to the bit whether
         // the whole history or only its end is asked for (a sweep's summary and `simulate` agree).
         let mut n0 = wanted.from - wanted.from % block;
-        let spectra: Vec<Option<Vec<Complex64>>> = self
-            .kernel_taps
-            .iter()
-            .enumerate()
-            .map(|(k, taps)| {
-                (k != 1 || wanted.sleeper).then(|| {
-                    input.fill(0.0);
-                    input[..taps.len()].copy_from_slice(taps);
-                    let mut s = self.forward.make_output_vec();
-                    self.forward.process_with_scratch(&mut input, &mut s, &mut scratch_f).expect("sizes from the plan");
-                    s
-                })
-            })
-            .collect();
         while n0 < n {
             // P_{n₀−L+i} for i in 0..F, zero outside the history.
             input.fill(0.0);
             let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
             let len = (f - skip).min(n - first);
             input[skip..skip + len].copy_from_slice(&p[first..first + len]);
-            self.forward.process_with_scratch(&mut input, &mut spectrum, &mut scratch_f).expect("sizes from the plan");
+            self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
             let count = block.min(n - n0);
-            for (out, kernel) in loads.all_mut().into_iter().zip(&spectra) {
-                let Some(kernel) = kernel else { continue };
-                for ((q, s), h) in product.iter_mut().zip(&spectrum).zip(kernel) {
+            for (out, kernel) in outs.iter_mut().zip(kernels.iter()) {
+                let Some(out) = out else { continue };
+                for ((q, s), h) in product.iter_mut().zip(spectrum.iter()).zip(kernel) {
                     *q = s * h;
                 }
                 // Both spectra are of real sequences: the first and last bins are real.
                 let last = product.len() - 1;
                 product[0].im = 0.0;
                 product[last].im = 0.0;
-                self.inverse
-                    .process_with_scratch(&mut product, &mut output, &mut scratch_i)
-                    .expect("sizes from the plan");
+                self.inverse.process_with_scratch(product, output, scratch_i).expect("sizes from the plan");
                 out[n0..n0 + count].copy_from_slice(&output[l..l + count]);
             }
             n0 += block;
         }
+        let [moment, sleeper, pad, ballast] = outs;
+        loads.moment = moment;
+        loads.sleeper = sleeper;
+        loads.pad = pad;
+        loads.ballast = ballast;
         loads
     }
 }
@@ -250,23 +489,34 @@ pub(crate) trait TrackLoads {
 pub(crate) struct AllLoads {
     /// At the contact: the bending moment and, on a continuous foundation, the per-metre loads.
     pub at_contact: Loads,
-    /// On discrete sleepers, their largest forces.
-    pub sleepers: SleeperLoads,
+    /// On discrete sleepers, their largest forces; `None` when not computed (NaN).
+    pub sleepers: Option<SleeperLoads>,
+}
+
+impl AllLoads {
+    /// Gives the columns back to this thread's pool (once a summary has read them).
+    pub fn recycle(self) {
+        self.at_contact.recycle();
+        if let Some(s) = self.sleepers {
+            give_column(s.rail_seat);
+            give_column(s.ballast);
+        }
+    }
 }
 
 /// No kernels: every load is NaN.
 pub(crate) struct NoLoads;
 
 impl TrackLoads for NoLoads {
-    fn convolve(&self, p: &[f64], _: Wanted) -> AllLoads {
-        AllLoads { at_contact: Loads::unknown(p.len()), sleepers: SleeperLoads::unknown(p.len()) }
+    fn convolve(&self, _: &[f64], _: Wanted) -> AllLoads {
+        AllLoads { at_contact: Loads::unknown(), sleepers: None }
     }
 }
 
 /// The literal direct sums.
 impl TrackLoads for LoadKernels {
     fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
-        AllLoads { at_contact: direct(self, p, wanted), sleepers: SleeperLoads::unknown(p.len()) }
+        AllLoads { at_contact: direct(self, p, wanted), sleepers: None }
     }
 }
 
@@ -274,7 +524,19 @@ impl TrackLoads for LoadKernels {
 impl TrackLoads for FastLoads {
     fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
         let at_contact = FastLoads::convolve(self, p, wanted);
-        AllLoads { at_contact, sleepers: SleeperLoads::unknown(p.len()) }
+        AllLoads { at_contact, sleepers: None }
+    }
+}
+
+/// A model's loads, only those of `asked` (the others NaN).
+pub(crate) struct Asked<'a> {
+    pub loads: &'a dyn TrackLoads,
+    pub asked: LoadSet,
+}
+
+impl TrackLoads for Asked<'_> {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        self.loads.convolve(p, wanted.and(self.asked))
     }
 }
 
@@ -287,6 +549,7 @@ pub(crate) struct SleeperLoads {
 
 impl SleeperLoads {
     /// Not computed: NaN.
+    #[cfg(test)]
     pub fn unknown(n: usize) -> SleeperLoads {
         SleeperLoads { rail_seat: vec![f64::NAN; n], ballast: vec![f64::NAN; n] }
     }
@@ -295,7 +558,7 @@ impl SleeperLoads {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Case;
+    use crate::{Case, Summary};
 
     #[test]
     fn the_fft_convolution_is_the_direct_sum() {
@@ -306,15 +569,16 @@ mod tests {
         // A force history with impacts and lost contact, longer than several blocks, not a
         // multiple of one, and P_0 = 0.
         let p = test_forces(11_111, 3000);
+        let all = |from| Wanted { from, loads: LoadSet::ALL };
         for from in [0, 1, 5000] {
-            let wanted = Wanted { from, sleeper: true };
-            let (a, b) = (direct(&kernels, &p, wanted), fast.convolve(&p, wanted));
+            let (a, b) = (direct(&kernels, &p, all(from)), fast.convolve(&p, all(from)));
             for (name, x, y) in [
                 ("moment", &a.moment, &b.moment),
                 ("sleeper", &a.sleeper, &b.sleeper),
                 ("pad", &a.pad, &b.pad),
                 ("ballast", &a.ballast, &b.ballast),
             ] {
+                let (x, y) = (x.as_ref().unwrap(), y.as_ref().unwrap());
                 let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
                 let worst = x[from..].iter().zip(&y[from..]).fold(0.0_f64, |m, (u, v)| m.max((u - v).abs())) / scale;
                 assert!(worst < 1e-12, "{name} from {from}: {worst:e}");
@@ -322,12 +586,45 @@ mod tests {
             }
         }
         // From any step on, the same values to the bit as for the whole history.
-        let whole = fast.convolve(&p, Wanted { from: 0, sleeper: true });
-        let end = fast.convolve(&p, Wanted { from: 7777, sleeper: false });
-        assert!(whole.pad[7777..].iter().zip(&end.pad[7777..]).all(|(a, b)| a.to_bits() == b.to_bits()));
-        // Without the sleeper, its column stays 0 and the others are the same.
-        let no_sleeper = fast.convolve(&p, Wanted { from: 0, sleeper: false });
-        assert!(no_sleeper.sleeper.iter().all(|v| *v == 0.0));
-        assert_eq!(no_sleeper.moment, fast.convolve(&p, Wanted { from: 0, sleeper: true }).moment);
+        let whole = fast.convolve(&p, all(0));
+        let end = fast.convolve(&p, Wanted { from: 7777, loads: LoadSet::SUMMARY });
+        let bits = |v: &Option<Vec<f64>>, from: usize| {
+            v.as_ref().unwrap()[from..].iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&whole.pad, 7777), bits(&end.pad, 7777));
+        assert_eq!(bits(&whole.moment, 7777), bits(&end.moment, 7777));
+        // A load not asked for is not computed, and the others are the same to the bit, also
+        // when the buffers are reused (this thread's pool and FFT scratch) or another plan was
+        // made for those loads alone.
+        let pad_only = LoadSet { pad_force: true, ..LoadSet::NONE };
+        let some = fast.convolve(&p, Wanted { from: 0, loads: pad_only });
+        assert!(some.moment.is_none() && some.sleeper.is_none() && some.ballast.is_none());
+        assert_eq!(bits(&some.pad, 0), bits(&whole.pad, 0));
+        let alone = FastLoads::for_loads(&green, 20.0, method.time_step_s, method.green_horizon_s, pad_only).unwrap();
+        let banded = FastLoads::new(&LoadKernels::fast(&green, 20.0, method.time_step_s, method.green_horizon_s));
+        assert_eq!(alone.loads(), LoadSet { sleeper_forces: false, ..pad_only });
+        assert_eq!(
+            bits(&alone.convolve(&p, Wanted { from: 0, loads: LoadSet::ALL }).pad, 0),
+            bits(&banded.convolve(&p, Wanted { from: 0, loads: LoadSet::ALL }).pad, 0)
+        );
+        assert!(FastLoads::for_loads(&green, 20.0, method.time_step_s, method.green_horizon_s, LoadSet::NONE).is_none());
+        assert!(fast.convolve(&p, Wanted { from: 0, loads: LoadSet::NONE }).pad.is_none());
+        whole.recycle();
+        let again = fast.convolve(&p, all(0));
+        assert_eq!(bits(&again.ballast, 0), bits(&fast.convolve(&p, all(0)).ballast, 0));
+    }
+
+    #[test]
+    fn summary_fields_name_their_loads() {
+        assert_eq!(LoadSet::for_summary_fields(&Summary::NAMES).unwrap(), LoadSet::SUMMARY);
+        assert_eq!(LoadSet::for_summary_fields::<&str>(&[]).unwrap(), LoadSet::NONE);
+        let set = LoadSet::for_summary_fields(&["peak_ballast_force_n", "dynamic_factor"]).unwrap();
+        assert_eq!(set, LoadSet { sleeper_forces: true, ..LoadSet::NONE });
+        let e = LoadSet::for_summary_fields(&["peak_moment"]).unwrap_err();
+        assert_eq!(e.field(), Some("fields"));
+        assert!(e.to_string().contains("peak_moment") && e.to_string().contains("peak_bending_moment_nm"), "{e}");
+        for name in LoadSet::SUMMARY_FIELDS {
+            assert_ne!(LoadSet::for_summary_fields(&[name]).unwrap(), LoadSet::NONE, "{name}");
+        }
     }
 }

@@ -19,7 +19,7 @@
 //! dispatched in one place ([`SpeedPlan`] holds the bay's kernels, `dispatch` runs them).
 //!
 //! The files, by job: this one, the public entry points ([`solve`], [`solve_with`],
-//! [`solve_moving`], [`solve_planned`], [`solve_summary`]); `plan.rs`, the [`SpeedPlan`] and the
+//! [`solve_moving`], [`solve_planned`], [`solve_summary`], [`solve_summary_for`]); `plan.rs`, the [`SpeedPlan`] and the
 //! key it is checked by ([`PlanKey`]); `uniform.rs` and [`track_discrete`], the track models;
 //! `sides.rs`, the two sides of the contact as the loop steps them (their values,
 //! [`Prediction`], [`VehicleAt`] and [`RailAt`], live below in [`crate::side`]); `time_loop.rs`,
@@ -45,6 +45,7 @@ pub use contact::solve_contact;
 pub use plan::{PlanKey, SpeedPlan};
 pub use sides::Idle;
 
+pub use loads::LoadSet;
 pub(crate) use loads::{AllLoads, TrackLoads};
 pub use model::MAX_TAIL_RATIO;
 pub(crate) use model::{ContactKernel, TrackModel};
@@ -91,12 +92,20 @@ pub fn solve_moving(problem: &Problem, method: &Method, moving: &MovingGreen) ->
 
 /// Solves one run from a [`SpeedPlan`] for its track, speed, time step and horizon.
 pub fn solve_planned(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Solution> {
-    let run = dispatch::<History>(problem, method, plan)?;
+    let run = dispatch::<History>(problem, method, plan, LoadSet::ALL)?;
     Ok(Solution { history: run.record, summary: run.summary, solved_steps: run.solved_steps })
 }
 
 /// The summary alone, as [`solve_planned`] gives it, bit for bit, without keeping the whole
 /// history (what a sweep needs: less memory, fewer page faults).
 pub fn solve_summary(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Summary> {
-    dispatch::<ForSummary>(problem, method, plan).map(|run| run.summary)
+    solve_summary_for(problem, method, plan, LoadSet::ALL)
+}
+
+/// As [`solve_summary`], computing only the track loads in `loads` (and of those, only the ones
+/// the plan has kernels for): the summary fields of the others are NaN, and the other fields are
+/// the same to the bit. With [`LoadSet::NONE`] a run costs what the contact force alone does
+/// (a sweep whose study names no track-load field: `fields` in docs/studies.md).
+pub fn solve_summary_for(problem: &Problem, method: &Method, plan: &SpeedPlan, loads: LoadSet) -> Result<Summary> {
+    dispatch::<ForSummary>(problem, method, plan, loads).map(|run| run.summary)
 }

@@ -2,6 +2,7 @@
 //! moving-contact kernel at the contact with its fast fit ([`ContactKernel`]), and the one trait a
 //! track model implements ([`TrackModel`]).
 
+use super::loads::LoadSet;
 use super::record::Record;
 use super::time_loop::Run;
 use super::track_fast::{FastTrack, FitSettings};
@@ -36,8 +37,15 @@ impl ContactKernel {
 /// are the same for every model: a new one implements this and is one more arm of the plan's
 /// models.
 pub(crate) trait TrackModel {
-    /// Runs the time loop with this model's track side and loads, on the plan's contact kernel.
-    fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>>;
+    /// Runs the time loop with this model's track side and loads, on the plan's contact kernel;
+    /// of the loads, only those `asked` (the others NaN).
+    fn solve<R: Record>(
+        &self,
+        kernel: &ContactKernel,
+        problem: &Problem,
+        method: &Method,
+        asked: LoadSet,
+    ) -> Result<Run<R>>;
 }
 
 /// The largest |h| near the horizon, relative to its peak, that a run accepts (see

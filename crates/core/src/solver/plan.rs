@@ -2,7 +2,7 @@
 //! horizon) but not on the vehicle, the flat or the load, with the key it was made for
 //! ([`PlanKey`]), checked on every use.
 
-use super::loads::{FastLoads, LoadKernels};
+use super::loads::{FastLoads, LoadKernels, LoadSet};
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
 use super::time_loop::Run;
@@ -133,8 +133,9 @@ impl PlanKey {
 /// the kernels are for the plan's speed while the forces' placement follows the run's.
 ///
 /// With the track loads' kernels too ([`SpeedPlan::from_green`]), the run reports the loads: for
-/// the literal method the full kernels, for the fast one their spectra (of the kernels with the
-/// banded tail of [`LoadKernels::fast`]).
+/// the literal method the full kernels, for the fast one their taps (of the kernels with the
+/// banded tail of [`LoadKernels::fast`]), of every load or of a [`LoadSet`]
+/// ([`SpeedPlan::from_parts_for`]; the loads left out are NaN in every run of the plan).
 #[derive(Debug)]
 pub struct SpeedPlan {
     key: PlanKey,
@@ -220,6 +221,21 @@ impl SpeedPlan {
         problem: &Problem,
         method: &Method,
     ) -> Result<SpeedPlan> {
+        SpeedPlan::from_parts_for(green, sleepers, problem, method, LoadSet::ALL)
+    }
+
+    /// As [`SpeedPlan::from_parts`], with the kernels of the loads in `loads` only: on a uniform
+    /// track by the fast method, the others are not made (about 0.18 ms a load at the defaults) and
+    /// every run of the plan reports them as NaN; [`LoadSet::NONE`] makes the plan of
+    /// [`SpeedPlan::for_run`]. The literal method's plan and one on discrete sleepers keep every
+    /// kernel (a run computes only the loads asked of it: [`crate::solve_summary_for`]).
+    pub fn from_parts_for(
+        green: &TrackGreen,
+        sleepers: Option<std::sync::Arc<track_discrete::SleeperKernels>>,
+        problem: &Problem,
+        method: &Method,
+        loads: LoadSet,
+    ) -> Result<SpeedPlan> {
         check_green(green, problem, method)?;
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
         if track_discrete::sleepers(&problem.track).is_some() {
@@ -242,7 +258,7 @@ impl SpeedPlan {
         let model = ModelPlan::Uniform(match method.solver {
             SolverMethod::Literal => Uniform { loads: Some(LoadKernels::new(green, v, dt, horizon)), fast_loads: None },
             SolverMethod::Fast => {
-                Uniform { loads: None, fast_loads: Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))) }
+                Uniform { loads: None, fast_loads: FastLoads::for_loads(green, v, dt, horizon, loads) }
             }
         });
         Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving(v, dt, horizon), settings, model))
@@ -275,6 +291,20 @@ impl SpeedPlan {
         match &self.model {
             ModelPlan::Sleepers(d) => Some(d),
             ModelPlan::Uniform(_) => None,
+        }
+    }
+
+    /// The loads the plan's runs can report (the others are NaN in them).
+    pub fn loads(&self) -> LoadSet {
+        match &self.model {
+            ModelPlan::Uniform(u) => match (&u.loads, &u.fast_loads) {
+                (Some(_), _) => LoadSet { sleeper_forces: false, ..LoadSet::ALL },
+                (None, Some(f)) => f.loads(),
+                (None, None) => LoadSet::NONE,
+            },
+            ModelPlan::Sleepers(_) => {
+                LoadSet { sleeper_displacement: false, pad_force: false, ballast_force: false, ..LoadSet::ALL }
+            }
         }
     }
 
@@ -313,11 +343,17 @@ impl SpeedPlan {
     }
 }
 
-/// Runs the plan's track model for this run, once the plan's key is checked against it.
-pub(crate) fn dispatch<R: Record>(problem: &Problem, method: &Method, plan: &SpeedPlan) -> Result<Run<R>> {
+/// Runs the plan's track model for this run, once the plan's key is checked against it; of the
+/// loads, only those `asked`.
+pub(crate) fn dispatch<R: Record>(
+    problem: &Problem,
+    method: &Method,
+    plan: &SpeedPlan,
+    asked: LoadSet,
+) -> Result<Run<R>> {
     plan.key.check(problem, method)?;
     match &plan.model {
-        ModelPlan::Uniform(u) => u.solve(&plan.kernel, problem, method),
-        ModelPlan::Sleepers(d) => d.solve(&plan.kernel, problem, method),
+        ModelPlan::Uniform(u) => u.solve(&plan.kernel, problem, method, asked),
+        ModelPlan::Sleepers(d) => d.solve(&plan.kernel, problem, method, asked),
     }
 }

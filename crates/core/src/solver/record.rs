@@ -1,7 +1,7 @@
 //! Where the time loop puts each node's values: the whole [`History`] (for [`crate::solve`]), or
 //! only what the summary reads ([`ForSummary`], for [`crate::solve_summary`]).
 
-use super::loads::AllLoads;
+use super::loads::{give_column, take_buffer, AllLoads};
 use crate::solution::History;
 
 /// One node's values as the time loop records them.
@@ -86,24 +86,36 @@ impl Record for History {
     }
     const WHOLE_LOADS: bool = true;
     fn put_loads(&mut self, AllLoads { at_contact: loads, sleepers }: AllLoads) {
-        self.rail_bending_moment_nm = loads.moment;
-        self.sleeper_displacement_m = loads.sleeper;
-        self.pad_force_n_m = loads.pad;
-        self.ballast_force_n_m = loads.ballast;
-        self.rail_seat_force_n = sleepers.rail_seat;
-        self.sleeper_ballast_force_n = sleepers.ballast;
+        // A load not computed: NaN at every step (the history's columns all have its length).
+        let n = self.t_s.len();
+        let or_nan = |v: Option<Vec<f64>>| v.unwrap_or_else(|| vec![f64::NAN; n]);
+        let (seat, ballast) = sleepers.map_or((None, None), |s| (Some(s.rail_seat), Some(s.ballast)));
+        self.rail_bending_moment_nm = or_nan(loads.moment);
+        self.sleeper_displacement_m = or_nan(loads.sleeper);
+        self.pad_force_n_m = or_nan(loads.pad);
+        self.ballast_force_n_m = or_nan(loads.ballast);
+        self.rail_seat_force_n = or_nan(seat);
+        self.sleeper_ballast_force_n = or_nan(ballast);
     }
 }
 
-/// Only what the summary reads: P and δ.
+/// Only what the summary reads: P and δ, in buffers of the thread's pool, given back when done
+/// (as the loads' columns are), so that a sweep's runs allocate no large block each.
 pub(crate) struct ForSummary {
     force: Vec<f64>,
     deflection: Vec<f64>,
 }
 
+impl Drop for ForSummary {
+    fn drop(&mut self) {
+        give_column(std::mem::take(&mut self.force));
+        give_column(std::mem::take(&mut self.deflection));
+    }
+}
+
 impl Record for ForSummary {
     fn at_rest(n: usize) -> Self {
-        let mut r = ForSummary { force: Vec::with_capacity(n), deflection: Vec::with_capacity(n) };
+        let mut r = ForSummary { force: take_buffer(n), deflection: take_buffer(n) };
         r.force.push(0.0);
         r.deflection.push(0.0);
         r
@@ -116,5 +128,7 @@ impl Record for ForSummary {
         (&self.force, &self.deflection)
     }
     const WHOLE_LOADS: bool = false;
-    fn put_loads(&mut self, _: AllLoads) {}
+    fn put_loads(&mut self, loads: AllLoads) {
+        loads.recycle();
+    }
 }

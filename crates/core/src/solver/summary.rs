@@ -7,13 +7,14 @@ use crate::solution::{longest_loss, refined_extreme, Summary, Windows};
 /// The summary of docs/model.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
 pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], all: &AllLoads, w: Windows) -> Summary {
-    let (loads, sleepers) = (&all.at_contact, &all.sleepers);
-    let steady_peak = |y: &[f64]| refined_extreme(dt, y, w.steady.clone(), 1.0).0;
-    let peak_bending_moment_nm = steady_peak(&loads.moment);
-    let peak_pad_force_n_m = steady_peak(&loads.pad);
-    let peak_ballast_force_n_m = steady_peak(&loads.ballast);
-    let peak_rail_seat_force_n = steady_peak(&sleepers.rail_seat);
-    let peak_ballast_force_n = steady_peak(&sleepers.ballast);
+    let (loads, sleepers) = (&all.at_contact, all.sleepers.as_ref());
+    // A load not computed is NaN, without a scan.
+    let steady_peak = |y: Option<&Vec<f64>>| y.map_or(f64::NAN, |y| refined_extreme(dt, y, w.steady.clone(), 1.0).0);
+    let peak_bending_moment_nm = steady_peak(loads.moment.as_ref());
+    let peak_pad_force_n_m = steady_peak(loads.pad.as_ref());
+    let peak_ballast_force_n_m = steady_peak(loads.ballast.as_ref());
+    let peak_rail_seat_force_n = steady_peak(sleepers.map(|s| &s.rail_seat));
+    let peak_ballast_force_n = steady_peak(sleepers.map(|s| &s.ballast));
     let (peak_force_n, time_of_peak_s) = refined_extreme(dt, p, w.steady.clone(), 1.0);
     let (first_impact_peak_n, _) = refined_extreme(dt, p, w.first.clone(), 1.0);
     let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);

@@ -3,7 +3,7 @@
 //! idle rolling ([`Idle`]); once the loop is done, the track loads and the summary.
 
 use super::contact::solve_contact;
-use super::loads::{TrackLoads, Wanted};
+use super::loads::{LoadSet, TrackLoads, Wanted};
 use super::record::{Record, Step};
 use super::sides::{Idle, Sides};
 use super::summary::summarize;
@@ -118,9 +118,9 @@ pub(crate) fn run<R: Record>(
     let (p, delta) = record.force_and_deflection();
     let w = windows(problem, dt, p.len());
     let wanted = if R::WHOLE_LOADS {
-        Wanted { from: 0, sleeper: true }
+        Wanted { from: 0, loads: LoadSet::ALL }
     } else {
-        Wanted { from: w.steady.start, sleeper: false }
+        Wanted { from: w.steady.start, loads: LoadSet::SUMMARY }
     };
     let loads = loads.convolve(p, wanted);
     let summary = summarize(problem, dt, p, delta, &loads, w);

@@ -36,7 +36,7 @@
 //! [`DiscretePlan`] shares them; the displacement and moment kernels are per speed.
 
 pub(crate) use super::loads::SleeperLoads;
-use super::loads::{Loads, Wanted};
+use super::loads::{Asked, LoadSet, Loads, Wanted};
 use super::model::check_tail;
 use super::{run, AllLoads, ContactKernel, EveryNode, Prediction, RailAt, Record, Run, Side, TrackLoads, TrackModel};
 use crate::error::{Error, Result, Shown};
@@ -254,7 +254,13 @@ impl BackToFront {
 /// the moment's by partitioned FFT convolution (`fft.rs`), the same sums up to rounding, and the
 /// sleepers' forces by their kernels' exponential fits (`sleeper_fit.rs`) when the track has one.
 impl TrackModel for DiscretePlan {
-    fn solve<R: Record>(&self, _: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
+    fn solve<R: Record>(
+        &self,
+        _: &ContactKernel,
+        problem: &Problem,
+        method: &Method,
+        asked: LoadSet,
+    ) -> Result<Run<R>> {
         let Some(sleepers) = sleepers(&problem.track) else {
             return Err(Error::invalid("support", "\"continuous\"", "this speed plan was made for discrete sleepers"));
         };
@@ -262,7 +268,7 @@ impl TrackModel for DiscretePlan {
         check_tail(self.displacement.tail_ratio(), MAX_TAIL_RATIO, method)?;
         let placement = Placement::new(sleepers, problem.speed_m_s, dt);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
-        let loads = OnSleepers { plan: self, placement, method: method.solver };
+        let loads = Asked { loads: &OnSleepers { plan: self, placement, method: method.solver }, asked };
         match method.solver {
             SolverMethod::Literal => {
                 let track = DiscreteLiteral::new(self, placement);
@@ -291,12 +297,18 @@ impl TrackLoads for OnSleepers<'_> {
         let plan = self.plan;
         // The moment's and the sleepers' kernels have the same positions (`with_sleepers`): one
         // placement of the forces serves both.
+        if !(wanted.loads.bending_moment || wanted.loads.sleeper_forces) {
+            return AllLoads { at_contact: Loads::unknown(), sleepers: None };
+        }
         let placed = Placed::new(self.placement, plan.moment.positions, plan.dt_s, p);
-        let mut at_contact = Loads::unknown(p.len());
-        at_contact.moment = match self.method {
+        let mut at_contact = Loads::unknown();
+        at_contact.moment = wanted.loads.bending_moment.then(|| match self.method {
             SolverMethod::Literal => convolve(&plan.moment, &placed, wanted.from),
             SolverMethod::Fast => fft::convolve(&plan.moment, &placed, wanted.from),
-        };
+        });
+        if !wanted.loads.sleeper_forces {
+            return AllLoads { at_contact, sleepers: None };
+        }
         // The fit only for the fast method (the literal one never makes it), when the track has one.
         let fits = match self.method {
             SolverMethod::Fast => plan.sleepers.fits().ok(),
@@ -306,7 +318,7 @@ impl TrackLoads for OnSleepers<'_> {
             Some(fits) => sleeper_fit::sleeper_loads_fast(&plan.sleepers, fits, &placed, wanted.from),
             None => sleeper_loads(&plan.sleepers, &placed, wanted.from),
         };
-        AllLoads { at_contact, sleepers }
+        AllLoads { at_contact, sleepers: Some(sleepers) }
     }
 }
 

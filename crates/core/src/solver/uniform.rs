@@ -3,7 +3,7 @@
 //! (`literal`) or by the fitted recursive form (`fast`), and its loads are the four kernels'
 //! convolutions after the loop.
 
-use super::loads::{FastLoads, LoadKernels, NoLoads, TrackLoads};
+use super::loads::{Asked, FastLoads, LoadKernels, LoadSet, NoLoads, TrackLoads};
 use super::model::check_horizon;
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
@@ -14,8 +14,8 @@ use crate::error::{Error, Result};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::vehicle::{ExactStepper, GreenSum};
 
-/// A uniform track's loads: their full kernels (made for the literal method) or their spectra
-/// (for the fast one), or neither (the loads are NaN).
+/// A uniform track's loads: their full kernels (made for the literal method) or the fast method's
+/// (of the plan's [`LoadSet`]), or neither (the loads are NaN).
 #[derive(Debug, Default)]
 pub(crate) struct Uniform {
     pub(crate) loads: Option<LoadKernels>,
@@ -23,7 +23,13 @@ pub(crate) struct Uniform {
 }
 
 impl TrackModel for Uniform {
-    fn solve<R: Record>(&self, kernel: &ContactKernel, problem: &Problem, method: &Method) -> Result<Run<R>> {
+    fn solve<R: Record>(
+        &self,
+        kernel: &ContactKernel,
+        problem: &Problem,
+        method: &Method,
+        asked: LoadSet,
+    ) -> Result<Run<R>> {
         let dt = method.time_step_s;
         check_horizon(&kernel.moving, method)?;
         match method.solver {
@@ -41,7 +47,7 @@ impl TrackModel for Uniform {
                     }
                     (None, None) => &NoLoads,
                 };
-                run(problem, dt, EveryNode { track, vehicle }, loads)
+                run(problem, dt, EveryNode { track, vehicle }, &Asked { loads, asked })
             }
             SolverMethod::Fast => {
                 let idle = Idle::DEFAULT;
@@ -60,7 +66,8 @@ impl TrackModel for Uniform {
                     }
                     (None, None) => &NoLoads,
                 };
-                run(problem, dt, WithSpans { track, vehicle, idle: spans.then_some(idle) }, loads)
+                let sides = WithSpans { track, vehicle, idle: spans.then_some(idle) };
+                run(problem, dt, sides, &Asked { loads, asked })
             }
         }
     }

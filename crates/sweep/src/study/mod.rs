@@ -25,7 +25,7 @@ pub use limit::{Limit, LIMIT_KEYS};
 pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
 use serde_json::{json, Map, Value};
 use wheelflat_core::error::{shown_fixed, Shown};
-use wheelflat_core::{Case, Error, Result, Summary};
+use wheelflat_core::{Case, Error, LoadSet, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
 pub const DEFAULT_MAX_POINTS: usize = 10_000_000;
@@ -52,13 +52,17 @@ pub struct Study {
     pub limit: Option<Limit>,
     /// What `map.svg` shows, if the study says (see [`crate::map`]).
     pub map: Option<MapBlock>,
+    /// The summary fields the study needs, if it says (`"fields"`): the track loads that none of
+    /// them (nor its `choose`, `limit` or `map`) reads are not computed, and their fields are
+    /// null in its outputs. `None`: every field.
+    pub fields: Option<Vec<String>>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
 
 /// The keys of a study file.
-pub const STUDY_KEYS: [&str; 9] =
-    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map"];
+pub const STUDY_KEYS: [&str; 10] =
+    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map", "fields"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
 /// `field` (a summary field, `peak_force_n` when left out) in each band of speeds
@@ -212,7 +216,25 @@ impl Study {
             None | Some(Value::Null) => None,
             Some(v) => Some(map::parse_map_block(v, &axes)?),
         };
-        Ok(Study { name, description, base, axes, max_points, choose, limit, map, json })
+        let fields = match obj.get("fields") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(parse_fields(v)?),
+        };
+        Ok(Study { name, description, base, axes, max_points, choose, limit, map, fields, json })
+    }
+
+    /// The track loads its runs compute: those the summary fields it names read, and those its
+    /// `choose`, `limit` and `map` read; every load when it names no `fields`.
+    pub fn loads(&self) -> LoadSet {
+        let Some(fields) = &self.fields else { return LoadSet::ALL };
+        let mut names: Vec<&str> = fields.iter().map(String::as_str).collect();
+        names.extend(self.choose.iter().map(|c| c.field.as_str()));
+        names.extend(self.limit.iter().map(|l| l.field.as_str()));
+        names.extend(self.map.iter().filter_map(|m| m.field.as_deref()));
+        // Every name was checked when the study was parsed, or names a case parameter (a map's
+        // field may): those read no load.
+        let known: Vec<&str> = names.into_iter().filter(|n| Summary::NAMES.contains(n)).collect();
+        LoadSet::for_summary_fields(&known).expect("summary fields")
     }
 
     /// The number of grid points.
@@ -302,6 +324,36 @@ pub fn metadata(study: &Study) -> Vec<(String, String)> {
         ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
         ("wheelflat.peak_refinement".to_string(), PEAK_REFINEMENT.to_string()),
     ]
+}
+
+/// A study's `fields`: a non-empty list of summary field names, each once.
+fn parse_fields(v: &Value) -> Result<Vec<String>> {
+    let list = match v {
+        Value::Array(list) if !list.is_empty() => list,
+        other => return Err(field_error("fields", other, "expected a non-empty list of summary field names")),
+    };
+    let mut names: Vec<String> = Vec::new();
+    for (i, item) in list.iter().enumerate() {
+        let field = format!("fields[{i}]");
+        match item.as_str() {
+            Some(name) if Summary::NAMES.contains(&name) => {
+                if names.iter().any(|n| n == name) {
+                    return Err(field_error(&field, item, "is named twice: name each field once"));
+                }
+                names.push(name.to_string());
+            }
+            _ => {
+                let hint = item.as_str().and_then(|s| wheelflat_core::case::suggest(s, &Summary::NAMES));
+                let hint = hint.map(|h| format!("; did you mean `{h}`?")).unwrap_or_default();
+                return Err(field_error(
+                    &field,
+                    item,
+                    &format!("not a summary field: expected one of {}{hint}", Summary::NAMES.join(", ")),
+                ));
+            }
+        }
+    }
+    Ok(names)
 }
 
 fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
@@ -512,5 +564,33 @@ mod tests {
         assert_eq!(err(r#"{"name":"a","base":{"speed_m_s":"fast"}}"#).field(), Some("base.speed_m_s"));
         let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":[10,-1]}}"#).unwrap();
         assert_eq!(s.points().unwrap_err().field(), Some("speed_m_s"));
+    }
+
+    #[test]
+    fn fields_name_the_loads_a_study_computes() {
+        let study = |extra: &str| {
+            Study::from_json_str(&format!(
+                r#"{{"name":"a","grid":{{"speed_m_s":[10,20],"pad_stiffness_n_m2":[2e8,4e8]}}{extra}}}"#
+            ))
+        };
+        assert_eq!(study("").unwrap().loads(), LoadSet::ALL);
+        let s = study(r#","fields":["peak_force_n","dynamic_factor"]"#).unwrap();
+        assert_eq!(s.fields.as_deref(), Some(&["peak_force_n".to_string(), "dynamic_factor".to_string()][..]));
+        assert_eq!(s.loads(), LoadSet::NONE);
+        let s = study(r#","fields":["peak_pad_force_n_m"]"#).unwrap();
+        assert_eq!(s.loads(), LoadSet { pad_force: true, ..LoadSet::NONE });
+        // What the study's own blocks read is computed too.
+        let s = study(
+            r#","fields":["peak_force_n"],"choose":{"parameter":"pad_stiffness_n_m2","speed_bands_m_s":[5,40],"field":"peak_bending_moment_nm"},"map":{"field":"peak_ballast_force_n_m"}"#,
+        )
+        .unwrap();
+        assert_eq!(s.loads(), LoadSet { bending_moment: true, ballast_force: true, ..LoadSet::NONE });
+        // Bad lists name the field, the value and what is allowed.
+        let e = study(r#","fields":["peak_force_n","peak_moment_nm"]"#).unwrap_err();
+        assert_eq!(e.field(), Some("fields[1]"));
+        assert!(e.to_string().contains("peak_moment_nm") && e.to_string().contains("peak_bending_moment_nm"), "{e}");
+        assert_eq!(study(r#","fields":[]"#).unwrap_err().field(), Some("fields"));
+        assert_eq!(study(r#","fields":"peak_force_n""#).unwrap_err().field(), Some("fields"));
+        assert_eq!(study(r#","fields":["peak_force_n","peak_force_n"]"#).unwrap_err().field(), Some("fields[1]"));
     }
 }

@@ -136,7 +136,7 @@ pub fn sweep_table(study: &Study, control: Control) -> Result<Table, SweepError>
     study.check_points().map_err(|e| SweepError::Input(e.to_string()))?;
     let all = chunks(study.count());
     let todo: Vec<usize> = (0..all.len()).collect();
-    let cache = GreenCache::new();
+    let cache = GreenCache::for_loads(study.loads());
     prepare(study, &all, &todo, &cache, control);
     let (columns, fault) = (schema(), Fault::from_env().unwrap_or_default());
     let tally = Tally::new(control, 0, study.count(), None);
@@ -249,7 +249,7 @@ fn run_job(
     let points: usize = mine.iter().map(|&c| all[c].len()).sum();
     let done_before = points - todo.iter().map(|&c| all[c].len()).sum::<usize>();
     let tally = Tally::new(control, done_before, points, opts.progress.then_some("points"));
-    let cache = GreenCache::new();
+    let cache = GreenCache::for_loads(study.loads());
     prepare(study, &all, &todo, &cache, control);
     let computed = AtomicUsize::new(0);
     let columns = schema();
