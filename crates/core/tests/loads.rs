@@ -217,3 +217,59 @@ fn solve_with_refuses_green_data_of_another_track_or_grid() {
     let err = wheelflat_core::solve_with(&p, &m, &wrong).unwrap_err();
     assert!(err.to_string().contains("another frequency grid"), "{err}");
 }
+
+/// Only the loads asked are computed: a plan of some loads, or a summary asking for some, gives
+/// NaN for the others and the same bits as a run of every load for the rest, by both methods and
+/// on both supports; a history keeps its columns' length, NaN where not computed.
+#[test]
+fn the_loads_not_asked_are_nan_and_the_rest_bit_identical() {
+    use wheelflat_core::{solve_planned, solve_summary, solve_summary_for, LoadSet, SpeedPlan, TrackGreen};
+    let summary_bits = |s: &Summary| s.values().map(f64::to_bits);
+    for json in [
+        r#"{"duration_s": 0.3, "first_flat_time_s": 0.05}"#,
+        r#"{"duration_s": 0.3, "first_flat_time_s": 0.05, "solver_method": "literal"}"#,
+        r#"{"duration_s": 0.15, "first_flat_time_s": 0.02, "support": "discrete", "speed_m_s": 30}"#,
+    ] {
+        let (p, m) = Case::from_json_str(json).unwrap().resolve().unwrap();
+        let green = TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
+        let plan = SpeedPlan::from_green(&green, &p, &m).unwrap();
+        let all = solve_summary(&p, &m, &plan).unwrap();
+        assert!(all.flat_passages >= 2 && all.peak_bending_moment_nm > 0.0, "{json}: {all:?}");
+        let none = solve_summary_for(&p, &m, &plan, LoadSet::NONE).unwrap();
+        let (a, b) = (summary_bits(&all), summary_bits(&none));
+        for (k, name) in Summary::NAMES.iter().enumerate() {
+            if LoadSet::SUMMARY_FIELDS.contains(name) {
+                assert!(f64::from_bits(b[k]).is_nan(), "{json}: {name}");
+            } else {
+                assert_eq!(a[k], b[k], "{json}: {name}");
+            }
+        }
+        // One load asked: that one to the bit.
+        let moment = LoadSet { bending_moment: true, ..LoadSet::NONE };
+        let one = solve_summary_for(&p, &m, &plan, moment).unwrap();
+        assert_eq!(one.peak_bending_moment_nm.to_bits(), all.peak_bending_moment_nm.to_bits(), "{json}");
+        assert!(one.peak_pad_force_n_m.is_nan() && one.peak_rail_seat_force_n.is_nan(), "{json}");
+        // A plan of some loads: the history has every column, NaN where it has no kernel.
+        let some = LoadSet { pad_force: true, ..LoadSet::NONE };
+        let partial = SpeedPlan::from_parts_for(&green, None, &p, &m, some).unwrap();
+        let h = solve_planned(&p, &m, &partial).unwrap();
+        let whole = solve_planned(&p, &m, &plan).unwrap();
+        assert_eq!(summary_bits(&h.summary)[0], summary_bits(&whole.summary)[0]);
+        let n = h.history.t_s.len();
+        for (name, column) in h.history.columns() {
+            assert_eq!(column.len(), n, "{json}: {name}");
+        }
+        // The literal method's plan keeps every kernel, one on sleepers too; the fast one on the
+        // continuous track only the pad's.
+        let continuous = matches!(p.track().support(), wheelflat_core::Support::Continuous);
+        if m.solver() == SolverMethod::Fast && continuous {
+            assert_eq!(partial.loads(), LoadSet { pad_force: true, ..LoadSet::NONE });
+            assert!(h.history.rail_bending_moment_nm.iter().all(|x| x.is_nan()), "{json}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&h.history.pad_force_n_m), bits(&whole.history.pad_force_n_m), "{json}");
+            assert_eq!(h.summary.peak_pad_force_n_m.to_bits(), all.peak_pad_force_n_m.to_bits());
+        }
+        // And the whole history's summary is the summary run's, bit for bit.
+        assert_eq!(summary_bits(&whole.summary), summary_bits(&all), "{json}");
+    }
+}

@@ -62,10 +62,9 @@ pub fn series(table: &Table, swept: &[String], y: &str) -> Vec<Series> {
     out
 }
 
-/// The summary fields a design answer reports for its chosen value, beside the one it minimises:
-/// what the choice costs in contact force, rail bending moment, pad and ballast force.
-pub const CRITERIA: [&str; 4] =
-    ["peak_force_n", "peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m"];
+/// The summary fields a design answer reports for its chosen value (declared with the study, whose
+/// runs compute them).
+pub use crate::study::CRITERIA;
 
 /// One speed band's answer to a [`Choose`].
 #[derive(Debug, Clone, PartialEq)]

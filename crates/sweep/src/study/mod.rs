@@ -54,7 +54,7 @@ pub struct Study {
     pub map: Option<MapBlock>,
     /// The summary fields the study needs, if it says (`"fields"`): the track loads that none of
     /// them (nor its `choose`, `limit` or `map`) reads are not computed, and their fields are
-    /// null in its outputs. `None`: every field.
+    /// NaN in its outputs. `None`: every field.
     pub fields: Option<Vec<String>>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
@@ -81,6 +81,11 @@ pub struct Choose {
 pub const RANGE_KEYS: [&str; 3] = ["start", "stop", "step"];
 /// The keys of a `choose` object.
 pub const CHOOSE_KEYS: [&str; 3] = ["parameter", "speed_bands_m_s", "field"];
+
+/// The summary fields a design answer reports for its chosen value, beside the one it minimises:
+/// what the choice costs in contact force, rail bending moment, pad and ballast force.
+pub const CRITERIA: [&str; 4] =
+    ["peak_force_n", "peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m"];
 
 /// The field a choice minimises when its `"field"` is left out.
 pub const DEFAULT_CHOOSE_FIELD: &str = "peak_force_n";
@@ -224,11 +229,19 @@ impl Study {
     }
 
     /// The track loads its runs compute: those the summary fields it names read, and those its
-    /// `choose`, `limit` and `map` read; every load when it names no `fields`.
+    /// `choose` (its field and the criteria it reports, [`CRITERIA`]), `limit` and
+    /// `map` read; when it names no `fields`, those of every summary field
+    /// (all but the sleeper's displacement, which no summary field reads).
     pub fn loads(&self) -> LoadSet {
-        let Some(fields) = &self.fields else { return LoadSet::ALL };
+        let Some(fields) = &self.fields else {
+            return LoadSet::for_summary_fields(&Summary::NAMES).expect("summary fields");
+        };
         let mut names: Vec<&str> = fields.iter().map(String::as_str).collect();
         names.extend(self.choose.iter().map(|c| c.field.as_str()));
+        // A choice reports what the chosen value costs in every criterion.
+        if !self.choose.is_empty() {
+            names.extend(CRITERIA);
+        }
         names.extend(self.limit.iter().map(|l| l.field.as_str()));
         names.extend(self.map.iter().filter_map(|m| m.field.as_deref()));
         // Every name was checked when the study was parsed, or names a case parameter (a map's
@@ -573,7 +586,7 @@ mod tests {
                 r#"{{"name":"a","grid":{{"speed_m_s":[10,20],"pad_stiffness_n_m2":[2e8,4e8]}}{extra}}}"#
             ))
         };
-        assert_eq!(study("").unwrap().loads(), LoadSet::ALL);
+        assert_eq!(study("").unwrap().loads(), LoadSet { sleeper_displacement: false, ..LoadSet::ALL });
         let s = study(r#","fields":["peak_force_n","dynamic_factor"]"#).unwrap();
         assert_eq!(s.fields.as_deref(), Some(&["peak_force_n".to_string(), "dynamic_factor".to_string()][..]));
         assert_eq!(s.loads(), LoadSet::NONE);
@@ -584,7 +597,10 @@ mod tests {
             r#","fields":["peak_force_n"],"choose":{"parameter":"pad_stiffness_n_m2","speed_bands_m_s":[5,40],"field":"peak_bending_moment_nm"},"map":{"field":"peak_ballast_force_n_m"}"#,
         )
         .unwrap();
-        assert_eq!(s.loads(), LoadSet { bending_moment: true, ballast_force: true, ..LoadSet::NONE });
+        let criteria = LoadSet { bending_moment: true, pad_force: true, ballast_force: true, ..LoadSet::NONE };
+        assert_eq!(s.loads(), criteria);
+        let s = study(r#","fields":["peak_force_n"],"map":{"field":"peak_ballast_force_n_m"}"#).unwrap();
+        assert_eq!(s.loads(), LoadSet { ballast_force: true, ..LoadSet::NONE });
         // Bad lists name the field, the value and what is allowed.
         let e = study(r#","fields":["peak_force_n","peak_moment_nm"]"#).unwrap_err();
         assert_eq!(e.field(), Some("fields[1]"));
