@@ -7,7 +7,9 @@
 //!    method: the whole `wheelflat_core::solve` (which builds the track's Green's data on the way),
 //!    `solve_moving` on an already sampled `MovingGreen` (the stepping plus, for the fast method,
 //!    its fit), their ratios, and the fast method's time loop alone (`solve_planned` on a fitted
-//!    `SpeedPlan`) per step; and the fast whole solve on the Timoshenko rail against the Euler one,
+//!    `SpeedPlan`) per step; the fast whole solve with every output against the same without the
+//!    track loads (a plan of `LoadSet::NONE`), their ratio the loads' cost; and the fast whole
+//!    solve on the Timoshenko rail against the Euler one,
 //!    the two run alternately (31 pairs), and the median of the pairs' ratios;
 //! 2. building one track's Green's data, `TrackGreen::new`, and the extra cost of one new speed on
 //!    a cached track: `TrackGreen::moving` at a speed not seen before plus the fast method's
@@ -28,7 +30,9 @@
 //!    `wait4`'s rusage for that child and `getrusage(RUSAGE_CHILDREN)` (ru_maxrss, KiB on Linux;
 //!    the latter also covers the earlier `cargo build` child, so the table says which it is), and
 //!    the child's VmHWM while its `parts/` folder exists (the peak before the output phase).
-//!    `--quick` runs 10 000 points instead (fewer loads, same tracks and speeds);
+//!    `--quick` runs 10 000 points instead (fewer loads, same tracks and speeds). It runs twice:
+//!    with every output, then naming only the contact force's summary fields (`fields`), so
+//!    without the track loads; the ratio of their CPU times is the loads' cost in a sweep;
 //! 5. the whole `wheelflat simulate` process on `studies/paper-15ms-72mm.json`, by the fast and by
 //!    the literal method, run alternately (median of 15): the solve with everything around it that a
 //!    user waits for (start-up, the case, `history.parquet`, `summary.json`, `history.svg`), and the
@@ -63,7 +67,7 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use wheelflat_core::{Case, Method, MovingGreen, Problem, SolverMethod, TrackGreen};
+use wheelflat_core::{Case, LoadSet, Method, MovingGreen, Problem, SolverMethod, TrackGreen};
 use wheelflat_sweep::study::Study;
 use wheelflat_sweep::sweep::{chunk_points, run_sweep, SweepOptions};
 
@@ -606,11 +610,11 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
     let solve_fast =
         r.timed("paper_case_fast_solve", "paper case, fast: solve (incl. track Green's data)", &t, 1e3, "ms");
     // The same work without the track loads (bending moment, sleeper, pad and ballast): the
-    // Green's data, the moving Green's function and `solve_moving`, which has no load kernels.
+    // Green's data and a plan with no load kernels (`LoadSet::NONE`), then the whole history.
     let t = time_reps(REPS_FAST, 2, || {
         let green = TrackGreen::new(problem.track(), fast.green_max_frequency_hz(), fast.green_frequency_step_hz());
-        let moving = green.moving(problem.speed_m_s(), fast.time_step_s(), fast.green_horizon_s());
-        black_box(wheelflat_core::solve_moving(&problem, &fast, &moving).unwrap());
+        let plan = wheelflat_core::SpeedPlan::from_parts_for(&green, None, &problem, &fast, LoadSet::NONE).unwrap();
+        black_box(wheelflat_core::solve_planned(&problem, &fast, &plan).unwrap());
     });
     let without_loads = r.timed(
         "paper_case_fast_solve_without_loads",
@@ -626,7 +630,7 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
         "x",
         "ratio of medians",
     );
-    r.target("paper_case_loads_cost", "the track loads' cost (fast, whole solve)", loads_cost, "x", "<=", 1.5, None);
+    r.target("paper_case_loads_cost", "the track loads' cost (fast, whole solve)", loads_cost, "x", "<=", 1.15, None);
     let t = time_reps(REPS_LITERAL, 1, || {
         black_box(wheelflat_core::solve(&problem, &literal).unwrap());
     });
@@ -682,7 +686,15 @@ fn paper_case_section(r: &mut Report) -> Result<PaperCase, String> {
         "ns",
         "time-loop median / steps",
     );
-    r.target("paper_case_fast_ms", "one paper case, fast (whole solve)", solve_fast, "ms", "<=", 5.0, None);
+    r.target(
+        "paper_case_fast_ms",
+        "one paper case, fast (whole solve, every output)",
+        solve_fast,
+        "ms",
+        "<=",
+        3.5,
+        None,
+    );
     timoshenko_paper_case(r)?;
 
     Ok(PaperCase { problem, fast, green, solve_literal_ms: solve_lit, speedup: ratio, solve_fast_ms: solve_fast })
@@ -890,7 +902,9 @@ fn studies_section(r: &mut Report, root: &Path, tmp: &Path) -> Result<(), String
 
 /// Part 4: peak memory and throughput of a large sweep, run by the binary as a child process.
 fn memory_section(r: &mut Report, binary: &Path, tmp: &Path, n_points: usize, quick: bool) -> Result<(), String> {
-    let mem = memory_sweep(binary, tmp, n_points)?;
+    let mem = memory_sweep(binary, tmp, n_points, false)?;
+    // The same sweep naming only the contact force's fields (`fields` in the study): no track load.
+    let bare = memory_sweep(binary, tmp, n_points, true)?;
     let label = format!("{n_points}-point sweep, 2 threads (binary)");
     let rss_mb = mem.rss_kib as f64 * 1024.0 / 1e6;
     r.derived("sweep_peak_rss", &format!("{label}: peak RSS"), rss_mb, "MB", "single run, wait4 ru_maxrss");
@@ -918,16 +932,47 @@ fn memory_section(r: &mut Report, binary: &Path, tmp: &Path, n_points: usize, qu
     r.derived("sweep_wall", &format!("{label}: wall"), mem.wall_s, "s", "single run");
     let pps = r.derived(
         "sweep_pps",
-        &format!("{label}: points per second"),
+        &format!("{label}: points per second, every output"),
         n_points as f64 / mem.wall_s,
         "points/s",
         "points / wall",
     );
     r.derived("sweep_cpu", &format!("{label}: CPU time (user + system)"), mem.cpu_s, "s", "single run, rusage");
+    let bare_pps = r.derived(
+        "sweep_pps_without_loads",
+        &format!("{label}: points per second, without the track loads (fields)"),
+        n_points as f64 / bare.wall_s,
+        "points/s",
+        "points / wall",
+    );
+    r.derived(
+        "sweep_cpu_without_loads",
+        &format!("{label}: CPU time without the track loads"),
+        bare.cpu_s,
+        "s",
+        "single run, rusage",
+    );
+    let cost = r.derived(
+        "sweep_loads_cost",
+        &format!("{label}: CPU with / without the track loads"),
+        mem.cpu_s / bare.cpu_s,
+        "x",
+        "ratio of the two runs' CPU times (less sensitive to other processes than their walls)",
+    );
     let note =
         if quick { Some(format!("--quick: measured on {n_points} points; the target is for 100 000")) } else { None };
     r.target("sweep_rss_mb", "100 000-point sweep peak RSS", rss_mb, "MB", "<", 300.0, note.clone());
-    r.target("sweep_pps", "100 000-point sweep at 2 threads", pps, "points/s", ">", 1000.0, note);
+    r.target(
+        "sweep_pps",
+        "100 000-point sweep at 2 threads, every output",
+        pps,
+        "points/s",
+        ">=",
+        2500.0,
+        note.clone(),
+    );
+    let bare_note = Some(format!("without the loads: {bare_pps:.0} points/s"));
+    r.target("sweep_loads_cost", "the track loads' cost in the sweep (CPU)", cost, "x", "<=", 1.15, bare_note);
     r.extra.insert(
         "memory_sweep".into(),
         json!({
@@ -936,10 +981,23 @@ fn memory_section(r: &mut Report, binary: &Path, tmp: &Path, n_points: usize, qu
             "grid": mem.grid,
             "command": mem.command,
             "child_stdout": mem.stdout,
+            "without_loads": {"command": bare.command, "child_stdout": bare.stdout, "fields": BARE_FIELDS},
         }),
     );
     Ok(())
 }
+
+/// The summary fields of the sweep without the track loads: every field of the contact force.
+const BARE_FIELDS: [&str; 8] = [
+    "peak_force_n",
+    "time_of_peak_s",
+    "first_impact_peak_n",
+    "max_force_n",
+    "min_force_n",
+    "loss_of_contact_s",
+    "flat_passages",
+    "dynamic_factor",
+];
 
 /// Part 5: the whole `wheelflat simulate` process on the paper case, fast and literal, run
 /// alternately, each into its own folder: solve plus start-up, reading the case and writing
@@ -1077,7 +1135,7 @@ struct MemoryRun {
 }
 
 /// The generated study: pad stiffness (10 tracks) × static load × speed (100), 0.5 s each.
-fn memory_study(n_points: usize) -> (Value, Value) {
+fn memory_study(n_points: usize, bare: bool) -> (Value, Value) {
     let pads: Vec<f64> = (1..=10).map(|k| k as f64 * 1.0e8).collect();
     let speeds: Vec<f64> = (0..100).map(|k| 10.0 + 0.3 * k as f64).collect();
     let n_loads = n_points / (pads.len() * speeds.len());
@@ -1087,7 +1145,7 @@ fn memory_study(n_points: usize) -> (Value, Value) {
         "static_load_n": loads,
         "speed_m_s": speeds,
     });
-    let study = json!({
+    let mut study = json!({
         "name": format!("bench-memory-{n_points}"),
         "description": "wheelflat-bench: peak memory of a large sweep (pad stiffness x static load x speed, 0.5 s each)",
         "base": {"vehicle_model": "vehicle", "flat_shape": "rounded", "flat_length_m": 0.072, "flat_depth_m": 0.0006,
@@ -1095,6 +1153,10 @@ fn memory_study(n_points: usize) -> (Value, Value) {
         "grid": grid,
         "max_points": n_points,
     });
+    if bare {
+        study["name"] = json!(format!("bench-memory-{n_points}-without-loads"));
+        study["fields"] = json!(BARE_FIELDS);
+    }
     let summary = json!({
         "pad_stiffness_n_m2": {"from": pads[0], "to": pads[pads.len() - 1], "count": pads.len()},
         "static_load_n": {"from": loads[0], "to": loads[loads.len() - 1], "count": loads.len()},
@@ -1150,14 +1212,15 @@ fn vm_hwm_kib(pid: libc::pid_t) -> Option<i64> {
     status.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()
 }
 
-fn memory_sweep(binary: &Path, tmp: &Path, n_points: usize) -> Result<MemoryRun, String> {
-    let (study, grid) = memory_study(n_points);
+fn memory_sweep(binary: &Path, tmp: &Path, n_points: usize, bare: bool) -> Result<MemoryRun, String> {
+    let (study, grid) = memory_study(n_points, bare);
+    let n_points_label = if bare { format!("{n_points}-without-loads") } else { n_points.to_string() };
     let parsed = Study::from_json(study.clone()).map_err(|e| format!("the generated study: {e}"))?;
     assert_eq!(parsed.count(), n_points, "the generated grid has the asked size");
-    let study_path = tmp.join(format!("bench-memory-{n_points}.json"));
+    let study_path = tmp.join(format!("bench-memory-{n_points_label}.json"));
     std::fs::write(&study_path, serde_json::to_string_pretty(&study).expect("json"))
         .map_err(|e| format!("{}: {e}", study_path.display()))?;
-    let out = tmp.join(format!("bench-memory-{n_points}-out"));
+    let out = tmp.join(format!("bench-memory-{n_points_label}-out"));
     let _ = std::fs::remove_dir_all(&out);
     let stdout_path = tmp.join("memory-sweep.stdout");
     let stderr_path = tmp.join("memory-sweep.stderr");
@@ -1172,7 +1235,7 @@ fn memory_sweep(binary: &Path, tmp: &Path, n_points: usize) -> Result<MemoryRun,
         "--quiet".into(),
     ];
     let command = format!("{} {}", binary.display(), args.join(" "));
-    eprintln!("[bench] memory sweep: {n_points} points: {command}");
+    eprintln!("[bench] memory sweep: {n_points_label} points: {command}");
     // SAFETY: rusage is plain data; zeroed is a valid value, and getrusage only writes it.
     let mut before: libc::rusage = unsafe { std::mem::zeroed() };
     unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut before) };
