@@ -12,7 +12,7 @@
 //! run convolves those of them it is asked for, and a load not computed is NaN (its summary field
 //! without a scan, its history column filled when a history is kept). The buffers of a run (the
 //! FFT's and the load columns a summary reads and drops) are kept per thread and reused
-//! ([`take_column`]): a sweep's runs then allocate and free no large block each, which on Linux
+//! ([`take_buffer`]): a sweep's runs then allocate and free no large block each, which on Linux
 //! made the allocator give the pages back and take them again, one page fault per 4 kB, most of
 //! the 0.3.0 sweep's extra time.
 
@@ -231,13 +231,6 @@ thread_local! {
     static POOL: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// A column of `n` values `fill`, in a buffer of this thread's pool when one is there.
-pub(crate) fn take_column(n: usize, fill: f64) -> Vec<f64> {
-    let mut v = take_buffer(n);
-    v.resize(n, fill);
-    v
-}
-
 /// An empty column with room for `n` values, from this thread's pool when one is there.
 pub(crate) fn take_buffer(n: usize) -> Vec<f64> {
     let reused = POOL.with(|pool| {
@@ -421,21 +414,31 @@ impl FastLoads {
         let FftScratch { input, spectrum, product, output, scratch_f, scratch_i, kernels, .. } = s;
         for k in 0..4 {
             if let (true, Some(taps)) = (on[k], &self.kernel_taps[k]) {
-                input.fill(0.0);
+                // Every value written (the transform leaves its input as scratch).
                 input[..taps.len()].copy_from_slice(taps);
+                input[taps.len()..].fill(0.0);
                 self.forward.process_with_scratch(input, &mut kernels[k], scratch_f).expect("sizes from the plan");
             }
         }
-        let mut outs: [Option<Vec<f64>>; 4] = on.map(|b| b.then(|| take_column(n, 0.0)));
         // Blocks on a fixed grid, whatever `from`: each value is then the same to the bit whether
         // the whole history or only its end is asked for (a sweep's summary and `simulate` agree).
         let mut n0 = wanted.from - wanted.from % block;
+        // The columns: 0 before the first block, then each block's values appended in turn.
+        let mut outs: [Option<Vec<f64>>; 4] = on.map(|b| {
+            b.then(|| {
+                let mut v = take_buffer(n);
+                v.resize(n0.min(n), 0.0);
+                v
+            })
+        });
         while n0 < n {
-            // P_{n₀−L+i} for i in 0..F, zero outside the history.
-            input.fill(0.0);
+            // P_{n₀−L+i} for i in 0..F, zero outside the history (every value written: the
+            // transform leaves its input as scratch).
             let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
             let len = (f - skip).min(n - first);
+            input[..skip].fill(0.0);
             input[skip..skip + len].copy_from_slice(&p[first..first + len]);
+            input[skip + len..].fill(0.0);
             self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
             let count = block.min(n - n0);
             for (out, kernel) in outs.iter_mut().zip(kernels.iter()) {
@@ -448,7 +451,8 @@ impl FastLoads {
                 product[0].im = 0.0;
                 product[last].im = 0.0;
                 self.inverse.process_with_scratch(product, output, scratch_i).expect("sizes from the plan");
-                out[n0..n0 + count].copy_from_slice(&output[l..l + count]);
+                debug_assert_eq!(out.len(), n0);
+                out.extend_from_slice(&output[l..l + count]);
             }
             n0 += block;
         }
