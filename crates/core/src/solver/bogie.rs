@@ -16,8 +16,9 @@
 //! at t = 0 and the run is quiet until the flat.
 
 use super::contact::solve_contacts;
-use super::loads::{direct, AllLoads, FastLoads, LoadKernels, Loads, SleeperLoads, Wanted};
+use super::loads::{direct, AllLoads, FastLoads, LoadKernels, LoadSet, Loads, Wanted};
 use super::model::{check_horizon, ContactKernel};
+use super::record::Record;
 use super::summary::summarize;
 use super::track_fast::FitSettings;
 use super::track_literal::{product_rule_taps, LiteralTrack};
@@ -157,9 +158,10 @@ pub(crate) fn solve(
     own: &ContactKernel,
     cross: &CrossKernels,
     whole_history: bool,
+    asked: LoadSet,
 ) -> Result<Solution> {
     let setup = problem.bogie.as_ref().expect("a bogie run");
-    check_horizon(&own.moving, method)?;
+    check_horizon(&own.moving, problem, method)?;
     if cross.axle_spacing_m.to_bits() != setup.bogie.axle_spacing_m.to_bits() {
         return Err(Error::PlanMismatch {
             field: "axle_spacing_m".to_string(),
@@ -172,7 +174,7 @@ pub(crate) fn solve(
             let make = |(k, sign): (&ContactKernel, f64)| Signed { inner: LiteralTrack::new(&k.moving), sign };
             let (ahead, behind) = ((&cross.ahead.0, cross.ahead.1), (&cross.behind.0, cross.behind.1));
             let tracks = [[make((own, 1.0)), make(ahead)], [make(behind), make((own, 1.0))]];
-            run(problem, method.time_step_s, setup, tracks, None, own, cross, None, whole_history)
+            run(problem, method.time_step_s, setup, tracks, None, own, cross, None, (whole_history, asked))
         }
         SolverMethod::Fast => {
             let make = |(k, sign): (&ContactKernel, f64)| Signed { inner: k.fast_track().clone(), sign };
@@ -182,7 +184,17 @@ pub(crate) fn solve(
             let idle = Idle::DEFAULT;
             let spans = tracks.iter_mut().flatten().all(|t| t.inner.enable_span(idle.span_steps));
             let idle = spans.then_some(idle);
-            run(problem, method.time_step_s, setup, tracks, idle, own, cross, Some(cross.fast_loads()), whole_history)
+            run(
+                problem,
+                method.time_step_s,
+                setup,
+                tracks,
+                idle,
+                own,
+                cross,
+                Some(cross.fast_loads()),
+                (whole_history, asked),
+            )
         }
     }
 }
@@ -199,7 +211,7 @@ fn run<T: SpanSide<At = RailAt>>(
     own: &ContactKernel,
     cross: &CrossKernels,
     fast_loads: Option<&[FastLoads; 3]>,
-    whole_history: bool,
+    (whole_history, asked): (bool, LoadSet),
 ) -> Result<Solution> {
     let body = setup.bogie.multibody().expect("a validated bogie");
     let p0 = problem.vehicle.static_load_n;
@@ -375,15 +387,22 @@ fn run<T: SpanSide<At = RailAt>>(
     // The loads at the flat wheel: its own force's and the other's (kernel 1 at the leading
     // wheel, 2 at the trailing one), on the deviations, plus P0 times both kernels' tap sums.
     let theirs = if flat == 0 { 1 } else { 2 };
-    let wanted = Wanted { from: if whole_history { 0 } else { windows.steady.start }, sleeper: whole_history };
+    let wanted = Wanted { from: if whole_history { 0 } else { windows.steady.start }, loads: asked };
     let convolve = |k: usize, dp: &[f64]| match fast_loads {
         Some(f) => f[k].convolve(dp, wanted),
         None => direct(&cross.loads[k], dp, wanted),
     };
     let (mine, other_loads) = (convolve(0, &dev_force[flat]), convolve(theirs, &dev_force[other]));
-    let sum = |a: Vec<f64>, b: &[f64], ka: &MovingGreen, kb: &MovingGreen| -> Vec<f64> {
+    let sum = |a: Option<Vec<f64>>, b: &Option<Vec<f64>>, ka: &MovingGreen, kb: &MovingGreen| -> Option<Vec<f64>> {
+        let (a, b) = (a?, b.as_ref()?);
         let base = p0 * (steady(ka) + steady(kb));
-        a.into_iter().zip(b).enumerate().map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y }).collect()
+        Some(
+            a.into_iter()
+                .zip(b)
+                .enumerate()
+                .map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y })
+                .collect(),
+        )
     };
     let (k0, k1) = (&cross.loads[0], &cross.loads[theirs]);
     let loads = AllLoads {
@@ -393,18 +412,13 @@ fn run<T: SpanSide<At = RailAt>>(
             pad: sum(mine.pad, &other_loads.pad, &k0.pad, &k1.pad),
             ballast: sum(mine.ballast, &other_loads.ballast, &k0.ballast, &k1.ballast),
         },
-        sleepers: SleeperLoads::unknown(h.t_s.len()),
+        sleepers: None,
     };
     let other_steady = windows.steady.clone();
     let mut summary: Summary = summarize(problem, dt, &h.contact_force_n, &h.hertz_deflection_m, &loads, windows);
     summary.other_wheel_peak_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady.clone(), 1.0).0;
     summary.other_wheel_min_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady, -1.0).0;
-    h.rail_bending_moment_nm = loads.at_contact.moment;
-    h.sleeper_displacement_m = loads.at_contact.sleeper;
-    h.pad_force_n_m = loads.at_contact.pad;
-    h.ballast_force_n_m = loads.at_contact.ballast;
-    h.rail_seat_force_n = loads.sleepers.rail_seat;
-    h.sleeper_ballast_force_n = loads.sleepers.ballast;
+    h.put_loads(loads);
     h.bogie = Some(b);
     Ok(Solution { history: h, summary, solved_steps: solved })
 }

@@ -27,7 +27,7 @@ pub use map::{numeric_axes, numeric_parameter, MapBlock, MAP_KEYS};
 use serde_json::{json, Map, Value};
 pub use statistics::{StatisticsBlock, DEFAULT_QUANTILES, DEFAULT_STATISTICS_FIELDS, STATISTICS_KEYS};
 use wheelflat_core::error::{shown_fixed, Shown};
-use wheelflat_core::{Case, Error, Result, Summary};
+use wheelflat_core::{Case, Error, LoadSet, Result, Summary};
 
 /// The most points a study may have when it states no `max_points`.
 pub const DEFAULT_MAX_POINTS: usize = 10_000_000;
@@ -57,13 +57,17 @@ pub struct Study {
     /// The statistics over realisations that `statistics.parquet` gives, if the study asks (see
     /// [`crate::statistics`]).
     pub statistics: Option<StatisticsBlock>,
+    /// The summary fields the study needs, if it says (`"fields"`): the track loads that none of
+    /// them (nor its `choose`, `limit` or `map`) reads are not computed, and their fields are
+    /// NaN in its outputs. `None`: every field.
+    pub fields: Option<Vec<String>>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
 }
 
 /// The keys of a study file.
-pub const STUDY_KEYS: [&str; 10] =
-    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map", "statistics"];
+pub const STUDY_KEYS: [&str; 11] =
+    ["name", "description", "base", "grid", "zip", "max_points", "choose", "limit", "map", "statistics", "fields"];
 
 /// A design question a study answers: which value of `parameter` gives the lowest worst-case
 /// `field` (a summary field, `peak_force_n` when left out) in each band of speeds
@@ -82,6 +86,11 @@ pub struct Choose {
 pub const RANGE_KEYS: [&str; 3] = ["start", "stop", "step"];
 /// The keys of a `choose` object.
 pub const CHOOSE_KEYS: [&str; 3] = ["parameter", "speed_bands_m_s", "field"];
+
+/// The summary fields a design answer reports for its chosen value, beside the one it minimises:
+/// what the choice costs in contact force, rail bending moment, pad and ballast force.
+pub const CRITERIA: [&str; 4] =
+    ["peak_force_n", "peak_bending_moment_nm", "peak_pad_force_n_m", "peak_ballast_force_n_m"];
 
 /// The field a choice minimises when its `"field"` is left out.
 pub const DEFAULT_CHOOSE_FIELD: &str = "peak_force_n";
@@ -228,7 +237,34 @@ impl Study {
                 "a limit study has no grid of points to summarise: give either `statistics` or `limit`",
             ));
         }
-        Ok(Study { name, description, base, axes, max_points, choose, limit, map, statistics, json })
+        let fields = match obj.get("fields") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(parse_fields(v)?),
+        };
+        Ok(Study { name, description, base, axes, max_points, choose, limit, map, statistics, fields, json })
+    }
+
+    /// The track loads its runs compute: those the summary fields it names read, and those its
+    /// `choose` (its field and the criteria it reports, [`CRITERIA`]), `limit` and
+    /// `map` read; when it names no `fields`, those of every summary field
+    /// (all but the sleeper's displacement, which no summary field reads).
+    pub fn loads(&self) -> LoadSet {
+        let Some(fields) = &self.fields else {
+            return LoadSet::for_summary_fields(&Summary::NAMES).expect("summary fields");
+        };
+        let mut names: Vec<&str> = fields.iter().map(String::as_str).collect();
+        names.extend(self.choose.iter().map(|c| c.field.as_str()));
+        // A choice reports what the chosen value costs in every criterion.
+        if !self.choose.is_empty() {
+            names.extend(CRITERIA);
+        }
+        names.extend(self.limit.iter().map(|l| l.field.as_str()));
+        names.extend(self.map.iter().filter_map(|m| m.field.as_deref()));
+        names.extend(self.statistics.iter().flat_map(|s| s.fields.iter().map(String::as_str)));
+        // Every name was checked when the study was parsed, or names a case parameter (a map's
+        // field may): those read no load.
+        let known: Vec<&str> = names.into_iter().filter(|n| Summary::NAMES.contains(n)).collect();
+        LoadSet::for_summary_fields(&known).expect("summary fields")
     }
 
     /// The number of grid points.
@@ -318,6 +354,36 @@ pub fn metadata(study: &Study) -> Vec<(String, String)> {
         ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
         ("wheelflat.peak_refinement".to_string(), PEAK_REFINEMENT.to_string()),
     ]
+}
+
+/// A study's `fields`: a non-empty list of summary field names, each once.
+fn parse_fields(v: &Value) -> Result<Vec<String>> {
+    let list = match v {
+        Value::Array(list) if !list.is_empty() => list,
+        other => return Err(field_error("fields", other, "expected a non-empty list of summary field names")),
+    };
+    let mut names: Vec<String> = Vec::new();
+    for (i, item) in list.iter().enumerate() {
+        let field = format!("fields[{i}]");
+        match item.as_str() {
+            Some(name) if Summary::NAMES.contains(&name) => {
+                if names.iter().any(|n| n == name) {
+                    return Err(field_error(&field, item, "is named twice: name each field once"));
+                }
+                names.push(name.to_string());
+            }
+            _ => {
+                let hint = item.as_str().and_then(|s| wheelflat_core::case::suggest(s, &Summary::NAMES));
+                let hint = hint.map(|h| format!("; did you mean `{h}`?")).unwrap_or_default();
+                return Err(field_error(
+                    &field,
+                    item,
+                    &format!("not a summary field: expected one of {}{hint}", Summary::NAMES.join(", ")),
+                ));
+            }
+        }
+    }
+    Ok(names)
 }
 
 fn parse_choose(v: &Value, axes: &[Axis]) -> Result<Choose> {
@@ -528,5 +594,36 @@ mod tests {
         assert_eq!(err(r#"{"name":"a","base":{"speed_m_s":"fast"}}"#).field(), Some("base.speed_m_s"));
         let s = Study::from_json_str(r#"{"name":"a","grid":{"speed_m_s":[10,-1]}}"#).unwrap();
         assert_eq!(s.points().unwrap_err().field(), Some("speed_m_s"));
+    }
+
+    #[test]
+    fn fields_name_the_loads_a_study_computes() {
+        let study = |extra: &str| {
+            Study::from_json_str(&format!(
+                r#"{{"name":"a","grid":{{"speed_m_s":[10,20],"pad_stiffness_n_m2":[2e8,4e8]}}{extra}}}"#
+            ))
+        };
+        assert_eq!(study("").unwrap().loads(), LoadSet { sleeper_displacement: false, ..LoadSet::ALL });
+        let s = study(r#","fields":["peak_force_n","dynamic_factor"]"#).unwrap();
+        assert_eq!(s.fields.as_deref(), Some(&["peak_force_n".to_string(), "dynamic_factor".to_string()][..]));
+        assert_eq!(s.loads(), LoadSet::NONE);
+        let s = study(r#","fields":["peak_pad_force_n_m"]"#).unwrap();
+        assert_eq!(s.loads(), LoadSet { pad_force: true, ..LoadSet::NONE });
+        // What the study's own blocks read is computed too.
+        let s = study(
+            r#","fields":["peak_force_n"],"choose":{"parameter":"pad_stiffness_n_m2","speed_bands_m_s":[5,40],"field":"peak_bending_moment_nm"},"map":{"field":"peak_ballast_force_n_m"}"#,
+        )
+        .unwrap();
+        let criteria = LoadSet { bending_moment: true, pad_force: true, ballast_force: true, ..LoadSet::NONE };
+        assert_eq!(s.loads(), criteria);
+        let s = study(r#","fields":["peak_force_n"],"map":{"field":"peak_ballast_force_n_m"}"#).unwrap();
+        assert_eq!(s.loads(), LoadSet { ballast_force: true, ..LoadSet::NONE });
+        // Bad lists name the field, the value and what is allowed.
+        let e = study(r#","fields":["peak_force_n","peak_moment_nm"]"#).unwrap_err();
+        assert_eq!(e.field(), Some("fields[1]"));
+        assert!(e.to_string().contains("peak_moment_nm") && e.to_string().contains("peak_bending_moment_nm"), "{e}");
+        assert_eq!(study(r#","fields":[]"#).unwrap_err().field(), Some("fields"));
+        assert_eq!(study(r#","fields":"peak_force_n""#).unwrap_err().field(), Some("fields"));
+        assert_eq!(study(r#","fields":["peak_force_n","peak_force_n"]"#).unwrap_err().field(), Some("fields[1]"));
     }
 }
