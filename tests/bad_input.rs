@@ -226,9 +226,9 @@ fn rows() -> Vec<Row> {
         case("number for vehicle_model", r#"{"vehicle_model": 1}"#, "`vehicle_model`", Some(r#""wheel_only""#)),
         case(
             "unknown vehicle_model",
-            r#"{"vehicle_model": "bogie"}"#,
+            r#"{"vehicle_model": "trolley"}"#,
             "`vehicle_model`",
-            Some(r#"expected one of "vehicle", "wheel_only""#),
+            Some(r#"expected one of "vehicle", "wheel_only", "bogie""#),
         ),
         case("unknown flat_shape", r#"{"flat_shape": "square"}"#, "`flat_shape`", Some(r#""rounded""#)),
         case("unknown solver_method", r#"{"solver_method": "quick"}"#, "`solver_method`", Some(r#""literal""#)),
@@ -407,9 +407,9 @@ fn rows() -> Vec<Row> {
         ),
         study(
             "study: unknown enum value in a grid",
-            r#"{"name": "a", "grid": {"vehicle_model": ["vehicle", "bogie"]}}"#,
+            r#"{"name": "a", "grid": {"vehicle_model": ["vehicle", "trolley"]}}"#,
             "`grid.vehicle_model`",
-            Some(r#""bogie""#),
+            Some(r#""trolley""#),
         ),
         study(
             "study: swept twice",

@@ -588,7 +588,7 @@ mod tests {
         assert_eq!(err(r#"{"name":"a","grid":{"pad_stifness_n_m2":[1e8]}}"#).field(), Some("pad_stifness_n_m2"));
         assert_eq!(err(r#"{"name":"a","max_points":3,"grid":{"speed_m_s":[1,2,3,4]}}"#).field(), Some("max_points"));
         assert_eq!(
-            err(r#"{"name":"a","grid":{"vehicle_model":["vehicle","bogie"]}}"#).field(),
+            err(r#"{"name":"a","grid":{"vehicle_model":["vehicle","trolley"]}}"#).field(),
             Some("grid.vehicle_model")
         );
         assert_eq!(err(r#"{"name":"a","base":{"speed_m_s":"fast"}}"#).field(), Some("base.speed_m_s"));
