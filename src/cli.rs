@@ -190,7 +190,9 @@ fn read_text(path: &Path) -> Result<String> {
 /// Reads and checks a case file; every problem names the file.
 pub fn load_case(path: &Path) -> Result<Case> {
     let text = read_text(path)?;
-    let case = Case::from_json_str(&text).map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    let mut case = Case::from_json_str(&text).map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    wheelflat_sweep::files::load_case_files(&mut case, wheelflat_sweep::files::base_of(path))
+        .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
     case.resolve().map_err(|e| InputError(format!("{}: {e}", path.display())))?;
     Ok(case)
 }

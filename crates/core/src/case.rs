@@ -6,11 +6,16 @@
 //! numerical settings ([`Method`]) by [`Case::resolve`].
 
 use crate::error::{shown_fixed, Error, Result, Shown};
+use crate::excitation::roughness::{Roughness, RoughnessSpec, Spectrum};
+use crate::excitation::table::{self, FileParam, Table};
+use crate::excitation::tread::{Deviation, Outline};
+use crate::excitation::{Dip, Excitation, RailIrregularity};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
 use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
 use crate::vehicle::{Vehicle, VehicleModel};
 use serde_json::{Map, Value};
+use std::sync::Arc;
 
 /// g, used only to derive the default body mass from the static load (docs/model.md: g = 10 m/s²).
 pub const GRAVITY_M_S2: f64 = 10.0;
@@ -41,6 +46,9 @@ pub enum ParameterKind {
     Integer,
     /// One of a list of names ([`ParameterInfo::choices`]).
     Choice,
+    /// A text: the path of a file (relative to the case or study file), or for `rail_roughness`
+    /// also a name (`"none"`, `"iso3095"`).
+    Text,
 }
 
 impl ParameterKind {
@@ -50,6 +58,7 @@ impl ParameterKind {
             ParameterKind::Number => "number",
             ParameterKind::Integer => "integer",
             ParameterKind::Choice => "choice",
+            ParameterKind::Text => "text",
         }
     }
 }
@@ -122,6 +131,104 @@ impl ParamValue for Option<u32> {
     }
 }
 
+/// A whole number from 0 up to `max`, as JSON gives it (4 and 4.0 alike).
+fn whole(field: &str, v: &Value, max: f64) -> Result<f64> {
+    let allowed = format!("expected a whole number from 0 to {max}");
+    let x = v.as_f64().ok_or_else(|| Error::invalid(field, v, allowed.clone()))?;
+    if x.fract() != 0.0 || !(0.0..=max).contains(&x) {
+        return Err(Error::invalid(field, v, allowed));
+    }
+    Ok(x)
+}
+
+impl ParamValue for u32 {
+    const KIND: ParameterKind = ParameterKind::Integer;
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        whole(field, v, 10000.0).map(|x| x as u32)
+    }
+    fn to_json(&self) -> Value {
+        Value::from(*self)
+    }
+}
+
+impl ParamValue for u64 {
+    const KIND: ParameterKind = ParameterKind::Integer;
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        // Up to 2^53: every such seed is exact as a JSON number and as a Parquet f64.
+        whole(field, v, 9007199254740992.0).map(|x| x as u64)
+    }
+    fn to_json(&self) -> Value {
+        Value::from(*self)
+    }
+}
+
+impl ParamValue for FileParam {
+    const KIND: ParameterKind = ParameterKind::Text;
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        match v.as_str() {
+            Some(p) if !p.trim().is_empty() => Ok(FileParam::named(p)),
+            _ => Err(Error::invalid(
+                field,
+                v,
+                "expected the path of a CSV file (relative to the case file), or null for none",
+            )),
+        }
+    }
+    fn to_json(&self) -> Value {
+        self.path.clone().map(Value::String).unwrap_or(Value::Null)
+    }
+}
+
+/// `rail_roughness`: none, the bundled EN ISO 3095:2013 limit, or a band table from a file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum RoughnessChoice {
+    /// A smooth rail.
+    #[default]
+    None,
+    /// The EN ISO 3095:2013 limit spectrum (bundled).
+    Iso3095,
+    /// One-third-octave band levels from a CSV file (`wavelength_m,level_db`).
+    File(FileParam),
+}
+
+impl ParamValue for RoughnessChoice {
+    const KIND: ParameterKind = ParameterKind::Text;
+    fn from_json(field: &str, v: &Value) -> Result<Self> {
+        match v.as_str() {
+            Some("none") => Ok(RoughnessChoice::None),
+            Some("iso3095") => Ok(RoughnessChoice::Iso3095),
+            Some(p) if !p.trim().is_empty() => Ok(RoughnessChoice::File(FileParam::named(p))),
+            _ => Err(Error::invalid(
+                field,
+                v,
+                "expected \"none\", \"iso3095\" or the path of a band table (CSV `wavelength_m,level_db`)",
+            )),
+        }
+    }
+    fn to_json(&self) -> Value {
+        match self {
+            RoughnessChoice::None => Value::from("none"),
+            RoughnessChoice::Iso3095 => Value::from("iso3095"),
+            RoughnessChoice::File(f) => f.to_json(),
+        }
+    }
+}
+
+/// `contact_filter`: how the contact patch averages the rail roughness.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum ContactFilter {
+    /// The roughness at the contact point.
+    #[default]
+    None,
+    /// The CNOSSOS-EU contact filter for a 100 kN wheel load (Directive (EU) 2021/1226, Table G-2).
+    Cnossos,
+}
+
+crate::choice::choice_names! { ContactFilter {
+    None => "none",
+    Cnossos => "cnossos",
+} }
+
 /// Implements [`ParamValue`] for a string-valued choice.
 macro_rules! choice_param {
     ($t:ty) => {
@@ -144,6 +251,7 @@ choice_param!(FlatShape);
 choice_param!(SolverMethod);
 choice_param!(RailModel);
 choice_param!(SupportModel);
+choice_param!(ContactFilter);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
@@ -242,7 +350,8 @@ case_params! {
     ballast_damping_n_s_m2: f64 = 1.17e5 => "N·s/m²",
     /// C_H, the Hertz constant (N/m^1.5).
     hertz_constant_n_m1_5: f64 = 8.4318e10 => "N/m^1.5",
-    /// `"rounded"`, `"fresh"` or `"none"`.
+    /// `"rounded"`, `"fresh"`, `"none"` or `"profile"` (the outline from `wheel_profile_file`,
+    /// rolled exactly).
     flat_shape: FlatShape = FlatShape::Rounded => "",
     /// 2l, the flat length (m).
     flat_length_m: f64 = 0.072 => "m",
@@ -279,6 +388,33 @@ case_params! {
     /// The position of sleeper 0, in [0, spacing): the sleepers are at offset + j·d, the wheel at
     /// x = 0 at t = 0 (m; discrete support).
     sleeper_offset_m: f64 = 0.0 => "m",
+    /// CSV `angle_rad,radius_deviation_m`: the tread's Δr(θ) over [0, 2π), periodic, linear
+    /// between points, θ growing in the direction of rolling (with `flat_shape` = `"profile"`).
+    wheel_profile_file: FileParam = FileParam::none() => "",
+    /// θ0, the tread angle at the bottom at `first_flat_time_s` (rad).
+    wheel_profile_start_rad: f64 = 0.0 => "rad",
+    /// n: adds Δr(θ) = A·cos(n·θ) to any shape, a polygonal wheel; 0 is none.
+    wheel_polygon_order: u32 = 0 => "",
+    /// A, the polygon's amplitude (m).
+    wheel_polygon_amplitude_m: f64 = 0.0 => "m",
+    /// CSV `x_m,rail_height_m`: the rail head's η(x), positive up, linear between points, 0
+    /// outside the table.
+    rail_profile_file: FileParam = FileParam::none() => "",
+    /// L, the length of a dipped weld or joint (m); 0 is none.
+    rail_dip_length_m: f64 = 0.0 => "m",
+    /// e, its depth (m): η = −(e/2)(1 − cos(2π(x − x0)/L)) on x0 ≤ x ≤ x0 + L.
+    rail_dip_depth_m: f64 = 0.0 => "m",
+    /// x0, where it begins (m; the wheel is at x = 0 at t = 0).
+    rail_dip_position_m: f64 = 1.0 => "m",
+    /// `"none"`, `"iso3095"` (the EN ISO 3095:2013 limit spectrum) or the path of a CSV
+    /// `wavelength_m,level_db` (one-third-octave band levels, dB re 1 µm).
+    rail_roughness: RoughnessChoice = RoughnessChoice::None => "",
+    /// Added to every band level of the roughness (dB).
+    rail_roughness_offset_db: f64 = 0.0 => "dB",
+    /// Selects the roughness realisation (its random phases): the same bits on every machine.
+    roughness_seed: u64 = 0 => "",
+    /// `"none"` or `"cnossos"` (the CNOSSOS-EU contact filter for 100 kN, on the band levels).
+    contact_filter: ContactFilter = ContactFilter::None => "",
 }
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
@@ -338,7 +474,9 @@ impl Case {
         // The wheel-only model has no body: its default mass is shown only where it is a mass.
         let mb = self.body_mass();
         c.body_mass_kg = if mb > 0.0 || self.vehicle_model == VehicleModel::Vehicle { Some(mb) } else { None };
-        c.flat_depth_m = Some(self.flat_depth());
+        // A profile's depth is its outline's: the parameter is not read.
+        c.flat_depth_m =
+            if self.flat_shape == FlatShape::Profile { self.flat_depth_m } else { Some(self.flat_depth()) };
         c
     }
 
@@ -402,13 +540,20 @@ impl Case {
                 }),
             },
         };
-        let flat = Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?;
+        let outline = c.outline()?.map(Arc::new);
+        let flat = match (&outline, c.flat_shape) {
+            (Some(o), FlatShape::Profile) => {
+                Flat::profile(c.flat_span_m(), o.max_drop_m(), c.wheel_radius_m, c.first_flat_time_s)
+            }
+            _ => Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?,
+        };
+        let excitation = Excitation { flat, outline, rail: Arc::new(c.rail_irregularity()?) };
         let run = c.run_length();
         let problem = Problem {
             vehicle,
             track,
             hertz_constant_n_m1_5: c.hertz_constant_n_m1_5,
-            flat,
+            excitation,
             speed_m_s: c.speed_m_s,
             run,
         };
@@ -493,6 +638,7 @@ impl Case {
             ));
         }
         self.validate_flat()?;
+        self.validate_irregularities()?;
         self.validate_support()?;
         self.validate_numerics()
     }
@@ -636,7 +782,7 @@ impl Case {
             ));
         }
         // The summary's windows start at the first passage: the run must see the flat cross once.
-        let first_crossing = self.first_flat_time_s + self.flat_length_m / self.speed_m_s;
+        let first_crossing = self.first_flat_time_s + self.flat_span_m() / self.speed_m_s;
         if self.flat_passages.is_none() && first_crossing > self.duration_s {
             return Err(Error::invalid(
                 "duration_s",
@@ -679,7 +825,7 @@ impl Case {
                 ),
             ));
         }
-        if self.flat_shape != FlatShape::None {
+        if !matches!(self.flat_shape, FlatShape::None | FlatShape::Profile) {
             let per_step = self.speed_m_s * dt;
             if per_step > self.flat_length_m / 10.0 {
                 return Err(Error::invalid(
@@ -699,7 +845,20 @@ impl Case {
     /// When the run ends (s): `duration_s`, or the end of the last asked passage plus a margin.
     pub fn end_time_s(&self) -> f64 {
         let rev = 2.0 * std::f64::consts::PI * self.wheel_radius_m / self.speed_m_s;
-        self.run_length().end_time_s(self.first_flat_time_s, rev, self.flat_length_m / self.speed_m_s)
+        self.run_length().end_time_s(self.first_flat_time_s, rev, self.flat_span_m() / self.speed_m_s)
+    }
+
+    /// The length of tread a passage waits for (m): `flat_length_m`, or for a profile R·Δθ over
+    /// the smallest arc that holds every non-zero Δr of its table (2πR with a polygon on it).
+    pub fn flat_span_m(&self) -> f64 {
+        match (self.flat_shape, self.wheel_profile_file.table()) {
+            (FlatShape::Profile, Some(t)) => {
+                let polygon = self.wheel_polygon_order > 0 && self.wheel_polygon_amplitude_m != 0.0;
+                let extent = if polygon { 2.0 * std::f64::consts::PI } else { defect_extent_rad(t) };
+                self.wheel_radius_m * extent
+            }
+            _ => self.flat_length_m,
+        }
     }
 
     /// A number of flat passages when `flat_passages` is set, else `duration_s`.
@@ -709,6 +868,296 @@ impl Case {
             None => RunLength::Duration(self.duration_s),
         }
     }
+}
+
+/// The smallest arc (rad) that holds every non-zero Δr of a wheel profile table (periodic,
+/// linear between points): 2π less the longest run of segments that are zero at both ends.
+fn defect_extent_rad(t: &Table) -> f64 {
+    let n = t.len();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let width = |i: usize| if i + 1 < n { t.x[i + 1] - t.x[i] } else { t.x[0] + two_pi - t.x[i] };
+    let zero = |i: usize| t.y[i] == 0.0 && t.y[(i + 1) % n] == 0.0;
+    if (0..n).all(zero) {
+        return 0.0;
+    }
+    // Walk twice round, so that a zero run across the table's end is whole.
+    let (mut longest, mut current) = (0.0_f64, 0.0);
+    for k in 0..2 * n {
+        let i = k % n;
+        if zero(i) {
+            current += width(i);
+            longest = longest.max(current);
+        } else {
+            current = 0.0;
+        }
+    }
+    two_pi - longest.min(two_pi)
+}
+
+/// Names of the parameters that name files, with their CSV headers.
+const FILE_HEADERS: [(&str, [&str; 2]); 3] = [
+    ("wheel_profile_file", ["angle_rad", "radius_deviation_m"]),
+    ("rail_profile_file", ["x_m", "rail_height_m"]),
+    ("rail_roughness", ["wavelength_m", "level_db"]),
+];
+
+/// The largest |Δr| of a wheel outline, as a fraction of R: beyond it the tread is no longer a
+/// wheel's (and the rolling geometry's star-shaped outline would not hold).
+pub const MAX_TREAD_DEVIATION_OF_RADIUS: f64 = 0.05;
+
+impl Case {
+    /// The file parameters this case sets, with their paths as given: (parameter, path). A program
+    /// that runs the case reads each file (relative to the case or study file) and hands its text
+    /// to [`Case::load_file`]; the core reads no files.
+    pub fn files(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        if let Some(p) = &self.wheel_profile_file.path {
+            out.push(("wheel_profile_file", p.clone()));
+        }
+        if let Some(p) = &self.rail_profile_file.path {
+            out.push(("rail_profile_file", p.clone()));
+        }
+        if let RoughnessChoice::File(FileParam { path: Some(p), .. }) = &self.rail_roughness {
+            out.push(("rail_roughness", p.clone()));
+        }
+        out
+    }
+
+    /// Loads the table of the file that `parameter` names from the file's text: parsed and checked
+    /// here (header, numbers, order, periodicity, known bands), every error naming the file and
+    /// the line.
+    pub fn load_file(&mut self, parameter: &str, text: &str) -> Result<()> {
+        let header = FILE_HEADERS
+            .iter()
+            .find(|(n, _)| *n == parameter)
+            .map(|(_, h)| *h)
+            .ok_or_else(|| Error::invalid(parameter, "(a file)", "is not a parameter that names a file"))?;
+        let slot = match parameter {
+            "wheel_profile_file" => &mut self.wheel_profile_file,
+            "rail_profile_file" => &mut self.rail_profile_file,
+            _ => match &mut self.rail_roughness {
+                RoughnessChoice::File(f) => f,
+                other => {
+                    return Err(Error::invalid(parameter, other.to_json(), "names no file: there is nothing to load"))
+                }
+            },
+        };
+        let file = slot.path.clone().ok_or_else(|| Error::invalid(parameter, Value::Null, "names no file"))?;
+        let mut t = table::parse(parameter, &file, text, header)?;
+        match parameter {
+            "wheel_profile_file" => check_wheel_profile(parameter, &mut t)?,
+            "rail_profile_file" => {
+                table::increasing(parameter, &t, "positions")?;
+                if let Some(i) = (0..t.len()).find(|&i| !(t.y[i].abs() <= 0.05)) {
+                    return Err(t.error(parameter, Some(i), format!("rail height {} m: beyond ±0.05 m", t.y[i])));
+                }
+            }
+            _ => {
+                Spectrum::from_table(parameter, &t)?;
+            }
+        }
+        slot.table = Some(Arc::new(t));
+        Ok(())
+    }
+
+    /// The irregularity parameters: each in range, files named where a shape needs them and
+    /// loaded, the dip within the run.
+    fn validate_irregularities(&self) -> Result<()> {
+        let r = self.wheel_radius_m;
+        let profile = self.flat_shape == FlatShape::Profile;
+        match (profile, &self.wheel_profile_file.path) {
+            (true, None) => {
+                return Err(Error::invalid(
+                    "flat_shape",
+                    "profile",
+                    "needs wheel_profile_file: the CSV of the tread's radius deviation",
+                ))
+            }
+            (false, Some(p)) => {
+                return Err(Error::invalid(
+                    "wheel_profile_file",
+                    p.as_str(),
+                    format!("is read only with flat_shape = \"profile\" (here \"{}\")", self.flat_shape.name()),
+                ))
+            }
+            _ => {}
+        }
+        if !self.wheel_profile_start_rad.is_finite() {
+            return Err(Error::invalid(
+                "wheel_profile_start_rad",
+                self.wheel_profile_start_rad,
+                "must be a finite number",
+            ));
+        }
+        let max_dev = MAX_TREAD_DEVIATION_OF_RADIUS * r;
+        let a = self.wheel_polygon_amplitude_m;
+        if !(a.is_finite() && a.abs() <= max_dev) {
+            return Err(Error::invalid(
+                "wheel_polygon_amplitude_m",
+                a,
+                format!(
+                    "must be finite and at most {} of the wheel radius: |A| ≤ {} m",
+                    MAX_TREAD_DEVIATION_OF_RADIUS,
+                    max_dev.shown()
+                ),
+            ));
+        }
+        if a != 0.0 && self.wheel_polygon_order == 0 {
+            return Err(Error::invalid(
+                "wheel_polygon_order",
+                0.0,
+                "must be 1 or more with a wheel_polygon_amplitude_m (0 is no polygon)",
+            ));
+        }
+        if let Some(t) = self.wheel_profile_file.loaded("wheel_profile_file")? {
+            if let Some(i) = (0..t.len()).max_by(|&i, &j| t.y[i].abs().total_cmp(&t.y[j].abs())) {
+                if t.y[i].abs() + a.abs() > max_dev {
+                    return Err(t.error(
+                        "wheel_profile_file",
+                        Some(i),
+                        format!(
+                            "deviation too large: |Δr| = {} m (with the polygon's {} m) is more than {} of the wheel radius {} m",
+                            t.y[i].abs(),
+                            a.abs(),
+                            MAX_TREAD_DEVIATION_OF_RADIUS,
+                            r.shown()
+                        ),
+                    ));
+                }
+            }
+        }
+        self.rail_profile_file.loaded("rail_profile_file")?;
+        let (l, e, x0) = (self.rail_dip_length_m, self.rail_dip_depth_m, self.rail_dip_position_m);
+        if !(l.is_finite() && l >= 0.0) {
+            return Err(Error::invalid("rail_dip_length_m", l, "must be a finite number, 0 (none) or above"));
+        }
+        if !(e.is_finite() && e.abs() <= 0.05) {
+            return Err(Error::invalid("rail_dip_depth_m", e, "must be finite, within ±0.05 m (0 is none)"));
+        }
+        if !(x0.is_finite() && x0 >= 0.0) {
+            return Err(Error::invalid("rail_dip_position_m", x0, "must be a finite number, 0 or above"));
+        }
+        if l == 0.0 && e != 0.0 {
+            return Err(Error::invalid(
+                "rail_dip_length_m",
+                l,
+                "must be above 0 for a dip of non-zero rail_dip_depth_m",
+            ));
+        }
+        if l > 0.0 && e != 0.0 {
+            let rolled = self.speed_m_s * self.end_time_s();
+            if l > rolled {
+                return Err(Error::invalid(
+                    "rail_dip_length_m",
+                    l,
+                    format!("the dip is longer than the run: the wheel rolls {} m in it", shown_fixed(rolled, 4)),
+                ));
+            }
+            if x0 >= rolled {
+                return Err(Error::invalid(
+                    "rail_dip_position_m",
+                    x0,
+                    format!("the wheel never reaches the dip: it rolls {} m in the run", shown_fixed(rolled, 4)),
+                ));
+            }
+        }
+        let offset = self.rail_roughness_offset_db;
+        if !(offset.is_finite() && offset.abs() <= 60.0) {
+            return Err(Error::invalid("rail_roughness_offset_db", offset, "must be finite, within ±60 dB"));
+        }
+        if let RoughnessChoice::File(f) = &self.rail_roughness {
+            f.loaded("rail_roughness")?;
+        }
+        Ok(())
+    }
+
+    /// The tread's out-of-round outline: the profile, the polygon, both, or none.
+    fn outline(&self) -> Result<Option<Outline>> {
+        let table = self.wheel_profile_file.loaded("wheel_profile_file")?;
+        let polygon = self.wheel_polygon_order > 0 && self.wheel_polygon_amplitude_m != 0.0;
+        if table.is_none() && !polygon {
+            return Ok(None);
+        }
+        let (angles, values) = table.map_or((&[][..], &[][..]), |t| (&t.x[..], &t.y[..]));
+        let deviation = Deviation {
+            angles,
+            values,
+            order: if polygon { self.wheel_polygon_order } else { 0 },
+            amplitude_m: if polygon { self.wheel_polygon_amplitude_m } else { 0.0 },
+        };
+        Ok(Some(Outline::new(self.wheel_radius_m, &deviation, self.wheel_profile_start_rad)))
+    }
+
+    /// The rail's irregularity: profile, dip and roughness (band-limited for this run).
+    fn rail_irregularity(&self) -> Result<RailIrregularity> {
+        let profile = self.rail_profile_file.loaded("rail_profile_file")?.map(|t| Arc::new(t.clone()));
+        let dip = (self.rail_dip_length_m > 0.0 && self.rail_dip_depth_m != 0.0).then_some(Dip {
+            length_m: self.rail_dip_length_m,
+            depth_m: self.rail_dip_depth_m,
+            position_m: self.rail_dip_position_m,
+        });
+        let spectrum = match &self.rail_roughness {
+            RoughnessChoice::None => None,
+            RoughnessChoice::Iso3095 => Some(Spectrum::iso3095()),
+            RoughnessChoice::File(f) => {
+                let t = f.loaded("rail_roughness")?.expect("a file roughness names a file");
+                Some(Spectrum::from_table("rail_roughness", t)?)
+            }
+        };
+        let roughness = match spectrum {
+            None => None,
+            Some(spectrum) => {
+                let spec = RoughnessSpec {
+                    spectrum,
+                    offset_db: self.rail_roughness_offset_db,
+                    cnossos_filter: self.contact_filter == ContactFilter::Cnossos,
+                    seed: self.roughness_seed,
+                };
+                Some(Roughness::new(&spec, self.shortest_roughness_wavelength_m())?)
+            }
+        };
+        Ok(RailIrregularity { profile, dip, roughness })
+    }
+
+    /// The shortest roughness wavelength a run resolves (m): V / min(f_max, 1/(2Δt)). Shorter
+    /// wavelengths pass the contact above the Green's function's frequency cut or above the time
+    /// step's Nyquist frequency; they are left out rather than aliased.
+    pub fn shortest_roughness_wavelength_m(&self) -> f64 {
+        self.speed_m_s / self.green_max_frequency_hz.min(0.5 / self.time_step_s)
+    }
+}
+
+/// A wheel profile's angles: in [0, 2π), strictly increasing; a last row at 2π repeats the first
+/// (it is dropped when it does, refused when it does not: the table is periodic).
+fn check_wheel_profile(parameter: &str, t: &mut Table) -> Result<()> {
+    let two_pi = 2.0 * std::f64::consts::PI;
+    table::increasing(parameter, t, "angles")?;
+    if t.x[0] < 0.0 {
+        return Err(t.error(parameter, Some(0), format!("angle {} rad is below 0: the table covers [0, 2π)", t.x[0])));
+    }
+    let last = t.len() - 1;
+    if (t.x[last] - two_pi).abs() <= 1e-9 && last > 0 {
+        if t.x[0] != 0.0 || t.y[last] != t.y[0] {
+            return Err(t.error(
+                parameter,
+                Some(last),
+                format!(
+                    "not periodic: the row at 2π has Δr = {} m, but the table starts with Δr = {} m at {} rad",
+                    t.y[last], t.y[0], t.x[0]
+                ),
+            ));
+        }
+        t.x.pop();
+        t.y.pop();
+        t.lines.pop();
+    } else if t.x[last] >= two_pi {
+        return Err(t.error(
+            parameter,
+            Some(last),
+            format!("angle {} rad is 2π or beyond: the table covers [0, 2π) and repeats itself", t.x[last]),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -738,7 +1187,7 @@ mod parameter_table {
         for p in Case::PARAMETERS {
             assert!(!p.meaning().is_empty(), "{}", p.name);
             assert_eq!(p.kind == ParameterKind::Choice, !p.choices.is_empty(), "{}", p.name);
-            if let Value::String(s) = p.default_json() {
+            if let (Value::String(s), ParameterKind::Choice) = (p.default_json(), p.kind) {
                 assert!(p.choices.contains(&s.as_str()), "{}", p.name);
             }
         }
@@ -752,6 +1201,12 @@ mod parameter_table {
             "rail_model",
             "rail_shear_coefficient",
             "support",
+            "wheel_profile_file",
+            "wheel_polygon_order",
+            "rail_profile_file",
+            "rail_roughness",
+            "roughness_seed",
+            "contact_filter",
         ];
         assert_eq!(unitless, expected);
     }

@@ -45,6 +45,19 @@ pub enum Error {
         /// What is allowed instead.
         allowed: String,
     },
+    /// A table that a case parameter names by file (`wheel_profile_file`, `rail_profile_file`, a
+    /// `rail_roughness` band table) is missing, unreadable or wrong.
+    #[error("parameter `{parameter}`: file `{file}`{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    File {
+        /// The parameter that names the file.
+        parameter: String,
+        /// The file, as the case names it.
+        file: String,
+        /// The line at fault, from 1, when one is.
+        line: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
     /// A speed plan used for a run it was not made for (another speed, time step, horizon,
     /// frequency grid or track than its [`crate::PlanKey`]): its kernels would give another run's
     /// physics without any sign of it.
@@ -130,6 +143,7 @@ impl Error {
             Error::UnknownParameter { name, .. } => Some(name),
             Error::InvalidParameter { field, .. } => Some(field),
             Error::DuplicateKey { key, .. } => Some(key),
+            Error::File { parameter, .. } => Some(parameter),
             _ => None,
         }
     }
@@ -142,6 +156,7 @@ impl Error {
                 | Error::DuplicateKey { .. }
                 | Error::UnknownParameter { .. }
                 | Error::InvalidParameter { .. }
+                | Error::File { .. }
         )
     }
 }

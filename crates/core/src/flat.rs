@@ -11,12 +11,16 @@ pub enum FlatShape {
     Fresh,
     /// A perfect wheel.
     None,
+    /// The wheel's outline read from `wheel_profile_file` and rolled exactly
+    /// ([`crate::excitation::Outline`]); the flat's drop here is 0.
+    Profile,
 }
 
 crate::choice::choice_names! { FlatShape {
     Rounded => "rounded",
     Fresh => "fresh",
     None => "none",
+    Profile => "profile",
 } }
 
 /// A flat on a wheel of radius R, first met at `first_time_s` and then once a revolution.
@@ -102,6 +106,12 @@ impl Flat {
         Ok(Flat { shape, length_m, depth_m, wheel_radius_m, first_time_s })
     }
 
+    /// A wheel profile's flat: its span (the length R·Δθ of the arc holding every deviation,
+    /// which the summary's passages wait for) and its largest drop, both from the outline.
+    pub(crate) fn profile(span_m: f64, max_drop_m: f64, wheel_radius_m: f64, first_time_s: f64) -> Flat {
+        Flat { shape: FlatShape::Profile, length_m: span_m, depth_m: max_drop_m, wheel_radius_m, first_time_s }
+    }
+
     /// The depth of a fresh flat of length 2l on a wheel of radius R: R − sqrt(R² − l²).
     pub fn fresh_depth(radius_m: f64, length_m: f64) -> f64 {
         let l = 0.5 * length_m;
@@ -115,7 +125,7 @@ impl Flat {
             return 0.0;
         }
         match self.shape {
-            FlatShape::None => 0.0,
+            FlatShape::None | FlatShape::Profile => 0.0,
             FlatShape::Rounded => 0.5 * self.depth_m * (1.0 - (2.0 * std::f64::consts::PI * s / self.length_m).cos()),
             FlatShape::Fresh => {
                 // Pivot about the leading edge, then about the trailing edge.
@@ -138,7 +148,7 @@ impl Flat {
     /// assert!(!flat.clear_between(0.105, 0.28, 15.0));
     /// ```
     pub fn clear_between(&self, t0_s: f64, t1_s: f64, speed_m_s: f64) -> bool {
-        if self.shape == FlatShape::None {
+        if matches!(self.shape, FlatShape::None | FlatShape::Profile) {
             return true;
         }
         let (s0, s1) = (speed_m_s * (t0_s - self.first_time_s), speed_m_s * (t1_s - self.first_time_s));
@@ -158,7 +168,7 @@ impl Flat {
     /// The drop z_r (m) at time `t_s` for a wheel rolling at `speed_m_s`: passage k starts at
     /// `first_time_s + k·2πR/V`.
     pub fn drop_at(&self, t_s: f64, speed_m_s: f64) -> f64 {
-        if self.shape == FlatShape::None {
+        if matches!(self.shape, FlatShape::None | FlatShape::Profile) {
             return 0.0;
         }
         let rolled = speed_m_s * (t_s - self.first_time_s);

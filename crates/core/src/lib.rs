@@ -12,7 +12,7 @@
 //! nothing: the sweep driver and the binary do that.
 //!
 //! The stages are laid out as the physics flows: [`track`] (beam and foundation), [`vehicle`]
-//! (body, suspension, wheel), [`flat`] (the excitation), [`side`] (what each side tells the time
+//! (body, suspension, wheel), [`flat`] and [`excitation`] (the flat, the tread, the rail), [`side`] (what each side tells the time
 //! loop), [`solver`] (contact and time-stepping), [`solution`] (what a run reports). Above them,
 //! [`cache`] shares the Green's data and speed plans of many runs ([`GreenCache`], thread-safe, no
 //! threads of its own), so that any program embeds the engine without the sweep's Parquet or plots.
@@ -28,6 +28,7 @@ pub mod cache;
 pub mod case;
 mod choice;
 pub mod error;
+pub mod excitation;
 pub(crate) mod expfit;
 pub mod flat;
 pub mod json;
@@ -42,6 +43,7 @@ pub mod vehicle;
 pub use cache::GreenCache;
 pub use case::{Case, ParameterInfo, ParameterKind};
 pub use error::{Error, Result};
+pub use excitation::{Excitation, Outline, RailIrregularity};
 pub use flat::{Flat, FlatShape};
 pub use problem::{Method, Problem, RunLength, SolverMethod};
 pub use solution::{History, Solution, Summary};

@@ -1,5 +1,6 @@
 //! The problem (physics) and the method (numerical settings): two separate types, as in SciML.
 
+use crate::excitation::Excitation;
 use crate::flat::Flat;
 use crate::track::Track;
 use crate::vehicle::Vehicle;
@@ -26,7 +27,8 @@ impl RunLength {
     }
 }
 
-/// The physics of one run: vehicle, track, contact, flat and speed. All SI.
+/// The physics of one run: vehicle, track, contact, excitation (the flat, the tread, the rail)
+/// and speed. All SI.
 ///
 /// Invariant: built by [`crate::Case::resolve`], so every value is in its allowed range. The
 /// fields are private to the crate (read them with the accessors of the same names), so no other
@@ -39,8 +41,8 @@ pub struct Problem {
     pub(crate) track: Track,
     /// C_H (N/m^1.5).
     pub(crate) hertz_constant_n_m1_5: f64,
-    /// The wheel flat.
-    pub(crate) flat: Flat,
+    /// What excites the contact: the wheel's flat and tread, and the rail.
+    pub(crate) excitation: Excitation,
     /// V (m/s).
     pub(crate) speed_m_s: f64,
     /// How long the run lasts.
@@ -66,7 +68,12 @@ impl Problem {
 
     /// The wheel flat.
     pub fn flat(&self) -> &Flat {
-        &self.flat
+        &self.excitation.flat
+    }
+
+    /// What excites the contact: the wheel's flat and tread, and the rail.
+    pub fn excitation(&self) -> &Excitation {
+        &self.excitation
     }
 
     /// V (m/s).
@@ -83,12 +90,13 @@ impl Problem {
 impl Problem {
     /// One wheel revolution, 2πR/V (s): the time between flat passages.
     pub fn revolution_s(&self) -> f64 {
-        2.0 * std::f64::consts::PI * self.flat.wheel_radius_m / self.speed_m_s
+        2.0 * std::f64::consts::PI * self.flat().wheel_radius_m / self.speed_m_s
     }
 
     /// When the run ends (s).
     pub fn end_time_s(&self) -> f64 {
-        self.run.end_time_s(self.flat.first_time_s, self.revolution_s(), self.flat.length_m / self.speed_m_s)
+        let flat = self.flat();
+        self.run.end_time_s(flat.first_time_s, self.revolution_s(), flat.length_m / self.speed_m_s)
     }
 }
 

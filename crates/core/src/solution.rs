@@ -19,7 +19,7 @@ pub struct History {
     pub rail_displacement_m: Vec<f64>,
     /// z_r, the wheel's drop due to the flat (m).
     pub flat_drop_m: Vec<f64>,
-    /// z_δ = z_w − w − z_r, the Hertz deflection (m); negative when contact is lost.
+    /// z_δ = z_w − w − z_r + η, the Hertz deflection (m); negative when contact is lost.
     pub hertz_deflection_m: Vec<f64>,
     /// M = −EI ∂²w/∂x² at the contact (N·m), sagging positive: M > 0 under a downward load.
     pub rail_bending_moment_nm: Vec<f64>,
@@ -37,6 +37,9 @@ pub struct History {
     /// On discrete sleepers, the largest ballast force under any sleeper near the contact (N),
     /// positive in compression; NaN on the continuous foundation.
     pub sleeper_ballast_force_n: Vec<f64>,
+    /// η, the rail head's height at the contact (m), positive where the rail is higher: what the
+    /// wheel's contact saw (0 on a smooth rail).
+    pub rail_height_m: Vec<f64>,
 }
 
 impl History {
@@ -57,11 +60,12 @@ impl History {
             ("ballast_force_n_m", &self.ballast_force_n_m),
             ("rail_seat_force_n", &self.rail_seat_force_n),
             ("sleeper_ballast_force_n", &self.sleeper_ballast_force_n),
+            ("rail_height_m", &self.rail_height_m),
         ]
     }
 
-    /// The time loop's columns in the order t, P, z_w, z_b, w, z_r, δ (the loads come after it).
-    pub(crate) fn columns_mut(&mut self) -> [&mut Vec<f64>; 7] {
+    /// The time loop's columns in the order t, P, z_w, z_b, w, z_r, δ, η (the loads come after it).
+    pub(crate) fn columns_mut(&mut self) -> [&mut Vec<f64>; 8] {
         [
             &mut self.t_s,
             &mut self.contact_force_n,
@@ -70,6 +74,7 @@ impl History {
             &mut self.rail_displacement_m,
             &mut self.flat_drop_m,
             &mut self.hertz_deflection_m,
+            &mut self.rail_height_m,
         ]
     }
 }
@@ -151,6 +156,10 @@ summary_fields! {
         /// On discrete sleepers, the largest ballast force under any single sleeper over the steady
         /// passages (N); NaN (null in JSON) on the continuous foundation.
         pub peak_ballast_force_n: f64,
+        /// With rail roughness, the shortest wavelength of it that the run kept (m): the
+        /// realisation is band-limited to what the time step and the frequency cut resolve at the
+        /// run's speed (docs/irregularities.md); NaN (null in JSON) without roughness.
+        pub roughness_shortest_wavelength_m: f64,
     }
 }
 

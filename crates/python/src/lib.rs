@@ -91,6 +91,9 @@ fn build_case(case_text: Option<&str>, origin: Option<&str>, overrides: Option<&
         let map = value.as_object().ok_or_else(|| input("keyword parameters: expected an object"))?;
         case.apply(map).map_err(|e| core_err(None, e))?;
     }
+    // The files the case names, relative to the case file (or the working folder for a dict).
+    let base = origin.map(std::path::Path::new).map_or(std::path::Path::new("."), wheelflat_sweep::files::base_of);
+    wheelflat_sweep::files::load_case_files(&mut case, base).map_err(|e| core_err(origin, e))?;
     case.resolve().map_err(|e| core_err(origin, e))?;
     Ok(case)
 }
@@ -140,6 +143,7 @@ fn history_columns(history: History) -> Vec<(&'static str, Vec<f64>)> {
         ballast_force_n_m,
         rail_seat_force_n,
         sleeper_ballast_force_n,
+        rail_height_m,
     } = history;
     let columns = [
         ("t_s", t_s),
@@ -155,6 +159,7 @@ fn history_columns(history: History) -> Vec<(&'static str, Vec<f64>)> {
         ("ballast_force_n_m", ballast_force_n_m),
         ("rail_seat_force_n", rail_seat_force_n),
         ("sleeper_ballast_force_n", sleeper_ballast_force_n),
+        ("rail_height_m", rail_height_m),
     ];
     assert!(columns.iter().map(|(n, _)| *n).eq(names), "the history's columns in History::columns' order");
     columns.into()

@@ -29,6 +29,7 @@ pub mod columns;
 pub mod dataset;
 pub mod engine;
 pub mod error;
+pub mod files;
 pub mod job;
 pub mod limit;
 pub mod lock;

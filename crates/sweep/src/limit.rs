@@ -230,7 +230,7 @@ pub fn schema(limit: &Limit) -> Vec<(String, Kind)> {
     let mut s: Vec<(String, Kind)> = Case::NAMES
         .iter()
         .filter(|n| **n != limit.parameter)
-        .map(|n| (n.to_string(), if defaults.get(n).is_some_and(|v| v.is_string()) { Kind::Str } else { Kind::F64 }))
+        .map(|n| (n.to_string(), if crate::sweep::text_column(&defaults, n) { Kind::Str } else { Kind::F64 }))
         .collect();
     for name in [LIMIT_VALUE_COLUMN, EXCEEDED_VALUE_COLUMN, EVALUATIONS_COLUMN] {
         s.push((name.to_string(), Kind::F64));

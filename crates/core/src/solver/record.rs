@@ -19,13 +19,15 @@ pub(crate) struct Step {
     pub rail_m: f64,
     /// z_r (m).
     pub flat_drop_m: f64,
-    /// δ = z_w − w − z_r (m).
+    /// δ = z_w − w − z_r + η (m).
     pub hertz_deflection_m: f64,
+    /// η, the rail's height at the contact (m).
+    pub rail_height_m: f64,
 }
 
 impl Step {
-    /// The values in the order of `History::columns_mut`: t, P, z_w, z_b, w, z_r, δ.
-    pub(crate) fn in_column_order(self) -> [f64; 7] {
+    /// The values in the order of `History::columns_mut`: t, P, z_w, z_b, w, z_r, δ, η.
+    pub(crate) fn in_column_order(self) -> [f64; 8] {
         [
             self.t_s,
             self.contact_force_n,
@@ -34,6 +36,7 @@ impl Step {
             self.rail_m,
             self.flat_drop_m,
             self.hertz_deflection_m,
+            self.rail_height_m,
         ]
     }
 
@@ -48,6 +51,7 @@ impl Step {
             rail_m: at(self.rail_m, next.rail_m),
             flat_drop_m: at(self.flat_drop_m, next.flat_drop_m),
             hertz_deflection_m: at(self.hertz_deflection_m, next.hertz_deflection_m),
+            rail_height_m: at(self.rail_height_m, next.rail_height_m),
         }
     }
 }

@@ -33,5 +33,10 @@ pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], al
         dynamic_factor: peak_force_n / problem.vehicle.static_load_n,
         peak_rail_seat_force_n,
         peak_ballast_force_n,
+        roughness_shortest_wavelength_m: problem
+            .excitation
+            .rail()
+            .roughness()
+            .map_or(f64::NAN, |r| r.shortest_wavelength_m()),
     }
 }

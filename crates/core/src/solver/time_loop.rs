@@ -57,9 +57,10 @@ pub(crate) fn run<R: Record>(
             None => sides.predict(),
             Some((_, span)) => sides.predict_span(span),
         };
-        let zr = problem.flat.drop_at(t, v);
-        // δ = z_w − w − z_r = D − c·P.
-        let d = wheel.at_zero_force_m - rail.at_zero_force_m - zr;
+        // The wheel's drop, and the rail's height at the contact (at x = V·t).
+        let (zr, eta) = problem.excitation.at(t, v * t, v);
+        // δ = z_w − w − z_r + η = D − c·P.
+        let d = wheel.at_zero_force_m - rail.at_zero_force_m - zr + eta;
         let c = wheel.compliance_m_n + rail.compliance_m_n;
         if !(d.is_finite() && c.is_finite() && c > 0.0) {
             return Err(Error::Diverged {
@@ -93,11 +94,12 @@ pub(crate) fn run<R: Record>(
             rail_m: track.rail_m,
             flat_drop_m: zr,
             hertz_deflection_m: delta,
+            rail_height_m: eta,
         };
         // The nodes inside a span: P linear between its ends, as both sides took it; δ and the
         // displacements recorded as the straight line too (the vehicle's exact response to a
-        // linear force is not quite linear, but those nodes were never solved). z_r is 0 at both
-        // ends and in between (`span_fits`), so the line holds it exactly.
+        // linear force is not quite linear, but those nodes were never solved). z_r and η are 0 at
+        // both ends and in between (`span_fits`), so the line holds them exactly.
         for i in 1..len {
             record.push(last.between(now, i as f64 / len as f64, (n - 1 + i) as f64 * dt));
         }
@@ -150,12 +152,12 @@ fn span_fits<R: Record>(problem: &Problem, record: &R, idle: Idle, c: usize, qui
         return false;
     }
     let t = c as f64 * dt;
-    problem.flat.clear_between(t, t + (2 * m) as f64 * dt, problem.speed_m_s)
+    problem.excitation.quiet_between(t, t + (2 * m) as f64 * dt, problem.speed_m_s)
 }
 
 /// The passages' windows of a run of `n` samples.
 fn windows(problem: &Problem, dt: f64, n: usize) -> Windows {
-    let flat = &problem.flat;
+    let flat = problem.flat();
     Windows::new(n, dt, flat.first_time_s, problem.revolution_s(), flat.length_m / problem.speed_m_s)
 }
 

@@ -24,10 +24,10 @@ pub use crate::job::{check_same_run, chunk_points, chunks, shard_chunks, Parts, 
 pub use crate::study::metadata;
 use output::assemble;
 pub use output::{output_name, OutputWriter, ROW_GROUP_POINTS};
-pub use rows::schema;
 #[cfg(test)]
 pub(crate) use rows::test_rows;
 use rows::{row, rows_to_table};
+pub use rows::{schema, text_column};
 
 use crate::cache::{GreenCache, PrepareInParallel};
 use crate::columns;

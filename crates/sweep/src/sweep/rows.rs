@@ -6,13 +6,20 @@ use crate::table::{Kind, Table};
 use serde_json::{json, Value};
 use wheelflat_core::{Case, Summary};
 
+/// Whether a case parameter's column holds text: a choice, or a file's path (whose default is
+/// none, null).
+pub fn text_column(defaults: &Case, name: &str) -> bool {
+    defaults.get(name).is_some_and(|v| v.is_string())
+        || Case::PARAMETERS.iter().any(|p| p.name == name && p.kind == wheelflat_core::ParameterKind::Text)
+}
+
 /// The schema of a sweep's table: point, every case parameter (with `flat_passages` as the
 /// summary's count), the remaining summary fields, and status.
 pub fn schema() -> Vec<(String, Kind)> {
     let mut s = vec![(POINT_COLUMN.to_string(), Kind::F64)];
     let defaults = Case::default();
     for name in Case::NAMES {
-        let kind = if defaults.get(name).is_some_and(|v| v.is_string()) { Kind::Str } else { Kind::F64 };
+        let kind = if text_column(&defaults, name) { Kind::Str } else { Kind::F64 };
         s.push((name.to_string(), kind));
     }
     for name in Summary::NAMES {
