@@ -1010,7 +1010,7 @@ impl Case {
             ));
         }
         if let Some(t) = self.wheel_profile_file.loaded("wheel_profile_file")? {
-            if let Some(i) = (0..t.len()).max_by(|&i, &j| t.y[i].abs().total_cmp(&t.y[j].abs())) {
+            if let Some(i) = (0..t.len()).rev().max_by(|&i, &j| t.y[i].abs().total_cmp(&t.y[j].abs())) {
                 if t.y[i].abs() + a.abs() > max_dev {
                     return Err(t.error(
                         "wheel_profile_file",

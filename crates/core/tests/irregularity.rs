@@ -179,3 +179,247 @@ fn the_tread_acts_from_t_0_and_repeats_every_rolled_turn() {
         assert!((e.drop_at(t - period, v) - e.drop_at(t, v)).abs() < 1e-12);
     }
 }
+
+/// The reference's rows (tests/data/reference/irregularity/irregularity.csv) as (header, rows).
+fn reference_rows() -> (Vec<String>, Vec<Vec<String>>) {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/reference/irregularity/irregularity.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    let split = |l: &str| {
+        // Cells may be quoted (with commas inside).
+        let mut cells = Vec::new();
+        let (mut cur, mut quoted) = (String::new(), false);
+        for ch in l.chars() {
+            match ch {
+                '"' => quoted = !quoted,
+                ',' if !quoted => cells.push(std::mem::take(&mut cur)),
+                c => cur.push(c),
+            }
+        }
+        cells.push(cur);
+        cells
+    };
+    let header = split(lines.next().unwrap());
+    (header, lines.filter(|l| !l.is_empty()).map(split).collect())
+}
+
+/// Every row of the reference through the solver (the tables loaded as `simulate` loads them):
+/// the peaks within 2 %, the other fields within 3 % (rows with no flat: `max_force_n` over their
+/// window, [0.1 s, end), which is the summary's window from `first_flat_time_s` on).
+#[test]
+fn every_reference_row_through_the_solver() {
+    let (header, rows) = reference_rows();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name}"));
+    let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/reference/irregularity");
+    let mut worst: Vec<(String, String, f64)> = Vec::new();
+    for row in &rows {
+        let get = |name: &str| row[col(name)].clone();
+        let mut json = serde_json::Map::new();
+        for name in [
+            "speed_m_s",
+            "flat_length_m",
+            "flat_depth_m",
+            "wheel_profile_start_rad",
+            "wheel_polygon_order",
+            "wheel_polygon_amplitude_m",
+            "rail_dip_length_m",
+            "rail_dip_depth_m",
+            "rail_dip_position_m",
+            "rail_roughness_offset_db",
+            "roughness_seed",
+            "static_load_n",
+            "first_flat_time_s",
+            "flat_passages",
+            "duration_s",
+            "time_step_s",
+        ] {
+            if !get(name).is_empty() {
+                json.insert(name.into(), serde_json::json!(get(name).parse::<f64>().unwrap()));
+            }
+        }
+        for name in [
+            "flat_shape",
+            "wheel_profile_file",
+            "rail_profile_file",
+            "rail_roughness",
+            "contact_filter",
+            "vehicle_model",
+            "rail_model",
+            "support",
+        ] {
+            if !get(name).is_empty() {
+                json.insert(name.into(), serde_json::json!(get(name)));
+            }
+        }
+        let mut case = Case::from_json(&serde_json::Value::Object(json)).unwrap();
+        for (parameter, path) in case.files() {
+            let text = std::fs::read_to_string(base.join(&path)).unwrap();
+            case.load_file(parameter, &text).unwrap();
+        }
+        let (problem, method) = case.resolve().unwrap();
+        let s = wheelflat_core::solve(&problem, &method).unwrap().summary;
+        let with_flat = !get("flat_passages").is_empty();
+        let p0 = case.static_load_n;
+        let mut check = |field: &str, got: f64, tolerance: f64| {
+            let want: f64 = get(field).parse().unwrap();
+            // Relative, and for a force near 0 (a minimum at loss of contact) relative to P0.
+            let scale = if field.starts_with("min_force") { want.abs().max(p0) } else { want.abs() };
+            let err = (got - want) / scale;
+            println!("{:32} {:26} {got:14.6e} {want:14.6e} {:+.3}%", get("case"), field, 100.0 * err);
+            assert!(err.abs() <= tolerance, "{}: {field} = {got} vs {want} ({:+.3} %)", get("case"), 100.0 * err);
+            worst.push((get("group"), field.to_string(), err));
+        };
+        if with_flat {
+            check("peak_force_n", s.peak_force_n, 0.02);
+            check("first_impact_peak_n", s.first_impact_peak_n, 0.02);
+            check("max_force_n", s.max_force_n, 0.02);
+            check("min_force_n", s.min_force_n, 0.03);
+            check("peak_bending_moment_nm", s.peak_bending_moment_nm, 0.02);
+            check("peak_pad_force_n_m", s.peak_pad_force_n_m, 0.02);
+            check("peak_ballast_force_n_m", s.peak_ballast_force_n_m, 0.02);
+            let loss: f64 = get("loss_of_contact_s").parse().unwrap();
+            if loss > 0.0 {
+                check("loss_of_contact_s", s.loss_of_contact_s, 0.03);
+            }
+        } else {
+            check("max_force_n", s.max_force_n, 0.02);
+        }
+    }
+    let mut groups: Vec<String> = worst.iter().map(|w| w.0.clone()).collect();
+    groups.dedup();
+    for g in groups {
+        let w = worst.iter().filter(|w| w.0 == g).max_by(|a, b| a.2.abs().total_cmp(&b.2.abs())).unwrap();
+        println!("worst of {g}: {} {:+.3} %", w.1, 100.0 * w.2);
+    }
+}
+
+/// The error of loading `text` as the file of `parameter` in a case of `json`, or of resolving it.
+fn error_of(json: &str, parameter: &str, text: &str) -> String {
+    let mut case = Case::from_json_str(json).unwrap();
+    match case.load_file(parameter, text) {
+        Err(e) => e.to_string(),
+        Ok(()) => case.resolve().unwrap_err().to_string(),
+    }
+}
+
+#[test]
+fn bad_tables_and_parameters_are_refused_naming_the_file_the_line_and_the_fault() {
+    let wheel = r#"{"flat_shape": "profile", "wheel_profile_file": "w.csv"}"#;
+    let h = "angle_rad,radius_deviation_m\n";
+    assert_eq!(
+        error_of(wheel, "wheel_profile_file", &format!("{h}0,0\n0.2,-1e-4\n0.1,0\n")),
+        "parameter `wheel_profile_file`: file `w.csv`, line 4: angles out of order: 0.1 does not follow 0.2 (they must grow strictly)"
+    );
+    assert_eq!(
+        error_of(wheel, "wheel_profile_file", &format!("{h}0,0\n1,-1e-4\n6.283185307179586,-1e-5\n")),
+        "parameter `wheel_profile_file`: file `w.csv`, line 4: not periodic: the row at 2π has Δr = -0.00001 m, but the table starts with Δr = 0 m at 0 rad"
+    );
+    assert_eq!(
+        error_of(wheel, "wheel_profile_file", &format!("{h}0,0\n7,0\n")),
+        "parameter `wheel_profile_file`: file `w.csv`, line 3: angle 7 rad is 2π or beyond: the table covers [0, 2π) and repeats itself"
+    );
+    assert_eq!(
+        error_of(wheel, "wheel_profile_file", "angle,dr\n0,0\n"),
+        "parameter `wheel_profile_file`: file `w.csv`, line 1: expected the header `angle_rad,radius_deviation_m`, found `angle,dr`"
+    );
+    assert_eq!(
+        error_of(wheel, "wheel_profile_file", &format!("{h}0,0\n0.1,x\n")),
+        "parameter `wheel_profile_file`: file `w.csv`, line 3: expected two finite numbers (angle_rad,radius_deviation_m), found `0.1,x`"
+    );
+    let deep = table_text(100, |th| if th < 0.1 { -0.03 } else { 0.0 });
+    assert_eq!(
+        error_of(wheel, "wheel_profile_file", &deep),
+        "parameter `wheel_profile_file`: file `w.csv`, line 2: deviation too large: |Δr| = 0.03 m (with the polygon's 0 m) is more than 0.05 of the wheel radius 0.42 m"
+    );
+    let bands = r#"{"rail_roughness": "b.csv"}"#;
+    assert_eq!(
+        error_of(bands, "rail_roughness", "wavelength_m,level_db\n0.1,3\n0.07,2\n"),
+        "parameter `rail_roughness`: file `b.csv`, line 3: unknown band: wavelength 0.07 m is not a one-third-octave band centre 10^(-b/10) m (nominal, within 3 %) from 10 m to 0.8 mm"
+    );
+    let rail = r#"{"rail_profile_file": "r.csv"}"#;
+    assert_eq!(
+        error_of(rail, "rail_profile_file", "x_m,rail_height_m\n0,0\n1,1e-4\n1,0\n"),
+        "parameter `rail_profile_file`: file `r.csv`, line 4: positions out of order: 1 does not follow 1 (they must grow strictly)"
+    );
+    // Resolved before the file is loaded: the core reads no files.
+    let e = Case::from_json_str(rail).unwrap().resolve().unwrap_err().to_string();
+    assert!(e.starts_with("parameter `rail_profile_file`: file `r.csv`: the file was not loaded"), "{e}");
+    let refused = |json: &str| Case::from_json_str(json).unwrap().resolve().unwrap_err().to_string();
+    assert_eq!(
+        refused(r#"{"rail_dip_length_m": 30, "rail_dip_depth_m": 0.001, "duration_s": 1.0}"#),
+        "parameter `rail_dip_length_m` = 30.0: the dip is longer than the run: the wheel rolls 15.0000 m in it"
+    );
+    assert_eq!(
+        refused(r#"{"flat_shape": "profile"}"#),
+        "parameter `flat_shape` = profile: needs wheel_profile_file: the CSV of the tread's radius deviation"
+    );
+    assert_eq!(
+        refused(r#"{"wheel_polygon_amplitude_m": 1e-4}"#),
+        "parameter `wheel_polygon_order` = 0.0: must be 1 or more with a wheel_polygon_amplitude_m (0 is no polygon)"
+    );
+    assert_eq!(
+        Case::from_json_str(r#"{"roughness_seed": 1.5}"#).unwrap_err().to_string(),
+        "parameter `roughness_seed` = 1.5: expected a whole number from 0 to 9007199254740992"
+    );
+    assert_eq!(
+        Case::from_json_str(r#"{"contact_filter": "iso"}"#).unwrap_err().to_string(),
+        "parameter `contact_filter` = \"iso\": expected one of \"none\", \"cnossos\""
+    );
+}
+
+/// A rough rail through the solver: η in the history, the band limit in the summary, two seeds
+/// two rails, and the fast method (no idle spans on a rough rail) as the literal one.
+#[test]
+fn a_rough_rail_through_the_solver() {
+    let run = |extra: &str| {
+        let case = Case::from_json_str(&format!(r#"{{"flat_shape": "none", "duration_s": 0.3{extra}}}"#)).unwrap();
+        let (p, m) = case.resolve().unwrap();
+        (wheelflat_core::solve(&p, &m).unwrap(), p, m)
+    };
+    let (a, p, m) = run(r#", "rail_roughness": "iso3095", "speed_m_s": 40, "roughness_seed": 1"#);
+    // 40 m/s, Δt = 40 µs, f_max = 10 kHz: wavelengths from 4 mm up are kept.
+    let kept = a.summary.roughness_shortest_wavelength_m;
+    assert!((0.004..0.00401).contains(&kept), "{kept}");
+    let h = &a.history;
+    let i = h.t_s.len() / 2;
+    assert_eq!(h.rail_height_m[i], p.excitation().rail_height_at(40.0 * h.t_s[i]));
+    // δ = z_w − w − z_r + η at every node (to round-off).
+    let worst = (1..h.t_s.len())
+        .map(|i| {
+            let d = h.wheel_displacement_m[i] - h.rail_displacement_m[i] - h.flat_drop_m[i] + h.rail_height_m[i];
+            (d - h.hertz_deflection_m[i]).abs()
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-15, "{worst:e}");
+    let rms = (h.rail_height_m.iter().map(|x| x * x).sum::<f64>() / h.t_s.len() as f64).sqrt();
+    assert!(rms > 2e-6 && rms < 2e-5, "rms η {rms:e} m");
+    let (b, _, _) = run(r#", "rail_roughness": "iso3095", "speed_m_s": 40, "roughness_seed": 2"#);
+    assert!((a.summary.max_force_n - b.summary.max_force_n).abs() > 10.0, "two seeds, two rails");
+    let literal = wheelflat_core::solve(&p, &m.with_solver(wheelflat_core::SolverMethod::Literal)).unwrap();
+    let d = (literal.summary.max_force_n / a.summary.max_force_n - 1.0).abs();
+    assert!(d < 1e-4, "fast and literal differ by {d:e}");
+    // At 20 m/s every ISO 3095 band is resolved: the shortest line is in the 3.15 mm band.
+    let (c, _, _) = run(r#", "rail_roughness": "iso3095", "speed_m_s": 20"#);
+    assert!((0.00281..0.00283).contains(&c.summary.roughness_shortest_wavelength_m));
+    // A smooth rail says NaN.
+    assert!(run(r#", "rail_roughness": "none""#).0.summary.roughness_shortest_wavelength_m.is_nan());
+}
+
+#[test]
+fn a_dipped_weld_is_seen_at_the_contact_and_idle_spans_skip_only_the_smooth_rail() {
+    let case = Case::from_json_str(
+        r#"{"flat_shape": "none", "rail_dip_length_m": 0.5, "rail_dip_depth_m": 0.001, "rail_dip_position_m": 5, "speed_m_s": 20, "duration_s": 0.375}"#,
+    )
+    .unwrap();
+    let (p, m) = case.resolve().unwrap();
+    let e = p.excitation();
+    assert_eq!(e.rail_height_at(5.25), -0.001);
+    assert_eq!(e.rail_height_at(4.99), 0.0);
+    assert!(e.quiet_between(0.1, 0.2, 20.0) && !e.quiet_between(0.2, 0.26, 20.0));
+    let fast = wheelflat_core::solve(&p, &m).unwrap();
+    let literal = wheelflat_core::solve(&p, &m.with_solver(wheelflat_core::SolverMethod::Literal)).unwrap();
+    assert!(fast.solved_steps < literal.solved_steps, "the fast method skips the smooth rail before the weld");
+    let d = (literal.summary.max_force_n / fast.summary.max_force_n - 1.0).abs();
+    assert!(d < 1e-4, "{d:e}");
+}
