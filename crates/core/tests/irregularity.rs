@@ -423,3 +423,13 @@ fn a_dipped_weld_is_seen_at_the_contact_and_idle_spans_skip_only_the_smooth_rail
     let d = (literal.summary.max_force_n / fast.summary.max_force_n - 1.0).abs();
     assert!(d < 1e-4, "{d:e}");
 }
+
+#[test]
+fn the_bundled_spectrum_and_filter_are_the_reference_tables() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for (bundled, reference) in [("iso3095.csv", "spectrum.csv"), ("cnossos_contact_filter.csv", "contact_filter.csv")] {
+        let a = std::fs::read(root.join("src/excitation/data").join(bundled)).unwrap();
+        let b = std::fs::read(root.join("../../tests/data/reference/irregularity").join(reference)).unwrap();
+        assert_eq!(a, b, "{bundled} is a copy of {reference}");
+    }
+}
