@@ -427,9 +427,36 @@ fn a_dipped_weld_is_seen_at_the_contact_and_idle_spans_skip_only_the_smooth_rail
 #[test]
 fn the_bundled_spectrum_and_filter_are_the_reference_tables() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for (bundled, reference) in [("iso3095.csv", "spectrum.csv"), ("cnossos_contact_filter.csv", "contact_filter.csv")] {
+    for (bundled, reference) in [("iso3095.csv", "spectrum.csv"), ("cnossos_contact_filter.csv", "contact_filter.csv")]
+    {
         let a = std::fs::read(root.join("src/excitation/data").join(bundled)).unwrap();
         let b = std::fs::read(root.join("../../tests/data/reference/irregularity").join(reference)).unwrap();
         assert_eq!(a, b, "{bundled} is a copy of {reference}");
     }
+}
+
+/// A plan is per track and speed: the excitation is the problem's, so one cache serves every seed
+/// and never gives one seed's result for another's.
+#[test]
+fn one_cache_serves_every_seed_and_keeps_them_apart() {
+    let cache = wheelflat_core::GreenCache::new();
+    let run = |seed: u64| {
+        let json = format!(
+            r#"{{"flat_shape": "none", "rail_roughness": "iso3095", "duration_s": 0.25, "speed_m_s": 30, "roughness_seed": {seed}}}"#
+        );
+        let (p, m) = Case::from_json_str(&json).unwrap().resolve().unwrap();
+        let plan = cache.plan(&p, &m);
+        let s = wheelflat_core::solve_summary(&p, &m, &plan).unwrap();
+        let bits = |s: &wheelflat_core::Summary| s.values().map(f64::to_bits);
+        assert_eq!(
+            bits(&s),
+            bits(&wheelflat_core::solve(&p, &m).unwrap().summary),
+            "the cached plan gives the run's own result"
+        );
+        s
+    };
+    let (a, b, a2) = (run(11), run(12), run(11));
+    assert_eq!(cache.track_builds(), 1);
+    assert!(a.max_force_n != b.max_force_n && a.min_force_n != b.min_force_n);
+    assert_eq!(a.max_force_n.to_bits(), a2.max_force_n.to_bits());
 }

@@ -254,69 +254,81 @@ impl Roughness {
 fn synthesize(lines: &[Line]) -> Vec<f64> {
     let n = GRID_POINTS;
     let half = n / 2;
-    // X_m = C_m/2 for 0 < m < N/2 and X_{N−m} = conj(C_m)/2 (a real sequence's spectrum).
-    let mut x = vec![(0.0, 0.0); n];
-    for l in lines {
-        let (s, c) = l.phase_rad.sin_cos();
-        x[l.m] = (0.5 * l.amplitude_m * c, 0.5 * l.amplitude_m * s);
-        x[n - l.m] = (0.5 * l.amplitude_m * c, -0.5 * l.amplitude_m * s);
-    }
+    // The spectrum X of a real sequence: X_m = C_m/2 and X_{N−m} = conj(C_m)/2, C_m = a_m·e^{iφ_m}.
+    // Packed: Z_m = E_m + i·O_m with E_m = X_m + X_{m+N/2} and O_m = (X_m − X_{m+N/2})·w^m. Every
+    // line is below N/4, so each Z_m holds one of the two terms at most.
     let w = twiddles(n);
-    // Z_m = E_m + i·O_m, E_m = X_m + X_{m+N/2}, O_m = (X_m − X_{m+N/2})·w^m.
-    let mut z: Vec<(f64, f64)> = (0..half)
-        .map(|m| {
-            let (a, b) = (x[m], x[m + half]);
-            let e = (a.0 + b.0, a.1 + b.1);
-            let d = (a.0 - b.0, a.1 - b.1);
-            let o = (d.0 * w[m].0 - d.1 * w[m].1, d.0 * w[m].1 + d.1 * w[m].0);
-            (e.0 - o.1, e.1 + o.0)
-        })
-        .collect();
-    fft_inverse(&mut z);
-    let mut out = vec![0.0; n];
-    for (k, &(re, im)) in z.iter().enumerate() {
-        out[2 * k] = re;
-        out[2 * k + 1] = im;
+    let mut z = vec![(0.0, 0.0); half];
+    for l in lines {
+        debug_assert!(l.m > 0 && l.m < n / 4);
+        let (s, c) = l.phase_rad.sin_cos();
+        let (re, im) = (0.5 * l.amplitude_m * c, 0.5 * l.amplitude_m * s);
+        // X_m = C/2 at m: Z = a + i·a·w^m.
+        let (m, t) = (l.m, w[l.m]);
+        let aw = (re * t.0 - im * t.1, re * t.1 + im * t.0);
+        z[m] = (z[m].0 + re - aw.1, z[m].1 + im + aw.0);
+        // X_{m'+N/2} = conj(C)/2 at m' = N/2 − m: Z = b − i·b·w^{m'}.
+        let (m2, t2) = (half - l.m, w[half - l.m]);
+        let (bre, bim) = (re, -im);
+        let bw = (bre * t2.0 - bim * t2.1, bre * t2.1 + bim * t2.0);
+        z[m2] = (z[m2].0 + bre + bw.1, z[m2].1 + bim - bw.0);
+    }
+    let z = fft_inverse(z);
+    let mut out = Vec::with_capacity(n);
+    for &(re, im) in &z {
+        out.push(re);
+        out.push(im);
     }
     out
 }
 
-/// w^m = e^{2πi m/n} for m < n/2.
-fn twiddles(n: usize) -> Vec<(f64, f64)> {
-    (0..n / 2)
-        .map(|m| {
-            let (s, c) = (2.0 * PI * m as f64 / n as f64).sin_cos();
-            (c, s)
-        })
-        .collect()
+/// w^m = e^{2πi m/n} for m < n/2: computed once for the grid (n = [`GRID_POINTS`]), whose every
+/// other entry serves the half-size transform; other sizes (the tests') are computed afresh.
+fn twiddles(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
+    static GRID: OnceLock<Vec<(f64, f64)>> = OnceLock::new();
+    let make = |n: usize| -> Vec<(f64, f64)> {
+        (0..n / 2)
+            .map(|m| {
+                let (s, c) = (2.0 * PI * m as f64 / n as f64).sin_cos();
+                (c, s)
+            })
+            .collect()
+    };
+    if n == GRID_POINTS {
+        std::borrow::Cow::Borrowed(GRID.get_or_init(|| make(GRID_POINTS)))
+    } else {
+        std::borrow::Cow::Owned(make(n))
+    }
 }
 
-/// In place: z_k = Σ_m Z_m e^{+2πi m k/n} (unnormalised), n a power of two; iterative radix-2.
-pub(crate) fn fft_inverse(z: &mut [(f64, f64)]) {
-    let n = z.len();
-    assert!(n.is_power_of_two());
-    let bits = n.trailing_zeros();
-    for i in 0..n {
-        let j = i.reverse_bits() >> (usize::BITS - bits);
-        if j > i {
-            z.swap(i, j);
-        }
-    }
-    let w = twiddles(n);
-    let mut len = 2;
-    while len <= n {
-        let stride = n / len;
-        for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let t = w[k * stride];
-                let (a, b) = (z[start + k], z[start + k + len / 2]);
-                let bt = (b.0 * t.0 - b.1 * t.1, b.0 * t.1 + b.1 * t.0);
-                z[start + k] = (a.0 + bt.0, a.1 + bt.1);
-                z[start + k + len / 2] = (a.0 - bt.0, a.1 - bt.1);
+/// z_k = Σ_m Z_m·e^{+2πi m k/n} (unnormalised), n a power of two: a radix-2 Stockham transform
+/// (no bit reversal; every pass reads and writes in order, so it keeps to the cache).
+pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    let n_all = x.len();
+    assert!(n_all.is_power_of_two());
+    // The grid's table at a stride when the size divides it (the same values: the arguments
+    // 2π·(k·s)/N and 2π·k/n are the same binary fractions).
+    let (w, scale) =
+        if GRID_POINTS % n_all == 0 { (twiddles(GRID_POINTS), GRID_POINTS / n_all) } else { (twiddles(n_all), 1) };
+    let mut y = vec![(0.0, 0.0); n_all];
+    let (mut n, mut s) = (n_all, 1);
+    while n > 1 {
+        let m = n / 2;
+        for p in 0..m {
+            let t = w[p * s * scale];
+            for q in 0..s {
+                let a = x[q + s * p];
+                let b = x[q + s * (p + m)];
+                y[q + s * 2 * p] = (a.0 + b.0, a.1 + b.1);
+                let d = (a.0 - b.0, a.1 - b.1);
+                y[q + s * (2 * p + 1)] = (d.0 * t.0 - d.1 * t.1, d.0 * t.1 + d.1 * t.0);
             }
         }
-        len *= 2;
+        std::mem::swap(&mut x, &mut y);
+        n = m;
+        s *= 2;
     }
+    x
 }
 
 #[cfg(test)]
@@ -330,8 +342,7 @@ mod tests {
     /// The band levels of a grid, by a forward transform (the conjugate of the inverse).
     fn levels(grid: &[f64]) -> Vec<(i32, f64)> {
         let n = grid.len();
-        let mut z: Vec<(f64, f64)> = grid.iter().map(|&v| (v, 0.0)).collect();
-        fft_inverse(&mut z);
+        let z = fft_inverse(grid.iter().map(|&v| (v, 0.0)).collect());
         // X_m = conj(z_m)/N; a line of amplitude a has |X_m| = a/2: mean square 2|X_m|².
         let ms = |m: usize| 2.0 * (z[m].0 * z[m].0 + z[m].1 * z[m].1) / (n as f64 * n as f64);
         BANDS
