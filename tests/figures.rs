@@ -210,11 +210,18 @@ fn peaks_parquet_schema_and_threads() {
     // The schema: every case parameter, the summary fields, status; numbers f64, names strings.
     for name in wheelflat_core::Case::NAMES.iter().chain(wheelflat_core::Summary::NAMES.iter()) {
         let kind = a.schema().into_iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no column {name}")).1;
-        let expect = if ["vehicle_model", "flat_shape", "solver_method", "rail_model", "support"].contains(name) {
-            Kind::Str
-        } else {
-            Kind::F64
-        };
+        let names = [
+            "vehicle_model",
+            "flat_shape",
+            "solver_method",
+            "rail_model",
+            "support",
+            "wheel_profile_file",
+            "rail_profile_file",
+            "rail_roughness",
+            "contact_filter",
+        ];
+        let expect = if names.contains(name) { Kind::Str } else { Kind::F64 };
         assert_eq!(kind, expect, "{name}");
     }
     assert!(a.strs("status").unwrap().iter().all(|s| s == "ok"));

@@ -547,7 +547,7 @@ impl Case {
             }
             _ => Flat::new(c.flat_shape, c.flat_length_m, c.flat_depth(), c.wheel_radius_m, c.first_flat_time_s)?,
         };
-        let excitation = Excitation { flat, outline, rail: Arc::new(c.rail_irregularity()?) };
+        let excitation = Excitation { flat, outline, rail: Arc::new(c.rail_irregularity()?), contact_at_zero_m: 0.0 };
         let run = c.run_length();
         let problem = Problem {
             vehicle,

@@ -27,6 +27,8 @@ crate::choice::choice_names! { FlatShape {
 ///
 /// Invariant: 0 < 2l < 2πR and 0 < e < R (checked by [`Flat::new`] and [`crate::Case::resolve`],
 /// the only ways to one: the fields are private to the crate, read by accessors of the same names).
+/// For `profile`, 2l is the tread's span (up to 2πR) and e its outline's largest drop, which may
+/// be 0 or below for a tread with no dip; its drop is the outline's ([`crate::Excitation`]).
 ///
 /// ```
 /// use wheelflat_core::{Flat, FlatShape};

@@ -34,12 +34,20 @@ pub struct Excitation {
     pub(crate) outline: Option<Arc<Outline>>,
     /// The rail, shared.
     pub(crate) rail: Arc<RailIrregularity>,
+    /// The contact's position at t = 0 (m): 0 for the single wheel (x_c = V·t); a bogie's trailing
+    /// wheel, an axle spacing behind, has −a.
+    pub(crate) contact_at_zero_m: f64,
 }
 
 impl Excitation {
     /// The paper's flat alone on a smooth rail: exactly what [`Flat::drop_at`] computes.
     pub fn flat_only(flat: Flat) -> Excitation {
-        Excitation { flat, outline: None, rail: Arc::new(RailIrregularity::default()) }
+        Excitation { flat, outline: None, rail: Arc::new(RailIrregularity::default()), contact_at_zero_m: 0.0 }
+    }
+
+    /// The contact's position x_c (m) at `t_s`: its position at t = 0 plus V·t.
+    pub fn contact_position_m(&self, t_s: f64, speed_m_s: f64) -> f64 {
+        self.contact_at_zero_m + speed_m_s * t_s
     }
 
     /// The wheel's flat.
@@ -83,13 +91,17 @@ impl Excitation {
         (self.drop_at(t_s, speed_m_s), self.rail_height_at(x_m))
     }
 
-    /// Whether z_r and η are both exactly 0 all through [`t0_s`, `t1_s`], the contact at V·t.
+    /// Whether z_r and η are both exactly 0 all through [`t0_s`, `t1_s`], the contact at
+    /// [`Excitation::contact_position_m`].
     pub fn quiet_between(&self, t0_s: f64, t1_s: f64, speed_m_s: f64) -> bool {
         let flat = self.flat.shape == FlatShape::Profile || self.flat.clear_between(t0_s, t1_s, speed_m_s);
         let tread = self.outline.as_ref().is_none_or(|o| {
             let t = self.flat.first_time_s;
             o.round_between(speed_m_s * (t0_s - t), speed_m_s * (t1_s - t))
         });
-        flat && tread && self.rail.smooth_between(speed_m_s * t0_s, speed_m_s * t1_s)
+        flat && tread
+            && self
+                .rail
+                .smooth_between(self.contact_position_m(t0_s, speed_m_s), self.contact_position_m(t1_s, speed_m_s))
     }
 }

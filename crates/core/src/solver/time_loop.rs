@@ -57,7 +57,7 @@ pub(crate) fn run<R: Record>(
             None => sides.predict(),
             Some((_, span)) => sides.predict_span(span),
         };
-        // The wheel's drop, and the rail's height at the contact (at x = V·t).
+        // The wheel's drop, and the rail's height at the contact (x_c = V·t for the one wheel).
         let (zr, eta) = problem.excitation.at(t, v * t, v);
         // δ = z_w − w − z_r + η = D − c·P.
         let d = wheel.at_zero_force_m - rail.at_zero_force_m - zr + eta;
