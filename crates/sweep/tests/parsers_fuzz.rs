@@ -311,10 +311,13 @@ proptest! {
     }
 }
 
-/// The f64 parameters, any of which a valid grid may sweep.
+/// The f64 parameters, any of which a valid grid may sweep (the whole-number ones, such as
+/// `flat_passages` and `roughness_seed`, refuse the fractions and negatives generated here).
 fn numeric_names() -> Vec<&'static str> {
     let d = Case::default();
-    Case::NAMES.iter().copied().filter(|n| d.get(n).is_some_and(|v| v.is_number()) && *n != "flat_passages").collect()
+    let whole =
+        |n: &str| Case::PARAMETERS.iter().any(|p| p.name == n && p.kind == wheelflat_core::ParameterKind::Integer);
+    Case::NAMES.iter().copied().filter(|n| d.get(n).is_some_and(|v| v.is_number()) && !whole(n)).collect()
 }
 
 /// One axis of a valid grid: its spec and the values it must expand to.

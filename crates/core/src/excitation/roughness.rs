@@ -308,8 +308,11 @@ pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     assert!(n_all.is_power_of_two());
     // The grid's table at a stride when the size divides it (the same values: the arguments
     // 2π·(k·s)/N and 2π·k/n are the same binary fractions).
-    let (w, scale) =
-        if GRID_POINTS % n_all == 0 { (twiddles(GRID_POINTS), GRID_POINTS / n_all) } else { (twiddles(n_all), 1) };
+    let (w, scale) = if GRID_POINTS.is_multiple_of(n_all) {
+        (twiddles(GRID_POINTS), GRID_POINTS / n_all)
+    } else {
+        (twiddles(n_all), 1)
+    };
     let mut y = vec![(0.0, 0.0); n_all];
     let (mut n, mut s) = (n_all, 1);
     while n > 1 {
