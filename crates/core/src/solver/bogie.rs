@@ -24,6 +24,7 @@ use super::track_fast::FitSettings;
 use super::track_literal::{product_rule_taps, LiteralTrack};
 use super::{Idle, Side, SpanSide};
 use crate::error::{Error, Result, Shown};
+use crate::excitation::Excitation;
 use crate::problem::{BogieSetup, Method, Problem, SolverMethod};
 use crate::side::{Prediction, RailAt};
 use crate::solution::{refined_extreme, BogieHistory, History, Solution, Summary, Windows};
@@ -131,8 +132,16 @@ impl<T: Side<At = RailAt>> Side for Signed<T> {
 }
 
 /// Whether a span of `idle` from node `c` can be taken: as the one wheel's (see [`Idle`]), for
-/// both forces, and with the flat clear of the contact over this span and the next.
-fn span_fits(problem: &Problem, forces: [&[f64]; 2], idle: Idle, c: usize, quiet: usize, dt: f64) -> bool {
+/// both forces, and with both contacts' excitations quiet over this span and the next.
+fn span_fits(
+    problem: &Problem,
+    excitations: &[Excitation; 2],
+    forces: [&[f64]; 2],
+    idle: Idle,
+    c: usize,
+    quiet: usize,
+    dt: f64,
+) -> bool {
     let m = idle.span_steps;
     let p0 = problem.vehicle.static_load_n;
     if quiet < 2 * m {
@@ -141,7 +150,8 @@ fn span_fits(problem: &Problem, forces: [&[f64]; 2], idle: Idle, c: usize, quiet
     let smooth =
         forces.iter().all(|p| p[c] > 0.5 * p0 && idle.within((p[c] - 2.0 * p[c - m] + p[c - 2 * m]).abs() / 8.0, p0));
     let t = c as f64 * dt;
-    smooth && problem.flat.clear_between(t, t + (2 * m) as f64 * dt, problem.speed_m_s)
+    let t1 = t + (2 * m) as f64 * dt;
+    smooth && excitations.iter().all(|e| e.quiet_between(t, t1, problem.speed_m_s))
 }
 
 /// The tap sum of a kernel: its steady response per newton of a constant force (m/N).
@@ -234,6 +244,19 @@ fn run<T: SpanSide<At = RailAt>>(
     let wheel_static = [rail_static[0] + delta_static, rail_static[1] + delta_static];
     let frame_static = 0.5 * (wheel_static[0] + wheel_static[1]);
     let pitch_static = (wheel_static[0] - wheel_static[1]) / setup.bogie.axle_spacing_m;
+    // Each contact's excitation: the flat wheel's tread, the other wheel round, both on the one
+    // rail at their own positions (the trailing wheel a behind the leading one).
+    let at_zero = [0.0, -setup.bogie.axle_spacing_m];
+    let mut excitations = [problem.excitation.clone(), problem.excitation.clone()];
+    excitations[other].flat.shape = crate::flat::FlatShape::None;
+    excitations[other].outline = None;
+    for (e, x0) in excitations.iter_mut().zip(at_zero) {
+        e.contact_at_zero_m = x0;
+    }
+    let excite = |i: usize, t: f64| {
+        let e = &excitations[i];
+        e.at(t, e.contact_position_m(t, v), v)
+    };
 
     let end = problem.end_time_s();
     let steps = (end / dt - 1e-9).ceil() as usize;
@@ -250,8 +273,8 @@ fn run<T: SpanSide<At = RailAt>>(
     let (mut deflection, mut deflection_before) = ([delta_static; 2], [delta_static; 2]);
     let mut last_len = 1;
     // One node's recorded values: t, the two forces, the flat wheel's z, w, z_r and δ, then the
-    // other wheel's z and w, and the frame's bounce, pitch and the body.
-    let node = |t: f64, p: [f64; 2], z: &[f64], w: [f64; 2], zr: f64, delta: f64| -> [f64; 12] {
+    // other wheel's z and w, the frame's bounce, pitch, the body, and the flat wheel's η.
+    let node = |t: f64, p: [f64; 2], z: &[f64], w: [f64; 2], (zr, eta): (f64, f64), delta: f64| -> [f64; 13] {
         [
             t,
             p[flat],
@@ -265,9 +288,10 @@ fn run<T: SpanSide<At = RailAt>>(
             frame_static + z[bogie_dof::FRAME],
             pitch_static + z[bogie_dof::PITCH],
             frame_static + z[bogie_dof::BODY],
+            eta,
         ]
     };
-    let push = |h: &mut History, b: &mut BogieHistory, dev: &mut [Vec<f64>; 2], x: [f64; 12]| {
+    let push = |h: &mut History, b: &mut BogieHistory, dev: &mut [Vec<f64>; 2], x: [f64; 13]| {
         h.t_s.push(x[0]);
         h.contact_force_n.push(x[1]);
         b.other_wheel_contact_force_n.push(x[2]);
@@ -280,10 +304,11 @@ fn run<T: SpanSide<At = RailAt>>(
         b.bogie_displacement_m.push(x[9]);
         b.bogie_pitch_rad.push(x[10]);
         h.body_displacement_m.push(x[11]);
+        h.rail_height_m.push(x[12]);
         dev[flat].push(x[1] - p0);
         dev[other].push(x[2] - p0);
     };
-    let mut last = node(0.0, force, &[0.0; 5], [0.0; 2], problem.flat.drop_at(0.0, v), delta_static);
+    let mut last = node(0.0, force, &[0.0; 5], [0.0; 2], excite(flat, 0.0), delta_static);
     push(&mut h, &mut b, &mut dev_force, last);
     // Consecutive single steps on which both forces were smooth (see [`Idle`]).
     let mut quiet = 0;
@@ -292,7 +317,15 @@ fn run<T: SpanSide<At = RailAt>>(
     while n <= steps {
         let span = idle.filter(|idle| {
             n + idle.span_steps <= steps + 1
-                && span_fits(problem, [&h.contact_force_n, &b.other_wheel_contact_force_n], *idle, n - 1, quiet, dt)
+                && span_fits(
+                    problem,
+                    &excitations,
+                    [&h.contact_force_n, &b.other_wheel_contact_force_n],
+                    *idle,
+                    n - 1,
+                    quiet,
+                    dt,
+                )
         });
         let len = span.map_or(1, |idle| idle.span_steps);
         let t = (n - 1 + len) as f64 * dt;
@@ -308,14 +341,15 @@ fn run<T: SpanSide<At = RailAt>>(
                 [[tracks[0][0].predict(), tracks[0][1].predict()], [tracks[1][0].predict(), tracks[1][1].predict()]],
             )
         };
-        let zr = problem.flat.drop_at(t, v);
-        // δ_i = δ0 + z_i − w_i − z_r,i, with z_i and w_i affine in the next forces: D_i − Σ_k c_ik·P_k.
+        let excitation = [excite(0, t), excite(1, t)];
+        // δ_i = δ0 + z_i − w_i − z_r,i + η_i, with z_i and w_i affine in the next forces:
+        // D_i − Σ_k c_ik·P_k.
         let mut d = [0.0; 2];
         let mut c = [0.0; 4];
         for i in 0..2 {
-            let excitation = if i == flat { zr } else { 0.0 };
+            let (zr, eta) = excitation[i];
             let rail_free: f64 = (0..2).map(|k| pr[i][k].at_zero_force_m - pr[i][k].compliance_m_n * p0).sum();
-            d[i] = delta_static + pv.at_zero_force_m[i] - rail_free - excitation;
+            d[i] = delta_static + pv.at_zero_force_m[i] - rail_free - zr + eta;
             for k in 0..2 {
                 c[2 * i + k] = pv.compliance_m_n[(i, k)] + pr[i][k].compliance_m_n;
             }
@@ -352,12 +386,12 @@ fn run<T: SpanSide<At = RailAt>>(
         deflection_before = deflection;
         deflection = std::array::from_fn(|i| d[i] - c[2 * i] * force[0] - c[2 * i + 1] * force[1]);
         let delta = deflection[flat];
-        let now = node(t, force, z, w, zr, delta);
+        let now = node(t, force, z, w, excitation[flat], delta);
         // Inside a span the forces are linear, as both sides took them; the other values are
-        // recorded on the same line (those nodes were never solved), z_r is 0 throughout.
+        // recorded on the same line (those nodes were never solved), z_r and η are 0 throughout.
         for i in 1..len {
             let f = i as f64 / len as f64;
-            let mut x: [f64; 12] = std::array::from_fn(|k| last[k] + f * (now[k] - last[k]));
+            let mut x: [f64; 13] = std::array::from_fn(|k| last[k] + f * (now[k] - last[k]));
             x[0] = (n - 1 + i) as f64 * dt;
             push(&mut h, &mut b, &mut dev_force, x);
         }
@@ -380,9 +414,9 @@ fn run<T: SpanSide<At = RailAt>>(
     let windows = Windows::new(
         h.t_s.len(),
         dt,
-        problem.flat.first_time_s,
+        problem.flat().first_time_s,
         problem.revolution_s(),
-        problem.flat.length_m / problem.speed_m_s,
+        problem.flat().length_m / problem.speed_m_s,
     );
     // The loads at the flat wheel: its own force's and the other's (kernel 1 at the leading
     // wheel, 2 at the trailing one), on the deviations, plus P0 times both kernels' tap sums.

@@ -37,5 +37,10 @@ pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], al
         // A bogie's run sets these from its other wheel.
         other_wheel_peak_force_n: f64::NAN,
         other_wheel_min_force_n: f64::NAN,
+        roughness_shortest_wavelength_m: problem
+            .excitation
+            .rail()
+            .roughness()
+            .map_or(f64::NAN, |r| r.shortest_wavelength_m()),
     }
 }
