@@ -8,7 +8,7 @@
 use crate::error::{shown_fixed, Error, Result, Shown};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
-use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
+use crate::track::{Quadrature, Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
 use crate::vehicle::{Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 
@@ -144,6 +144,7 @@ choice_param!(FlatShape);
 choice_param!(SolverMethod);
 choice_param!(RailModel);
 choice_param!(SupportModel);
+choice_param!(Quadrature);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
@@ -258,10 +259,17 @@ case_params! {
     time_step_s: f64 = 4.0e-5 => "s",
     /// T, the track Green's function horizon (s).
     green_horizon_s: f64 = 0.06 => "s",
-    /// Upper limit of the inverse Fourier integral (Hz).
-    green_max_frequency_hz: f64 = 10_000.0 => "Hz",
+    /// Upper limit of the inverse Fourier integral (Hz); `None` means automatic: 20 kHz from
+    /// 30 m/s on with the `"corrected"` time quadrature on a continuous foundation, 10 kHz
+    /// otherwise (see docs/numerics.md).
+    green_max_frequency_hz: Option<f64> = None => "Hz",
     /// Frequency step of the inverse Fourier integral (Hz).
     green_frequency_step_hz: f64 = 10.0 => "Hz",
+    /// `"corrected"` (the track's kernels integrated exactly against the force's piecewise-linear
+    /// interpolation, and that interpolation's error corrected: see docs/numerics.md) or `"product"`
+    /// (the paper's product rule of the sampled kernels, the engine before 0.4.0: +0.5% on the peak
+    /// force at 40 m/s).
+    time_quadrature: Quadrature = Quadrature::Corrected => "",
     /// `"fast"` or `"literal"` (the paper's algorithm, kept as the reference).
     solver_method: SolverMethod = SolverMethod::Fast => "",
     /// `"euler"` (the paper's rail) or `"timoshenko"` (shear deformation and rotary inertia).
@@ -280,6 +288,16 @@ case_params! {
     /// x = 0 at t = 0 (m; discrete support).
     sleeper_offset_m: f64 = 0.0 => "m",
 }
+
+/// The automatic `green_max_frequency_hz` below [`AUTO_HIGH_SPEED_M_S`] (Hz): the paper's.
+pub const DEFAULT_MAX_FREQUENCY_HZ: f64 = 10_000.0;
+
+/// The automatic `green_max_frequency_hz` from [`AUTO_HIGH_SPEED_M_S`] on (Hz): see
+/// [`Case::max_frequency_hz`].
+pub const AUTO_MAX_FREQUENCY_HZ: f64 = 20_000.0;
+
+/// The speed from which the automatic `green_max_frequency_hz` is [`AUTO_MAX_FREQUENCY_HZ`] (m/s).
+pub const AUTO_HIGH_SPEED_M_S: f64 = 30.0;
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
 pub const DEFAULT_ROUNDED_FLAT_DEPTH_M: f64 = 0.0006;
@@ -339,7 +357,31 @@ impl Case {
         let mb = self.body_mass();
         c.body_mass_kg = if mb > 0.0 || self.vehicle_model == VehicleModel::Vehicle { Some(mb) } else { None };
         c.flat_depth_m = Some(self.flat_depth());
+        c.green_max_frequency_hz = Some(self.max_frequency_hz());
         c
+    }
+
+    /// f_max: the given value, or the automatic one ([`AUTO_MAX_FREQUENCY_HZ`] from
+    /// [`AUTO_HIGH_SPEED_M_S`] on, with the corrected time quadrature on a continuous foundation;
+    /// [`DEFAULT_MAX_FREQUENCY_HZ`] otherwise).
+    ///
+    /// Why: with the corrected quadrature the error left at Δt = 40 µs is the frequency cut's, and
+    /// it grows with the speed: on the paper's flat at 10 kHz +0.02% at 20 m/s, +0.03% at 30 m/s,
+    /// +0.12% at 35 m/s, +0.17% at 40 m/s against 40 kHz; at 20 kHz +0.04% at 40 m/s. The exact
+    /// taps need no Nyquist limit (each term is integrated, not sampled), so the frequency can rise
+    /// without the time step falling. The sleepers' kernels keep 10 kHz: their tabulation's cost
+    /// and the longest bay it allows ([`crate::track::discrete::max_spacing_m`]) depend on it.
+    pub fn max_frequency_hz(&self) -> f64 {
+        match self.green_max_frequency_hz {
+            Some(f) => f,
+            None if self.time_quadrature == Quadrature::Corrected
+                && self.support == SupportModel::Continuous
+                && self.speed_m_s >= AUTO_HIGH_SPEED_M_S =>
+            {
+                AUTO_MAX_FREQUENCY_HZ
+            }
+            None => DEFAULT_MAX_FREQUENCY_HZ,
+        }
     }
 
     /// Mb: the given value, or P0/g − Mw.
@@ -415,8 +457,9 @@ impl Case {
         let method = Method {
             time_step_s: c.time_step_s,
             green_horizon_s: c.green_horizon_s,
-            green_max_frequency_hz: c.green_max_frequency_hz,
+            green_max_frequency_hz: c.max_frequency_hz(),
             green_frequency_step_hz: c.green_frequency_step_hz,
+            time_quadrature: c.time_quadrature,
             solver: c.solver_method,
         };
         Ok((problem, method))
@@ -441,7 +484,7 @@ impl Case {
             ("duration_s", self.duration_s),
             ("time_step_s", self.time_step_s),
             ("green_horizon_s", self.green_horizon_s),
-            ("green_max_frequency_hz", self.green_max_frequency_hz),
+            ("green_max_frequency_hz", self.max_frequency_hz()),
             ("green_frequency_step_hz", self.green_frequency_step_hz),
             ("rail_shear_modulus_pa", self.rail_shear_modulus_pa),
             ("rail_shear_coefficient", self.rail_shear_coefficient),
@@ -530,12 +573,8 @@ impl Case {
             }
             // Past this spacing the Floquet solve over a bay loses its digits (track::discrete).
             let rail = self.rail();
-            let (e, i, m, f_max) = (
-                self.rail_youngs_modulus_pa,
-                self.rail_second_moment_m4,
-                self.rail_mass_kg_m,
-                self.green_max_frequency_hz,
-            );
+            let (e, i, m, f_max) =
+                (self.rail_youngs_modulus_pa, self.rail_second_moment_m4, self.rail_mass_kg_m, self.max_frequency_hz());
             let longest = crate::track::discrete::max_spacing_m(&rail, e, i, m, f_max);
             if d > longest {
                 return Err(crate::track::discrete::spacing_error(&rail, d, shortest, longest, f_max));
@@ -590,7 +629,7 @@ impl Case {
 
     fn validate_numerics(&self) -> Result<()> {
         let dt = self.time_step_s;
-        let f_max = self.green_max_frequency_hz;
+        let f_max = self.max_frequency_hz();
         let df = self.green_frequency_step_hz;
         if dt >= self.green_horizon_s {
             return Err(Error::invalid(
@@ -624,8 +663,11 @@ impl Case {
                 ),
             ));
         }
-        // Δt must resolve the highest frequency of the Green's function (Nyquist).
-        if dt > 0.5 / f_max * (1.0 + 1e-12) {
+        // Δt must resolve the highest frequency of the Green's function (Nyquist) when the kernels
+        // are sampled (the product rule; on sleepers, whose kernels keep it); the corrected
+        // quadrature integrates each term exactly, at any frequency.
+        let sampled = self.time_quadrature == Quadrature::Product || self.support == SupportModel::Discrete;
+        if sampled && dt > 0.5 / f_max * (1.0 + 1e-12) {
             return Err(Error::invalid(
                 "time_step_s",
                 dt,

@@ -47,7 +47,7 @@ pub use problem::{Method, Problem, RunLength, SolverMethod};
 pub use solution::{History, Solution, Summary};
 pub use solver::{solve, solve_moving, solve_planned, solve_summary, solve_with, PlanKey, SpeedPlan};
 pub use track::{
-    MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
+    MovingGreen, Quadrature, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
 };
 pub use vehicle::{Vehicle, VehicleModel};
 

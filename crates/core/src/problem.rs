@@ -1,7 +1,7 @@
 //! The problem (physics) and the method (numerical settings): two separate types, as in SciML.
 
 use crate::flat::Flat;
-use crate::track::Track;
+use crate::track::{Quadrature, Track};
 use crate::vehicle::Vehicle;
 
 /// How long a run lasts.
@@ -121,6 +121,8 @@ pub struct Method {
     pub(crate) green_max_frequency_hz: f64,
     /// Its frequency step (Hz).
     pub(crate) green_frequency_step_hz: f64,
+    /// How the kernels' convolution weights are computed.
+    pub(crate) time_quadrature: Quadrature,
     /// The time-stepping algorithm.
     pub(crate) solver: SolverMethod,
 }
@@ -151,6 +153,11 @@ impl Method {
     /// Its frequency step (Hz).
     pub fn green_frequency_step_hz(&self) -> f64 {
         self.green_frequency_step_hz
+    }
+
+    /// How the kernels' convolution weights are computed.
+    pub fn time_quadrature(&self) -> Quadrature {
+        self.time_quadrature
     }
 
     /// The time-stepping algorithm.

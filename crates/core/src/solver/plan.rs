@@ -2,7 +2,7 @@
 //! horizon) but not on the vehicle, the flat or the load, with the key it was made for
 //! ([`PlanKey`]), checked on every use.
 
-use super::loads::{FastLoads, LoadKernels};
+use super::loads::{FastLoads, LoadKernels, FAST_BAND_HZ, FAST_HEAD_S};
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
 use super::time_loop::Run;
@@ -10,7 +10,7 @@ use super::uniform::Uniform;
 use super::{track_discrete, track_fast};
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
-use crate::track::{MovingGreen, Track, TrackGreen};
+use crate::track::{MovingGreen, Quadrature, Response, Track, TrackGreen};
 
 /// Refuses Green's data made for another track or frequency grid than the run's: it would give
 /// another track's response without any sign of it.
@@ -53,6 +53,7 @@ pub struct PlanKey {
     pub(crate) green_horizon_s: f64,
     pub(crate) green_max_frequency_hz: f64,
     pub(crate) green_frequency_step_hz: f64,
+    pub(crate) time_quadrature: Quadrature,
     pub(crate) track: Track,
 }
 
@@ -66,6 +67,12 @@ impl PlanKey {
             green_horizon_s: method.green_horizon_s,
             green_max_frequency_hz: method.green_max_frequency_hz,
             green_frequency_step_hz: method.green_frequency_step_hz,
+            time_quadrature: match track_discrete::sleepers(&problem.track) {
+                // The kernels over a bay are tabulated by FFT and summed by the product rule
+                // whatever the setting.
+                Some(_) => Quadrature::Product,
+                None => method.time_quadrature,
+            },
             track: track_discrete::at_offset_zero(&problem.track),
         }
     }
@@ -90,6 +97,10 @@ impl PlanKey {
     pub fn green_frequency_step_hz(&self) -> f64 {
         self.green_frequency_step_hz
     }
+    /// How its kernels' taps are computed.
+    pub fn time_quadrature(&self) -> Quadrature {
+        self.time_quadrature
+    }
     /// The track, its sleepers (if any) at offset 0.
     pub fn track(&self) -> &Track {
         &self.track
@@ -111,6 +122,13 @@ impl PlanKey {
             if plan.to_bits() != run.to_bits() {
                 return Err(Error::PlanMismatch { field: field.to_string(), plan: plan.shown(), run: run.shown() });
             }
+        }
+        if self.time_quadrature != run.time_quadrature {
+            return Err(Error::PlanMismatch {
+                field: "time_quadrature".to_string(),
+                plan: self.time_quadrature.name().to_string(),
+                run: run.time_quadrature.name().to_string(),
+            });
         }
         if self.track != run.track {
             return Err(Error::PlanMismatch {
@@ -239,13 +257,19 @@ impl SpeedPlan {
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let settings = track_fast::FitSettings::for_track(&problem.track);
+        let q = method.time_quadrature;
         let model = ModelPlan::Uniform(match method.solver {
-            SolverMethod::Literal => Uniform { loads: Some(LoadKernels::new(green, v, dt, horizon)), fast_loads: None },
+            SolverMethod::Literal => Uniform {
+                loads: Some(load_kernels(green.moving_responses_with(q, &LOADS, v, dt, horizon))),
+                fast_loads: None,
+            },
             SolverMethod::Fast => {
-                Uniform { loads: None, fast_loads: Some(FastLoads::new(&LoadKernels::fast(green, v, dt, horizon))) }
+                let head = (FAST_HEAD_S / dt).round() as usize + 1;
+                let kernels = green.moving_responses_banded_with(q, &LOADS, v, dt, horizon, head, FAST_BAND_HZ);
+                Uniform { loads: None, fast_loads: Some(FastLoads::new(&load_kernels(kernels))) }
             }
         });
-        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving(v, dt, horizon), settings, model))
+        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving_with(q, v, dt, horizon), settings, model))
     }
 
     /// The plan of a run on discrete sleepers, around its kernels over a bay; its key is theirs
@@ -259,6 +283,7 @@ impl SpeedPlan {
             green_horizon_s: sleepers.horizon_s(),
             green_max_frequency_hz,
             green_frequency_step_hz,
+            time_quadrature: Quadrature::Product,
             track: *sleepers.track(),
         };
         let moving = discrete.above_sleeper();
@@ -311,6 +336,17 @@ impl SpeedPlan {
     pub fn fast_track(&self) -> &track_fast::FastTrack {
         self.kernel.fast_track()
     }
+}
+
+/// The four track loads in the order of [`LoadKernels`]' fields (as `loads.rs` computes them:
+/// [`LoadKernels::new`] and [`LoadKernels::fast`] are these for [`Quadrature::Product`]).
+const LOADS: [Response; 4] =
+    [Response::RailBendingMoment, Response::SleeperDisplacement, Response::PadForce, Response::BallastForce];
+
+/// The loads' kernels from [`LOADS`]' in order.
+fn load_kernels(kernels: Vec<MovingGreen>) -> LoadKernels {
+    let [moment, sleeper, pad, ballast]: [MovingGreen; 4] = kernels.try_into().expect("four loads");
+    LoadKernels { moment, sleeper, pad, ballast }
 }
 
 /// Runs the plan's track model for this run, once the plan's key is checked against it.

@@ -162,3 +162,120 @@ impl Idle {
         estimate_n <= self.tolerance * static_load_n
     }
 }
+
+/// A side's displacement at the contact, as [`Corrected`] reads and corrects it.
+pub(crate) trait AtContact: Copy {
+    /// The displacement at the contact (m).
+    fn contact_m(&self) -> f64;
+    /// The same with the displacement at the contact replaced.
+    fn with_contact_m(self, contact_m: f64) -> Self;
+}
+
+impl AtContact for RailAt {
+    fn contact_m(&self) -> f64 {
+        self.rail_m
+    }
+    fn with_contact_m(self, rail_m: f64) -> RailAt {
+        RailAt { rail_m }
+    }
+}
+
+impl AtContact for VehicleAt {
+    fn contact_m(&self) -> f64 {
+        self.wheel_m
+    }
+    fn with_contact_m(self, wheel_m: f64) -> VehicleAt {
+        VehicleAt { wheel_m, ..self }
+    }
+}
+
+/// A side whose displacement at the contact is corrected for the linear interpolation of the
+/// force between the nodes (the exact quadrature's second part).
+///
+/// Both sides convolve P taken linear in each step. Where P is smooth, P_lin − P =
+/// (Δt²/2)·u(1 − u)·P'' in a step (u its fraction), whose mean over the step is Δt²·P''/12, so a
+/// side's computed displacement is ũ = u + (Δt²/12)·(K∗P'') + O(Δt³) = u + (Δt²/12)·ü + O(Δt³)
+/// (K its impulse response; the derivatives of K∗P fall on P, which starts at rest). The
+/// correction subtracts that, with Δt²·ü_n from the side's own last four values by the
+/// second-order backward difference 2ũ_n − 5ũ_{n−1} + 4ũ_{n−2} − ũ_{n−3}:
+/// u*_n = (5/6)·ũ_n + (5ũ_{n−1} − 4ũ_{n−2} + ũ_{n−3})/12, still affine in P_n (its compliance
+/// times 5/6). What is left is of higher order, and the kinks of P where the contact is lost or
+/// regained.
+///
+/// The correction needs three nodes one step apart before the new one: after a span of idle
+/// rolling (where P is so smooth that ü·Δt²/12 is far below the span's own tolerance) it is off
+/// for the next three nodes.
+pub(crate) struct Corrected<S> {
+    pub(crate) side: S,
+    /// ũ_{n−3}, ũ_{n−2}, ũ_{n−1}: the uncorrected displacements at the last three nodes, one step
+    /// apart, the newest last; how many of them are known.
+    history: [f64; 3],
+    known: usize,
+}
+
+impl<S> Corrected<S> {
+    /// The side, corrected from its fourth node on.
+    pub(crate) fn new(side: S) -> Corrected<S> {
+        Corrected { side, history: [0.0; 3], known: 0 }
+    }
+
+    /// (5ũ_{n−1} − 4ũ_{n−2} + ũ_{n−3})/12, when all three are known.
+    fn carried(&self) -> Option<f64> {
+        let [a, b, c] = self.history;
+        (self.known == 3).then(|| (5.0 * c - 4.0 * b + a) / 12.0)
+    }
+
+    fn push(&mut self, u: f64) {
+        self.history = [self.history[1], self.history[2], u];
+        self.known = (self.known + 1).min(3);
+    }
+
+    fn corrected<A: AtContact>(&mut self, at: A) -> A {
+        let u = at.contact_m();
+        let out = match self.carried() {
+            Some(k) => at.with_contact_m(OWN_WEIGHT * u + k),
+            None => at,
+        };
+        self.push(u);
+        out
+    }
+}
+
+/// 5/6, the weight of the new node's own displacement in [`Corrected`].
+const OWN_WEIGHT: f64 = 5.0 / 6.0;
+
+impl<S: Side> Side for Corrected<S>
+where
+    S::At: AtContact,
+{
+    type At = S::At;
+    fn predict(&mut self) -> Prediction {
+        let p = self.side.predict();
+        match self.carried() {
+            Some(k) => Prediction {
+                at_zero_force_m: OWN_WEIGHT * p.at_zero_force_m + k,
+                compliance_m_n: OWN_WEIGHT * p.compliance_m_n,
+            },
+            None => p,
+        }
+    }
+    fn advance(&mut self, p: f64) -> S::At {
+        let at = self.side.advance(p);
+        self.corrected(at)
+    }
+}
+
+impl<S: SpanSide> SpanSide for Corrected<S>
+where
+    S::At: AtContact,
+{
+    fn predict_span(&mut self) -> Prediction {
+        self.side.predict_span()
+    }
+    fn advance_span(&mut self, p: f64) -> S::At {
+        let at = self.side.advance_span(p);
+        self.known = 0;
+        self.push(at.contact_m());
+        at
+    }
+}

@@ -38,11 +38,13 @@
 pub(crate) use super::loads::SleeperLoads;
 use super::loads::{Loads, Wanted};
 use super::model::check_tail;
+use super::sides::Corrected;
+use super::uniform::CorrectedLoads;
 use super::{run, AllLoads, ContactKernel, EveryNode, Prediction, RailAt, Record, Run, Side, TrackLoads, TrackModel};
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
-use crate::track::{MovingGreen, Sleepers, Support, Track};
+use crate::track::{MovingGreen, Quadrature, Sleepers, Support, Track};
 use crate::vehicle::GreenSum;
 use std::sync::{Arc, OnceLock};
 
@@ -216,7 +218,7 @@ impl DiscretePlan {
 
     /// The displacement kernel above a sleeper (row 0), as a [`MovingGreen`].
     pub fn above_sleeper(&self) -> MovingGreen {
-        MovingGreen { dt_s: self.dt_s, samples: self.displacement.row(0).to_vec() }
+        MovingGreen { dt_s: self.dt_s, samples: self.displacement.row(0).to_vec(), taps: None }
     }
 }
 
@@ -263,13 +265,24 @@ impl TrackModel for DiscretePlan {
         let placement = Placement::new(sleepers, problem.speed_m_s, dt);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
         let loads = OnSleepers { plan: self, placement, method: method.solver };
+        // The kernels over a bay keep the product rule; the force's interpolation is corrected
+        // as on the continuous foundation (`Quadrature::Corrected`).
+        let corrected = method.time_quadrature == Quadrature::Corrected;
         match method.solver {
             SolverMethod::Literal => {
                 let track = DiscreteLiteral::new(self, placement);
+                if corrected {
+                    let sides = EveryNode { track: Corrected::new(track), vehicle: Corrected::new(vehicle) };
+                    return run(problem, dt, sides, &CorrectedLoads(&loads));
+                }
                 run(problem, dt, EveryNode { track, vehicle }, &loads)
             }
             SolverMethod::Fast => {
                 let track = fft::DiscreteFast::new(self, placement);
+                if corrected {
+                    let sides = EveryNode { track: Corrected::new(track), vehicle: Corrected::new(vehicle) };
+                    return run(problem, dt, sides, &CorrectedLoads(&loads));
+                }
                 run(problem, dt, EveryNode { track, vehicle }, &loads)
             }
         }

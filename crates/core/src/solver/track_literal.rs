@@ -54,8 +54,12 @@ impl SpanWeights {
     }
 }
 
-/// The coefficients a_0..=a_{N+1} of the piecewise-linear product rule for samples h_0..=h_N.
+/// The coefficients a_0..=a_{N+1} of the piecewise-linear product rule for samples h_0..=h_N, or
+/// the kernel's own taps when it has them ([`crate::track::Quadrature::Corrected`]).
 pub(crate) fn product_rule_taps(moving: &MovingGreen) -> Vec<f64> {
+    if let Some(taps) = &moving.taps {
+        return taps.clone();
+    }
     let h = &moving.samples;
     let at = |j: isize| if j < 0 || j as usize >= h.len() { 0.0 } else { h[j as usize] };
     let d6 = moving.dt_s / 6.0;

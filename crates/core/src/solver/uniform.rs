@@ -3,15 +3,16 @@
 //! (`literal`) or by the fitted recursive form (`fast`), and its loads are the four kernels'
 //! convolutions after the loop.
 
-use super::loads::{FastLoads, LoadKernels, NoLoads, TrackLoads};
+use super::loads::{AllLoads, FastLoads, LoadKernels, NoLoads, TrackLoads, Wanted};
 use super::model::check_horizon;
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
-use super::sides::{EveryNode, Idle, WithSpans};
+use super::sides::{Corrected, EveryNode, Idle, WithSpans};
 use super::time_loop::{run, Run};
 use super::track_literal;
 use crate::error::{Error, Result};
 use crate::problem::{Method, Problem, SolverMethod};
+use crate::track::Quadrature;
 use crate::vehicle::{ExactStepper, GreenSum};
 
 /// A uniform track's loads: their full kernels (made for the literal method) or their spectra
@@ -41,6 +42,10 @@ impl TrackModel for Uniform {
                     }
                     (None, None) => &NoLoads,
                 };
+                if method.time_quadrature == Quadrature::Corrected {
+                    let sides = EveryNode { track: Corrected::new(track), vehicle: Corrected::new(vehicle) };
+                    return run(problem, dt, sides, &CorrectedLoads(loads));
+                }
                 run(problem, dt, EveryNode { track, vehicle }, loads)
             }
             SolverMethod::Fast => {
@@ -60,8 +65,51 @@ impl TrackModel for Uniform {
                     }
                     (None, None) => &NoLoads,
                 };
+                if method.time_quadrature == Quadrature::Corrected {
+                    let (track, vehicle) = (Corrected::new(track), Corrected::new(vehicle));
+                    return run(
+                        problem,
+                        dt,
+                        WithSpans { track, vehicle, idle: spans.then_some(idle) },
+                        &CorrectedLoads(loads),
+                    );
+                }
                 run(problem, dt, WithSpans { track, vehicle, idle: spans.then_some(idle) }, loads)
             }
         }
+    }
+}
+
+/// A model's loads with the linear interpolation of the force corrected ([`Quadrature::Corrected`]):
+/// each load convolved from P linear between the nodes is off by (Δt²/12)·ÿ where P is smooth (as
+/// the displacements are, [`super::sides::Corrected`]), so y*_n = ỹ_n − (ỹ_{n+1} − 2ỹ_n + ỹ_{n−1})/12,
+/// from the central second difference (the whole history is known after the loop). The loads are
+/// convolved from one step before the first wanted, so that every wanted step is corrected alike
+/// whatever that first step is (a sweep's summary and `simulate` agree; the step before is left
+/// computed); the last step is left as it is.
+pub(crate) struct CorrectedLoads<'a>(pub(crate) &'a dyn TrackLoads);
+
+impl TrackLoads for CorrectedLoads<'_> {
+    fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
+        let from = wanted.from.saturating_sub(1);
+        let mut all = self.0.convolve(p, Wanted { from, ..wanted });
+        let at = &mut all.at_contact;
+        for y in [&mut at.moment, &mut at.sleeper, &mut at.pad, &mut at.ballast] {
+            correct_interpolation(y, wanted.from);
+        }
+        all
+    }
+}
+
+/// y_n − (y_{n+1} − 2y_n + y_{n−1})/12 for `from.max(1) <= n < len − 1` (see [`CorrectedLoads`]).
+pub(crate) fn correct_interpolation(y: &mut [f64], from: usize) {
+    if y.len() < 3 {
+        return;
+    }
+    let mut before = y[from.max(1) - 1];
+    for n in from.max(1)..y.len() - 1 {
+        let own = y[n];
+        y[n] = own - (y[n + 1] - 2.0 * own + before) / 12.0;
+        before = own;
     }
 }

@@ -78,13 +78,88 @@ impl Response {
 }
 
 /// The moving-contact Green's function h(s) = g_w(Vs, 0, s) (eq. 20), sampled at s = jΔt for
-/// j = 0..=N with NΔt = T, the horizon (eq. 21); h is taken as zero beyond T.
+/// j = 0..=N with NΔt = T, the horizon (eq. 21); h is taken as zero beyond T. With
+/// [`Quadrature::Corrected`] it carries its convolution weights (taps) too.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MovingGreen {
     /// Δt (s).
     pub dt_s: f64,
-    /// h(jΔt) (m/(N·s)), j = 0..=N.
+    /// h(jΔt) (m/(N·s)), j = 0..=N. Empty for a kernel made for its taps only (the track loads'
+    /// kernels by [`Quadrature::Corrected`]: nothing reads their samples).
     pub samples: Vec<f64>,
+    /// The convolution weights a_0..=a_{N+1} (m/N per unit of h's unit·s) of the force's nodes,
+    /// y_n = Σ a_j P_{n−j}, when computed exactly from the wave terms ([`Quadrature::Corrected`]);
+    /// `None`: the product rule of the samples (the paper's, [`Quadrature::Product`]).
+    pub taps: Option<Vec<f64>>,
+}
+
+/// How the convolutions of eq. 22-23 are discretised in time (the `time_quadrature` parameter).
+/// The force is known at the nodes and taken linear between them either way.
+///
+/// - `Product` (the paper's eq. 23, the engine before 0.4.0): the kernel too is taken linear
+///   between its samples, a_j = Δt(h_{j−1} + 4h_j + h_{j+1})/6. The track's kernels are sharp at
+///   lag 0 (the rail's displacement rises as √s, the loads' kernels are sharper), and this is the
+///   largest error in Δt: +0.5% on the peak force at 40 m/s and Δt = 40 µs.
+/// - `Corrected` (the default), two parts:
+///   - exact taps: each wave term Re(c·e^(xs/Δt)), x = (λV + iω)Δt, integrated exactly against the
+///     nodes' hat functions: a_j = Δt·Re(c·zʲ·2(cosh x − 1)/x²) for j ≥ 1 and
+///     a_0 = Δt·Re(c·(eˣ − 1 − x)/x²), z = eˣ, summed over the terms by the same recurrence as
+///     the samples ([`TrackGreen::moving_with`]); at the horizon, as for the product rule, h falls
+///     linearly from h(T) to 0 over one step. The convolution of a piecewise-linear force is then
+///     exact (up to the frequency cut and the horizon);
+///   - the linear interpolation of the force corrected: its mean error in a step, Δt²·P''/12,
+///     makes every displacement and load off by (Δt²/12) times its own second derivative, which
+///     the solver subtracts (at the contact from each side's last values, for the loads after the
+///     loop from their central second differences).
+///
+///   On discrete sleepers the kernels over a bay keep the product rule (they are tabulated by
+///   FFT, not from wave terms); the correction of the force's interpolation applies there too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Quadrature {
+    /// Exact taps and the corrected interpolation of the force (the default).
+    Corrected,
+    /// The paper's product rule of the sampled kernel (the engine before 0.4.0).
+    Product,
+}
+
+crate::choice::choice_names! { Quadrature {
+    Corrected => "corrected",
+    Product => "product",
+} }
+
+/// 2(cosh x − 1)/x² = (sinh(x/2)/(x/2))²: ∫ hat(u)·e^(xu) du over −1 ≤ u ≤ 1.
+fn hat_interior(x: Complex64) -> Complex64 {
+    if x.norm() < 1e-4 {
+        1.0 + x * x / 12.0
+    } else {
+        let s = (0.5 * x).sinh() / (0.5 * x);
+        s * s
+    }
+}
+
+/// (eˣ − 1 − x)/x²: ∫₀¹ (1 − u)·e^(xu) du, the first node's half hat (its series Σ xᵏ/(k + 2)!
+/// near 0, where the difference cancels).
+fn hat_first(x: Complex64) -> Complex64 {
+    if x.norm() < 0.5 {
+        let (mut term, mut sum) = (Complex64::new(0.5, 0.0), Complex64::new(0.0, 0.0));
+        for k in 0..16 {
+            sum += term;
+            term = term * x / (k as f64 + 3.0);
+        }
+        sum
+    } else {
+        (x.exp() - 1.0 - x) / (x * x)
+    }
+}
+
+/// One set of terms of a kernel in [`TrackGreen::exact_taps`]: amplitudes (per term, the first
+/// `coef.len()` of `steps`), covering the lags `first..=first + n`, the term's value at lag
+/// `first + k` being Re(c·zᵏ).
+struct Part<'a> {
+    coef: &'a [Complex64],
+    steps: &'a Steps,
+    first: usize,
+    n: usize,
 }
 
 impl TrackGreen {
@@ -164,6 +239,78 @@ impl TrackGreen {
         self.sums(Kernel::detect(), &self.coef[Response::RailDisplacement.index()], &steps, n, dt_s)
     }
 
+    /// As [`TrackGreen::moving`] with the taps of `quadrature`: for [`Quadrature::Product`] exactly
+    /// [`TrackGreen::moving`]; for [`Quadrature::Corrected`] the same samples and the exact taps.
+    pub fn moving_with(&self, quadrature: Quadrature, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
+        let mut moving = self.moving(speed_m_s, dt_s, horizon_s);
+        if quadrature == Quadrature::Corrected {
+            let n = lags(dt_s, horizon_s);
+            let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+            let coef = &self.coef[Response::RailDisplacement.index()];
+            let mut taps = self.exact_taps(&[Part { coef, steps: &steps, first: 0, n }], n, dt_s);
+            if let Some((half, ratio)) = self.half_band(coef) {
+                let below = self.exact_taps(&[Part { coef: &half, steps: &steps, first: 0, n }], n, dt_s);
+                taps = self.extrapolated(taps, &below, ratio);
+            }
+            moving.taps = Some(taps);
+        }
+        moving
+    }
+
+    /// The amplitudes of the rail displacement's terms over the lower half of the band, the
+    /// trapezoid's end weight at its top, and the ratio of the band's top to that half's: what the
+    /// extrapolation of the frequency cut in [`TrackGreen::moving_with`] takes. `None` when the
+    /// band has too few frequencies to halve.
+    ///
+    /// The kernel's spectrum cut at f_max misses its sharp start's high frequencies; with the taps
+    /// integrated exactly that error falls as a power of f_max set by the receptance's
+    /// asymptote ([`crate::Rail::cut_order`]: f_max^(−3/2) for the Euler rail, whose point
+    /// receptance falls as ω^(−3/2), f_max^(−1) for the Timoshenko rail, ω^(−1)), the hats'
+    /// transforms adding ω^(−1). So the taps over the whole band and over its lower half give the
+    /// uncut taps by Richardson's extrapolation, a + (a − a_half)/(r^p − 1).
+    /// Richardson's extrapolation of the taps over the whole band from those over its lower
+    /// part (`ratio`: the whole band's top over the part's): a + (a − a_part)/(ratio^p − 1), p the
+    /// rail's [`crate::Rail::cut_order`].
+    fn extrapolated(&self, mut taps: Vec<f64>, below: &[f64], ratio: f64) -> Vec<f64> {
+        let weight = 1.0 / (ratio.powf(self.track.rail.cut_order()) - 1.0);
+        for (a, b) in taps.iter_mut().zip(below) {
+            *a += (*a - b) * weight;
+        }
+        taps
+    }
+
+    /// As [`TrackGreen::half_band`] for a load's amplitudes (tapered over the top [`LOAD_TAPER`]
+    /// of the band): the lower half's, which the band's taper leaves whole, tapered the same way
+    /// over the top of the half band. `None` for the rail displacement (no taper: its own
+    /// extrapolation is [`TrackGreen::moving_with`]'s).
+    fn load_half_band(&self, response: Response, coef: &[Complex64]) -> Option<(Vec<Complex64>, f64)> {
+        if response == Response::RailDisplacement {
+            return None;
+        }
+        let (mut half, ratio) = self.half_band(coef)?;
+        let top = self.max_frequency_hz / ratio;
+        let edge = (1.0 - LOAD_TAPER) * top;
+        for (i, c) in half.iter_mut().enumerate() {
+            let f = (i / 2) as f64 * self.frequency_step_hz;
+            if f > edge {
+                *c *= 0.5 * (1.0 + (std::f64::consts::PI * (f - edge) / (top - edge)).cos());
+            }
+        }
+        Some((half, ratio))
+    }
+
+    fn half_band(&self, coef: &[Complex64]) -> Option<(Vec<Complex64>, f64)> {
+        let m_max = coef.len() / 2 - 1;
+        let m_half = m_max / 2;
+        if m_half < 8 {
+            return None;
+        }
+        let mut half = coef[..2 * (m_half + 1)].to_vec();
+        half[2 * m_half] *= 0.5;
+        half[2 * m_half + 1] *= 0.5;
+        Some((half, m_max as f64 / m_half as f64))
+    }
+
     /// As [`TrackGreen::moving`], the moving-contact Green's functions of any [`Response`]s: the
     /// same recurrences with each response's amplitudes (the terms' step factors computed once).
     ///
@@ -199,6 +346,109 @@ impl TrackGreen {
                     }
                 }
                 moving
+            })
+            .collect()
+    }
+
+    /// As [`TrackGreen::moving_responses`] with the taps of `quadrature`: for
+    /// [`Quadrature::Product`] exactly [`TrackGreen::moving_responses`]; for [`Quadrature::Corrected`]
+    /// the exact taps of the same kernels (the e^(iωs) and e^(−iωs) sums, each integrated against
+    /// the hats), and no samples.
+    pub fn moving_responses_with(
+        &self,
+        quadrature: Quadrature,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+    ) -> Vec<MovingGreen> {
+        if quadrature == Quadrature::Product {
+            return self.moving_responses(responses, speed_m_s, dt_s, horizon_s);
+        }
+        let n = lags(dt_s, horizon_s);
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), n >= ANCHOR);
+        responses
+            .iter()
+            .map(|&r| {
+                let coef = &self.coef[r.index()];
+                let parts = |coef| {
+                    let mut parts = vec![Part { coef, steps: &steps, first: 0, n }];
+                    if r != Response::RailDisplacement {
+                        parts.push(Part { coef, steps: &mirror, first: 0, n });
+                    }
+                    parts
+                };
+                let taps = self.exact_taps(&parts(coef), n, dt_s);
+                let taps = match self.load_half_band(r, coef) {
+                    Some((half, ratio)) => self.extrapolated(taps, &self.exact_taps(&parts(&half), n, dt_s), ratio),
+                    None => taps,
+                };
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(taps) }
+            })
+            .collect()
+    }
+
+    /// As [`TrackGreen::moving_responses_banded`] with the taps of `quadrature`: for
+    /// [`Quadrature::Product`] exactly that; for [`Quadrature::Corrected`] the exact taps of the same
+    /// kernels (the head's terms up to lag `head` − 1, the banded tail's from lag `head` on), and
+    /// no samples.
+    #[allow(clippy::too_many_arguments)]
+    pub fn moving_responses_banded_with(
+        &self,
+        quadrature: Quadrature,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        head: usize,
+        band_hz: (f64, f64),
+    ) -> Vec<MovingGreen> {
+        if quadrature == Quadrature::Product {
+            return self.moving_responses_banded(responses, speed_m_s, dt_s, horizon_s, head, band_hz);
+        }
+        let n = lags(dt_s, horizon_s);
+        let head = head.clamp(1, n + 1);
+        let (lo, hi) = band_hz;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let band = self.omega.iter().take_while(|&&om| om < two_pi * hi).count();
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR);
+        let mirror_n = lags(dt_s, CAUSAL_SPAN_S.min(horizon_s)).min(head - 1);
+        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
+        let tail_n = n + 1 - head;
+        let t0 = head as f64 * dt_s;
+        let tail_steps = self.steps(speed_m_s, dt_s, 1.0, band, tail_n >= ANCHOR);
+        let shift: Vec<Complex64> = (0..band)
+            .map(|i| {
+                let f = self.omega[i] / two_pi;
+                let taper =
+                    if f <= lo { 1.0 } else { 0.5 * (1.0 + (std::f64::consts::PI * (f - lo) / (hi - lo)).cos()) };
+                taper * ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * t0).exp()
+            })
+            .collect();
+        responses
+            .iter()
+            .map(|&r| {
+                let coef = &self.coef[r.index()];
+                let tail: Vec<Complex64> = coef.iter().zip(&shift).map(|(c, s)| c * s).collect();
+                let parts = |coef| {
+                    let mut parts = vec![Part { coef, steps: &steps, first: 0, n: head - 1 }];
+                    if r != Response::RailDisplacement {
+                        parts.push(Part { coef, steps: &mirror, first: 0, n: mirror_n });
+                    }
+                    if tail_n > 0 {
+                        parts.push(Part { coef: &tail, steps: &tail_steps, first: head, n: tail_n - 1 });
+                    }
+                    parts
+                };
+                // The tail (below FAST_BAND_HZ, whatever f_max) is the same in both: only the head
+                // is extrapolated.
+                let taps = self.exact_taps(&parts(coef), n, dt_s);
+                let taps = match self.load_half_band(r, coef) {
+                    Some((half, ratio)) => self.extrapolated(taps, &self.exact_taps(&parts(&half), n, dt_s), ratio),
+                    None => taps,
+                };
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(taps) }
             })
             .collect()
     }
@@ -269,6 +519,7 @@ impl TrackGreen {
         let e = |i: usize| (self.lambda[i] * speed_m_s + Complex64::new(0.0, sign * self.omega[i])) * dt_s;
         Steps {
             z: (0..count).map(|i| e(i).exp()).collect(),
+            x: (0..count).map(e).collect(),
             anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
         }
     }
@@ -297,7 +548,39 @@ impl TrackGreen {
                 }
             }
         }
-        MovingGreen { dt_s, samples }
+        MovingGreen { dt_s, samples, taps: None }
+    }
+
+    /// The exact taps a_0..=a_{N+1} ([`Quadrature::Corrected`]) of the kernel that is the sum of `parts`
+    /// over the lags 0..=N: each part's hat integrals Δt·Re(c·F(x)·zᵏ) at its own lags (F the hat's
+    /// [`hat_interior`]), at lag 0 its half hat ([`hat_first`]) instead, and at lag N the half hat
+    /// before it plus the linear fall to 0 over the step after it (Δt·h(T)/3, and a_{N+1} = Δt·h(T)/6).
+    fn exact_taps(&self, parts: &[Part], n: usize, dt_s: f64) -> Vec<f64> {
+        let mut taps = vec![0.0; n + 2];
+        let mut h_end = 0.0;
+        for part in parts {
+            let x = &part.steps.x[..part.coef.len()];
+            let weighted: Vec<Complex64> = part.coef.iter().zip(x).map(|(c, x)| c * hat_interior(*x) * dt_s).collect();
+            let sums = self.sums(Kernel::detect(), &weighted, part.steps, part.n, dt_s).samples;
+            for (k, a) in sums.iter().enumerate() {
+                let j = part.first + k;
+                if j == 0 {
+                    taps[0] += dt_s * part.coef.iter().zip(x).map(|(c, x)| (c * hat_first(*x)).re).sum::<f64>();
+                } else if j == n {
+                    let k = k as f64;
+                    for (c, x) in part.coef.iter().zip(x) {
+                        let at = c * (x * k).exp();
+                        taps[n] += dt_s * (at * hat_first(-x)).re;
+                        h_end += at.re;
+                    }
+                } else {
+                    taps[j] += a;
+                }
+            }
+        }
+        taps[n] += dt_s * h_end / 3.0;
+        taps[n + 1] = dt_s * h_end / 6.0;
+        taps
     }
 }
 
@@ -306,9 +589,10 @@ pub(crate) fn lags(dt_s: f64, horizon_s: f64) -> usize {
     (horizon_s / dt_s + 1e-9).round() as usize
 }
 
-/// Each term's step factor z and, when the sums restart, z^ANCHOR.
+/// Each term's step factor z = eˣ, its exponent x and, when the sums restart, z^ANCHOR.
 struct Steps {
     z: Vec<Complex64>,
+    x: Vec<Complex64>,
     anchor: Vec<Complex64>,
 }
 
@@ -559,6 +843,9 @@ impl MovingGreen {
     /// the peak.
     pub fn tail_ratio(&self) -> f64 {
         let n = self.samples.len();
+        if n == 0 {
+            return f64::NAN;
+        }
         let tail = &self.samples[n - (n / 10).max(1)..];
         tail.iter().fold(0.0_f64, |m, x| m.max(x.abs())) / self.peak()
     }
