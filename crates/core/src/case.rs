@@ -790,6 +790,7 @@ mod parameter_table {
             "vehicle_model",
             "flat_shape",
             "flat_passages",
+            "time_quadrature",
             "solver_method",
             "rail_model",
             "rail_shear_coefficient",

@@ -264,15 +264,14 @@ impl TrackGreen {
     ///
     /// The kernel's spectrum cut at f_max misses its sharp start's high frequencies; with the taps
     /// integrated exactly that error falls as a power of f_max set by the receptance's
-    /// asymptote ([`crate::Rail::cut_order`]: f_max^(−3/2) for the Euler rail, whose point
-    /// receptance falls as ω^(−3/2), f_max^(−1) for the Timoshenko rail, ω^(−1)), the hats'
-    /// transforms adding ω^(−1). So the taps over the whole band and over its lower half give the
+    /// asymptote ([`TrackGreen::cut_order`]: f_max^(−3/2) for the Euler rail, whose point
+    /// receptance falls as ω^(−3/2), f_max^(−1) for the Timoshenko rail, ω^(−1)). So the taps over the whole band and over its lower half give the
     /// uncut taps by Richardson's extrapolation, a + (a − a_half)/(r^p − 1).
     /// Richardson's extrapolation of the taps over the whole band from those over its lower
     /// part (`ratio`: the whole band's top over the part's): a + (a − a_part)/(ratio^p − 1), p the
-    /// rail's [`crate::Rail::cut_order`].
+    /// [`TrackGreen::cut_order`].
     fn extrapolated(&self, mut taps: Vec<f64>, below: &[f64], ratio: f64) -> Vec<f64> {
-        let weight = 1.0 / (ratio.powf(self.track.rail.cut_order()) - 1.0);
+        let weight = 1.0 / (ratio.powf(self.cut_order()) - 1.0);
         for (a, b) in taps.iter_mut().zip(below) {
             *a += (*a - b) * weight;
         }
@@ -297,6 +296,19 @@ impl TrackGreen {
             }
         }
         Some((half, ratio))
+    }
+
+    /// p, how fast the error of cutting the kernels' spectra at f_max falls with f_max once their
+    /// taps are integrated exactly: as f_max^(−p), p the rate at which the point receptance falls
+    /// just above the band, log₂(|G(f_max)|/|G(2f_max)|): 3/2 for the Euler rail (the free beam's
+    /// ω^(−3/2)), about 1 for the Timoshenko rail (its shear wave's ω^(−1)). The missing part of a
+    /// tap is the integral of G against the hat's transform (which falls as ω^(−1) for the first
+    /// node's half hat) above f_max, hence f_max^(−p). Measured on the paper's flat at 38-40 m/s,
+    /// Δt = 40 µs, the peak force's changes from 10 to 20, 40 and 80 kHz fall by 2.9× (Euler) and
+    /// 2.0× (Timoshenko) per doubling, as 2^p says.
+    pub fn cut_order(&self) -> f64 {
+        let g = |f: f64| self.track.receptance(0.0, 2.0 * std::f64::consts::PI * f).norm();
+        (g(self.max_frequency_hz) / g(2.0 * self.max_frequency_hz)).log2()
     }
 
     fn half_band(&self, coef: &[Complex64]) -> Option<(Vec<Complex64>, f64)> {

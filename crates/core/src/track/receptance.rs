@@ -223,18 +223,3 @@ impl Track {
         load_n * kappa / (2.0 * k)
     }
 }
-
-impl Rail {
-    /// How fast the error of cutting the moving-contact kernel's spectrum at f_max falls with
-    /// f_max, once its taps are integrated exactly: as f_max^(−p), p = 3/2 for the Euler rail (its
-    /// point receptance falls as ω^(−3/2)) and 1 for the Timoshenko rail (ω^(−1), the shear
-    /// wave's), each with the hats' ω^(−1). Measured on the paper's flat at 38-40 m/s, Δt = 40 µs:
-    /// the peak force's steps from 10 to 20, 40 and 80 kHz fall by 2.9× (Euler) and 2.0× (Timoshenko)
-    /// per doubling, as 2^p says.
-    pub fn cut_order(&self) -> f64 {
-        match self {
-            Rail::Euler => 1.5,
-            Rail::Timoshenko(_) => 1.0,
-        }
-    }
-}
