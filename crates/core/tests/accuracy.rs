@@ -1,0 +1,94 @@
+//! The accuracy of the default numerics (issue 21 §2): a Δt and f_max refinement study of the peak
+//! force and the track loads' peaks, on the paper's flat, one flat passage per run.
+//!
+//! The reference is the corrected quadrature refined to Δt = 10 µs and f_max = 40 kHz; the study
+//! shows that it is converged (its last refinement moves every peak by far less than the target),
+//! that the defaults are within 0.1% of it at every speed tried for both rails and both methods,
+//! and that the paper's product rule at the paper's settings is not (which is why the default
+//! changed), while a run pinned to it keeps the engine 0.3.0's bits.
+
+use wheelflat_core::{solve, Case, Summary};
+
+fn summary(json: &str) -> Summary {
+    let (p, m) = Case::from_json_str(json).expect("valid case").resolve().expect("resolves");
+    solve(&p, &m).expect("solves").summary
+}
+
+/// The peaks the target is about: the force and the three loads at the contact.
+fn peaks(s: &Summary) -> [(&'static str, f64); 4] {
+    [
+        ("peak_force_n", s.peak_force_n),
+        ("peak_bending_moment_nm", s.peak_bending_moment_nm),
+        ("peak_pad_force_n_m", s.peak_pad_force_n_m),
+        ("peak_ballast_force_n_m", s.peak_ballast_force_n_m),
+    ]
+}
+
+/// The largest relative difference of the peaks, and which.
+fn worst(a: &Summary, b: &Summary) -> (f64, &'static str) {
+    peaks(a).iter().zip(peaks(b)).map(|((n, x), (_, y))| ((x / y - 1.0).abs(), *n)).fold((0.0, ""), |m, e| {
+        if e.0 > m.0 {
+            e
+        } else {
+            m
+        }
+    })
+}
+
+fn run(speed: f64, rail: &str, extra: &str) -> Summary {
+    summary(&format!(r#"{{"speed_m_s": {speed}, "flat_passages": 1, "rail_model": "{rail}"{extra}}}"#))
+}
+
+#[test]
+fn the_defaults_are_within_a_thousandth_of_the_converged_peaks() {
+    // Measured (worst of the four peaks, either method): Euler 0.002% at 10 m/s, 0.036% at 25 m/s,
+    // 0.057% at 40 m/s (the bending moment); Timoshenko 0.002%, 0.005%, 0.011%.
+    for rail in ["euler", "timoshenko"] {
+        for speed in [10.0, 25.0, 40.0] {
+            let fine = run(speed, rail, r#", "time_step_s": 1e-5, "green_max_frequency_hz": 40000"#);
+            // The reference is converged: from Δt = 20 µs at 20 kHz to 10 µs at 40 kHz every peak
+            // moves by at most 0.03% (measured 0.005-0.027%).
+            let half = run(speed, rail, r#", "time_step_s": 2e-5, "green_max_frequency_hz": 20000"#);
+            let (step, which) = worst(&half, &fine);
+            assert!(step < 3e-4, "{rail} {speed} m/s: the reference's last refinement moves {which} by {step:e}");
+            for method in ["fast", "literal"] {
+                let default = run(speed, rail, &format!(r#", "solver_method": "{method}""#));
+                let (error, which) = worst(&default, &fine);
+                println!("{rail} {speed} m/s {method}: {which} off by {:.4}%", 100.0 * error);
+                assert!(error < 1e-3, "{rail} {speed} m/s {method}: {which} off by {:.4}%", 100.0 * error);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_paper_product_rule_is_off_at_speed_and_pinned_keeps_its_bits() {
+    // The engine 0.3.0 at its defaults (the product rule, 40 µs, 10 kHz) at 40 m/s: its peak force
+    // as that engine printed it, bit for bit.
+    let pinned = run(40.0, "euler", r#", "time_quadrature": "product", "green_max_frequency_hz": 10000"#);
+    assert_eq!(pinned.peak_force_n, 298376.749431901);
+    assert_eq!(pinned.peak_bending_moment_nm, 29983.343715186464);
+    let fine = run(40.0, "euler", r#", "time_step_s": 1e-5, "green_max_frequency_hz": 40000"#);
+    // +0.82% on the force, +0.70% on the moment against the converged value.
+    let (error, which) = worst(&pinned, &fine);
+    assert!(error > 5e-3, "{which}: {error:e}");
+    // And the corrected quadrature with the old numbers pinned too (40 µs, 10 kHz) is within 0.05%.
+    let corrected = run(40.0, "euler", r#", "green_max_frequency_hz": 10000"#);
+    assert!((corrected.peak_force_n / fine.peak_force_n - 1.0).abs() < 5e-4);
+}
+
+#[test]
+fn each_part_of_the_corrected_quadrature_converges_faster_than_the_product_rule() {
+    // Δt alone at 10 kHz, 40 m/s: the product rule's error falls as Δt² (+0.81% at 40 µs), the
+    // corrected one's is already 0.003% at 40 µs (its Δt error is of higher order).
+    let at = |dt: f64, q: &str| {
+        run(40.0, "euler", &format!(r#", "time_step_s": {dt}, "green_max_frequency_hz": 10000, "time_quadrature": "{q}""#))
+            .peak_force_n
+    };
+    let (p40, p20, p10) = (at(4e-5, "product"), at(2e-5, "product"), at(1e-5, "product"));
+    let ratio = (p40 - p20) / (p20 - p10);
+    assert!((ratio - 4.0).abs() < 0.5, "product rule: second order in Δt, steps' ratio {ratio}");
+    let (c40, c10) = (at(4e-5, "corrected"), at(1e-5, "corrected"));
+    assert!((c40 / c10 - 1.0).abs() < 1e-4, "corrected: {c40} at 40 µs, {c10} at 10 µs");
+    assert!((p40 / p10 - 1.0).abs() > 3e-3, "product: {p40} at 40 µs, {p10} at 10 µs");
+}
