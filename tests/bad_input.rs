@@ -172,10 +172,16 @@ fn rows() -> Vec<Row> {
             Some("green_horizon_s"),
         ),
         case(
-            "time step too coarse for the frequency range",
-            r#"{"time_step_s": 6e-5, "green_max_frequency_hz": 10000}"#,
+            "time step too coarse for the frequency range (the product rule samples the kernel)",
+            r#"{"time_step_s": 6e-5, "green_max_frequency_hz": 10000, "time_quadrature": "product"}"#,
             "`time_step_s`",
             Some("1/(2·green_max_frequency_hz)"),
+        ),
+        case(
+            "unknown time quadrature",
+            r#"{"time_quadrature": "simpson"}"#,
+            "`time_quadrature`",
+            Some(r#""corrected", "product""#),
         ),
         case(
             "horizon equal to 1/df",
@@ -390,7 +396,7 @@ fn rows() -> Vec<Row> {
         ),
         study(
             "study: time step too coarse at one point",
-            r#"{"name": "a", "grid": {"time_step_s": [4e-5, 1e-4]}}"#,
+            r#"{"name": "a", "base": {"time_quadrature": "product"}, "grid": {"time_step_s": [4e-5, 1e-4]}}"#,
             "`time_step_s`",
             Some("1/(2·green_max_frequency_hz)"),
         ),

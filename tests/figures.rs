@@ -98,8 +98,9 @@ fn fig7_features_and_the_simulate_point() {
 fn fig8_pads_and_loads() {
     let dir = tempfile::tempdir().unwrap();
     let line = sweep(&study("fig8.json"), dir.path(), "2");
-    // Two pad stiffnesses: the track part is computed exactly twice.
-    assert!(line.contains("2 track Green's functions"), "{line}");
+    // Two pad stiffnesses, each on two frequency grids (the automatic f_max is 20 kHz from
+    // 30 m/s): the track part is computed exactly four times.
+    assert!(line.contains("4 track Green's functions"), "{line}");
     let (t, _) = read_parquet(&dir.path().join("peaks.parquet")).unwrap();
     let (load, pad) = (t.f64s("static_load_n").unwrap().to_vec(), t.f64s("pad_stiffness_n_m2").unwrap().to_vec());
     let c = |l: f64, k: f64| curve(&t, |r| load[r] == l && pad[r] == k);
@@ -210,7 +211,9 @@ fn peaks_parquet_schema_and_threads() {
     // The schema: every case parameter, the summary fields, status; numbers f64, names strings.
     for name in wheelflat_core::Case::NAMES.iter().chain(wheelflat_core::Summary::NAMES.iter()) {
         let kind = a.schema().into_iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no column {name}")).1;
-        let expect = if ["vehicle_model", "flat_shape", "solver_method", "rail_model", "support"].contains(name) {
+        let expect = if ["vehicle_model", "flat_shape", "time_quadrature", "solver_method", "rail_model", "support"]
+            .contains(name)
+        {
             Kind::Str
         } else {
             Kind::F64

@@ -196,7 +196,8 @@ fn the_track_part_is_computed_once_per_track() {
     .unwrap();
     let line = ok(&["sweep", &s(&study), "--out", &s(&dir.path().join("out")), "--quiet"]);
     assert!(line.contains("252 points, 0 failed"), "{line}");
-    assert!(line.contains(", 2 track Green's functions"), "{line}");
+    // Two pads, each on two frequency grids (the automatic f_max is 20 kHz from 30 m/s).
+    assert!(line.contains(", 4 track Green's functions"), "{line}");
 }
 
 #[test]

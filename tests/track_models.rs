@@ -107,8 +107,9 @@ fn shards_of_a_timoshenko_study_merge_into_the_single_run() {
     let single = dir.path().join("single");
     let line = ok(&["sweep", &s(&file), "--out", &s(&single), "--quiet"]);
     // Euler ignores the shear coefficient but the cache keys only what a rail model uses: one Euler
-    // track and two Timoshenko tracks.
-    assert!(line.contains(", 3 track Green's functions"), "{line}");
+    // track and two Timoshenko tracks, each on two frequency grids (the automatic f_max is 20 kHz
+    // at 30 m/s).
+    assert!(line.contains(", 6 track Green's functions"), "{line}");
     let out = dir.path().join("sharded");
     for k in 0..2 {
         ok(&["sweep", &s(&file), "--out", &s(&out), "--quiet", "--shard", &format!("{k}/2")]);

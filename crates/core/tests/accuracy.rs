@@ -82,8 +82,12 @@ fn each_part_of_the_corrected_quadrature_converges_faster_than_the_product_rule(
     // Δt alone at 10 kHz, 40 m/s: the product rule's error falls as Δt² (+0.81% at 40 µs), the
     // corrected one's is already 0.003% at 40 µs (its Δt error is of higher order).
     let at = |dt: f64, q: &str| {
-        run(40.0, "euler", &format!(r#", "time_step_s": {dt}, "green_max_frequency_hz": 10000, "time_quadrature": "{q}""#))
-            .peak_force_n
+        run(
+            40.0,
+            "euler",
+            &format!(r#", "time_step_s": {dt}, "green_max_frequency_hz": 10000, "time_quadrature": "{q}""#),
+        )
+        .peak_force_n
     };
     let (p40, p20, p10) = (at(4e-5, "product"), at(2e-5, "product"), at(1e-5, "product"));
     let ratio = (p40 - p20) / (p20 - p10);
