@@ -4,7 +4,7 @@
 
 use proptest::prelude::*;
 use serde_json::{Map, Value};
-use wheelflat_core::{Case, FlatShape, RailModel, SolverMethod, SupportModel, VehicleModel};
+use wheelflat_core::{Case, FlatShape, Quadrature, RailModel, SolverMethod, SupportModel, VehicleModel};
 use wheelflat_sweep::study::{Study, CHOOSE_KEYS, LIMIT_KEYS, MAP_KEYS, RANGE_KEYS, STUDY_KEYS};
 
 /// The keys of a study file and of its blocks (range, choose, limit, map), besides the case
@@ -21,8 +21,14 @@ fn study_keys() -> Vec<&'static str> {
 /// case's table must be one of these enums' (its default among its names): a new choice fails
 /// here until its enum is listed.
 fn choices() -> Vec<String> {
-    let enums: [&[&str]; 5] =
-        [&VehicleModel::NAMES, &FlatShape::NAMES, &SolverMethod::NAMES, &RailModel::NAMES, &SupportModel::NAMES];
+    let enums: [&[&str]; 6] = [
+        &VehicleModel::NAMES,
+        &FlatShape::NAMES,
+        &SolverMethod::NAMES,
+        &RailModel::NAMES,
+        &SupportModel::NAMES,
+        &Quadrature::NAMES,
+    ];
     let defaults = Case::default();
     let mut values: Vec<String> = Vec::new();
     for name in Case::NAMES {
