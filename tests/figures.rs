@@ -98,8 +98,9 @@ fn fig7_features_and_the_simulate_point() {
 fn fig8_pads_and_loads() {
     let dir = tempfile::tempdir().unwrap();
     let line = sweep(&study("fig8.json"), dir.path(), "2");
-    // Two pad stiffnesses: the track part is computed exactly twice.
-    assert!(line.contains("2 track Green's functions"), "{line}");
+    // Two pad stiffnesses, each on two frequency grids (the automatic f_max is 20 kHz from
+    // 30 m/s): the track part is computed exactly four times.
+    assert!(line.contains("4 track Green's functions"), "{line}");
     let (t, _) = read_parquet(&dir.path().join("peaks.parquet")).unwrap();
     let (load, pad) = (t.f64s("static_load_n").unwrap().to_vec(), t.f64s("pad_stiffness_n_m2").unwrap().to_vec());
     let c = |l: f64, k: f64| curve(&t, |r| load[r] == l && pad[r] == k);
@@ -221,6 +222,7 @@ fn peaks_parquet_schema_and_threads() {
             "rail_roughness",
             "contact_filter",
             "flat_wheel",
+            "time_quadrature",
         ];
         let expect = if names.contains(name) { Kind::Str } else { Kind::F64 };
         assert_eq!(kind, expect, "{name}");

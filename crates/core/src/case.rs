@@ -12,7 +12,7 @@ use crate::excitation::tread::{Deviation, Outline};
 use crate::excitation::{Dip, Excitation, RailIrregularity};
 use crate::flat::{Flat, FlatShape};
 use crate::problem::{Method, Problem, RunLength, SolverMethod};
-use crate::track::{Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
+use crate::track::{Quadrature, Rail, RailModel, Sleepers, Support, SupportModel, Timoshenko, Track};
 use crate::vehicle::{Bogie, FlatWheel, Vehicle, VehicleModel};
 use serde_json::{Map, Value};
 use std::sync::Arc;
@@ -253,6 +253,7 @@ choice_param!(RailModel);
 choice_param!(SupportModel);
 choice_param!(FlatWheel);
 choice_param!(ContactFilter);
+choice_param!(Quadrature);
 
 /// Declares the case struct, its defaults and name-based access from one list.
 macro_rules! case_params {
@@ -371,11 +372,18 @@ case_params! {
     /// T, the track Green's function horizon (s); null (the default) chooses it from the track,
     /// automatically: 0.06 s for the paper's track (docs/numerics.md#the-horizon-chosen-from-the-track).
     green_horizon_s: Option<f64> = None => "s",
-    /// Upper limit of the inverse Fourier integral (Hz).
-    green_max_frequency_hz: f64 = 10_000.0 => "Hz",
+    /// Upper limit of the inverse Fourier integral (Hz); `None` means automatic: 20 kHz from
+    /// 30 m/s on with the `"corrected"` time quadrature on a continuous foundation, 10 kHz
+    /// otherwise (see docs/numerics.md).
+    green_max_frequency_hz: Option<f64> = None => "Hz",
     /// Frequency step of the inverse Fourier integral (Hz); null (the default) derives it from the
     /// horizon, automatically: 0.6/T, at most 10 Hz, dividing `green_max_frequency_hz`.
     green_frequency_step_hz: Option<f64> = None => "Hz",
+    /// `"corrected"` (the track's kernels integrated exactly against the force's piecewise-linear
+    /// interpolation, and that interpolation's error corrected: see docs/numerics.md) or `"product"`
+    /// (the paper's product rule of the sampled kernels, the engine before 0.4.0: +0.5% on the peak
+    /// force at 40 m/s).
+    time_quadrature: Quadrature = Quadrature::Corrected => "",
     /// `"fast"` or `"literal"` (the paper's algorithm, kept as the reference).
     solver_method: SolverMethod = SolverMethod::Fast => "",
     /// `"euler"` (the paper's rail) or `"timoshenko"` (shear deformation and rotary inertia).
@@ -437,6 +445,16 @@ case_params! {
     /// `"none"` or `"cnossos"` (the CNOSSOS-EU contact filter for 100 kN, on the band levels).
     contact_filter: ContactFilter = ContactFilter::None => "",
 }
+
+/// The automatic `green_max_frequency_hz` below [`AUTO_HIGH_SPEED_M_S`] (Hz): the paper's.
+pub const DEFAULT_MAX_FREQUENCY_HZ: f64 = 10_000.0;
+
+/// The automatic `green_max_frequency_hz` from [`AUTO_HIGH_SPEED_M_S`] on (Hz): see
+/// [`Case::max_frequency_hz`].
+pub const AUTO_MAX_FREQUENCY_HZ: f64 = 20_000.0;
+
+/// The speed from which the automatic `green_max_frequency_hz` is [`AUTO_MAX_FREQUENCY_HZ`] (m/s).
+pub const AUTO_HIGH_SPEED_M_S: f64 = 30.0;
 
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
 pub const DEFAULT_ROUNDED_FLAT_DEPTH_M: f64 = 0.0006;
@@ -503,7 +521,31 @@ impl Case {
             c.green_horizon_s = Some(t);
             c.green_frequency_step_hz = Some(df);
         }
+        c.green_max_frequency_hz = Some(self.max_frequency_hz());
         c
+    }
+
+    /// f_max: the given value, or the automatic one ([`AUTO_MAX_FREQUENCY_HZ`] from
+    /// [`AUTO_HIGH_SPEED_M_S`] on, with the corrected time quadrature on a continuous foundation;
+    /// [`DEFAULT_MAX_FREQUENCY_HZ`] otherwise).
+    ///
+    /// Why: with the corrected quadrature the error left at Δt = 40 µs is the frequency cut's, and
+    /// it grows with the speed: on the paper's flat at 10 kHz +0.02% at 20 m/s, +0.03% at 30 m/s,
+    /// +0.12% at 35 m/s, +0.17% at 40 m/s against 40 kHz; at 20 kHz +0.04% at 40 m/s. The exact
+    /// taps need no Nyquist limit (each term is integrated, not sampled), so the frequency can rise
+    /// without the time step falling. The sleepers' kernels keep 10 kHz: their tabulation's cost
+    /// and the longest bay it allows ([`crate::track::discrete::max_spacing_m`]) depend on it.
+    pub fn max_frequency_hz(&self) -> f64 {
+        match self.green_max_frequency_hz {
+            Some(f) => f,
+            None if self.time_quadrature == Quadrature::Corrected
+                && self.support == SupportModel::Continuous
+                && self.speed_m_s >= AUTO_HIGH_SPEED_M_S =>
+            {
+                AUTO_MAX_FREQUENCY_HZ
+            }
+            None => DEFAULT_MAX_FREQUENCY_HZ,
+        }
     }
 
     /// Mb: the given value, or P0/g − Mw (for the bogie 2·P0/g − 2·Mw − Mf, its share on this
@@ -582,7 +624,7 @@ impl Case {
     ///
     /// Errors: no automatic horizon holds for the track (`green_horizon_s`), or the probe's own.
     pub fn green_settings(&self) -> Result<(f64, f64)> {
-        let f_max = self.green_max_frequency_hz;
+        let f_max = self.max_frequency_hz();
         let horizon = match self.green_horizon_s {
             Some(t) => t,
             None => crate::numerics::automatic_horizon(&self.track(), f_max)?.green_horizon_s,
@@ -634,8 +676,9 @@ impl Case {
         let method = Method {
             time_step_s: c.time_step_s,
             green_horizon_s,
-            green_max_frequency_hz: c.green_max_frequency_hz,
+            green_max_frequency_hz: c.max_frequency_hz(),
             green_frequency_step_hz,
+            time_quadrature: c.time_quadrature,
             solver: c.solver_method,
         };
         Ok((problem, method))
@@ -659,7 +702,7 @@ impl Case {
             ("flat_length_m", self.flat_length_m),
             ("duration_s", self.duration_s),
             ("time_step_s", self.time_step_s),
-            ("green_max_frequency_hz", self.green_max_frequency_hz),
+            ("green_max_frequency_hz", self.max_frequency_hz()),
             ("rail_shear_modulus_pa", self.rail_shear_modulus_pa),
             ("rail_shear_coefficient", self.rail_shear_coefficient),
             ("rail_density_kg_m3", self.rail_density_kg_m3),
@@ -810,12 +853,8 @@ impl Case {
             }
             // Past this spacing the Floquet solve over a bay loses its digits (track::discrete).
             let rail = self.rail();
-            let (e, i, m, f_max) = (
-                self.rail_youngs_modulus_pa,
-                self.rail_second_moment_m4,
-                self.rail_mass_kg_m,
-                self.green_max_frequency_hz,
-            );
+            let (e, i, m, f_max) =
+                (self.rail_youngs_modulus_pa, self.rail_second_moment_m4, self.rail_mass_kg_m, self.max_frequency_hz());
             let longest = crate::track::discrete::max_spacing_m(&rail, e, i, m, f_max);
             if d > longest {
                 return Err(crate::track::discrete::spacing_error(&rail, d, shortest, longest, f_max));
@@ -871,7 +910,7 @@ impl Case {
     /// The numerical settings' checks, with the horizon and frequency step the run takes.
     fn validate_numerics(&self, horizon_s: f64, df: f64) -> Result<()> {
         let dt = self.time_step_s;
-        let f_max = self.green_max_frequency_hz;
+        let f_max = self.max_frequency_hz();
         if dt >= horizon_s {
             return Err(Error::invalid(
                 "time_step_s",
@@ -918,8 +957,11 @@ impl Case {
                 ),
             ));
         }
-        // Δt must resolve the highest frequency of the Green's function (Nyquist).
-        if dt > 0.5 / f_max * (1.0 + 1e-12) {
+        // Δt must resolve the highest frequency of the Green's function (Nyquist) when the kernels
+        // are sampled (the product rule; on sleepers, whose kernels keep it); the corrected
+        // quadrature integrates each term exactly, at any frequency.
+        let sampled = self.time_quadrature == Quadrature::Product || self.support == SupportModel::Discrete;
+        if sampled && dt > 0.5 / f_max * (1.0 + 1e-12) {
             return Err(Error::invalid(
                 "time_step_s",
                 dt,
@@ -1271,7 +1313,7 @@ impl Case {
     /// wavelengths pass the contact above the Green's function's frequency cut or above the time
     /// step's Nyquist frequency; they are left out rather than aliased.
     pub fn shortest_roughness_wavelength_m(&self) -> f64 {
-        self.speed_m_s / self.green_max_frequency_hz.min(0.5 / self.time_step_s)
+        self.speed_m_s / self.max_frequency_hz().min(0.5 / self.time_step_s)
     }
 }
 
@@ -1345,6 +1387,7 @@ mod parameter_table {
             "vehicle_model",
             "flat_shape",
             "flat_passages",
+            "time_quadrature",
             "solver_method",
             "rail_model",
             "rail_shear_coefficient",

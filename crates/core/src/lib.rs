@@ -52,7 +52,7 @@ pub use solver::{
     solve, solve_moving, solve_planned, solve_summary, solve_summary_for, solve_with, LoadSet, PlanKey, SpeedPlan,
 };
 pub use track::{
-    MovingGreen, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
+    MovingGreen, Quadrature, Rail, RailModel, Response, Sleepers, Support, SupportModel, Timoshenko, Track, TrackGreen,
 };
 pub use vehicle::{Vehicle, VehicleModel};
 

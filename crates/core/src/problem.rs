@@ -2,7 +2,7 @@
 
 use crate::excitation::Excitation;
 use crate::flat::Flat;
-use crate::track::Track;
+use crate::track::{Quadrature, Track};
 use crate::vehicle::{Bogie, FlatWheel, Vehicle};
 
 /// A bogie run's vehicle beyond [`Vehicle`]: the bogie and which of its wheels has the flat.
@@ -145,6 +145,8 @@ pub struct Method {
     pub(crate) green_max_frequency_hz: f64,
     /// Its frequency step (Hz).
     pub(crate) green_frequency_step_hz: f64,
+    /// How the kernels' convolution weights are computed.
+    pub(crate) time_quadrature: Quadrature,
     /// The time-stepping algorithm.
     pub(crate) solver: SolverMethod,
 }
@@ -175,6 +177,11 @@ impl Method {
     /// Its frequency step (Hz).
     pub fn green_frequency_step_hz(&self) -> f64 {
         self.green_frequency_step_hz
+    }
+
+    /// How the kernels' convolution weights are computed.
+    pub fn time_quadrature(&self) -> Quadrature {
+        self.time_quadrature
     }
 
     /// The time-stepping algorithm.
