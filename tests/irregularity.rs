@@ -74,5 +74,7 @@ fn roughness_seeds_sweep_to_the_same_bytes_at_one_and_two_threads() {
     assert!((max[0] - max[1]).abs() > 100.0 && (max[2] - max[3]).abs() > 100.0, "{max:?}");
     assert_eq!(t.strs("rail_roughness").unwrap()[0], "iso3095");
     let kept = t.f64s("roughness_shortest_wavelength_m").unwrap();
-    assert!(kept[0] < 0.00283 && (0.004..0.00401).contains(&kept[2]), "{kept:?}");
+    // At 40 m/s the time step's Nyquist frequency, 12.5 kHz, is the limit (f_max is 20 kHz there,
+    // automatically): wavelengths from 3.2 mm up are kept.
+    assert!(kept[0] < 0.00283 && (0.0032..0.00321).contains(&kept[2]), "{kept:?}");
 }

@@ -210,13 +210,17 @@ fn the_cache_keys_on_the_resolved_settings() {
     let (q, light) = case(r#"{"ballast_damping_n_s_m2": 2e4, "ballast_stiffness_n_m2": 1e8}"#).resolve().unwrap();
     assert_eq!(track_key(&q, &light).green_frequency_step_hz, 5.0);
     assert_ne!(Key::of(&track_key(&q, &light)), Key::of(&track_key(&q, &auto)));
-    // The choice does not depend on the speed: one grid per track.
+    // The choice does not depend on the speed: one horizon and step per track (f_max is chosen by
+    // speed, 20 kHz from 30 m/s: the step divides both).
     for v in [1.0, 15.0, 40.0] {
         let (_, m) =
             case(&format!(r#"{{"ballast_damping_n_s_m2": 2e4, "ballast_stiffness_n_m2": 1e8, "speed_m_s": {v}}}"#))
                 .resolve()
                 .unwrap();
-        assert_eq!(m, light);
+        assert_eq!(
+            (m.green_horizon_s(), m.green_frequency_step_hz()),
+            (light.green_horizon_s(), light.green_frequency_step_hz())
+        );
     }
     assert_eq!(numerics::automatic_horizon(q.track(), 10_000.0).unwrap().green_horizon_s, 0.12);
 }

@@ -378,9 +378,10 @@ fn a_rough_rail_through_the_solver() {
         (wheelflat_core::solve(&p, &m).unwrap(), p, m)
     };
     let (a, p, m) = run(r#", "rail_roughness": "iso3095", "speed_m_s": 40, "roughness_seed": 1"#);
-    // 40 m/s, Δt = 40 µs, f_max = 10 kHz: wavelengths from 4 mm up are kept.
+    // 40 m/s, Δt = 40 µs (Nyquist 12.5 kHz), f_max = 20 kHz (automatic from 30 m/s): wavelengths
+    // from 3.2 mm up are kept.
     let kept = a.summary.roughness_shortest_wavelength_m;
-    assert!((0.004..0.00401).contains(&kept), "{kept}");
+    assert!((0.0032..0.00321).contains(&kept), "{kept}");
     let h = &a.history;
     let i = h.t_s.len() / 2;
     assert_eq!(h.rail_height_m[i], p.excitation().rail_height_at(40.0 * h.t_s[i]));

@@ -356,6 +356,30 @@ impl FastLoads {
         Some(FastLoads::from_kernels([0, 1, 2, 3].map(|k| kernels[k].as_ref())))
     }
 
+    /// As [`FastLoads::for_loads`], the kernels' taps by the time quadrature `q`
+    /// ([`crate::track::Quadrature`]; for the product rule exactly [`FastLoads::for_loads`]).
+    pub fn for_loads_with(
+        q: crate::track::Quadrature,
+        green: &TrackGreen,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        loads: LoadSet,
+    ) -> Option<FastLoads> {
+        if q == crate::track::Quadrature::Product {
+            return FastLoads::for_loads(green, speed_m_s, dt_s, horizon_s, loads);
+        }
+        let asked: Vec<Response> = LOADS.iter().zip(loads.at_contact()).filter(|(_, a)| *a).map(|(r, _)| *r).collect();
+        if asked.is_empty() {
+            return None;
+        }
+        let head = (FAST_HEAD_S / dt_s).round() as usize + 1;
+        let mut made =
+            green.moving_responses_banded_with(q, &asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ).into_iter();
+        let kernels: [Option<MovingGreen>; 4] = loads.at_contact().map(|a| if a { made.next() } else { None });
+        Some(FastLoads::from_kernels([0, 1, 2, 3].map(|k| kernels[k].as_ref())))
+    }
+
     fn from_kernels(kernels: [Option<&MovingGreen>; 4]) -> FastLoads {
         let first = kernels.iter().flatten().next().expect("at least one kernel");
         let taps = product_rule_taps(first).len();

@@ -2,7 +2,7 @@
 //! horizon) but not on the vehicle, the flat or the load, with the key it was made for
 //! ([`PlanKey`]), checked on every use.
 
-use super::loads::{FastLoads, LoadKernels, LoadSet, FAST_BAND_HZ, FAST_HEAD_S};
+use super::loads::{FastLoads, LoadKernels, LoadSet};
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
 use super::time_loop::Run;
@@ -317,14 +317,7 @@ impl SpeedPlan {
                 cross: None,
             },
             (None, SolverMethod::Fast) => {
-                let fast_loads = match q {
-                    Quadrature::Product => FastLoads::for_loads(green, v, dt, horizon, loads),
-                    Quadrature::Corrected => {
-                        let head = (FAST_HEAD_S / dt).round() as usize + 1;
-                        let kernels = green.moving_responses_banded_with(q, &LOADS, v, dt, horizon, head, FAST_BAND_HZ);
-                        Some(FastLoads::new(&load_kernels(kernels)))
-                    }
-                };
+                let fast_loads = FastLoads::for_loads_with(q, green, v, dt, horizon, loads);
                 Uniform { loads: None, fast_loads, cross: None }
             }
         });
