@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position bogie build
+.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position bogie roughness build
 
 build:
 	$(CARGO) build --release --locked
@@ -40,6 +40,10 @@ sleeper-position: build
 # The one-wheel vehicle against the bogie (flat leading, trailing): results/bogie/peaks.svg.
 bogie: build
 	$(BIN) sweep studies/bogie.json
+
+# A flat over rough rails, 50 seeds: results/roughness/statistics.parquet and statistics.svg.
+roughness: build
+	$(BIN) sweep studies/roughness.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:
