@@ -345,15 +345,9 @@ impl FastLoads {
         horizon_s: f64,
         loads: LoadSet,
     ) -> Option<FastLoads> {
-        let asked: Vec<Response> = LOADS.iter().zip(loads.at_contact()).filter(|(_, a)| *a).map(|(r, _)| *r).collect();
-        if asked.is_empty() {
-            return None;
-        }
-        let head = (FAST_HEAD_S / dt_s).round() as usize + 1;
-        let mut made =
-            green.moving_responses_banded(&asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ).into_iter();
-        let kernels: [Option<MovingGreen>; 4] = loads.at_contact().map(|a| if a { made.next() } else { None });
-        Some(FastLoads::from_kernels([0, 1, 2, 3].map(|k| kernels[k].as_ref())))
+        FastLoads::banded(loads, dt_s, |asked, head| {
+            green.moving_responses_banded(asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ)
+        })
     }
 
     /// As [`FastLoads::for_loads`], the kernels' taps by the time quadrature `q`
@@ -369,13 +363,24 @@ impl FastLoads {
         if q == crate::track::Quadrature::Product {
             return FastLoads::for_loads(green, speed_m_s, dt_s, horizon_s, loads);
         }
+        FastLoads::banded(loads, dt_s, |asked, head| {
+            green.moving_responses_banded_with(q, asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ)
+        })
+    }
+
+    /// The loads of `loads` from the banded kernels `make` gives for the responses asked and the
+    /// head of [`FAST_HEAD_S`]; `None` when none is asked.
+    fn banded(
+        loads: LoadSet,
+        dt_s: f64,
+        make: impl FnOnce(&[Response], usize) -> Vec<MovingGreen>,
+    ) -> Option<FastLoads> {
         let asked: Vec<Response> = LOADS.iter().zip(loads.at_contact()).filter(|(_, a)| *a).map(|(r, _)| *r).collect();
         if asked.is_empty() {
             return None;
         }
         let head = (FAST_HEAD_S / dt_s).round() as usize + 1;
-        let mut made =
-            green.moving_responses_banded_with(q, &asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ).into_iter();
+        let mut made = make(&asked, head).into_iter();
         let kernels: [Option<MovingGreen>; 4] = loads.at_contact().map(|a| if a { made.next() } else { None });
         Some(FastLoads::from_kernels([0, 1, 2, 3].map(|k| kernels[k].as_ref())))
     }
