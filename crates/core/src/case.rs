@@ -1172,11 +1172,12 @@ impl Case {
             }
             _ => {}
         }
-        if !self.wheel_profile_start_rad.is_finite() {
+        let turn = 2.0 * std::f64::consts::PI;
+        if !(self.wheel_profile_start_rad >= 0.0 && self.wheel_profile_start_rad < turn) {
             return Err(Error::invalid(
                 "wheel_profile_start_rad",
                 self.wheel_profile_start_rad,
-                "must be a finite number",
+                "must be in [0, 2π) rad, the profile's angles",
             ));
         }
         let max_dev = MAX_TREAD_DEVIATION_OF_RADIUS * r;
