@@ -325,6 +325,23 @@ fn draw_legend<DB: DrawingBackend>(
     Ok(())
 }
 
+/// [`draw_legend`], then `notes` one per row under it, after a blank row.
+fn draw_legend_with_notes<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    top: i32,
+    entries: &[LegendEntry],
+    notes: &[String],
+) -> Result<(), String> {
+    draw_legend(area, top, entries)?;
+    let text = TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    let row = LABEL_SIZE as i32 + 10;
+    for (k, note) in notes.iter().enumerate() {
+        let y = top + row / 2 + (entries.len() + 1 + k) as i32 * row;
+        area.draw(&Text::new(note.clone(), (6, y), text.clone())).map_err(msg)?;
+    }
+    Ok(())
+}
+
 /// The legend width (px) that fits the longest label.
 fn legend_width(labels: impl IntoIterator<Item = usize>) -> u32 {
     let longest = labels.into_iter().max().unwrap_or(0) as u32;
@@ -509,14 +526,7 @@ fn render_bands(title: &str, x_desc: &str, y_desc: &str, bands: &[Band], notes: 
             });
         }
         let top = chart.plotting_area().get_base_pixel().1 - right.get_base_pixel().1;
-        draw_legend(&right, top, &entries)?;
-        let text =
-            TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
-        let row = LABEL_SIZE as i32 + 10;
-        for (k, note) in notes.iter().enumerate() {
-            let y = top + row / 2 + (entries.len() + 1 + k) as i32 * row;
-            right.draw(&Text::new(note.clone(), (6, y), text.clone())).map_err(msg)?;
-        }
+        draw_legend_with_notes(&right, top, &entries, &notes)?;
         root.present().map_err(msg)?;
     }
     Ok(svg)
@@ -557,14 +567,7 @@ fn render_lines(
             });
         }
         let top = chart.plotting_area().get_base_pixel().1 - right.get_base_pixel().1;
-        draw_legend(&right, top, &entries)?;
-        let text =
-            TextStyle::from((FONT, LABEL_SIZE).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
-        let row = LABEL_SIZE as i32 + 10;
-        for (k, note) in notes.iter().enumerate() {
-            let y = top + row / 2 + (entries.len() + 1 + k) as i32 * row;
-            right.draw(&Text::new(note.clone(), (6, y), text.clone())).map_err(msg)?;
-        }
+        draw_legend_with_notes(&right, top, &entries, notes)?;
         root.present().map_err(msg)?;
     }
     Ok(svg)
