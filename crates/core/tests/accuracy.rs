@@ -96,3 +96,35 @@ fn each_part_of_the_corrected_quadrature_converges_faster_than_the_product_rule(
     assert!((c40 / c10 - 1.0).abs() < 1e-4, "corrected: {c40} at 40 µs, {c10} at 10 µs");
     assert!((p40 / p10 - 1.0).abs() > 3e-3, "product: {p40} at 40 µs, {p10} at 10 µs");
 }
+
+/// The corrected taps cost the fast method nothing in its time loop: their body (past the
+/// extrapolated sharp start, `EXTRAPOLATED_LAGS`) is fitted by as few exponential terms as the
+/// product rule's, on both rails (extrapolating the body too had needed twice the terms on the
+/// Euler rail and found no fit at all on the Timoshenko rail).
+#[test]
+fn the_corrected_taps_fit_with_as_few_terms_as_the_product_rules() {
+    use wheelflat_core::solver::track_fast::{FastTrack, FitSettings};
+    use wheelflat_core::track::{Quadrature, EXTRAPOLATED_LAGS};
+    use wheelflat_core::TrackGreen;
+    for rail in ["euler", "timoshenko"] {
+        for speed in [5.0, 15.0, 40.0] {
+            let case = format!(r#"{{"speed_m_s": {speed}, "rail_model": "{rail}"}}"#);
+            let (problem, method) = Case::from_json_str(&case).unwrap().resolve().unwrap();
+            let settings = FitSettings::for_track(problem.track());
+            assert!(EXTRAPOLATED_LAGS <= settings.head, "the fitted body starts after the extrapolated lags");
+            let green =
+                TrackGreen::new(problem.track(), method.green_max_frequency_hz(), method.green_frequency_step_hz());
+            let terms = |q: Quadrature| {
+                let moving = green.moving_with(q, speed, method.time_step_s(), method.green_horizon_s());
+                let fast = FastTrack::with_settings(&moving, &settings);
+                let report = fast.fit().unwrap_or_else(|e| panic!("{rail} at {speed} m/s, {q:?}: no fit: {e}")).clone();
+                report.real_poles + 2 * report.complex_pairs
+            };
+            let (corrected, product) = (terms(Quadrature::Corrected), terms(Quadrature::Product));
+            assert!(
+                corrected <= product + 4,
+                "{rail} at {speed} m/s: {corrected} real terms for the corrected taps, {product} for the product rule's"
+            );
+        }
+    }
+}

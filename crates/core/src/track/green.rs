@@ -240,18 +240,33 @@ impl TrackGreen {
     }
 
     /// As [`TrackGreen::moving`] with the taps of `quadrature`: for [`Quadrature::Product`] exactly
-    /// [`TrackGreen::moving`]; for [`Quadrature::Corrected`] the same samples and the exact taps.
+    /// [`TrackGreen::moving`]; for [`Quadrature::Corrected`] the same samples and the exact taps,
+    /// the frequency cut extrapolated over the first [`EXTRAPOLATED_LAGS`] lags.
     pub fn moving_with(&self, quadrature: Quadrature, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
         let mut moving = self.moving(speed_m_s, dt_s, horizon_s);
         if quadrature == Quadrature::Corrected {
             let n = lags(dt_s, horizon_s);
             let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
             let coef = &self.coef[Response::RailDisplacement.index()];
-            let mut taps = self.exact_taps(&[Part { coef, steps: &steps, first: 0, n }], n, dt_s);
-            if let Some((half, ratio)) = self.half_band(coef) {
-                let below = self.exact_taps(&[Part { coef: &half, steps: &steps, first: 0, n }], n, dt_s);
-                taps = self.extrapolated(taps, &below, ratio);
-            }
+            let taps = match self.half_band(coef) {
+                // The sharp start extrapolated, the body the whole band's.
+                Some((half, ratio)) if n > EXTRAPOLATED_LAGS => {
+                    let start = self.extrapolated(coef, &half, ratio);
+                    let j = EXTRAPOLATED_LAGS as f64;
+                    let body: Vec<Complex64> = coef.iter().zip(&steps.x).map(|(c, x)| c * (x * j).exp()).collect();
+                    let parts = [
+                        Part { coef: &start, steps: &steps, first: 0, n: EXTRAPOLATED_LAGS - 1 },
+                        Part { coef: &body, steps: &steps, first: EXTRAPOLATED_LAGS, n: n - EXTRAPOLATED_LAGS },
+                    ];
+                    self.exact_taps(&parts, n, dt_s)
+                }
+                Some((half, ratio)) => self.exact_taps(
+                    &[Part { coef: &self.extrapolated(coef, &half, ratio), steps: &steps, first: 0, n }],
+                    n,
+                    dt_s,
+                ),
+                None => self.exact_taps(&[Part { coef, steps: &steps, first: 0, n }], n, dt_s),
+            };
             moving.taps = Some(taps);
         }
         moving
@@ -270,12 +285,14 @@ impl TrackGreen {
     /// Richardson's extrapolation of the taps over the whole band from those over its lower
     /// part (`ratio`: the whole band's top over the part's): a + (a − a_part)/(ratio^p − 1), p the
     /// [`TrackGreen::cut_order`].
-    fn extrapolated(&self, mut taps: Vec<f64>, below: &[f64], ratio: f64) -> Vec<f64> {
+    ///
+    /// The taps are linear in the terms' amplitudes ([`TrackGreen::exact_taps`]), so the
+    /// extrapolation is made on the amplitudes, c + (c − c_part)·w term by term (c_part = 0 above
+    /// the part's band), and the taps are summed once, not once per band.
+    fn extrapolated(&self, coef: &[Complex64], part: &[Complex64], ratio: f64) -> Vec<Complex64> {
         let weight = 1.0 / (ratio.powf(self.cut_order()) - 1.0);
-        for (a, b) in taps.iter_mut().zip(below) {
-            *a += (*a - b) * weight;
-        }
-        taps
+        let zero = Complex64::new(0.0, 0.0);
+        coef.iter().enumerate().map(|(i, c)| c + (c - part.get(i).unwrap_or(&zero)) * weight).collect()
     }
 
     /// As [`TrackGreen::half_band`] for a load's amplitudes (tapered over the top [`LOAD_TAPER`]
@@ -391,12 +408,11 @@ impl TrackGreen {
                     }
                     parts
                 };
-                let taps = self.exact_taps(&parts(coef), n, dt_s);
-                let taps = match self.load_half_band(r, coef) {
-                    Some((half, ratio)) => self.extrapolated(taps, &self.exact_taps(&parts(&half), n, dt_s), ratio),
-                    None => taps,
+                let coef = match self.load_half_band(r, coef) {
+                    Some((half, ratio)) => self.extrapolated(coef, &half, ratio),
+                    None => coef.clone(),
                 };
-                MovingGreen { dt_s, samples: Vec::new(), taps: Some(taps) }
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(self.exact_taps(&parts(&coef), n, dt_s)) }
             })
             .collect()
     }
@@ -453,14 +469,13 @@ impl TrackGreen {
                     }
                     parts
                 };
-                // The tail (below FAST_BAND_HZ, whatever f_max) is the same in both: only the head
-                // is extrapolated.
-                let taps = self.exact_taps(&parts(coef), n, dt_s);
-                let taps = match self.load_half_band(r, coef) {
-                    Some((half, ratio)) => self.extrapolated(taps, &self.exact_taps(&parts(&half), n, dt_s), ratio),
-                    None => taps,
+                // The tail (below FAST_BAND_HZ, whatever f_max) is the same in both bands: only
+                // the head's amplitudes are extrapolated.
+                let coef = match self.load_half_band(r, coef) {
+                    Some((half, ratio)) => self.extrapolated(coef, &half, ratio),
+                    None => coef.clone(),
                 };
-                MovingGreen { dt_s, samples: Vec::new(), taps: Some(taps) }
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(self.exact_taps(&parts(&coef), n, dt_s)) }
             })
             .collect()
     }
@@ -560,6 +575,8 @@ impl TrackGreen {
                 } else {
                     Vec::new()
                 },
+                hats: std::cell::OnceCell::new(),
+                ends: std::cell::RefCell::new(Vec::new()),
             }
         });
         responses
@@ -597,6 +614,8 @@ impl TrackGreen {
             z: (0..count).map(|i| e(i).exp()).collect(),
             x: (0..count).map(e).collect(),
             anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
+            hats: std::cell::OnceCell::new(),
+            ends: std::cell::RefCell::new(Vec::new()),
         }
     }
 
@@ -635,18 +654,18 @@ impl TrackGreen {
         let mut taps = vec![0.0; n + 2];
         let mut h_end = 0.0;
         for part in parts {
-            let x = &part.steps.x[..part.coef.len()];
-            let weighted: Vec<Complex64> = part.coef.iter().zip(x).map(|(c, x)| c * hat_interior(*x) * dt_s).collect();
+            let hats = part.steps.hats();
+            let weighted: Vec<Complex64> = part.coef.iter().zip(&hats.interior).map(|(c, f)| c * f * dt_s).collect();
             let sums = self.sums(Kernel::detect(), &weighted, part.steps, part.n, dt_s).samples;
             for (k, a) in sums.iter().enumerate() {
                 let j = part.first + k;
                 if j == 0 {
-                    taps[0] += dt_s * part.coef.iter().zip(x).map(|(c, x)| (c * hat_first(*x)).re).sum::<f64>();
+                    taps[0] += dt_s * part.coef.iter().zip(&hats.first).map(|(c, f)| (c * f).re).sum::<f64>();
                 } else if j == n {
-                    let k = k as f64;
-                    for (c, x) in part.coef.iter().zip(x) {
-                        let at = c * (x * k).exp();
-                        taps[n] += dt_s * (at * hat_first(-x)).re;
+                    let ends = part.steps.at_lag(k);
+                    for ((c, e), last) in part.coef.iter().zip(ends.iter()).zip(&hats.last) {
+                        let at = c * e;
+                        taps[n] += dt_s * (at * last).re;
                         h_end += at.re;
                     }
                 } else {
@@ -670,12 +689,55 @@ struct Steps {
     z: Vec<Complex64>,
     x: Vec<Complex64>,
     anchor: Vec<Complex64>,
+    /// The hat integrals of each term, made on first use ([`TrackGreen::exact_taps`]): they depend
+    /// on x only, so every response's amplitudes share them.
+    hats: std::cell::OnceCell<Hats>,
+    /// e^(x·k) of each term at the last lag k of a part ([`TrackGreen::exact_taps`]), per k.
+    ends: std::cell::RefCell<Vec<(usize, std::rc::Rc<[Complex64]>)>>,
+}
+
+/// A term's hat integrals: [`hat_interior`] (x), [`hat_first`] (x) and [`hat_first`] (−x).
+struct Hats {
+    interior: Vec<Complex64>,
+    first: Vec<Complex64>,
+    last: Vec<Complex64>,
+}
+
+impl Steps {
+    fn hats(&self) -> &Hats {
+        self.hats.get_or_init(|| Hats {
+            interior: self.x.iter().map(|&x| hat_interior(x)).collect(),
+            first: self.x.iter().map(|&x| hat_first(x)).collect(),
+            last: self.x.iter().map(|&x| hat_first(-x)).collect(),
+        })
+    }
+
+    /// e^(x·k) of each term.
+    fn at_lag(&self, k: usize) -> std::rc::Rc<[Complex64]> {
+        let mut ends = self.ends.borrow_mut();
+        if let Some((_, e)) = ends.iter().find(|(j, _)| *j == k) {
+            return e.clone();
+        }
+        let e: std::rc::Rc<[Complex64]> = self.x.iter().map(|x| (x * k as f64).exp()).collect();
+        ends.push((k, e.clone()));
+        e
+    }
 }
 
 /// The top fraction of the frequency band over which the loads' spectra are tapered to 0 by a
 /// raised cosine: their receptances fall only as ω^(−1/2), so a sharp cut at f_max rings through
 /// the whole kernel (about 5·10⁻⁵ of the static load, at 10 kHz); the taper smooths it away.
 pub const LOAD_TAPER: f64 = 0.2;
+
+/// The lags over which the contact kernel's taps extrapolate the frequency cut
+/// ([`TrackGreen::moving_with`]): its sharp start, 5.1 ms at Δt = 40 µs. The cut's error is
+/// there (the √s rise's high frequencies); beyond, extrapolating the smooth body only adds the
+/// ringing of the two cuts (at f_max and f_max/2), which decays as 1/s, moves the peaks by less
+/// than 10⁻⁷, and costs the fast method's exponential fit twice its terms (23 complex pairs
+/// against 11 on the paper's case at 15 m/s). So the body's taps are the whole band's. It is
+/// the fast method's default head ([`crate::solver::track_fast::FitSettings`]), whose taps are
+/// summed directly: the fitted body starts after it.
+pub const EXTRAPOLATED_LAGS: usize = 128;
 
 /// How far the e^(−iωs) half of a load's kernel is summed in the fast method's kernels (s): see
 /// [`TrackGreen::moving_responses_banded`].

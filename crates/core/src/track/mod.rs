@@ -11,7 +11,7 @@ mod support;
 pub mod timoshenko;
 
 pub(crate) use green::lags;
-pub use green::{MovingGreen, Quadrature, Response, TrackGreen};
+pub use green::{MovingGreen, Quadrature, Response, TrackGreen, EXTRAPOLATED_LAGS};
 pub use receptance::{Rail, RailModel, Track};
 pub use support::{Sleepers, Support, SupportModel};
 pub use timoshenko::Timoshenko;
