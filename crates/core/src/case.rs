@@ -785,8 +785,7 @@ impl Case {
 
     /// The bogie's parameters (checked whatever the vehicle model, so that a swept value fails
     /// the same way on every model): the spacing in (0, 100] m, masses, inertia and stiffnesses
-    /// finite and above 0, dampings 0 or above; a bogie runs on the continuous foundation only
-    /// (its sleepers' time-variant cross kernels are not made yet).
+    /// finite and above 0, dampings 0 or above.
     fn validate_bogie(&self) -> Result<()> {
         let positive = [
             ("primary_stiffness_n_m", self.primary_stiffness_n_m),
@@ -809,13 +808,6 @@ impl Case {
         }
         if !(self.axle_spacing_m.is_finite() && self.axle_spacing_m > 0.0 && self.axle_spacing_m <= 100.0) {
             return Err(Error::invalid("axle_spacing_m", self.axle_spacing_m, "must be in (0, 100] m"));
-        }
-        if self.vehicle_model == VehicleModel::Bogie && self.support == SupportModel::Discrete {
-            return Err(Error::invalid(
-                "support",
-                "discrete",
-                "the bogie runs on the continuous foundation only in this version (\"continuous\")",
-            ));
         }
         Ok(())
     }

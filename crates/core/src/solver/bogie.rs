@@ -184,7 +184,8 @@ pub(crate) fn solve(
             let make = |(k, sign): (&ContactKernel, f64)| Signed { inner: LiteralTrack::new(&k.moving), sign };
             let (ahead, behind) = ((&cross.ahead.0, cross.ahead.1), (&cross.behind.0, cross.behind.1));
             let tracks = [[make((own, 1.0)), make(ahead)], [make(behind), make((own, 1.0))]];
-            run(problem, method.time_step_s, setup, tracks, None, own, cross, None, (whole_history, asked))
+            let rail = UniformRail { own, cross, fast_loads: None, p0: problem.vehicle.static_load_n };
+            run(problem, method.time_step_s, setup, tracks, None, &rail, (whole_history, asked))
         }
         SolverMethod::Fast => {
             let make = |(k, sign): (&ContactKernel, f64)| Signed { inner: k.fast_track().clone(), sign };
@@ -194,33 +195,90 @@ pub(crate) fn solve(
             let idle = Idle::DEFAULT;
             let spans = tracks.iter_mut().flatten().all(|t| t.inner.enable_span(idle.span_steps));
             let idle = spans.then_some(idle);
-            run(
-                problem,
-                method.time_step_s,
-                setup,
-                tracks,
-                idle,
-                own,
-                cross,
-                Some(cross.fast_loads()),
-                (whole_history, asked),
+            let p0 = problem.vehicle.static_load_n;
+            let rail = UniformRail { own, cross, fast_loads: Some(cross.fast_loads()), p0 };
+            run(problem, method.time_step_s, setup, tracks, idle, &rail, (whole_history, asked))
+        }
+    }
+}
+
+/// The rail's side of a bogie's run, by track model (the uniform track's [`UniformRail`], the
+/// sleepers' in `track_discrete/bogie.rs`): the rail's deflection under each wheel that the run
+/// starts from, and the track loads at the flat wheel after the loop.
+pub(crate) trait BogieRail {
+    /// The rail's deflection under each wheel (m) in the static start, from both wheels' P0: the
+    /// value the convolutions of the forces' deviations are added to.
+    fn rail_static(&self) -> [f64; 2];
+    /// The track loads at the flat wheel (contact `flat`) from both forces, given as their
+    /// deviations from P0 at every node (0 at node 0), at the nodes `wanted` (0 before).
+    fn loads(&self, dev_force: &[Vec<f64>; 2], flat: usize, wanted: Wanted) -> AllLoads;
+}
+
+/// A uniform track's rail side: the own kernel, the cross kernels, and the loads by the direct
+/// sums or, when `fast_loads` are given, by FFT.
+struct UniformRail<'a> {
+    own: &'a ContactKernel,
+    cross: &'a CrossKernels,
+    fast_loads: Option<&'a [FastLoads; 3]>,
+    /// P0 (N).
+    p0: f64,
+}
+
+impl BogieRail for UniformRail<'_> {
+    fn rail_static(&self) -> [f64; 2] {
+        let (own, cross, p0) = (self.own, self.cross, self.p0);
+        let &[own_steady, ahead_steady, behind_steady] = cross.steady.get_or_init(|| {
+            let (ahead, behind) = (&cross.ahead, &cross.behind);
+            [steady(&own.moving), ahead.1 * steady(&ahead.0.moving), behind.1 * steady(&behind.0.moving)]
+        });
+        // The rail's steady deflection under each wheel, from both loads.
+        [p0 * (own_steady + ahead_steady), p0 * (own_steady + behind_steady)]
+    }
+
+    fn loads(&self, dev_force: &[Vec<f64>; 2], flat: usize, wanted: Wanted) -> AllLoads {
+        let (cross, fast_loads, p0) = (self.cross, self.fast_loads, self.p0);
+        let other = 1 - flat;
+        // The loads at the flat wheel: its own force's and the other's (kernel 1 at the leading
+        // wheel, 2 at the trailing one), on the deviations, plus P0 times both kernels' tap sums.
+        let theirs = if flat == 0 { 1 } else { 2 };
+        let convolve = |k: usize, dp: &[f64]| match fast_loads {
+            Some(f) => f[k].convolve(dp, wanted),
+            None => direct(&cross.loads[k], dp, wanted),
+        };
+        let (mine, other_loads) = (convolve(0, &dev_force[flat]), convolve(theirs, &dev_force[other]));
+        let sum = |a: Option<Vec<f64>>, b: &Option<Vec<f64>>, ka: &MovingGreen, kb: &MovingGreen| -> Option<Vec<f64>> {
+            let (a, b) = (a?, b.as_ref()?);
+            let base = p0 * (steady(ka) + steady(kb));
+            Some(
+                a.into_iter()
+                    .zip(b)
+                    .enumerate()
+                    .map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y })
+                    .collect(),
             )
+        };
+        let (k0, k1) = (&cross.loads[0], &cross.loads[theirs]);
+        AllLoads {
+            at_contact: Loads {
+                moment: sum(mine.moment, &other_loads.moment, &k0.moment, &k1.moment),
+                sleeper: sum(mine.sleeper, &other_loads.sleeper, &k0.sleeper, &k1.sleeper),
+                pad: sum(mine.pad, &other_loads.pad, &k0.pad, &k1.pad),
+                ballast: sum(mine.ballast, &other_loads.ballast, &k0.ballast, &k1.ballast),
+            },
+            sleepers: None,
         }
     }
 }
 
 /// The bogie's time loop with the convolutions `tracks[i][k]` (at contact i, of contact k's force
-/// deviation); the loads by the direct sums, or by FFT when `fast_loads` are given.
-#[allow(clippy::too_many_arguments)]
-fn run<T: SpanSide<At = RailAt>>(
+/// deviation) and the rail side `rail` (its static deflections and the loads after the loop).
+pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail>(
     problem: &Problem,
     dt: f64,
     setup: &BogieSetup,
     mut tracks: [[T; 2]; 2],
     idle: Option<Idle>,
-    own: &ContactKernel,
-    cross: &CrossKernels,
-    fast_loads: Option<&[FastLoads; 3]>,
+    rail: &R,
     (whole_history, asked): (bool, LoadSet),
 ) -> Result<Solution> {
     let body = setup.bogie.multibody().expect("a validated bogie");
@@ -233,13 +291,9 @@ fn run<T: SpanSide<At = RailAt>>(
     if let Some(idle) = idle {
         vehicle.enable_span(idle.span_steps);
     }
-    let &[own_steady, ahead_steady, behind_steady] = cross.steady.get_or_init(|| {
-        let (ahead, behind) = (&cross.ahead, &cross.behind);
-        [steady(&own.moving), ahead.1 * steady(&ahead.0.moving), behind.1 * steady(&behind.0.moving)]
-    });
-    // The rail's steady deflection under each wheel, from both loads, and the static Hertz
-    // deflection: the static state the deviations are taken from.
-    let rail_static = [p0 * (own_steady + ahead_steady), p0 * (own_steady + behind_steady)];
+    // The rail's deflection under each wheel, from both loads, and the static Hertz deflection:
+    // the static state the deviations are taken from.
+    let rail_static = rail.rail_static();
     let delta_static = (p0 / c_h).powf(2.0 / 3.0);
     let wheel_static = [rail_static[0] + delta_static, rail_static[1] + delta_static];
     let frame_static = 0.5 * (wheel_static[0] + wheel_static[1]);
@@ -418,36 +472,8 @@ fn run<T: SpanSide<At = RailAt>>(
         problem.revolution_s(),
         problem.flat().length_m / problem.speed_m_s,
     );
-    // The loads at the flat wheel: its own force's and the other's (kernel 1 at the leading
-    // wheel, 2 at the trailing one), on the deviations, plus P0 times both kernels' tap sums.
-    let theirs = if flat == 0 { 1 } else { 2 };
     let wanted = Wanted { from: if whole_history { 0 } else { windows.steady.start }, loads: asked };
-    let convolve = |k: usize, dp: &[f64]| match fast_loads {
-        Some(f) => f[k].convolve(dp, wanted),
-        None => direct(&cross.loads[k], dp, wanted),
-    };
-    let (mine, other_loads) = (convolve(0, &dev_force[flat]), convolve(theirs, &dev_force[other]));
-    let sum = |a: Option<Vec<f64>>, b: &Option<Vec<f64>>, ka: &MovingGreen, kb: &MovingGreen| -> Option<Vec<f64>> {
-        let (a, b) = (a?, b.as_ref()?);
-        let base = p0 * (steady(ka) + steady(kb));
-        Some(
-            a.into_iter()
-                .zip(b)
-                .enumerate()
-                .map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y })
-                .collect(),
-        )
-    };
-    let (k0, k1) = (&cross.loads[0], &cross.loads[theirs]);
-    let loads = AllLoads {
-        at_contact: Loads {
-            moment: sum(mine.moment, &other_loads.moment, &k0.moment, &k1.moment),
-            sleeper: sum(mine.sleeper, &other_loads.sleeper, &k0.sleeper, &k1.sleeper),
-            pad: sum(mine.pad, &other_loads.pad, &k0.pad, &k1.pad),
-            ballast: sum(mine.ballast, &other_loads.ballast, &k0.ballast, &k1.ballast),
-        },
-        sleepers: None,
-    };
+    let loads = rail.loads(&dev_force, flat, wanted);
     let other_steady = windows.steady.clone();
     let mut summary: Summary = summarize(problem, dt, &h.contact_force_n, &h.hertz_deflection_m, &loads, windows);
     summary.other_wheel_peak_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady.clone(), 1.0).0;

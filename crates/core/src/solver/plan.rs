@@ -189,6 +189,9 @@ enum ModelPlan {
     Uniform(Uniform),
     /// Discrete sleepers: the kernels over a bay.
     Sleepers(track_discrete::DiscretePlan),
+    /// A bogie on discrete sleepers: the kernels over a bay, and the bogie's (the cross kernels,
+    /// the sleepers both wheels reach).
+    BogieSleepers(track_discrete::DiscretePlan, Box<track_discrete::BogieBay>),
 }
 
 impl SpeedPlan {
@@ -296,6 +299,15 @@ impl SpeedPlan {
                 ));
             }
             let discrete = track_discrete::DiscretePlan::with_sleepers(&problem.track, v, f_max, df, sleepers)?;
+            if let Some(b) = problem.bogie {
+                let a = b.bogie.axle_spacing_m;
+                let bay = track_discrete::BogieBay::new(&problem.track, &discrete, horizon, (f_max, df), a)?;
+                let mut plan = SpeedPlan::on_sleepers(discrete);
+                plan.key.axle_spacing_m = Some(a);
+                let ModelPlan::Sleepers(discrete) = plan.model else { unreachable!("a plan on sleepers") };
+                plan.model = ModelPlan::BogieSleepers(discrete, Box::new(bay));
+                return Ok(plan);
+            }
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let settings = track_fast::FitSettings::for_track(&problem.track);
@@ -351,7 +363,7 @@ impl SpeedPlan {
     /// The kernels over a bay, on discrete sleepers.
     pub fn discrete(&self) -> Option<&track_discrete::DiscretePlan> {
         match &self.model {
-            ModelPlan::Sleepers(d) => Some(d),
+            ModelPlan::Sleepers(d) | ModelPlan::BogieSleepers(d, _) => Some(d),
             ModelPlan::Uniform(_) => None,
         }
     }
@@ -364,7 +376,7 @@ impl SpeedPlan {
                 (None, Some(f)) => f.loads(),
                 (None, None) => LoadSet::NONE,
             },
-            ModelPlan::Sleepers(_) => {
+            ModelPlan::Sleepers(_) | ModelPlan::BogieSleepers(..) => {
                 LoadSet { sleeper_displacement: false, pad_force: false, ballast_force: false, ..LoadSet::ALL }
             }
         }
@@ -374,7 +386,7 @@ impl SpeedPlan {
     pub fn load_kernels(&self) -> Option<&LoadKernels> {
         match &self.model {
             ModelPlan::Uniform(u) => u.loads.as_ref(),
-            ModelPlan::Sleepers(_) => None,
+            ModelPlan::Sleepers(_) | ModelPlan::BogieSleepers(..) => None,
         }
     }
 
@@ -388,6 +400,9 @@ impl SpeedPlan {
                 if let Some(cross) = &u.cross {
                     cross.prepare();
                 }
+            }
+            (ModelPlan::BogieSleepers(..), SolverMethod::Fast) => {
+                // Its sleepers' forces are summed directly (track_discrete/bogie.rs): no fit.
             }
             (ModelPlan::Sleepers(d), SolverMethod::Fast) => {
                 // A track without a fit runs the literal sums: nothing to report here.
@@ -433,11 +448,14 @@ pub(crate) fn dispatch_bogie(
         ModelPlan::Uniform(Uniform { cross: Some(cross), .. }) => {
             super::bogie::solve(problem, method, &plan.kernel, cross, whole_history, asked)
         }
-        _ => Err(Error::invalid(
-            "support",
-            "discrete",
-            "the bogie runs on the continuous foundation only in this version (\"continuous\")",
-        )),
+        ModelPlan::BogieSleepers(discrete, bay) => {
+            track_discrete::solve_bogie(problem, method, discrete, bay, whole_history, asked)
+        }
+        _ => Err(Error::PlanMismatch {
+            field: "vehicle_model".to_string(),
+            plan: "one wheel".to_string(),
+            run: "\"bogie\" (its plan needs the bogie's cross kernels: SpeedPlan::from_green)".to_string(),
+        }),
     }
 }
 
@@ -452,6 +470,6 @@ pub(crate) fn dispatch<R: Record>(
     plan.key.check(problem, method)?;
     match &plan.model {
         ModelPlan::Uniform(u) => u.solve(&plan.kernel, problem, method, asked),
-        ModelPlan::Sleepers(d) => d.solve(&plan.kernel, problem, method, asked),
+        ModelPlan::Sleepers(d) | ModelPlan::BogieSleepers(d, _) => d.solve(&plan.kernel, problem, method, asked),
     }
 }

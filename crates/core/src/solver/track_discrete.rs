@@ -53,6 +53,9 @@ pub use sleeper_fit::{ForceFit, SleeperFitReport, SleeperFits, SLEEPER_HEADS, SL
 
 mod fft;
 
+mod bogie;
+pub(crate) use bogie::{solve as solve_bogie, BogieBay};
+
 /// The fewest time steps in which the contact may cross a bay (the sleeper spacing at least
 /// this many V·Δt): below, the time steps would not resolve the sleeper passing V/d, nor the
 /// interpolation between the bay positions the forces were applied at.
@@ -372,18 +375,26 @@ pub(crate) struct Placement {
     speed_m_s: f64,
     dt_s: f64,
     sleepers: Sleepers,
+    /// How far behind x = V·t the contact is (m): 0 for one wheel and a bogie's leading wheel.
+    behind_m: f64,
 }
 
 impl Placement {
     /// The placement of a run's nodes.
     pub fn new(sleepers: Sleepers, speed_m_s: f64, dt_s: f64) -> Placement {
-        Placement { speed_m_s, dt_s, sleepers }
+        Placement { speed_m_s, dt_s, sleepers, behind_m: 0.0 }
     }
 
-    /// Node i's spot (the contact at ξᵢ = V·iΔt) among `positions` per bay.
+    /// The placement of a contact `behind_m` behind x = V·t (a bogie's trailing wheel, or a
+    /// contact whose nodes start before t = 0): node i at V·iΔt − `behind_m`.
+    pub fn behind(self, behind_m: f64) -> Placement {
+        Placement { behind_m, ..self }
+    }
+
+    /// Node i's spot (the contact at ξᵢ = V·iΔt − behind) among `positions` per bay.
     fn spot(&self, positions: usize, i: usize) -> Spot {
         let (d, offset) = (self.sleepers.sleeper_spacing_m, self.sleepers.sleeper_offset_m);
-        let x = self.speed_m_s * (i as f64 * self.dt_s);
+        let x = self.speed_m_s * (i as f64 * self.dt_s) - self.behind_m;
         let bays = (x - offset) / d;
         let sleeper = bays.floor();
         let l = (bays - sleeper).clamp(0.0, 1.0) * positions as f64;
@@ -613,13 +624,18 @@ impl<'a> DiscreteLiteral<'a> {
 
     /// As [`DiscreteLiteral::new`], summing only the lags up to `head_lags` (at most N).
     fn with_head(plan: &'a DiscretePlan, placement: Placement, head_lags: usize) -> DiscreteLiteral<'a> {
-        let kernel = &plan.displacement;
+        DiscreteLiteral::on_kernel(&plan.displacement, plan.dt_s, placement, head_lags)
+    }
+
+    /// The direct sum on any kernel over a bay (a bogie's cross kernel), of Δt `dt_s`, summing the
+    /// lags up to `head_lags` (at most N).
+    fn on_kernel(kernel: &'a BayKernel, dt_s: f64, placement: Placement, head_lags: usize) -> DiscreteLiteral<'a> {
         let head_lags = head_lags.min(kernel.lags - 1);
         let spots = vec![placement.spot(kernel.positions, 0), placement.spot(kernel.positions, 1)];
         DiscreteLiteral {
             kernel,
             placement,
-            dt_s: plan.dt_s,
+            dt_s,
             forces: vec![0.0],
             spots,
             stretches: Stretches::default(),

@@ -363,9 +363,15 @@ impl<'a> DiscreteFast<'a> {
 
     /// As [`DiscreteFast::new`], in blocks of `block` steps.
     fn in_blocks(plan: &'a DiscretePlan, placement: Placement, block: usize) -> DiscreteFast<'a> {
-        let parts = Partitions::new(&plan.displacement, block);
-        let head = DiscreteLiteral::with_head(plan, placement, parts.block);
-        let sources = Sources::new(&parts, plan.displacement.positions);
+        DiscreteFast::on_kernel(&plan.displacement, plan.dt_s, placement, block)
+    }
+
+    /// The fast sum on any kernel over a bay (a bogie's cross kernel) of Δt `dt_s`, in blocks of
+    /// `block` steps.
+    pub(super) fn on_kernel(kernel: &'a BayKernel, dt_s: f64, placement: Placement, block: usize) -> DiscreteFast<'a> {
+        let parts = Partitions::new(kernel, block);
+        let head = DiscreteLiteral::on_kernel(kernel, dt_s, placement, parts.block);
+        let sources = Sources::new(&parts, kernel.positions);
         let outputs = Outputs::new(&parts);
         DiscreteFast { head, tail: vec![0.0; parts.block], parts, sources, outputs, tail_block: None }
     }

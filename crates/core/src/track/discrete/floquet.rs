@@ -297,6 +297,94 @@ impl PeriodicResponse {
         }
     }
 
+    /// [`PeriodicResponse::wave_stretches`] for a receiver `offset_m` ahead of the load (behind it
+    /// when below 0): along ξ + offset + k·Δx, ξ = `load_m` the load's position. At offset 0 it is
+    /// [`PeriodicResponse::wave_stretches`] itself, the same bits.
+    pub(super) fn wave_stretches_at(
+        &self,
+        waves: &Waves,
+        load_m: f64,
+        offset_m: f64,
+        step_m: f64,
+        count: usize,
+        visit: impl FnMut(std::ops::Range<usize>, [Complex64; 4]),
+    ) {
+        if offset_m == 0.0 {
+            self.wave_stretches(waves, load_m, step_m, count, visit)
+        } else {
+            self.wave_stretches_from(waves, load_m + offset_m, step_m, count, visit)
+        }
+    }
+
+    /// [`PeriodicResponse::wave_stretches`] along x₀ + k·Δx from any x₀ (Δx ≥ 0), not only the
+    /// load's: a receiver a fixed distance ahead of or behind a moving load (a bogie's other
+    /// wheel). Its stretches of free rail are the bays it crosses, the load's bay split at the load:
+    /// before it, from the sleeper to the load (its end state the one just left of the load), and
+    /// after it. Each stretch's amplitudes come from its exact end states as there.
+    pub(super) fn wave_stretches_from(
+        &self,
+        waves: &Waves,
+        x0_m: f64,
+        step_m: f64,
+        count: usize,
+        mut visit: impl FnMut(std::ops::Range<usize>, [Complex64; 4]),
+    ) {
+        let bays = &self.bays;
+        let track = &bays.track;
+        let before_sleeper = |mut y: Vec4| {
+            let w = y[0];
+            y[3] -= bays.kappa * w;
+            y
+        };
+        // A point's stretch: its bay, and whether it is after the load in the load's bay.
+        let stretch = |k: usize| {
+            let (j, l) = track.bay_of(x0_m + step_m * k as f64);
+            (j, j == self.load_sleeper && l >= self.load_in_bay)
+        };
+        let mut k0 = 0;
+        while k0 < count {
+            let (j, after) = stretch(k0);
+            let before_load = j == self.load_sleeper && !after;
+            // The end of the stretch's lags: a guess from its end, corrected by the points' own bays.
+            let end_m = if before_load {
+                track.sleeper_position_m(j) + self.load_in_bay * track.sleeper_spacing_m
+            } else {
+                track.sleeper_position_m(j + 1)
+            };
+            let mut k1 = if step_m > 0.0 {
+                ((end_m - x0_m) / step_m).ceil().clamp(k0 as f64 + 1.0, count as f64) as usize
+            } else {
+                count
+            };
+            while k1 > k0 + 1 && stretch(k1 - 1) != (j, after) {
+                k1 -= 1;
+            }
+            while k1 < count && stretch(k1) == (j, after) {
+                k1 += 1;
+            }
+            // The states at the stretch's ends and their places in the bay.
+            let (start, start_at, end, end_at) = if after {
+                (self.after_load, self.load_in_bay, before_sleeper(self.state_after_sleeper(j + 1)), 1.0)
+            } else if before_load {
+                (self.state_after_sleeper(j), 0.0, self.after_load - bays.unit_load(), self.load_in_bay)
+            } else {
+                (self.state_after_sleeper(j), 0.0, before_sleeper(self.state_after_sleeper(j + 1)), 1.0)
+            };
+            let (_, l0) = track.bay_of(x0_m + step_m * k0 as f64);
+            let (from_start, from_end) = (waves.inverse * start, waves.inverse * end);
+            let amplitudes = std::array::from_fn(|w| {
+                let k = waves.exponents[w];
+                if k.re > 0.0 {
+                    from_end[w] * (k * (l0 - end_at)).exp()
+                } else {
+                    from_start[w] * (k * (l0 - start_at)).exp()
+                }
+            });
+            visit(k0..k1, amplitudes);
+            k0 = k1;
+        }
+    }
+
     /// The end of the lags k ≥ `k0` (up to `count`) whose points x₀ + k·Δx are in bay `j` or before.
     pub(super) fn lags_in_bay(&self, j: i64, x0_m: f64, step_m: f64, count: usize, k0: usize) -> usize {
         if !(step_m > 0.0) {

@@ -113,6 +113,37 @@ impl DiscreteTrack {
         )
     }
 
+    /// [`DiscreteTrack::causal_contact_greens`] at a receiver `receiver_offset_m` ahead of the
+    /// contact (behind it when below 0): each quantity at ξ + offset + V·s, s after a unit impulse
+    /// at ξ, for each of `load_positions_m`. A bogie's cross kernels on sleepers: the other wheel's
+    /// force seen at this wheel. At offset 0 the same bits as [`DiscreteTrack::causal_contact_greens`].
+    ///
+    /// Errors as [`DiscreteTrack::moving_green`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn causal_contact_greens_at(
+        &self,
+        quantities: &[ContactQuantity],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        receiver_offset_m: f64,
+    ) -> Result<Vec<BayMovingGreen>> {
+        let span = crate::track::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
+        self.contact_green_sums_at(
+            quantities,
+            speed_m_s,
+            dt_s,
+            horizon_s,
+            Some(span),
+            grid,
+            load_positions_m,
+            receiver_offset_m,
+            Route::Waves,
+        )
+    }
+
     /// The transform of [`DiscreteTrack::moving_contact_green`] with the carrier e^(iωs) over the
     /// horizon, and with `mirror_span_s` that with e^(−iωs) over the span added (the causal form).
     ///
@@ -135,6 +166,34 @@ impl DiscreteTrack {
         mirror_span_s: Option<f64>,
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
+        route: Route,
+    ) -> Result<Vec<BayMovingGreen>> {
+        self.contact_green_sums_at(
+            quantities,
+            speed_m_s,
+            dt_s,
+            horizon_s,
+            mirror_span_s,
+            grid,
+            load_positions_m,
+            0.0,
+            route,
+        )
+    }
+
+    /// [`DiscreteTrack::contact_green_sums`] at a receiver `receiver_offset_m` ahead of the contact
+    /// (behind it when below 0): g(ξ + offset + V·s, ξ, s). At offset 0 the same bits.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn contact_green_sums_at(
+        &self,
+        quantities: &[ContactQuantity],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        mirror_span_s: Option<f64>,
+        grid: &FrequencyGrid,
+        load_positions_m: &[f64],
+        receiver_offset_m: f64,
         route: Route,
     ) -> Result<Vec<BayMovingGreen>> {
         check_grid(speed_m_s, dt_s, horizon_s, grid)?;
@@ -191,19 +250,26 @@ impl DiscreteTrack {
                         .collect();
                     for (p, &xi) in load_positions_m.iter().enumerate() {
                         let response = bays.load(xi);
-                        response.wave_stretches(&waves, xi, step_m, count, |range, amplitudes| {
-                            for (rows, &(component, scale)) in samples.iter_mut().zip(&components) {
-                                let parts = waves.parts(component, scale, &amplitudes);
-                                for (sign, lags, z, z4) in &ratios {
-                                    let end = range.end.min(*lags);
-                                    if range.start < end {
-                                        let phase =
-                                            Complex64::from_polar(two_w, sign * omega * dt_s * range.start as f64);
-                                        add_waves(&mut rows[p][range.start..end], parts.map(|p| p * phase), z, z4);
+                        response.wave_stretches_at(
+                            &waves,
+                            xi,
+                            receiver_offset_m,
+                            step_m,
+                            count,
+                            |range, amplitudes| {
+                                for (rows, &(component, scale)) in samples.iter_mut().zip(&components) {
+                                    let parts = waves.parts(component, scale, &amplitudes);
+                                    for (sign, lags, z, z4) in &ratios {
+                                        let end = range.end.min(*lags);
+                                        if range.start < end {
+                                            let phase =
+                                                Complex64::from_polar(two_w, sign * omega * dt_s * range.start as f64);
+                                            add_waves(&mut rows[p][range.start..end], parts.map(|p| p * phase), z, z4);
+                                        }
                                     }
                                 }
-                            }
-                        });
+                            },
+                        );
                     }
                 }
                 None => {
@@ -212,7 +278,7 @@ impl DiscreteTrack {
                         for (rows, &quantity) in samples.iter_mut().zip(quantities) {
                             let row = &mut rows[p];
                             field.clear();
-                            response.field_along(quantity, xi, step_m, count, &mut field);
+                            response.field_along(quantity, xi + receiver_offset_m, step_m, count, &mut field);
                             for (sign, lags) in carriers {
                                 // e^{±iωΔt}, its powers restarted from the exact phase every 64 lags.
                                 let step = Complex64::from_polar(1.0, sign * omega * dt_s);
@@ -267,17 +333,26 @@ impl DiscreteTrack {
                             match &waves {
                                 Some(w) => {
                                     let (component, scale) = bays.component(quantity);
-                                    response.wave_stretches(w, xi, step_m, count, |range, amplitudes| {
-                                        let mut x = w.parts(component, scale, &amplitudes);
-                                        for _ in range {
-                                            field.push(x[0] + x[1] + x[2] + x[3]);
-                                            for (x, z) in x.iter_mut().zip(&ratios) {
-                                                *x *= z;
+                                    response.wave_stretches_at(
+                                        w,
+                                        xi,
+                                        receiver_offset_m,
+                                        step_m,
+                                        count,
+                                        |range, amplitudes| {
+                                            let mut x = w.parts(component, scale, &amplitudes);
+                                            for _ in range {
+                                                field.push(x[0] + x[1] + x[2] + x[3]);
+                                                for (x, z) in x.iter_mut().zip(&ratios) {
+                                                    *x *= z;
+                                                }
                                             }
-                                        }
-                                    })
+                                        },
+                                    )
                                 }
-                                None => response.field_along(quantity, xi, step_m, count, &mut field),
+                                None => {
+                                    response.field_along(quantity, xi + receiver_offset_m, step_m, count, &mut field)
+                                }
                             }
                             for (k, (h, g)) in row.iter_mut().zip(&field).enumerate() {
                                 *h += c * (missed[k] * g).re;

@@ -307,6 +307,31 @@ fn the_kernels_by_the_waves_are_the_kernels_by_the_carried_state() {
 }
 
 #[test]
+fn the_kernels_at_a_receiver_ahead_or_behind_by_the_waves_are_those_by_the_carried_state() {
+    // A bogie's cross kernels, g(ξ ± a + V·s, ξ, s), by both routes (the waves' stretches from any
+    // start, split at the load, against the state carried lag by lag), relative to each kernel's
+    // peak; and at offset 0 the one wheel's kernels to the bit.
+    let grid = FrequencyGrid { max_frequency_hz: 10_000.0, frequency_step_hz: 5.0, rule: FrequencyRule::EdgeCorrected };
+    let xs = [0.0, 0.175, 0.3];
+    for t in both_rails(0.0) {
+        let q = [ContactQuantity::Displacement, ContactQuantity::BendingMoment];
+        let own = t.contact_green_sums(&q, 40.0, 4e-5, 0.06, Some(5e-3), &grid, &xs, Route::Waves).unwrap();
+        let at_zero = t.contact_green_sums_at(&q, 40.0, 4e-5, 0.06, Some(5e-3), &grid, &xs, 0.0, Route::Waves).unwrap();
+        assert_eq!(own, at_zero);
+        for offset in [3.0, -3.0, -0.1] {
+            let kernel =
+                |route| t.contact_green_sums_at(&q, 40.0, 4e-5, 0.06, Some(5e-3), &grid, &xs, offset, route).unwrap();
+            let (waves, carried) = (kernel(Route::Waves), kernel(Route::Carried));
+            for (k, (w, c)) in waves.iter().zip(&carried).enumerate() {
+                let e = apart(w, c);
+                println!("{:?}, {:?}, offset {offset} m: within {e:.1e} of the peak", t.rail(), q[k]);
+                assert!(e < 1e-9, "{e:e}");
+            }
+        }
+    }
+}
+
+#[test]
 fn the_wave_sums_are_the_same_bits_with_or_without_fma_and_are_the_powers() {
     let x = [Complex64::new(0.3, -1.2), Complex64::new(-0.7, 0.1), Complex64::new(2.0, 0.5), Complex64::new(0.01, 0.9)];
     let z = [

@@ -1,0 +1,366 @@
+//! A bogie on discrete sleepers: two wheels on one rail, each rail-side convolution time-variant.
+//!
+//! The contacts are the bogie's (0 the leading wheel at x = V·t, 1 the trailing one at V·t − a).
+//! The rail under wheel i from wheel k's force is, as for one wheel, a sum over the force's nodes
+//! of a kernel over a bay at the node's place: K^{ik}_{n,m} = h^{ik}((n − m)Δt; ξ_k(m)), ξ_k(m) the
+//! source wheel's position when it applied the force.
+//! - The own kernels h^{00} = h^{11} are the one wheel's bay kernel ([`DiscretePlan::displacement`]),
+//!   each wheel at its own place in the bay (the trailing wheel's placement shifted by −a).
+//! - The cross kernels are the same transform at a receiver a ahead of the force (h^{01}: the
+//!   trailing wheel's force at ξ seen at the leading wheel, ξ + a + V·s) or a behind it (h^{10}:
+//!   the leading wheel's force at ξ + V·s − a), tabulated across the bay as the own kernel is
+//!   ([`BAY_POSITIONS`], the same frequency rule and refinement:
+//!   [`DiscreteTrack::causal_contact_greens_at`]), and placed by the source's spot.
+//!
+//! Each is convolved by the method's own sum: the literal method's time-variant direct sum, or the
+//! fast method's partitioned FFT with a direct head ([`super::fft`]); the two agree to rounding.
+//! The vehicle, the coupled contact solve and the summary are the uniform track's bogie loop
+//! ([`crate::solver::bogie::run`]); this file is its rail side ([`BogieRail`]).
+//!
+//! **The static start.** On sleepers the rail's deflection under a constant moving load is not
+//! constant: it depends on where the load is in its bay. Each convolution runs on the whole force
+//! with a history of P0 before t = 0 (N + 2 nodes, N the kernels' lags, so that the sums at t ≥ 0
+//! see only P0 before): both wheels have rolled at P0 forever, and the rail under each at t = 0
+//! is both loads' deflection at their places. The loop sees the deviation from that value, and
+//! the vehicle starts in equilibrium on it: both wheels carry P0 at t = 0, and from then on the
+//! wheels ride over the sleepers (the force's ripple at V/d, as the reference's).
+//!
+//! **The loads at the flat wheel** carry both forces: the bending moment, its own force's sum on
+//! the moment's bay kernel and the other's on the cross moment kernel; the sleepers' rail-seat and
+//! ballast forces, each reported sleeper's (the four nearest the flat wheel, as for one wheel)
+//! from both wheels' forces, the largest of them at each step. The sleepers' kernels are tabulated
+//! over the sleepers both wheels' forces reach ([`BogieBay`]), and summed directly by both methods
+//! (the fast method's fits are of the one wheel's sleepers: the cost, about 15 µs a step over the
+//! summary's passages, is in docs/bogie.md).
+
+use super::{
+    fft, next_position, sleepers, time_variant_sum, BackToFront, BayKernel, DiscreteLiteral, DiscretePlan, Placed,
+    Placement, SleeperLoads, BAY_POSITIONS, FREQUENCY_REFINEMENT, MAX_TAIL_RATIO, REPORTED_SLEEPERS,
+    TABULATED_SLEEPERS,
+};
+use crate::error::{Error, Result, Shown};
+use crate::problem::{Method, Problem, SolverMethod};
+use crate::side::{Prediction, RailAt};
+use crate::solution::Solution;
+use crate::solver::bogie::{run, BogieRail};
+use crate::solver::loads::{AllLoads, LoadSet, Loads, Wanted};
+use crate::solver::model::check_tail;
+use crate::solver::{Side, SpanSide};
+use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
+use crate::track::Track;
+
+/// A bogie's kernels on sleepers beyond the one wheel's plan ([`DiscretePlan`]): the rail's
+/// displacement and bending moment at a receiver a ahead of and a behind the force, across a bay,
+/// and the sleepers' force kernels over the sleepers both wheels' forces reach.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct BogieBay {
+    /// a (m).
+    pub(crate) axle_spacing_m: f64,
+    /// The displacement and the moment at ξ + a + V·s (at the leading wheel from the trailing
+    /// wheel's force at ξ).
+    ahead: [BayKernel; 2],
+    /// The same at ξ − a + V·s (at the trailing wheel from the leading wheel's force).
+    behind: [BayKernel; 2],
+    /// The rail-seat and ballast forces of the tabulated sleepers (numbered from the sleeper behind
+    /// the force), row position·S + (the sleeper's index), S = `sleeper_count`, back to front.
+    rail_seat: BackToFront,
+    ballast: BackToFront,
+    /// Sleeper `first_sleeper + r`'s index among them, for r = 0.. (−1: not tabulated).
+    index: Vec<i32>,
+    first_sleeper: i64,
+    sleeper_count: usize,
+    positions: usize,
+}
+
+impl BogieBay {
+    /// Tabulates a bogie's kernels on `track` (discrete) for axle spacing `axle_spacing_m`, at the
+    /// plan's speed, Δt, horizon and positions per bay, on the frequency grid (f_max, df) (errors
+    /// name the field, as [`DiscretePlan::new`]).
+    pub(crate) fn new(
+        track: &Track,
+        plan: &DiscretePlan,
+        horizon_s: f64,
+        (max_frequency_hz, frequency_step_hz): (f64, f64),
+        axle_spacing_m: f64,
+    ) -> Result<BogieBay> {
+        let Some(s) = sleepers(track) else {
+            return Err(Error::invalid("support", "\"continuous\"", "a bogie's kernels over a bay need sleepers"));
+        };
+        let d = s.sleeper_spacing_m;
+        let positions = plan.displacement.positions;
+        let (v, dt) = (plan.speed_m_s, plan.dt_s);
+        let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
+        // The moving kernels as the one wheel's: edge-corrected, at df / FREQUENCY_REFINEMENT.
+        let grid = FrequencyGrid {
+            max_frequency_hz,
+            frequency_step_hz: frequency_step_hz / FREQUENCY_REFINEMENT,
+            rule: FrequencyRule::EdgeCorrected,
+        };
+        let quantities = [ContactQuantity::Displacement, ContactQuantity::BendingMoment];
+        let at = |offset: f64| -> Result<[BayKernel; 2]> {
+            let greens = discrete.causal_contact_greens_at(&quantities, v, dt, horizon_s, &grid, &xs, offset)?;
+            Ok(<[_; 2]>::try_from(greens).expect("one kernel per quantity").map(|t| {
+                let lags = t.samples[0].len();
+                BayKernel::new(positions, lags, t.samples.concat())
+            }))
+        };
+        let (ahead, behind) = (at(axle_spacing_m)?, at(-axle_spacing_m)?);
+        // The sleepers: the one wheel's, and the same shifted by the spacing either way (the
+        // other wheel's sleepers are ⌊a/d⌋ to ⌈a/d⌉ bays from the force's).
+        let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
+        let (near, far) = ((axle_spacing_m / d).floor() as i64, (axle_spacing_m / d).ceil() as i64);
+        let mut list: Vec<i64> = (lo - far..=hi - near).chain(lo..=hi).chain(lo + near..=hi + far).collect();
+        list.sort_unstable();
+        list.dedup();
+        let (first, last) = (list[0], list[list.len() - 1]);
+        let mut index = vec![-1; (last - first + 1) as usize];
+        for (i, &j) in list.iter().enumerate() {
+            index[(j - first) as usize] = i as i32;
+        }
+        let trapezoid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::Trapezoid };
+        let g = discrete.causal_sleeper_force_green(dt, horizon_s, &trapezoid, &xs, &list)?;
+        let lags = g.rail_seat[0][0].len();
+        let rows = |k: &Vec<Vec<Vec<f64>>>| BackToFront::new(k.iter().flatten().map(|r| r.as_slice()), lags);
+        Ok(BogieBay {
+            axle_spacing_m,
+            ahead,
+            behind,
+            rail_seat: rows(&g.rail_seat),
+            ballast: rows(&g.ballast),
+            index,
+            first_sleeper: first,
+            sleeper_count: list.len(),
+            positions,
+        })
+    }
+
+    /// The row of sleeper j's force from a force at `position` behind `sleeper`, if tabulated.
+    #[inline(always)]
+    fn sleeper_row(&self, j: i64, sleeper: i64, position: usize) -> Option<usize> {
+        let r = j - sleeper - self.first_sleeper;
+        let i = *self.index.get(usize::try_from(r).ok()?)?;
+        (i >= 0).then(|| position * self.sleeper_count + i as usize)
+    }
+}
+
+/// A convolution of a whole force, started with P0 before t = 0, as the bogie's loop takes it: fed
+/// the force's deviation from P0, it gives the rail's deviation from its value at t = 0.
+struct FromStatic<S> {
+    inner: S,
+    /// P0 (N).
+    p0: f64,
+    /// The rail's value at t = 0 (m).
+    at_start_m: f64,
+}
+
+impl<S: Side<At = RailAt>> Side for FromStatic<S> {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
+        let p = self.inner.predict();
+        Prediction {
+            at_zero_force_m: p.at_zero_force_m + p.compliance_m_n * self.p0 - self.at_start_m,
+            compliance_m_n: p.compliance_m_n,
+        }
+    }
+    fn advance(&mut self, q: f64) -> RailAt {
+        RailAt { rail_m: self.inner.advance(q + self.p0).rail_m - self.at_start_m }
+    }
+}
+
+/// No spans on sleepers: the loop is given no [`crate::solver::Idle`], so these are never called.
+impl<S: Side<At = RailAt>> SpanSide for FromStatic<S> {
+    fn predict_span(&mut self) -> Prediction {
+        unreachable!("a bogie on sleepers steps no spans")
+    }
+    fn advance_span(&mut self, _: f64) -> RailAt {
+        unreachable!("a bogie on sleepers steps no spans")
+    }
+}
+
+/// The nodes of P0 before t = 0 for kernels of `lags` samples: N + 2, so that no sum at t ≥ 0
+/// reaches the convolution's own first node (its force is 0).
+fn history_nodes(lags: usize) -> usize {
+    lags + 1
+}
+
+/// Starts each convolution with P0 on its nodes before t = 0, and returns them with the rail's
+/// value under each wheel at t = 0 (both loads').
+fn started<S: Side<At = RailAt>>(sides: [[S; 2]; 2], before: usize, p0: f64) -> ([[FromStatic<S>; 2]; 2], [f64; 2]) {
+    let tracks = sides.map(|row| {
+        row.map(|mut inner| {
+            let at_start_m = start_one(&mut inner, before, p0);
+            FromStatic { inner, p0, at_start_m }
+        })
+    });
+    let rail = [0, 1].map(|i| tracks[i][0].at_start_m + tracks[i][1].at_start_m);
+    (tracks, rail)
+}
+
+/// One convolution fed P0 at `before` nodes: its value at the last (t = 0).
+fn start_one<S: Side<At = RailAt>>(side: &mut S, before: usize, p0: f64) -> f64 {
+    let mut w = 0.0;
+    for _ in 0..before {
+        side.predict();
+        w = side.advance(p0).rail_m;
+    }
+    w
+}
+
+/// The sleepers' side of a bogie's run: the plan's kernels, the bogie's, and where each wheel's
+/// nodes are.
+struct SleeperRail<'a> {
+    plan: &'a DiscretePlan,
+    bay: &'a BogieBay,
+    /// Each contact's nodes, from `before` nodes before t = 0.
+    placements: [Placement; 2],
+    before: usize,
+    /// The rail under each wheel at t = 0 (m).
+    at_start_m: [f64; 2],
+    p0: f64,
+    method: SolverMethod,
+}
+
+impl BogieRail for SleeperRail<'_> {
+    fn rail_static(&self) -> [f64; 2] {
+        self.at_start_m
+    }
+
+    fn loads(&self, dev_force: &[Vec<f64>; 2], flat: usize, wanted: Wanted) -> AllLoads {
+        if !(wanted.loads.bending_moment || wanted.loads.sleeper_forces) {
+            return AllLoads { at_contact: Loads::unknown(), sleepers: None };
+        }
+        let (plan, bay, before) = (self.plan, self.bay, self.before);
+        let other = 1 - flat;
+        // Each force whole, with its history of P0 (the convolutions' first node 0).
+        let whole = |dev: &[f64]| -> Vec<f64> {
+            let mut p = vec![self.p0; before + dev.len()];
+            p[0] = 0.0;
+            for (x, d) in p[before..].iter_mut().zip(dev) {
+                *x += d;
+            }
+            p
+        };
+        let (p_flat, p_other) = (whole(&dev_force[flat]), whole(&dev_force[other]));
+        let positions = plan.moment.positions;
+        let placed_flat = Placed::new(self.placements[flat], positions, plan.dt_s, &p_flat);
+        let placed_other = Placed::new(self.placements[other], positions, plan.dt_s, &p_other);
+        let from = before + wanted.from;
+        let len = dev_force[flat].len();
+        // Back to the run's nodes, 0 before `from`.
+        let trim = |y: Vec<f64>| -> Vec<f64> {
+            y.into_iter().skip(before).enumerate().map(|(n, y)| if n < wanted.from { 0.0 } else { y }).collect()
+        };
+        let mut at_contact = Loads::unknown();
+        at_contact.moment = wanted.loads.bending_moment.then(|| {
+            // The other wheel's force seen at the flat wheel: a ahead of it when the flat one leads.
+            let cross = if flat == 0 { &bay.ahead[1] } else { &bay.behind[1] };
+            let convolve = |k: &BayKernel, placed: &Placed| match self.method {
+                SolverMethod::Literal => super::convolve(k, placed, from),
+                SolverMethod::Fast => fft::convolve(k, placed, from),
+            };
+            let (mine, theirs) = (convolve(&plan.moment, &placed_flat), convolve(cross, &placed_other));
+            trim(mine.into_iter().zip(theirs).map(|(a, b)| a + b).collect())
+        });
+        if !wanted.loads.sleeper_forces {
+            return AllLoads { at_contact, sleepers: None };
+        }
+        let mut out = SleeperLoads { rail_seat: vec![0.0; len], ballast: vec![0.0; len] };
+        for n in wanted.from..len {
+            let m = before + n;
+            let spot = &placed_flat.spots[m];
+            let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+            for j in REPORTED_SLEEPERS.map(|r| spot.sleeper + r) {
+                let [a, b] = sleeper_forces(bay, &placed_flat, m, j);
+                let [c, d] = sleeper_forces(bay, &placed_other, m, j);
+                seat_max = seat_max.max(a + c);
+                ballast_max = ballast_max.max(b + d);
+            }
+            out.rail_seat[n] = seat_max;
+            out.ballast[n] = ballast_max;
+        }
+        AllLoads { at_contact, sleepers: Some(out) }
+    }
+}
+
+/// Sleeper j's rail-seat and ballast forces at node n from one wheel's forces `placed`, by the
+/// time-variant product rule (as the one wheel's `sleeper_loads`).
+fn sleeper_forces(bay: &BogieBay, placed: &Placed, n: usize, j: i64) -> [f64; 2] {
+    let lags = bay.rail_seat.lags;
+    let range = (n.saturating_sub(lags - 1), n);
+    let row = |sleeper, position| bay.sleeper_row(j, sleeper, position);
+    let rows = |sleeper, position| [row(sleeper, position); 2];
+    let both = [&bay.rail_seat, &bay.ballast];
+    let [mut seat, mut ballast] =
+        time_variant_sum(both, bay.positions, &placed.stretches, &placed.weights, n, range, rows);
+    let q = placed.own_weight(n);
+    if q != 0.0 {
+        let spot = &placed.spots[n];
+        let (next, shift) = next_position(spot.position, bay.positions);
+        let at =
+            |k: &BackToFront, sleeper, position| row(sleeper, position).map_or(0.0, |r| k.window(r, n, n, n + 1)[0]);
+        let own = |k: &BackToFront| {
+            let (a, b) = (at(k, spot.sleeper, spot.position), at(k, spot.sleeper + shift, next));
+            q * (a + spot.alpha * (b - a))
+        };
+        seat += own(&bay.rail_seat);
+        ballast += own(&bay.ballast);
+    }
+    [seat, ballast]
+}
+
+/// One run of a bogie on sleepers, on the plan's kernels over a bay and the bogie's.
+pub(crate) fn solve(
+    problem: &Problem,
+    method: &Method,
+    plan: &DiscretePlan,
+    bay: &BogieBay,
+    whole_history: bool,
+    asked: LoadSet,
+) -> Result<Solution> {
+    let setup = problem.bogie.as_ref().expect("a bogie run");
+    let Some(s) = sleepers(&problem.track) else {
+        return Err(Error::invalid("support", "\"continuous\"", "this speed plan was made for discrete sleepers"));
+    };
+    let a = setup.bogie.axle_spacing_m;
+    if bay.axle_spacing_m.to_bits() != a.to_bits() {
+        return Err(Error::PlanMismatch {
+            field: "axle_spacing_m".to_string(),
+            plan: bay.axle_spacing_m.shown(),
+            run: a.shown(),
+        });
+    }
+    let dt = method.time_step_s;
+    check_tail(plan.displacement.tail_ratio(), MAX_TAIL_RATIO, problem, method)?;
+    debug_assert_eq!(plan.displacement.positions, BAY_POSITIONS);
+    let (v, p0) = (problem.speed_m_s, problem.vehicle.static_load_n);
+    let before = history_nodes(plan.displacement.lags);
+    // Node `before` is t = 0: each wheel's nodes start that many steps earlier.
+    let lead_in_m = v * (before as f64 * dt);
+    let placement = Placement::new(s, v, dt);
+    let placements = [placement.behind(lead_in_m), placement.behind(lead_in_m + a)];
+    // At contact i from contact k's force: the own kernel, or the cross one (the trailing wheel's
+    // force seen a ahead, the leading wheel's a behind), on the source's nodes.
+    let kernel = |i: usize, k: usize| match (i, k) {
+        (0, 1) => &bay.ahead[0],
+        (1, 0) => &bay.behind[0],
+        _ => &plan.displacement,
+    };
+    let rail = |at_start_m| SleeperRail { plan, bay, placements, before, at_start_m, p0, method: method.solver };
+    let lags = plan.displacement.lags - 1;
+    match method.solver {
+        SolverMethod::Literal => {
+            let sides =
+                [0, 1].map(|i| [0, 1].map(|k| DiscreteLiteral::on_kernel(kernel(i, k), dt, placements[k], lags)));
+            let (tracks, at_start) = started(sides, before, p0);
+            run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
+        }
+        SolverMethod::Fast => {
+            let sides = [0, 1].map(|i| {
+                [0, 1].map(|k| fft::DiscreteFast::on_kernel(kernel(i, k), dt, placements[k], fft::LOOP_BLOCK))
+            });
+            let (tracks, at_start) = started(sides, before, p0);
+            run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
+        }
+    }
+}
