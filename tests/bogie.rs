@@ -245,8 +245,8 @@ fn timoshenko_on_sleepers_far_apart_the_flat_wheel_hits_as_alone() {
     // A Timoshenko rail on sleepers at 40 m/s: with a 30 m spacing (Jf scaled with a²) the flat's
     // effect on the round wheel all but vanishes (what is left of its swing is the sleepers'
     // passing, the same without the flat) and the flat wheel's peak is that at 3 m to 3·10⁻³ (the
-    // flat wheel leads, at the same places over the sleepers either way); the Timoshenko rail's
-    // peak is near the Euler rail's, as for one wheel.
+    // flat wheel leads, at the same places over the sleepers either way), and near the one-wheel
+    // vehicle's on the same track.
     let swing = |s: &Solution| {
         let q = &s.history.bogie.as_ref().unwrap().other_wheel_contact_force_n;
         let from = q.len() / 4;
@@ -265,14 +265,23 @@ fn timoshenko_on_sleepers_far_apart_the_flat_wheel_hits_as_alone() {
     let (with_flat, without) = (round(&far), round(&far_round));
     let from = with_flat.len() / 4;
     let effect = with_flat[from..].iter().zip(&without[from..]).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
-    let euler = on_sleepers(json!({"speed_m_s": 40.0, "flat_passages": 2}));
+    let mut alone = timoshenko.clone();
+    alone.as_object_mut().unwrap().extend(
+        json!({"vehicle_model": "vehicle", "support": "discrete", "sleeper_spacing_m": 0.6,
+            "hertz_constant_n_m1_5": 8.431831446e10})
+        .as_object()
+        .unwrap()
+        .clone(),
+    );
+    let (problem, method) = Case::from_json(&alone).unwrap().resolve().unwrap();
+    let one = solve(&problem, &method).unwrap();
     println!(
-        "round wheel's largest |P − P0|: {} N at 3 m, {} N at 30 m, of which the flat's {effect} N; flat wheel's peak {} N (30 m: {} N, Euler {} N)",
+        "round wheel's largest |P − P0|: {} N at 3 m, {} N at 30 m, of which the flat's {effect} N; flat wheel's peak {} N (30 m: {} N, one wheel {} N)",
         swing(&near),
         swing(&far),
         near.summary.peak_force_n,
         far.summary.peak_force_n,
-        euler.summary.peak_force_n
+        one.summary.peak_force_n
     );
     assert!(swing(&near) > 2.0e4, "{}", swing(&near));
     // Measured: 1.3 kN against 25 kN (on the continuous track far less: the waves near the
@@ -281,6 +290,9 @@ fn timoshenko_on_sleepers_far_apart_the_flat_wheel_hits_as_alone() {
     // Measured: +0.16% (the waves that reach the round wheel and come back).
     let change = far.summary.peak_force_n / near.summary.peak_force_n - 1.0;
     assert!(change.abs() < 3e-3, "the flat wheel's peak moves by {change:e}");
-    let rails = near.summary.peak_force_n / euler.summary.peak_force_n - 1.0;
-    assert!(rails.abs() < 0.1, "Timoshenko against Euler: {rails:e}");
+    // Measured −2.5%: the vehicles differ (a primary suspension and a frame against the paper's
+    // suspension and body), and at 40 m/s on sleepers the flat leaves the rail and lands where the
+    // wheel's fall takes it (on the Euler rail the study's table gives −0.3%).
+    let alone = far.summary.peak_force_n / one.summary.peak_force_n - 1.0;
+    assert!(alone.abs() < 0.05, "the bogie's flat wheel far from the other against one wheel: {alone:e}");
 }
