@@ -1,4 +1,5 @@
-//! The bogie through every path a study takes: a sweep's rows are `simulate`'s summaries bit for
+//! The bogie through every path a study takes, on every track model (both rails, continuous and
+//! on sleepers) where the path depends on it: a sweep's rows are `simulate`'s summaries bit for
 //! bit (the cache keeps the bogie's plans apart from the one-wheel vehicle's and from other axle
 //! spacings), a limit search brackets its threshold with `simulate`, a map draws a bogie sweep,
 //! shards merge to the single run's bytes, and a stopped run resumes to the same bytes.
@@ -22,12 +23,15 @@ fn paper_flat() -> serde_json::Value {
     serde_json::json!({"flat_shape": "rounded", "flat_length_m": 0.072, "flat_depth_m": 0.0006, "flat_passages": 2})
 }
 
-/// One-wheel and bogie points, two axle spacings and the flat on either wheel, in one sweep.
+/// One-wheel and bogie points, two axle spacings and the flat on either wheel, on every track
+/// model (both rails, continuous and on sleepers), in one sweep.
 const MIXED: &str = r#"{
   "name": "bogie-mixed",
   "base": {"flat_shape": "rounded", "flat_length_m": 0.072, "flat_depth_m": 0.0006, "flat_passages": 2},
-  "grid": {"speed_m_s": [12, 31], "axle_spacing_m": [2.5, 3.0], "flat_wheel": ["leading", "trailing"],
-           "vehicle_model": ["vehicle", "bogie"]}
+  "grid": {"speed_m_s": [31], "axle_spacing_m": [2.5, 3.0], "flat_wheel": ["leading", "trailing"],
+           "vehicle_model": ["vehicle", "bogie"]},
+  "zip": [{"rail_model": ["euler", "timoshenko", "euler", "timoshenko"],
+           "support": ["continuous", "continuous", "discrete", "discrete"]}]
 }"#;
 
 #[test]
@@ -43,11 +47,13 @@ fn a_mixed_sweep_gives_simulates_numbers_on_every_row() {
     assert_eq!(bytes(&out1), bytes(&out2), "peaks.parquet differs between 1 and 2 threads");
 
     let (peaks, _) = read_parquet(&out1.join("peaks.parquet")).unwrap();
-    assert_eq!(peaks.rows(), 16);
+    assert_eq!(peaks.rows(), 32);
     let col = |name: &str| peaks.f64s(name).unwrap_or_else(|| panic!("column {name}")).to_vec();
     let (speed, spacing) = (col("speed_m_s"), col("axle_spacing_m"));
     let (peak, other) = (col("peak_force_n"), col("other_wheel_peak_force_n"));
-    let (models, wheels) = (peaks.strs("vehicle_model").unwrap().to_vec(), peaks.strs("flat_wheel").unwrap().to_vec());
+    let strs = |name: &str| peaks.strs(name).unwrap_or_else(|| panic!("column {name}")).to_vec();
+    let (models, wheels, rails, supports) =
+        (strs("vehicle_model"), strs("flat_wheel"), strs("rail_model"), strs("support"));
     let mut bogie_peaks = Vec::new();
     for r in 0..peaks.rows() {
         let mut case = paper_flat();
@@ -56,8 +62,11 @@ fn a_mixed_sweep_gives_simulates_numbers_on_every_row() {
         o.insert("axle_spacing_m".into(), spacing[r].into());
         o.insert("flat_wheel".into(), wheels[r].clone().into());
         o.insert("vehicle_model".into(), models[r].clone().into());
+        o.insert("rail_model".into(), rails[r].clone().into());
+        o.insert("support".into(), supports[r].clone().into());
         let summary = simulate(dir.path(), &format!("row{r}"), &case);
-        let what = format!("row {r} ({} {} a = {} m, {} m/s)", models[r], wheels[r], spacing[r], speed[r]);
+        let track = format!("{} rail, {}", rails[r], supports[r]);
+        let what = format!("row {r} ({} {} a = {} m, {} m/s, {track})", models[r], wheels[r], spacing[r], speed[r]);
         assert_eq!(summary["peak_force_n"].as_f64().unwrap().to_bits(), peak[r].to_bits(), "{what}");
         if models[r] == "bogie" {
             let o = summary["other_wheel_peak_force_n"].as_f64().unwrap();
@@ -65,16 +74,17 @@ fn a_mixed_sweep_gives_simulates_numbers_on_every_row() {
             // The other wheel runs on the rail the flat wheel's impact shook: above P0 = 100 kN, and
             // far below the flat wheel's peak.
             assert!(o > 100_000.0 && o < 0.8 * peak[r], "{what}: other wheel {o} N, flat wheel {} N", peak[r]);
-            bogie_peaks.push((speed[r], spacing[r], wheels[r].clone(), peak[r]));
+            bogie_peaks.push((track, spacing[r], wheels[r].clone(), peak[r]));
         } else {
             assert!(other[r].is_nan(), "{what}: the one-wheel vehicle has no other wheel");
         }
     }
     // The axle spacing matters to the bogie: the cache did not hand one spacing's kernels to the other.
-    for &(v, a, ref wheel, p) in &bogie_peaks {
-        if a == 2.5 {
-            let q = bogie_peaks.iter().find(|(v2, a2, w2, _)| *v2 == v && *a2 == 3.0 && w2 == wheel).unwrap().3;
-            assert!(p != q, "{wheel} wheel at {v} m/s: the same peak {p} N at both axle spacings");
+    assert_eq!(bogie_peaks.len(), 16);
+    for (track, a, wheel, p) in &bogie_peaks {
+        if *a == 2.5 {
+            let q = bogie_peaks.iter().find(|(t2, a2, w2, _)| t2 == track && *a2 == 3.0 && w2 == wheel).unwrap().3;
+            assert!(*p != q, "{wheel} wheel on the {track}: the same peak {p} N at both axle spacings");
         }
     }
 }
@@ -88,7 +98,7 @@ fn a_bogie_limit_search_brackets_its_threshold_with_simulate() {
         r#"{"name": "bogie-limit",
             "base": {"vehicle_model": "bogie", "flat_shape": "rounded", "flat_length_m": 0.072,
                      "flat_depth_m": 0.0006, "flat_passages": 2},
-            "grid": {"flat_wheel": ["leading", "trailing"]},
+            "grid": {"flat_wheel": ["leading", "trailing"], "support": ["continuous", "discrete"]},
             "limit": {"parameter": "speed_m_s", "from": 10, "to": 40, "resolution": 5, "tolerance": 0.5,
                       "field": "peak_force_n", "threshold": 250000}}"#,
     )
@@ -96,24 +106,32 @@ fn a_bogie_limit_search_brackets_its_threshold_with_simulate() {
     let out = dir.path().join("out");
     ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
     let (limits, _) = read_parquet(&out.join("limits.parquet")).unwrap();
-    assert_eq!(limits.rows(), 2);
+    assert_eq!(limits.rows(), 4);
     let status = limits.strs("status").unwrap();
     let (below, above) = (limits.f64s("limit_value").unwrap(), limits.f64s("exceeded_value").unwrap());
+    let supports = limits.strs("support").unwrap();
     for (r, wheel) in limits.strs("flat_wheel").unwrap().iter().enumerate() {
-        assert_eq!(status[r], "ok", "{wheel}");
-        assert!(above[r] - below[r] <= 0.5 + 1e-12 && above[r] > below[r], "{wheel}: {} .. {}", below[r], above[r]);
+        let support = &supports[r];
+        assert_eq!(status[r], "ok", "{wheel}, {support}");
+        assert!(
+            above[r] - below[r] <= 0.5 + 1e-12 && above[r] > below[r],
+            "{wheel}, {support}: {} .. {}",
+            below[r],
+            above[r]
+        );
         let at = |v: f64, name: &str| {
             let mut case = paper_flat();
             let o = case.as_object_mut().unwrap();
             o.insert("vehicle_model".into(), "bogie".into());
             o.insert("flat_wheel".into(), wheel.clone().into());
+            o.insert("support".into(), support.clone().into());
             o.insert("speed_m_s".into(), v.into());
             simulate(dir.path(), name, &case)["peak_force_n"].as_f64().unwrap()
         };
         let (p_below, p_above) = (at(below[r], &format!("below{r}")), at(above[r], &format!("above{r}")));
         assert!(
             p_below <= 250_000.0 && p_above > 250_000.0,
-            "{wheel}: {p_below} N at {} m/s, {p_above} N at {} m/s",
+            "{wheel}, {support}: {p_below} N at {} m/s, {p_above} N at {} m/s",
             below[r],
             above[r]
         );
