@@ -2,7 +2,7 @@
 CARGO ?= cargo
 BIN := target/release/wheelflat
 
-.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position bogie roughness build
+.PHONY: run test bench python python-bench fig7 fig8 pad-design limits map track-models sleeper-position bogie roughness weld build
 
 build:
 	$(CARGO) build --release --locked
@@ -44,6 +44,10 @@ bogie: build
 # A flat over rough rails, 50 seeds: results/roughness/statistics.parquet and statistics.svg.
 roughness: build
 	$(BIN) sweep studies/roughness.json
+
+# P1 and P2 of two dipped welds, 5-40 m/s: results/weld/peaks.parquet (p1_force_n, p2_force_n) and weld.svg.
+weld: build
+	$(BIN) sweep studies/weld.json
 
 # Installs what the tests need (Python readers, a single-node Slurm), then runs them in release.
 test:

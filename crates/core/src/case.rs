@@ -1150,6 +1150,49 @@ impl Case {
         Ok(())
     }
 
+    /// The table loaded for the file parameter `parameter`, if any: shared, so that a program
+    /// running many cases of one file (a study) parses it once and hands it to each case with
+    /// [`Case::put_table`].
+    pub fn loaded_table(&self, parameter: &str) -> Option<Arc<Table>> {
+        match parameter {
+            "wheel_profile_file" => self.wheel_profile_file.table.clone(),
+            "rail_profile_file" => self.rail_profile_file.table.clone(),
+            "rail_roughness" => match &self.rail_roughness {
+                RoughnessChoice::File(f) => f.table.clone(),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    /// Gives the file parameter `parameter` a table already loaded (by [`Case::load_file`] into
+    /// another case, see [`Case::loaded_table`]). The table must be of the file this case names:
+    /// another file's is refused, naming both.
+    pub fn put_table(&mut self, parameter: &str, table: Arc<Table>) -> Result<()> {
+        let slot = match parameter {
+            "wheel_profile_file" => &mut self.wheel_profile_file,
+            "rail_profile_file" => &mut self.rail_profile_file,
+            "rail_roughness" => match &mut self.rail_roughness {
+                RoughnessChoice::File(f) => f,
+                other => {
+                    return Err(Error::invalid(parameter, other.to_json(), "names no file: there is nothing to load"))
+                }
+            },
+            _ => return Err(Error::invalid(parameter, "(a file)", "is not a parameter that names a file")),
+        };
+        match &slot.path {
+            Some(p) if *p == table.file() => {
+                slot.table = Some(table);
+                Ok(())
+            }
+            named => Err(Error::invalid(
+                parameter,
+                named.as_deref().map_or(Value::Null, |p| Value::from(p)),
+                format!("was given the table of another file, `{}`", table.file()),
+            )),
+        }
+    }
+
     /// The irregularity parameters: each in range, files named where a shape needs them and
     /// loaded, the dip within the run.
     fn validate_irregularities(&self) -> Result<()> {

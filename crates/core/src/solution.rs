@@ -208,6 +208,51 @@ summary_fields! {
         /// realisation is band-limited to what the time step and the frequency cut resolve at the
         /// run's speed (docs/irregularities.md); NaN (null in JSON) without roughness.
         pub roughness_shortest_wavelength_m: f64,
+        /// With a dipped weld (`rail_dip_*`), P1 (N): the largest local maximum of P while the
+        /// contact crosses the dip and in the millisecond after it, [x0/V, (x0 + L)/V + 1 ms]
+        /// (docs/irregularities.md); NaN (null in JSON) without a dip or before the run reaches it.
+        pub p1_force_n: f64,
+        /// When P1 occurs (s); NaN with it.
+        pub p1_time_s: f64,
+        /// With a dipped weld, P2 (N): the largest local maximum of P in the next 14 ms,
+        /// ((x0 + L)/V + 1 ms, (x0 + L)/V + 15 ms]; NaN without a dip, or with no maximum there.
+        pub p2_force_n: f64,
+        /// When P2 occurs (s); NaN with it.
+        pub p2_time_s: f64,
+    }
+}
+
+/// After the dip, the end of P1's window and the start of P2's (s): the contact resonance's
+/// period on the paper's track is about 0.9 ms (docs/irregularities.md).
+pub const P1_AFTER_DIP_S: f64 = 1e-3;
+/// After the dip, the end of P2's window (s): one period of the wheel and track on the ballast
+/// (about 14.5 ms on the paper's track) after P1's window.
+pub const P2_AFTER_DIP_S: f64 = 15e-3;
+
+/// P1 and P2 of a dipped weld (docs/irregularities.md), from P sampled at t = i·dt, for a contact
+/// that enters the dip at `enter_s` and leaves it at `leave_s`: ((P1, t1), (P2, t2)), each the
+/// largest local maximum of its window, refined by a parabola; NaN where a window holds none.
+pub(crate) fn weld_peaks(dt: f64, p: &[f64], enter_s: f64, leave_s: f64) -> ((f64, f64), (f64, f64)) {
+    let index = |t: f64| ((t / dt - 1e-9).ceil().max(0.0) as usize).min(p.len());
+    let p1 = largest_local_max(dt, p, index(enter_s)..index(leave_s + P1_AFTER_DIP_S) + 1);
+    let p2 = largest_local_max(dt, p, index(leave_s + P1_AFTER_DIP_S) + 1..index(leave_s + P2_AFTER_DIP_S) + 1);
+    (p1, p2)
+}
+
+/// The largest local maximum (a sample above the one before it and not below the one after it) of
+/// `y` with its index in `range` (clipped to the samples that have both neighbours), refined by a
+/// parabola through it and its neighbours: (value, time), or NaN when there is none.
+fn largest_local_max(dt: f64, y: &[f64], range: std::ops::Range<usize>) -> (f64, f64) {
+    let (lo, hi) = (range.start.max(1), range.end.min(y.len().saturating_sub(1)));
+    let mut best: Option<usize> = None;
+    for i in lo..hi {
+        if y[i] > y[i - 1] && y[i] >= y[i + 1] && best.is_none_or(|b| y[i] > y[b]) {
+            best = Some(i);
+        }
+    }
+    match best {
+        None => (f64::NAN, f64::NAN),
+        Some(i) => refined_extreme(dt, y, i - 1..i + 2, 1.0),
     }
 }
 

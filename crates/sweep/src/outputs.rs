@@ -37,7 +37,13 @@ pub struct Finished {
     /// `statistics.svg`, when it has one and there is something to draw (a numeric axis besides
     /// the realisations', a finite value).
     pub statistics_chart: Option<PathBuf>,
+    /// `weld.svg`: P1 and P2 against speed, when some point ran over a dipped weld (a finite
+    /// `p1_force_n`).
+    pub weld_chart: Option<PathBuf>,
 }
+
+/// The chart of a dipped weld's P1 and P2 forces ([`draw_weld`]).
+pub const WELD_CHART: &str = "weld.svg";
 
 /// After `peaks.parquet`: the partitioned dataset, the chart, and the design answer if asked.
 pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError> {
@@ -52,8 +58,17 @@ pub fn finish_outputs(study: &Study, dir: &Path) -> Result<Finished, SweepError>
         crate::map::MapError::Input(m) => SweepError::Input(m),
         e => SweepError::Run(e.to_string()),
     })?;
-    let mut finished =
-        Finished { chart, choice: None, choice_lines: Vec::new(), map_note, statistics: None, statistics_chart: None };
+    let weld_path = dir.join(WELD_CHART);
+    let weld_chart = draw_weld(&table, &study.swept_names(), &study.name, &weld_path)?.then_some(weld_path);
+    let mut finished = Finished {
+        chart,
+        choice: None,
+        choice_lines: Vec::new(),
+        map_note,
+        statistics: None,
+        statistics_chart: None,
+        weld_chart,
+    };
     if let Some(block) = &study.statistics {
         let stats = crate::statistics::statistics_table(&table, study, block);
         let path = dir.join(crate::statistics::STATISTICS_FILE);
@@ -84,6 +99,38 @@ pub fn draw_peaks(table: &Table, swept: &[String], title: &str, path: &Path, fie
     }
     let what = if field == "peak_force_n" { "maximum contact force".to_string() } else { field.to_string() };
     plot::peaks_svg(path, &format!("{title}: {what}"), &series)?;
+    Ok(true)
+}
+
+/// Draws P1 and P2 (kN) of a sweep over a dipped weld against its first numeric axis (speed), one
+/// line each per combination of the other axes; returns false, writing nothing, when no point has
+/// a finite `p1_force_n` (no dip, or no numeric axis).
+pub fn draw_weld(table: &Table, swept: &[String], title: &str, path: &Path) -> Result<bool, PlotError> {
+    let mut series = Vec::new();
+    for (field, name) in [("p1_force_n", "P1"), ("p2_force_n", "P2")] {
+        for mut s in report::series(table, swept, field) {
+            s.label = if s.label == field { name.to_string() } else { format!("{name}: {}", s.label) };
+            s.y.iter_mut().for_each(|y| *y /= 1e3);
+            series.push(s);
+        }
+    }
+    if !series.iter().any(|s| s.y.iter().any(|y| y.is_finite())) {
+        return Ok(false);
+    }
+    let x = report::x_axis(table, swept).unwrap_or_default();
+    let x_desc = crate::units::unit(&x).label();
+    let notes = vec![
+        "P1: largest maximum over the dip and 1 ms after it".to_string(),
+        "P2: largest maximum in the 14 ms after that".to_string(),
+        "(docs/irregularities.md)".to_string(),
+    ];
+    plot::lines_svg(
+        path,
+        &format!("{title}: P1 and P2 forces at the weld"),
+        (&x_desc, "contact force (kN)"),
+        &series,
+        &notes,
+    )?;
     Ok(true)
 }
 

@@ -449,7 +449,8 @@ fn run<T: SpanSide<At = RailAt>>(
         sleepers: None,
     };
     let other_steady = windows.steady.clone();
-    let mut summary: Summary = summarize(problem, dt, &h.contact_force_n, &h.hertz_deflection_m, &loads, windows);
+    let mut summary: Summary =
+        summarize(problem, dt, &h.contact_force_n, &h.hertz_deflection_m, &loads, windows, at_zero[flat]);
     summary.other_wheel_peak_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady.clone(), 1.0).0;
     summary.other_wheel_min_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady, -1.0).0;
     h.put_loads(loads);

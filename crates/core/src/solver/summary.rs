@@ -2,11 +2,22 @@
 
 use super::loads::AllLoads;
 use crate::problem::Problem;
-use crate::solution::{longest_loss, refined_extreme, Summary, Windows};
+use crate::solution::{longest_loss, refined_extreme, weld_peaks, Summary, Windows};
 
 /// The summary of docs/model.md from the contact force, the Hertz deflection and the track loads at
 /// t = i·Δt.
-pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], all: &AllLoads, w: Windows) -> Summary {
+///
+/// `contact_at_zero_m` is the contact's position at t = 0 (0 for the one wheel, −a for a bogie's
+/// trailing wheel): when it meets a dipped weld, for P1 and P2.
+pub(crate) fn summarize(
+    problem: &Problem,
+    dt: f64,
+    p: &[f64],
+    delta: &[f64],
+    all: &AllLoads,
+    w: Windows,
+    contact_at_zero_m: f64,
+) -> Summary {
     let (loads, sleepers) = (&all.at_contact, all.sleepers.as_ref());
     // A load not computed is NaN, without a scan.
     let steady_peak = |y: Option<&Vec<f64>>| y.map_or(f64::NAN, |y| refined_extreme(dt, y, w.steady.clone(), 1.0).0);
@@ -20,6 +31,12 @@ pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], al
     let (max_force_n, _) = refined_extreme(dt, p, w.from_flat.clone(), 1.0);
     let (min_force_n, _) = refined_extreme(dt, p, w.steady.clone(), -1.0);
     let loss_of_contact_s = longest_loss(dt, p, delta, w.steady);
+    let ((p1_force_n, p1_time_s), (p2_force_n, p2_time_s)) =
+        problem.excitation.rail().dip().map_or(((f64::NAN, f64::NAN), (f64::NAN, f64::NAN)), |d| {
+            let v = problem.speed_m_s;
+            let enter_s = (d.position_m - contact_at_zero_m) / v;
+            weld_peaks(dt, p, enter_s, enter_s + d.length_m / v)
+        });
     Summary {
         peak_force_n,
         time_of_peak_s,
@@ -42,5 +59,9 @@ pub(crate) fn summarize(problem: &Problem, dt: f64, p: &[f64], delta: &[f64], al
             .rail()
             .roughness()
             .map_or(f64::NAN, |r| r.shortest_wavelength_m()),
+        p1_force_n,
+        p1_time_s,
+        p2_force_n,
+        p2_time_s,
     }
 }

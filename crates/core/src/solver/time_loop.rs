@@ -125,7 +125,7 @@ pub(crate) fn run<R: Record>(
         Wanted { from: w.steady.start, loads: LoadSet::SUMMARY }
     };
     let loads = loads.convolve(p, wanted);
-    let summary = summarize(problem, dt, p, delta, &loads, w);
+    let summary = summarize(problem, dt, p, delta, &loads, w, problem.excitation.contact_at_zero_m);
     record.put_loads(loads);
     Ok(Run { record, summary, solved_steps: solved })
 }
