@@ -200,7 +200,12 @@ pub fn load_case(path: &Path) -> Result<Case> {
 /// Reads and checks a study file; every problem names the file.
 pub fn load_study(path: &Path) -> Result<Study> {
     let text = read_text(path)?;
-    Study::from_json_str(&text).map_err(|e| InputError(format!("{}: {e}", path.display())).into())
+    let mut study = Study::from_json_str(&text).map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    // The files its points name, relative to the study file, as `simulate`'s to the case file.
+    study
+        .load_files(wheelflat_sweep::files::base_of(path))
+        .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    Ok(study)
 }
 
 fn default_dir(out: Option<PathBuf>, name: &str) -> PathBuf {
@@ -363,6 +368,9 @@ fn say_finished(finished: &Finished) {
         if finished.statistics_chart.is_none() {
             eprintln!("wheelflat: note: no statistics chart: no numeric axis besides the realisations' or no value");
         }
+    }
+    if let Some(path) = &finished.weld_chart {
+        eprintln!("wheelflat: the weld's P1 and P2 forces in {}", path.display());
     }
 }
 

@@ -391,7 +391,10 @@ fn run_observed<T: Send>(
 
 /// Checks the arguments of a sweep or a limit study; the study.
 fn study_of(study_text: &str, origin: Option<&str>, threads: Option<usize>, limit: bool) -> PyResult<Study> {
-    let study = Study::from_json_str(study_text).map_err(|e| core_err(origin, e))?;
+    let mut study = Study::from_json_str(study_text).map_err(|e| core_err(origin, e))?;
+    // The files its points name, relative to the study file (or the working folder for a dict).
+    let base = origin.map(std::path::Path::new).map_or(std::path::Path::new("."), wheelflat_sweep::files::base_of);
+    study.load_files(base).map_err(|e| core_err(origin, e))?;
     match (study.limit.is_some(), limit) {
         (true, false) => return Err(input("the study has a limit block: run it with wheelflat.limit")),
         (false, true) => return Err(input("the study has no limit block: give one, or run it with wheelflat.sweep")),

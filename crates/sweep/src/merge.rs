@@ -76,7 +76,7 @@ pub fn merge(dir: &Path) -> Result<MergeReport, SweepError> {
     for (k, _, path) in &shards {
         let (table, meta) = read_parquet(path)?;
         if let Some(r) = &reference {
-            for key in ["wheelflat.study", "wheelflat.engine_version"] {
+            for key in ["wheelflat.study", "wheelflat.engine_version", crate::study::FILES_METADATA_KEY] {
                 if meta_get(&meta, key) != meta_get(r, key) {
                     return Err(bad(path, format!("shard {k} has another {key} than shard 0")));
                 }
@@ -99,7 +99,23 @@ pub fn merge(dir: &Path) -> Result<MergeReport, SweepError> {
     }
     let study_json: Value = serde_json::from_str(meta_get(&meta, "wheelflat.study").unwrap_or("null"))
         .map_err(|e| bad(dir, format!("the shards' study: {e}")))?;
-    let study = Study::from_json(study_json).map_err(|e| bad(dir, format!("the shards' study: {e}")))?;
+    let mut study = Study::from_json(study_json).map_err(|e| bad(dir, format!("the shards' study: {e}")))?;
+    // The shards' files, as their metadata records them (the merge runs no point: no table).
+    if let Some(files) = meta_get(&meta, crate::study::FILES_METADATA_KEY) {
+        let files: Value = serde_json::from_str(files).map_err(|e| bad(dir, format!("the shards' files: {e}")))?;
+        let text = |f: &Value, k: &str| f.get(k).and_then(Value::as_str).unwrap_or_default().to_string();
+        study.files = files
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|f| crate::study::StudyFile {
+                parameter: text(f, "parameter"),
+                path: text(f, "path"),
+                content_fnv1a64: text(f, "fnv1a64"),
+                table: None,
+            })
+            .collect();
+    }
     let index = all.f64s(POINT_COLUMN).ok_or_else(|| bad(dir, "the shards have no point column"))?;
     let count = study.count();
     let mut row_of = vec![usize::MAX; count];

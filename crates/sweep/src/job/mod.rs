@@ -147,14 +147,21 @@ pub struct Job {
 }
 
 /// The checkpoint manifest of a study, or of one shard of it: what the parts belong to.
+///
+/// A study that names files has them too, with their contents' hashes (`files`): checkpoints of
+/// an edited file are not resumed as the old one's.
 pub fn manifest(study: &Study, shard: Option<Shard>) -> Value {
-    json!({
+    let mut m = json!({
         "study": study.json,
         "engine_version": wheelflat_core::VERSION,
         "points": study.count(),
         "chunk_points": chunk_points(study.count()),
         "shard": shard.map(|s| json!([s.index, s.count])),
-    })
+    });
+    if !study.files.is_empty() {
+        m["files"] = study.files_json();
+    }
+    m
 }
 
 /// A JSON value as its text, in its own key order (which `Value`'s `==` ignores).
@@ -170,9 +177,11 @@ fn manifest_difference(saved: &Value, now: &Value) -> Option<String> {
         return None;
     }
     let mut what = Vec::new();
-    for key in ["engine_version", "points", "chunk_points", "shard"] {
+    for key in ["engine_version", "points", "chunk_points", "shard", "files"] {
         if saved.get(key) != now.get(key) {
-            what.push(format!("{key}: was {}, now {}", saved.get(key).unwrap_or(&Value::Null), now[key]));
+            let shown = |v: Option<&Value>| v.map_or("absent".to_string(), Value::to_string);
+            let what_key = if key == "files" { "files (their contents' hashes)" } else { key };
+            what.push(format!("{what_key}: was {}, now {}", shown(saved.get(key)), shown(now.get(key))));
         }
     }
     let (a, b) = (saved.get("study").cloned().unwrap_or(Value::Null), now["study"].clone());
@@ -204,11 +213,11 @@ pub fn check_same_run(
     found: &[(String, String)],
     expected: &[(String, String)],
 ) -> Result<(), SweepError> {
-    for key in ["wheelflat.study", "wheelflat.engine_version"] {
+    for key in ["wheelflat.study", "wheelflat.engine_version", crate::study::FILES_METADATA_KEY] {
         let get = |m: &[(String, String)]| m.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
         if get(found) != get(expected) {
             return Err(SweepError::Input(format!(
-                "cannot resume: {} was written by another study or engine version ({key} differs); delete it to start over",
+                "cannot resume: {} was written by another study, engine version or file content ({key} differs); delete it to start over",
                 output.display()
             )));
         }

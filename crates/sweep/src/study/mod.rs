@@ -63,6 +63,41 @@ pub struct Study {
     pub fields: Option<Vec<String>>,
     /// The study file's JSON, as parsed (recorded in the outputs).
     pub json: Value,
+    /// The files its cases name (`wheel_profile_file`, `rail_profile_file`, a `rail_roughness`
+    /// band table), each read once by [`Study::load_files`] and handed to every point that names
+    /// it; empty until then (a point that names a file is then refused, as the core refuses a
+    /// case whose file was not loaded). Their contents' hashes go into the checkpoints' manifest
+    /// and the outputs' metadata, so that an edited file is not resumed as the old one.
+    pub files: Vec<StudyFile>,
+}
+
+/// A file a study's cases name, read once for the whole study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyFile {
+    /// The parameter that names it.
+    pub parameter: String,
+    /// Its path as the study gives it (relative to the study file's folder).
+    pub path: String,
+    /// The FNV-1a 64-bit hash of its bytes, as 16 hex digits: what identifies its content in
+    /// checkpoints and metadata.
+    pub content_fnv1a64: String,
+    /// Its parsed table; `None` for a study rebuilt from an output's metadata (a merge), which
+    /// runs no point.
+    pub table: Option<std::sync::Arc<wheelflat_core::excitation::Table>>,
+}
+
+/// The metadata key that lists a study's files with their content hashes.
+pub const FILES_METADATA_KEY: &str = "wheelflat.files";
+
+/// The FNV-1a 64-bit hash of `bytes`, as 16 hex digits (a file's identity in checkpoints: not a
+/// cryptographic hash, a check that the file is the one the checkpoints were computed from).
+pub fn fnv1a64(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 /// The keys of a study file.
@@ -241,7 +276,92 @@ impl Study {
             None | Some(Value::Null) => None,
             Some(v) => Some(parse_fields(v)?),
         };
-        Ok(Study { name, description, base, axes, max_points, choose, limit, map, statistics, fields, json })
+        Ok(Study {
+            name,
+            description,
+            base,
+            axes,
+            max_points,
+            choose,
+            limit,
+            map,
+            statistics,
+            fields,
+            json,
+            files: Vec::new(),
+        })
+    }
+
+    /// Every (parameter, path) of a file that some point names: from the base and from each value
+    /// of each axis (a file parameter may be swept), in that order, each once.
+    pub fn named_files(&self) -> Result<Vec<(&'static str, String)>> {
+        let mut out: Vec<(&'static str, String)> = Vec::new();
+        let mut add = |json: &Map<String, Value>| -> Result<()> {
+            let mut case = Case::default();
+            case.apply(json)?;
+            for f in case.files() {
+                if !out.contains(&f) {
+                    out.push(f);
+                }
+            }
+            Ok(())
+        };
+        add(&self.base)?;
+        for axis in &self.axes {
+            for k in 0..axis.len() {
+                let mut json = self.base.clone();
+                for (n, v) in axis.names.iter().zip(&axis.columns) {
+                    json.insert(n.clone(), v.get(k));
+                }
+                add(&json)?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Reads every file the study's points name, each once, relative to `base` (the study file's
+    /// folder, [`crate::files::base_of`]): parsed and checked as `simulate` does for a case, with
+    /// the same errors (the parameter, the file, the line), and kept for every point.
+    pub fn load_files(&mut self, base: &std::path::Path) -> Result<()> {
+        let mut files = Vec::new();
+        for (parameter, path) in self.named_files()? {
+            let full = base.join(&path);
+            let bytes = std::fs::read(&full).map_err(|e| Error::File {
+                parameter: parameter.to_string(),
+                file: path.clone(),
+                line: None,
+                message: format!("cannot read {}: {e}", full.display()),
+            })?;
+            let text = String::from_utf8(bytes.clone()).map_err(|e| Error::File {
+                parameter: parameter.to_string(),
+                file: path.clone(),
+                line: None,
+                message: format!("cannot read {}: not UTF-8 text ({e})", full.display()),
+            })?;
+            let mut case = Case::default();
+            let mut one = Map::new();
+            one.insert(parameter.to_string(), Value::String(path.clone()));
+            case.apply(&one)?;
+            case.load_file(parameter, &text)?;
+            files.push(StudyFile {
+                parameter: parameter.to_string(),
+                path,
+                content_fnv1a64: fnv1a64(&bytes),
+                table: case.loaded_table(parameter),
+            });
+        }
+        self.files = files;
+        Ok(())
+    }
+
+    /// The study's files with their content hashes, as the manifest and the metadata record them.
+    pub fn files_json(&self) -> Value {
+        Value::Array(
+            self.files
+                .iter()
+                .map(|f| json!({"parameter": f.parameter, "path": f.path, "fnv1a64": f.content_fnv1a64}))
+                .collect(),
+        )
     }
 
     /// The track loads its runs compute: those the summary fields it names read, and those its
@@ -290,6 +410,12 @@ impl Study {
     pub fn case(&self, index: usize) -> Result<Case> {
         let mut case = Case::default();
         case.apply(&self.point_json(index))?;
+        for (parameter, path) in case.files() {
+            let loaded = self.files.iter().find(|f| f.parameter == parameter && f.path == path);
+            if let Some(table) = loaded.and_then(|f| f.table.clone()) {
+                case.put_table(parameter, table)?;
+            }
+        }
         Ok(case)
     }
 
@@ -347,13 +473,18 @@ pub fn metadata(study: &Study) -> Vec<(String, String)> {
             .iter()
             .map(|k| (k.to_string(), base[*k].clone()))
             .collect();
-    vec![
+    let mut meta = vec![
         ("wheelflat.study".to_string(), study.json.to_string()),
         ("wheelflat.engine_version".to_string(), wheelflat_core::VERSION.to_string()),
         ("wheelflat.method".to_string(), Value::Object(method).to_string()),
         ("wheelflat.swept".to_string(), json!(study.swept_names()).to_string()),
         ("wheelflat.peak_refinement".to_string(), PEAK_REFINEMENT.to_string()),
-    ]
+    ];
+    // Only a study that names files has the key: every other output's metadata is as before.
+    if !study.files.is_empty() {
+        meta.push((FILES_METADATA_KEY.to_string(), study.files_json().to_string()));
+    }
+    meta
 }
 
 /// A study's `fields`: a non-empty list of summary field names, each once.
@@ -550,6 +681,32 @@ mod tests {
 
     fn err(text: &str) -> Error {
         Study::from_json_str(text).unwrap_err()
+    }
+
+    /// Each file is read and parsed once for the study: every point that names it holds the one
+    /// table; a swept file parameter's files are each loaded; without `load_files` a point that
+    /// names a file is refused by the core as not loaded; the hash is of the content.
+    #[test]
+    fn a_studys_files_are_read_once_and_shared_by_its_points() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.csv"), "x_m,rail_height_m\n1,0\n1.1,-1e-4\n1.2,0\n").unwrap();
+        std::fs::write(dir.path().join("b.csv"), "x_m,rail_height_m\n1,0\n1.1,-2e-4\n1.2,0\n").unwrap();
+        let text = r#"{"name": "f", "base": {"flat_shape": "none", "duration_s": 0.2},
+                       "grid": {"rail_profile_file": ["a.csv", "b.csv"], "speed_m_s": [10, 20, 30]}}"#;
+        let mut study = Study::from_json_str(text).unwrap();
+        let unloaded = study.case(0).unwrap().resolve().unwrap_err().to_string();
+        assert!(unloaded.contains("the file was not loaded"), "{unloaded}");
+        study.load_files(dir.path()).unwrap();
+        assert_eq!(study.files.len(), 2);
+        let table = |i: usize| study.case(i).unwrap().loaded_table("rail_profile_file").unwrap();
+        assert!(std::sync::Arc::ptr_eq(&table(0), &table(2)), "points 0-2 share a.csv's one table");
+        assert!(!std::sync::Arc::ptr_eq(&table(0), &table(3)));
+        assert_eq!(table(4).file(), "b.csv");
+        assert!(study.check_points().is_ok());
+        assert_ne!(study.files[0].content_fnv1a64, study.files[1].content_fnv1a64);
+        // FNV-1a 64 of "a" (the published test vector).
+        assert_eq!(fnv1a64(b"a"), "af63dc4c8601ec8c");
+        assert_eq!(study.files_json()[1]["path"], "b.csv");
     }
 
     #[test]
