@@ -78,3 +78,38 @@ fn roughness_seeds_sweep_to_the_same_bytes_at_one_and_two_threads() {
     // automatically): wavelengths from 3.2 mm up are kept.
     assert!(kept[0] < 0.00283 && (0.0032..0.00321).contains(&kept[2]), "{kept:?}");
 }
+
+/// studies/roughness.json's first five seeds (both offsets, every speed: 80 points) by both
+/// methods: the literal and the fast method agree within 1e-4 at every point, in the peak force
+/// and in the other force fields and the bending moment. (The whole study's other 45 seeds are
+/// the same computation with other phases; five keep the test to some 30 s on 2 shared cores.)
+#[test]
+fn the_literal_and_fast_methods_agree_on_the_roughness_studys_first_five_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(common::study("roughness.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["grid"]["roughness_seed"] = serde_json::json!({"start": 0, "stop": 4, "step": 1});
+    json["grid"]["solver_method"] = serde_json::json!(["fast", "literal"]);
+    let study = dir.path().join("roughness5.json");
+    std::fs::write(&study, json.to_string()).unwrap();
+    let out = dir.path().join("out");
+    ok(&["sweep", &s(&study), "--out", &s(&out), "--quiet"]);
+    let (t, _) = read_parquet(&out.join("peaks.parquet")).unwrap();
+    assert_eq!(t.rows(), 160);
+    assert!(t.strs("status").unwrap().iter().all(|s| s == "ok"));
+    let method = t.strs("solver_method").unwrap();
+    let mut worst = 0.0_f64;
+    for field in ["peak_force_n", "first_impact_peak_n", "max_force_n", "min_force_n", "peak_bending_moment_nm"] {
+        let v = t.f64s(field).unwrap();
+        // solver_method is the last axis: fast, literal alternate.
+        for r in (0..160).step_by(2) {
+            assert_eq!((method[r].as_str(), method[r + 1].as_str()), ("fast", "literal"));
+            // A minimum near 0 (loss of contact) relative to P0.
+            let scale = if field == "min_force_n" { v[r + 1].abs().max(100e3) } else { v[r + 1].abs() };
+            let d = (v[r] - v[r + 1]).abs() / scale;
+            assert!(d < 1e-4, "row {r}: {field} fast {} literal {} ({d:e})", v[r], v[r + 1]);
+            worst = worst.max(d);
+        }
+    }
+    println!("worst relative difference over 80 points: {worst:e}");
+}
