@@ -1187,7 +1187,7 @@ impl Case {
             }
             named => Err(Error::invalid(
                 parameter,
-                named.as_deref().map_or(Value::Null, |p| Value::from(p)),
+                named.as_deref().map_or(Value::Null, Value::from),
                 format!("was given the table of another file, `{}`", table.file()),
             )),
         }
