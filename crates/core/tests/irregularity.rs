@@ -461,3 +461,21 @@ fn one_cache_serves_every_seed_and_keeps_them_apart() {
     assert!(a.max_force_n != b.max_force_n && a.min_force_n != b.min_force_n);
     assert_eq!(a.max_force_n.to_bits(), a2.max_force_n.to_bits());
 }
+
+/// A table loaded once is handed to another case of the same file (a study's points share it);
+/// another file's table is refused, naming both files; a parameter that names no file is refused.
+#[test]
+fn a_loaded_table_is_shared_only_with_a_case_of_the_same_file() {
+    let text = "x_m,rail_height_m\n1,0\n1.1,-1e-4\n1.2,0\n";
+    let mut a = Case::from_json_str(r#"{"rail_profile_file": "a.csv"}"#).unwrap();
+    a.load_file("rail_profile_file", text).unwrap();
+    let table = a.loaded_table("rail_profile_file").unwrap();
+    let mut same = Case::from_json_str(r#"{"rail_profile_file": "a.csv", "speed_m_s": 30}"#).unwrap();
+    same.put_table("rail_profile_file", table.clone()).unwrap();
+    assert_eq!(same.resolve().unwrap().0.excitation().rail_height_at(1.1), -1e-4);
+    let mut other = Case::from_json_str(r#"{"rail_profile_file": "b.csv"}"#).unwrap();
+    let e = other.put_table("rail_profile_file", table.clone()).unwrap_err().to_string();
+    assert!(e.contains("`rail_profile_file`") && e.contains("b.csv") && e.contains("another file, `a.csv`"), "{e}");
+    let e = Case::default().put_table("rail_roughness", table).unwrap_err().to_string();
+    assert!(e.contains("names no file"), "{e}");
+}
