@@ -138,20 +138,63 @@ pub struct RoughnessSpec {
 }
 
 /// One rail's roughness, tabulated on a periodic grid and band-limited for one run.
-#[derive(Clone, PartialEq)]
+///
+/// The grid is made when it is first read (a check of a case, or a sweep listing its plans,
+/// never makes it), and shared through a small process-wide cache (`realisation`) by every run
+/// whose spectrum, offset, filter, seed and kept lines are the same: the points of a study that
+/// differ only in speed (below the band limit every speed keeps every line), a limit search's
+/// bisection, the repeated runs of one case. The grid is a function of those alone, so a run gives
+/// the same bits whether it made the grid or found it.
+#[derive(Clone)]
 pub struct Roughness {
-    /// η at x = j·h, j < [`GRID_POINTS`] (m).
-    heights: Arc<[f64]>,
+    /// What the grid is made of.
+    spec: RoughnessSpec,
+    /// The lines kept: the first `lines` of [`lines`]`(spec)` (the band limit keeps a prefix, as
+    /// the lines grow in k).
+    lines: usize,
+    /// η at x = j·h, j < [`GRID_POINTS`] (m), once made.
+    heights: OnceLock<Arc<[f64]>>,
     /// The shortest wavelength kept (m).
     shortest_wavelength_m: f64,
-    /// The lines kept.
-    lines: usize,
+}
+
+impl PartialEq for Roughness {
+    fn eq(&self, other: &Roughness) -> bool {
+        // The grid is a function of the spec and the lines kept.
+        self.spec == other.spec && self.lines == other.lines
+    }
 }
 
 impl std::fmt::Debug for Roughness {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "Roughness({} lines, shortest {:?} m)", self.lines, self.shortest_wavelength_m)
     }
+}
+
+/// The most realisations the process-wide cache of [`Roughness`] grids keeps (4 MB each: 32 MB).
+pub const SHARED_REALISATIONS: usize = 8;
+
+/// A realisation's grid, from the process-wide cache or made (and kept) now: the most recently
+/// used [`SHARED_REALISATIONS`] are kept. The key is the `Debug` text of the whole spec and the
+/// count of lines kept (an `f64` is written there as the shortest text that reads back to the
+/// same bits, so a field added to [`RoughnessSpec`] or [`Spectrum`] is in the key without a line
+/// changed here; the seed is in it). Each entry is made once even when two threads ask for it at
+/// the same moment (a `OnceLock` per key), by the thread that asked first.
+fn realisation(spec: &RoughnessSpec, kept: usize) -> Arc<[f64]> {
+    type Entry = (String, Arc<OnceLock<Arc<[f64]>>>);
+    static SHARED: std::sync::Mutex<Vec<Entry>> = std::sync::Mutex::new(Vec::new());
+    let key = format!("{:?}", (spec, kept));
+    let cell = {
+        let mut shared = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        let cell = match shared.iter().position(|(k, _)| *k == key) {
+            Some(i) => shared.remove(i).1,
+            None => Arc::new(OnceLock::new()),
+        };
+        shared.insert(0, (key, cell.clone()));
+        shared.truncate(SHARED_REALISATIONS);
+        cell
+    };
+    cell.get_or_init(|| synthesize(&lines(spec)[..kept])).clone()
 }
 
 /// SplitMix64 (Steele, Lea, Flood 2014): the phases' generator, written out so that a seed's
@@ -204,14 +247,15 @@ pub(crate) fn lines(spec: &RoughnessSpec) -> Vec<Line> {
 }
 
 impl Roughness {
-    /// The realisation of `spec`, keeping the lines of wavelength at least `shortest_kept_m`.
+    /// The realisation of `spec`, keeping the lines of wavelength at least `shortest_kept_m`. The
+    /// lines are listed now (the band limit and its error need them); the grid when first read.
     pub(crate) fn new(spec: &RoughnessSpec, shortest_kept_m: f64) -> Result<Roughness> {
         let all = lines(spec);
-        let kept: Vec<Line> = all
-            .into_iter()
-            .filter(|l| (l.m as f64) / PERIOD_M <= 1.0 / shortest_kept_m && l.m < GRID_POINTS / 4)
-            .collect();
-        let Some(last) = kept.last() else {
+        let kept = all
+            .iter()
+            .take_while(|l| (l.m as f64) / PERIOD_M <= 1.0 / shortest_kept_m && l.m < GRID_POINTS / 4)
+            .count();
+        let Some(last) = kept.checked_sub(1).map(|i| all[i]) else {
             return Err(Error::invalid(
                 "rail_roughness",
                 "(the spectrum)",
@@ -222,7 +266,7 @@ impl Roughness {
             ));
         };
         let shortest_wavelength_m = PERIOD_M / last.m as f64;
-        Ok(Roughness { heights: synthesize(&kept).into(), shortest_wavelength_m, lines: kept.len() })
+        Ok(Roughness { spec: spec.clone(), lines: kept, heights: OnceLock::new(), shortest_wavelength_m })
     }
 
     /// The shortest wavelength kept (m).
@@ -231,27 +275,34 @@ impl Roughness {
     }
 
     /// η at x (m), periodic over [`PERIOD_M`]: the grid, interpolated by a cubic (Catmull-Rom).
+    #[inline]
     pub fn height_at(&self, x_m: f64) -> f64 {
-        let n = GRID_POINTS;
-        let h = PERIOD_M / n as f64;
+        const N: usize = GRID_POINTS;
+        let g: &[f64; N] = self.grid().try_into().expect("the grid has GRID_POINTS values");
+        let h = PERIOD_M / N as f64;
         let u = x_m / h;
-        let j = u.floor();
-        let f = u - j;
-        let j = (j as i64).rem_euclid(n as i64) as usize;
-        let at = |k: usize| self.heights[(j + n + k - 1) % n];
+        // ⌊u⌋ without a call to `floor` (x86-64's baseline has no rounding instruction): the
+        // truncation, less 1 below it; the same value, so f has the same bits as u − ⌊u⌋.
+        let t = u as i64;
+        let j = if (t as f64) > u { t - 1 } else { t };
+        let f = u - j as f64;
+        // j mod N (Euclidean: N is a power of two).
+        let j = (j as u64 & (N as u64 - 1)) as usize;
+        let at = |k: usize| g[(j + N + k - 1) & (N - 1)];
         let (p0, p1, p2, p3) = (at(0), at(1), at(2), at(3));
         p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)))
     }
 
-    /// The grid's values (m), at x = j·[`PERIOD_M`]/[`GRID_POINTS`].
+    /// The grid's values (m), at x = j·[`PERIOD_M`]/[`GRID_POINTS`]: made (or found in the
+    /// process-wide cache) on the first call.
     pub fn grid(&self) -> &[f64] {
-        &self.heights
+        self.heights.get_or_init(|| realisation(&self.spec, self.lines))
     }
 }
 
 /// η_j = Σ a_m cos(2π m j/N + φ_m) on the grid, by one complex inverse FFT of N/2 points (the
 /// even and odd samples packed as real and imaginary parts).
-fn synthesize(lines: &[Line]) -> Vec<f64> {
+fn synthesize(lines: &[Line]) -> Arc<[f64]> {
     let n = GRID_POINTS;
     let half = n / 2;
     // The spectrum X of a real sequence: X_m = C_m/2 and X_{N−m} = conj(C_m)/2, C_m = a_m·e^{iφ_m}.
@@ -274,12 +325,8 @@ fn synthesize(lines: &[Line]) -> Vec<f64> {
         z[m2] = (z[m2].0 + bre + bw.1, z[m2].1 + bim - bw.0);
     }
     let z = fft_inverse(z);
-    let mut out = Vec::with_capacity(n);
-    for &(re, im) in &z {
-        out.push(re);
-        out.push(im);
-    }
-    out
+    // Straight into the shared slice (a range's map has a known length: one allocation).
+    (0..n).map(|j| if j % 2 == 0 { z[j / 2].0 } else { z[j / 2].1 }).collect()
 }
 
 /// w^m = e^{2πi m/n} for m < n/2: computed once for the grid (n = [`GRID_POINTS`]), whose every
@@ -303,6 +350,10 @@ fn twiddles(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
 
 /// z_k = Σ_m Z_m·e^{+2πi m k/n} (unnormalised), n a power of two: a radix-2 Stockham transform
 /// (no bit reversal; every pass reads and writes in order, so it keeps to the cache).
+///
+/// Two passes are taken in one sweep over the data where they can ([`two_passes`]): the same
+/// butterflies, each the same operations in the same order (so the same bits as one pass at a
+/// time, [`one_pass`], tested), with half the memory traffic.
 pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     let n_all = x.len();
     assert!(n_all.is_power_of_two());
@@ -316,22 +367,71 @@ pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     let mut y = vec![(0.0, 0.0); n_all];
     let (mut n, mut s) = (n_all, 1);
     while n > 1 {
-        let m = n / 2;
-        for p in 0..m {
-            let t = w[p * s * scale];
-            for q in 0..s {
-                let a = x[q + s * p];
-                let b = x[q + s * (p + m)];
-                y[q + s * 2 * p] = (a.0 + b.0, a.1 + b.1);
-                let d = (a.0 - b.0, a.1 - b.1);
-                y[q + s * (2 * p + 1)] = (d.0 * t.0 - d.1 * t.1, d.0 * t.1 + d.1 * t.0);
-            }
+        if n >= 4 {
+            two_passes(&x, &mut y, &w, scale, n, s);
+            n /= 4;
+            s *= 4;
+        } else {
+            one_pass(&x, &mut y, &w, scale, n, s);
+            n /= 2;
+            s *= 2;
         }
         std::mem::swap(&mut x, &mut y);
-        n = m;
-        s *= 2;
     }
     x
+}
+
+/// (a − b)·t, as every butterfly of [`fft_inverse`] takes it.
+#[inline(always)]
+fn twiddled(a: (f64, f64), b: (f64, f64), t: (f64, f64)) -> (f64, f64) {
+    let d = (a.0 - b.0, a.1 - b.1);
+    (d.0 * t.0 - d.1 * t.1, d.0 * t.1 + d.1 * t.0)
+}
+
+/// a + b.
+#[inline(always)]
+fn summed(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 + b.0, a.1 + b.1)
+}
+
+/// One Stockham pass of length n at stride s: for p < n/2 and q < s,
+/// y[q + 2sp] = a + b and y[q + s(2p + 1)] = (a − b)·w^p, with a = x[q + sp], b = x[q + s(p + n/2)].
+fn one_pass(x: &[(f64, f64)], y: &mut [(f64, f64)], w: &[(f64, f64)], scale: usize, n: usize, s: usize) {
+    let m = n / 2;
+    let (lo, hi) = x.split_at(s * m);
+    for (p, ((a, b), out)) in lo.chunks_exact(s).zip(hi.chunks_exact(s)).zip(y.chunks_exact_mut(2 * s)).enumerate() {
+        let t = w[p * s * scale];
+        let (sum, diff) = out.split_at_mut(s);
+        for q in 0..s {
+            sum[q] = summed(a[q], b[q]);
+            diff[q] = twiddled(a[q], b[q], t);
+        }
+    }
+}
+
+/// The passes (n, s) and (n/2, 2s) of [`one_pass`] in one sweep: for p < n/4 and q < s, the first
+/// pass's butterflies p and p + n/4 (A = (A0, A1) and B = (B0, B1)), then the second pass's
+/// butterfly p at q (of A0 and B0) and at q + s (of A1 and B1), each as `one_pass` takes it.
+fn two_passes(x: &[(f64, f64)], y: &mut [(f64, f64)], w: &[(f64, f64)], scale: usize, n: usize, s: usize) {
+    let (m, m2) = (n / 2, n / 4);
+    let (x0, x1) = x.split_at(s * m);
+    let (x0, x2) = x0.split_at(s * m2);
+    let (x1, x3) = x1.split_at(s * m2);
+    let inputs = x0.chunks_exact(s).zip(x1.chunks_exact(s)).zip(x2.chunks_exact(s).zip(x3.chunks_exact(s)));
+    for (p, (((a, b), (c, d)), out)) in inputs.zip(y.chunks_exact_mut(4 * s)).enumerate() {
+        let (ta, tb, t2) = (w[p * s * scale], w[(p + m2) * s * scale], w[p * 2 * s * scale]);
+        let (o01, o23) = out.split_at_mut(2 * s);
+        let (o0, o1) = o01.split_at_mut(s);
+        let (o2, o3) = o23.split_at_mut(s);
+        for q in 0..s {
+            let (a0, a1) = (summed(a[q], b[q]), twiddled(a[q], b[q], ta));
+            let (b0, b1) = (summed(c[q], d[q]), twiddled(c[q], d[q], tb));
+            o0[q] = summed(a0, b0);
+            o2[q] = twiddled(a0, b0, t2);
+            o1[q] = summed(a1, b1);
+            o3[q] = twiddled(a1, b1, t2);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -395,12 +495,63 @@ mod tests {
         }
     }
 
+    /// The transform one pass at a time, as engine 0.4.0's roughness was first written: the
+    /// paired passes of [`fft_inverse`] must give its bits.
+    fn fft_inverse_one_pass_at_a_time(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+        let n_all = x.len();
+        let (w, scale) = if GRID_POINTS.is_multiple_of(n_all) {
+            (twiddles(GRID_POINTS), GRID_POINTS / n_all)
+        } else {
+            (twiddles(n_all), 1)
+        };
+        let mut y = vec![(0.0, 0.0); n_all];
+        let (mut n, mut s) = (n_all, 1);
+        while n > 1 {
+            let m = n / 2;
+            for p in 0..m {
+                let t = w[p * s * scale];
+                for q in 0..s {
+                    let a = x[q + s * p];
+                    let b = x[q + s * (p + m)];
+                    y[q + s * 2 * p] = (a.0 + b.0, a.1 + b.1);
+                    let d = (a.0 - b.0, a.1 - b.1);
+                    y[q + s * (2 * p + 1)] = (d.0 * t.0 - d.1 * t.1, d.0 * t.1 + d.1 * t.0);
+                }
+            }
+            std::mem::swap(&mut x, &mut y);
+            n = m;
+            s *= 2;
+        }
+        x
+    }
+
+    #[test]
+    fn the_paired_passes_give_the_single_passes_bits() {
+        let mut g = SplitMix64(11);
+        // Even and odd numbers of passes, the grid's size among them; sizes that divide the grid
+        // (its twiddles at a stride) and one that does not.
+        for log in [1, 2, 3, 4, 7, 10, 15, 18, 20] {
+            let n = 1usize << log;
+            let x: Vec<(f64, f64)> = (0..n).map(|_| (g.next_f64() - 0.5, g.next_f64() - 0.5)).collect();
+            let (fast, reference) = (fft_inverse(x.clone()), fft_inverse_one_pass_at_a_time(x));
+            let bits = |v: &[(f64, f64)]| v.iter().map(|c| (c.0.to_bits(), c.1.to_bits())).collect::<Vec<_>>();
+            assert!(bits(&fast) == bits(&reference), "n = 2^{log}");
+        }
+    }
+
+    /// The grid made afresh, past the shared cache.
+    fn fresh(r: &Roughness) -> Arc<[f64]> {
+        synthesize(&lines(&r.spec)[..r.lines])
+    }
+
     #[test]
     fn seeds_differ_and_a_seed_repeats_to_the_bit() {
         let a = Roughness::new(&spec(1), 0.0).unwrap();
         let b = Roughness::new(&spec(2), 0.0).unwrap();
         let a2 = Roughness::new(&spec(1), 0.0).unwrap();
         assert_eq!(a.grid(), a2.grid());
+        // The cache's grid is the one made afresh, and another seed's is not mistaken for it.
+        assert!(a.grid() == &fresh(&a)[..] && b.grid() == &fresh(&b)[..]);
         let diff = a.grid().iter().zip(b.grid()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
         assert!(diff > 1e-5, "two seeds give rails {diff} m apart at most");
         // The first draws of SplitMix64 from seed 0 (the published reference values).
