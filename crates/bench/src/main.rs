@@ -61,6 +61,7 @@
 
 mod discrete;
 mod limits;
+mod rough;
 
 use serde_json::{json, Map, Value};
 use std::hint::black_box;
@@ -89,12 +90,15 @@ struct Args {
     /// The memory sweep with 10 000 points instead of 100 000.
     #[arg(long)]
     quick: bool,
-    /// Only the paper case and this part: discrete (the rail on sleepers).
-    #[arg(long, value_name = "PART", value_parser = ["discrete"], conflicts_with = "profile_one")]
+    /// Only the paper case and this part: discrete (the rail on sleepers) or rough (rail roughness).
+    #[arg(long, value_name = "PART", value_parser = ["discrete", "rough"], conflicts_with = "profile_one")]
     only: Option<String>,
     /// Only run the paper case by the fast method N times (for a profiler).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with = "quick")]
     profile_one: Option<usize>,
+    /// Only time the parts of a smooth and a rough paper-case run N times each (for a profiler).
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with_all = ["quick", "profile_one", "only"])]
+    profile_rough: Option<usize>,
     /// With --profile-one: the rail of the paper case, "euler" (default) or "timoshenko".
     #[arg(long, value_name = "MODEL", default_value = "euler", requires = "profile_one")]
     rail: String,
@@ -112,6 +116,10 @@ fn main() {
             }
         };
         profile_one(n.max(1), rail);
+        return;
+    }
+    if let Some(n) = args.profile_rough {
+        rough::profile_rough(n.max(1));
         return;
     }
     if let Err(e) = run(args.quick, args.only.as_deref()) {
@@ -480,6 +488,13 @@ fn run(quick: bool, only: Option<&str>) -> Result<(), String> {
         let _ = std::fs::remove_dir_all(&tmp);
         return write_outputs(&r, &root, quick, 0, &date, started, "bench-discrete.json");
     }
+    if only == Some("rough") {
+        r.section(Some("rough"));
+        rough::bench_rough(&mut r, &thread_pools(), &tmp)?;
+        r.section(None);
+        let _ = std::fs::remove_dir_all(&tmp);
+        return write_outputs(&r, &root, quick, 0, &date, started, "bench-rough.json");
+    }
     r.section(Some("track_green"));
     track_green_section(&mut r, &paper)?;
     r.section(Some("studies"));
@@ -493,6 +508,8 @@ fn run(quick: bool, only: Option<&str>) -> Result<(), String> {
     simulate_process_section(&mut r, &binary, &root, &tmp)?;
     r.section(Some("discrete"));
     discrete::bench_discrete(&mut r, paper.solve_fast_ms, &thread_pools(), &root, &tmp, quick)?;
+    r.section(Some("rough"));
+    rough::bench_rough(&mut r, &thread_pools(), &tmp)?;
     r.section(None);
     let _ = std::fs::remove_dir_all(&tmp);
 

@@ -353,8 +353,15 @@ fn twiddles(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
 ///
 /// Two passes are taken in one sweep over the data where they can ([`two_passes`]): the same
 /// butterflies, each the same operations in the same order (so the same bits as one pass at a
-/// time, [`one_pass`], tested), with half the memory traffic.
-pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+/// time, tested), with half the memory traffic. With AVX2, the sweeps whose stride holds two
+/// values take them two at a time in the same operations (additions, subtractions and products,
+/// no fused ones): the same bits again, tested.
+pub(crate) fn fft_inverse(x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    fft_inverse_with(x, crate::simd::level().has_avx2())
+}
+
+/// [`fft_inverse`], with the AVX2 sweeps when `avx2` (which the CPU must have).
+fn fft_inverse_with(mut x: Vec<(f64, f64)>, avx2: bool) -> Vec<(f64, f64)> {
     let n_all = x.len();
     assert!(n_all.is_power_of_two());
     // The grid's table at a stride when the size divides it (the same values: the arguments
@@ -368,6 +375,14 @@ pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     let (mut n, mut s) = (n_all, 1);
     while n > 1 {
         if n >= 4 {
+            #[cfg(target_arch = "x86_64")]
+            if avx2 && s >= 2 {
+                // SAFETY: the caller has checked that the CPU has AVX2.
+                unsafe { two_passes_avx2(&x, &mut y, &w, scale, n, s) };
+            } else {
+                two_passes(&x, &mut y, &w, scale, n, s);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
             two_passes(&x, &mut y, &w, scale, n, s);
             n /= 4;
             s *= 4;
@@ -378,7 +393,61 @@ pub(crate) fn fft_inverse(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
         }
         std::mem::swap(&mut x, &mut y);
     }
+    let _ = avx2;
     x
+}
+
+// The AVX2 sweeps read two (re, im) pairs as four consecutive f64.
+const _: () = assert!(
+    std::mem::size_of::<(f64, f64)>() == 16
+        && std::mem::offset_of!((f64, f64), 0) == 0
+        && std::mem::offset_of!((f64, f64), 1) == 8
+);
+
+/// [`two_passes`] two values of q at a time (s even): each lane the same operations as the plain
+/// code's. The product (a − b)·t is [d_re·t_re − d_im·t_im, d_im·t_re + d_re·t_im] (`addsub` of
+/// d·t_re and the swapped d times t_im): the plain code's products, and its sum d_re·t_im +
+/// d_im·t_re with the terms swapped, the same value.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn two_passes_avx2(x: &[(f64, f64)], y: &mut [(f64, f64)], w: &[(f64, f64)], scale: usize, n: usize, s: usize) {
+    use std::arch::x86_64::*;
+    assert!(s.is_multiple_of(2));
+    let (m, m2) = (n / 2, n / 4);
+    let (x0, x1) = x.split_at(s * m);
+    let (x0, x2) = x0.split_at(s * m2);
+    let (x1, x3) = x1.split_at(s * m2);
+    let inputs = x0.chunks_exact(s).zip(x1.chunks_exact(s)).zip(x2.chunks_exact(s).zip(x3.chunks_exact(s)));
+    for (p, (((a, b), (c, d)), out)) in inputs.zip(y.chunks_exact_mut(4 * s)).enumerate() {
+        let (ta, tb, t2) = (w[p * s * scale], w[(p + m2) * s * scale], w[p * 2 * s * scale]);
+        let (ta_re, ta_im) = (_mm256_set1_pd(ta.0), _mm256_set1_pd(ta.1));
+        let (tb_re, tb_im) = (_mm256_set1_pd(tb.0), _mm256_set1_pd(tb.1));
+        let (t2_re, t2_im) = (_mm256_set1_pd(t2.0), _mm256_set1_pd(t2.1));
+        let out = out.as_mut_ptr() as *mut f64;
+        macro_rules! twiddled {
+            ($u:expr, $v:expr, $re:expr, $im:expr) => {{
+                let d = _mm256_sub_pd($u, $v);
+                _mm256_addsub_pd(_mm256_mul_pd(d, $re), _mm256_mul_pd(_mm256_permute_pd(d, 0b0101), $im))
+            }};
+        }
+        for q in (0..s).step_by(2) {
+            // SAFETY: q + 1 < s: two pairs inside each chunk of s, and inside each quarter of
+            // the output's chunk of 4s.
+            unsafe {
+                let load = |v: &[(f64, f64)]| _mm256_loadu_pd(v.as_ptr().add(q) as *const f64);
+                let (va, vb, vc, vd) = (load(a), load(b), load(c), load(d));
+                let (a0, a1) = (_mm256_add_pd(va, vb), twiddled!(va, vb, ta_re, ta_im));
+                let (b0, b1) = (_mm256_add_pd(vc, vd), twiddled!(vc, vd, tb_re, tb_im));
+                _mm256_storeu_pd(out.add(2 * q), _mm256_add_pd(a0, b0));
+                _mm256_storeu_pd(out.add(2 * (s + q)), _mm256_add_pd(a1, b1));
+                _mm256_storeu_pd(out.add(2 * (2 * s + q)), twiddled!(a0, b0, t2_re, t2_im));
+                _mm256_storeu_pd(out.add(2 * (3 * s + q)), twiddled!(a1, b1, t2_re, t2_im));
+            }
+        }
+    }
 }
 
 /// (a − b)·t, as every butterfly of [`fft_inverse`] takes it.
@@ -533,9 +602,12 @@ mod tests {
         for log in [1, 2, 3, 4, 7, 10, 15, 18, 20] {
             let n = 1usize << log;
             let x: Vec<(f64, f64)> = (0..n).map(|_| (g.next_f64() - 0.5, g.next_f64() - 0.5)).collect();
-            let (fast, reference) = (fft_inverse(x.clone()), fft_inverse_one_pass_at_a_time(x));
             let bits = |v: &[(f64, f64)]| v.iter().map(|c| (c.0.to_bits(), c.1.to_bits())).collect::<Vec<_>>();
-            assert!(bits(&fast) == bits(&reference), "n = 2^{log}");
+            let reference = bits(&fft_inverse_one_pass_at_a_time(x.clone()));
+            assert!(bits(&fft_inverse_with(x.clone(), false)) == reference, "n = 2^{log}, plain");
+            if crate::simd::level().has_avx2() {
+                assert!(bits(&fft_inverse_with(x, true)) == reference, "n = 2^{log}, AVX2");
+            }
         }
     }
 
