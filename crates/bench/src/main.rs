@@ -40,6 +40,10 @@
 //!
 //! 5. `studies/speed-limits.json` at 1 and 2 threads and its runs against a plain grid (see
 //!    `limits.rs`).
+//! 7. the rail on discrete sleepers (see `discrete.rs`; `--only discrete` for it alone);
+//! 8. rail roughness: one paper-case run on a rough rail over one on a smooth rail, and a 1 000-run
+//!    ensemble at 2 threads (see `rough.rs`; `--only rough` for it alone, `--profile-rough [N]`
+//!    for a profiler).
 //!
 //! It prints a plain table on stdout, progress on stderr, and writes `results/bench/bench.json`
 //! (atomically) with the machine, the engine version, the date, every figure with its unit and

@@ -8,9 +8,14 @@
 //! 1 µm·10^(L_b/20)); the phases are uniform on [0, 2π), drawn from a self-contained generator
 //! (SplitMix64) in order of increasing k_m over every line of the spectrum. A run then keeps the
 //! lines its time step and frequency cut resolve at its speed ([`Roughness::new`]): the lines it
-//! keeps are the same at every speed. The grid is made by a radix-2 FFT written here (scalar, no
-//! run-time choice of SIMD path), so one seed gives the same bits on every thread count and
-//! machine with the same `cos`/`sin`.
+//! keeps are the same at every speed. The grid is made by a radix-2 FFT written here (its AVX2
+//! form does the plain form's operations in the same order, no fused multiply-add), so one seed
+//! gives the same bits on every thread count and machine with the same `cos`/`sin`.
+//!
+//! The design decision for cost: a run's grid is made when it is first read, and the process
+//! keeps the last [`SHARED_REALISATIONS`] grids for the runs that ask for the same one (the same
+//! spec and lines kept: every speed below the band limit), so that a study's points that differ
+//! only in speed, and the checks and plan listing of a sweep, make no grid of their own.
 
 use crate::error::{Error, Result};
 use std::f64::consts::PI;
