@@ -149,19 +149,21 @@ pub struct Predictions {
     pub compliance_m_n: DMatrix<f64>,
 }
 
-/// x⁺ = Φx + Γ₀u + Γ₁u⁺ over one interval, for inputs linear inside it, with the rows of the
-/// contacts' degrees of freedom kept apart for the predictions.
+/// x⁺ = Φx + Γ₀u + Γ₁u⁺ over one interval, for inputs linear inside it, packed for the step:
+/// [Φ | Γ₀ | Γ₁] by columns, each column's 2n rows padded with zeros to a multiple of 4, so that a
+/// step is 2n + 2N column updates x⁺ += column·[x, u, u⁺]_j, each row summed in the columns'
+/// order (no allocation, no matrix library in the loop, and the rows four at a time).
 #[derive(Debug, Clone)]
 struct Update {
-    phi: DMatrix<f64>,
-    gamma_now: DMatrix<f64>,
-    gamma_next: DMatrix<f64>,
-    /// Φ's rows of the contacts' degrees of freedom (N × 2n).
-    contact_phi: DMatrix<f64>,
-    /// Γ₀'s rows of them (N × N).
-    contact_gamma_now: DMatrix<f64>,
-    /// Γ₁'s rows of them (N × N): the compliance, the same at every step.
-    compliance: DMatrix<f64>,
+    /// 2n + 2N columns of `rows` values.
+    packed: Vec<f64>,
+    /// 2n rounded up to a multiple of 4.
+    rows: usize,
+    /// Γ₁'s rows of the contacts' degrees of freedom (N × N, row-major): the compliance, the same
+    /// at every step.
+    compliance: Vec<f64>,
+    /// Each of those rows' sum: the next node's response to P0 at every contact (m/N).
+    compliance_sums: Vec<f64>,
 }
 
 impl Update {
@@ -179,15 +181,21 @@ impl Update {
         let gamma_next = e.view((0, s + m), (s, m)).into_owned();
         let gamma_now = gamma_a - &gamma_next;
         let phi = e.view((0, 0), (s, s)).into_owned();
-        let rows = |x: &DMatrix<f64>| DMatrix::from_fn(contact_dofs.len(), x.ncols(), |i, j| x[(contact_dofs[i], j)]);
-        Update {
-            contact_phi: rows(&phi),
-            contact_gamma_now: rows(&gamma_now),
-            compliance: rows(&gamma_next),
-            phi,
-            gamma_now,
-            gamma_next,
+        let rows = s.div_ceil(4) * 4;
+        let mut packed = vec![0.0; rows * (s + 2 * m)];
+        for i in 0..s {
+            for j in 0..s {
+                packed[j * rows + i] = phi[(i, j)];
+            }
+            for k in 0..m {
+                packed[(s + k) * rows + i] = gamma_now[(i, k)];
+                packed[(s + m + k) * rows + i] = gamma_next[(i, k)];
+            }
         }
+        let compliance: Vec<f64> =
+            contact_dofs.iter().flat_map(|&d| (0..m).map(move |k| (d, k))).map(|(d, k)| gamma_next[(d, k)]).collect();
+        let compliance_sums = compliance.chunks(m.max(1)).map(|r| r.iter().sum()).collect();
+        Update { packed, rows, compliance, compliance_sums }
     }
 }
 
@@ -202,11 +210,12 @@ pub struct MultiStepper {
     dt_s: f64,
     dofs: usize,
     contact_dofs: Vec<usize>,
-    state: DVector<f64>,
-    /// The next state, as it is computed (kept to reuse its memory).
-    next: DVector<f64>,
-    u_now: DVector<f64>,
-    u_next: DVector<f64>,
+    /// [x, u, u⁺]: the state (displacements, then velocities), the contacts' inputs at the last
+    /// node, and at the next one (set by each step).
+    x: Vec<f64>,
+    /// The next state, as it is computed, padded as [`Update`]'s columns are (kept to reuse its
+    /// memory).
+    next: Vec<f64>,
     static_load_n: f64,
 }
 
@@ -219,6 +228,10 @@ impl MultiStepper {
         assert_eq!(start_forces_n.len(), body.contacts(), "one start force per contact");
         let (a, b) = body.state_space();
         let n = body.dofs();
+        let mut x = vec![0.0; 2 * n + 2 * body.contacts()];
+        for (u, p) in x[2 * n..].iter_mut().zip(start_forces_n) {
+            *u = static_load_n - p;
+        }
         MultiStepper {
             step: Update::new(&a, &b, dt_s, &body.contact_dofs),
             span: None,
@@ -227,10 +240,8 @@ impl MultiStepper {
             dt_s,
             dofs: n,
             contact_dofs: body.contact_dofs.clone(),
-            state: DVector::zeros(2 * n),
-            next: DVector::zeros(2 * n),
-            u_now: DVector::from_iterator(start_forces_n.len(), start_forces_n.iter().map(|p| static_load_n - p)),
-            u_next: DVector::zeros(start_forces_n.len()),
+            x,
+            next: vec![0.0; (2 * n).div_ceil(4) * 4],
             static_load_n,
         }
     }
@@ -242,12 +253,26 @@ impl MultiStepper {
 
     /// The contacts' displacements at the next node, affine in the next forces.
     pub fn predict(&self) -> Predictions {
-        self.predict_with(&self.step)
+        self.predictions(false)
     }
 
     /// As [`MultiStepper::predict`], one span ahead. Panics unless a span is enabled.
     pub fn predict_span(&self) -> Predictions {
-        self.predict_with(self.span.as_ref().expect("span enabled"))
+        self.predictions(true)
+    }
+
+    /// As [`MultiStepper::predict`] (one span ahead with `span`), without allocating: each
+    /// contact's displacement at zero next force into `at_zero_force_m` (one per contact); returns
+    /// the compliance, N×N row-major, as [`Predictions::compliance_m_n`] has it.
+    pub fn predict_into(&self, span: bool, at_zero_force_m: &mut [f64]) -> &[f64] {
+        let s = self.update(span);
+        let (n, m) = (2 * self.dofs, self.contact_dofs.len());
+        for ((z, &d), sum) in at_zero_force_m.iter_mut().zip(&self.contact_dofs).zip(&s.compliance_sums) {
+            // Φ·x + Γ₀·u, then Γ₁·u⁺ with u⁺ = P0 at every contact (the next forces 0).
+            let free: f64 = self.x[..n + m].iter().enumerate().map(|(j, x)| s.packed[j * s.rows + d] * x).sum();
+            *z = free + sum * self.static_load_n;
+        }
+        &s.compliance
     }
 
     /// Advances one step with the next node's contact forces (one per contact); returns the
@@ -261,27 +286,40 @@ impl MultiStepper {
         self.state_after(true, p_next)
     }
 
-    fn predict_with(&self, s: &Update) -> Predictions {
-        let n = self.contact_dofs.len();
-        let at_zero = DVector::from_fn(n, |i, _| {
-            let free = s.contact_phi.row(i).dot(&self.state.transpose())
-                + s.contact_gamma_now.row(i).dot(&self.u_now.transpose());
-            free + s.compliance.row(i).sum() * self.static_load_n
-        });
-        Predictions { at_zero_force_m: at_zero, compliance_m_n: s.compliance.clone() }
+    fn update(&self, span: bool) -> &Update {
+        if span {
+            self.span.as_ref().expect("span enabled")
+        } else {
+            &self.step
+        }
+    }
+
+    fn predictions(&self, span: bool) -> Predictions {
+        let m = self.contact_dofs.len();
+        let mut at_zero = vec![0.0; m];
+        let compliance = self.predict_into(span, &mut at_zero);
+        Predictions {
+            at_zero_force_m: DVector::from_vec(at_zero),
+            compliance_m_n: DMatrix::from_row_slice(m, m, compliance),
+        }
     }
 
     fn state_after(&mut self, span: bool, p_next: &[f64]) -> &[f64] {
-        let s = if span { self.span.as_ref().expect("span enabled") } else { &self.step };
-        for (u, p) in self.u_next.iter_mut().zip(p_next) {
+        let (n, m) = (2 * self.dofs, self.contact_dofs.len());
+        for (u, p) in self.x[n + m..].iter_mut().zip(p_next) {
             *u = self.static_load_n - p;
         }
-        self.next.gemv(1.0, &s.phi, &self.state, 0.0);
-        self.next.gemv(1.0, &s.gamma_now, &self.u_now, 1.0);
-        self.next.gemv(1.0, &s.gamma_next, &self.u_next, 1.0);
-        std::mem::swap(&mut self.state, &mut self.next);
-        std::mem::swap(&mut self.u_now, &mut self.u_next);
-        &self.state.as_slice()[..self.dofs]
+        let s = if span { self.span.as_ref().expect("span enabled") } else { &self.step };
+        // (`update` would borrow all of self.)
+        self.next.fill(0.0);
+        for (column, x) in s.packed.chunks_exact(s.rows).zip(&self.x) {
+            for (next, a) in self.next.iter_mut().zip(column) {
+                *next += a * x;
+            }
+        }
+        self.x[..n].copy_from_slice(&self.next[..n]);
+        self.x.copy_within(n + m.., n);
+        &self.x[..self.dofs]
     }
 }
 
