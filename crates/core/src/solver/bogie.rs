@@ -16,7 +16,7 @@
 //! at t = 0 and the run is quiet until the flat.
 
 use super::contact::solve_contacts;
-use super::loads::{direct, AllLoads, FastLoads, LoadKernels, LoadSet, Loads, Wanted};
+use super::loads::{direct, give_column, take_buffer, AllLoads, FastLoads, LoadKernels, LoadSet, Loads, Wanted};
 use super::model::{check_horizon, ContactKernel};
 use super::record::Record;
 use super::summary::summarize;
@@ -132,11 +132,11 @@ impl<T: Side<At = RailAt>> Side for Signed<T> {
 }
 
 /// Whether a span of `idle` from node `c` can be taken: as the one wheel's (see [`Idle`]), for
-/// both forces, and with both contacts' excitations quiet over this span and the next.
+/// every contact's force, and with every contact's excitation quiet over this span and the next.
 fn span_fits(
     problem: &Problem,
-    excitations: &[Excitation; 2],
-    forces: [&[f64]; 2],
+    excitations: &[Excitation],
+    forces: &[&[f64]],
     idle: Idle,
     c: usize,
     quiet: usize,
@@ -161,7 +161,8 @@ fn steady(moving: &MovingGreen) -> f64 {
 
 /// One run of a bogie on a uniform track: the plan's own kernel and the bogie's cross kernels.
 /// With `whole_history` false only the summary is wanted: the loads are convolved over its steady
-/// passages alone (their history is 0 before).
+/// passages alone (their history is 0 before), only the columns the summary reads are kept (in
+/// this thread's pooled buffers, as a one-wheel summary run's), and the history returned is empty.
 pub(crate) fn solve(
     problem: &Problem,
     method: &Method,
@@ -211,12 +212,16 @@ pub(crate) fn solve(
 
 /// The bogie's time loop with the convolutions `tracks[i][k]` (at contact i, of contact k's force
 /// deviation); the loads by the direct sums, or by FFT when `fast_loads` are given.
+///
+/// The contacts' side of the loop is written for N contacts (the vehicle's [`MultiStepper`], N×N
+/// convolutions, N excitations, the N×N Newton of [`solve_contacts`]), all in arrays of N on the
+/// stack; what it records is the bogie's (the flat wheel, the other, the frame and the body).
 #[allow(clippy::too_many_arguments)]
-fn run<T: SpanSide<At = RailAt>>(
+fn run<T: SpanSide<At = RailAt>, const N: usize>(
     problem: &Problem,
     dt: f64,
     setup: &BogieSetup,
-    mut tracks: [[T; 2]; 2],
+    mut tracks: [[T; N]; N],
     idle: Option<Idle>,
     own: &ContactKernel,
     cross: &CrossKernels,
@@ -229,7 +234,8 @@ fn run<T: SpanSide<At = RailAt>>(
     let v = problem.speed_m_s;
     let flat = setup.flat_wheel.contact();
     let other = 1 - flat;
-    let mut vehicle = MultiStepper::new(&body, dt, p0, &[p0, p0]);
+    assert_eq!(body.contacts(), N, "one row of convolutions per contact");
+    let mut vehicle = MultiStepper::new(&body, dt, p0, &[p0; N]);
     if let Some(idle) = idle {
         vehicle.enable_span(idle.span_steps);
     }
@@ -247,12 +253,15 @@ fn run<T: SpanSide<At = RailAt>>(
     // Each contact's excitation: the flat wheel's tread, the other wheel round, both on the one
     // rail at their own positions (the trailing wheel a behind the leading one).
     let at_zero = [0.0, -setup.bogie.axle_spacing_m];
-    let mut excitations = [problem.excitation.clone(), problem.excitation.clone()];
-    excitations[other].flat.shape = crate::flat::FlatShape::None;
-    excitations[other].outline = None;
-    for (e, x0) in excitations.iter_mut().zip(at_zero) {
-        e.contact_at_zero_m = x0;
-    }
+    let excitations: [Excitation; N] = std::array::from_fn(|i| {
+        let mut e = problem.excitation.clone();
+        if i != flat {
+            e.flat.shape = crate::flat::FlatShape::None;
+            e.outline = None;
+        }
+        e.contact_at_zero_m = at_zero[i];
+        e
+    });
     let excite = |i: usize, t: f64| {
         let e = &excitations[i];
         e.at(t, e.contact_position_m(t, v), v)
@@ -263,18 +272,25 @@ fn run<T: SpanSide<At = RailAt>>(
     let mut h = History::default();
     let mut b = BogieHistory::default();
     let bound = 1.0e3 * p0;
-    let mut force = [p0, p0];
-    let mut dev_force: [Vec<f64>; 2] = [Vec::with_capacity(steps + 1), Vec::with_capacity(steps + 1)];
-    for v in h.columns_mut().into_iter().chain(b.columns_mut()) {
-        v.reserve_exact(steps + 1);
+    let mut force = [p0; N];
+    let mut dev_force: [Vec<f64>; 2] = [take_buffer(steps + 1), take_buffer(steps + 1)];
+    if whole_history {
+        for v in h.columns_mut().into_iter().chain(b.columns_mut()) {
+            v.reserve_exact(steps + 1);
+        }
+    } else {
+        // Only what the summary and the spans read: both forces and the flat wheel's δ.
+        h.contact_force_n = take_buffer(steps + 1);
+        h.hertz_deflection_m = take_buffer(steps + 1);
+        b.other_wheel_contact_force_n = take_buffer(steps + 1);
     }
     // Each contact's Hertz deflection at the last two nodes, and the steps between them: the
     // next one's guess is their linear extrapolation, as for one wheel.
-    let (mut deflection, mut deflection_before) = ([delta_static; 2], [delta_static; 2]);
+    let (mut deflection, mut deflection_before) = ([delta_static; N], [delta_static; N]);
     let mut last_len = 1;
     // One node's recorded values: t, the two forces, the flat wheel's z, w, z_r and δ, then the
     // other wheel's z and w, the frame's bounce, pitch, the body, and the flat wheel's η.
-    let node = |t: f64, p: [f64; 2], z: &[f64], w: [f64; 2], (zr, eta): (f64, f64), delta: f64| -> [f64; 13] {
+    let node = |t: f64, p: &[f64], z: &[f64], w: &[f64], (zr, eta): (f64, f64), delta: f64| -> [f64; 13] {
         [
             t,
             p[flat],
@@ -292,23 +308,26 @@ fn run<T: SpanSide<At = RailAt>>(
         ]
     };
     let push = |h: &mut History, b: &mut BogieHistory, dev: &mut [Vec<f64>; 2], x: [f64; 13]| {
-        h.t_s.push(x[0]);
         h.contact_force_n.push(x[1]);
         b.other_wheel_contact_force_n.push(x[2]);
+        h.hertz_deflection_m.push(x[6]);
+        dev[flat].push(x[1] - p0);
+        dev[other].push(x[2] - p0);
+        if !whole_history {
+            return;
+        }
+        h.t_s.push(x[0]);
         h.wheel_displacement_m.push(x[3]);
         h.rail_displacement_m.push(x[4]);
         h.flat_drop_m.push(x[5]);
-        h.hertz_deflection_m.push(x[6]);
         b.other_wheel_displacement_m.push(x[7]);
         b.other_wheel_rail_displacement_m.push(x[8]);
         b.bogie_displacement_m.push(x[9]);
         b.bogie_pitch_rad.push(x[10]);
         h.body_displacement_m.push(x[11]);
         h.rail_height_m.push(x[12]);
-        dev[flat].push(x[1] - p0);
-        dev[other].push(x[2] - p0);
     };
-    let mut last = node(0.0, force, &[0.0; 5], [0.0; 2], excite(flat, 0.0), delta_static);
+    let mut last = node(0.0, &force, &[0.0; 5], &[0.0; N], excite(flat, 0.0), delta_static);
     push(&mut h, &mut b, &mut dev_force, last);
     // Consecutive single steps on which both forces were smooth (see [`Idle`]).
     let mut quiet = 0;
@@ -320,7 +339,7 @@ fn run<T: SpanSide<At = RailAt>>(
                 && span_fits(
                     problem,
                     &excitations,
-                    [&h.contact_force_n, &b.other_wheel_contact_force_n],
+                    &[&h.contact_force_n, &b.other_wheel_contact_force_n],
                     *idle,
                     n - 1,
                     quiet,
@@ -329,39 +348,31 @@ fn run<T: SpanSide<At = RailAt>>(
         });
         let len = span.map_or(1, |idle| idle.span_steps);
         let t = (n - 1 + len) as f64 * dt;
-        let (pv, pr) = if span.is_some() {
-            let pr = [
-                [tracks[0][0].predict_span(), tracks[0][1].predict_span()],
-                [tracks[1][0].predict_span(), tracks[1][1].predict_span()],
-            ];
-            (vehicle.predict_span(), pr)
-        } else {
-            (
-                vehicle.predict(),
-                [[tracks[0][0].predict(), tracks[0][1].predict()], [tracks[1][0].predict(), tracks[1][1].predict()]],
-            )
-        };
-        let excitation = [excite(0, t), excite(1, t)];
+        let excitation: [(f64, f64); N] = std::array::from_fn(|i| excite(i, t));
         // δ_i = δ0 + z_i − w_i − z_r,i + η_i, with z_i and w_i affine in the next forces:
         // D_i − Σ_k c_ik·P_k.
-        let mut d = [0.0; 2];
-        let mut c = [0.0; 4];
-        for i in 0..2 {
+        let mut wheel_free = [0.0; N];
+        let wheel_compliance = vehicle.predict_into(span.is_some(), &mut wheel_free);
+        let mut d = [0.0; N];
+        let mut c = [[0.0; N]; N];
+        for i in 0..N {
             let (zr, eta) = excitation[i];
-            let rail_free: f64 = (0..2).map(|k| pr[i][k].at_zero_force_m - pr[i][k].compliance_m_n * p0).sum();
-            d[i] = delta_static + pv.at_zero_force_m[i] - rail_free - zr + eta;
-            for k in 0..2 {
-                c[2 * i + k] = pv.compliance_m_n[(i, k)] + pr[i][k].compliance_m_n;
+            let mut rail_free = 0.0;
+            for k in 0..N {
+                let pr = if span.is_some() { tracks[i][k].predict_span() } else { tracks[i][k].predict() };
+                rail_free += pr.at_zero_force_m - pr.compliance_m_n * p0;
+                c[i][k] = wheel_compliance[i * N + k] + pr.compliance_m_n;
             }
+            d[i] = delta_static + wheel_free[i] - rail_free - zr + eta;
         }
-        if !(d.iter().chain(&c).all(|x| x.is_finite()) && c[0] > 0.0 && c[3] > 0.0) {
+        if !(d.iter().chain(c.as_flattened()).all(|x| x.is_finite()) && (0..N).all(|i| c[i][i] > 0.0)) {
             return Err(Error::Diverged {
                 time_s: t,
                 what: format!("the contact equations' terms are {d:?} m and {c:?} m/N"),
             });
         }
         let ratio = len as f64 / last_len as f64;
-        let guess: [f64; 2] = std::array::from_fn(|i| {
+        let guess: [f64; N] = std::array::from_fn(|i| {
             let (now, before) = (deflection[i], deflection_before[i]);
             if before > 0.0 {
                 now + (now - before) * ratio
@@ -369,24 +380,22 @@ fn run<T: SpanSide<At = RailAt>>(
                 now
             }
         });
-        solve_contacts(&d, &c, c_h, &guess, &mut force)
+        solve_contacts(&d, c.as_flattened(), c_h, &guess, &mut force)
             .map_err(|iterations| Error::NotConverged { time_s: t, iterations })?;
         if !force.iter().all(|p| p.is_finite() && *p < bound) {
             return Err(Error::Diverged { time_s: t, what: format!("contact forces {force:?} N") });
         }
         let z = if span.is_some() { vehicle.advance_span(&force) } else { vehicle.advance(&force) };
-        let mut w = [0.0; 2];
+        let mut w = [0.0; N];
         for (i, row) in tracks.iter_mut().enumerate() {
-            w[i] = row
-                .iter_mut()
-                .zip(force)
-                .map(|(tr, p)| if span.is_some() { tr.advance_span(p - p0) } else { tr.advance(p - p0) }.rail_m)
-                .sum();
+            for (tr, p) in row.iter_mut().zip(force) {
+                w[i] += if span.is_some() { tr.advance_span(p - p0) } else { tr.advance(p - p0) }.rail_m;
+            }
         }
         deflection_before = deflection;
-        deflection = std::array::from_fn(|i| d[i] - c[2 * i] * force[0] - c[2 * i + 1] * force[1]);
+        deflection = std::array::from_fn(|i| d[i] - (0..N).map(|k| c[i][k] * force[k]).sum::<f64>());
         let delta = deflection[flat];
-        let now = node(t, force, z, w, excitation[flat], delta);
+        let now = node(t, &force, z, &w, excitation[flat], delta);
         // Inside a span the forces are linear, as both sides took them; the other values are
         // recorded on the same line (those nodes were never solved), z_r and η are 0 throughout.
         for i in 1..len {
@@ -412,7 +421,7 @@ fn run<T: SpanSide<At = RailAt>>(
         n += len;
     }
     let windows = Windows::new(
-        h.t_s.len(),
+        h.contact_force_n.len(),
         dt,
         problem.flat().first_time_s,
         problem.revolution_s(),
@@ -452,7 +461,15 @@ fn run<T: SpanSide<At = RailAt>>(
     let mut summary: Summary = summarize(problem, dt, &h.contact_force_n, &h.hertz_deflection_m, &loads, windows);
     summary.other_wheel_peak_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady.clone(), 1.0).0;
     summary.other_wheel_min_force_n = refined_extreme(dt, &b.other_wheel_contact_force_n, other_steady, -1.0).0;
-    h.put_loads(loads);
-    h.bogie = Some(b);
+    dev_force.into_iter().for_each(give_column);
+    if whole_history {
+        h.put_loads(loads);
+        h.bogie = Some(b);
+    } else {
+        loads.recycle();
+        for v in [&mut h.contact_force_n, &mut h.hertz_deflection_m, &mut b.other_wheel_contact_force_n] {
+            give_column(std::mem::take(v));
+        }
+    }
     Ok(Solution { history: h, summary, solved_steps: solved })
 }
