@@ -41,6 +41,10 @@
 //! 5. `studies/speed-limits.json` at 1 and 2 threads and its runs against a plain grid (see
 //!    `limits.rs`).
 //!
+//! The bogie part (after part 1): the bogie paper case by the fast method on a cached plan against
+//! the one-wheel paper case, alternately, the pairs' median ratio (issue 22: at most 2×, on sleepers
+//! 2.5×; see `bogie.rs`). `--only bogie` runs this part alone (no binary built, `bench-bogie.json`).
+//!
 //! It prints a plain table on stdout, progress on stderr, and writes `results/bench/bench.json`
 //! (atomically) with the machine, the engine version, the date, every figure with its unit and
 //! samples, each target with met/missed, and per section the load average, any concurrent
@@ -58,7 +62,13 @@
 //! --tool=callgrind target/release/wheelflat-bench --profile-one 3`, or `perf record -e cpu-clock
 //! -g target/release/wheelflat-bench --profile-one`. `--rail timoshenko` runs it on the Timoshenko
 //! rail.
+//!
+//! `--profile-bogie [N]` runs only the bogie paper case on a cached plan N times (default 200), and
+//! prints its peaks and contact solves beside the one wheel's (with `WHEELFLAT_BENCH_FITS` set, the
+//! cross kernels' fits at several heads too), for the same profilers (`valgrind --tool=callgrind
+//! --toggle-collect='wheelflat_core::solver::bogie::solve'` counts the bogie's runs alone).
 
+mod bogie;
 mod discrete;
 mod limits;
 
@@ -89,8 +99,9 @@ struct Args {
     /// The memory sweep with 10 000 points instead of 100 000.
     #[arg(long)]
     quick: bool,
-    /// Only the paper case and this part: discrete (the rail on sleepers).
-    #[arg(long, value_name = "PART", value_parser = ["discrete"], conflicts_with = "profile_one")]
+    /// Only the paper case and this part: discrete (the rail on sleepers), or bogie (the bogie
+    /// against the one wheel).
+    #[arg(long, value_name = "PART", value_parser = ["discrete", "bogie"], conflicts_with = "profile_one")]
     only: Option<String>,
     /// Only run the paper case by the fast method N times (for a profiler).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "20", conflicts_with = "quick")]
@@ -98,10 +109,17 @@ struct Args {
     /// With --profile-one: the rail of the paper case, "euler" (default) or "timoshenko".
     #[arg(long, value_name = "MODEL", default_value = "euler", requires = "profile_one")]
     rail: String,
+    /// Only run the bogie paper case by the fast method on a cached plan N times (for a profiler).
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "200", conflicts_with_all = ["quick", "profile_one", "only"])]
+    profile_bogie: Option<usize>,
 }
 
 fn main() {
     let args = <Args as clap::Parser>::parse();
+    if let Some(n) = args.profile_bogie {
+        bogie::profile_bogie(n.max(1));
+        return;
+    }
     if let Some(n) = args.profile_one {
         let rail = match args.rail.as_str() {
             "euler" => wheelflat_core::RailModel::Euler,
@@ -173,7 +191,7 @@ fn profile_one(n: usize, rail: wheelflat_core::RailModel) {
 // ---------------------------------------------------------------------------------------------
 // Statistics and bookkeeping.
 
-fn median(v: &[f64]) -> f64 {
+pub(crate) fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let n = s.len();
@@ -466,6 +484,13 @@ fn run(quick: bool, only: Option<&str>) -> Result<(), String> {
         cpu_model(),
         root.display()
     );
+    if only == Some("bogie") {
+        // The bogie against the one wheel alone: no binary, no other part.
+        r.section(Some("bogie"));
+        bogie::bench_bogie(&mut r)?;
+        r.section(None);
+        return write_outputs(&r, &root, quick, 0, &date, started, "bench-bogie.json");
+    }
     // The binary for parts 4 and 5, built (or found) first, so that its build does not disturb the timings.
     let binary = find_binary(&mut r)?;
     let tmp = std::env::temp_dir().join(format!("wheelflat-bench-{}", std::process::id()));
@@ -480,6 +505,8 @@ fn run(quick: bool, only: Option<&str>) -> Result<(), String> {
         let _ = std::fs::remove_dir_all(&tmp);
         return write_outputs(&r, &root, quick, 0, &date, started, "bench-discrete.json");
     }
+    r.section(Some("bogie"));
+    bogie::bench_bogie(&mut r)?;
     r.section(Some("track_green"));
     track_green_section(&mut r, &paper)?;
     r.section(Some("studies"));
