@@ -181,15 +181,7 @@ struct Newton<'a> {
 /// The Newton solve of [`solve_contacts`] for `n` contacts; `None` if it does not settle (the
 /// forces are then left as they were on entry). Inlined, so that a constant `n` unrolls it.
 #[inline(always)]
-fn newton(
-    n: usize,
-    d: &[f64],
-    c: &[f64],
-    c_h: f64,
-    guess: &[f64],
-    forces_n: &mut [f64],
-    w: Newton,
-) -> Option<usize> {
+fn newton(n: usize, d: &[f64], c: &[f64], c_h: f64, guess: &[f64], forces_n: &mut [f64], w: Newton) -> Option<usize> {
     let Newton { jacobian, s, step, active, p, free } = w;
     // free_i = D_i − Σ_{j≠i} c_ij·P_j for the forces `p`.
     let free_of = |p: &[f64], free: &mut [f64]| {
