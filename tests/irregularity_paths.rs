@@ -9,12 +9,13 @@ use common::*;
 use wheelflat_sweep::table::read_parquet;
 
 /// The short weld (50 mm × 0.2 mm at 5 m) on an ISO 3095 rail (seed 3) at 30 m/s on the
-/// continuous Euler track, on discrete sleepers, on the Timoshenko rail and under the bogie, by
+/// continuous Euler track, on discrete sleepers, on the Timoshenko rail and under the bogie (on
+/// both supports), by
 /// both methods: every run is ok, the methods agree within 1e-4 in P1, P2 and the largest force,
 /// and P1 is 157.9 kN on the continuous Euler track, 155.9 kN on sleepers (the weld 0.2 m past a
 /// sleeper), 148.8 kN on the Timoshenko rail (shear lowers the rail's local stiffness) and
-/// 157.5 kN under the bogie's leading wheel (its trailing wheel 3 m behind), each within 1.7 ms
-/// of the wheel reaching the weld.
+/// 157.5 kN under the bogie's leading wheel (its trailing wheel 3 m behind), 155.7 kN under the
+/// bogie on sleepers, each within 1.7 ms of the wheel reaching the weld.
 #[test]
 fn every_track_and_vehicle_model_takes_a_weld_on_a_rough_rail_by_both_methods() {
     let dir = tempfile::tempdir().unwrap();
@@ -24,9 +25,9 @@ fn every_track_and_vehicle_model_takes_a_weld_on_a_rough_rail_by_both_methods() 
         r#"{"name": "models", "base": {"flat_shape": "none", "rail_dip_length_m": 0.05, "rail_dip_depth_m": 0.0002,
               "rail_dip_position_m": 5, "rail_roughness": "iso3095", "roughness_seed": 3, "speed_m_s": 30, "duration_s": 0.2},
             "grid": {"solver_method": ["fast", "literal"]},
-            "zip": [{"support": ["continuous", "discrete", "continuous", "continuous"],
-                     "rail_model": ["euler", "euler", "timoshenko", "euler"],
-                     "vehicle_model": ["vehicle", "vehicle", "vehicle", "bogie"]}]}"#,
+            "zip": [{"support": ["continuous", "discrete", "continuous", "continuous", "discrete"],
+                     "rail_model": ["euler", "euler", "timoshenko", "euler", "euler"],
+                     "vehicle_model": ["vehicle", "vehicle", "vehicle", "bogie", "bogie"]}]}"#,
     )
     .unwrap();
     let out = dir.path().join("out");
@@ -36,11 +37,11 @@ fn every_track_and_vehicle_model_takes_a_weld_on_a_rough_rail_by_both_methods() 
     let (p1, p1_t) = (t.f64s("p1_force_n").unwrap(), t.f64s("p1_time_s").unwrap());
     for field in ["p1_force_n", "p2_force_n", "max_force_n"] {
         let v = t.f64s(field).unwrap();
-        for r in 0..4 {
-            assert!(rel(v[r], v[r + 4]) < 1e-4, "{field}, model {r}: fast {} literal {}", v[r], v[r + 4]);
+        for r in 0..5 {
+            assert!(rel(v[r], v[r + 5]) < 1e-4, "{field}, model {r}: fast {} literal {}", v[r], v[r + 5]);
         }
     }
-    for (r, want) in [157.87e3, 155.88e3, 148.84e3, 157.54e3].into_iter().enumerate() {
+    for (r, want) in [157.87e3, 155.88e3, 148.84e3, 157.54e3, 155.68e3].into_iter().enumerate() {
         assert!((p1[r] - want).abs() < 200.0, "model {r}: P1 = {}", p1[r]);
         let after = p1_t[r] - 5.0 / 30.0;
         assert!(after > 0.0 && after < 1.7e-3, "model {r}: {after}");

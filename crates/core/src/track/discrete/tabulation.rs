@@ -100,17 +100,7 @@ impl DiscreteTrack {
         grid: &FrequencyGrid,
         load_positions_m: &[f64],
     ) -> Result<Vec<BayMovingGreen>> {
-        let span = crate::track::green::CAUSAL_SPAN_S.min(horizon_s).max(dt_s);
-        self.contact_green_sums(
-            quantities,
-            speed_m_s,
-            dt_s,
-            horizon_s,
-            Some(span),
-            grid,
-            load_positions_m,
-            Route::Waves,
-        )
+        self.causal_contact_greens_at(quantities, speed_m_s, dt_s, horizon_s, grid, load_positions_m, 0.0)
     }
 
     /// [`DiscreteTrack::causal_contact_greens`] at a receiver `receiver_offset_m` ahead of the
