@@ -194,3 +194,42 @@ fn a_bogie_sweep_maps_shards_and_resumes_to_the_same_bytes() {
     assert!(computed < 12, "the resumed run recomputed every point: {line}");
     assert_eq!(std::fs::read(resumed.join("peaks.parquet")).unwrap(), expected, "resumed output differs");
 }
+
+/// Issue 22's check of the two methods: every point of the bundled `studies/bogie.json` (both
+/// vehicles, the flat on either wheel, both supports, 5-40 m/s) by the literal method agrees with
+/// the fast method within 10⁻⁴ on the flat wheel's and the other wheel's peaks.
+#[test]
+fn the_literal_and_fast_methods_agree_on_every_point_of_the_bundled_bogie_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study("bogie.json")).unwrap()).unwrap();
+    let run = |method: &str| {
+        let mut study = bundled.clone();
+        study["base"]["solver_method"] = method.into();
+        let path = dir.path().join(format!("{method}.json"));
+        std::fs::write(&path, study.to_string()).unwrap();
+        let out = dir.path().join(method);
+        ok(&["sweep", &s(&path), "--out", &s(&out), "--quiet"]);
+        read_parquet(&out.join("peaks.parquet")).unwrap().0
+    };
+    let (fast, literal) = (run("fast"), run("literal"));
+    assert_eq!(fast.rows(), 216);
+    assert!(fast.strs("status").unwrap().iter().chain(literal.strs("status").unwrap()).all(|s| s == "ok"));
+    let models = fast.strs("vehicle_model").unwrap();
+    let mut worst = (0.0_f64, String::new());
+    for field in ["peak_force_n", "other_wheel_peak_force_n"] {
+        let (a, b) = (fast.f64s(field).unwrap(), literal.f64s(field).unwrap());
+        for r in 0..fast.rows() {
+            if field == "other_wheel_peak_force_n" && models[r] != "bogie" {
+                assert!(a[r].is_nan() && b[r].is_nan(), "row {r}: one wheel has no other wheel");
+                continue;
+            }
+            let d = rel(a[r], b[r]);
+            assert!(d < 1e-4, "row {r} {field}: fast {} literal {}", a[r], b[r]);
+            if d > worst.0 {
+                worst = (d, format!("row {r} {field}"));
+            }
+        }
+    }
+    eprintln!("the worst difference of the two methods: {:.2e} ({})", worst.0, worst.1);
+}
