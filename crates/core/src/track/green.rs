@@ -435,25 +435,8 @@ impl TrackGreen {
         if quadrature == Quadrature::Product {
             return self.moving_responses_banded(responses, speed_m_s, dt_s, horizon_s, head, band_hz);
         }
-        let n = lags(dt_s, horizon_s);
-        let head = head.clamp(1, n + 1);
-        let (lo, hi) = band_hz;
-        let two_pi = 2.0 * std::f64::consts::PI;
-        let band = self.omega.iter().take_while(|&&om| om < two_pi * hi).count();
-        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR);
-        let mirror_n = lags(dt_s, CAUSAL_SPAN_S.min(horizon_s)).min(head - 1);
-        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
-        let tail_n = n + 1 - head;
-        let t0 = head as f64 * dt_s;
-        let tail_steps = self.steps(speed_m_s, dt_s, 1.0, band, tail_n >= ANCHOR);
-        let shift: Vec<Complex64> = (0..band)
-            .map(|i| {
-                let f = self.omega[i] / two_pi;
-                let taper =
-                    if f <= lo { 1.0 } else { 0.5 * (1.0 + (std::f64::consts::PI * (f - lo) / (hi - lo)).cos()) };
-                taper * ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * t0).exp()
-            })
-            .collect();
+        let Banded { n, head, steps, mirror_n, mirror, tail_n, tail_steps, shift } =
+            self.banded(speed_m_s, dt_s, horizon_s, head, band_hz);
         responses
             .iter()
             .map(|&r| {
@@ -496,29 +479,8 @@ impl TrackGreen {
         head: usize,
         band_hz: (f64, f64),
     ) -> Vec<MovingGreen> {
-        let n = lags(dt_s, horizon_s);
-        let head = head.clamp(1, n + 1);
-        let (lo, hi) = band_hz;
-        let two_pi = 2.0 * std::f64::consts::PI;
-        let band = self.omega.iter().take_while(|&&om| om < two_pi * hi).count();
-        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR);
-        let mirror_n = lags(dt_s, CAUSAL_SPAN_S.min(horizon_s)).min(head - 1);
-        // (Beyond CAUSAL_SPAN_S the e^(−iωs) sums of the tapered spectra add below 10⁻⁶.)
-        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
-        // The tail's terms: their steps, and the factor that moves an amplitude on to lag `head`.
-        let tail_n = n + 1 - head;
-        let t0 = head as f64 * dt_s;
-        // The tail's e^(iωs) sums only: with the loads' spectra tapered at f_max (LOAD_TAPER) the
-        // e^(−iωs) ones add there below 10⁻⁶ of the static value.
-        let tail_steps = self.steps(speed_m_s, dt_s, 1.0, band, tail_n >= ANCHOR);
-        let shift: Vec<Complex64> = (0..band)
-            .map(|i| {
-                let f = self.omega[i] / two_pi;
-                let taper =
-                    if f <= lo { 1.0 } else { 0.5 * (1.0 + (std::f64::consts::PI * (f - lo) / (hi - lo)).cos()) };
-                taper * ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * t0).exp()
-            })
-            .collect();
+        let Banded { head, steps, mirror_n, mirror, tail_n, tail_steps, shift, .. } =
+            self.banded(speed_m_s, dt_s, horizon_s, head, band_hz);
         responses
             .iter()
             .map(|&r| {
@@ -537,6 +499,35 @@ impl TrackGreen {
                 moving
             })
             .collect()
+    }
+
+    /// The terms' steps of [`TrackGreen::moving_responses_banded`] and its `_with` form: the
+    /// head's over every frequency, the causal mirror's over the first [`CAUSAL_SPAN_S`] (beyond
+    /// it the e^(−iωs) sums of the tapered spectra add below 10⁻⁶), and the tail's below
+    /// `band_hz.1` with the factor that moves an amplitude on to lag `head`, tapered (the tail's
+    /// e^(iωs) sums only: with the loads' spectra tapered at f_max, [`LOAD_TAPER`], the e^(−iωs)
+    /// ones add there below 10⁻⁶ of the static value).
+    fn banded(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64, head: usize, band_hz: (f64, f64)) -> Banded {
+        let n = lags(dt_s, horizon_s);
+        let head = head.clamp(1, n + 1);
+        let (lo, hi) = band_hz;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let band = self.omega.iter().take_while(|&&om| om < two_pi * hi).count();
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR);
+        let mirror_n = lags(dt_s, CAUSAL_SPAN_S.min(horizon_s)).min(head - 1);
+        let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
+        let tail_n = n + 1 - head;
+        let t0 = head as f64 * dt_s;
+        let tail_steps = self.steps(speed_m_s, dt_s, 1.0, band, tail_n >= ANCHOR);
+        let shift = (0..band)
+            .map(|i| {
+                let f = self.omega[i] / two_pi;
+                let taper =
+                    if f <= lo { 1.0 } else { 0.5 * (1.0 + (std::f64::consts::PI * (f - lo) / (hi - lo)).cos()) };
+                taper * ((self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * t0).exp()
+            })
+            .collect();
+        Banded { n, head, steps, mirror_n, mirror, tail_n, tail_steps, shift }
     }
 
     /// As [`TrackGreen::moving_responses`], at a fixed distance from the moving load: h(s) =
@@ -682,6 +673,19 @@ impl TrackGreen {
 /// N, the lags of a horizon: samples j = 0..=N.
 pub(crate) fn lags(dt_s: f64, horizon_s: f64) -> usize {
     (horizon_s / dt_s + 1e-9).round() as usize
+}
+
+/// The banded kernels' lags and terms ([`TrackGreen::banded`]): N, the head's lags (j < head),
+/// the mirror's last lag, the tail's count of lags from `head` on, and each part's steps.
+struct Banded {
+    n: usize,
+    head: usize,
+    steps: Steps,
+    mirror_n: usize,
+    mirror: Steps,
+    tail_n: usize,
+    tail_steps: Steps,
+    shift: Vec<Complex64>,
 }
 
 /// Each term's step factor z = eˣ, its exponent x and, when the sums restart, z^ANCHOR.
