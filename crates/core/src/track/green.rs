@@ -315,6 +315,17 @@ impl TrackGreen {
         Some((half, ratio))
     }
 
+    /// A response's amplitudes for its exact taps: a load's with the frequency cut extrapolated
+    /// ([`TrackGreen::load_half_band`], [`TrackGreen::extrapolated`]), the rail displacement's as
+    /// they are (its own extrapolation is [`TrackGreen::moving_with`]'s).
+    fn load_amplitudes(&self, response: Response) -> std::borrow::Cow<'_, [Complex64]> {
+        let coef = &self.coef[response.index()];
+        match self.load_half_band(response, coef) {
+            Some((half, ratio)) => self.extrapolated(coef, &half, ratio).into(),
+            None => coef.as_slice().into(),
+        }
+    }
+
     /// p, how fast the error of cutting the kernels' spectra at f_max falls with f_max once their
     /// taps are integrated exactly: as f_max^(−p), p the rate at which the point receptance falls
     /// just above the band, log₂(|G(f_max)|/|G(2f_max)|): 3/2 for the Euler rail (the free beam's
@@ -400,19 +411,12 @@ impl TrackGreen {
         responses
             .iter()
             .map(|&r| {
-                let coef = &self.coef[r.index()];
-                let parts = |coef| {
-                    let mut parts = vec![Part { coef, steps: &steps, first: 0, n }];
-                    if r != Response::RailDisplacement {
-                        parts.push(Part { coef, steps: &mirror, first: 0, n });
-                    }
-                    parts
-                };
-                let coef = match self.load_half_band(r, coef) {
-                    Some((half, ratio)) => self.extrapolated(coef, &half, ratio),
-                    None => coef.clone(),
-                };
-                MovingGreen { dt_s, samples: Vec::new(), taps: Some(self.exact_taps(&parts(&coef), n, dt_s)) }
+                let coef = self.load_amplitudes(r);
+                let mut parts = vec![Part { coef: &coef, steps: &steps, first: 0, n }];
+                if r != Response::RailDisplacement {
+                    parts.push(Part { coef: &coef, steps: &mirror, first: 0, n });
+                }
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(self.exact_taps(&parts, n, dt_s)) }
             })
             .collect()
     }
@@ -440,25 +444,18 @@ impl TrackGreen {
         responses
             .iter()
             .map(|&r| {
-                let coef = &self.coef[r.index()];
-                let tail: Vec<Complex64> = coef.iter().zip(&shift).map(|(c, s)| c * s).collect();
-                let parts = |coef| {
-                    let mut parts = vec![Part { coef, steps: &steps, first: 0, n: head - 1 }];
-                    if r != Response::RailDisplacement {
-                        parts.push(Part { coef, steps: &mirror, first: 0, n: mirror_n });
-                    }
-                    if tail_n > 0 {
-                        parts.push(Part { coef: &tail, steps: &tail_steps, first: head, n: tail_n - 1 });
-                    }
-                    parts
-                };
                 // The tail (below FAST_BAND_HZ, whatever f_max) is the same in both bands: only
                 // the head's amplitudes are extrapolated.
-                let coef = match self.load_half_band(r, coef) {
-                    Some((half, ratio)) => self.extrapolated(coef, &half, ratio),
-                    None => coef.clone(),
-                };
-                MovingGreen { dt_s, samples: Vec::new(), taps: Some(self.exact_taps(&parts(&coef), n, dt_s)) }
+                let tail: Vec<Complex64> = self.coef[r.index()].iter().zip(&shift).map(|(c, s)| c * s).collect();
+                let coef = self.load_amplitudes(r);
+                let mut parts = vec![Part { coef: &coef, steps: &steps, first: 0, n: head - 1 }];
+                if r != Response::RailDisplacement {
+                    parts.push(Part { coef: &coef, steps: &mirror, first: 0, n: mirror_n });
+                }
+                if tail_n > 0 {
+                    parts.push(Part { coef: &tail, steps: &tail_steps, first: head, n: tail_n - 1 });
+                }
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(self.exact_taps(&parts, n, dt_s)) }
             })
             .collect()
     }
