@@ -334,6 +334,17 @@ fn synthesize(lines: &[Line]) -> Arc<[f64]> {
     (0..n).map(|j| if j % 2 == 0 { z[j / 2].0 } else { z[j / 2].1 }).collect()
 }
 
+/// The twiddles of an n-point transform and the stride at which to read them: the grid's table at
+/// a stride when n divides its size (the same values: the arguments 2π·(k·s)/N and 2π·k/n are the
+/// same binary fractions), else n's own.
+fn twiddles_for(n: usize) -> (std::borrow::Cow<'static, [(f64, f64)]>, usize) {
+    if GRID_POINTS.is_multiple_of(n) {
+        (twiddles(GRID_POINTS), GRID_POINTS / n)
+    } else {
+        (twiddles(n), 1)
+    }
+}
+
 /// w^m = e^{2πi m/n} for m < n/2: computed once for the grid (n = [`GRID_POINTS`]), whose every
 /// other entry serves the half-size transform; other sizes (the tests') are computed afresh.
 fn twiddles(n: usize) -> std::borrow::Cow<'static, [(f64, f64)]> {
@@ -369,13 +380,7 @@ pub(crate) fn fft_inverse(x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 fn fft_inverse_with(mut x: Vec<(f64, f64)>, avx2: bool) -> Vec<(f64, f64)> {
     let n_all = x.len();
     assert!(n_all.is_power_of_two());
-    // The grid's table at a stride when the size divides it (the same values: the arguments
-    // 2π·(k·s)/N and 2π·k/n are the same binary fractions).
-    let (w, scale) = if GRID_POINTS.is_multiple_of(n_all) {
-        (twiddles(GRID_POINTS), GRID_POINTS / n_all)
-    } else {
-        (twiddles(n_all), 1)
-    };
+    let (w, scale) = twiddles_for(n_all);
     let mut y = vec![(0.0, 0.0); n_all];
     let (mut n, mut s) = (n_all, 1);
     while n > 1 {
@@ -573,11 +578,7 @@ mod tests {
     /// paired passes of [`fft_inverse`] must give its bits.
     fn fft_inverse_one_pass_at_a_time(mut x: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
         let n_all = x.len();
-        let (w, scale) = if GRID_POINTS.is_multiple_of(n_all) {
-            (twiddles(GRID_POINTS), GRID_POINTS / n_all)
-        } else {
-            (twiddles(n_all), 1)
-        };
+        let (w, scale) = twiddles_for(n_all);
         let mut y = vec![(0.0, 0.0); n_all];
         let (mut n, mut s) = (n_all, 1);
         while n > 1 {
