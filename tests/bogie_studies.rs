@@ -7,7 +7,6 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::Command;
 use wheelflat_sweep::table::read_parquet;
 
 /// `simulate` of `case` (a JSON object's text) in `dir`: the summary.
@@ -177,11 +176,7 @@ fn a_bogie_sweep_maps_shards_and_resumes_to_the_same_bytes() {
     // Stopped dead after the first checkpoint part, then resumed: the same file.
     let resumed = dir.path().join("resumed");
     let args = ["sweep", &s(&study), "--out", &s(&resumed), "--quiet", "--resume"];
-    let run = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-        .env("WHEELFLAT_FAULT", "abort-after-part=1")
-        .args(args)
-        .output()
-        .unwrap();
+    let run = faulted("abort-after-part=1", &args);
     assert_eq!(run.status.code(), Some(137), "{}", String::from_utf8_lossy(&run.stderr));
     assert!(!resumed.join("peaks.parquet").exists());
     let line = ok(&args);

@@ -223,11 +223,7 @@ fn a_stopped_limit_study_resumes_to_the_same_bytes() {
     };
     // One combination a chunk, one chunk a part: stopped with 3, then 6 of the 12 saved.
     for (attempt, saved) in [3usize, 6].into_iter().enumerate() {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-            .env("WHEELFLAT_FAULT", "abort-after-part=3")
-            .args(["sweep", &study, "--out", &s(&out), "--threads", "2", "--resume"])
-            .output()
-            .unwrap();
+        let run = faulted("abort-after-part=3", &["sweep", &study, "--out", &s(&out), "--threads", "2", "--resume"]);
         assert_eq!(run.status.code(), Some(137), "{}", String::from_utf8_lossy(&run.stderr));
         assert_eq!(parts(&out), saved, "attempt {attempt}");
         assert!(!out.join("limits.parquet").exists());
@@ -312,11 +308,7 @@ fn a_second_limit_run_on_one_folder_is_refused() {
     );
     // A panic inside one combination's search is that combination's status; the other's runs.
     let hit = tmp.path().join("hit");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-        .env("WHEELFLAT_FAULT", "panic-at-point=1")
-        .args(["sweep", &study, "--out", &s(&hit), "--threads", "1"])
-        .output()
-        .unwrap();
+    let run = faulted("panic-at-point=1", &["sweep", &study, "--out", &s(&hit), "--threads", "1"]);
     assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
     assert!(String::from_utf8_lossy(&run.stdout).contains("1 failed"));
     let (a, _) = read_parquet(&whole.join("limits.parquet")).unwrap();

@@ -5,7 +5,6 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::Command;
 use wheelflat_sweep::table::read_parquet;
 
 const STUDY: &str = r#"{
@@ -38,11 +37,6 @@ fn no_half_written_files(dir: &Path) {
             );
         }
     }
-}
-
-/// `wheelflat args` with `WHEELFLAT_FAULT=fault` (the job runner's test-only fault injection).
-fn faulted(fault: &str, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_wheelflat")).env("WHEELFLAT_FAULT", fault).args(args).output().unwrap()
 }
 
 /// The checkpoint parts in `dir`.

@@ -179,11 +179,7 @@ fn a_panic_while_plans_are_built_ahead_ends_nothing() {
     let whole = dir.path().join("whole");
     ok(&["sweep", &study, "--out", &s(&whole), "--quiet"]);
     let hit = dir.path().join("hit");
-    let run = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-        .args(["sweep", &study, "--out", &s(&hit), "--quiet"])
-        .env("WHEELFLAT_FAULT", "panic-preparing-plan=3")
-        .output()
-        .expect("run wheelflat");
+    let run = faulted("panic-preparing-plan=3", &["sweep", &study, "--out", &s(&hit), "--quiet"]);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     assert!(stderr.contains("injected panic preparing plan 3"), "the fault fired: {stderr}");

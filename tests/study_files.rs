@@ -7,7 +7,6 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::Command;
 use wheelflat_sweep::table::read_parquet;
 
 /// A dipped weld as a rail profile table: η = −(e/2)(1 − cos(2π(x − 1)/L)), L = 0.2 m,
@@ -127,11 +126,7 @@ fn an_edited_file_is_not_resumed_as_the_old_one() {
 
     let out = dir.path().join("stopped");
     let args = ["sweep", &s(&study), "--out", &s(&out), "--quiet", "--resume"];
-    let run = Command::new(env!("CARGO_BIN_EXE_wheelflat"))
-        .env("WHEELFLAT_FAULT", "abort-after-part=1")
-        .args(args)
-        .output()
-        .unwrap();
+    let run = faulted("abort-after-part=1", &args);
     assert_eq!(run.status.code(), Some(137), "{}", String::from_utf8_lossy(&run.stderr));
     // The same path, another content: refused, nothing computed.
     std::fs::write(dir.path().join("tables/dip.csv"), dip_table(0.0006)).unwrap();

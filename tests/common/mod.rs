@@ -19,6 +19,15 @@ pub fn wheelflat(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wheelflat")).args(args).current_dir(root()).output().expect("run wheelflat")
 }
 
+/// `wheelflat args` with `WHEELFLAT_FAULT=fault` (the job runner's test-only fault injection).
+pub fn faulted(fault: &str, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelflat"))
+        .env("WHEELFLAT_FAULT", fault)
+        .args(args)
+        .output()
+        .expect("run wheelflat")
+}
+
 /// Runs the binary and insists on success; returns stdout.
 pub fn ok(args: &[&str]) -> String {
     let out = wheelflat(args);
