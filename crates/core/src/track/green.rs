@@ -152,6 +152,48 @@ fn hat_first(x: Complex64) -> Complex64 {
     }
 }
 
+/// (∫₀¹ e^(yt) dt, ∫₀¹ t·e^(yt) dt) = ((e^y − 1)/y, (e^y·(y − 1) + 1)/y²), by their series
+/// Σ yᵏ/(k + 1)! and Σ yᵏ/(k!·(k + 2)) near 0, where the differences cancel.
+fn ramp_integrals(y: Complex64) -> (Complex64, Complex64) {
+    if y.norm() < 0.5 {
+        let (mut power, mut e0, mut e1) =
+            (Complex64::new(1.0, 0.0), Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
+        for k in 0..18 {
+            // power = yᵏ/k!
+            e0 += power / (k as f64 + 1.0);
+            e1 += power / (k as f64 + 2.0);
+            power = power * y / (k as f64 + 1.0);
+        }
+        (e0, e1)
+    } else {
+        let e = y.exp();
+        ((e - 1.0) / y, (e * (y - 1.0) + 1.0) / (y * y))
+    }
+}
+
+/// ∫ hat(v)·e^(xv) dv over [p, q] ∩ [−1, 1], hat(v) = 1 − |v| (0 when the range is empty): in
+/// closed form on each side of the hat's centre, where hat(v) = 1 ± v is linear. On [p, q] of
+/// length L, v = p + L·t: L·e^(xp)·((1 ± p)·E₀(xL) ± L·E₁(xL)) ([`ramp_integrals`]). The whole
+/// hat is [`hat_interior`], its half from 0 [`hat_first`].
+fn hat_span(x: Complex64, p: f64, q: f64) -> Complex64 {
+    let piece = |p: f64, q: f64| {
+        let l = q - p;
+        if l <= 0.0 {
+            return Complex64::new(0.0, 0.0);
+        }
+        // hat(v) = 1 + slope·v on the piece.
+        let slope = if q <= 0.0 { 1.0 } else { -1.0 };
+        let (e0, e1) = ramp_integrals(x * l);
+        l * (x * p).exp() * ((1.0 + slope * p) * e0 + slope * l * e1)
+    };
+    let (p, q) = (p.max(-1.0), q.min(1.0));
+    if p < 0.0 && q > 0.0 {
+        piece(p, 0.0) + piece(0.0, q)
+    } else {
+        piece(p, q)
+    }
+}
+
 /// One set of terms of a kernel in [`TrackGreen::exact_taps`]: amplitudes (per term, the first
 /// `coef.len()` of `steps`), covering the lags `first..=first + n`, the term's value at lag
 /// `first + k` being Re(c·zᵏ).
@@ -552,21 +594,7 @@ impl TrackGreen {
         // impulse (x < 0): 0..behind.
         let behind = if offset_m < 0.0 { ((-offset_m / (speed_m_s * dt_s)).ceil() as usize).min(n + 1) } else { 0 };
         let ahead_steps = self.steps(speed_m_s, dt_s, 1.0, count, n + 1 - behind > ANCHOR);
-        let behind_steps = (behind > 0).then(|| {
-            // e^((−λV + iω)Δt): the same form with the wave number's sign turned.
-            let e = |i: usize| (-self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
-            Steps {
-                z: (0..count).map(|i| e(i).exp()).collect(),
-                x: (0..count).map(e).collect(),
-                anchor: if behind > ANCHOR {
-                    (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect()
-                } else {
-                    Vec::new()
-                },
-                hats: std::cell::OnceCell::new(),
-                ends: std::cell::RefCell::new(Vec::new()),
-            }
-        });
+        let behind_steps = (behind > 0).then(|| self.steps_behind(speed_m_s, dt_s, count, behind > ANCHOR));
         responses
             .iter()
             .map(|&r| {
@@ -589,6 +617,106 @@ impl TrackGreen {
                     samples.extend(self.sums(Kernel::detect(), &start, &ahead_steps, n - behind, dt_s).samples);
                 }
                 MovingGreen { dt_s, samples, taps: None }
+            })
+            .collect()
+    }
+
+    /// The step factors of a point behind the load while it is still behind the impulse's place
+    /// (x = V·s + offset < 0): e^((−λV + iω)Δt), the load's form with the wave number's sign
+    /// turned, and z^ANCHOR when the sums restart (`anchored`).
+    fn steps_behind(&self, speed_m_s: f64, dt_s: f64, count: usize, anchored: bool) -> Steps {
+        let e = |i: usize| (-self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
+        Steps {
+            z: (0..count).map(|i| e(i).exp()).collect(),
+            x: (0..count).map(e).collect(),
+            anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
+            hats: std::cell::OnceCell::new(),
+            ends: std::cell::RefCell::new(Vec::new()),
+        }
+    }
+
+    /// As [`TrackGreen::moving_at_offset`] with the taps of `quadrature`: for
+    /// [`Quadrature::Product`] exactly [`TrackGreen::moving_at_offset`]; for
+    /// [`Quadrature::Corrected`] the exact taps of the same kernels and no samples (a bogie's
+    /// cross kernels).
+    ///
+    /// Ahead of the load (`offset_m` ≥ 0) each term is one exponential, c·e^(λ·offset) stepped
+    /// by z = e^((λV + iω)Δt), integrated against the hats as the load's own
+    /// ([`TrackGreen::exact_taps`]). Behind it, |V·s + offset| has a kink at s* = −offset/V, where
+    /// the point passes the impulse's place: before it each term is c·e^(−λ·offset) stepped by
+    /// e^((−λV + iω)Δt), after it the load's form. The hats wholly on one side are those sums'; the
+    /// one or two whose support holds s* are integrated piece by piece, in closed form
+    /// ([`hat_span`]), the term before the kink on its part of the hat and the term after it on
+    /// the rest. Away from the load the kernels are smooth at lag 0 (their spectra fall as
+    /// e^(Re λ·|offset|)): no causal mirror and no extrapolation of the frequency cut.
+    pub fn moving_at_offset_with(
+        &self,
+        quadrature: Quadrature,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        offset_m: f64,
+    ) -> Vec<MovingGreen> {
+        if quadrature == Quadrature::Product {
+            return self.moving_at_offset(responses, speed_m_s, dt_s, horizon_s, offset_m);
+        }
+        let n = lags(dt_s, horizon_s);
+        let count = self.omega.len();
+        let ahead_steps = self.steps(speed_m_s, dt_s, 1.0, count, n >= ANCHOR);
+        // The kink's place in lags (behind the load only): the hats of lags j ≤ κ − 1 are wholly
+        // before it, those of j ≥ κ + 1 wholly after.
+        let kappa = -offset_m / (speed_m_s * dt_s);
+        let (before, after) = if offset_m < 0.0 {
+            let before = if kappa >= 1.0 { ((kappa - 1.0).floor() as usize + 1).min(n + 1) } else { 0 };
+            (before, ((kappa + 1.0).ceil() as usize).max(before))
+        } else {
+            (0, 0)
+        };
+        let behind_steps = self.steps_behind(speed_m_s, dt_s, count, before > ANCHOR);
+        // c·e^(λ·|V·s + offset| + iωs) at lag j, on the kink's side `behind` (x < 0) or not.
+        let at_lag = |c: &Complex64, i: usize, j: usize, behind: bool| -> Complex64 {
+            let s = j as f64 * dt_s;
+            let x = speed_m_s * s + offset_m;
+            c * (self.lambda[i] * if behind { -x } else { x } + Complex64::new(0.0, self.omega[i] * s)).exp()
+        };
+        responses
+            .iter()
+            .map(|&r| {
+                let coef = &self.coef[r.index()];
+                // Each side's amplitudes at its first lag.
+                let start = |j: usize, behind: bool| -> Vec<Complex64> {
+                    coef.iter().enumerate().map(|(i, c)| at_lag(c, i, j, behind)).collect()
+                };
+                let start_before = if before > 0 { start(0, true) } else { Vec::new() };
+                let start_after = if after <= n { start(after, false) } else { Vec::new() };
+                let mut parts = Vec::with_capacity(2);
+                if before > 0 {
+                    parts.push(Part { coef: &start_before, steps: &behind_steps, first: 0, n: before - 1 });
+                }
+                if after <= n {
+                    parts.push(Part { coef: &start_after, steps: &ahead_steps, first: after, n: n - after });
+                }
+                let mut taps = self.exact_taps(&parts, n, dt_s);
+                // The hats that hold the kink, split there (and at their centre).
+                for j in before..after.min(n + 1) {
+                    let (lo, hi) = (if j == 0 { 0.0 } else { -1.0 }, if j == n { 0.0 } else { 1.0 });
+                    let kink = kappa - j as f64;
+                    let (mut tap, mut h_end) = (0.0, 0.0);
+                    for (i, c) in coef.iter().enumerate() {
+                        let (b, a) = (at_lag(c, i, j, true), at_lag(c, i, j, false));
+                        tap += (b * hat_span(behind_steps.x[i], lo, kink.min(hi))
+                            + a * hat_span(ahead_steps.x[i], kink.max(lo), hi))
+                        .re;
+                        h_end += if (j as f64) < kappa { b.re } else { a.re };
+                    }
+                    taps[j] += dt_s * tap;
+                    if j == n {
+                        taps[n] += dt_s * h_end / 3.0;
+                        taps[n + 1] += dt_s * h_end / 6.0;
+                    }
+                }
+                MovingGreen { dt_s, samples: Vec::new(), taps: Some(taps) }
             })
             .collect()
     }
@@ -1019,6 +1147,99 @@ mod tests {
         // At no offset, the rail's displacement is the moving-contact kernel itself.
         let at_load = green.moving_at_offset(&[Response::RailDisplacement], v, dt, horizon, 0.0);
         assert_eq!(at_load[0], green.moving(v, dt, horizon));
+    }
+
+    #[test]
+    fn the_hat_pieces_make_the_whole_hats() {
+        use num_complex::Complex64;
+        for x in [
+            Complex64::new(0.0, 0.0),
+            Complex64::new(-1e-3, 2e-3),
+            Complex64::new(-0.3, 0.4),
+            Complex64::new(-0.05, 2.5),
+            Complex64::new(0.7, -6.0),
+            Complex64::new(-4.0, 9.0),
+        ] {
+            let close = |a: Complex64, b: Complex64| (a - b).norm() <= 1e-14 * b.norm().max(1e-3);
+            assert!(close(super::hat_span(x, -1.0, 1.0), super::hat_interior(x)), "{x}");
+            assert!(close(super::hat_span(x, -3.0, 0.2) + super::hat_span(x, 0.2, 5.0), super::hat_interior(x)), "{x}");
+            assert!(close(super::hat_span(x, 0.0, 1.0), super::hat_first(x)), "{x}");
+            assert!(close(super::hat_span(x, -1.0, 0.0), super::hat_first(-x)), "{x}");
+            assert!(close(super::hat_span(x, -1.0, -0.1) + super::hat_span(x, -0.1, 0.0), super::hat_first(-x)), "{x}");
+            assert_eq!(super::hat_span(x, 0.5, 0.5), Complex64::new(0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn exact_taps_at_an_offset_integrate_the_kernel_against_the_hats_across_the_kink() {
+        use super::{lags, Quadrature, Response};
+        let track = Case::default().resolve().unwrap().0.track;
+        let green = super::TrackGreen::new(&track, 4000.0, 20.0);
+        let (v, dt, horizon) = (30.0, 1.0e-4, 0.02);
+        let n = lags(dt, horizon);
+        // ∫ h(s)·hat_j(s) ds by 8-point Gauss-Legendre on 16 pieces of each half hat, split at
+        // the kink s* (behind the load); at the horizon h falls linearly to 0 over one step.
+        let gl = [
+            (0.1834346424956498, 0.3626837833783620),
+            (0.5255324099163290, 0.3137066458778873),
+            (0.7966664774136267, 0.2223810344533745),
+            (0.9602898564975363, 0.1012285362903763),
+        ];
+        let integrate = |f: &dyn Fn(f64) -> f64, a: f64, b: f64| -> f64 {
+            let pieces = 16;
+            let w = (b - a) / pieces as f64;
+            (0..pieces)
+                .map(|k| {
+                    let (lo, hi) = (a + k as f64 * w, a + (k + 1) as f64 * w);
+                    let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                    gl.iter().map(|(x, wt)| wt * half * (f(mid - half * x) + f(mid + half * x))).sum::<f64>()
+                })
+                .sum()
+        };
+        for offset in [3.0, -0.5, -0.45, -0.6, -0.61, -0.002, -0.0045] {
+            let kink = -offset / v;
+            let exact = green.moving_at_offset_with(Quadrature::Corrected, &Response::ALL, v, dt, horizon, offset);
+            let kappa = kink / dt;
+            let mut lags_checked = vec![0, 1, 2, 50, n - 1, n];
+            if offset < 0.0 {
+                let k = kappa.floor() as usize;
+                lags_checked.extend([k.saturating_sub(1), k, k + 1, k + 2].iter().filter(|&&j| j <= n));
+            }
+            for (r, k) in Response::ALL.iter().zip(&exact) {
+                let taps = k.taps.as_ref().unwrap();
+                assert_eq!(taps.len(), n + 2);
+                let scale = taps.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                let h = |s: f64| green.response_green(*r, v * s + offset, s);
+                let piecewise = |f: &dyn Fn(f64) -> f64, a: f64, b: f64| {
+                    if offset < 0.0 && a < kink && kink < b {
+                        integrate(f, a, kink) + integrate(f, kink, b)
+                    } else {
+                        integrate(f, a, b)
+                    }
+                };
+                for &j in &lags_checked {
+                    let c = j as f64 * dt;
+                    let mut direct = 0.0;
+                    if j > 0 {
+                        direct += piecewise(&|s| h(s) * (1.0 - (c - s) / dt), c - dt, c);
+                    }
+                    if j < n {
+                        direct += piecewise(&|s| h(s) * (1.0 - (s - c) / dt), c, c + dt);
+                    } else {
+                        direct += dt * h(c) / 3.0;
+                        assert!(
+                            (taps[n + 1] - dt * h(c) / 6.0).abs() <= 1e-10 * scale,
+                            "{r:?} at {offset} m: the last tap"
+                        );
+                    }
+                    assert!(
+                        (taps[j] - direct).abs() <= 1e-10 * scale,
+                        "{r:?} at {offset} m (kink at lag {kappa:.3}), lag {j}: {} against {direct}",
+                        taps[j]
+                    );
+                }
+            }
+        }
     }
 
     #[test]
