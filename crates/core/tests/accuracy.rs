@@ -128,3 +128,145 @@ fn the_corrected_taps_fit_with_as_few_terms_as_the_product_rules() {
         }
     }
 }
+
+/// The peaks of a bogie's run the target is about: both wheels' forces and the three loads at the
+/// flat wheel.
+fn bogie_peaks(s: &Summary) -> [(&'static str, f64); 5] {
+    [
+        ("peak_force_n", s.peak_force_n),
+        ("other_wheel_peak_force_n", s.other_wheel_peak_force_n),
+        ("peak_bending_moment_nm", s.peak_bending_moment_nm),
+        ("peak_pad_force_n_m", s.peak_pad_force_n_m),
+        ("peak_ballast_force_n_m", s.peak_ballast_force_n_m),
+    ]
+}
+
+/// The largest relative difference of a bogie's peaks, and which.
+fn bogie_worst(a: &Summary, b: &Summary) -> (f64, &'static str) {
+    bogie_peaks(a).iter().zip(bogie_peaks(b)).map(|((n, x), (_, y))| ((x / y - 1.0).abs(), *n)).fold(
+        (0.0, ""),
+        |m, e| {
+            if e.0 > m.0 {
+                e
+            } else {
+                m
+            }
+        },
+    )
+}
+
+fn bogie(speed: f64, rail: &str, extra: &str) -> Summary {
+    run(speed, rail, &format!(r#", "vehicle_model": "bogie"{extra}"#))
+}
+
+#[test]
+fn a_bogie_at_the_defaults_is_within_a_thousandth_of_the_converged_peaks() {
+    // The flat leading, on the continuous foundation. Measured (worst of the five peaks, the fast
+    // method, against Δt = 10 µs at 40 kHz): Euler 0.038% at 10 m/s, 0.063% at 25 m/s, 0.046%
+    // at 40 m/s (each the bending moment); Timoshenko 0.003%, 0.002%, 0.015% (the round wheel's
+    // peak at 40 m/s). The last case has the axle spacing at 2 m: at 40 m/s the rail under the
+    // trailing wheel passes the leading wheel's impulse's place at 50 ms, inside the horizon, where
+    // the cross kernel's taps are split at its kink.
+    let cases = [
+        ("euler", 10.0, ""),
+        ("euler", 25.0, ""),
+        ("euler", 40.0, ""),
+        ("timoshenko", 10.0, ""),
+        ("timoshenko", 25.0, ""),
+        ("timoshenko", 40.0, ""),
+        ("euler", 40.0, r#", "axle_spacing_m": 2.0"#),
+    ];
+    for (rail, speed, extra) in cases {
+        let fine = bogie(speed, rail, &format!(r#", "time_step_s": 1e-5, "green_max_frequency_hz": 40000{extra}"#));
+        // The reference is converged: from Δt = 20 µs at 20 kHz to 10 µs at 40 kHz every peak
+        // moves by at most 0.03% (measured at most 0.018%).
+        let half = bogie(speed, rail, &format!(r#", "time_step_s": 2e-5, "green_max_frequency_hz": 20000{extra}"#));
+        let (step, which) = bogie_worst(&half, &fine);
+        assert!(step < 3e-4, "{rail} {speed} m/s{extra}: the reference's last refinement moves {which} by {step:e}");
+        let fast = bogie(speed, rail, extra);
+        let literal = bogie(speed, rail, &format!(r#", "solver_method": "literal"{extra}"#));
+        for (method, default) in [("fast", &fast), ("literal", &literal)] {
+            let (error, which) = bogie_worst(default, &fine);
+            println!("bogie, {rail} {speed} m/s{extra} {method}: {which} off by {:.4}%", 100.0 * error);
+            assert!(error < 1e-3, "bogie, {rail} {speed} m/s{extra} {method}: {which} off by {:.4}%", 100.0 * error);
+        }
+        // The two methods agree within 10⁻⁴ on both wheels' peaks and the moment.
+        for (name, f, l) in [
+            ("peak_force_n", fast.peak_force_n, literal.peak_force_n),
+            ("other_wheel_peak_force_n", fast.other_wheel_peak_force_n, literal.other_wheel_peak_force_n),
+            ("peak_bending_moment_nm", fast.peak_bending_moment_nm, literal.peak_bending_moment_nm),
+        ] {
+            assert!((f / l - 1.0).abs() < 1e-4, "bogie, {rail} {speed} m/s{extra}: {name} {f} fast, {l} literal");
+        }
+    }
+}
+
+#[test]
+fn a_bogie_by_the_product_rule_is_off_at_speed_and_pinned_keeps_its_bits() {
+    // The bogie by the product rule at 10 kHz (its numerics before the corrected quadrature, and
+    // studies/bogie.json's): the bits it gave then, and +0.84% on the flat wheel's peak against
+    // the converged value at 40 m/s.
+    let product = r#", "time_quadrature": "product", "green_max_frequency_hz": 10000"#;
+    let pinned = bogie(40.0, "euler", product);
+    assert_eq!(pinned.peak_force_n, 299533.8132237669);
+    assert_eq!(pinned.other_wheel_peak_force_n, 125111.9560176433);
+    assert_eq!(pinned.peak_bending_moment_nm, 30234.234317059563);
+    let fine = bogie(40.0, "euler", r#", "time_step_s": 1e-5, "green_max_frequency_hz": 40000"#);
+    let error = pinned.peak_force_n / fine.peak_force_n - 1.0;
+    assert!(error > 5e-3, "the product rule's peak {:.3}% off", 100.0 * error);
+}
+
+/// The cross kernels need no extrapolation of the frequency cut: away from the load they have no
+/// sharp start, so what the cut leaves out of them is the high frequencies' waves, which a force
+/// as smooth as an impact's hardly excites. Measured on the response to a raised-cosine pulse of
+/// 1 ms (the paper's flat passes in 1.8 ms at 40 m/s) at 40 m/s, relative to the own kernel's
+/// peak response: the own kernel's (extrapolated) changes by 7·10⁻⁵ (Euler) and 1.6·10⁻⁴
+/// (Timoshenko) from 10 to 20 kHz, the cross kernels' by at most 3·10⁻⁵ at any doubling, and not
+/// as a power of f_max (the Euler rail's from 20 to 40 kHz is larger than from 10 to 20).
+#[test]
+fn a_bogies_cross_kernels_need_no_extrapolation_of_the_frequency_cut() {
+    use wheelflat_core::track::{Quadrature, Response};
+    use wheelflat_core::TrackGreen;
+    for rail in ["euler", "timoshenko"] {
+        let (problem, method) =
+            Case::from_json_str(&format!(r#"{{"rail_model": "{rail}"}}"#)).unwrap().resolve().unwrap();
+        let (dt, horizon, a, v) = (method.time_step_s(), method.green_horizon_s(), 3.0, 40.0);
+        let width = (1.0e-3 / dt).round() as usize;
+        let pulse: Vec<f64> =
+            (0..=width).map(|j| 0.5 * (1.0 - (2.0 * std::f64::consts::PI * j as f64 / width as f64).cos())).collect();
+        let response = |f_max: f64, offset: f64| -> Vec<f64> {
+            let green = TrackGreen::new(problem.track(), f_max, method.green_frequency_step_hz());
+            let k = if offset == 0.0 {
+                green.moving_with(Quadrature::Corrected, v, dt, horizon)
+            } else {
+                let mut k = green.moving_at_offset_with(
+                    Quadrature::Corrected,
+                    &[Response::RailDisplacement],
+                    v,
+                    dt,
+                    horizon,
+                    offset,
+                );
+                k.remove(0)
+            };
+            let taps = k.taps.unwrap();
+            (0..taps.len()).map(|n| (0..=n.min(width)).map(|j| pulse[j] * taps[n - j]).sum()).collect()
+        };
+        let peak = response(40_000.0, 0.0).iter().fold(0.0_f64, |m, y| m.max(y.abs()));
+        let change = |offset: f64, lo: f64, hi: f64| {
+            let (y, z) = (response(lo, offset), response(hi, offset));
+            y.iter().zip(z).fold(0.0_f64, |m, (y, z)| m.max((y - z).abs())) / peak
+        };
+        for offset in [0.0, a, -a] {
+            let changes = [change(offset, 10_000.0, 20_000.0), change(offset, 20_000.0, 40_000.0)];
+            println!("{rail}, offset {offset} m: 10 → 20 kHz {:.2e}, 20 → 40 kHz {:.2e}", changes[0], changes[1]);
+            if offset != 0.0 {
+                // At most 0.005% of the own response (measured at most 0.003%) however the band grows:
+                // a twentieth of the target, and no power of f_max to extrapolate by.
+                for c in changes {
+                    assert!(c < 5e-5, "{rail}, offset {offset} m: the cross kernel's response changes by {c:e}");
+                }
+            }
+        }
+    }
+}

@@ -19,16 +19,18 @@ use super::contact::solve_contacts;
 use super::loads::{direct, give_column, take_buffer, AllLoads, FastLoads, LoadKernels, LoadSet, Loads, Wanted};
 use super::model::{check_horizon, ContactKernel};
 use super::record::Record;
+use super::sides::{Corrected, Correction};
 use super::summary::summarize;
 use super::track_fast::FitSettings;
 use super::track_literal::{product_rule_taps, LiteralTrack};
+use super::uniform::loads_corrected;
 use super::{Idle, Side, SpanSide};
 use crate::error::{Error, Result, Shown};
 use crate::excitation::Excitation;
 use crate::problem::{BogieSetup, Method, Problem, SolverMethod};
 use crate::side::{Prediction, RailAt};
 use crate::solution::{refined_extreme, BogieHistory, History, Solution, Summary, Windows};
-use crate::track::{MovingGreen, Response, TrackGreen};
+use crate::track::{MovingGreen, Quadrature, Response, TrackGreen};
 use crate::vehicle::{bogie_dof, MultiStepper};
 use std::sync::OnceLock;
 
@@ -42,6 +44,9 @@ const LOADS: [Response; 4] =
 pub(crate) struct CrossKernels {
     /// a (m).
     axle_spacing_m: f64,
+    /// How every kernel's taps are computed, the run's quadrature (the own displacement kernel's,
+    /// the plan's, too): with [`Quadrature::Corrected`] the force's interpolation is corrected too.
+    quadrature: Quadrature,
     /// g(V·s + a, s): at the leading wheel from the trailing wheel's force, with its fast form, and
     /// the sign it is stored with (the kernel is `sign`·the stored one).
     ahead: (ContactKernel, f64),
@@ -59,26 +64,39 @@ pub(crate) struct CrossKernels {
 }
 
 impl CrossKernels {
-    /// The kernels of a bogie of axle spacing `axle_spacing_m` at this speed, Δt and horizon.
-    pub(crate) fn new(green: &TrackGreen, speed_m_s: f64, dt_s: f64, horizon_s: f64, axle_spacing_m: f64) -> Self {
+    /// The kernels of a bogie of axle spacing `axle_spacing_m` at this speed, Δt and horizon, their
+    /// taps by `quadrature`: the product rule of the samples, or the exact taps
+    /// ([`TrackGreen::moving_responses_with`] for the loads at the wheel,
+    /// [`TrackGreen::moving_at_offset_with`] at the other wheel).
+    pub(crate) fn new(
+        green: &TrackGreen,
+        quadrature: Quadrature,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        axle_spacing_m: f64,
+    ) -> Self {
         let settings = FitSettings::for_track(green.track());
+        let (q, v) = (quadrature, speed_m_s);
         // The far wheel's load lifts the rail here (w(a) < 0 statically): the fast form is fitted
         // to the kernel negated, whose taps sum to a positive compliance as the fit expects.
         let one = |offset: f64| {
-            let k = green.moving_at_offset(&[Response::RailDisplacement], speed_m_s, dt_s, horizon_s, offset);
+            let k = green.moving_at_offset_with(q, &[Response::RailDisplacement], v, dt_s, horizon_s, offset);
             let mut k = k.into_iter().next().expect("one kernel");
             let sign = if steady(&k) < 0.0 { -1.0 } else { 1.0 };
-            k.samples.iter_mut().for_each(|h| *h *= sign);
+            k.samples.iter_mut().chain(k.taps.iter_mut().flatten()).for_each(|h| *h *= sign);
             (ContactKernel::new(k, settings), sign)
         };
+        let a = axle_spacing_m;
         CrossKernels {
             axle_spacing_m,
-            ahead: one(axle_spacing_m),
-            behind: one(-axle_spacing_m),
+            quadrature,
+            ahead: one(a),
+            behind: one(-a),
             loads: [
-                load_kernels(green.moving_responses(&LOADS, speed_m_s, dt_s, horizon_s)),
-                load_kernels(green.moving_at_offset(&LOADS, speed_m_s, dt_s, horizon_s, axle_spacing_m)),
-                load_kernels(green.moving_at_offset(&LOADS, speed_m_s, dt_s, horizon_s, -axle_spacing_m)),
+                load_kernels(green.moving_responses_with(q, &LOADS, v, dt_s, horizon_s)),
+                load_kernels(green.moving_at_offset_with(q, &LOADS, v, dt_s, horizon_s, a)),
+                load_kernels(green.moving_at_offset_with(q, &LOADS, v, dt_s, horizon_s, -a)),
             ],
             fast_loads: OnceLock::new(),
             steady: OnceLock::new(),
@@ -213,6 +231,13 @@ pub(crate) trait BogieRail {
     /// The track loads at the flat wheel (contact `flat`) from both forces, given as their
     /// deviations from P0 at every node (0 at node 0), at the nodes `wanted` (0 before).
     fn loads(&self, dev_force: &[Vec<f64>; 2], flat: usize, wanted: Wanted) -> AllLoads;
+    /// Whether the force's interpolation between the nodes is corrected ([`Quadrature::Corrected`]:
+    /// the kernels' taps are exact): then every wheel's and rail's displacement at a contact is
+    /// [`Corrected`] as the one wheel's sides are, and the loads after the loop as its loads are
+    /// ([`loads_corrected`]). Not on sleepers yet.
+    fn interpolation_corrected(&self) -> bool {
+        false
+    }
 }
 
 /// A uniform track's rail side: the own kernel, the cross kernels, and the loads by the direct
@@ -226,6 +251,10 @@ struct UniformRail<'a> {
 }
 
 impl BogieRail for UniformRail<'_> {
+    fn interpolation_corrected(&self) -> bool {
+        self.cross.quadrature == Quadrature::Corrected
+    }
+
     fn rail_static(&self) -> [f64; 2] {
         let (own, cross, p0) = (self.own, self.cross, self.p0);
         let &[own_steady, ahead_steady, behind_steady] = cross.steady.get_or_init(|| {
@@ -277,8 +306,33 @@ impl BogieRail for UniformRail<'_> {
 /// The contacts' side of the loop is written for N contacts (the vehicle's [`MultiStepper`], N×N
 /// convolutions, N excitations, the N×N Newton of [`solve_contacts`]), all in arrays of N on the
 /// stack; what it records is the bogie's (the flat wheel, the other, the frame and the body).
+///
+/// When the rail side asks for it ([`BogieRail::interpolation_corrected`]), the force's
+/// interpolation is corrected as for one wheel: each convolution is [`Corrected`] (the correction
+/// is linear, so correcting each of a wheel's convolutions corrects their sum), each wheel's
+/// displacement by its own [`Correction`] (the vehicle's N contacts), and the loads after the loop
+/// by [`loads_corrected`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
+    problem: &Problem,
+    dt: f64,
+    setup: &BogieSetup,
+    tracks: [[T; N]; N],
+    idle: Option<Idle>,
+    rail: &R,
+    (whole_history, asked): (bool, LoadSet),
+) -> Result<Solution> {
+    if rail.interpolation_corrected() {
+        let tracks = tracks.map(|row| row.map(Corrected::new));
+        return run_with(problem, dt, setup, tracks, idle, rail, (whole_history, asked), true);
+    }
+    run_with(problem, dt, setup, tracks, idle, rail, (whole_history, asked), false)
+}
+
+/// [`run`], the wheels' displacements corrected for the force's interpolation when `corrected`
+/// (the tracks given are then [`Corrected`] already).
+#[allow(clippy::too_many_arguments)]
+fn run_with<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
     problem: &Problem,
     dt: f64,
     setup: &BogieSetup,
@@ -286,6 +340,7 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
     idle: Option<Idle>,
     rail: &R,
     (whole_history, asked): (bool, LoadSet),
+    corrected: bool,
 ) -> Result<Solution> {
     let body = setup.bogie.multibody().expect("a validated bogie");
     let p0 = problem.vehicle.static_load_n;
@@ -295,6 +350,8 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
     let other = 1 - flat;
     assert_eq!(body.contacts(), N, "one row of convolutions per contact");
     let mut vehicle = MultiStepper::new(&body, dt, p0, &[p0; N]);
+    // Each wheel's interpolation correction (used when `corrected`).
+    let mut wheel_correction = [Correction::new(); N];
     if let Some(idle) = idle {
         vehicle.enable_span(idle.span_steps);
     }
@@ -408,6 +465,16 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
         // D_i − Σ_k c_ik·P_k.
         let mut wheel_free = [0.0; N];
         let wheel_compliance = vehicle.predict_into(span.is_some(), &mut wheel_free);
+        // Each wheel's prediction corrected (at every node but a span's end), as (5/6)·ũ + k.
+        let mut wheel_scale = [1.0; N];
+        if corrected && span.is_none() {
+            for i in 0..N {
+                if let Some((w, k)) = wheel_correction[i].affine() {
+                    wheel_free[i] = w * wheel_free[i] + k;
+                    wheel_scale[i] = w;
+                }
+            }
+        }
         let mut d = [0.0; N];
         let mut c = [[0.0; N]; N];
         for i in 0..N {
@@ -416,7 +483,7 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
             for k in 0..N {
                 let pr = if span.is_some() { tracks[i][k].predict_span() } else { tracks[i][k].predict() };
                 rail_free += pr.at_zero_force_m - pr.compliance_m_n * p0;
-                c[i][k] = wheel_compliance[i * N + k] + pr.compliance_m_n;
+                c[i][k] = wheel_scale[i] * wheel_compliance[i * N + k] + pr.compliance_m_n;
             }
             d[i] = delta_static + wheel_free[i] - rail_free - zr + eta;
         }
@@ -440,7 +507,17 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
         if !force.iter().all(|p| p.is_finite() && *p < bound) {
             return Err(Error::Diverged { time_s: t, what: format!("contact forces {force:?} N") });
         }
-        let z = if span.is_some() { vehicle.advance_span(&force) } else { vehicle.advance(&force) };
+        let mut z = [0.0; 5];
+        z.copy_from_slice(if span.is_some() { vehicle.advance_span(&force) } else { vehicle.advance(&force) });
+        if corrected {
+            for (zi, correction) in z.iter_mut().zip(&mut wheel_correction) {
+                if span.is_some() {
+                    correction.restart(*zi);
+                } else {
+                    *zi = correction.correct(*zi);
+                }
+            }
+        }
         let mut w = [0.0; N];
         for (i, row) in tracks.iter_mut().enumerate() {
             for (tr, p) in row.iter_mut().zip(force) {
@@ -450,7 +527,7 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
         deflection_before = deflection;
         deflection = std::array::from_fn(|i| d[i] - (0..N).map(|k| c[i][k] * force[k]).sum::<f64>());
         let delta = deflection[flat];
-        let now = node(t, &force, z, &w, excitation[flat], delta);
+        let now = node(t, &force, &z, &w, excitation[flat], delta);
         // Inside a span the forces are linear, as both sides took them; the other values are
         // recorded on the same line (those nodes were never solved), z_r and η are 0 throughout.
         for i in 1..len {
@@ -483,7 +560,11 @@ pub(crate) fn run<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
         problem.flat().length_m / problem.speed_m_s,
     );
     let wanted = Wanted { from: if whole_history { 0 } else { windows.steady.start }, loads: asked };
-    let loads = rail.loads(&dev_force, flat, wanted);
+    let loads = if corrected {
+        loads_corrected(wanted, |wanted| rail.loads(&dev_force, flat, wanted))
+    } else {
+        rail.loads(&dev_force, flat, wanted)
+    };
     let other_steady = windows.steady.clone();
     let mut summary: Summary =
         summarize(problem, dt, &h.contact_force_n, &h.hertz_deflection_m, &loads, windows, at_zero[flat]);

@@ -73,9 +73,7 @@ impl PlanKey {
                 // The kernels over a bay are tabulated by FFT and summed by the product rule
                 // whatever the setting.
                 Some(_) => Quadrature::Product,
-                // A bogie's cross kernels are sampled, and its loop has no interpolation
-                // correction: the product rule throughout, whatever the setting.
-                None if problem.bogie.is_some() => Quadrature::Product,
+                // One wheel or a bogie (whose cross kernels have exact taps too).
                 None => method.time_quadrature,
             },
             track: track_discrete::at_offset_zero(&problem.track),
@@ -311,14 +309,20 @@ impl SpeedPlan {
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let settings = track_fast::FitSettings::for_track(&problem.track);
-        // A bogie keeps the product rule (its key says so): its cross kernels are sampled.
         let q = PlanKey::for_run(problem, method).time_quadrature;
         let model = ModelPlan::Uniform(match (problem.bogie, method.solver) {
             // A bogie's loads are its own kernels' (the cross kernels hold both wheels').
             (Some(b), _) => Uniform {
                 loads: None,
                 fast_loads: None,
-                cross: Some(Box::new(super::bogie::CrossKernels::new(green, v, dt, horizon, b.bogie.axle_spacing_m))),
+                cross: Some(Box::new(super::bogie::CrossKernels::new(
+                    green,
+                    q,
+                    v,
+                    dt,
+                    horizon,
+                    b.bogie.axle_spacing_m,
+                ))),
             },
             (None, SolverMethod::Literal) => Uniform {
                 loads: Some(match q {

@@ -190,7 +190,7 @@ impl AtContact for VehicleAt {
 }
 
 /// A side whose displacement at the contact is corrected for the linear interpolation of the
-/// force between the nodes (the exact quadrature's second part).
+/// force between the nodes (the exact quadrature's second part), by its [`Correction`].
 ///
 /// Both sides convolve P taken linear in each step. Where P is smooth, P_lin − P =
 /// (Δt²/2)·u(1 − u)·P'' in a step (u its fraction), whose mean over the step is Δt²·P''/12, so a
@@ -207,37 +207,70 @@ impl AtContact for VehicleAt {
 /// for the next three nodes.
 pub(crate) struct Corrected<S> {
     pub(crate) side: S,
-    /// ũ_{n−3}, ũ_{n−2}, ũ_{n−1}: the uncorrected displacements at the last three nodes, one step
-    /// apart, the newest last; how many of them are known.
-    history: [f64; 3],
-    known: usize,
+    correction: Correction,
 }
 
 impl<S> Corrected<S> {
     /// The side, corrected from its fourth node on.
     pub(crate) fn new(side: S) -> Corrected<S> {
-        Corrected { side, history: [0.0; 3], known: 0 }
+        Corrected { side, correction: Correction::new() }
+    }
+}
+
+/// The state of one displacement's interpolation correction (see [`Corrected`]): ũ_{n−3},
+/// ũ_{n−2}, ũ_{n−1}, the uncorrected displacements at the last three nodes one step apart, the
+/// newest last, and how many of them are known. [`Corrected`] holds one for its side; a vehicle
+/// with N contacts (the bogie's) one per contact.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Correction {
+    history: [f64; 3],
+    known: usize,
+}
+
+impl Correction {
+    /// Nothing known yet: the correction starts at the fourth node.
+    pub(crate) fn new() -> Correction {
+        Correction::default()
     }
 
-    /// (5ũ_{n−1} − 4ũ_{n−2} + ũ_{n−3})/12, when all three are known.
-    fn carried(&self) -> Option<f64> {
+    /// The corrected displacement u* = scale·ũ + offset as (scale, offset) = (5/6,
+    /// (5ũ_{n−1} − 4ũ_{n−2} + ũ_{n−3})/12), when the three nodes before are known; `None` (no
+    /// correction) otherwise.
+    pub(crate) fn affine(&self) -> Option<(f64, f64)> {
         let [a, b, c] = self.history;
-        (self.known == 3).then(|| (5.0 * c - 4.0 * b + a) / 12.0)
+        (self.known == 3).then(|| (OWN_WEIGHT, (5.0 * c - 4.0 * b + a) / 12.0))
+    }
+
+    /// A prediction of ũ corrected into one of u*.
+    pub(crate) fn predict(&self, p: Prediction) -> Prediction {
+        match self.affine() {
+            Some((w, k)) => {
+                Prediction { at_zero_force_m: w * p.at_zero_force_m + k, compliance_m_n: w * p.compliance_m_n }
+            }
+            None => p,
+        }
+    }
+
+    /// Takes the new node's uncorrected displacement ũ_n; returns u*_n.
+    pub(crate) fn correct(&mut self, u: f64) -> f64 {
+        let out = match self.affine() {
+            Some((w, k)) => w * u + k,
+            None => u,
+        };
+        self.push(u);
+        out
+    }
+
+    /// Takes the displacement at the end of a span (uncorrected): the nodes before it are not one
+    /// step apart, so the correction starts again.
+    pub(crate) fn restart(&mut self, u: f64) {
+        self.known = 0;
+        self.push(u);
     }
 
     fn push(&mut self, u: f64) {
         self.history = [self.history[1], self.history[2], u];
         self.known = (self.known + 1).min(3);
-    }
-
-    fn corrected<A: AtContact>(&mut self, at: A) -> A {
-        let u = at.contact_m();
-        let out = match self.carried() {
-            Some(k) => at.with_contact_m(OWN_WEIGHT * u + k),
-            None => at,
-        };
-        self.push(u);
-        out
     }
 }
 
@@ -251,17 +284,11 @@ where
     type At = S::At;
     fn predict(&mut self) -> Prediction {
         let p = self.side.predict();
-        match self.carried() {
-            Some(k) => Prediction {
-                at_zero_force_m: OWN_WEIGHT * p.at_zero_force_m + k,
-                compliance_m_n: OWN_WEIGHT * p.compliance_m_n,
-            },
-            None => p,
-        }
+        self.correction.predict(p)
     }
     fn advance(&mut self, p: f64) -> S::At {
         let at = self.side.advance(p);
-        self.corrected(at)
+        at.with_contact_m(self.correction.correct(at.contact_m()))
     }
 }
 
@@ -274,8 +301,7 @@ where
     }
     fn advance_span(&mut self, p: f64) -> S::At {
         let at = self.side.advance_span(p);
-        self.known = 0;
-        self.push(at.contact_m());
+        self.correction.restart(at.contact_m());
         at
     }
 }

@@ -104,14 +104,21 @@ pub(crate) struct CorrectedLoads<'a>(pub(crate) &'a dyn TrackLoads);
 
 impl TrackLoads for CorrectedLoads<'_> {
     fn convolve(&self, p: &[f64], wanted: Wanted) -> AllLoads {
-        let from = wanted.from.saturating_sub(1);
-        let mut all = self.0.convolve(p, Wanted { from, ..wanted });
-        let at = &mut all.at_contact;
-        for y in [&mut at.moment, &mut at.sleeper, &mut at.pad, &mut at.ballast].into_iter().flatten() {
-            correct_interpolation(y, wanted.from);
-        }
-        all
+        loads_corrected(wanted, |w| self.0.convolve(p, w))
     }
+}
+
+/// The loads at the contact that `convolve` gives from one step before the first wanted, with the
+/// force's interpolation corrected from that first step on (see [`CorrectedLoads`]; a bogie's
+/// loads from both forces too).
+pub(crate) fn loads_corrected(wanted: Wanted, convolve: impl FnOnce(Wanted) -> AllLoads) -> AllLoads {
+    let from = wanted.from.saturating_sub(1);
+    let mut all = convolve(Wanted { from, ..wanted });
+    let at = &mut all.at_contact;
+    for y in [&mut at.moment, &mut at.sleeper, &mut at.pad, &mut at.ballast].into_iter().flatten() {
+        correct_interpolation(y, wanted.from);
+    }
+    all
 }
 
 /// y_n − (y_{n+1} − 2y_n + y_{n−1})/12 for `from.max(1) <= n < len − 1` (see [`CorrectedLoads`]).
