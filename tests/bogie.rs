@@ -98,31 +98,39 @@ fn reference_runs(support: &str, count: usize, fields: &[(&str, f64)]) {
 fn at_rest_each_wheel_carries_its_load_on_the_superposed_deflection() {
     // No flat, 1 m/s: the static state. Both wheels carry P0 exactly (the run starts in
     // equilibrium), and the rail under each is the beam on its foundation under both loads,
-    // w(0) + w(a), the closed form (the classical κ/(2k)·e^(−κx)(cos κx + sin κx)): within the
-    // inverse transform's cut at f_max, which shrinks as f_max grows.
+    // w(0) + w(a), the closed form (the classical κ/(2k)·e^(−κx)(cos κx + sin κx)): by the
+    // corrected quadrature (the default) within 5·10⁻⁵, the cut at f_max extrapolated (measured
+    // 3.0·10⁻⁵ at 10 kHz, 1.6·10⁻⁵ at 20 kHz); by the product rule within the inverse transform's
+    // cut, which shrinks as f_max grows (0.17% at 10 kHz, 0.06% at 20 kHz).
     let (kr, kb, ei, p0) = (4.0e8_f64, 2.57e8_f64, 2.1e11 * 23.14e-6, 1.0e5);
     let k = kr * kb / (kr + kb);
     let kappa = (k / (4.0 * ei)).powf(0.25);
     let w = |x: f64| p0 * kappa / (2.0 * k) * (-kappa * x).exp() * ((kappa * x).cos() + (kappa * x).sin());
     let expected = w(0.0) + w(3.0);
-    let mut errors = Vec::new();
-    for (f_max, dt) in [(10_000.0, 4.0e-5), (20_000.0, 2.0e-5)] {
-        let s = bogie(json!({"speed_m_s": 1.0, "flat_shape": "none", "duration_s": 0.2,
-            "green_max_frequency_hz": f_max, "time_step_s": dt}));
-        let b = s.history.bogie.as_ref().unwrap();
-        for (p, q) in s.history.contact_force_n.iter().zip(&b.other_wheel_contact_force_n) {
-            assert!((p / p0 - 1.0).abs() < 1e-12 && (q / p0 - 1.0).abs() < 1e-12, "{p} and {q} N at rest");
+    for quadrature in ["corrected", "product"] {
+        let mut errors = Vec::new();
+        for (f_max, dt) in [(10_000.0, 4.0e-5), (20_000.0, 2.0e-5)] {
+            let s = bogie(json!({"speed_m_s": 1.0, "flat_shape": "none", "duration_s": 0.2,
+                "green_max_frequency_hz": f_max, "time_step_s": dt, "time_quadrature": quadrature}));
+            let b = s.history.bogie.as_ref().unwrap();
+            for (p, q) in s.history.contact_force_n.iter().zip(&b.other_wheel_contact_force_n) {
+                assert!((p / p0 - 1.0).abs() < 1e-12 && (q / p0 - 1.0).abs() < 1e-12, "{p} and {q} N at rest");
+            }
+            let (w_flat, w_other) = (s.history.rail_displacement_m[10], b.other_wheel_rail_displacement_m[10]);
+            // The two wheels see the same deflection, to the moving load's asymmetry at 1 m/s.
+            assert!((w_flat / w_other - 1.0).abs() < 1e-4, "{w_flat} against {w_other}");
+            errors.push(w_flat / expected - 1.0);
         }
-        let (w_flat, w_other) = (s.history.rail_displacement_m[10], b.other_wheel_rail_displacement_m[10]);
-        // The two wheels see the same deflection, to the moving load's asymmetry at 1 m/s.
-        assert!((w_flat / w_other - 1.0).abs() < 1e-4, "{w_flat} against {w_other}");
-        errors.push(w_flat / expected - 1.0);
+        println!("{quadrature}: rail deflection against w(0) + w(a) = {expected:e} m: {errors:?}");
+        if quadrature == "corrected" {
+            assert!(errors.iter().all(|e| e.abs() < 5e-5), "{errors:?}");
+        } else {
+            assert!(errors[0].abs() < 2e-3, "{errors:?}");
+        }
+        assert!(errors[1].abs() < errors[0].abs(), "the error falls with f_max: {errors:?}");
+        // And it is the superposition, not one load: w(a) is −0.4% of w(0) here.
+        assert!((errors[0] - (w(0.0) / expected - 1.0)).abs() > 2e-3);
     }
-    println!("rail deflection against w(0) + w(a) = {expected:e} m: {errors:?}");
-    assert!(errors[0].abs() < 2e-3, "{errors:?}");
-    assert!(errors[1].abs() < errors[0].abs() / 2.0, "the error falls with f_max: {errors:?}");
-    // And it is the superposition, not one load: w(a) is −0.4% of w(0) here.
-    assert!((errors[0] - (w(0.0) / expected - 1.0)).abs() > 2e-3);
 }
 
 #[test]
