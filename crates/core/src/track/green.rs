@@ -1180,8 +1180,8 @@ mod tests {
         // ∫ h(s)·hat_j(s) ds by 8-point Gauss-Legendre on 16 pieces of each half hat, split at
         // the kink s* (behind the load); at the horizon h falls linearly to 0 over one step.
         let gl = [
-            (0.1834346424956498, 0.3626837833783620),
-            (0.5255324099163290, 0.3137066458778873),
+            (0.1834346424956498, 0.362683783378362),
+            (0.525532409916329, 0.3137066458778873),
             (0.7966664774136267, 0.2223810344533745),
             (0.9602898564975363, 0.1012285362903763),
         ];
