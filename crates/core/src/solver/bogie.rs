@@ -59,17 +59,33 @@ pub(crate) struct CrossKernels {
 }
 
 impl CrossKernels {
-    /// The kernels of a bogie of axle spacing `axle_spacing_m` at this speed, Δt and horizon.
-    pub(crate) fn new(green: &TrackGreen, speed_m_s: f64, dt_s: f64, horizon_s: f64, axle_spacing_m: f64) -> Self {
+    /// The kernels of a bogie of axle spacing `axle_spacing_m` at this speed, Δt and horizon, beside
+    /// the run's own kernel `own`.
+    pub(crate) fn new(
+        green: &TrackGreen,
+        own: &MovingGreen,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        axle_spacing_m: f64,
+    ) -> Self {
         let settings = FitSettings::for_track(green.track());
+        let own_steady = steady(own);
         // The far wheel's load lifts the rail here (w(a) < 0 statically): the fast form is fitted
         // to the kernel negated, whose taps sum to a positive compliance as the fit expects.
         let one = |offset: f64| {
             let k = green.moving_at_offset(&[Response::RailDisplacement], speed_m_s, dt_s, horizon_s, offset);
             let mut k = k.into_iter().next().expect("one kernel");
-            let sign = if steady(&k) < 0.0 { -1.0 } else { 1.0 };
+            let cross_steady = steady(&k);
+            let sign = if cross_steady < 0.0 { -1.0 } else { 1.0 };
             k.samples.iter_mut().for_each(|h| *h *= sign);
-            (ContactKernel::new(k, settings), sign)
+            // The fit's error bound is relative to its own tap sum; what matters to the contact is
+            // the rail's displacement error against the static deflection under the wheel, the
+            // own kernel's sum (the other wheel's lifts the rail here by 0.4% of it), so the cross
+            // kernel is held to the own kernel's tolerance in metres per newton: 11-13 complex
+            // pairs instead of 19 and two growing poles, at one or two tries instead of nine.
+            let tolerance = settings.tolerance * (own_steady / cross_steady.abs()).max(1.0);
+            (ContactKernel::new(k, FitSettings { tolerance, ..settings }), sign)
         };
         CrossKernels {
             axle_spacing_m,

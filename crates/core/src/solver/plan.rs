@@ -313,12 +313,20 @@ impl SpeedPlan {
         let settings = track_fast::FitSettings::for_track(&problem.track);
         // A bogie keeps the product rule (its key says so): its cross kernels are sampled.
         let q = PlanKey::for_run(problem, method).time_quadrature;
+        let moving = green.moving_with(q, v, dt, horizon);
         let model = ModelPlan::Uniform(match (problem.bogie, method.solver) {
             // A bogie's loads are its own kernels' (the cross kernels hold both wheels').
             (Some(b), _) => Uniform {
                 loads: None,
                 fast_loads: None,
-                cross: Some(Box::new(super::bogie::CrossKernels::new(green, v, dt, horizon, b.bogie.axle_spacing_m))),
+                cross: Some(Box::new(super::bogie::CrossKernels::new(
+                    green,
+                    &moving,
+                    v,
+                    dt,
+                    horizon,
+                    b.bogie.axle_spacing_m,
+                ))),
             },
             (None, SolverMethod::Literal) => Uniform {
                 loads: Some(match q {
@@ -333,7 +341,7 @@ impl SpeedPlan {
                 Uniform { loads: None, fast_loads, cross: None }
             }
         });
-        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving_with(q, v, dt, horizon), settings, model))
+        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), moving, settings, model))
     }
 
     /// The plan of a run on discrete sleepers, around its kernels over a bay; its key is theirs
