@@ -310,6 +310,7 @@ impl SpeedPlan {
         }
         let settings = track_fast::FitSettings::for_track(&problem.track);
         let q = PlanKey::for_run(problem, method).time_quadrature;
+        let moving = green.moving_with(q, v, dt, horizon);
         let model = ModelPlan::Uniform(match (problem.bogie, method.solver) {
             // A bogie's loads are its own kernels' (the cross kernels hold both wheels').
             (Some(b), _) => Uniform {
@@ -318,6 +319,7 @@ impl SpeedPlan {
                 cross: Some(Box::new(super::bogie::CrossKernels::new(
                     green,
                     q,
+                    &moving,
                     v,
                     dt,
                     horizon,
@@ -337,7 +339,7 @@ impl SpeedPlan {
                 Uniform { loads: None, fast_loads, cross: None }
             }
         });
-        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving_with(q, v, dt, horizon), settings, model))
+        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), moving, settings, model))
     }
 
     /// The plan of a run on discrete sleepers, around its kernels over a bay; its key is theirs
