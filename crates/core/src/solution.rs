@@ -306,10 +306,15 @@ pub(crate) fn refined_extreme(dt: f64, y: &[f64], range: std::ops::Range<usize>,
     if range.is_empty() {
         return (f64::NAN, f64::NAN);
     }
+    // The first index of the largest sign·y (a NaN never replaces the best, nor is replaced
+    // unless it is first: the comparison of the plain loop), scanned without bounds checks.
     let mut best = range.start;
-    for i in range.clone() {
-        if sign * y[i] > sign * y[best] {
-            best = i;
+    let mut best_value = sign * y[best];
+    for (i, v) in y[range.clone()].iter().enumerate() {
+        let value = sign * v;
+        if value > best_value {
+            best_value = value;
+            best = range.start + i;
         }
     }
     if best == 0 || best + 1 >= y.len() || !range.contains(&(best - 1)) || !range.contains(&(best + 1)) {

@@ -16,6 +16,9 @@ use std::sync::OnceLock;
 #[derive(Debug)]
 pub(crate) struct ContactKernel {
     pub(crate) moving: MovingGreen,
+    /// The ratio the horizon's check reads when `moving` keeps no samples to read it from
+    /// ([`crate::track::TrackGreen::moving_for_run`]).
+    tail_ratio: Option<f64>,
     settings: FitSettings,
     fast: OnceLock<FastTrack>,
 }
@@ -23,7 +26,21 @@ pub(crate) struct ContactKernel {
 impl ContactKernel {
     /// The kernel, its fast convolution to be fitted with `settings`.
     pub(crate) fn new(moving: MovingGreen, settings: FitSettings) -> ContactKernel {
-        ContactKernel { moving, settings, fast: OnceLock::new() }
+        ContactKernel { moving, tail_ratio: None, settings, fast: OnceLock::new() }
+    }
+
+    /// As [`ContactKernel::new`], with the ratio of the horizon's check made with the kernel
+    /// ([`crate::track::TrackGreen::moving_for_run`]: it may keep no samples).
+    pub(crate) fn with_tail_ratio(moving: MovingGreen, tail_ratio: f64, settings: FitSettings) -> ContactKernel {
+        ContactKernel { tail_ratio: Some(tail_ratio), ..ContactKernel::new(moving, settings) }
+    }
+
+    /// Refuses a horizon too short for the track's decay, as [`check_horizon`] on the kernel.
+    pub(crate) fn check_horizon(&self, problem: &Problem, method: &Method) -> Result<()> {
+        match self.tail_ratio {
+            Some(ratio) => check_tail(ratio, MAX_TAIL_RATIO, problem, method),
+            None => check_horizon(&self.moving, problem, method),
+        }
     }
 
     /// The fast method's convolution at rest, fitted on first use.

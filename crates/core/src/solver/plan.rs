@@ -333,7 +333,13 @@ impl SpeedPlan {
                 Uniform { loads: None, fast_loads, cross: None }
             }
         });
-        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), green.moving_with(q, v, dt, horizon), settings, model))
+        let key = PlanKey::for_run(problem, method);
+        if q == Quadrature::Corrected && problem.bogie.is_none() {
+            // Its samples only as far as the horizon's check needs them (the taps are the run's).
+            let (moving, ratio) = green.moving_for_run(v, dt, horizon, super::model::MAX_TAIL_RATIO);
+            return Ok(SpeedPlan { key, kernel: ContactKernel::with_tail_ratio(moving, ratio, settings), model });
+        }
+        Ok(SpeedPlan::keyed(key, green.moving_with(q, v, dt, horizon), settings, model))
     }
 
     /// The plan of a run on discrete sleepers, around its kernels over a bay; its key is theirs
@@ -412,7 +418,10 @@ impl SpeedPlan {
         }
     }
 
-    /// The sampled moving-contact Green's function.
+    /// The sampled moving-contact Green's function. With [`Quadrature::Corrected`] on a uniform
+    /// track (one wheel), its taps, and no samples unless the horizon's check needed them all
+    /// (a run reads the taps; the samples were summed only for that check): use
+    /// [`TrackGreen::moving_with`] for them.
     pub fn moving(&self) -> &MovingGreen {
         &self.kernel.moving
     }

@@ -4,7 +4,6 @@
 //! convolutions after the loop.
 
 use super::loads::{AllLoads, Asked, FastLoads, LoadKernels, LoadSet, NoLoads, TrackLoads, Wanted};
-use super::model::check_horizon;
 use super::model::{ContactKernel, TrackModel};
 use super::record::Record;
 use super::sides::{Corrected, EveryNode, Idle, WithSpans};
@@ -37,7 +36,7 @@ impl TrackModel for Uniform {
             return Err(Error::invalid("vehicle_model", "bogie", "a bogie's run is solved by solve_bogie, not here"));
         }
         let dt = method.time_step_s;
-        check_horizon(&kernel.moving, problem, method)?;
+        kernel.check_horizon(problem, method)?;
         match method.solver {
             SolverMethod::Literal => {
                 let track = track_literal::LiteralTrack::new(&kernel.moving);

@@ -243,33 +243,71 @@ impl TrackGreen {
     /// [`TrackGreen::moving`]; for [`Quadrature::Corrected`] the same samples and the exact taps,
     /// the frequency cut extrapolated over the first [`EXTRAPOLATED_LAGS`] lags.
     pub fn moving_with(&self, quadrature: Quadrature, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> MovingGreen {
-        let mut moving = self.moving(speed_m_s, dt_s, horizon_s);
-        if quadrature == Quadrature::Corrected {
-            let n = lags(dt_s, horizon_s);
-            let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
-            let coef = &self.coef[Response::RailDisplacement.index()];
-            let taps = match self.half_band(coef) {
-                // The sharp start extrapolated, the body the whole band's.
-                Some((half, ratio)) if n > EXTRAPOLATED_LAGS => {
-                    let start = self.extrapolated(coef, &half, ratio);
-                    let j = EXTRAPOLATED_LAGS as f64;
-                    let body: Vec<Complex64> = coef.iter().zip(&steps.x).map(|(c, x)| c * (x * j).exp()).collect();
-                    let parts = [
-                        Part { coef: &start, steps: &steps, first: 0, n: EXTRAPOLATED_LAGS - 1 },
-                        Part { coef: &body, steps: &steps, first: EXTRAPOLATED_LAGS, n: n - EXTRAPOLATED_LAGS },
-                    ];
-                    self.exact_taps(&parts, n, dt_s)
-                }
-                Some((half, ratio)) => self.exact_taps(
-                    &[Part { coef: &self.extrapolated(coef, &half, ratio), steps: &steps, first: 0, n }],
-                    n,
-                    dt_s,
-                ),
-                None => self.exact_taps(&[Part { coef, steps: &steps, first: 0, n }], n, dt_s),
-            };
-            moving.taps = Some(taps);
+        if quadrature == Quadrature::Product {
+            return self.moving(speed_m_s, dt_s, horizon_s);
         }
+        let n = lags(dt_s, horizon_s);
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+        let coef = &self.coef[Response::RailDisplacement.index()];
+        let mut moving = self.sums(Kernel::detect(), coef, &steps, n, dt_s);
+        moving.taps = Some(self.corrected_taps(&steps, n, dt_s));
         moving
+    }
+
+    /// As [`TrackGreen::moving_with`] for [`Quadrature::Corrected`], for a run: the same taps,
+    /// and of the samples (which a run by those taps reads only for the horizon's check,
+    /// [`MovingGreen::tail_ratio`]) only what that check needs when it passes. Returns the kernel
+    /// and the ratio to check against `limit`:
+    ///
+    /// - the samples of the first [`ANCHOR`] lags and of the segments holding the last tenth are
+    ///   summed (the same bits as the whole sums': the other segments' recurrences are only
+    ///   restarted at their anchors), the others left out. The tail's largest |h| is then exact
+    ///   and the peak at most the true one, so their ratio is at least the true ratio: when it is
+    ///   within `limit` the check passes as it would on every sample, the kernel keeps no samples
+    ///   and that ratio is returned;
+    /// - otherwise every sample is summed, the kernel keeps them and the true ratio is returned (so
+    ///   a refusal names the same value).
+    pub(crate) fn moving_for_run(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64, limit: f64) -> (MovingGreen, f64) {
+        let n = lags(dt_s, horizon_s);
+        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+        let coef = &self.coef[Response::RailDisplacement.index()];
+        let len = n + 1;
+        let tail_from = len - (len / 10).max(1);
+        let mut moving = self.sums_segments(Kernel::detect(), coef, &steps, n, dt_s, |segment| {
+            segment == 0 || (segment + 1) * ANCHOR > tail_from
+        });
+        let mut ratio = moving.tail_ratio();
+        if ratio <= limit {
+            moving.samples = Vec::new();
+        } else {
+            moving = self.sums(Kernel::detect(), coef, &steps, n, dt_s);
+            ratio = moving.tail_ratio();
+        }
+        moving.taps = Some(self.corrected_taps(&steps, n, dt_s));
+        (moving, ratio)
+    }
+
+    /// The rail displacement's exact taps ([`Quadrature::Corrected`]) on the terms' `steps`, the
+    /// frequency cut extrapolated over the first [`EXTRAPOLATED_LAGS`] lags.
+    fn corrected_taps(&self, steps: &Steps, n: usize, dt_s: f64) -> Vec<f64> {
+        let coef = &self.coef[Response::RailDisplacement.index()];
+        match self.half_band(coef) {
+            // The sharp start extrapolated, the body the whole band's.
+            Some((half, ratio)) if n > EXTRAPOLATED_LAGS => {
+                let start = self.extrapolated(coef, &half, ratio);
+                let j = EXTRAPOLATED_LAGS as f64;
+                let body: Vec<Complex64> = coef.iter().zip(&steps.x).map(|(c, x)| c * (x * j).exp()).collect();
+                let parts = [
+                    Part { coef: &start, steps, first: 0, n: EXTRAPOLATED_LAGS - 1 },
+                    Part { coef: &body, steps, first: EXTRAPOLATED_LAGS, n: n - EXTRAPOLATED_LAGS },
+                ];
+                self.exact_taps(&parts, n, dt_s)
+            }
+            Some((half, ratio)) => {
+                self.exact_taps(&[Part { coef: &self.extrapolated(coef, &half, ratio), steps, first: 0, n }], n, dt_s)
+            }
+            None => self.exact_taps(&[Part { coef, steps, first: 0, n }], n, dt_s),
+        }
     }
 
     /// The amplitudes of the rail displacement's terms over the lower half of the band, the
@@ -610,6 +648,21 @@ impl TrackGreen {
     /// Σ Re(c·zʲ) over the terms of the amplitudes `coef` (the first `coef.len()` of `steps`) for
     /// j = 0..=n, by the given kernel (which the CPU must support).
     fn sums(&self, kernel: Kernel, coef: &[Complex64], steps: &Steps, n: usize, dt_s: f64) -> MovingGreen {
+        self.sums_segments(kernel, coef, steps, n, dt_s, |_| true)
+    }
+
+    /// As [`TrackGreen::sums`] over the segments of [`ANCHOR`] samples that `keep` takes (by their
+    /// index from 0), the others left 0: the kept ones are the same to the bit, since each segment
+    /// restarts its recurrences from the anchors, which move on over every segment.
+    fn sums_segments(
+        &self,
+        kernel: Kernel,
+        coef: &[Complex64],
+        steps: &Steps,
+        n: usize,
+        dt_s: f64,
+        keep: impl Fn(usize) -> bool,
+    ) -> MovingGreen {
         let k = coef.len();
         assert!(k <= steps.z.len() && (n < ANCHOR || steps.anchor.len() >= k), "steps for the terms and lags");
         let mut samples = vec![0.0; n + 1];
@@ -623,6 +676,9 @@ impl TrackGreen {
             for (segment, out) in samples.chunks_mut(ANCHOR).enumerate() {
                 if segment > 0 {
                     block.anchor_next();
+                }
+                if !keep(segment) {
+                    continue;
                 }
                 block.start_segment();
                 match block.kernel {
@@ -648,10 +704,12 @@ impl TrackGreen {
             for (k, a) in sums.iter().enumerate() {
                 let j = part.first + k;
                 if j == 0 {
-                    taps[0] += dt_s * part.coef.iter().zip(&hats.first).map(|(c, f)| (c * f).re).sum::<f64>();
+                    let first = hats.first.get_or_init(|| part.steps.x.iter().map(|&x| hat_first(x)).collect());
+                    taps[0] += dt_s * part.coef.iter().zip(first).map(|(c, f)| (c * f).re).sum::<f64>();
                 } else if j == n {
                     let ends = part.steps.at_lag(k);
-                    for ((c, e), last) in part.coef.iter().zip(ends.iter()).zip(&hats.last) {
+                    let last = hats.last.get_or_init(|| part.steps.x.iter().map(|&x| hat_first(-x)).collect());
+                    for ((c, e), last) in part.coef.iter().zip(ends.iter()).zip(last) {
                         let at = c * e;
                         taps[n] += dt_s * (at * last).re;
                         h_end += at.re;
@@ -697,19 +755,20 @@ struct Steps {
     ends: std::cell::RefCell<Vec<(usize, std::rc::Rc<[Complex64]>)>>,
 }
 
-/// A term's hat integrals: [`hat_interior`] (x), [`hat_first`] (x) and [`hat_first`] (−x).
+/// A term's hat integrals: [`hat_interior`] (x), and, each made when a part starts at lag 0 or
+/// ends at the horizon (most parts do one or neither), [`hat_first`] (x) and [`hat_first`] (−x).
 struct Hats {
     interior: Vec<Complex64>,
-    first: Vec<Complex64>,
-    last: Vec<Complex64>,
+    first: std::cell::OnceCell<Vec<Complex64>>,
+    last: std::cell::OnceCell<Vec<Complex64>>,
 }
 
 impl Steps {
     fn hats(&self) -> &Hats {
         self.hats.get_or_init(|| Hats {
             interior: self.x.iter().map(|&x| hat_interior(x)).collect(),
-            first: self.x.iter().map(|&x| hat_first(x)).collect(),
-            last: self.x.iter().map(|&x| hat_first(-x)).collect(),
+            first: std::cell::OnceCell::new(),
+            last: std::cell::OnceCell::new(),
         })
     }
 
