@@ -1054,6 +1054,52 @@ mod tests {
     use crate::Case;
 
     #[test]
+    fn a_runs_contact_kernel_has_the_same_taps_and_the_same_horizon_verdict() {
+        use super::{lags, Quadrature, TrackGreen, ANCHOR};
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // The paper's track, and one whose ballast damping is light (its Green's function decays
+        // slowly: 2.35% of its peak at 60 ms, refused there), at the speeds of a sweep's range.
+        let light = Case { ballast_damping_n_s_m2: 2e4, ..Case::default() };
+        let mut verdicts = [0, 0];
+        for (case, horizon) in [(Case::default(), 0.06), (light.clone(), 0.06), (light, 0.12)] {
+            let (problem, method) = case.resolve().unwrap();
+            let df = if horizon > 0.06 { 5.0 } else { 10.0 };
+            let green = TrackGreen::new(&problem.track, method.green_max_frequency_hz, df);
+            let dt = method.time_step_s;
+            for v in [1.0, 15.0, 40.0] {
+                let whole = green.moving_with(Quadrature::Corrected, v, dt, horizon);
+                let limit = crate::solver::MAX_TAIL_RATIO;
+                let (run, ratio) = green.moving_for_run(v, dt, horizon, limit);
+                assert_eq!(bits(run.taps.as_ref().unwrap()), bits(whole.taps.as_ref().unwrap()), "{v} m/s");
+                let exact = whole.tail_ratio();
+                verdicts[usize::from(exact <= limit)] += 1;
+                assert_eq!(ratio <= limit, exact <= limit, "{v} m/s, {horizon} s: {ratio} against {exact}");
+                if exact <= limit {
+                    // Passed on part of the samples: none kept, the ratio at least the true one.
+                    assert!(run.samples.is_empty() && ratio >= exact, "{v} m/s: {ratio} against {exact}");
+                } else {
+                    // Refused: every sample, the true ratio (the message names it).
+                    assert_eq!(bits(&run.samples), bits(&whole.samples), "{v} m/s");
+                    assert_eq!(ratio.to_bits(), exact.to_bits());
+                }
+            }
+            // The segments kept are the whole sums' to the bit, the others 0.
+            let n = lags(dt, horizon);
+            let steps = green.steps(15.0, dt, 1.0, green.omega.len(), n >= ANCHOR);
+            let coef = &green.coef[super::Response::RailDisplacement.index()];
+            let kernel = super::Kernel::detect();
+            let all = green.sums(kernel, coef, &steps, n, dt).samples;
+            let some = green.sums_segments(kernel, coef, &steps, n, dt, |s| s % 2 == 1).samples;
+            for (j, (a, b)) in all.iter().zip(&some).enumerate() {
+                let kept = (j / ANCHOR) % 2 == 1;
+                assert_eq!(b.to_bits(), if kept { a.to_bits() } else { 0.0_f64.to_bits() }, "lag {j}");
+            }
+        }
+        // Both verdicts were tried.
+        assert!(verdicts[0] > 0 && verdicts[1] > 0, "{verdicts:?}");
+    }
+
+    #[test]
     fn kernels_at_an_offset_are_the_greens_function_at_that_distance() {
         use super::{lags, Response};
         let track = Case::default().resolve().unwrap().0.track;
