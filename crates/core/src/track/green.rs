@@ -261,7 +261,7 @@ impl TrackGreen {
     ///
     /// - the samples of the first [`ANCHOR`] lags and of the segments holding the last tenth are
     ///   summed (the same bits as the whole sums': the other segments' recurrences are only
-    ///   restarted at their anchors), the others left out. The tail's largest |h| is then exact
+    ///   moved on to the next one's anchor), the others left out. The tail's largest |h| is then exact
     ///   and the peak at most the true one, so their ratio is at least the true ratio: when it is
     ///   within `limit` the check passes as it would on every sample, the kernel keeps no samples
     ///   and that ratio is returned;
