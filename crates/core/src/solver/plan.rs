@@ -309,8 +309,15 @@ impl SpeedPlan {
             return Ok(SpeedPlan::on_sleepers(discrete));
         }
         let settings = track_fast::FitSettings::for_track(&problem.track);
-        let q = PlanKey::for_run(problem, method).time_quadrature;
-        let moving = green.moving_with(q, v, dt, horizon);
+        let key = PlanKey::for_run(problem, method);
+        let q = key.time_quadrature;
+        let kernel = if q == Quadrature::Corrected && problem.bogie.is_none() {
+            // Its samples only as far as the horizon's check needs them (the taps are the run's).
+            let (moving, ratio) = green.moving_for_run(v, dt, horizon, super::model::MAX_TAIL_RATIO);
+            ContactKernel::with_tail_ratio(moving, ratio, settings)
+        } else {
+            ContactKernel::new(green.moving_with(q, v, dt, horizon), settings)
+        };
         let model = ModelPlan::Uniform(match (problem.bogie, method.solver) {
             // A bogie's loads are its own kernels' (the cross kernels hold both wheels').
             (Some(b), _) => Uniform {
@@ -319,7 +326,7 @@ impl SpeedPlan {
                 cross: Some(Box::new(super::bogie::CrossKernels::new(
                     green,
                     q,
-                    &moving,
+                    &kernel.moving,
                     v,
                     dt,
                     horizon,
@@ -339,7 +346,7 @@ impl SpeedPlan {
                 Uniform { loads: None, fast_loads, cross: None }
             }
         });
-        Ok(SpeedPlan::keyed(PlanKey::for_run(problem, method), moving, settings, model))
+        Ok(SpeedPlan { key, kernel, model })
     }
 
     /// The plan of a run on discrete sleepers, around its kernels over a bay; its key is theirs
@@ -418,7 +425,10 @@ impl SpeedPlan {
         }
     }
 
-    /// The sampled moving-contact Green's function.
+    /// The sampled moving-contact Green's function. With [`Quadrature::Corrected`] on a uniform
+    /// track (one wheel), its taps, and no samples unless the horizon's check needed them all
+    /// (a run reads the taps; the samples were summed only for that check): use
+    /// [`TrackGreen::moving_with`] for them.
     pub fn moving(&self) -> &MovingGreen {
         &self.kernel.moving
     }
