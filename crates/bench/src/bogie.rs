@@ -118,14 +118,15 @@ fn planned(vehicle_model: VehicleModel, case: Case) -> (Problem, Method, SpeedPl
     (problem, method, plan)
 }
 
-/// Only the bogie paper case on a cached plan, N times: the profiler's workload.
-pub(crate) fn profile_bogie(n: usize) {
-    let (problem, method, plan) = planned(VehicleModel::Bogie, Case::default());
+/// Only the bogie paper case on a cached plan, N times, on `support`: the profiler's workload.
+pub(crate) fn profile_bogie(n: usize, support: SupportModel) {
+    let case = Case { support, ..Case::default() };
+    let (problem, method, plan) = planned(VehicleModel::Bogie, case.clone());
     let times = time_reps(n, 1, || {
         black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
     });
     let s = wheelflat_core::solve_planned(&problem, &method, &plan).unwrap();
-    let (one, one_method, one_plan) = planned(VehicleModel::Vehicle, Case::default());
+    let (one, one_method, one_plan) = planned(VehicleModel::Vehicle, case);
     let t0 = Instant::now();
     black_box(wheelflat_core::solve_planned(&one, &one_method, &one_plan).unwrap());
     println!(

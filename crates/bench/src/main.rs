@@ -67,7 +67,8 @@
 //! -g target/release/wheelflat-bench --profile-one`. `--rail timoshenko` runs it on the Timoshenko
 //! rail.
 //!
-//! `--profile-bogie [N]` runs only the bogie paper case on a cached plan N times (default 200), and
+//! `--profile-bogie [N]` runs only the bogie paper case on a cached plan N times (default 200;
+//! `--support discrete` on sleepers), and
 //! prints its peaks and contact solves beside the one wheel's (with `WHEELFLAT_BENCH_FITS` set, the
 //! cross kernels' fits at several heads too), for the same profilers (`valgrind --tool=callgrind
 //! --toggle-collect='wheelflat_core::solver::bogie::solve'` counts the bogie's runs alone).
@@ -120,12 +121,19 @@ struct Args {
     /// Only run the bogie paper case by the fast method on a cached plan N times (for a profiler).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "200", conflicts_with_all = ["quick", "profile_one", "only"])]
     profile_bogie: Option<usize>,
+    /// With --profile-bogie: the track's support, "continuous" (default) or "discrete" (sleepers).
+    #[arg(long, value_name = "SUPPORT", default_value = "continuous", value_parser = ["continuous", "discrete"], requires = "profile_bogie")]
+    support: String,
 }
 
 fn main() {
     let args = <Args as clap::Parser>::parse();
     if let Some(n) = args.profile_bogie {
-        bogie::profile_bogie(n.max(1));
+        let support = match args.support.as_str() {
+            "discrete" => wheelflat_core::SupportModel::Discrete,
+            _ => wheelflat_core::SupportModel::Continuous,
+        };
+        bogie::profile_bogie(n.max(1), support);
         return;
     }
     if let Some(n) = args.profile_one {

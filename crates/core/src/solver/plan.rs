@@ -401,8 +401,11 @@ impl SpeedPlan {
                     cross.prepare();
                 }
             }
-            (ModelPlan::BogieSleepers(..), SolverMethod::Fast) => {
-                // Its sleepers' forces are summed directly (track_discrete/bogie.rs): no fit.
+            (ModelPlan::BogieSleepers(d, bay), SolverMethod::Fast) => {
+                // The bogie's sleeper fits, on the track's poles (none: the literal sums).
+                if let Ok(fits) = d.sleepers.fits() {
+                    let _ = bay.fits(fits);
+                }
             }
             (ModelPlan::Sleepers(d), SolverMethod::Fast) => {
                 // A track without a fit runs the literal sums: nothing to report here.

@@ -29,14 +29,17 @@
 //! the moment's bay kernel and the other's on the cross moment kernel; the sleepers' rail-seat and
 //! ballast forces, each reported sleeper's (the four nearest the flat wheel, as for one wheel)
 //! from both wheels' forces, the largest of them at each step. The sleepers' kernels are tabulated
-//! over the sleepers both wheels' forces reach ([`BogieBay`]), and summed directly by both methods
-//! (the fast method's fits are of the one wheel's sleepers: the cost, about 15 µs a step over the
-//! summary's passages, is in docs/bogie.md).
+//! over the sleepers both wheels' forces reach ([`BogieBay`]). The literal method sums them
+//! directly; the fast method as it does the one wheel's (`sleeper_fit.rs`): a direct head and the
+//! bodies' exponential recursions, per sleeper and per wheel, each wheel's forces at its own
+//! places. The bodies are fitted on the poles of the track's own fit (the one wheel's sleepers:
+//! the same free response), only each row's amplitudes per bogie, to the same error bound
+//! ([`super::SleeperFits`]); a track with no such fit takes the literal sums.
 
 use super::{
-    fft, next_position, sleepers, time_variant_sum, BackToFront, BayKernel, DiscreteLiteral, DiscretePlan, Placed,
-    Placement, SleeperLoads, BAY_POSITIONS, FREQUENCY_REFINEMENT, MAX_TAIL_RATIO, REPORTED_SLEEPERS,
-    TABULATED_SLEEPERS,
+    fft, next_position, sleeper_fit, sleepers, time_variant_sum, BackToFront, BayKernel, DiscreteLiteral, DiscretePlan,
+    LazyFits, Placed, Placement, SleeperFits, SleeperLoads, BAY_POSITIONS, FREQUENCY_REFINEMENT, MAX_TAIL_RATIO,
+    REPORTED_SLEEPERS, TABULATED_SLEEPERS,
 };
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
@@ -48,6 +51,7 @@ use crate::solver::model::check_tail;
 use crate::solver::{Side, SpanSide};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::Track;
+use sleeper_fit::SleeperSet;
 
 /// A bogie's kernels on sleepers beyond the one wheel's plan ([`DiscretePlan`]): the rail's
 /// displacement and bending moment at a receiver a ahead of and a behind the force, across a bay,
@@ -70,6 +74,8 @@ pub(crate) struct BogieBay {
     first_sleeper: i64,
     sleeper_count: usize,
     positions: usize,
+    /// The fast method's fits of the sleepers' kernels, made on first use.
+    fits: LazyFits,
 }
 
 impl BogieBay {
@@ -132,7 +138,32 @@ impl BogieBay {
             first_sleeper: first,
             sleeper_count: list.len(),
             positions,
+            fits: LazyFits::default(),
         })
+    }
+
+    /// The fast method's fits of the sleepers' kernels, on the poles and the head of the track's
+    /// own fit `track_fits` (made on first use, then kept: [`SleeperFits::for_sleepers`]), or
+    /// why there are none: then the fast method takes the literal sums for the sleepers.
+    pub(crate) fn fits(&self, track_fits: &SleeperFits) -> std::result::Result<&SleeperFits, &str> {
+        let make = || {
+            let row = |p: usize, r: usize| {
+                let i = self.index[r];
+                (i >= 0).then(|| p * self.sleeper_count + i as usize)
+            };
+            let set = SleeperSet {
+                rail_seat: &self.rail_seat,
+                ballast: &self.ballast,
+                positions: self.positions,
+                lo: self.first_sleeper,
+                count: self.index.len(),
+                row: &row,
+                // A force above sleeper 0 (position 0): sleeper 0's row.
+                static_row: self.sleeper_row(0, 0, 0).expect("the sleeper under the force is tabulated"),
+            };
+            track_fits.for_sleepers(&set)
+        };
+        self.fits.0.get_or_init(make).as_ref().map_err(String::as_str)
     }
 
     /// The row of sleeper j's force from a force at `position` behind `sleeper`, if tabulated.
@@ -264,6 +295,18 @@ impl BogieRail for SleeperRail<'_> {
         });
         if !wanted.loads.sleeper_forces {
             return AllLoads { at_contact, sleepers: None };
+        }
+        // The fast method's fits, when the track has them (the literal method never makes them).
+        let fits = match self.method {
+            SolverMethod::Fast => plan.sleepers.fits().ok().and_then(|f| bay.fits(f).ok()),
+            SolverMethod::Literal => None,
+        };
+        if let Some(fits) = fits {
+            let rows = |j, sleeper, position| bay.sleeper_row(j, sleeper, position);
+            let wheels = [&placed_flat, &placed_other];
+            let fast = sleeper_fit::reported_loads_fast(fits, bay.positions, &rows, &placed_flat, &wheels, from);
+            let sleepers = SleeperLoads { rail_seat: trim(fast.rail_seat), ballast: trim(fast.ballast) };
+            return AllLoads { at_contact, sleepers: Some(sleepers) };
         }
         let mut out = SleeperLoads { rail_seat: vec![0.0; len], ballast: vec![0.0; len] };
         for n in wanted.from..len {

@@ -86,6 +86,9 @@ pub struct ForceFit {
     enter_im: Vec<f64>,
     leave_re: Vec<f64>,
     leave_im: Vec<f64>,
+    /// The poles as fitted (a pair by its member with Im > 0): another set of the same track's
+    /// sleeper kernels (a bogie's, over more sleepers) is fitted on them ([`ForceFit::on_poles`]).
+    poles: Vec<Complex64>,
     /// How the fit came out.
     pub report: SleeperFitReport,
 }
@@ -123,6 +126,8 @@ const HEAD_PAD: usize = 4;
 /// that the four reported sleepers, consecutive, are one load for each force.
 #[derive(Debug, Clone, PartialEq)]
 struct HeadTable {
+    /// The first sleeper of the table (numbered from the sleeper behind the force), padding aside.
+    lo: i64,
     /// H + 1.
     lags: usize,
     /// The sleepers per (position, lag), padding included.
@@ -132,17 +137,19 @@ struct HeadTable {
 }
 
 impl HeadTable {
-    fn new(kernels: &SleeperKernels, head: usize) -> HeadTable {
-        let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
-        let count = (hi - lo + 1) as usize;
+    /// The table of the kernels `sleepers` over their sleepers, numbered from the one behind
+    /// the force.
+    fn new(sleepers: &SleeperSet, head: usize) -> HeadTable {
+        let (lo, count, positions) = (sleepers.lo, sleepers.count, sleepers.positions);
         let width = count + 2 * HEAD_PAD;
         let lags = head + 1;
         let table = |k: &BackToFront| {
-            let mut t = vec![0.0; kernels.positions * lags * width];
-            for p in 0..kernels.positions {
+            let mut t = vec![0.0; positions * lags * width];
+            for p in 0..positions {
                 for r in 0..count {
-                    // Row (p, r), back to front: lag l at lags − 1 − l.
-                    let row = &k.samples[(p * count + r) * k.lags..(p * count + r + 1) * k.lags];
+                    // Row (p, r), back to front: lag l at lags − 1 − l (none: zeros).
+                    let Some(i) = (sleepers.row)(p, r) else { continue };
+                    let row = &k.samples[i * k.lags..(i + 1) * k.lags];
                     for l in 0..lags {
                         t[(p * lags + l) * width + HEAD_PAD + r] = row[k.lags - 1 - l];
                     }
@@ -150,15 +157,14 @@ impl HeadTable {
             }
             t
         };
-        HeadTable { lags, width, rail_seat: table(&kernels.rail_seat), ballast: table(&kernels.ballast) }
+        HeadTable { lo, lags, width, rail_seat: table(sleepers.rail_seat), ballast: table(sleepers.ballast) }
     }
 
-    /// The head of the four reported sleepers' forces at step n (the lags 0..=H; node n's own weight
-    /// as the last node), as (rail seat, ballast), sleeper s_n + REPORTED_SLEEPERS.start() first.
+    /// The head of the four reported sleepers' forces at step n from the forces `placed` (the lags
+    /// 0..=H; node n's own weight as the last node), as (rail seat, ballast), sleeper `first` first.
     #[inline(always)]
-    fn sum<const AVX2: bool>(&self, placed: &Placed, positions: usize, n: usize) -> ([f64; 4], [f64; 4]) {
-        let lo = *TABULATED_SLEEPERS.start();
-        let first = placed.spots[n].sleeper + *REPORTED_SLEEPERS.start();
+    fn sum<const AVX2: bool>(&self, placed: &Placed, positions: usize, n: usize, first: i64) -> ([f64; 4], [f64; 4]) {
+        let lo = self.lo;
         let (mut seat, mut ballast) = ([0.0; 4], [0.0; 4]);
         let (width, lags) = (self.width, self.lags);
         // The column of sleeper `first` for a node behind `sleeper`, if the table has it.
@@ -251,19 +257,71 @@ impl SleeperFits {
     ///
     /// Both take the same head, the shortest of [`SLEEPER_HEADS`] after which both bodies fit.
     pub fn new(kernels: &SleeperKernels) -> Result<SleeperFits, String> {
+        let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
+        let count = (hi - lo + 1) as usize;
+        let row = move |p: usize, r: usize| Some(p * count + r);
+        let set = SleeperSet {
+            rail_seat: &kernels.rail_seat,
+            ballast: &kernels.ballast,
+            positions: kernels.positions,
+            lo,
+            count,
+            row: &row,
+            static_row: static_row(),
+        };
+        SleeperFits::of(&set)
+    }
+
+    /// Fits both kernels of `sleepers` (as [`SleeperFits::new`]).
+    pub(super) fn of(sleepers: &SleeperSet) -> Result<SleeperFits, String> {
         let mut why = String::new();
         for head in SLEEPER_HEADS {
-            let fit =
-                |k, name| ForceFit::new(k, static_row(), head).map_err(|e| format!("{name} after {head} lags: {e}"));
-            match fit(&kernels.rail_seat, "rail seat").and_then(|r| Ok((r, fit(&kernels.ballast, "ballast")?))) {
+            let fit = |k, name| {
+                ForceFit::new(k, sleepers.static_row, head).map_err(|e| format!("{name} after {head} lags: {e}"))
+            };
+            match fit(sleepers.rail_seat, "rail seat").and_then(|r| Ok((r, fit(sleepers.ballast, "ballast")?))) {
                 Ok((rail_seat, ballast)) => {
-                    return Ok(SleeperFits { head, rail_seat, ballast, heads: HeadTable::new(kernels, head) })
+                    return Ok(SleeperFits { head, rail_seat, ballast, heads: HeadTable::new(sleepers, head) })
                 }
                 Err(e) => why = e,
             }
         }
         Err(why)
     }
+
+    /// The fits of another set of the same track's sleeper kernels (a bogie's, over the sleepers
+    /// both wheels' forces reach) on these fits' poles and head: the kernels' bodies are the
+    /// track's free response, whichever sleeper and force they are of, so the poles found for the
+    /// one wheel's sleepers serve them, and only each row's amplitudes are fitted (least squares).
+    /// When that misses the tolerance, a fit of their own ([`SleeperFits::of`]).
+    pub(super) fn for_sleepers(&self, sleepers: &SleeperSet) -> Result<SleeperFits, String> {
+        let refit = |fit: &ForceFit, k: &BackToFront, name: &str| {
+            fit.on_poles(k, sleepers.static_row).map_err(|e| format!("{name} on the track's poles: {e}"))
+        };
+        let both = refit(&self.rail_seat, sleepers.rail_seat, "rail seat")
+            .and_then(|r| Ok((r, refit(&self.ballast, sleepers.ballast, "ballast")?)));
+        match both {
+            Ok((rail_seat, ballast)) => {
+                Ok(SleeperFits { head: self.head, rail_seat, ballast, heads: HeadTable::new(sleepers, self.head) })
+            }
+            Err(on_poles) => SleeperFits::of(sleepers).map_err(|own| format!("{on_poles}; {own}")),
+        }
+    }
+}
+
+/// A set of sleeper-force kernels over a bay, as the fits and the head table read them: the rows
+/// of the rail-seat and ballast kernels (back to front) for each bay position and each sleeper
+/// `lo + r` (r = 0..count, numbered from the sleeper behind the force), and the row of a force
+/// above the sleeper itself (the error bound's scale).
+pub(super) struct SleeperSet<'k> {
+    pub(super) rail_seat: &'k BackToFront,
+    pub(super) ballast: &'k BackToFront,
+    pub(super) positions: usize,
+    pub(super) lo: i64,
+    pub(super) count: usize,
+    /// The row of (position p, sleeper lo + r), if tabulated.
+    pub(super) row: &'k dyn Fn(usize, usize) -> Option<usize>,
+    pub(super) static_row: usize,
 }
 
 /// The row of a force at the sleeper itself (position 0, the sleeper behind it): its sum is the
@@ -310,6 +368,28 @@ impl ForceFit {
             }
         }
         Err(last)
+    }
+
+    /// The fit of another kernel's rows (stored back to front, of the same lags) on this fit's
+    /// poles and head: each row's amplitudes by least squares; Err when the error bound (relative
+    /// to the sum of row `static_row`) is above [`SLEEPER_TOLERANCE`].
+    fn on_poles(&self, kernel: &BackToFront, static_row: usize) -> Result<ForceFit, String> {
+        let (lags, h) = (kernel.lags, self.head);
+        if lags != h + self.body + 1 {
+            return Err(format!("{lags} lags against the fit's {}", h + self.body + 1));
+        }
+        let rows: Vec<Vec<f64>> =
+            kernel.samples.chunks_exact(lags).map(|r| r.iter().rev().copied().collect()).collect();
+        let bodies: Vec<&[f64]> = rows.iter().map(|r| &r[h + 1..]).collect();
+        let norm: f64 = rows[static_row].iter().sum();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return Err("the static force is not positive".into());
+        }
+        let fit = ForceFit::with_poles(&bodies, &self.poles, norm, h)?;
+        if fit.report.error_bound > SLEEPER_TOLERANCE {
+            return Err(format!("error bound {:.2e} above {SLEEPER_TOLERANCE:e}", fit.report.error_bound));
+        }
+        Ok(fit)
     }
 
     /// The amplitudes of `poles` in every body, and the error bound against the exact samples.
@@ -377,7 +457,8 @@ impl ForceFit {
         };
         let (enter_re, enter_im) = enter.iter().map(|c| (c.re, c.im)).unzip();
         let (leave_re, leave_im) = leave.iter().map(|c| (c.re, c.im)).unzip();
-        Ok(ForceFit { head, body: k, zr, zi, forward, enter_re, enter_im, leave_re, leave_im, report })
+        let poles = poles.to_vec();
+        Ok(ForceFit { head, body: k, zr, zi, forward, enter_re, enter_im, leave_re, leave_im, poles, report })
     }
 
     /// The number of terms (a complex pair is one term here).
@@ -396,9 +477,16 @@ struct Bodies {
 
 /// Node i's two rows for sleeper j (the zero row when the kernels have none) and weights.
 #[inline(always)]
-fn node_rows(placed: &Placed, positions: usize, zero: usize, j: i64, i: usize) -> ([usize; 2], [f64; 2]) {
+fn node_rows<R: Fn(i64, i64, usize) -> Option<usize>>(
+    placed: &Placed,
+    positions: usize,
+    rows: &R,
+    zero: usize,
+    j: i64,
+    i: usize,
+) -> ([usize; 2], [f64; 2]) {
     let spot = &placed.spots[i];
-    let row = |sleeper, position| sleeper_row(j, sleeper, position).unwrap_or(zero);
+    let row = |sleeper, position| rows(j, sleeper, position).unwrap_or(zero);
     let (next, shift) = next_position(spot.position, positions);
     (
         [row(spot.sleeper, spot.position), row(spot.sleeper + shift, next)],
@@ -409,15 +497,22 @@ fn node_rows(placed: &Placed, positions: usize, zero: usize, j: i64, i: usize) -
 /// Sleeper j's two bodies (rail seat, ballast) at the steps a..b (the module doc's recursions), in
 /// AVX2 operations where the CPU has them (the same operations, so the same bits: no fused
 /// multiply-add).
-fn bodies(fits: &SleeperFits, placed: &Placed, positions: usize, j: i64, window: (usize, usize)) -> Bodies {
+fn bodies<R: Fn(i64, i64, usize) -> Option<usize>>(
+    fits: &SleeperFits,
+    placed: &Placed,
+    positions: usize,
+    rows: &R,
+    j: i64,
+    window: (usize, usize),
+) -> Bodies {
     #[cfg(target_arch = "x86_64")]
     {
         if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { bodies_avx2(fits, placed, positions, j, window) };
+            return unsafe { bodies_avx2(fits, placed, positions, rows, j, window) };
         }
     }
-    bodies_plain(fits, placed, positions, j, window)
+    bodies_plain(fits, placed, positions, rows, j, window)
 }
 
 /// [`bodies`] compiled for AVX2.
@@ -426,19 +521,34 @@ fn bodies(fits: &SleeperFits, placed: &Placed, positions: usize, j: i64, window:
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn bodies_avx2(fits: &SleeperFits, placed: &Placed, positions: usize, j: i64, window: (usize, usize)) -> Bodies {
-    bodies_with::<true>(fits, placed, positions, j, window)
-}
-
-fn bodies_plain(fits: &SleeperFits, placed: &Placed, positions: usize, j: i64, window: (usize, usize)) -> Bodies {
-    bodies_with::<false>(fits, placed, positions, j, window)
-}
-
-#[inline(always)]
-fn bodies_with<const AVX2: bool>(
+unsafe fn bodies_avx2<R: Fn(i64, i64, usize) -> Option<usize>>(
     fits: &SleeperFits,
     placed: &Placed,
     positions: usize,
+    rows: &R,
+    j: i64,
+    window: (usize, usize),
+) -> Bodies {
+    bodies_with::<true, R>(fits, placed, positions, rows, j, window)
+}
+
+fn bodies_plain<R: Fn(i64, i64, usize) -> Option<usize>>(
+    fits: &SleeperFits,
+    placed: &Placed,
+    positions: usize,
+    rows: &R,
+    j: i64,
+    window: (usize, usize),
+) -> Bodies {
+    bodies_with::<false, R>(fits, placed, positions, rows, j, window)
+}
+
+#[inline(always)]
+fn bodies_with<const AVX2: bool, R: Fn(i64, i64, usize) -> Option<usize>>(
+    fits: &SleeperFits,
+    placed: &Placed,
+    positions: usize,
+    rows: &R,
     j: i64,
     (a, b): (usize, usize),
 ) -> Bodies {
@@ -446,9 +556,16 @@ fn bodies_with<const AVX2: bool>(
     let zero = fits.rail_seat.enter_re.len() / fits.rail_seat.terms() - 1;
     // The nodes a − 1 − E..b: their rows for sleeper j and weights, zero weights before node 0.
     let first = a as isize - 1 - (fits.head + fits.rail_seat.body) as isize;
-    let nodes: Vec<Node> = (first..b as isize)
-        .map(|i| if i < 0 { ([zero, zero], [0.0, 0.0]) } else { node_rows(placed, positions, zero, j, i as usize) })
-        .collect();
+    let nodes: Vec<Node> =
+        (first..b as isize)
+            .map(|i| {
+                if i < 0 {
+                    ([zero, zero], [0.0, 0.0])
+                } else {
+                    node_rows(placed, positions, rows, zero, j, i as usize)
+                }
+            })
+            .collect();
     let at = |i: isize| nodes[(i - first) as usize];
     Bodies {
         from: a,
@@ -606,39 +723,63 @@ pub(super) fn sleeper_loads_fast(
     placed: &Placed,
     from: usize,
 ) -> SleeperLoads {
-    let n_all = placed.p.len();
-    let positions = kernels.positions;
+    reported_loads_fast(fits, kernels.positions, &sleeper_row, placed, &[placed], from)
+}
+
+/// The forces of the sleepers reported around `reference`'s contact (its [`REPORTED_SLEEPERS`]),
+/// from the forces of every contact in `wheels` (each on its own nodes; a bogie's two wheels),
+/// at every step from `from` on (the largest of each force over them; 0 before), by the fits of
+/// the kernels whose rows `rows` gives: the heads by the direct sums, the bodies by the
+/// recursions, sleeper by sleeper and contact by contact over the steps each sleeper is reported.
+/// `rows(j, sleeper, position)` is the kernels' row of sleeper j's force from a force at
+/// `position` behind `sleeper`, if tabulated ([`sleeper_row`] for the one wheel's kernels). For
+/// one contact (`wheels` = [`reference`]) these are [`sleeper_loads_fast`]'s operations.
+pub(super) fn reported_loads_fast<R: Fn(i64, i64, usize) -> Option<usize>>(
+    fits: &SleeperFits,
+    positions: usize,
+    rows: &R,
+    reference: &Placed,
+    wheels: &[&Placed],
+    from: usize,
+) -> SleeperLoads {
+    let n_all = reference.p.len();
+    debug_assert!(wheels.iter().all(|w| w.p.len() == n_all));
     // The steps at which each sleeper is reported: consecutive, as the contact moves on.
     let mut windows: Vec<(i64, usize, usize)> = Vec::new();
     for n in from..n_all {
-        for j in REPORTED_SLEEPERS.map(|r| placed.spots[n].sleeper + r) {
+        for j in REPORTED_SLEEPERS.map(|r| reference.spots[n].sleeper + r) {
             match windows.iter_mut().rev().take(8).find(|w| w.0 == j) {
                 Some(w) => w.2 = n + 1,
                 None => windows.push((j, n, n + 1)),
             }
         }
     }
-    let bodies: Vec<(i64, Bodies)> =
-        windows.iter().map(|&(j, a, b)| (j, bodies(fits, placed, positions, j, (a, b)))).collect();
-    let first_j = bodies.first().map_or(0, |b| b.0);
+    let first_j = windows.first().map_or(0, |w| w.0);
     // The contact passes one sleeper at a time: consecutive sleepers, found by index below.
-    debug_assert!(bodies.iter().enumerate().all(|(k, b)| b.0 == first_j + k as i64));
+    debug_assert!(windows.iter().enumerate().all(|(k, w)| w.0 == first_j + k as i64));
+    let bodies: Vec<Vec<Bodies>> = wheels
+        .iter()
+        .map(|placed| windows.iter().map(|&(j, a, b)| bodies(fits, placed, positions, rows, j, (a, b))).collect())
+        .collect();
     let mut out = SleeperLoads { rail_seat: vec![0.0; n_all], ballast: vec![0.0; n_all] };
-    let body = |j: i64, n: usize| {
-        let b = &bodies[(j - first_j) as usize].1;
+    let body = |w: usize, j: i64, n: usize| {
+        let b = &bodies[w][(j - first_j) as usize];
         (b.rail_seat[n - b.from], b.ballast[n - b.from])
     };
     #[cfg(target_arch = "x86_64")]
     {
         if crate::simd::level().has_avx2() {
             // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { largest_avx2(fits, placed, positions, from, &body, &mut out) };
+            unsafe { largest_avx2(fits, reference, wheels, positions, from, &body, &mut out) };
             return out;
         }
     }
-    largest::<false>(fits, placed, positions, from, &body, &mut out);
+    largest::<false>(fits, reference, wheels, positions, from, &body, &mut out);
     out
 }
+
+/// A contact's body of sleeper j's two forces at step n: (contact, j, n) → (rail seat, ballast).
+type Body<'b> = &'b dyn Fn(usize, i64, usize) -> (f64, f64);
 
 /// [`largest`] compiled for AVX2 (the same operations, so the same bits).
 ///
@@ -648,33 +789,46 @@ pub(super) fn sleeper_loads_fast(
 #[target_feature(enable = "avx2")]
 unsafe fn largest_avx2(
     fits: &SleeperFits,
-    placed: &Placed,
+    reference: &Placed,
+    wheels: &[&Placed],
     positions: usize,
     from: usize,
-    body: &dyn Fn(i64, usize) -> (f64, f64),
+    body: Body,
     out: &mut SleeperLoads,
 ) {
-    largest::<true>(fits, placed, positions, from, body, out)
+    largest::<true>(fits, reference, wheels, positions, from, body, out)
 }
 
-/// The largest of the reported sleepers' forces at every step from `from` on: the heads' direct
-/// sums plus the bodies.
+/// The largest of the reported sleepers' forces at every step from `from` on: each contact's
+/// heads' direct sums plus its bodies, the contacts' sums added in order.
 #[inline(always)]
 fn largest<const AVX2: bool>(
     fits: &SleeperFits,
-    placed: &Placed,
+    reference: &Placed,
+    wheels: &[&Placed],
     positions: usize,
     from: usize,
-    body: &dyn Fn(i64, usize) -> (f64, f64),
+    body: Body,
     out: &mut SleeperLoads,
 ) {
-    for n in from..placed.p.len() {
-        let (mut seat, mut ballast) = fits.heads.sum::<AVX2>(placed, positions, n);
-        let first = placed.spots[n].sleeper + *REPORTED_SLEEPERS.start();
-        for l in 0..4 {
-            let (s, b) = body(first + l as i64, n);
-            seat[l] += s;
-            ballast[l] += b;
+    for n in from..reference.p.len() {
+        let first = reference.spots[n].sleeper + *REPORTED_SLEEPERS.start();
+        let (mut seat, mut ballast) = ([0.0; 4], [0.0; 4]);
+        for (w, placed) in wheels.iter().enumerate() {
+            let (mut s, mut b) = fits.heads.sum::<AVX2>(placed, positions, n, first);
+            for l in 0..4 {
+                let (x, y) = body(w, first + l as i64, n);
+                s[l] += x;
+                b[l] += y;
+            }
+            if w == 0 {
+                (seat, ballast) = (s, b);
+            } else {
+                for l in 0..4 {
+                    seat[l] += s[l];
+                    ballast[l] += b[l];
+                }
+            }
         }
         out.rail_seat[n] = seat.into_iter().fold(f64::NEG_INFINITY, f64::max);
         out.ballast[n] = ballast.into_iter().fold(f64::NEG_INFINITY, f64::max);
@@ -749,18 +903,18 @@ mod tests {
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             // Windows starting before the first node and inside the history.
             for (j, window) in [(0, (0, 2000)), (3, (1900, 4100)), (5, (3700, 6000))] {
-                let plain = bodies_plain(fits, &placed, 24, j, window);
+                let plain = bodies_plain(fits, &placed, 24, &sleeper_row, j, window);
                 // SAFETY: AVX2 is there (asserted above).
-                let wide = unsafe { bodies_avx2(fits, &placed, 24, j, window) };
+                let wide = unsafe { bodies_avx2(fits, &placed, 24, &sleeper_row, j, window) };
                 assert_eq!(bits(&plain.rail_seat), bits(&wide.rail_seat), "sleeper {j}");
                 assert_eq!(bits(&plain.ballast), bits(&wide.ballast), "sleeper {j}");
                 assert!(plain.rail_seat.iter().any(|x| *x != 0.0));
             }
-            let none = |_: i64, _: usize| (0.0, 0.0);
+            let none = |_: usize, _: i64, _: usize| (0.0, 0.0);
             let (mut plain, mut wide) = (SleeperLoads::unknown(p.len()), SleeperLoads::unknown(p.len()));
-            largest::<false>(fits, &placed, 24, 100, &none, &mut plain);
+            largest::<false>(fits, &placed, &[&placed], 24, 100, &none, &mut plain);
             // SAFETY: as above.
-            unsafe { largest_avx2(fits, &placed, 24, 100, &none, &mut wide) };
+            unsafe { largest_avx2(fits, &placed, &[&placed], 24, 100, &none, &mut wide) };
             assert_eq!(bits(&plain.rail_seat[100..]), bits(&wide.rail_seat[100..]));
             assert_eq!(bits(&plain.ballast[100..]), bits(&wide.ballast[100..]));
         }
