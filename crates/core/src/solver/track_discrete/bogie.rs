@@ -37,9 +37,9 @@
 //! ([`super::SleeperFits`]); a track with no such fit takes the literal sums.
 
 use super::{
-    fft, next_position, sleeper_fit, sleepers, time_variant_sum, BackToFront, BayKernel, DiscreteLiteral, DiscretePlan,
-    LazyFits, Placed, Placement, SleeperFits, SleeperLoads, BAY_POSITIONS, FREQUENCY_REFINEMENT, MAX_TAIL_RATIO,
-    REPORTED_SLEEPERS, TABULATED_SLEEPERS,
+    at_offset_zero, fft, next_position, sleeper_fit, sleepers, time_variant_sum, BackToFront, BayKernel,
+    DiscreteLiteral, DiscretePlan, Placed, Placement, SleeperFits, SleeperLoads, BAY_POSITIONS, FREQUENCY_REFINEMENT,
+    MAX_TAIL_RATIO, REPORTED_SLEEPERS, TABULATED_SLEEPERS,
 };
 use crate::error::{Error, Result, Shown};
 use crate::problem::{Method, Problem, SolverMethod};
@@ -52,6 +52,7 @@ use crate::solver::{Side, SpanSide};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
 use crate::track::Track;
 use sleeper_fit::SleeperSet;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A bogie's kernels on sleepers beyond the one wheel's plan ([`DiscretePlan`]): the rail's
 /// displacement and bending moment at a receiver a ahead of and a behind the force, across a bay,
@@ -74,9 +75,48 @@ pub(crate) struct BogieBay {
     first_sleeper: i64,
     sleeper_count: usize,
     positions: usize,
-    /// The fast method's fits of the sleepers' kernels, made on first use.
-    fits: LazyFits,
+    /// The sleepers (numbered from the one behind the force) that one wheel's forces reach: its
+    /// own (the one wheel's), and the other wheel's from behind and from ahead.
+    reaches: [(i64, i64); 3],
+    /// What the sleepers' kernels were tabulated for: they and their fits depend on nothing else.
+    key: FitKey,
+    /// The fast method's fits of the sleepers' kernels, made on first use (or found made).
+    fits: SharedFits,
 }
+
+/// What a bogie's sleeper kernels depend on: the track (its sleepers at offset 0), Δt, the
+/// horizon, the frequency grid, the positions per bay and the axle spacing (not the speed).
+#[derive(Debug, Clone, PartialEq)]
+struct FitKey {
+    track: Track,
+    dt_s: f64,
+    horizon_s: f64,
+    grid_hz: (f64, f64),
+    positions: usize,
+    axle_spacing_m: f64,
+}
+
+/// A bogie's sleeper fits, shared by every plan of the same [`FitKey`] (a sweep's speeds): they
+/// follow from the kernels, so they take no part in comparing two bays.
+#[derive(Debug, Clone, Default)]
+struct SharedFits(OnceLock<Arc<std::result::Result<SleeperFits, String>>>);
+
+impl PartialEq for SharedFits {
+    fn eq(&self, _: &SharedFits) -> bool {
+        true
+    }
+}
+
+/// The bogie sleeper fits made lately in this process, by what their kernels were made for: the
+/// kernels do not depend on the speed, so a sweep's speeds on one track and bogie share one fit
+/// (about 3 s to make) instead of making it per speed. The last [`KEPT_FITS`] are kept.
+fn made_fits() -> &'static Mutex<Vec<(FitKey, Arc<std::result::Result<SleeperFits, String>>)>> {
+    static MADE: OnceLock<Mutex<Vec<(FitKey, Arc<std::result::Result<SleeperFits, String>>)>>> = OnceLock::new();
+    MADE.get_or_init(|| Mutex::new(Vec::new()))
+}
+
+/// How many bogies' sleeper fits [`made_fits`] keeps (each about 2.5 MB).
+const KEPT_FITS: usize = 4;
 
 impl BogieBay {
     /// Tabulates a bogie's kernels on `track` (discrete) for axle spacing `axle_spacing_m`, at the
@@ -116,7 +156,8 @@ impl BogieBay {
         // other wheel's sleepers are ⌊a/d⌋ to ⌈a/d⌉ bays from the force's).
         let (lo, hi) = (*TABULATED_SLEEPERS.start(), *TABULATED_SLEEPERS.end());
         let (near, far) = ((axle_spacing_m / d).floor() as i64, (axle_spacing_m / d).ceil() as i64);
-        let mut list: Vec<i64> = (lo - far..=hi - near).chain(lo..=hi).chain(lo + near..=hi + far).collect();
+        let reaches = [(lo, hi), (lo + near, hi + far), (lo - far, hi - near)];
+        let mut list: Vec<i64> = reaches.iter().flat_map(|&(a, b)| a..=b).collect();
         list.sort_unstable();
         list.dedup();
         let (first, last) = (list[0], list[list.len() - 1]);
@@ -138,7 +179,16 @@ impl BogieBay {
             first_sleeper: first,
             sleeper_count: list.len(),
             positions,
-            fits: LazyFits::default(),
+            reaches,
+            key: FitKey {
+                track: at_offset_zero(track),
+                dt_s: dt,
+                horizon_s,
+                grid_hz: (max_frequency_hz, frequency_step_hz),
+                positions,
+                axle_spacing_m,
+            },
+            fits: SharedFits::default(),
         })
     }
 
@@ -160,10 +210,31 @@ impl BogieBay {
                 row: &row,
                 // A force above sleeper 0 (position 0): sleeper 0's row.
                 static_row: self.sleeper_row(0, 0, 0).expect("the sleeper under the force is tabulated"),
+                groups: self
+                    .reaches
+                    .iter()
+                    .map(|&(a, b)| {
+                        let rows = (0..self.positions).flat_map(|p| (a..=b).map(move |r| (p, r)));
+                        rows.map(|(p, r)| self.sleeper_row(r, 0, p).expect("a reached sleeper is tabulated")).collect()
+                    })
+                    .collect(),
             };
             track_fits.for_sleepers(&set)
         };
-        self.fits.0.get_or_init(make).as_ref().map_err(String::as_str)
+        let shared = self.fits.0.get_or_init(|| {
+            // Made while the lock is held: a second thread wanting the same fit waits for it.
+            let mut made = made_fits().lock().unwrap_or_else(|e| e.into_inner());
+            if let Some((_, fits)) = made.iter().find(|(key, _)| *key == self.key) {
+                return fits.clone();
+            }
+            let fits = Arc::new(make());
+            if made.len() == KEPT_FITS {
+                made.remove(0);
+            }
+            made.push((self.key.clone(), fits.clone()));
+            fits
+        });
+        shared.as_ref().as_ref().map_err(String::as_str)
     }
 
     /// The row of sleeper j's force from a force at `position` behind `sleeper`, if tabulated.
@@ -404,6 +475,90 @@ pub(crate) fn solve(
             });
             let (tracks, at_start) = started(sides, before, p0);
             run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::loads::test_forces;
+    use crate::Case;
+
+    /// On any two force histories (impacts, lost contact) the fast method's sleeper forces of a
+    /// bogie (the fits on the track's poles) are the direct sums within the fit's bound: ε times
+    /// the static force under the two wheels' largest forces (each wheel's part within ε times
+    /// its own, `SleeperFits`), with the flat on either wheel, from the first step and from the
+    /// middle. Measured (Euler, the default bogie's 3 m, 15 and 35 m/s; the track's poles miss,
+    /// so its own fit: head 128, 72 and 54 terms): rail seat at most 1.1·10⁻⁸ and ballast
+    /// 7.6·10⁻⁸ of that force, against bounds of 1.6·10⁻⁶ and 9.1·10⁻⁶. On the Timoshenko rail
+    /// no fit meets the tolerance (2.1·10⁻⁵ on the track's poles, 5.4·10⁻⁵ with 89 terms of its
+    /// own after 512 lags): the fast method's sleeper forces are then the direct sums, bit for bit.
+    #[test]
+    fn the_fast_sleeper_forces_of_both_wheels_are_the_direct_sums_within_the_bound() {
+        for (json, fitted) in [
+            (r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 15}"#, true),
+            (r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 35}"#, true),
+            (
+                r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 35, "rail_model": "timoshenko"}"#,
+                false,
+            ),
+        ] {
+            let (problem, method) = Case::from_json_str(json).unwrap().resolve().unwrap();
+            let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
+            let grid = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let (v, p0) = (problem.speed_m_s, problem.vehicle.static_load_n);
+            let a = problem.bogie.as_ref().unwrap().bogie.axle_spacing_m;
+            let plan = DiscretePlan::new(&problem.track, v, dt, horizon, grid.0, grid.1, BAY_POSITIONS).unwrap();
+            let bay = BogieBay::new(&problem.track, &plan, horizon, grid, a).unwrap();
+            let track_fits = plan.sleepers.fits().expect("the track's fit");
+            let fits = match bay.fits(track_fits) {
+                Ok(fits) => {
+                    assert!(fitted, "{json}: a fit");
+                    println!("{json}: head {}, {:?} / {:?}", fits.head, fits.rail_seat.report, fits.ballast.report);
+                    assert_eq!(fits.head, track_fits.head, "on the track's poles and head");
+                    Some(fits)
+                }
+                Err(why) => {
+                    assert!(!fitted && why.contains("error bound"), "{json}: {why}");
+                    println!("{json}: no fit ({why})");
+                    None
+                }
+            };
+            let before = history_nodes(plan.displacement.lags);
+            let lead_in_m = v * (before as f64 * dt);
+            let placement = Placement::new(sleepers(&problem.track).unwrap(), v, dt);
+            let placements = [placement.behind(lead_in_m), placement.behind(lead_in_m + a)];
+            let rail =
+                |method| SleeperRail { plan: &plan, bay: &bay, placements, before, at_start_m: [0.0; 2], p0, method };
+            let len = 9000;
+            let dev =
+                [3000, 2300].map(|period| test_forces(len, period).into_iter().map(|p| p - p0).collect::<Vec<_>>());
+            let largest: f64 = dev.iter().map(|d| d.iter().fold(0.0_f64, |m, x| m.max((x + p0).abs()))).sum();
+            let sleeper_forces = LoadSet { sleeper_forces: true, ..LoadSet::NONE };
+            for (flat, from) in [(0, 0), (1, 0), (0, 4000), (1, 4000)] {
+                let wanted = Wanted { from, loads: sleeper_forces };
+                let literal = rail(SolverMethod::Literal).loads(&dev, flat, wanted).sleepers.unwrap();
+                let fast = rail(SolverMethod::Fast).loads(&dev, flat, wanted).sleepers.unwrap();
+                let kernels = [&bay.rail_seat, &bay.ballast];
+                let forces = [(&literal.rail_seat, &fast.rail_seat), (&literal.ballast, &fast.ballast)];
+                for (f, (name, (x, y))) in ["rail seat", "ballast"].into_iter().zip(forces).enumerate() {
+                    assert_eq!((x.len(), y.len()), (len, len));
+                    assert!(x[..from].iter().chain(&y[..from]).all(|v| *v == 0.0), "{name}: before {from}");
+                    assert!(x[from..].iter().all(|v| v.abs() > 0.0), "{name}: forces");
+                    let Some(fits) = fits else {
+                        assert!(x.iter().zip(y.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{name}: the sums");
+                        continue;
+                    };
+                    let (k, bound) = (kernels[f], [&fits.rail_seat, &fits.ballast][f].report.error_bound);
+                    let row = bay.sleeper_row(0, 0, 0).unwrap();
+                    let unit: f64 = k.samples[row * k.lags..(row + 1) * k.lags].iter().sum::<f64>() * dt;
+                    let scale = unit * largest;
+                    let worst = x[from..].iter().zip(&y[from..]).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+                    println!("flat {flat}, {name} from {from}: worst {:.2e} of the static force", worst / scale);
+                    assert!(worst <= (bound + 1e-10) * scale, "{name}: {worst:e}");
+                }
+            }
         }
     }
 }

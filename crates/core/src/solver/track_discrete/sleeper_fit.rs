@@ -106,6 +106,11 @@ pub struct ForceFit {
 /// combination, and each node's weight is at most Δt·max P), plus the recursions' rounding
 /// (measured below 10⁻¹⁰ of it: the tests). A fit is accepted when ε ≤ [`SLEEPER_TOLERANCE`];
 /// otherwise the fast method takes the literal sums for the sleepers.
+///
+/// A bogie's kernels, over the sleepers both wheels' forces reach, hold sets of rows that one
+/// wheel's forces reach (its own: the one wheel's sleepers; the other's: those a bay count away):
+/// ε is taken over each set's rows as above, and the largest of them is the bound, so each wheel's
+/// part of a force is within ε times the static force under that wheel's largest force.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SleeperFits {
     /// H: the lags 0..=H are summed directly.
@@ -268,6 +273,7 @@ impl SleeperFits {
             count,
             row: &row,
             static_row: static_row(),
+            groups: vec![(0..kernels.positions * count).collect()],
         };
         SleeperFits::of(&set)
     }
@@ -277,7 +283,8 @@ impl SleeperFits {
         let mut why = String::new();
         for head in SLEEPER_HEADS {
             let fit = |k, name| {
-                ForceFit::new(k, sleepers.static_row, head).map_err(|e| format!("{name} after {head} lags: {e}"))
+                ForceFit::new(k, sleepers.static_row, head, &sleepers.groups)
+                    .map_err(|e| format!("{name} after {head} lags: {e}"))
             };
             match fit(sleepers.rail_seat, "rail seat").and_then(|r| Ok((r, fit(sleepers.ballast, "ballast")?))) {
                 Ok((rail_seat, ballast)) => {
@@ -293,19 +300,24 @@ impl SleeperFits {
     /// both wheels' forces reach) on these fits' poles and head: the kernels' bodies are the
     /// track's free response, whichever sleeper and force they are of, so the poles found for the
     /// one wheel's sleepers serve them, and only each row's amplitudes are fitted (least squares).
-    /// When that misses the tolerance, a fit of their own ([`SleeperFits::of`]).
+    /// When that misses the tolerance (the sleepers beyond the one wheel's take waves the track's
+    /// fit did not need), a fit of their own after the same head.
     pub(super) fn for_sleepers(&self, sleepers: &SleeperSet) -> Result<SleeperFits, String> {
         let refit = |fit: &ForceFit, k: &BackToFront, name: &str| {
-            fit.on_poles(k, sleepers.static_row).map_err(|e| format!("{name} on the track's poles: {e}"))
+            fit.on_poles(k, sleepers.static_row, &sleepers.groups)
+                .map_err(|e| format!("{name} on the track's poles: {e}"))
         };
-        let both = refit(&self.rail_seat, sleepers.rail_seat, "rail seat")
-            .and_then(|r| Ok((r, refit(&self.ballast, sleepers.ballast, "ballast")?)));
-        match both {
-            Ok((rail_seat, ballast)) => {
-                Ok(SleeperFits { head: self.head, rail_seat, ballast, heads: HeadTable::new(sleepers, self.head) })
-            }
-            Err(on_poles) => SleeperFits::of(sleepers).map_err(|own| format!("{on_poles}; {own}")),
-        }
+        let head = self.head;
+        let own = |k, name| {
+            ForceFit::new(k, sleepers.static_row, head, &sleepers.groups)
+                .map_err(|e| format!("{name} after {head} lags: {e}"))
+        };
+        let fit = |track: &ForceFit, k, name| {
+            refit(track, k, name).or_else(|a| own(k, name).map_err(|b| format!("{a}; {b}")))
+        };
+        let rail_seat = fit(&self.rail_seat, sleepers.rail_seat, "rail seat")?;
+        let ballast = fit(&self.ballast, sleepers.ballast, "ballast")?;
+        Ok(SleeperFits { head, rail_seat, ballast, heads: HeadTable::new(sleepers, head) })
     }
 }
 
@@ -322,6 +334,9 @@ pub(super) struct SleeperSet<'k> {
     /// The row of (position p, sleeper lo + r), if tabulated.
     pub(super) row: &'k dyn Fn(usize, usize) -> Option<usize>,
     pub(super) static_row: usize,
+    /// The sets of rows that one contact's forces reach (the one wheel: every row): the error
+    /// bound is each set's, the largest of them ([`SleeperFits`]).
+    pub(super) groups: Vec<Vec<usize>>,
 }
 
 /// The row of a force at the sleeper itself (position 0, the sleeper behind it): its sum is the
@@ -333,7 +348,7 @@ fn static_row() -> usize {
 impl ForceFit {
     /// Fits the bodies of every row of `kernel` (stored back to front); the error bound is taken
     /// relative to the sum of row `static_row`.
-    fn new(kernel: &BackToFront, static_row: usize, h: usize) -> Result<ForceFit, String> {
+    fn new(kernel: &BackToFront, static_row: usize, h: usize, groups: &[Vec<usize>]) -> Result<ForceFit, String> {
         let lags = kernel.lags;
         let rows: Vec<Vec<f64>> =
             kernel.samples.chunks_exact(lags).map(|r| r.iter().rev().copied().collect()).collect();
@@ -359,7 +374,7 @@ impl ForceFit {
                     continue;
                 }
             };
-            match ForceFit::with_poles(&bodies, &poles, norm, h) {
+            match ForceFit::with_poles(&bodies, &poles, norm, h, groups) {
                 Ok(fit) if fit.report.error_bound <= SLEEPER_TOLERANCE => return Ok(fit),
                 Ok(fit) => {
                     last = format!("{m} terms: error bound {:.2e} above {SLEEPER_TOLERANCE:e}", fit.report.error_bound)
@@ -373,7 +388,7 @@ impl ForceFit {
     /// The fit of another kernel's rows (stored back to front, of the same lags) on this fit's
     /// poles and head: each row's amplitudes by least squares; Err when the error bound (relative
     /// to the sum of row `static_row`) is above [`SLEEPER_TOLERANCE`].
-    fn on_poles(&self, kernel: &BackToFront, static_row: usize) -> Result<ForceFit, String> {
+    fn on_poles(&self, kernel: &BackToFront, static_row: usize, groups: &[Vec<usize>]) -> Result<ForceFit, String> {
         let (lags, h) = (kernel.lags, self.head);
         if lags != h + self.body + 1 {
             return Err(format!("{lags} lags against the fit's {}", h + self.body + 1));
@@ -385,7 +400,7 @@ impl ForceFit {
         if !(norm > 0.0 && norm.is_finite()) {
             return Err("the static force is not positive".into());
         }
-        let fit = ForceFit::with_poles(&bodies, &self.poles, norm, h)?;
+        let fit = ForceFit::with_poles(&bodies, &self.poles, norm, h, groups)?;
         if fit.report.error_bound > SLEEPER_TOLERANCE {
             return Err(format!("error bound {:.2e} above {SLEEPER_TOLERANCE:e}", fit.report.error_bound));
         }
@@ -393,19 +408,40 @@ impl ForceFit {
     }
 
     /// The amplitudes of `poles` in every body, and the error bound against the exact samples.
-    fn with_poles(bodies: &[&[f64]], poles: &[Complex64], norm: f64, head: usize) -> Result<ForceFit, String> {
+    /// The error bound is the largest over `groups` (sets of rows), each taken over its rows.
+    fn with_poles(
+        bodies: &[&[f64]],
+        poles: &[Complex64],
+        norm: f64,
+        head: usize,
+        groups: &[Vec<usize>],
+    ) -> Result<ForceFit, String> {
         let k = bodies[0].len();
-        let mut worst = vec![0.0_f64; k];
+        let mut worst = vec![vec![0.0_f64; k]; groups.len()];
+        let mut member: Vec<Vec<usize>> = vec![Vec::new(); bodies.len()];
+        for (g, rows) in groups.iter().enumerate() {
+            for &r in rows {
+                member[r].push(g);
+            }
+        }
         // Per row: the terms as (z, c), a real pole as a complex one with Im = 0.
         let mut amplitudes: Vec<Vec<(Complex64, Complex64)>> = Vec::with_capacity(bodies.len());
-        for (body, fit) in bodies.iter().zip(least_squares_many(bodies, poles)?) {
-            for ((w, f), y) in worst.iter_mut().zip(fit.eval(k)).zip(body.iter()) {
-                *w = w.max((f - y).abs());
+        for ((body, fit), member) in bodies.iter().zip(least_squares_many(bodies, poles)?).zip(&member) {
+            let errors: Vec<f64> = fit.eval(k).into_iter().zip(body.iter()).map(|(f, y)| (f - y).abs()).collect();
+            for &g in member {
+                for (w, e) in worst[g].iter_mut().zip(&errors) {
+                    *w = w.max(*e);
+                }
             }
             let real = fit.real.iter().map(|&(z, c)| (Complex64::new(z, 0.0), Complex64::new(c, 0.0)));
             amplitudes.push(real.chain(fit.pairs.iter().copied()).collect());
         }
-        let error_bound = worst.iter().sum::<f64>() / norm;
+        // The largest group's (a NaN kept, to be refused below).
+        let error_bound =
+            worst
+                .iter()
+                .map(|w| w.iter().sum::<f64>() / norm)
+                .fold(0.0_f64, |m, e| if e > m || e.is_nan() { e } else { m });
         if !error_bound.is_finite() {
             return Err("non-finite fit".into());
         }
