@@ -99,7 +99,10 @@ struct FitKey {
 /// A bogie's sleeper fits, shared by every plan of the same [`FitKey`] (a sweep's speeds): they
 /// follow from the kernels, so they take no part in comparing two bays.
 #[derive(Debug, Clone, Default)]
-struct SharedFits(OnceLock<Arc<std::result::Result<SleeperFits, String>>>);
+struct SharedFits(OnceLock<Fits>);
+
+/// A fit made, or why there is none.
+type Fits = Arc<std::result::Result<SleeperFits, String>>;
 
 impl PartialEq for SharedFits {
     fn eq(&self, _: &SharedFits) -> bool {
@@ -110,8 +113,8 @@ impl PartialEq for SharedFits {
 /// The bogie sleeper fits made lately in this process, by what their kernels were made for: the
 /// kernels do not depend on the speed, so a sweep's speeds on one track and bogie share one fit
 /// (about 3 s to make) instead of making it per speed. The last [`KEPT_FITS`] are kept.
-fn made_fits() -> &'static Mutex<Vec<(FitKey, Arc<std::result::Result<SleeperFits, String>>)>> {
-    static MADE: OnceLock<Mutex<Vec<(FitKey, Arc<std::result::Result<SleeperFits, String>>)>>> = OnceLock::new();
+fn made_fits() -> &'static Mutex<Vec<(FitKey, Fits)>> {
+    static MADE: OnceLock<Mutex<Vec<(FitKey, Fits)>>> = OnceLock::new();
     MADE.get_or_init(|| Mutex::new(Vec::new()))
 }
 
