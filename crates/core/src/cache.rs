@@ -20,7 +20,7 @@
 use crate::problem::{Method, Problem};
 use crate::solver::track_discrete::{self, at_offset_zero, SleeperKernels};
 use crate::solver::{LoadSet, PlanKey, SpeedPlan};
-use crate::track::{Track, TrackGreen};
+use crate::track::{Quadrature, Track, TrackGreen};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -50,6 +50,8 @@ pub struct SleepersKey {
     pub time_step_s: f64,
     /// T (s).
     pub green_horizon_s: f64,
+    /// The time quadrature they are tabulated for (the plan key's: a bogie's keep the product rule).
+    pub time_quadrature: Quadrature,
 }
 
 /// A key as the cache's maps hold it: the `Debug` text of a whole key value (see the module's
@@ -83,7 +85,8 @@ pub fn plan_key(problem: &Problem, method: &Method) -> Key {
 /// The key of this problem's sleeper kernels (any offset).
 pub fn sleepers_key(problem: &Problem, method: &Method) -> SleepersKey {
     let track = TrackKey { track: at_offset_zero(&problem.track), ..track_key(problem, method) };
-    SleepersKey { track, time_step_s: method.time_step_s, green_horizon_s: method.green_horizon_s }
+    let time_quadrature = PlanKey::for_run(problem, method).time_quadrature();
+    SleepersKey { track, time_step_s: method.time_step_s, green_horizon_s: method.green_horizon_s, time_quadrature }
 }
 
 /// A thread-safe cache of track plans and of their moving-contact Green's functions, the plans
@@ -160,7 +163,7 @@ impl GreenCache {
         let kernels = cell.get_or_init(|| {
             self.sleeper_builds.fetch_add(1, Ordering::Relaxed);
             Arc::new(
-                SleeperKernels::for_run(&key.track.track, method)
+                SleeperKernels::for_run_with(&key.track.track, method, key.time_quadrature)
                     .expect("a validated case's discrete track tabulates its sleeper kernels"),
             )
         });

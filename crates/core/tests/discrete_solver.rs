@@ -336,7 +336,11 @@ fn sleeper_kernels_for_another_track_or_time_step_are_refused() {
     let (problem, method) = resolve(&format!("{{{base}}}"));
     let (dt, horizon) = (method.time_step_s(), method.green_horizon_s());
     let (f_max, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
-    let kernels = Arc::new(SleeperKernels::new(problem.track(), dt, horizon, f_max, df, BAY_POSITIONS).unwrap());
+    // The default quadrature's (corrected): `SleeperKernels::for_run` of the case.
+    let kernels = Arc::new(SleeperKernels::for_run(problem.track(), &method).unwrap());
+    let product = Arc::new(SleeperKernels::new(problem.track(), dt, horizon, f_max, df, BAY_POSITIONS).unwrap());
+    assert_eq!(product.quadrature(), wheelflat_core::track::Quadrature::Product);
+    assert_eq!(kernels.quadrature(), wheelflat_core::track::Quadrature::Corrected);
     let plan = |json: &str| {
         let (p, m) = resolve(json);
         let green = wheelflat_core::TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
@@ -350,4 +354,9 @@ fn sleeper_kernels_for_another_track_or_time_step_are_refused() {
     };
     assert_eq!(field(format!(r#"{{{base}, "time_step_s": 5e-5}}"#)), "time_step_s, green_horizon_s");
     assert_eq!(field(format!(r#"{{{base}, "pad_stiffness_n_m2": 5e8}}"#)), "track");
+    // Kernels tabulated for the other quadrature: refused, naming it.
+    assert_eq!(field(format!(r#"{{{base}, "time_quadrature": "product"}}"#)), "time_quadrature");
+    let (p, m) = resolve(&format!(r#"{{{base}, "time_quadrature": "product"}}"#));
+    let green = wheelflat_core::TrackGreen::new(p.track(), m.green_max_frequency_hz(), m.green_frequency_step_hz());
+    assert!(wheelflat_core::SpeedPlan::from_parts(&green, Some(product), &p, &m).is_ok());
 }

@@ -70,9 +70,10 @@ impl PlanKey {
             green_max_frequency_hz: method.green_max_frequency_hz,
             green_frequency_step_hz: method.green_frequency_step_hz,
             time_quadrature: match track_discrete::sleepers(&problem.track) {
-                // The kernels over a bay are tabulated by FFT and summed by the product rule
-                // whatever the setting.
-                Some(_) => Quadrature::Product,
+                // A bogie's kernels over a bay keep the product rule (its loop on sleepers has no
+                // interpolation correction); one wheel's are tabulated for the setting.
+                Some(_) if problem.bogie.is_some() => Quadrature::Product,
+                Some(_) => method.time_quadrature,
                 // A bogie's cross kernels are sampled, and its loop has no interpolation
                 // correction: the product rule throughout, whatever the setting.
                 None if problem.bogie.is_some() => Quadrature::Product,
@@ -287,9 +288,10 @@ impl SpeedPlan {
         let (v, dt, horizon) = (problem.speed_m_s, method.time_step_s, method.green_horizon_s);
         if track_discrete::sleepers(&problem.track).is_some() {
             let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+            let q = PlanKey::for_run(problem, method).time_quadrature;
             let sleepers = match sleepers {
                 Some(s) => s,
-                None => std::sync::Arc::new(track_discrete::SleeperKernels::for_run(&problem.track, method)?),
+                None => std::sync::Arc::new(track_discrete::SleeperKernels::for_run_with(&problem.track, method, q)?),
             };
             if !sleepers.is_for(dt, horizon) {
                 return Err(Error::invalid(
@@ -298,7 +300,8 @@ impl SpeedPlan {
                     "the sleeper kernels given are for another time step or horizon",
                 ));
             }
-            let discrete = track_discrete::DiscretePlan::with_sleepers(&problem.track, v, f_max, df, sleepers)?;
+            let discrete =
+                track_discrete::DiscretePlan::with_sleepers_for(q, &problem.track, v, (f_max, df), sleepers)?;
             if let Some(b) = problem.bogie {
                 let a = b.bogie.axle_spacing_m;
                 let bay = track_discrete::BogieBay::new(&problem.track, &discrete, horizon, (f_max, df), a)?;
@@ -347,7 +350,7 @@ impl SpeedPlan {
             green_horizon_s: sleepers.horizon_s(),
             green_max_frequency_hz,
             green_frequency_step_hz,
-            time_quadrature: Quadrature::Product,
+            time_quadrature: discrete.time_quadrature,
             track: *sleepers.track(),
             axle_spacing_m: None,
         };

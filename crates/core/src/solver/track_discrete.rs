@@ -162,6 +162,10 @@ pub struct DiscretePlan {
     pub moment: BayKernel,
     /// The sleepers' rail-seat and ballast forces (the track's part: shared by every speed).
     pub sleepers: Arc<SleeperKernels>,
+    /// What the displacement and moment kernels are tabulated for, as the sleepers' force kernels
+    /// ([`DiscreteTrack::with_quadrature`]): their samples (the product rule) or the samples whose
+    /// product rule gives the exact taps (corrected).
+    pub time_quadrature: Quadrature,
 }
 
 impl DiscretePlan {
@@ -185,6 +189,8 @@ impl DiscretePlan {
 
     /// As [`DiscretePlan::new`], around sleeper kernels already tabulated for this track, Δt,
     /// horizon and frequency grid (at their positions per bay); refused when they are for another.
+    /// The kernels over a bay are the product rule's samples: [`DiscretePlan::with_sleepers_for`]
+    /// tabulates them for either quadrature.
     pub fn with_sleepers(
         track: &Track,
         speed_m_s: f64,
@@ -192,9 +198,31 @@ impl DiscretePlan {
         frequency_step_hz: f64,
         sleepers: Arc<SleeperKernels>,
     ) -> Result<DiscretePlan> {
+        let grid = (max_frequency_hz, frequency_step_hz);
+        DiscretePlan::with_sleepers_for(Quadrature::Product, track, speed_m_s, grid, sleepers)
+    }
+
+    /// As [`DiscretePlan::with_sleepers`], the displacement and moment kernels over a bay tabulated
+    /// for `quadrature` on the grid (f_max, df): with [`Quadrature::Corrected`] the samples whose
+    /// product rule gives their exact taps ([`DiscreteTrack::with_quadrature`]), so that every sum
+    /// over them (the literal and fast methods', a bogie's own kernels) takes the exact taps.
+    pub fn with_sleepers_for(
+        quadrature: Quadrature,
+        track: &Track,
+        speed_m_s: f64,
+        (max_frequency_hz, frequency_step_hz): (f64, f64),
+        sleepers: Arc<SleeperKernels>,
+    ) -> Result<DiscretePlan> {
         let Some(s) = self::sleepers(track) else {
             return Err(Error::invalid("support", "\"continuous\"", "a discrete track's plan needs sleepers"));
         };
+        if sleepers.quadrature != quadrature {
+            return Err(Error::invalid(
+                "time_quadrature",
+                format!("\"{}\"", quadrature.name()),
+                format!("the sleeper kernels given are for \"{}\"", sleepers.quadrature.name()),
+            ));
+        }
         let (dt_s, horizon_s, positions) = (sleepers.dt_s, sleepers.horizon_s, sleepers.positions);
         if sleepers.track != at_offset_zero(track) || sleepers.grid_hz != (max_frequency_hz, frequency_step_hz) {
             return Err(Error::invalid(
@@ -205,7 +233,7 @@ impl DiscretePlan {
         }
         let d = s.sleeper_spacing_m;
         // The offset does not matter for the kernels: tabulate from a sleeper at 0.
-        let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        let discrete = DiscreteTrack::new(*track, d, 0.0)?.with_quadrature(quadrature);
         let frequency_step_hz = frequency_step_hz / FREQUENCY_REFINEMENT;
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::EdgeCorrected };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
@@ -216,7 +244,8 @@ impl DiscretePlan {
             let lags = t.samples[0].len();
             BayKernel::new(positions, lags, t.samples.concat())
         });
-        Ok(DiscretePlan { sleeper_spacing_m: d, speed_m_s, dt_s, displacement, moment, sleepers })
+        let time_quadrature = quadrature;
+        Ok(DiscretePlan { sleeper_spacing_m: d, speed_m_s, dt_s, displacement, moment, sleepers, time_quadrature })
     }
 
     /// The displacement kernel above a sleeper (row 0), as a [`MovingGreen`].
@@ -275,8 +304,8 @@ impl TrackModel for DiscretePlan {
         let vehicle = GreenSum::new(&problem.vehicle, dt);
         let on_sleepers = OnSleepers { plan: self, placement, method: method.solver };
         let loads = Asked { loads: &on_sleepers, asked };
-        // The kernels over a bay keep the product rule; the force's interpolation is corrected
-        // as on the continuous foundation (`Quadrature::Corrected`).
+        // With `Quadrature::Corrected` the kernels over a bay and the sleepers' are tabulated for
+        // their exact taps (`DiscreteTrack::with_quadrature`), and the force's interpolation is corrected as on the continuous foundation.
         let corrected = method.time_quadrature == Quadrature::Corrected;
         match method.solver {
             SolverMethod::Literal => {
@@ -760,6 +789,9 @@ pub struct SleeperKernels {
     dt_s: f64,
     horizon_s: f64,
     grid_hz: (f64, f64),
+    /// The time quadrature they are tabulated for ([`DiscreteTrack::with_quadrature`]); the
+    /// plans around them are tabulated for the same ([`DiscretePlan::with_sleepers_for`]).
+    quadrature: Quadrature,
     /// The fast method's fits of the kernels' bodies, made on first use.
     fits: LazyFits,
 }
@@ -776,11 +808,26 @@ impl SleeperKernels {
         frequency_step_hz: f64,
         positions: usize,
     ) -> Result<SleeperKernels> {
+        let grid = (max_frequency_hz, frequency_step_hz);
+        SleeperKernels::with_quadrature(Quadrature::Product, track, dt_s, horizon_s, grid, positions)
+    }
+
+    /// As [`SleeperKernels::new`] for the time quadrature `quadrature` on the grid (f_max, df):
+    /// with [`Quadrature::Corrected`] the samples whose product rule gives the exact taps
+    /// ([`DiscreteTrack::with_quadrature`]); [`Quadrature::Product`] is [`SleeperKernels::new`].
+    pub fn with_quadrature(
+        quadrature: Quadrature,
+        track: &Track,
+        dt_s: f64,
+        horizon_s: f64,
+        (max_frequency_hz, frequency_step_hz): (f64, f64),
+        positions: usize,
+    ) -> Result<SleeperKernels> {
         let Some(s) = sleepers(track) else {
             return Err(Error::invalid("support", "\"continuous\"", "a discrete track's kernels need sleepers"));
         };
         let d = s.sleeper_spacing_m;
-        let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        let discrete = DiscreteTrack::new(*track, d, 0.0)?.with_quadrature(quadrature);
         let grid = FrequencyGrid { max_frequency_hz, frequency_step_hz, rule: FrequencyRule::Trapezoid };
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
         let sleepers: Vec<i64> = TABULATED_SLEEPERS.collect();
@@ -795,18 +842,26 @@ impl SleeperKernels {
             dt_s,
             horizon_s,
             grid_hz: (max_frequency_hz, frequency_step_hz),
+            quadrature,
             fits: LazyFits::default(),
         })
     }
 }
 
 impl SleeperKernels {
-    /// The kernels a run on `track` by `method` uses: at [`BAY_POSITIONS`], for its Δt, horizon
-    /// and frequency grid (errors as [`SleeperKernels::new`]).
+    /// The kernels a run of one wheel on `track` by `method` uses: at [`BAY_POSITIONS`], for its
+    /// Δt, horizon, frequency grid and time quadrature (errors as [`SleeperKernels::new`]). A
+    /// bogie's keep the product rule: [`SleeperKernels::for_run_with`].
     pub fn for_run(track: &Track, method: &Method) -> Result<SleeperKernels> {
+        SleeperKernels::for_run_with(track, method, method.time_quadrature)
+    }
+
+    /// As [`SleeperKernels::for_run`], for the time quadrature `quadrature` (the plan key's,
+    /// [`crate::solver::PlanKey::time_quadrature`]).
+    pub fn for_run_with(track: &Track, method: &Method, quadrature: Quadrature) -> Result<SleeperKernels> {
         let (dt, horizon) = (method.time_step_s, method.green_horizon_s);
-        let (f_max, df) = (method.green_max_frequency_hz, method.green_frequency_step_hz);
-        SleeperKernels::new(track, dt, horizon, f_max, df, BAY_POSITIONS)
+        let grid = (method.green_max_frequency_hz, method.green_frequency_step_hz);
+        SleeperKernels::with_quadrature(quadrature, track, dt, horizon, grid, BAY_POSITIONS)
     }
 
     /// The fast method's fits of the kernels' bodies (made on first use, then kept), or why there
@@ -838,6 +893,11 @@ impl SleeperKernels {
     /// The frequency grid (f_max, df) (Hz).
     pub fn frequency_grid_hz(&self) -> (f64, f64) {
         self.grid_hz
+    }
+
+    /// The time quadrature they were tabulated for.
+    pub fn quadrature(&self) -> Quadrature {
+        self.quadrature
     }
 }
 

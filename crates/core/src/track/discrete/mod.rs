@@ -129,7 +129,7 @@ mod tabulation;
 #[cfg(test)]
 mod tests;
 
-use super::{Rail, Sleepers, Support, Track};
+use super::{Quadrature, Rail, Sleepers, Support, Track};
 use crate::{Error, Result};
 use floquet::Bays;
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
@@ -151,6 +151,9 @@ pub struct DiscreteTrack {
     track: Track,
     sleeper_spacing_m: f64,
     sleeper_offset_m: f64,
+    /// What the tabulated kernels hold: their samples ([`Quadrature::Product`], the default) or
+    /// the samples whose product rule gives the exact taps ([`Quadrature::Corrected`]).
+    quadrature: Quadrature,
 }
 
 /// The response of the periodic track to a unit harmonic force at one position and one frequency:
@@ -203,7 +206,34 @@ impl DiscreteTrack {
             ));
         }
         let support = Support::Discrete(Sleepers { sleeper_spacing_m, sleeper_offset_m });
-        Ok(DiscreteTrack { track: Track { support, ..track }, sleeper_spacing_m, sleeper_offset_m })
+        let quadrature = Quadrature::Product;
+        Ok(DiscreteTrack { track: Track { support, ..track }, sleeper_spacing_m, sleeper_offset_m, quadrature })
+    }
+
+    /// The same track whose tabulated kernels ([`DiscreteTrack::moving_green`] and the rest, and
+    /// [`DiscreteTrack::sleeper_force_green`]) are made for `quadrature`: with
+    /// [`Quadrature::Product`] (the default) they are the kernels' samples h(kΔt), with
+    /// [`Quadrature::Corrected`] the samples K_k whose product rule Δt(K_{k−1} + 4K_k + K_{k+1})/6
+    /// is the exact tap a_k = ∫ h(s)·Λ(s/Δt − k) ds of the band-limited kernel against the force's
+    /// hat Λ (and Δt(2K_0 + K_1)/6 its half hat at lag 0): each frequency of the transform is
+    /// weighted by [`hat_weight`], so every sum that takes the product rule of the samples takes
+    /// the exact taps, unchanged.
+    pub fn with_quadrature(self, quadrature: Quadrature) -> DiscreteTrack {
+        DiscreteTrack { quadrature, ..self }
+    }
+
+    /// The quadrature its kernels are tabulated for ([`DiscreteTrack::with_quadrature`]).
+    pub fn quadrature(&self) -> Quadrature {
+        self.quadrature
+    }
+
+    /// The weight of angular frequency `omega` in the tabulation at step `dt_s`: 1 for the
+    /// product rule, [`hat_weight`] of ωΔt for the corrected quadrature.
+    pub(super) fn tap_weight(&self, omega: f64, dt_s: f64) -> f64 {
+        match self.quadrature {
+            Quadrature::Product => 1.0,
+            Quadrature::Corrected => hat_weight(omega * dt_s),
+        }
     }
 
     /// The same track with the rail `rail` (the default is `track`'s).
@@ -413,4 +443,25 @@ pub enum FrequencyRule {
     /// (Fresnel integrals), with A∓ taken from the receptance at f_e ∓ ε. What is left is the
     /// trapezoidal rule's error on a function with a √|f − f_e| cusp: O(df^(3/2)) instead of O(df^(1/2)).
     EdgeCorrected,
+}
+
+/// The weight W(θ), θ = ωΔt, that turns a kernel's transform into samples whose product rule gives
+/// its exact taps: the hat's transform over the product rule's, W = sinc²(θ/2)·3/(2 + cos θ) =
+/// 6(1 − cos θ)/(θ²(2 + cos θ)).
+///
+/// Why: a frequency's carrier e^{iωs} has the exact tap Δt·sinc²(θ/2)·e^{iθk} against the hat
+/// at lag k, and the product rule of its samples Δt·(2 + cos θ)/3·e^{iθk}; so samples weighted by
+/// W give the exact taps at every lag k ≥ 1. At lag 0 the product rule's half hat Δt(2K_0 + K_1)/6
+/// is half its full hat of a kernel even in s, and the causal form is (twice the even part), so it
+/// is the half hat's exact tap of the causal kernel. The moving contact's kernel also changes
+/// with s through the receiver's position ξ + V·s, which W leaves out: the error is the Doppler
+/// shift's, of order (V/c)·θ² on the waves of phase speed c (c ≥ 10²·V at the band's top).
+/// W rises from 1 (1 + θ²/12 + θ⁴/360 near 0, summed so below θ = 10⁻²) to 12/π² ≈ 1.22 at the
+/// Nyquist frequency θ = π.
+pub fn hat_weight(theta: f64) -> f64 {
+    if theta.abs() < 1e-2 {
+        let t2 = theta * theta;
+        return 1.0 + t2 / 12.0 + t2 * t2 / 360.0;
+    }
+    6.0 * (1.0 - theta.cos()) / (theta * theta * (2.0 + theta.cos()))
 }

@@ -8,6 +8,7 @@ use super::rail::FreeRail;
 use super::{
     check_grid, BayMovingGreen, ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule, SleeperForceGreen,
 };
+use crate::track::Quadrature;
 use crate::Result;
 use num_complex::Complex64;
 
@@ -222,10 +223,14 @@ impl DiscreteTrack {
             let components: Vec<(usize, f64)> = quantities.iter().map(|&q| bays.component(q)).collect();
             let two_w = 2.0 * weight(m);
             let carriers = [(1.0, count), (-1.0, mirror_count)];
+            let corrected = self.quadrature == Quadrature::Corrected;
             match bays.rail.waves().filter(|_| route == Route::Waves) {
                 Some(waves) => {
-                    // Each wave's ratio from lag to lag, e^{k_w·Δx/d ± iωΔt}, and its fourth power.
-                    let ratios: Vec<(f64, usize, [Complex64; 4], [Complex64; 4])> = carriers
+                    // Each wave's ratio from lag to lag, e^{k_w·Δx/d ± iωΔt}, and its fourth power;
+                    // for the corrected quadrature each wave's weight W(x) of its exponent and its
+                    // lag 0's extra, L(x) − W(x) ([`wave_tap_weights`]).
+                    type Ratio = (f64, usize, [Complex64; 4], [Complex64; 4], Option<[(Complex64, Complex64); 4]>);
+                    let ratios: Vec<Ratio> = carriers
                         .iter()
                         .filter(|c| c.1 > 0)
                         .map(|&(sign, lags)| {
@@ -235,6 +240,7 @@ impl DiscreteTrack {
                                 lags,
                                 std::array::from_fn(|w| e(w).exp()),
                                 std::array::from_fn(|w| (e(w) * 4.0).exp()),
+                                corrected.then(|| std::array::from_fn(|w| wave_tap_weights(e(w)))),
                             )
                         })
                         .collect();
@@ -249,12 +255,22 @@ impl DiscreteTrack {
                             |range, amplitudes| {
                                 for (rows, &(component, scale)) in samples.iter_mut().zip(&components) {
                                     let parts = waves.parts(component, scale, &amplitudes);
-                                    for (sign, lags, z, z4) in &ratios {
+                                    for (sign, lags, z, z4, hats) in &ratios {
                                         let end = range.end.min(*lags);
                                         if range.start < end {
                                             let phase =
                                                 Complex64::from_polar(two_w, sign * omega * dt_s * range.start as f64);
-                                            add_waves(&mut rows[p][range.start..end], parts.map(|p| p * phase), z, z4);
+                                            let x = parts.map(|p| p * phase);
+                                            let Some(hats) = hats else {
+                                                add_waves(&mut rows[p][range.start..end], x, z, z4);
+                                                continue;
+                                            };
+                                            let weighted = std::array::from_fn(|w| x[w] * hats[w].0);
+                                            add_waves(&mut rows[p][range.start..end], weighted, z, z4);
+                                            if range.start == 0 {
+                                                // Lag 0's half hat.
+                                                rows[p][0] += (0..4).map(|w| (x[w] * hats[w].1).re).sum::<f64>();
+                                            }
                                         }
                                     }
                                 }
@@ -263,6 +279,9 @@ impl DiscreteTrack {
                     }
                 }
                 None => {
+                    // The carrier's weight only (the receiver's motion left out: these are the
+                    // frequencies near 0 and a Timoshenko rail's cut-off, whose waves are slow).
+                    let two_w = two_w * self.tap_weight(omega, dt_s);
                     for (p, &xi) in load_positions_m.iter().enumerate() {
                         let response = bays.load(xi);
                         for (rows, &quantity) in samples.iter_mut().zip(quantities) {
@@ -314,7 +333,8 @@ impl DiscreteTrack {
                         Some(w) => std::array::from_fn(|i| (w.exponents[i] * delta).exp()),
                         None => [Complex64::new(0.0, 0.0); 4],
                     };
-                    let c = 2.0 * scale * offset.sqrt();
+                    // The corrected quadrature's weight at the edge (it varies slowly across it).
+                    let c = 2.0 * scale * offset.sqrt() * self.tap_weight(two_pi * edge, dt_s);
                     for (p, &xi) in load_positions_m.iter().enumerate() {
                         let response = bays.load(xi);
                         for (rows, &quantity) in samples.iter_mut().zip(quantities) {
@@ -451,8 +471,9 @@ impl DiscreteTrack {
         for first in (0..=m_max).step_by(BLOCK) {
             let block = first..=(first + BLOCK - 1).min(m_max);
             for (b, m) in block.clone().enumerate() {
-                let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df;
                 let omega = 2.0 * std::f64::consts::PI * m as f64 * df;
+                // The corrected quadrature's weight: exact for these fixed receivers.
+                let weight = if m == 0 || m == m_max { 0.5 } else { 1.0 } * df * self.tap_weight(omega, dt_s);
                 // Restarted from the exact phase every 64 lags.
                 let step = Complex64::from_polar(1.0, sign * omega * dt_s);
                 let mut phase = Complex64::new(0.0, 0.0);
@@ -489,4 +510,26 @@ impl DiscreteTrack {
             ballast,
         })
     }
+}
+
+/// The corrected quadrature's weights of a wave e^{x·k} along the lags k (x = k_w·VΔt/d ± iωΔt,
+/// its ratio's exponent): (W(x), L(x) − W(x)). Samples c·W·e^{xk} have the product rule
+/// Δt(K_{k−1} + 4K_k + K_{k+1})/6 = the exact tap Δt·c·e^{xk}·2(cosh x − 1)/x² at every lag k ≥ 1
+/// inside the wave's stretch, W = 2(cosh x − 1)/x²·3/(2 + cosh x); at lag 0, K_0 = c·L with
+/// L = 3(eˣ − 1 − x)/x² − W·eˣ/2 makes Δt(2K_0 + K_1)/6 the half hat's exact tap
+/// Δt·c·(eˣ − 1 − x)/x². For x = iθ, W is [`super::hat_weight`]. Near x = 0 (|x| < 10⁻²) by their
+/// series, W = 1 − x²/12 + x⁴/360 and (eˣ − 1 − x)/x² = 1/2 + x/6 + x²/24 + x³/120 + x⁴/720
+/// (truncated below 10⁻¹³); L − W is O(x³).
+fn wave_tap_weights(x: Complex64) -> (Complex64, Complex64) {
+    let one = Complex64::new(1.0, 0.0);
+    let (w, half) = if x.norm() < 1e-2 {
+        let x2 = x * x;
+        (one - x2 / 12.0 + x2 * x2 / 360.0, one * 0.5 + x / 6.0 + x2 / 24.0 + x2 * x / 120.0 + x2 * x2 / 720.0)
+    } else {
+        let (c, e) = (x.cosh(), x.exp());
+        let x2 = x * x;
+        (2.0 * (c - one) / x2 * 3.0 / (c + 2.0), (e - one - x) / x2)
+    };
+    let lag0 = 3.0 * half - w * x.exp() * 0.5;
+    (w, lag0 - w)
 }
