@@ -128,3 +128,61 @@ fn the_corrected_taps_fit_with_as_few_terms_as_the_product_rules() {
         }
     }
 }
+
+/// The peaks a run on sleepers reports: the force, the bending moment and the sleepers' largest
+/// rail-seat and ballast forces.
+fn sleeper_peaks(s: &Summary) -> [(&'static str, f64); 4] {
+    [
+        ("peak_force_n", s.peak_force_n),
+        ("peak_bending_moment_nm", s.peak_bending_moment_nm),
+        ("peak_rail_seat_force_n", s.peak_rail_seat_force_n),
+        ("peak_ballast_force_n", s.peak_ballast_force_n),
+    ]
+}
+
+/// The refinement study on discrete sleepers (Euler and Timoshenko rails, 10, 25 and 40 m/s, the
+/// paper flat, one passage): the defaults (the corrected quadrature's exact taps of the bay's and
+/// the sleepers' kernels, Δt = 40 µs, f_max = 10 kHz) against the reference Δt = 20 µs at
+/// f_max = 25 kHz (the sleepers' kernels are sampled, so Δt ≤ 1/(2 f_max); 25 kHz is about the
+/// highest the default 0.6 m bay allows the Euler rail), whose own refinement to 10 µs moves every
+/// peak by at most 0.04% (measured, docs/numerics.md: too slow to run here).
+///
+/// Measured against 10 µs at 25 kHz: within 0.1% but for the Euler rail's rail-seat force at
+/// 40 m/s (−0.15%; −0.14% against this reference) and the Timoshenko rail's bending moment at
+/// 40 m/s (−0.14%; −0.09%), the frequency cut's residual, which the sleepers' kernels do not
+/// extrapolate yet: those two are asserted within 0.2%, so that the test holds them where they are.
+#[test]
+fn on_sleepers_the_defaults_are_within_a_thousandth_but_two_peaks_at_40_m_s() {
+    let run = |speed: f64, rail: &str, extra: &str| {
+        let s = summary(&format!(
+            r#"{{"speed_m_s": {speed}, "flat_passages": 1, "rail_model": "{rail}", "support": "discrete"{extra}}}"#
+        ));
+        sleeper_peaks(&s)
+    };
+    let reference = r#", "time_step_s": 2e-5, "green_max_frequency_hz": 25000"#;
+    for rail in ["euler", "timoshenko"] {
+        for speed in [10.0, 25.0, 40.0] {
+            let converged = run(speed, rail, reference);
+            // The literal method is the fast one to 10⁻⁶ on sleepers (`discrete_solver.rs`): once.
+            let methods: &[&str] = if speed == 40.0 && rail == "euler" { &["fast", "literal"] } else { &["fast"] };
+            for method in methods {
+                let default = run(speed, rail, &format!(r#", "solver_method": "{method}""#));
+                for ((name, got), (_, want)) in default.iter().zip(converged) {
+                    let error = got / want - 1.0;
+                    println!("{rail} {speed} m/s {method}: {name} {:+.4}%", 100.0 * error);
+                    let known = speed == 40.0
+                        && matches!(
+                            (rail, *name),
+                            ("euler", "peak_rail_seat_force_n") | ("timoshenko", "peak_bending_moment_nm")
+                        );
+                    let tolerance = if known { 2e-3 } else { 1e-3 };
+                    assert!(
+                        error.abs() < tolerance,
+                        "{rail} {speed} m/s {method}: {name} off by {:+.4}%",
+                        100.0 * error
+                    );
+                }
+            }
+        }
+    }
+}

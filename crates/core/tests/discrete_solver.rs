@@ -65,9 +65,11 @@ fn plan(problem: &Problem, method: &Method) -> SpeedPlan {
 /// Every row of the independent FE solver's `discrete.csv` (Euler, d = 0.6 m, 5-40 m/s, offsets 0
 /// and 0.3 m) and the discrete rows of `timoshenko.csv` (15, 25, 35 m/s, offset 0): the peak contact
 /// force within 3%, the bending moment and the sleepers' rail-seat and ballast forces within 5%, as
-/// the issue asks; asserted at about ten times the measured worst: 0.136% (force, 25 m/s), 0.300%
-/// (moment, 15 m/s), 0.407% (rail seat, 40 m/s), 0.112% (ballast, 40 m/s). The rows of one speed and
-/// rail share one plan (it does not depend on the offset).
+/// the issue asks; asserted at several times the measured worst, with the corrected quadrature's
+/// exact taps: 0.372% (force, 30 m/s), 0.626% (moment, 40 m/s), 0.362% (rail seat, 15 m/s), 0.091%
+/// (ballast, 40 m/s); the product rule's were 0.136%, 0.300%, 0.407% and 0.112% (the reference is
+/// a finite-element solver at 40 µs, with its own errors). The rows of one speed and rail share one
+/// plan (it does not depend on the offset).
 #[test]
 fn every_discrete_row_of_the_references() {
     type Field = (&'static str, fn(&Summary) -> f64, f64);
@@ -224,7 +226,8 @@ fn the_interpolation_across_the_bay_converges() {
             let t = problem.track();
             let (v, dt, h) = (problem.speed_m_s(), method.time_step_s(), method.green_horizon_s());
             let (f, df) = (method.green_max_frequency_hz(), method.green_frequency_step_hz());
-            let plan = SpeedPlan::on_sleepers(DiscretePlan::new(t, v, dt, h, f, df, positions).unwrap());
+            let q = method.time_quadrature();
+            let plan = SpeedPlan::on_sleepers(DiscretePlan::new_for(q, t, v, dt, h, (f, df), positions).unwrap());
             solve_planned(&problem, &method, &plan).unwrap().summary.peak_force_n
         })
         .collect();

@@ -183,14 +183,29 @@ impl DiscretePlan {
         frequency_step_hz: f64,
         positions: usize,
     ) -> Result<DiscretePlan> {
-        let sleepers = SleeperKernels::new(track, dt_s, horizon_s, max_frequency_hz, frequency_step_hz, positions)?;
-        DiscretePlan::with_sleepers(track, speed_m_s, max_frequency_hz, frequency_step_hz, Arc::new(sleepers))
+        let grid = (max_frequency_hz, frequency_step_hz);
+        DiscretePlan::new_for(Quadrature::Product, track, speed_m_s, dt_s, horizon_s, grid, positions)
+    }
+
+    /// As [`DiscretePlan::new`], every kernel tabulated for `quadrature` on the grid (f_max, df)
+    /// ([`DiscretePlan::with_sleepers_for`]): [`Quadrature::Product`] is [`DiscretePlan::new`].
+    pub fn new_for(
+        quadrature: Quadrature,
+        track: &Track,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        grid: (f64, f64),
+        positions: usize,
+    ) -> Result<DiscretePlan> {
+        let sleepers = SleeperKernels::with_quadrature(quadrature, track, dt_s, horizon_s, grid, positions)?;
+        DiscretePlan::with_sleepers_for(quadrature, track, speed_m_s, grid, Arc::new(sleepers))
     }
 
     /// As [`DiscretePlan::new`], around sleeper kernels already tabulated for this track, Δt,
     /// horizon and frequency grid (at their positions per bay); refused when they are for another.
-    /// The kernels over a bay are the product rule's samples: [`DiscretePlan::with_sleepers_for`]
-    /// tabulates them for either quadrature.
+    /// The kernels over a bay are tabulated for the sleeper kernels' quadrature
+    /// ([`SleeperKernels::quadrature`], [`DiscretePlan::with_sleepers_for`]).
     pub fn with_sleepers(
         track: &Track,
         speed_m_s: f64,
@@ -199,13 +214,14 @@ impl DiscretePlan {
         sleepers: Arc<SleeperKernels>,
     ) -> Result<DiscretePlan> {
         let grid = (max_frequency_hz, frequency_step_hz);
-        DiscretePlan::with_sleepers_for(Quadrature::Product, track, speed_m_s, grid, sleepers)
+        DiscretePlan::with_sleepers_for(sleepers.quadrature, track, speed_m_s, grid, sleepers)
     }
 
     /// As [`DiscretePlan::with_sleepers`], the displacement and moment kernels over a bay tabulated
     /// for `quadrature` on the grid (f_max, df): with [`Quadrature::Corrected`] the samples whose
     /// product rule gives their exact taps ([`DiscreteTrack::with_quadrature`]), so that every sum
     /// over them (the literal and fast methods', a bogie's own kernels) takes the exact taps.
+    /// Refused (naming `time_quadrature`) when the sleeper kernels are for the other quadrature.
     pub fn with_sleepers_for(
         quadrature: Quadrature,
         track: &Track,
