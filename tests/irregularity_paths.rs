@@ -14,7 +14,8 @@ use wheelflat_sweep::table::read_parquet;
 /// both methods: every run is ok, the methods agree within 1e-4 in P1, P2 and the largest force,
 /// and P1 is 157.9 kN on the continuous Euler track, 155.9 kN on sleepers (the weld 0.2 m past a
 /// sleeper), 148.8 kN on the Timoshenko rail (shear lowers the rail's local stiffness) and
-/// 157.5 kN under the bogie's leading wheel (its trailing wheel 3 m behind), 155.7 kN under the
+/// 157.2 kN under the bogie's leading wheel (its trailing wheel 3 m behind; 157.5 kN by the product
+/// rule the bogie ran by before engine 0.4.0's corrected quadrature reached it), 155.7 kN under the
 /// bogie on sleepers, each within 1.7 ms of the wheel reaching the weld.
 #[test]
 fn every_track_and_vehicle_model_takes_a_weld_on_a_rough_rail_by_both_methods() {
@@ -41,7 +42,7 @@ fn every_track_and_vehicle_model_takes_a_weld_on_a_rough_rail_by_both_methods() 
             assert!(rel(v[r], v[r + 5]) < 1e-4, "{field}, model {r}: fast {} literal {}", v[r], v[r + 5]);
         }
     }
-    for (r, want) in [157.87e3, 155.88e3, 148.84e3, 157.54e3, 155.68e3].into_iter().enumerate() {
+    for (r, want) in [157.87e3, 155.88e3, 148.84e3, 157.17e3, 155.68e3].into_iter().enumerate() {
         assert!((p1[r] - want).abs() < 200.0, "model {r}: P1 = {}", p1[r]);
         let after = p1_t[r] - 5.0 / 30.0;
         assert!(after > 0.0 && after < 1.7e-3, "model {r}: {after}");

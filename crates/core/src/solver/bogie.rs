@@ -10,6 +10,12 @@
 //! vehicle is stepped exactly ([`MultiStepper`]), and the two contact equations are solved
 //! together at every step ([`super::solve_contacts`]): implicitly, as the one contact is.
 //!
+//! The time quadrature is the run's ([`Quadrature`]): by the product rule every kernel is sampled;
+//! with the corrected quadrature (the default) every kernel's taps are exact (the own kernel the one
+//! wheel's, the cross kernels and the loads at the other wheel by
+//! [`TrackGreen::moving_at_offset_with`]) and the force's interpolation is corrected as for one
+//! wheel ([`run`]).
+//!
 //! The run starts from the static equilibrium under both wheels: every convolution runs on the
 //! forces' deviation from P0, the rail's steady deflection under both loads (the sum of the taps
 //! times P0) and the static Hertz deflection (P0/C_H)^(2/3) added back, so each wheel carries P0
@@ -507,7 +513,9 @@ fn run_with<T: SpanSide<At = RailAt>, R: BogieRail, const N: usize>(
         if !force.iter().all(|p| p.is_finite() && *p < bound) {
             return Err(Error::Diverged { time_s: t, what: format!("contact forces {force:?} N") });
         }
-        let mut z = [0.0; 5];
+        // Every degree of freedom's displacement (the bogie's: the two wheels, the frame's bounce
+        // and pitch, the body), the wheels' corrected when `corrected`.
+        let mut z = [0.0; bogie_dof::BODY + 1];
         z.copy_from_slice(if span.is_some() { vehicle.advance_span(&force) } else { vehicle.advance(&force) });
         if corrected {
             for (zi, correction) in z.iter_mut().zip(&mut wheel_correction) {
