@@ -663,14 +663,7 @@ impl TrackGreen {
     /// (x = V·s + offset < 0): e^((−λV + iω)Δt), the load's form with the wave number's sign
     /// turned, and z^ANCHOR when the sums restart (`anchored`).
     fn steps_behind(&self, speed_m_s: f64, dt_s: f64, count: usize, anchored: bool) -> Steps {
-        let e = |i: usize| (-self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s;
-        Steps {
-            z: (0..count).map(|i| e(i).exp()).collect(),
-            x: (0..count).map(e).collect(),
-            anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
-            hats: std::cell::OnceCell::new(),
-            ends: std::cell::RefCell::new(Vec::new()),
-        }
+        Steps::of(count, anchored, |i| (-self.lambda[i] * speed_m_s + Complex64::new(0.0, self.omega[i])) * dt_s)
     }
 
     /// As [`TrackGreen::moving_at_offset`] with the taps of `quadrature`: for
@@ -763,14 +756,7 @@ impl TrackGreen {
     /// with e^(iωt) turned into e^(−iωt) when `sign` is −1, and, when the sums restart (`anchored`),
     /// z^ANCHOR.
     fn steps(&self, speed_m_s: f64, dt_s: f64, sign: f64, count: usize, anchored: bool) -> Steps {
-        let e = |i: usize| (self.lambda[i] * speed_m_s + Complex64::new(0.0, sign * self.omega[i])) * dt_s;
-        Steps {
-            z: (0..count).map(|i| e(i).exp()).collect(),
-            x: (0..count).map(e).collect(),
-            anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
-            hats: std::cell::OnceCell::new(),
-            ends: std::cell::RefCell::new(Vec::new()),
-        }
+        Steps::of(count, anchored, |i| (self.lambda[i] * speed_m_s + Complex64::new(0.0, sign * self.omega[i])) * dt_s)
     }
 
     /// Σ Re(c·zʲ) over the terms of the amplitudes `coef` (the first `coef.len()` of `steps`) for
@@ -892,6 +878,17 @@ struct Hats {
 }
 
 impl Steps {
+    /// The step factors of `count` terms of exponents `e(i)`, with z^ANCHOR when `anchored`.
+    fn of(count: usize, anchored: bool, e: impl Fn(usize) -> Complex64) -> Steps {
+        Steps {
+            z: (0..count).map(|i| e(i).exp()).collect(),
+            x: (0..count).map(&e).collect(),
+            anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
+            hats: std::cell::OnceCell::new(),
+            ends: std::cell::RefCell::new(Vec::new()),
+        }
+    }
+
     fn hats(&self) -> &Hats {
         self.hats.get_or_init(|| Hats {
             interior: self.x.iter().map(|&x| hat_interior(x)).collect(),
