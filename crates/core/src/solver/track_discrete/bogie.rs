@@ -495,17 +495,14 @@ mod tests {
     /// middle. Measured (Euler, the default bogie's 3 m, 15 and 35 m/s; the track's poles miss,
     /// so its own fit: head 128, 72 and 54 terms): rail seat at most 1.1·10⁻⁸ and ballast
     /// 7.6·10⁻⁸ of that force, against bounds of 1.6·10⁻⁶ and 9.1·10⁻⁶. On the Timoshenko rail
-    /// no fit meets the tolerance (2.1·10⁻⁵ on the track's poles, 5.4·10⁻⁵ with 89 terms of its
-    /// own after 512 lags): the fast method's sleeper forces are then the direct sums, bit for bit.
+    /// (35 m/s) the track's poles miss too, and its own fit after 512 lags takes 102 and 70 terms
+    /// (6.3·10⁻⁶ and 7.5·10⁻⁶; at most 100 terms, none met the tolerance).
     #[test]
     fn the_fast_sleeper_forces_of_both_wheels_are_the_direct_sums_within_the_bound() {
         for (json, fitted) in [
             (r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 15}"#, true),
             (r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 35}"#, true),
-            (
-                r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 35, "rail_model": "timoshenko"}"#,
-                false,
-            ),
+            (r#"{"support": "discrete", "vehicle_model": "bogie", "speed_m_s": 35, "rail_model": "timoshenko"}"#, true),
         ] {
             let (problem, method) = Case::from_json_str(json).unwrap().resolve().unwrap();
             let (dt, horizon) = (method.time_step_s, method.green_horizon_s);

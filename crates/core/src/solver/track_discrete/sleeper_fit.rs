@@ -38,8 +38,12 @@ pub const SLEEPER_HEADS: [usize; 3] = [128, 256, 512];
 /// force under the largest contact force ([`SleeperFits`]).
 pub const SLEEPER_TOLERANCE: f64 = 1e-5;
 
-/// The most exponential terms tried (a complex-conjugate pair counts two).
-const MAX_TERMS: usize = 100;
+/// The most exponential terms tried (a complex-conjugate pair counts two). At 100 the Timoshenko
+/// rail's kernels by the corrected quadrature's exact taps (whose weight lifts the shear cut-off's
+/// ringing by about 17%) missed the tolerance (1.25·10⁻⁵ with 99 terms) and its fast runs fell
+/// back to the direct sums; at 128 they fit with 105 terms (a bogie's with 102). Fits found with
+/// fewer terms are the same as before.
+const MAX_TERMS: usize = 128;
 
 /// c: the Hankel-like matrix has the lags 0..c, then c/2 pairs spread over half the body.
 const LAG_PAIRS: usize = 120;
@@ -885,7 +889,7 @@ mod tests {
     /// On any force history the fast forces are the literal ones within the fit's bound, and the
     /// bound is the tolerance's. Measured: Euler (head 128; 62 and 44 terms) 8.8·10⁻⁸ and 3.4·10⁻⁷
     /// of the static force against bounds of 7.1·10⁻⁶ and 9.7·10⁻⁶; Timoshenko (head 512; 98 and
-    /// 62 terms) 2.3·10⁻⁸ and 6.9·10⁻⁸ against 7.9·10⁻⁶ and 6.9·10⁻⁶.
+    /// 62 terms by the product rule, 105 and 62 by the exact taps) 2.3·10⁻⁸ and 6.9·10⁻⁸ against 7.9·10⁻⁶ and 6.9·10⁻⁶.
     #[test]
     fn the_fast_sleeper_forces_are_the_literal_ones_within_the_bound() {
         for (json, speed) in
