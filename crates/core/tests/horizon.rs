@@ -175,8 +175,15 @@ fn the_issues_refused_case_runs_at_the_defaults_and_its_refusal_names_the_horizo
     let err = wheelflat_core::solve(&p, &m).unwrap_err();
     let text = err.to_string();
     assert_eq!(err.field(), Some("green_horizon_s"), "{text}");
-    assert!(text.contains("green_horizon_s") && text.contains("3.11%"), "{text}");
+    // The ratio is of the kernel's tabulated values: by the corrected quadrature (the default) those
+    // are the exact taps' (each frequency weighted by the hat), 3.15%; by the product rule the
+    // samples, the issue's 3.11%.
+    assert!(text.contains("green_horizon_s") && text.contains("3.15%"), "{text}");
     assert!(text.contains("raise it to 0.12 s with green_frequency_step_hz 5 Hz"), "{text}");
+    let product = case(&format!(r#"{json}, "green_horizon_s": 0.06, "time_quadrature": "product"}}"#));
+    let (p, m) = product.resolve().unwrap();
+    let text = wheelflat_core::solve(&p, &m).unwrap_err().to_string();
+    assert!(text.contains("3.11%") && text.contains("raise it to 0.12 s"), "{text}");
 }
 
 /// An explicit horizon is the run's, the step derived from it unless given (never coarser than
