@@ -784,9 +784,12 @@ pub(super) fn reported_loads_fast<R: Fn(i64, i64, usize) -> Option<usize>>(
 ) -> SleeperLoads {
     let n_all = reference.p.len();
     debug_assert!(wheels.iter().all(|w| w.p.len() == n_all));
-    // The steps at which each sleeper is reported: consecutive, as the contact moves on.
+    // The steps at which each sleeper is reported: consecutive, as the contact moves on. Each
+    // window starts where the whole run's does, also when that is before `from` (a summary run's
+    // steady passages), so that its recursion is entered at the same node and a summary run's
+    // forces are the whole run's to the bit.
     let mut windows: Vec<(i64, usize, usize)> = Vec::new();
-    for n in from..n_all {
+    for n in 0..n_all {
         for j in REPORTED_SLEEPERS.map(|r| reference.spots[n].sleeper + r) {
             match windows.iter_mut().rev().take(8).find(|w| w.0 == j) {
                 Some(w) => w.2 = n + 1,
@@ -794,6 +797,7 @@ pub(super) fn reported_loads_fast<R: Fn(i64, i64, usize) -> Option<usize>>(
             }
         }
     }
+    windows.retain(|w| w.2 > from);
     let first_j = windows.first().map_or(0, |w| w.0);
     // The contact passes one sleeper at a time: consecutive sleepers, found by index below.
     debug_assert!(windows.iter().enumerate().all(|(k, w)| w.0 == first_j + k as i64));
