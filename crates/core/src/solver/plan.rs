@@ -418,7 +418,8 @@ impl SpeedPlan {
                 }
             }
             (ModelPlan::BogieSleepers(d, bay), SolverMethod::Fast) => {
-                // The bogie's sleeper fits, on the track's poles (none: the literal sums).
+                // The bogie's sleeper fits: on the track's poles, or its own where those miss
+                // (none: the direct sums).
                 if let Ok(fits) = d.sleepers.fits() {
                     let _ = bay.fits(fits);
                 }
