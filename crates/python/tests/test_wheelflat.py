@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import _thread
 import json
+import signal
 import subprocess
 import sys
 import threading
@@ -199,6 +200,10 @@ def test_ctrl_c_stops_a_sweep_and_leaves_a_resumable_folder(tmp_path: Path) -> N
     # fig7 at a fifth of its speed step: 790 points, seconds on one thread (fig7 itself takes 0.5 s).
     fig7 = json.loads((STUDIES / "fig7.json").read_text())
     study = {**fig7, "grid": {**fig7["grid"], "speed_m_s": {"start": 1.0, "stop": 40.0, "step": 0.1}}}
+    # A process started in the background by a shell without job control inherits SIGINT ignored,
+    # and Python then leaves it ignored, so `interrupt_main` would do nothing: install Python's
+    # own handler for the test, as an interactive session has it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, _thread.interrupt_main)
     raised = None
     start = time.perf_counter()
@@ -207,7 +212,9 @@ def test_ctrl_c_stops_a_sweep_and_leaves_a_resumable_folder(tmp_path: Path) -> N
         wheelflat.sweep(study, out=out, threads=1, progress=False)
     except KeyboardInterrupt:
         raised = time.perf_counter()
-    timer.join()
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
     assert raised is not None, "the sweep ended before the signal"
     print(f"\nKeyboardInterrupt {raised - start - 0.5:.3f} s after the signal")
     assert (out / "parts" / "manifest.json").exists() and not (out / "peaks.parquet").exists()
