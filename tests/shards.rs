@@ -91,7 +91,7 @@ fn shards_are_balanced_in_cost() {
             .flat_map(|&c| chunks[c].clone())
             .map(|i| {
                 let c = study.case(i).unwrap();
-                c.end_time_s() / c.time_step_s
+                c.end_time_s() / c.time_step_s()
             })
             .sum()
     };

@@ -367,8 +367,10 @@ case_params! {
     duration_s: f64 = 1.5 => "s",
     /// When set, the run lasts until this many flat passages are complete.
     flat_passages: Option<u32> = None => "",
-    /// Δt (s).
-    time_step_s: f64 = 4.0e-5 => "s",
+    /// Δt (s); null (the default) means automatic: 40 µs (the paper's), or 20 µs for a tread with
+    /// corners (a fresh flat) from 10 m/s on, with the `"corrected"` time quadrature (see
+    /// docs/numerics.md).
+    time_step_s: Option<f64> = None => "s",
     /// T, the track Green's function horizon (s); null (the default) chooses it from the track,
     /// automatically: 0.06 s for the paper's track (docs/numerics.md#the-horizon-chosen-from-the-track).
     green_horizon_s: Option<f64> = None => "s",
@@ -456,6 +458,17 @@ pub const AUTO_MAX_FREQUENCY_HZ: f64 = 20_000.0;
 /// The speed from which the automatic `green_max_frequency_hz` is [`AUTO_MAX_FREQUENCY_HZ`] (m/s).
 pub const AUTO_HIGH_SPEED_M_S: f64 = 30.0;
 
+/// The automatic `time_step_s` (s): the paper's.
+pub const DEFAULT_TIME_STEP_S: f64 = 4.0e-5;
+
+/// The automatic `time_step_s` for a tread with corners (a fresh flat) from
+/// [`AUTO_CORNER_SPEED_M_S`] on (s): see [`Case::time_step_s`].
+pub const AUTO_CORNER_TIME_STEP_S: f64 = 2.0e-5;
+
+/// The speed from which a tread with corners takes [`AUTO_CORNER_TIME_STEP_S`] and
+/// [`AUTO_MAX_FREQUENCY_HZ`] (m/s).
+pub const AUTO_CORNER_SPEED_M_S: f64 = 10.0;
+
 /// The default rounded-flat depth when `flat_depth_m` is left out (m).
 pub const DEFAULT_ROUNDED_FLAT_DEPTH_M: f64 = 0.0006;
 
@@ -522,12 +535,42 @@ impl Case {
             c.green_frequency_step_hz = Some(df);
         }
         c.green_max_frequency_hz = Some(self.max_frequency_hz());
+        c.time_step_s = Some(self.time_step_s());
         c
+    }
+
+    /// Whether the automatic settings take the finer grid of a tread with corners: a fresh flat
+    /// (its chord meets the circle at a kink) at [`AUTO_CORNER_SPEED_M_S`] or more, with the
+    /// corrected time quadrature.
+    ///
+    /// Why: where the tread has a corner, the contact force has a kink inside a time step, and the
+    /// interpolation's correction (made for a smooth force: the mean error Δt²·P''/12 of a linear
+    /// interpolation) is right only on average over where in the step the kink falls: the error
+    /// left is J·Δt²·(u(1 − u)/2 − 1/12), J the force's change of slope and u the kink's place in
+    /// the step. It is second order in Δt and changes sign from speed to speed. Measured on fresh
+    /// flats of 40-100 mm (default vehicle and track) against Δt = 10 µs at 40 kHz: up to 0.22% at
+    /// 40 µs and 10 kHz from 15 m/s on (0.034% at 10 m/s, 0.007% at 5 m/s), within 0.05% at 20 µs
+    /// and 20 kHz at every speed from 5 to 40 m/s.
+    fn fine_for_corners(&self) -> bool {
+        self.time_quadrature == Quadrature::Corrected
+            && self.flat_shape == FlatShape::Fresh
+            && self.speed_m_s >= AUTO_CORNER_SPEED_M_S
+    }
+
+    /// Δt: the given value, or the automatic one ([`DEFAULT_TIME_STEP_S`], or
+    /// [`AUTO_CORNER_TIME_STEP_S`] for a tread with corners at speed).
+    pub fn time_step_s(&self) -> f64 {
+        match self.time_step_s {
+            Some(dt) => dt,
+            None if self.fine_for_corners() => AUTO_CORNER_TIME_STEP_S,
+            None => DEFAULT_TIME_STEP_S,
+        }
     }
 
     /// f_max: the given value, or the automatic one ([`AUTO_MAX_FREQUENCY_HZ`] from
     /// [`AUTO_HIGH_SPEED_M_S`] on, with the corrected time quadrature on a continuous foundation;
-    /// [`DEFAULT_MAX_FREQUENCY_HZ`] otherwise).
+    /// [`DEFAULT_MAX_FREQUENCY_HZ`] otherwise; a tread with corners takes [`AUTO_MAX_FREQUENCY_HZ`]
+    /// from [`AUTO_CORNER_SPEED_M_S`] on, see [`Case::time_step_s`]).
     ///
     /// Why: with the corrected quadrature the error left at Δt = 40 µs is the frequency cut's, and
     /// it grows with the speed: on the paper's flat at 10 kHz +0.02% at 20 m/s, +0.03% at 30 m/s,
@@ -540,7 +583,7 @@ impl Case {
             Some(f) => f,
             None if self.time_quadrature == Quadrature::Corrected
                 && self.support == SupportModel::Continuous
-                && self.speed_m_s >= AUTO_HIGH_SPEED_M_S =>
+                && (self.speed_m_s >= AUTO_HIGH_SPEED_M_S || self.fine_for_corners()) =>
             {
                 AUTO_MAX_FREQUENCY_HZ
             }
@@ -674,7 +717,7 @@ impl Case {
         };
         let (green_horizon_s, green_frequency_step_hz) = self.green_settings()?;
         let method = Method {
-            time_step_s: c.time_step_s,
+            time_step_s: c.time_step_s(),
             green_horizon_s,
             green_max_frequency_hz: c.max_frequency_hz(),
             green_frequency_step_hz,
@@ -701,7 +744,7 @@ impl Case {
             ("hertz_constant_n_m1_5", self.hertz_constant_n_m1_5),
             ("flat_length_m", self.flat_length_m),
             ("duration_s", self.duration_s),
-            ("time_step_s", self.time_step_s),
+            ("time_step_s", self.time_step_s()),
             ("green_max_frequency_hz", self.max_frequency_hz()),
             ("rail_shear_modulus_pa", self.rail_shear_modulus_pa),
             ("rail_shear_coefficient", self.rail_shear_coefficient),
@@ -829,7 +872,7 @@ impl Case {
             ));
         }
         if self.support == SupportModel::Discrete {
-            let shortest = crate::solver::track_discrete::min_spacing_m(self.speed_m_s, self.time_step_s);
+            let shortest = crate::solver::track_discrete::min_spacing_m(self.speed_m_s, self.time_step_s());
             if d < shortest {
                 return Err(Error::invalid(
                     "sleeper_spacing_m",
@@ -839,7 +882,7 @@ impl Case {
                          time steps to cross a bay (V·Δt = {} m), to resolve the sleeper passing",
                         shortest.shown(),
                         crate::solver::track_discrete::MIN_STEPS_PER_BAY,
-                        (self.speed_m_s * self.time_step_s).shown()
+                        (self.speed_m_s * self.time_step_s()).shown()
                     ),
                 ));
             }
@@ -901,7 +944,7 @@ impl Case {
 
     /// The numerical settings' checks, with the horizon and frequency step the run takes.
     fn validate_numerics(&self, horizon_s: f64, df: f64) -> Result<()> {
-        let dt = self.time_step_s;
+        let dt = self.time_step_s();
         let f_max = self.max_frequency_hz();
         if dt >= horizon_s {
             return Err(Error::invalid(
@@ -1349,7 +1392,7 @@ impl Case {
     /// wavelengths pass the contact above the Green's function's frequency cut or above the time
     /// step's Nyquist frequency; they are left out rather than aliased.
     pub fn shortest_roughness_wavelength_m(&self) -> f64 {
-        self.speed_m_s / self.max_frequency_hz().min(0.5 / self.time_step_s)
+        self.speed_m_s / self.max_frequency_hz().min(0.5 / self.time_step_s())
     }
 }
 
@@ -1405,7 +1448,7 @@ mod parameter_table {
             (by("support").kind, by("support").choices),
             (ParameterKind::Choice, &["continuous", "discrete"][..])
         );
-        assert_eq!(by("time_step_s").meaning(), "Δt (s).");
+        assert!(by("time_step_s").meaning().starts_with("Δt (s); null (the default) means automatic: 40 µs"));
         assert_eq!(
             by("sleeper_offset_m").meaning(),
             "The position of sleeper 0, in [0, spacing): the sleepers are at offset + j·d, the wheel at x = 0 at t = 0 (m; discrete support)."

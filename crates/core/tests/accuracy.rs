@@ -77,6 +77,35 @@ fn the_paper_product_rule_is_off_at_speed_and_pinned_keeps_its_bits() {
     assert!((corrected.peak_force_n / fine.peak_force_n - 1.0).abs() < 5e-4);
 }
 
+/// A fresh flat's corners kink the contact force inside a step; at 40 µs and 10 kHz its peaks were
+/// up to 0.22% off, so the automatic settings take 20 µs and 20 kHz for it from 10 m/s on.
+#[test]
+fn a_fresh_flat_at_the_automatic_settings_is_within_a_thousandth() {
+    // Measured (worst of the four peaks): 40 mm at 20 m/s 0.218% at 40 µs and 10 kHz, 0.019% at
+    // the automatic 20 µs and 20 kHz; 80 mm at 40 m/s 0.143% at 40 µs and 10 kHz (0.195% at
+    // 40 µs and 20 kHz, the earlier automatic settings there), 0.040%.
+    for (length, speed, was) in [(0.04, 20.0, 2e-3), (0.08, 40.0, 1.2e-3)] {
+        let fresh = |extra: &str| {
+            let json = format!(
+                r#"{{"speed_m_s": {speed}, "flat_passages": 1, "flat_shape": "fresh", "flat_length_m": {length}{extra}}}"#
+            );
+            let case = Case::from_json_str(&json).expect("valid case");
+            (case.time_step_s(), case.max_frequency_hz(), summary(&json))
+        };
+        let (dt, f_max, automatic) = fresh("");
+        assert_eq!((dt, f_max), (2e-5, 20_000.0), "the automatic settings of a fresh flat");
+        let (_, _, fine) = fresh(r#", "time_step_s": 1e-5, "green_max_frequency_hz": 40000"#);
+        let (error, which) = worst(&automatic, &fine);
+        println!("fresh {length} m at {speed} m/s: {which} off by {:.4}%", 100.0 * error);
+        assert!(error < 1e-3, "fresh {length} m at {speed} m/s: {which} off by {:.4}%", 100.0 * error);
+        // The paper's settings pinned: what the rule is for.
+        let (dt, _, pinned) = fresh(r#", "time_step_s": 4e-5, "green_max_frequency_hz": 10000"#);
+        assert_eq!(dt, 4e-5);
+        let (error, which) = worst(&pinned, &fine);
+        assert!(error > was, "fresh {length} m at {speed} m/s, 40 µs pinned: {which} off by {:.4}%", 100.0 * error);
+    }
+}
+
 #[test]
 fn each_part_of_the_corrected_quadrature_converges_faster_than_the_product_rule() {
     // Δt alone at 10 kHz, 40 m/s: the product rule's error falls as Δt² (+0.81% at 40 µs), the
@@ -327,4 +356,26 @@ fn on_sleepers_the_defaults_are_within_a_thousandth_but_two_peaks_at_40_m_s() {
             }
         }
     }
+}
+
+/// Where the rule for a tread with corners applies, and where it does not.
+#[test]
+fn the_automatic_time_step_is_the_papers_but_for_a_fresh_flat_at_speed() {
+    let settings = |json: &str| {
+        let case = Case::from_json_str(json).expect("valid case");
+        (case.time_step_s(), case.max_frequency_hz())
+    };
+    assert_eq!(settings(r#"{"speed_m_s": 40}"#), (4e-5, 20_000.0));
+    assert_eq!(settings(r#"{"speed_m_s": 20}"#), (4e-5, 10_000.0));
+    assert_eq!(settings(r#"{"speed_m_s": 9.9, "flat_shape": "fresh"}"#), (4e-5, 10_000.0));
+    assert_eq!(settings(r#"{"speed_m_s": 10, "flat_shape": "fresh"}"#), (2e-5, 20_000.0));
+    // Pinned: an explicit step, or the product rule, keeps the paper's numerics.
+    assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "time_step_s": 4e-5}"#), (4e-5, 20_000.0));
+    assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "time_quadrature": "product"}"#), (4e-5, 10_000.0));
+    // On sleepers the band stays 10 kHz (the longest bay falls as it rises); the step still halves.
+    assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "support": "discrete"}"#), (2e-5, 10_000.0));
+    // The method takes it, and the summary's case echoes it.
+    let case = Case::from_json_str(r#"{"speed_m_s": 20, "flat_shape": "fresh"}"#).expect("valid case");
+    assert_eq!(case.resolve().expect("resolves").1.time_step_s(), 2e-5);
+    assert_eq!(case.to_json()["time_step_s"], 2e-5);
 }

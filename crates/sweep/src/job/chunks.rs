@@ -44,7 +44,7 @@ pub fn chunks(total: usize) -> Vec<std::ops::Range<usize>> {
 pub fn shard_chunks(study: &Study, k: usize, n: usize) -> Vec<usize> {
     let all = chunks(study.count());
     let cost = |r: &std::ops::Range<usize>| -> f64 {
-        r.clone().map(|i| study.case(i).map(|c| c.end_time_s() / c.time_step_s).unwrap_or(1.0)).sum()
+        r.clone().map(|i| study.case(i).map(|c| c.end_time_s() / c.time_step_s()).unwrap_or(1.0)).sum()
     };
     let mut order: Vec<(f64, usize)> = all.iter().enumerate().map(|(i, r)| (cost(r), i)).collect();
     order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
