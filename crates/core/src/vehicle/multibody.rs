@@ -164,6 +164,9 @@ struct Update {
     compliance: Vec<f64>,
     /// Each of those rows' sum: the next node's response to P0 at every contact (m/N).
     compliance_sums: Vec<f64>,
+    /// The rows of [Φ | Γ₀] of the contacts' degrees of freedom (N × (2n + N), row-major): each
+    /// contact's displacement at zero next force, read in one contiguous pass.
+    contact_rows: Vec<f64>,
 }
 
 impl Update {
@@ -195,7 +198,12 @@ impl Update {
         let compliance: Vec<f64> =
             contact_dofs.iter().flat_map(|&d| (0..m).map(move |k| (d, k))).map(|(d, k)| gamma_next[(d, k)]).collect();
         let compliance_sums = compliance.chunks(m.max(1)).map(|r| r.iter().sum()).collect();
-        Update { packed, rows, compliance, compliance_sums }
+        let contact_rows = contact_dofs
+            .iter()
+            .flat_map(|&d| (0..s + m).map(move |j| (d, j)))
+            .map(|(d, j)| packed[j * rows + d])
+            .collect();
+        Update { packed, rows, compliance, compliance_sums, contact_rows }
     }
 }
 
@@ -267,9 +275,11 @@ impl MultiStepper {
     pub fn predict_into(&self, span: bool, at_zero_force_m: &mut [f64]) -> &[f64] {
         let s = self.update(span);
         let (n, m) = (2 * self.dofs, self.contact_dofs.len());
-        for ((z, &d), sum) in at_zero_force_m.iter_mut().zip(&self.contact_dofs).zip(&s.compliance_sums) {
+        for ((z, row), sum) in
+            at_zero_force_m.iter_mut().zip(s.contact_rows.chunks_exact(n + m)).zip(&s.compliance_sums)
+        {
             // Φ·x + Γ₀·u, then Γ₁·u⁺ with u⁺ = P0 at every contact (the next forces 0).
-            let free: f64 = self.x[..n + m].iter().enumerate().map(|(j, x)| s.packed[j * s.rows + d] * x).sum();
+            let free: f64 = self.x[..n + m].iter().zip(row).map(|(x, a)| a * x).sum();
             *z = free + sum * self.static_load_n;
         }
         &s.compliance
@@ -311,15 +321,49 @@ impl MultiStepper {
         }
         let s = if span { self.span.as_ref().expect("span enabled") } else { &self.step };
         // (`update` would borrow all of self.)
-        self.next.fill(0.0);
-        for (column, x) in s.packed.chunks_exact(s.rows).zip(&self.x) {
-            for (next, a) in self.next.iter_mut().zip(column) {
-                *next += a * x;
-            }
-        }
+        multiply(&s.packed, s.rows, &self.x, &mut self.next);
         self.x[..n].copy_from_slice(&self.next[..n]);
         self.x.copy_within(n + m.., n);
         &self.x[..self.dofs]
+    }
+}
+
+/// next = Σ_j column_j·x_j over the packed columns of `rows` values (a multiple of 4), each row
+/// summed from 0 in the columns' order. With AVX2 the same operations, four rows at a time in
+/// registers: the same bits.
+fn multiply(packed: &[f64], rows: usize, x: &[f64], next: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if crate::simd::level().has_avx2() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { multiply_avx2(packed, rows, x, next) };
+        }
+    }
+    multiply_plain(packed, rows, x, next)
+}
+
+/// [`multiply_plain`] compiled for AVX2: the same operations, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2 ([`crate::simd::Level::has_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn multiply_avx2(packed: &[f64], rows: usize, x: &[f64], next: &mut [f64]) {
+    multiply_plain(packed, rows, x, next)
+}
+
+#[inline(always)]
+fn multiply_plain(packed: &[f64], rows: usize, x: &[f64], next: &mut [f64]) {
+    // Four rows at a time, over every column: the four sums stay in one register.
+    for (block, out) in next[..rows].chunks_exact_mut(4).enumerate() {
+        let mut acc = [0.0; 4];
+        for (column, &xj) in packed.chunks_exact(rows).zip(x) {
+            let c = &column[4 * block..4 * block + 4];
+            for k in 0..4 {
+                acc[k] += c[k] * xj;
+            }
+        }
+        out.copy_from_slice(&acc);
     }
 }
 
