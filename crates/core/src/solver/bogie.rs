@@ -286,32 +286,46 @@ impl BogieRail for UniformRail<'_> {
         // The loads at the flat wheel: its own force's and the other's (kernel 1 at the leading
         // wheel, 2 at the trailing one), on the deviations, plus P0 times both kernels' tap sums.
         let theirs = if flat == 0 { 1 } else { 2 };
-        let convolve = |k: usize, dp: &[f64]| match fast_loads {
-            Some(f) => f[k].convolve(dp, wanted),
-            None => direct(&cross.loads[k], dp, wanted),
-        };
-        let (mine, other_loads) = (convolve(0, &dev_force[flat]), convolve(theirs, &dev_force[other]));
-        let sum = |a: Option<Vec<f64>>, b: &Option<Vec<f64>>, ka: &MovingGreen, kb: &MovingGreen| -> Option<Vec<f64>> {
-            let (a, b) = (a?, b.as_ref()?);
-            let base = p0 * (steady(ka) + steady(kb));
-            Some(
-                a.into_iter()
-                    .zip(b)
-                    .enumerate()
-                    .map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y })
-                    .collect(),
-            )
-        };
         let (k0, k1) = (&cross.loads[0], &cross.loads[theirs]);
-        AllLoads {
-            at_contact: Loads {
-                moment: sum(mine.moment, &other_loads.moment, &k0.moment, &k1.moment),
-                sleeper: sum(mine.sleeper, &other_loads.sleeper, &k0.sleeper, &k1.sleeper),
-                pad: sum(mine.pad, &other_loads.pad, &k0.pad, &k1.pad),
-                ballast: sum(mine.ballast, &other_loads.ballast, &k0.ballast, &k1.ballast),
-            },
-            sleepers: None,
-        }
+        let base = |ka: &MovingGreen, kb: &MovingGreen| p0 * (steady(ka) + steady(kb));
+        let at_contact = match fast_loads {
+            // By FFT: both forces' spectra times their kernels' summed before one inverse
+            // transform per load and block.
+            Some(f) => {
+                let both = f[0].convolve_sum(&dev_force[flat], &f[theirs], &dev_force[other], wanted);
+                let add = |y: Option<Vec<f64>>, base: f64| -> Option<Vec<f64>> {
+                    let mut y = y?;
+                    y.iter_mut().enumerate().for_each(|(n, x)| *x = if n < wanted.from { 0.0 } else { base + *x });
+                    Some(y)
+                };
+                Loads {
+                    moment: add(both.moment, base(&k0.moment, &k1.moment)),
+                    sleeper: add(both.sleeper, base(&k0.sleeper, &k1.sleeper)),
+                    pad: add(both.pad, base(&k0.pad, &k1.pad)),
+                    ballast: add(both.ballast, base(&k0.ballast, &k1.ballast)),
+                }
+            }
+            None => {
+                let (mine, other_loads) = (direct(k0, &dev_force[flat], wanted), direct(k1, &dev_force[other], wanted));
+                let sum = |a: Option<Vec<f64>>, b: &Option<Vec<f64>>, base: f64| -> Option<Vec<f64>> {
+                    let (a, b) = (a?, b.as_ref()?);
+                    Some(
+                        a.into_iter()
+                            .zip(b)
+                            .enumerate()
+                            .map(|(n, (x, y))| if n < wanted.from { 0.0 } else { base + x + y })
+                            .collect(),
+                    )
+                };
+                Loads {
+                    moment: sum(mine.moment, &other_loads.moment, base(&k0.moment, &k1.moment)),
+                    sleeper: sum(mine.sleeper, &other_loads.sleeper, base(&k0.sleeper, &k1.sleeper)),
+                    pad: sum(mine.pad, &other_loads.pad, base(&k0.pad, &k1.pad)),
+                    ballast: sum(mine.ballast, &other_loads.ballast, base(&k0.ballast, &k1.ballast)),
+                }
+            }
+        };
+        AllLoads { at_contact, sleepers: None }
     }
 }
 

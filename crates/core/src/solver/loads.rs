@@ -323,6 +323,10 @@ struct FftScratch {
     scratch_i: Vec<Complex64>,
     /// The kernels' spectra, in the order of [`LOADS`].
     kernels: [Vec<Complex64>; 4],
+    /// A second force's spectrum and kernels' spectra ([`FastLoads::convolve_sum`]), made on
+    /// first use.
+    other_spectrum: Vec<Complex64>,
+    other_kernels: [Vec<Complex64>; 4],
 }
 
 thread_local! {
@@ -419,6 +423,8 @@ impl FastLoads {
                     scratch_f: self.forward.make_scratch_vec(),
                     scratch_i: self.inverse.make_scratch_vec(),
                     kernels: std::array::from_fn(|_| self.forward.make_output_vec()),
+                    other_spectrum: Vec::new(),
+                    other_kernels: std::array::from_fn(|_| Vec::new()),
                 });
             }
             f(cell.as_mut().expect("made above"))
@@ -491,6 +497,93 @@ impl FastLoads {
         loads.pad = pad;
         loads.ballast = ballast;
         loads
+    }
+}
+
+impl FastLoads {
+    /// The loads of the force history `p` on these kernels plus those of `q` on `other`'s (the
+    /// same FFT size and taps: a bogie's loads at one wheel from both wheels' forces), from step
+    /// `wanted.from` on: both forces' spectra times their kernels' summed before one inverse
+    /// transform per load and block (half the inverse transforms of two [`FastLoads::convolve`]
+    /// calls; the same sums to the FFT's rounding). Panics if the sizes differ.
+    pub(crate) fn convolve_sum(&self, p: &[f64], other: &FastLoads, q: &[f64], wanted: Wanted) -> Loads {
+        assert!(self.size == other.size && self.taps == other.taps && p.len() == q.len(), "one FFT for both");
+        self.with_scratch(|s| {
+            let n = p.len();
+            let (f, l) = (self.size, self.taps - 1);
+            let block = f - l;
+            let asked = wanted.loads.at_contact();
+            let on: [bool; 4] =
+                [0, 1, 2, 3].map(|k| asked[k] && self.kernel_taps[k].is_some() && other.kernel_taps[k].is_some());
+            let mut loads = Loads::unknown();
+            if !on.iter().any(|&b| b) {
+                return loads;
+            }
+            if s.other_spectrum.len() != s.spectrum.len() {
+                s.other_spectrum = self.forward.make_output_vec();
+                s.other_kernels = std::array::from_fn(|_| self.forward.make_output_vec());
+            }
+            let FftScratch {
+                input,
+                spectrum,
+                product,
+                output,
+                scratch_f,
+                scratch_i,
+                kernels,
+                other_spectrum,
+                other_kernels,
+                ..
+            } = s;
+            for k in 0..4 {
+                if let (true, Some(mine), Some(theirs)) = (on[k], &self.kernel_taps[k], &other.kernel_taps[k]) {
+                    for (taps, spectrum) in [(mine, &mut kernels[k]), (theirs, &mut other_kernels[k])] {
+                        input[..taps.len()].copy_from_slice(taps);
+                        input[taps.len()..].fill(0.0);
+                        self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
+                    }
+                }
+            }
+            // The blocks on the fixed grid of [`FastLoads::convolve_in`].
+            let mut n0 = wanted.from - wanted.from % block;
+            let mut outs: [Option<Vec<f64>>; 4] = on.map(|b| {
+                b.then(|| {
+                    let mut v = take_buffer(n);
+                    v.resize(n0.min(n), 0.0);
+                    v
+                })
+            });
+            while n0 < n {
+                let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
+                let len = (f - skip).min(n - first);
+                for (force, spectrum) in [(p, &mut *spectrum), (q, &mut *other_spectrum)] {
+                    input[..skip].fill(0.0);
+                    input[skip..skip + len].copy_from_slice(&force[first..first + len]);
+                    input[skip + len..].fill(0.0);
+                    self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
+                }
+                let count = block.min(n - n0);
+                for ((out, mine), theirs) in outs.iter_mut().zip(kernels.iter()).zip(other_kernels.iter()) {
+                    let Some(out) = out else { continue };
+                    let spectra = spectrum.iter().zip(other_spectrum.iter());
+                    for ((x, (a, b)), (h, g)) in product.iter_mut().zip(spectra).zip(mine.iter().zip(theirs)) {
+                        *x = a * h + b * g;
+                    }
+                    let last = product.len() - 1;
+                    product[0].im = 0.0;
+                    product[last].im = 0.0;
+                    self.inverse.process_with_scratch(product, output, scratch_i).expect("sizes from the plan");
+                    out.extend_from_slice(&output[l..l + count]);
+                }
+                n0 += block;
+            }
+            let [moment, sleeper, pad, ballast] = outs;
+            loads.moment = moment;
+            loads.sleeper = sleeper;
+            loads.pad = pad;
+            loads.ballast = ballast;
+            loads
+        })
     }
 }
 
