@@ -122,8 +122,14 @@ fn planned(vehicle_model: VehicleModel, case: Case) -> (Problem, Method, SpeedPl
 pub(crate) fn profile_bogie(n: usize, support: SupportModel) {
     let case = Case { support, ..Case::default() };
     let (problem, method, plan) = planned(VehicleModel::Bogie, case.clone());
+    // With WHEELFLAT_BENCH_SUMMARY set, summary runs (`solve_summary`, a sweep's) instead.
+    let summary_only = std::env::var_os("WHEELFLAT_BENCH_SUMMARY").is_some();
     let times = time_reps(n, 1, || {
-        black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
+        if summary_only {
+            black_box(wheelflat_core::solve_summary(&problem, &method, &plan).unwrap());
+        } else {
+            black_box(wheelflat_core::solve_planned(&problem, &method, &plan).unwrap());
+        }
     });
     let s = wheelflat_core::solve_planned(&problem, &method, &plan).unwrap();
     let (one, one_method, one_plan) = planned(VehicleModel::Vehicle, case);
@@ -139,6 +145,9 @@ pub(crate) fn profile_bogie(n: usize, support: SupportModel) {
     );
     let o = wheelflat_core::solve_planned(&one, &one_method, &one_plan).unwrap();
     println!("one wheel: {} contact solves, peak {:.2} kN", o.solved_steps, o.summary.peak_force_n / 1e3);
+    if summary_only {
+        black_box(wheelflat_core::solve_summary(&one, &one_method, &one_plan).unwrap());
+    }
     if std::env::var_os("WHEELFLAT_BENCH_FITS").is_some() {
         cross_fits(&problem, &method);
     }

@@ -70,8 +70,11 @@
 //! `--profile-bogie [N]` runs only the bogie paper case on a cached plan N times (default 200;
 //! `--support discrete` on sleepers), and
 //! prints its peaks and contact solves beside the one wheel's (with `WHEELFLAT_BENCH_FITS` set, the
-//! cross kernels' fits at several heads too), for the same profilers (`valgrind --tool=callgrind
-//! --toggle-collect='wheelflat_core::solver::bogie::solve'` counts the bogie's runs alone).
+//! cross kernels' fits at several heads too; with `WHEELFLAT_BENCH_SUMMARY` set, summary runs,
+//! `solve_summary`, and one of the one wheel's last), for the same profilers (`valgrind
+//! --tool=callgrind --toggle-collect='wheelflat_core::solver::bogie::solve'` counts the bogie's
+//! runs alone; `--dump-after='wheelflat_core::solver::solve_summary'` gives each run its own
+//! count).
 
 mod bogie;
 mod discrete;
