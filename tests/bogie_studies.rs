@@ -228,3 +228,45 @@ fn the_literal_and_fast_methods_agree_on_every_point_of_the_bundled_bogie_study(
     }
     eprintln!("the worst difference of the two methods: {:.2e} ({})", worst.0, worst.1);
 }
+
+/// The same check on sleepers by the default quadrature (the corrected one, which the bundled
+/// study does not take: it pins the product rule): the bundled study's points on sleepers at
+/// 5, 15, 25, 35 and 40 m/s, both vehicles and the flat on either wheel, by the literal method
+/// agree with the fast method within 10⁻⁴ on the flat wheel's and the other wheel's peaks
+/// (measured: to 10⁻¹⁵, the FFT's rounding; the sleepers' forces by the fast method's fits, within
+/// their bound).
+#[test]
+fn on_sleepers_by_the_default_quadrature_the_methods_agree_on_the_bundled_bogie_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bundled: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study("bogie.json")).unwrap()).unwrap();
+    let base = bundled["base"].as_object_mut().unwrap();
+    base.remove("time_quadrature");
+    base.remove("green_max_frequency_hz");
+    bundled["grid"] = serde_json::json!({"support": ["discrete"], "speed_m_s": [5.0, 15.0, 25.0, 35.0, 40.0]});
+    let run = |method: &str| {
+        let mut study = bundled.clone();
+        study["base"]["solver_method"] = method.into();
+        let path = dir.path().join(format!("{method}.json"));
+        std::fs::write(&path, study.to_string()).unwrap();
+        let out = dir.path().join(method);
+        ok(&["sweep", &s(&path), "--out", &s(&out), "--quiet"]);
+        read_parquet(&out.join("peaks.parquet")).unwrap().0
+    };
+    let (fast, literal) = (run("fast"), run("literal"));
+    assert_eq!(fast.rows(), 15);
+    let models = fast.strs("vehicle_model").unwrap();
+    let mut worst = 0.0_f64;
+    for field in ["peak_force_n", "other_wheel_peak_force_n"] {
+        let (a, b) = (fast.f64s(field).unwrap(), literal.f64s(field).unwrap());
+        for r in 0..fast.rows() {
+            if field == "other_wheel_peak_force_n" && models[r] != "bogie" {
+                continue;
+            }
+            let d = rel(a[r], b[r]);
+            assert!(d < 1e-4, "row {r} {field}: fast {} literal {}", a[r], b[r]);
+            worst = worst.max(d);
+        }
+    }
+    eprintln!("on sleepers, corrected: the worst difference of the two methods {worst:.2e}");
+}

@@ -328,3 +328,89 @@ fn on_sleepers_the_defaults_are_within_a_thousandth_but_two_peaks_at_40_m_s() {
         }
     }
 }
+
+/// The peaks of a bogie's run on sleepers: both wheels' forces, and the bending moment and the
+/// sleepers' largest rail-seat and ballast forces at the flat wheel (from both wheels' forces).
+fn bogie_sleeper_peaks(s: &Summary) -> [(&'static str, f64); 5] {
+    [
+        ("peak_force_n", s.peak_force_n),
+        ("other_wheel_peak_force_n", s.other_wheel_peak_force_n),
+        ("peak_bending_moment_nm", s.peak_bending_moment_nm),
+        ("peak_rail_seat_force_n", s.peak_rail_seat_force_n),
+        ("peak_ballast_force_n", s.peak_ballast_force_n),
+    ]
+}
+
+/// The refinement study of a bogie on sleepers (d = 0.6 m, the flat leading, one passage, Euler
+/// and Timoshenko rails at 10, 25 and 40 m/s): the defaults (the corrected quadrature, as for one
+/// wheel: the exact taps of the own, cross and sleepers' kernels and the force's interpolation
+/// corrected at both wheels and in the moment; Δt = 40 µs, f_max = 10 kHz) against Δt = 20 µs at
+/// f_max = 25 kHz, by the literal method (its sums are the fast method's to the rounding and it
+/// needs no fit: the quicker reference).
+///
+/// Measured against Δt = 10 µs at 25 kHz (docs/numerics.md; too slow to run here), of which this
+/// reference is within 0.062%: within 0.1% but for the Euler rail's rail-seat force at 40 m/s
+/// (−0.159%; −0.150% against this reference), the Timoshenko rail's moment at 40 m/s (−0.210%;
+/// −0.148%) and at 10 m/s (−0.113%; −0.075%), the frequency cut's residual, which the sleepers'
+/// kernels do not extrapolate yet (the one wheel's two peaks at 40 m/s are off likewise): the
+/// two off by more than 0.1% here are asserted within their measured bounds, named.
+#[test]
+fn a_bogie_on_sleepers_at_the_defaults_is_within_a_thousandth_but_two_peaks_at_40_m_s() {
+    let run = |speed: f64, rail: &str, extra: &str| {
+        let s = summary(&format!(
+            r#"{{"speed_m_s": {speed}, "flat_passages": 1, "rail_model": "{rail}", "support": "discrete",
+                "vehicle_model": "bogie"{extra}}}"#
+        ));
+        bogie_sleeper_peaks(&s)
+    };
+    let reference = r#", "time_step_s": 2e-5, "green_max_frequency_hz": 25000, "solver_method": "literal""#;
+    // The peaks the frequency cut leaves off by more than 0.1% (the one wheel's too: the
+    // sleepers' kernels do not extrapolate it yet), each with its measured error against this
+    // reference and a bound just above it.
+    let known: &[(&str, f64, &str, f64)] =
+        &[("euler", 40.0, "peak_rail_seat_force_n", 1.7e-3), ("timoshenko", 40.0, "peak_bending_moment_nm", 1.7e-3)];
+    for rail in ["euler", "timoshenko"] {
+        for speed in [10.0, 25.0, 40.0] {
+            let converged = run(speed, rail, reference);
+            // The literal method is the fast one to 10⁻⁷ on sleepers: once, and both wheels'
+            // peaks within 10⁻⁴.
+            let methods: &[&str] = if speed == 40.0 && rail == "euler" { &["fast", "literal"] } else { &["fast"] };
+            let mut by_method = Vec::new();
+            for method in methods {
+                let default = run(speed, rail, &format!(r#", "solver_method": "{method}""#));
+                for ((name, got), (_, want)) in default.iter().zip(converged) {
+                    let error = got / want - 1.0;
+                    println!("bogie on sleepers, {rail} {speed} m/s {method}: {name} {:+.4}%", 100.0 * error);
+                    let tolerance =
+                        known.iter().find(|k| (k.0, k.1, k.2) == (rail, speed, *name)).map_or(1e-3, |k| k.3);
+                    assert!(
+                        error.abs() < tolerance,
+                        "bogie on sleepers, {rail} {speed} m/s {method}: {name} off by {:+.4}%",
+                        100.0 * error
+                    );
+                }
+                by_method.push(default);
+            }
+            if let [fast, literal] = &by_method[..] {
+                for ((name, f), (_, l)) in fast.iter().zip(literal).take(2) {
+                    assert!((f / l - 1.0).abs() < 1e-4, "{rail} {speed} m/s: {name} {f} fast, {l} literal");
+                }
+            }
+        }
+    }
+}
+
+/// A bogie on sleepers pinned to the product rule keeps its bits (its numerics before the
+/// corrected quadrature, and studies/bogie.json's), and the defaults move its peaks.
+#[test]
+fn a_bogie_on_sleepers_by_the_product_rule_keeps_its_bits() {
+    let case = r#"{"speed_m_s": 40, "flat_passages": 1, "support": "discrete", "vehicle_model": "bogie"}"#;
+    let pinned = summary(&case.replace('}', r#", "time_quadrature": "product"}"#));
+    assert_eq!(pinned.peak_force_n, 297131.4804566217);
+    assert_eq!(pinned.other_wheel_peak_force_n, 133902.34111084766);
+    assert_eq!(pinned.peak_bending_moment_nm, 31169.83090013948);
+    assert_eq!(pinned.peak_rail_seat_force_n, 146086.0546730395);
+    let default = summary(case);
+    let change = default.peak_force_n / pinned.peak_force_n - 1.0;
+    assert!(change < -2e-3, "the corrected quadrature moves the flat wheel's peak by {change:e}");
+}

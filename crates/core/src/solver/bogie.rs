@@ -249,7 +249,7 @@ pub(crate) trait BogieRail {
     /// Whether the force's interpolation between the nodes is corrected ([`Quadrature::Corrected`]:
     /// the kernels' taps are exact): then every wheel's and rail's displacement at a contact is
     /// [`Corrected`] as the one wheel's sides are, and the loads after the loop as its loads are
-    /// ([`loads_corrected`]). Not on sleepers yet.
+    /// ([`loads_corrected`]).
     fn interpolation_corrected(&self) -> bool {
         false
     }

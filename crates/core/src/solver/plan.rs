@@ -69,14 +69,9 @@ impl PlanKey {
             green_horizon_s: method.green_horizon_s,
             green_max_frequency_hz: method.green_max_frequency_hz,
             green_frequency_step_hz: method.green_frequency_step_hz,
-            time_quadrature: match track_discrete::sleepers(&problem.track) {
-                // A bogie's kernels over a bay keep the product rule (its loop on sleepers has no
-                // interpolation correction); one wheel's are tabulated for the setting.
-                Some(_) if problem.bogie.is_some() => Quadrature::Product,
-                Some(_) => method.time_quadrature,
-                // One wheel or a bogie (whose cross kernels have exact taps too).
-                None => method.time_quadrature,
-            },
+            // Every vehicle on every track model: on sleepers the kernels over a bay (a bogie's
+            // cross kernels too) and the sleepers' are tabulated for it.
+            time_quadrature: method.time_quadrature,
             track: track_discrete::at_offset_zero(&problem.track),
             axle_spacing_m: problem.bogie.map(|b| b.bogie.axle_spacing_m),
         }

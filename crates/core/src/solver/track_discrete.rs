@@ -866,8 +866,8 @@ impl SleeperKernels {
 
 impl SleeperKernels {
     /// The kernels a run of one wheel on `track` by `method` uses: at [`BAY_POSITIONS`], for its
-    /// Δt, horizon, frequency grid and time quadrature (errors as [`SleeperKernels::new`]). A
-    /// bogie's keep the product rule: [`SleeperKernels::for_run_with`].
+    /// Δt, horizon, frequency grid and time quadrature (errors as [`SleeperKernels::new`]), a
+    /// bogie's too.
     pub fn for_run(track: &Track, method: &Method) -> Result<SleeperKernels> {
         SleeperKernels::for_run_with(track, method, method.time_quadrature)
     }

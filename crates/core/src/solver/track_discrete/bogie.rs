@@ -25,6 +25,12 @@
 //! the vehicle starts in equilibrium on it: both wheels carry P0 at t = 0, and from then on the
 //! wheels ride over the sleepers (the force's ripple at V/d, as the reference's).
 //!
+//! **The time quadrature** is the plan's ([`DiscretePlan::time_quadrature`], the run's): with the
+//! corrected one every kernel here is tabulated for its exact taps as the one wheel's are
+//! ([`DiscreteTrack::with_quadrature`]), and the loop corrects the force's interpolation at both
+//! wheels and in the moment ([`BogieRail::interpolation_corrected`]); by the product rule they are
+//! their samples, bit for bit as before.
+//!
 //! **The loads at the flat wheel** carry both forces: the bending moment, its own force's sum on
 //! the moment's bay kernel and the other's on the cross moment kernel; the sleepers' rail-seat and
 //! ballast forces, each reported sleeper's (the four nearest the flat wheel, as for one wheel)
@@ -50,7 +56,7 @@ use crate::solver::loads::{AllLoads, LoadSet, Loads, Wanted};
 use crate::solver::model::check_tail;
 use crate::solver::{Side, SpanSide};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
-use crate::track::Track;
+use crate::track::{Quadrature, Track};
 use sleeper_fit::SleeperSet;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -85,7 +91,8 @@ pub(crate) struct BogieBay {
 }
 
 /// What a bogie's sleeper kernels depend on: the track (its sleepers at offset 0), Δt, the
-/// horizon, the frequency grid, the positions per bay and the axle spacing (not the speed).
+/// horizon, the frequency grid, the positions per bay, the axle spacing and the time quadrature
+/// they are tabulated for (not the speed).
 #[derive(Debug, Clone, PartialEq)]
 struct FitKey {
     track: Track,
@@ -94,6 +101,7 @@ struct FitKey {
     grid_hz: (f64, f64),
     positions: usize,
     axle_spacing_m: f64,
+    quadrature: Quadrature,
 }
 
 /// A bogie's sleeper fits, shared by every plan of the same [`FitKey`] (a sweep's speeds): they
@@ -138,7 +146,11 @@ impl BogieBay {
         let d = s.sleeper_spacing_m;
         let positions = plan.displacement.positions;
         let (v, dt) = (plan.speed_m_s, plan.dt_s);
-        let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        // Tabulated for the plan's time quadrature, as its own kernels and the sleepers' are
+        // ([`DiscreteTrack::with_quadrature`]): with the corrected one, the samples whose product
+        // rule gives the exact taps.
+        let quadrature = plan.time_quadrature;
+        let discrete = DiscreteTrack::new(*track, d, 0.0)?.with_quadrature(quadrature);
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
         // The moving kernels as the one wheel's: edge-corrected, at df / FREQUENCY_REFINEMENT.
         let grid = FrequencyGrid {
@@ -190,6 +202,7 @@ impl BogieBay {
                 grid_hz: (max_frequency_hz, frequency_step_hz),
                 positions,
                 axle_spacing_m,
+                quadrature,
             },
             fits: SharedFits::default(),
         })
@@ -327,6 +340,10 @@ struct SleeperRail<'a> {
 }
 
 impl BogieRail for SleeperRail<'_> {
+    fn interpolation_corrected(&self) -> bool {
+        self.plan.time_quadrature == Quadrature::Corrected
+    }
+
     fn rail_static(&self) -> [f64; 2] {
         self.at_start_m
     }
