@@ -303,26 +303,33 @@ fn history_nodes(lags: usize) -> usize {
 }
 
 /// Starts each convolution with P0 on its nodes before t = 0, and returns them with the rail's
-/// value under each wheel at t = 0 (both loads').
-fn started<S: Side<At = RailAt>>(sides: [[S; 2]; 2], before: usize, p0: f64) -> ([[FromStatic<S>; 2]; 2], [f64; 2]) {
+/// value under each wheel at t = 0 (both loads'). The four are stepped in lockstep, as the loop
+/// steps them (every prediction of a node before its forces), which sides sharing a force's
+/// work need ([`fft::FastPair`]).
+fn started<S: Side<At = RailAt>>(
+    mut sides: [[S; 2]; 2],
+    before: usize,
+    p0: f64,
+) -> ([[FromStatic<S>; 2]; 2], [f64; 2]) {
+    let mut at_start = [[0.0; 2]; 2];
+    for _ in 0..before {
+        sides.iter_mut().flatten().for_each(|side| {
+            side.predict();
+        });
+        for (side, w) in sides.iter_mut().flatten().zip(at_start.iter_mut().flatten()) {
+            *w = side.advance(p0).rail_m;
+        }
+    }
+    let mut i = 0;
     let tracks = sides.map(|row| {
-        row.map(|mut inner| {
-            let at_start_m = start_one(&mut inner, before, p0);
+        row.map(|inner| {
+            let at_start_m = at_start[i / 2][i % 2];
+            i += 1;
             FromStatic { inner, p0, at_start_m }
         })
     });
     let rail = [0, 1].map(|i| tracks[i][0].at_start_m + tracks[i][1].at_start_m);
     (tracks, rail)
-}
-
-/// One convolution fed P0 at `before` nodes: its value at the last (t = 0).
-fn start_one<S: Side<At = RailAt>>(side: &mut S, before: usize, p0: f64) -> f64 {
-    let mut w = 0.0;
-    for _ in 0..before {
-        side.predict();
-        w = side.advance(p0).rail_m;
-    }
-    w
 }
 
 /// The sleepers' side of a bogie's run: the plan's kernels, the bogie's, and where each wheel's
@@ -490,9 +497,11 @@ pub(crate) fn solve(
             run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
         }
         SolverMethod::Fast => {
-            let sides = [0, 1].map(|i| {
-                [0, 1].map(|k| fft::DiscreteFast::on_kernel(kernel(i, k), dt, placements[k], fft::LOOP_BLOCK))
-            });
+            // Each force's two sums (at its own wheel and at the other) share its nodes, their
+            // heads' pass and its sources' spectra ([`fft::FastPair`]): the same bits.
+            let [[own0, cross0], [own1, cross1]] = [0, 1]
+                .map(|k| fft::FastPair::new([kernel(k, k), kernel(1 - k, k)], dt, placements[k], fft::LOOP_BLOCK));
+            let sides = [[own0, cross1], [cross0, own1]];
             let (tracks, at_start) = started(sides, before, p0);
             run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
         }

@@ -404,6 +404,169 @@ impl Side for DiscreteFast<'_> {
     }
 }
 
+/// The fast sums of one force on two kernels over a bay of the same lags and positions (a
+/// bogie's wheel's force on its own kernel, at itself, and on the cross kernel, at the other
+/// wheel): each is [`DiscreteFast::on_kernel`]'s, to the bit, but the force's nodes (their spots,
+/// stretches and weights), the heads' pass over them (one [`two_row_dots`](super::two_row_dots)
+/// for both kernels' rows) and the sources' spectra (which depend on the force only) are made
+/// once for both. A run reads them through a [`OneOfPair`] per kernel, in lockstep: every
+/// kernel's prediction for a node before any of its forces.
+pub(crate) struct FastPair<'a> {
+    kernels: [&'a BayKernel; 2],
+    placement: Placement,
+    dt_s: f64,
+    /// P_0, …, P_{n−1}.
+    forces: Vec<f64>,
+    /// Every node's spot, taken and the next one.
+    spots: Vec<Spot>,
+    stretches: super::Stretches,
+    /// The weights of every node whose qᵢ is complete (all but the last).
+    weights: super::Weights,
+    /// The lags summed directly.
+    head_lags: usize,
+    parts: [Partitions; 2],
+    sources: Sources,
+    outputs: [Outputs; 2],
+    /// The tails of the output block `tail_block`, per kernel.
+    tail: [Vec<f64>; 2],
+    tail_block: Option<usize>,
+    /// The node whose predictions are made, and each kernel's.
+    predicted: Option<usize>,
+    predictions: [Prediction; 2],
+    /// Each kernel's value at the last node advanced.
+    rails: [f64; 2],
+}
+
+impl<'a> FastPair<'a> {
+    /// The fast sums of the force placed by `placement` on `kernels` (the same lags and positions),
+    /// of Δt `dt_s`, in blocks of `block` steps; a [`OneOfPair`] for each kernel.
+    pub(crate) fn new(
+        kernels: [&'a BayKernel; 2],
+        dt_s: f64,
+        placement: Placement,
+        block: usize,
+    ) -> [OneOfPair<'a>; 2] {
+        let [a, b] = kernels;
+        assert!(a.lags == b.lags && a.positions == b.positions, "two kernels of the same lags and positions");
+        let parts = kernels.map(|k| Partitions::new(k, block));
+        let head_lags = parts[0].block.min(a.lags - 1);
+        let sources = Sources::new(&parts[0], a.positions);
+        let outputs = [Outputs::new(&parts[0]), Outputs::new(&parts[1])];
+        let tail = [vec![0.0; parts[0].block], vec![0.0; parts[1].block]];
+        let pair = FastPair {
+            kernels,
+            placement,
+            dt_s,
+            forces: vec![0.0],
+            spots: vec![placement.spot(a.positions, 0), placement.spot(a.positions, 1)],
+            stretches: Default::default(),
+            weights: Default::default(),
+            head_lags,
+            parts,
+            sources,
+            outputs,
+            tail,
+            tail_block: None,
+            predicted: None,
+            predictions: [Prediction { at_zero_force_m: 0.0, compliance_m_n: 0.0 }; 2],
+            rails: [0.0; 2],
+        };
+        let shared = std::rc::Rc::new(std::cell::RefCell::new(pair));
+        [0, 1].map(|kernel| OneOfPair { pair: shared.clone(), kernel, advanced: 0 })
+    }
+
+    /// K_{n,n−1} and K_{n,n} of kernel `k` for the next node n (as [`DiscreteLiteral`]'s).
+    fn own(&self, k: usize, n: usize) -> (f64, f64) {
+        let kernel = self.kernels[k];
+        (kernel_at(kernel, &self.spots[n - 1], n - 1, n), kernel_at(kernel, &self.spots[n], n, n))
+    }
+
+    /// Both kernels' predictions for the next node: [`DiscreteFast::predict`]'s operations.
+    fn predict(&mut self) {
+        let n = self.forces.len();
+        let block = self.parts[0].block;
+        let (m, t) = ((n - 1) / block, (n - 1) % block);
+        if self.tail_block != Some(m) {
+            for k in 0..2 {
+                let tail = self.outputs[k].block(&self.parts[k], &self.sources, m, 1);
+                self.tail[k].copy_from_slice(tail);
+            }
+            self.tail_block = Some(m);
+        }
+        let [a, b] = self.kernels;
+        let start = n.saturating_sub(self.head_lags);
+        let range = (start, n.saturating_sub(1));
+        let both = [&a.reversed, &b.reversed];
+        let stored = super::time_variant_sum(both, a.positions, &self.stretches, &self.weights, n, range, |_, p| {
+            [Some(p), Some(p)]
+        });
+        let d6 = self.dt_s / 6.0;
+        let p1 = self.forces[n - 1];
+        let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
+        for k in 0..2 {
+            let (k1, k0) = self.own(k, n);
+            let mut history = stored[k] + k1 * d6 * (p2 + 4.0 * p1) + k0 * d6 * p1;
+            history += self.tail[k][t];
+            self.predictions[k] = Prediction { at_zero_force_m: history, compliance_m_n: d6 * (k1 + 2.0 * k0) };
+        }
+        self.predicted = Some(n);
+    }
+
+    /// Takes the next node's force: [`DiscreteFast::advance`]'s operations, for both kernels.
+    fn advance(&mut self, p: f64) {
+        let n = self.forces.len();
+        debug_assert_eq!(self.predicted, Some(n), "predicted before advanced");
+        let d6 = self.dt_s / 6.0;
+        for k in 0..2 {
+            let (k1, k0) = self.own(k, n);
+            self.rails[k] = self.predictions[k].at_zero_force_m + d6 * (k1 + 2.0 * k0) * p;
+        }
+        let p1 = self.forces[n - 1];
+        let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
+        let spot = self.spots[n - 1];
+        self.weights.push(d6 * (p2 + 4.0 * p1 + p), spot.alpha);
+        self.stretches.push(n - 1, &spot);
+        self.forces.push(p);
+        self.spots.push(self.placement.spot(self.kernels[0].positions, n + 1));
+        let (first, second) = (self.weights.first[n - 1], self.weights.second[n - 1]);
+        self.sources.push(&self.spots[n - 1], first, second, true);
+    }
+}
+
+/// One kernel's side of a [`FastPair`]: a [`Side`] as [`DiscreteFast`] is, its numbers to the
+/// bit. The pair's two sides step in lockstep (both predict a node before either advances it);
+/// the first to ask does the pair's work for the node, the other reads it.
+pub(crate) struct OneOfPair<'a> {
+    pair: std::rc::Rc<std::cell::RefCell<FastPair<'a>>>,
+    kernel: usize,
+    /// The nodes this side has advanced.
+    advanced: usize,
+}
+
+impl Side for OneOfPair<'_> {
+    type At = RailAt;
+    fn predict(&mut self) -> Prediction {
+        let mut pair = self.pair.borrow_mut();
+        let n = pair.forces.len();
+        debug_assert_eq!(self.advanced + 1, n, "the pair's sides in lockstep");
+        if pair.predicted != Some(n) {
+            pair.predict();
+        }
+        pair.predictions[self.kernel]
+    }
+
+    fn advance(&mut self, p: f64) -> RailAt {
+        let mut pair = self.pair.borrow_mut();
+        if pair.forces.len() == self.advanced + 1 {
+            pair.advance(p);
+        } else {
+            debug_assert_eq!(pair.forces[self.advanced + 1].to_bits(), p.to_bits(), "the same force");
+        }
+        self.advanced += 1;
+        RailAt { rail_m: pair.rails[self.kernel] }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -466,6 +629,28 @@ mod tests {
                     a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
                     b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
                 );
+            }
+        }
+    }
+
+    /// A force's two sums sharing its nodes ([`FastPair`]) are two [`DiscreteFast`] sums to the
+    /// bit, predicted and advanced in lockstep over a forced history, on two kernels (here the
+    /// displacement and the moment, of the same lags and positions).
+    #[test]
+    fn a_pair_of_sums_is_two_fast_sides_to_the_bit() {
+        let (plan, placement) = plan(40.0, 0.23);
+        let p = forces(3_001);
+        let kernels = [&plan.displacement, &plan.moment];
+        let mut alone = kernels.map(|k| DiscreteFast::on_kernel(k, plan.dt_s, placement, LOOP_BLOCK));
+        let mut pair = FastPair::new(kernels, plan.dt_s, placement, LOOP_BLOCK);
+        for &force in &p[1..] {
+            for k in 0..2 {
+                let (x, y) = (alone[k].predict(), pair[k].predict());
+                assert_eq!(x.at_zero_force_m.to_bits(), y.at_zero_force_m.to_bits());
+                assert_eq!(x.compliance_m_n.to_bits(), y.compliance_m_n.to_bits());
+            }
+            for k in [1, 0] {
+                assert_eq!(alone[k].advance(force).rail_m.to_bits(), pair[k].advance(force).rail_m.to_bits());
             }
         }
     }
