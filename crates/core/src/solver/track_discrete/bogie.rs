@@ -500,7 +500,7 @@ pub(crate) fn solve(
             // Each force's two sums (at its own wheel and at the other) share its nodes, their
             // heads' pass and its sources' spectra ([`fft::FastPair`]): the same bits.
             let [[own0, cross0], [own1, cross1]] = [0, 1]
-                .map(|k| fft::FastPair::new([kernel(k, k), kernel(1 - k, k)], dt, placements[k], fft::LOOP_BLOCK));
+                .map(|k| fft::FastPair::sides([kernel(k, k), kernel(1 - k, k)], dt, placements[k], fft::LOOP_BLOCK));
             let sides = [[own0, cross1], [cross0, own1]];
             let (tracks, at_start) = started(sides, before, p0);
             run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))

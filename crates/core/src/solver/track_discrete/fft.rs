@@ -440,7 +440,7 @@ pub(crate) struct FastPair<'a> {
 impl<'a> FastPair<'a> {
     /// The fast sums of the force placed by `placement` on `kernels` (the same lags and positions),
     /// of Δt `dt_s`, in blocks of `block` steps; a [`OneOfPair`] for each kernel.
-    pub(crate) fn new(
+    pub(crate) fn sides(
         kernels: [&'a BayKernel; 2],
         dt_s: f64,
         placement: Placement,
@@ -503,9 +503,9 @@ impl<'a> FastPair<'a> {
         let d6 = self.dt_s / 6.0;
         let p1 = self.forces[n - 1];
         let p2 = if n >= 2 { self.forces[n - 2] } else { 0.0 };
-        for k in 0..2 {
+        for (k, stored) in stored.into_iter().enumerate() {
             let (k1, k0) = self.own(k, n);
-            let mut history = stored[k] + k1 * d6 * (p2 + 4.0 * p1) + k0 * d6 * p1;
+            let mut history = stored + k1 * d6 * (p2 + 4.0 * p1) + k0 * d6 * p1;
             history += self.tail[k][t];
             self.predictions[k] = Prediction { at_zero_force_m: history, compliance_m_n: d6 * (k1 + 2.0 * k0) };
         }
@@ -642,7 +642,7 @@ mod tests {
         let p = forces(3_001);
         let kernels = [&plan.displacement, &plan.moment];
         let mut alone = kernels.map(|k| DiscreteFast::on_kernel(k, plan.dt_s, placement, LOOP_BLOCK));
-        let mut pair = FastPair::new(kernels, plan.dt_s, placement, LOOP_BLOCK);
+        let mut pair = FastPair::sides(kernels, plan.dt_s, placement, LOOP_BLOCK);
         for &force in &p[1..] {
             for k in 0..2 {
                 let (x, y) = (alone[k].predict(), pair[k].predict());
