@@ -25,6 +25,12 @@
 //! the vehicle starts in equilibrium on it: both wheels carry P0 at t = 0, and from then on the
 //! wheels ride over the sleepers (the force's ripple at V/d, as the reference's).
 //!
+//! **The time quadrature** is the plan's ([`DiscretePlan::time_quadrature`], the run's): with the
+//! corrected one every kernel here is tabulated for its exact taps as the one wheel's are
+//! ([`DiscreteTrack::with_quadrature`]), and the loop corrects the force's interpolation at both
+//! wheels and in the moment ([`BogieRail::interpolation_corrected`]); by the product rule they are
+//! their samples, bit for bit as before.
+//!
 //! **The loads at the flat wheel** carry both forces: the bending moment, its own force's sum on
 //! the moment's bay kernel and the other's on the cross moment kernel; the sleepers' rail-seat and
 //! ballast forces, each reported sleeper's (the four nearest the flat wheel, as for one wheel)
@@ -50,7 +56,7 @@ use crate::solver::loads::{AllLoads, LoadSet, Loads, Wanted};
 use crate::solver::model::check_tail;
 use crate::solver::{Side, SpanSide};
 use crate::track::discrete::{ContactQuantity, DiscreteTrack, FrequencyGrid, FrequencyRule};
-use crate::track::Track;
+use crate::track::{Quadrature, Track};
 use sleeper_fit::SleeperSet;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -85,7 +91,8 @@ pub(crate) struct BogieBay {
 }
 
 /// What a bogie's sleeper kernels depend on: the track (its sleepers at offset 0), Δt, the
-/// horizon, the frequency grid, the positions per bay and the axle spacing (not the speed).
+/// horizon, the frequency grid, the positions per bay, the axle spacing and the time quadrature
+/// they are tabulated for (not the speed).
 #[derive(Debug, Clone, PartialEq)]
 struct FitKey {
     track: Track,
@@ -94,6 +101,7 @@ struct FitKey {
     grid_hz: (f64, f64),
     positions: usize,
     axle_spacing_m: f64,
+    quadrature: Quadrature,
 }
 
 /// A bogie's sleeper fits, shared by every plan of the same [`FitKey`] (a sweep's speeds): they
@@ -138,7 +146,11 @@ impl BogieBay {
         let d = s.sleeper_spacing_m;
         let positions = plan.displacement.positions;
         let (v, dt) = (plan.speed_m_s, plan.dt_s);
-        let discrete = DiscreteTrack::new(*track, d, 0.0)?;
+        // Tabulated for the plan's time quadrature, as its own kernels and the sleepers' are
+        // ([`DiscreteTrack::with_quadrature`]): with the corrected one, the samples whose product
+        // rule gives the exact taps.
+        let quadrature = plan.time_quadrature;
+        let discrete = DiscreteTrack::new(*track, d, 0.0)?.with_quadrature(quadrature);
         let xs: Vec<f64> = (0..positions).map(|p| p as f64 / positions as f64 * d).collect();
         // The moving kernels as the one wheel's: edge-corrected, at df / FREQUENCY_REFINEMENT.
         let grid = FrequencyGrid {
@@ -190,6 +202,7 @@ impl BogieBay {
                 grid_hz: (max_frequency_hz, frequency_step_hz),
                 positions,
                 axle_spacing_m,
+                quadrature,
             },
             fits: SharedFits::default(),
         })
@@ -290,26 +303,33 @@ fn history_nodes(lags: usize) -> usize {
 }
 
 /// Starts each convolution with P0 on its nodes before t = 0, and returns them with the rail's
-/// value under each wheel at t = 0 (both loads').
-fn started<S: Side<At = RailAt>>(sides: [[S; 2]; 2], before: usize, p0: f64) -> ([[FromStatic<S>; 2]; 2], [f64; 2]) {
+/// value under each wheel at t = 0 (both loads'). The four are stepped in lockstep, as the loop
+/// steps them (every prediction of a node before its forces), which sides sharing a force's
+/// work need ([`fft::FastPair`]).
+fn started<S: Side<At = RailAt>>(
+    mut sides: [[S; 2]; 2],
+    before: usize,
+    p0: f64,
+) -> ([[FromStatic<S>; 2]; 2], [f64; 2]) {
+    let mut at_start = [[0.0; 2]; 2];
+    for _ in 0..before {
+        sides.iter_mut().flatten().for_each(|side| {
+            side.predict();
+        });
+        for (side, w) in sides.iter_mut().flatten().zip(at_start.iter_mut().flatten()) {
+            *w = side.advance(p0).rail_m;
+        }
+    }
+    let mut i = 0;
     let tracks = sides.map(|row| {
-        row.map(|mut inner| {
-            let at_start_m = start_one(&mut inner, before, p0);
+        row.map(|inner| {
+            let at_start_m = at_start[i / 2][i % 2];
+            i += 1;
             FromStatic { inner, p0, at_start_m }
         })
     });
     let rail = [0, 1].map(|i| tracks[i][0].at_start_m + tracks[i][1].at_start_m);
     (tracks, rail)
-}
-
-/// One convolution fed P0 at `before` nodes: its value at the last (t = 0).
-fn start_one<S: Side<At = RailAt>>(side: &mut S, before: usize, p0: f64) -> f64 {
-    let mut w = 0.0;
-    for _ in 0..before {
-        side.predict();
-        w = side.advance(p0).rail_m;
-    }
-    w
 }
 
 /// The sleepers' side of a bogie's run: the plan's kernels, the bogie's, and where each wheel's
@@ -327,6 +347,10 @@ struct SleeperRail<'a> {
 }
 
 impl BogieRail for SleeperRail<'_> {
+    fn interpolation_corrected(&self) -> bool {
+        self.plan.time_quadrature == Quadrature::Corrected
+    }
+
     fn rail_static(&self) -> [f64; 2] {
         self.at_start_m
     }
@@ -473,9 +497,11 @@ pub(crate) fn solve(
             run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
         }
         SolverMethod::Fast => {
-            let sides = [0, 1].map(|i| {
-                [0, 1].map(|k| fft::DiscreteFast::on_kernel(kernel(i, k), dt, placements[k], fft::LOOP_BLOCK))
-            });
+            // Each force's two sums (at its own wheel and at the other) share its nodes, their
+            // heads' pass and its sources' spectra ([`fft::FastPair`]): the same bits.
+            let [[own0, cross0], [own1, cross1]] = [0, 1]
+                .map(|k| fft::FastPair::sides([kernel(k, k), kernel(1 - k, k)], dt, placements[k], fft::LOOP_BLOCK));
+            let sides = [[own0, cross1], [cross0, own1]];
             let (tracks, at_start) = started(sides, before, p0);
             run(problem, dt, setup, tracks, None, &rail(at_start), (whole_history, asked))
         }
