@@ -368,6 +368,22 @@ impl FastLoads {
         })
     }
 
+    /// As [`FastLoads::for_loads_with`] for [`crate::track::Quadrature::Corrected`], the heads'
+    /// terms on the contact kernel's steps (`shared`, [`TrackGreen::speed_steps`] for the same
+    /// speed and Δt): the same bits, the terms' exponentials and hat integrals made once a plan.
+    pub(crate) fn for_loads_on(
+        shared: &crate::track::SpeedSteps,
+        green: &TrackGreen,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        loads: LoadSet,
+    ) -> Option<FastLoads> {
+        FastLoads::banded(loads, dt_s, |asked, head| {
+            green.moving_responses_banded_on(shared, asked, speed_m_s, dt_s, horizon_s, head, FAST_BAND_HZ)
+        })
+    }
+
     /// The loads of `loads` from the banded kernels `make` gives for the responses asked and the
     /// head of [`FAST_HEAD_S`]; `None` when none is asked.
     fn banded(

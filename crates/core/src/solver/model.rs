@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 pub(crate) struct ContactKernel {
     pub(crate) moving: MovingGreen,
     /// The ratio the horizon's check reads when `moving` keeps no samples to read it from
-    /// ([`crate::track::TrackGreen::moving_for_run`]).
+    /// ([`crate::track::TrackGreen::moving_for_run_on`]).
     tail_ratio: Option<f64>,
     settings: FitSettings,
     fast: OnceLock<FastTrack>,
@@ -30,7 +30,7 @@ impl ContactKernel {
     }
 
     /// As [`ContactKernel::new`], with the ratio of the horizon's check made with the kernel
-    /// ([`crate::track::TrackGreen::moving_for_run`]: it may keep no samples).
+    /// ([`crate::track::TrackGreen::moving_for_run_on`]: it may keep no samples).
     pub(crate) fn with_tail_ratio(moving: MovingGreen, tail_ratio: f64, settings: FitSettings) -> ContactKernel {
         ContactKernel { tail_ratio: Some(tail_ratio), ..ContactKernel::new(moving, settings) }
     }

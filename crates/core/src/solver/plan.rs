@@ -314,9 +314,12 @@ impl SpeedPlan {
         let settings = track_fast::FitSettings::for_track(&problem.track);
         let key = PlanKey::for_run(problem, method);
         let q = key.time_quadrature;
-        let kernel = if q == Quadrature::Corrected && problem.bogie.is_none() {
+        // One wheel by the corrected taps: the terms' steps of the contact's kernel, shared with
+        // the fast loads' heads (the same bits, made once).
+        let shared = (q == Quadrature::Corrected && problem.bogie.is_none()).then(|| green.speed_steps(v, dt, horizon));
+        let kernel = if let Some(shared) = &shared {
             // Its samples only as far as the horizon's check needs them (the taps are the run's).
-            let (moving, ratio) = green.moving_for_run(v, dt, horizon, super::model::MAX_TAIL_RATIO);
+            let (moving, ratio) = green.moving_for_run_on(shared, dt, horizon, super::model::MAX_TAIL_RATIO);
             ContactKernel::with_tail_ratio(moving, ratio, settings)
         } else {
             ContactKernel::new(green.moving_with(q, v, dt, horizon), settings)
@@ -345,7 +348,10 @@ impl SpeedPlan {
                 cross: None,
             },
             (None, SolverMethod::Fast) => {
-                let fast_loads = FastLoads::for_loads_with(q, green, v, dt, horizon, loads);
+                let fast_loads = match &shared {
+                    Some(shared) => FastLoads::for_loads_on(shared, green, v, dt, horizon, loads),
+                    None => FastLoads::for_loads_with(q, green, v, dt, horizon, loads),
+                };
                 Uniform { loads: None, fast_loads, cross: None }
             }
         });

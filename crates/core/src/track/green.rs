@@ -296,6 +296,22 @@ impl TrackGreen {
         moving
     }
 
+    /// [`TrackGreen::moving_for_run_on`] on its own steps.
+    #[cfg(test)]
+    pub(crate) fn moving_for_run(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64, limit: f64) -> (MovingGreen, f64) {
+        self.moving_for_run_on(&self.speed_steps(speed_m_s, dt_s, horizon_s), dt_s, horizon_s, limit)
+    }
+
+    /// The terms' step factors at `speed_m_s`, Δt and the horizon (every frequency, e^(iωs)): what
+    /// [`TrackGreen::moving_for_run_on`] and [`TrackGreen::moving_responses_banded_on`] share in
+    /// one plan, so that the contact's kernel and the loads' heads make the terms' exponentials
+    /// and their hat integrals once, not each its own (the same values: the same operations on
+    /// the same exponents).
+    pub(crate) fn speed_steps(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64) -> SpeedSteps {
+        let n = lags(dt_s, horizon_s);
+        SpeedSteps { steps: self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR), speed_m_s, dt_s }
+    }
+
     /// As [`TrackGreen::moving_with`] for [`Quadrature::Corrected`], for a run: the same taps,
     /// and of the samples (which a run by those taps reads only for the horizon's check,
     /// [`MovingGreen::tail_ratio`]) only what that check needs when it passes. Returns the kernel
@@ -309,23 +325,36 @@ impl TrackGreen {
     ///   and that ratio is returned;
     /// - otherwise every sample is summed, the kernel keeps them and the true ratio is returned (so
     ///   a refusal names the same value).
-    pub(crate) fn moving_for_run(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64, limit: f64) -> (MovingGreen, f64) {
+    ///
+    /// On the terms' steps made by [`TrackGreen::speed_steps`] for the same speed and Δt.
+    pub(crate) fn moving_for_run_on(
+        &self,
+        shared: &SpeedSteps,
+        dt_s: f64,
+        horizon_s: f64,
+        limit: f64,
+    ) -> (MovingGreen, f64) {
         let n = lags(dt_s, horizon_s);
-        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), n >= ANCHOR);
+        assert!(
+            shared.dt_s.to_bits() == dt_s.to_bits() && shared.steps.z.len() == self.omega.len(),
+            "steps for this Δt"
+        );
+        assert!(n < ANCHOR || !shared.steps.anchor.is_empty(), "steps anchored for this horizon");
+        let steps = &shared.steps;
         let coef = &self.coef[Response::RailDisplacement.index()];
         let len = n + 1;
         let tail_from = len - (len / 10).max(1);
-        let mut moving = self.sums_segments(Kernel::detect(), coef, &steps, n, dt_s, |segment| {
+        let mut moving = self.sums_segments(Kernel::detect(), coef, steps, n, dt_s, |segment| {
             segment == 0 || (segment + 1) * ANCHOR > tail_from
         });
         let mut ratio = moving.tail_ratio();
         if ratio <= limit {
             moving.samples = Vec::new();
         } else {
-            moving = self.sums(Kernel::detect(), coef, &steps, n, dt_s);
+            moving = self.sums(Kernel::detect(), coef, steps, n, dt_s);
             ratio = moving.tail_ratio();
         }
-        moving.taps = Some(self.corrected_taps(&steps, n, dt_s));
+        moving.taps = Some(self.corrected_taps(steps, n, dt_s));
         (moving, ratio)
     }
 
@@ -519,8 +548,46 @@ impl TrackGreen {
         if quadrature == Quadrature::Product {
             return self.moving_responses_banded(responses, speed_m_s, dt_s, horizon_s, head, band_hz);
         }
+        self.banded_exact(None, responses, speed_m_s, dt_s, horizon_s, head, band_hz)
+    }
+
+    /// As [`TrackGreen::moving_responses_banded_with`] for [`Quadrature::Corrected`], the head's
+    /// terms (and the tail's, the first of them) on the steps of [`TrackGreen::speed_steps`] for
+    /// the same speed and Δt, and their hat integrals where the contact's kernel made them: the
+    /// same bits.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn moving_responses_banded_on(
+        &self,
+        shared: &SpeedSteps,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        head: usize,
+        band_hz: (f64, f64),
+    ) -> Vec<MovingGreen> {
+        assert!(
+            shared.speed_m_s.to_bits() == speed_m_s.to_bits() && shared.dt_s.to_bits() == dt_s.to_bits(),
+            "steps for this speed and Δt"
+        );
+        self.banded_exact(Some(&shared.steps), responses, speed_m_s, dt_s, horizon_s, head, band_hz)
+    }
+
+    /// The exact taps of [`TrackGreen::moving_responses_banded_with`], on `shared` steps when given.
+    #[allow(clippy::too_many_arguments)]
+    fn banded_exact(
+        &self,
+        shared: Option<&Steps>,
+        responses: &[Response],
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        head: usize,
+        band_hz: (f64, f64),
+    ) -> Vec<MovingGreen> {
         let Banded { n, head, steps, mirror_n, mirror, tail_n, tail_steps, shift } =
-            self.banded(speed_m_s, dt_s, horizon_s, head, band_hz);
+            self.banded(shared, true, speed_m_s, dt_s, horizon_s, head, band_hz);
+        let steps: &Steps = steps.get();
         responses
             .iter()
             .map(|&r| {
@@ -528,7 +595,7 @@ impl TrackGreen {
                 // the head's amplitudes are extrapolated.
                 let tail: Vec<Complex64> = self.coef[r.index()].iter().zip(&shift).map(|(c, s)| c * s).collect();
                 let coef = self.load_amplitudes(r);
-                let mut parts = vec![Part { coef: &coef, steps: &steps, first: 0, n: head - 1 }];
+                let mut parts = vec![Part { coef: &coef, steps, first: 0, n: head - 1 }];
                 if r != Response::RailDisplacement {
                     parts.push(Part { coef: &coef, steps: &mirror, first: 0, n: mirror_n });
                 }
@@ -557,12 +624,13 @@ impl TrackGreen {
         band_hz: (f64, f64),
     ) -> Vec<MovingGreen> {
         let Banded { head, steps, mirror_n, mirror, tail_n, tail_steps, shift, .. } =
-            self.banded(speed_m_s, dt_s, horizon_s, head, band_hz);
+            self.banded(None, false, speed_m_s, dt_s, horizon_s, head, band_hz);
+        let steps: &Steps = steps.get();
         responses
             .iter()
             .map(|&r| {
                 let coef = &self.coef[r.index()];
-                let mut moving = self.sums(Kernel::detect(), coef, &steps, head - 1, dt_s);
+                let mut moving = self.sums(Kernel::detect(), coef, steps, head - 1, dt_s);
                 if r != Response::RailDisplacement {
                     let m = self.sums(Kernel::detect(), coef, &mirror, mirror_n, dt_s);
                     for (h, m) in moving.samples.iter_mut().zip(m.samples) {
@@ -584,18 +652,42 @@ impl TrackGreen {
     /// `band_hz.1` with the factor that moves an amplitude on to lag `head`, tapered (the tail's
     /// e^(iωs) sums only: with the loads' spectra tapered at f_max, [`LOAD_TAPER`], the e^(−iωs)
     /// ones add there below 10⁻⁶ of the static value).
-    fn banded(&self, speed_m_s: f64, dt_s: f64, horizon_s: f64, head: usize, band_hz: (f64, f64)) -> Banded {
+    ///
+    /// The head's steps are `shared` when given (anchored whenever the head needs it: they are
+    /// for the whole horizon), and the tail's are the first of the head's (the same z, x and
+    /// anchors, and the hat integrals the head's have made: `hats`, for the exact taps, makes
+    /// the head's first).
+    #[allow(clippy::too_many_arguments)]
+    fn banded<'a>(
+        &self,
+        shared: Option<&'a Steps>,
+        hats: bool,
+        speed_m_s: f64,
+        dt_s: f64,
+        horizon_s: f64,
+        head: usize,
+        band_hz: (f64, f64),
+    ) -> Banded<'a> {
         let n = lags(dt_s, horizon_s);
         let head = head.clamp(1, n + 1);
         let (lo, hi) = band_hz;
         let two_pi = 2.0 * std::f64::consts::PI;
         let band = self.omega.iter().take_while(|&&om| om < two_pi * hi).count();
-        let steps = self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR);
+        let steps = match shared {
+            Some(s) => {
+                assert!(head <= ANCHOR || !s.anchor.is_empty(), "shared steps anchored for the head");
+                Held::Shared(s)
+            }
+            None => Held::Own(self.steps(speed_m_s, dt_s, 1.0, self.omega.len(), head > ANCHOR)),
+        };
+        if hats {
+            steps.get().hats();
+        }
         let mirror_n = lags(dt_s, CAUSAL_SPAN_S.min(horizon_s)).min(head - 1);
         let mirror = self.steps(speed_m_s, dt_s, -1.0, self.omega.len(), mirror_n >= ANCHOR);
         let tail_n = n + 1 - head;
         let t0 = head as f64 * dt_s;
-        let tail_steps = self.steps(speed_m_s, dt_s, 1.0, band, tail_n >= ANCHOR);
+        let tail_steps = steps.get().prefix(band, tail_n >= ANCHOR);
         let shift = (0..band)
             .map(|i| {
                 let f = self.omega[i] / two_pi;
@@ -846,15 +938,38 @@ pub(crate) fn lags(dt_s: f64, horizon_s: f64) -> usize {
 
 /// The banded kernels' lags and terms ([`TrackGreen::banded`]): N, the head's lags (j < head),
 /// the mirror's last lag, the tail's count of lags from `head` on, and each part's steps.
-struct Banded {
+struct Banded<'a> {
     n: usize,
     head: usize,
-    steps: Steps,
+    steps: Held<'a>,
     mirror_n: usize,
     mirror: Steps,
     tail_n: usize,
     tail_steps: Steps,
     shift: Vec<Complex64>,
+}
+
+/// Steps made here or shared with the caller.
+enum Held<'a> {
+    Own(Steps),
+    Shared(&'a Steps),
+}
+
+impl Held<'_> {
+    fn get(&self) -> &Steps {
+        match self {
+            Held::Own(s) => s,
+            Held::Shared(s) => s,
+        }
+    }
+}
+
+/// The terms' steps of a speed and Δt over every frequency ([`TrackGreen::speed_steps`]), shared
+/// by a plan's contact kernel and its loads' kernels.
+pub(crate) struct SpeedSteps {
+    steps: Steps,
+    speed_m_s: f64,
+    dt_s: f64,
 }
 
 /// Each term's step factor z = eˣ, its exponent x and, when the sums restart, z^ANCHOR.
@@ -885,6 +1000,41 @@ impl Steps {
             x: (0..count).map(&e).collect(),
             anchor: if anchored { (0..count).map(|i| (e(i) * ANCHOR as f64).exp()).collect() } else { Vec::new() },
             hats: std::cell::OnceCell::new(),
+            ends: std::cell::RefCell::new(Vec::new()),
+        }
+    }
+
+    /// The first `count` terms' steps (the same z, x and z^ANCHOR: copied, or the anchors made
+    /// from x as [`Steps::of`] makes them), with z^ANCHOR when `anchored`, and the hat integrals
+    /// these have made so far.
+    fn prefix(&self, count: usize, anchored: bool) -> Steps {
+        let anchor = if !anchored {
+            Vec::new()
+        } else if self.anchor.len() >= count {
+            self.anchor[..count].to_vec()
+        } else {
+            self.x[..count].iter().map(|x| (x * ANCHOR as f64).exp()).collect()
+        };
+        let hats = std::cell::OnceCell::new();
+        if let Some(h) = self.hats.get() {
+            let sub = Hats {
+                interior: h.interior[..count].to_vec(),
+                first: std::cell::OnceCell::new(),
+                last: std::cell::OnceCell::new(),
+            };
+            if let Some(f) = h.first.get() {
+                let _ = sub.first.set(f[..count].to_vec());
+            }
+            if let Some(l) = h.last.get() {
+                let _ = sub.last.set(l[..count].to_vec());
+            }
+            let _ = hats.set(sub);
+        }
+        Steps {
+            z: self.z[..count].to_vec(),
+            x: self.x[..count].to_vec(),
+            anchor,
+            hats,
             ends: std::cell::RefCell::new(Vec::new()),
         }
     }
@@ -1037,17 +1187,40 @@ impl Block {
     }
 
     /// Adds Σ x over the terms to each of `out`'s samples, moving the recurrences on, `P` samples
-    /// per pass over the terms.
+    /// per pass over the terms; the samples left over after the whole passes (fewer than `P`, at
+    /// most 15) in passes of 8, 4, 2 and 1, not one at a time: a pass loads and stores each term's
+    /// state once, so a pass of one sample costs about three of a long pass's. Each sample's sum is
+    /// the same operations in the same order whatever the pass's length ([`lane_sums`]), so the
+    /// same bits.
     fn add_sums<const P: usize>(&mut self, out: &mut [f64]) {
         let mut passes = out.chunks_exact_mut(P);
         for pass in &mut passes {
-            for (o, s) in pass.iter_mut().zip(self.sum_and_advance::<P>()) {
-                *o += s;
-            }
+            self.add_pass::<P>(pass);
         }
-        for o in passes.into_remainder() {
-            *o += self.sum_and_advance::<1>()[0];
+        let rest = passes.into_remainder();
+        let rest = self.add_pass_if::<8>(rest);
+        let rest = self.add_pass_if::<4>(rest);
+        let rest = self.add_pass_if::<2>(rest);
+        let rest = self.add_pass_if::<1>(rest);
+        debug_assert!(rest.is_empty(), "at most 15 samples left over");
+    }
+
+    /// Adds the next `J` samples' sums to `pass` (of length `J`).
+    #[inline(always)]
+    fn add_pass<const J: usize>(&mut self, pass: &mut [f64]) {
+        for (o, s) in pass.iter_mut().zip(self.sum_and_advance::<J>()) {
+            *o += s;
         }
+    }
+
+    /// A pass of `J` samples at the start of `rest` when it has as many; returns what is left.
+    fn add_pass_if<'o, const J: usize>(&mut self, rest: &'o mut [f64]) -> &'o mut [f64] {
+        if rest.len() < J {
+            return rest;
+        }
+        let (pass, rest) = rest.split_at_mut(J);
+        self.add_pass::<J>(pass);
+        rest
     }
 
     /// Returns Σ x over the terms for the next `J` samples, and moves the recurrences on by J.
@@ -1222,6 +1395,34 @@ mod tests {
         }
         // Both verdicts were tried.
         assert!(verdicts[0] > 0 && verdicts[1] > 0, "{verdicts:?}");
+    }
+
+    #[test]
+    fn loads_on_the_contact_kernels_steps_have_their_own_bits() {
+        use super::{Quadrature, Response};
+        let bits = |k: &super::MovingGreen| k.taps.as_ref().unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let loads =
+            [Response::RailBendingMoment, Response::SleeperDisplacement, Response::PadForce, Response::BallastForce];
+        let (problem, method) = Case::default().resolve().unwrap();
+        let green =
+            super::TrackGreen::new(&problem.track, method.green_max_frequency_hz, method.green_frequency_step_hz);
+        let limit = crate::solver::MAX_TAIL_RATIO;
+        // The default Δt (a head of 126 lags, unanchored alone) and a short one (a head past an
+        // anchor), at low and high speed; the tail's first terms copied from the head's.
+        for (v, dt) in [(1.0, 4e-5), (15.0, 4e-5), (40.0, 1.5e-5)] {
+            let horizon = method.green_horizon_s;
+            let head = (crate::solver::loads::FAST_HEAD_S / dt).round() as usize + 1;
+            let band = crate::solver::loads::FAST_BAND_HZ;
+            let shared = green.speed_steps(v, dt, horizon);
+            let (run, _) = green.moving_for_run_on(&shared, dt, horizon, limit);
+            let (alone, _) = green.moving_for_run(v, dt, horizon, limit);
+            assert_eq!(bits(&run), bits(&alone), "{v} m/s: the contact's taps");
+            let on = green.moving_responses_banded_on(&shared, &loads, v, dt, horizon, head, band);
+            let own = green.moving_responses_banded_with(Quadrature::Corrected, &loads, v, dt, horizon, head, band);
+            for ((r, a), b) in loads.iter().zip(&on).zip(&own) {
+                assert_eq!(bits(a), bits(b), "{v} m/s, {dt} s: {r:?}");
+            }
+        }
     }
 
     #[test]

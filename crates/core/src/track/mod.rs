@@ -11,6 +11,7 @@ mod support;
 pub mod timoshenko;
 
 pub(crate) use green::lags;
+pub(crate) use green::SpeedSteps;
 pub use green::{MovingGreen, Quadrature, Response, TrackGreen, EXTRAPOLATED_LAGS};
 pub use receptance::{Rail, RailModel, Track};
 pub use support::{Sleepers, Support, SupportModel};
