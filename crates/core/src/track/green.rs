@@ -1398,6 +1398,33 @@ mod tests {
     }
 
     #[test]
+    fn the_samples_left_over_after_the_passes_are_summed_as_one_at_a_time() {
+        use num_complex::Complex64;
+        // 203 terms (not a multiple of the lanes), 31 samples: a pass of 16, then 8, 4, 2 and 1.
+        let terms = || {
+            (0..203).map(|i| {
+                let t = i as f64;
+                let z = Complex64::from_polar(0.999 - 1e-4 * t, 0.01 * t);
+                (Complex64::new((0.37 * t).sin(), (0.11 * t).cos()), z, z.powu(super::ANCHOR as u32))
+            })
+        };
+        for kernel in [super::Kernel::Plain, super::Kernel::detect()] {
+            for len in [31, 15, 16, 11, 1] {
+                let mut passes = super::Block::new(kernel, terms());
+                passes.start_segment();
+                let mut out = vec![0.0; len];
+                passes.add_sums::<{ super::PASS }>(&mut out);
+                let mut single = super::Block::new(kernel, terms());
+                single.start_segment();
+                let one: Vec<f64> = (0..len).map(|_| 0.0 + single.sum_and_advance::<1>()[0]).collect();
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&out), bits(&one), "{kernel:?}, {len} samples");
+                assert_eq!((&passes.x0, &passes.x1), (&single.x0, &single.x1), "{kernel:?}: the states moved on alike");
+            }
+        }
+    }
+
+    #[test]
     fn loads_on_the_contact_kernels_steps_have_their_own_bits() {
         use super::{Quadrature, Response};
         let bits = |k: &super::MovingGreen| k.taps.as_ref().unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
