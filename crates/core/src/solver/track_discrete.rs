@@ -318,11 +318,14 @@ impl TrackModel for DiscretePlan {
         check_tail(self.displacement.tail_ratio(), MAX_TAIL_RATIO, problem, method)?;
         let placement = Placement::new(sleepers, problem.speed_m_s, dt);
         let vehicle = GreenSum::new(&problem.vehicle, dt);
-        let on_sleepers = OnSleepers { plan: self, placement, method: method.solver };
-        let loads = Asked { loads: &on_sleepers, asked };
         // With `Quadrature::Corrected` the kernels over a bay and the sleepers' are tabulated for
-        // their exact taps (`DiscreteTrack::with_quadrature`), and the force's interpolation is corrected as on the continuous foundation.
+        // their exact taps (`DiscreteTrack::with_quadrature`), and the force's interpolation is
+        // corrected as on the continuous foundation: the contact's displacement by the sides, the
+        // moment after the loop (`CorrectedLoads`), the sleepers' forces on the force they convolve
+        // (`OnSleepers::corrected`).
         let corrected = method.time_quadrature == Quadrature::Corrected;
+        let on_sleepers = OnSleepers { plan: self, placement, method: method.solver, corrected };
+        let loads = Asked { loads: &on_sleepers, asked };
         match method.solver {
             SolverMethod::Literal => {
                 let track = DiscreteLiteral::new(self, placement);
@@ -352,6 +355,25 @@ struct OnSleepers<'a> {
     placement: Placement,
     /// Which sums the moment and the sleepers' forces take.
     method: SolverMethod,
+    /// Whether the sleepers' forces are convolved from the force with its linear interpolation
+    /// corrected ([`corrected_force`]: the corrected quadrature) or from the force as it is.
+    corrected: bool,
+}
+
+/// P*ᵢ = Pᵢ − (Pᵢ₊₁ − 2Pᵢ + Pᵢ₋₁)/12 (the first and last nodes as they are): the force whose
+/// piecewise-linear convolution is the true force's but for higher orders in Δt where P is smooth. P linear in a
+/// step is off by (Δt²/2)·u(1 − u)·P'', whose mean over the step is Δt²·P''/12, so every response
+/// convolved from it is (Δt²/12)·(K∗P'') too high. The contact's displacement and the moment take
+/// the correction on their output (`sides::Corrected`, `CorrectedLoads`: there K∗P'' = ÿ), but the
+/// sleepers' forces are reported as the largest over the sleepers near the contact, whose
+/// envelope has a kink wherever the largest changes (a second difference there is no ÿ), and
+/// their kernels change with the load's place in its bay (K∗P'' is not quite ÿ): so they take it
+/// on the force they convolve, which is smooth where the outputs are. Measured at 40 m/s and 40 µs
+/// on the Euler rail: the largest rail-seat force −0.15% without it, −0.02% with it (both against
+/// Δt = 10 µs at 25 kHz); correcting the envelope instead gives it within 10⁻⁵.
+fn corrected_force(p: &[f64]) -> Vec<f64> {
+    let n = p.len();
+    (0..n).map(|i| if i == 0 || i + 1 == n { p[i] } else { p[i] - (p[i + 1] - 2.0 * p[i] + p[i - 1]) / 12.0 }).collect()
 }
 
 impl TrackLoads for OnSleepers<'_> {
@@ -376,9 +398,19 @@ impl TrackLoads for OnSleepers<'_> {
             SolverMethod::Fast => plan.sleepers.fits().ok(),
             SolverMethod::Literal => None,
         };
+        // The sleepers' forces from the force with its interpolation corrected, on the same spots.
+        let corrected_p;
+        let corrected_placed;
+        let placed = if self.corrected {
+            corrected_p = corrected_force(p);
+            corrected_placed = Placed::new(self.placement, plan.moment.positions, plan.dt_s, &corrected_p);
+            &corrected_placed
+        } else {
+            &placed
+        };
         let sleepers = match fits {
-            Some(fits) => sleeper_fit::sleeper_loads_fast(&plan.sleepers, fits, &placed, wanted.from),
-            None => sleeper_loads(&plan.sleepers, &placed, wanted.from),
+            Some(fits) => sleeper_fit::sleeper_loads_fast(&plan.sleepers, fits, placed, wanted.from),
+            None => sleeper_loads(&plan.sleepers, placed, wanted.from),
         };
         AllLoads { at_contact, sleepers: Some(sleepers) }
     }
