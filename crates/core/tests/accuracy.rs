@@ -291,7 +291,8 @@ fn sleeper_peaks(s: &Summary) -> [(&'static str, f64); 4] {
 /// peak by at most 0.04% (measured, docs/numerics.md: too slow to run here).
 ///
 /// Measured against 10 µs at 25 kHz: within 0.1% but for the Timoshenko rail's bending moment at
-/// 40 m/s (−0.135%) and its rail-seat force there (+0.102%): the moment's frequency cut (−0.08%)
+/// 40 m/s (−0.135%; −0.095% against this reference) and its rail-seat force there (+0.102%;
+/// +0.060%): the moment's frequency cut (−0.08%)
 /// and a Δt residual (−0.06%) not found yet, the rail-seat force's cut (+0.09%). Those two are
 /// asserted within 0.2%, so that the test holds them where they are. The Euler rail's rail-seat
 /// force at 40 m/s, −0.15% before its interpolation was corrected, is −0.02%.

@@ -66,8 +66,9 @@ fn plan(problem: &Problem, method: &Method) -> SpeedPlan {
 /// and 0.3 m) and the discrete rows of `timoshenko.csv` (15, 25, 35 m/s, offset 0): the peak contact
 /// force within 3%, the bending moment and the sleepers' rail-seat and ballast forces within 5%, as
 /// the issue asks; asserted at several times the measured worst, with the corrected quadrature's
-/// exact taps: 0.372% (force, 30 m/s), 0.626% (moment, 40 m/s), 0.362% (rail seat, 15 m/s), 0.091%
-/// (ballast, 40 m/s); the product rule's were 0.136%, 0.300%, 0.407% and 0.112% (the reference is
+/// exact taps and the sleepers' forces' interpolation corrected: 0.372% (force, 30 m/s), 0.626%
+/// (moment, 40 m/s), 0.351% (rail seat, 15 m/s), 0.073% (ballast, 35 m/s; before that correction
+/// 0.362% and 0.091%); the product rule's were 0.136%, 0.300%, 0.407% and 0.112% (the reference is
 /// a finite-element solver at 40 µs, with its own errors). The rows of one speed and rail share one
 /// plan (it does not depend on the offset).
 #[test]
