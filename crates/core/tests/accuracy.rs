@@ -401,13 +401,14 @@ fn bogie_sleeper_peaks(s: &Summary) -> [(&'static str, f64); 5] {
 /// needs no fit: the quicker reference).
 ///
 /// Measured against Δt = 10 µs at 25 kHz (docs/numerics.md; too slow to run here), of which this
-/// reference is within 0.062%: within 0.1% but for the Euler rail's rail-seat force at 40 m/s
-/// (−0.159%; −0.150% against this reference), the Timoshenko rail's moment at 40 m/s (−0.210%;
-/// −0.148%) and at 10 m/s (−0.113%; −0.075%), the frequency cut's residual, which the sleepers'
-/// kernels do not extrapolate yet (the one wheel's two peaks at 40 m/s are off likewise): the
-/// two off by more than 0.1% here are asserted within their measured bounds, named.
+/// reference is within 0.062%: within 0.1% but for the Timoshenko rail's moment at 40 m/s
+/// (−0.210%; −0.148% against this reference) and at 10 m/s (−0.113%; −0.075%), the frequency
+/// cut's residual (the one wheel's moment at 40 m/s is off likewise). The sleepers' forces are
+/// convolved from each wheel's corrected force (the Euler rail's rail-seat force at 40 m/s:
+/// −0.040%, −0.055% against this reference; −0.159% and −0.150% before). The one peak off by
+/// more than 0.1% here is asserted within its measured bound, named.
 #[test]
-fn a_bogie_on_sleepers_at_the_defaults_is_within_a_thousandth_but_two_peaks_at_40_m_s() {
+fn a_bogie_on_sleepers_at_the_defaults_is_within_a_thousandth_but_the_timoshenko_moment_at_40_m_s() {
     let run = |speed: f64, rail: &str, extra: &str| {
         let s = summary(&format!(
             r#"{{"speed_m_s": {speed}, "flat_passages": 1, "rail_model": "{rail}", "support": "discrete",
@@ -419,8 +420,7 @@ fn a_bogie_on_sleepers_at_the_defaults_is_within_a_thousandth_but_two_peaks_at_4
     // The peaks the frequency cut leaves off by more than 0.1% (the one wheel's too: the
     // sleepers' kernels do not extrapolate it yet), each with its measured error against this
     // reference and a bound just above it.
-    let known: &[(&str, f64, &str, f64)] =
-        &[("euler", 40.0, "peak_rail_seat_force_n", 1.7e-3), ("timoshenko", 40.0, "peak_bending_moment_nm", 1.7e-3)];
+    let known: &[(&str, f64, &str, f64)] = &[("timoshenko", 40.0, "peak_bending_moment_nm", 1.7e-3)];
     for rail in ["euler", "timoshenko"] {
         for speed in [10.0, 25.0, 40.0] {
             let converged = run(speed, rail, reference);

@@ -371,7 +371,7 @@ struct OnSleepers<'a> {
 /// on the force they convolve, which is smooth where the outputs are. Measured at 40 m/s and 40 µs
 /// on the Euler rail: the largest rail-seat force −0.15% without it, −0.02% with it (both against
 /// Δt = 10 µs at 25 kHz); correcting the envelope instead gives it within 10⁻⁵.
-fn corrected_force(p: &[f64]) -> Vec<f64> {
+pub(super) fn corrected_force(p: &[f64]) -> Vec<f64> {
     let n = p.len();
     (0..n).map(|i| if i == 0 || i + 1 == n { p[i] } else { p[i] - (p[i + 1] - 2.0 * p[i] + p[i - 1]) / 12.0 }).collect()
 }

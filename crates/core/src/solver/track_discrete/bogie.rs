@@ -399,10 +399,25 @@ impl BogieRail for SleeperRail<'_> {
             SolverMethod::Fast => plan.sleepers.fits().ok().and_then(|f| bay.fits(f).ok()),
             SolverMethod::Literal => None,
         };
+        // With the corrected quadrature the sleepers' forces convolve each wheel's force with its
+        // interpolation corrected, as the one wheel's do (`corrected_force`: the envelope over the
+        // sleepers has kinks, so the correction goes on the force, not on the output).
+        let corrected: [Vec<f64>; 2];
+        let placed_corrected: [Placed; 2];
+        let (placed_flat, placed_other) = if self.interpolation_corrected() {
+            corrected = [super::corrected_force(&p_flat), super::corrected_force(&p_other)];
+            placed_corrected = [
+                Placed::new(self.placements[flat], positions, plan.dt_s, &corrected[0]),
+                Placed::new(self.placements[other], positions, plan.dt_s, &corrected[1]),
+            ];
+            (&placed_corrected[0], &placed_corrected[1])
+        } else {
+            (&placed_flat, &placed_other)
+        };
         if let Some(fits) = fits {
             let rows = |j, sleeper, position| bay.sleeper_row(j, sleeper, position);
-            let wheels = [&placed_flat, &placed_other];
-            let fast = sleeper_fit::reported_loads_fast(fits, bay.positions, &rows, &placed_flat, &wheels, from);
+            let wheels = [placed_flat, placed_other];
+            let fast = sleeper_fit::reported_loads_fast(fits, bay.positions, &rows, placed_flat, &wheels, from);
             let sleepers = SleeperLoads { rail_seat: trim(fast.rail_seat), ballast: trim(fast.ballast) };
             return AllLoads { at_contact, sleepers: Some(sleepers) };
         }
@@ -412,8 +427,8 @@ impl BogieRail for SleeperRail<'_> {
             let spot = &placed_flat.spots[m];
             let (mut seat_max, mut ballast_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
             for j in REPORTED_SLEEPERS.map(|r| spot.sleeper + r) {
-                let [a, b] = sleeper_forces(bay, &placed_flat, m, j);
-                let [c, d] = sleeper_forces(bay, &placed_other, m, j);
+                let [a, b] = sleeper_forces(bay, placed_flat, m, j);
+                let [c, d] = sleeper_forces(bay, placed_other, m, j);
                 seat_max = seat_max.max(a + c);
                 ballast_max = ballast_max.max(b + d);
             }
