@@ -570,7 +570,8 @@ impl Case {
     /// f_max: the given value, or the automatic one ([`AUTO_MAX_FREQUENCY_HZ`] from
     /// [`AUTO_HIGH_SPEED_M_S`] on, with the corrected time quadrature on a continuous foundation;
     /// [`DEFAULT_MAX_FREQUENCY_HZ`] otherwise; a tread with corners takes [`AUTO_MAX_FREQUENCY_HZ`]
-    /// from [`AUTO_CORNER_SPEED_M_S`] on, see [`Case::time_step_s`]).
+    /// from [`AUTO_CORNER_SPEED_M_S`] on, see [`Case::time_step_s`], on sleepers too where the
+    /// bay is short enough for it).
     ///
     /// Why: with the corrected quadrature the error left at Δt = 40 µs is the frequency cut's, and
     /// it grows with the speed: on the paper's flat at 10 kHz +0.02% at 20 m/s, +0.03% at 30 m/s,
@@ -587,8 +588,23 @@ impl Case {
             {
                 AUTO_MAX_FREQUENCY_HZ
             }
+            // On sleepers a tread with corners takes the higher band too, at its finer Δt (within
+            // the Nyquist limit the sleepers' tabulation keeps), where the bay allows it.
+            None if self.support == SupportModel::Discrete
+                && self.fine_for_corners()
+                && self.sleeper_spacing_m <= self.longest_bay_m(AUTO_MAX_FREQUENCY_HZ) =>
+            {
+                AUTO_MAX_FREQUENCY_HZ
+            }
             None => DEFAULT_MAX_FREQUENCY_HZ,
         }
+    }
+
+    /// The longest sleeper bay the tabulation allows up to `max_frequency_hz`
+    /// ([`crate::track::discrete::max_spacing_m`]).
+    fn longest_bay_m(&self, max_frequency_hz: f64) -> f64 {
+        let (e, i, m) = (self.rail_youngs_modulus_pa, self.rail_second_moment_m4, self.rail_mass_kg_m);
+        crate::track::discrete::max_spacing_m(&self.rail(), e, i, m, max_frequency_hz)
     }
 
     /// Mb: the given value, or P0/g − Mw (for the bogie 2·P0/g − 2·Mw − Mf, its share on this
@@ -887,12 +903,10 @@ impl Case {
                 ));
             }
             // Past this spacing the Floquet solve over a bay loses its digits (track::discrete).
-            let rail = self.rail();
-            let (e, i, m, f_max) =
-                (self.rail_youngs_modulus_pa, self.rail_second_moment_m4, self.rail_mass_kg_m, self.max_frequency_hz());
-            let longest = crate::track::discrete::max_spacing_m(&rail, e, i, m, f_max);
+            let f_max = self.max_frequency_hz();
+            let longest = self.longest_bay_m(f_max);
             if d > longest {
-                return Err(crate::track::discrete::spacing_error(&rail, d, shortest, longest, f_max));
+                return Err(crate::track::discrete::spacing_error(&self.rail(), d, shortest, longest, f_max));
             }
         }
         Ok(())

@@ -373,8 +373,12 @@ fn the_automatic_time_step_is_the_papers_but_for_a_fresh_flat_at_speed() {
     // Pinned: an explicit step, or the product rule, keeps the paper's numerics.
     assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "time_step_s": 4e-5}"#), (4e-5, 20_000.0));
     assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "time_quadrature": "product"}"#), (4e-5, 10_000.0));
-    // On sleepers the band stays 10 kHz (the longest bay falls as it rises); the step still halves.
-    assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "support": "discrete"}"#), (2e-5, 10_000.0));
+    // On sleepers too, where the bay allows 20 kHz (the longest bay falls as the band rises:
+    // 0.73 m for the Euler rail at 20 kHz, 1.03 m at 10 kHz); past it the band stays 10 kHz.
+    assert_eq!(settings(r#"{"speed_m_s": 20, "flat_shape": "fresh", "support": "discrete"}"#), (2e-5, 20_000.0));
+    let long = r#"{"speed_m_s": 20, "flat_shape": "fresh", "support": "discrete", "sleeper_spacing_m": 0.8}"#;
+    assert_eq!(settings(long), (2e-5, 10_000.0));
+    assert_eq!(settings(r#"{"speed_m_s": 20, "support": "discrete"}"#), (4e-5, 10_000.0));
     // The method takes it, and the summary's case echoes it.
     let case = Case::from_json_str(r#"{"speed_m_s": 20, "flat_shape": "fresh"}"#).expect("valid case");
     assert_eq!(case.resolve().expect("resolves").1.time_step_s(), 2e-5);
