@@ -458,61 +458,37 @@ impl FastLoads {
         let block = f - l;
         let asked = wanted.loads.at_contact();
         let on: [bool; 4] = [0, 1, 2, 3].map(|k| asked[k] && self.kernel_taps[k].is_some());
-        let mut loads = Loads::unknown();
+        let loads = Loads::unknown();
         if !on.iter().any(|&b| b) {
             return loads;
         }
         let FftScratch { input, spectrum, product, output, scratch_f, scratch_i, kernels, .. } = s;
         for k in 0..4 {
             if let (true, Some(taps)) = (on[k], &self.kernel_taps[k]) {
-                // Every value written (the transform leaves its input as scratch).
-                input[..taps.len()].copy_from_slice(taps);
-                input[taps.len()..].fill(0.0);
-                self.forward.process_with_scratch(input, &mut kernels[k], scratch_f).expect("sizes from the plan");
+                self.forward_padded(taps, input, &mut kernels[k], scratch_f);
             }
         }
         // Blocks on a fixed grid, whatever `from`: each value is then the same to the bit whether
         // the whole history or only its end is asked for (a sweep's summary and `simulate` agree).
         let mut n0 = wanted.from - wanted.from % block;
         // The columns: 0 before the first block, then each block's values appended in turn.
-        let mut outs: [Option<Vec<f64>>; 4] = on.map(|b| {
-            b.then(|| {
-                let mut v = take_buffer(n);
-                v.resize(n0.min(n), 0.0);
-                v
-            })
-        });
+        let mut outs = columns(on, n, n0);
         while n0 < n {
             // P_{n₀−L+i} for i in 0..F, zero outside the history (every value written: the
             // transform leaves its input as scratch).
-            let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
-            let len = (f - skip).min(n - first);
-            input[..skip].fill(0.0);
-            input[skip..skip + len].copy_from_slice(&p[first..first + len]);
-            input[skip + len..].fill(0.0);
-            self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
+            self.forward_block(p, n0, input, spectrum, scratch_f);
             let count = block.min(n - n0);
             for (out, kernel) in outs.iter_mut().zip(kernels.iter()) {
                 let Some(out) = out else { continue };
                 for ((q, s), h) in product.iter_mut().zip(spectrum.iter()).zip(kernel) {
                     *q = s * h;
                 }
-                // Both spectra are of real sequences: the first and last bins are real.
-                let last = product.len() - 1;
-                product[0].im = 0.0;
-                product[last].im = 0.0;
-                self.inverse.process_with_scratch(product, output, scratch_i).expect("sizes from the plan");
                 debug_assert_eq!(out.len(), n0);
-                out.extend_from_slice(&output[l..l + count]);
+                self.inverse_into(product, output, scratch_i, &mut *out, count);
             }
             n0 += block;
         }
-        let [moment, sleeper, pad, ballast] = outs;
-        loads.moment = moment;
-        loads.sleeper = sleeper;
-        loads.pad = pad;
-        loads.ballast = ballast;
-        loads
+        into_loads(loads, outs)
     }
 }
 
@@ -531,7 +507,7 @@ impl FastLoads {
             let asked = wanted.loads.at_contact();
             let on: [bool; 4] =
                 [0, 1, 2, 3].map(|k| asked[k] && self.kernel_taps[k].is_some() && other.kernel_taps[k].is_some());
-            let mut loads = Loads::unknown();
+            let loads = Loads::unknown();
             if !on.iter().any(|&b| b) {
                 return loads;
             }
@@ -554,29 +530,16 @@ impl FastLoads {
             for k in 0..4 {
                 if let (true, Some(mine), Some(theirs)) = (on[k], &self.kernel_taps[k], &other.kernel_taps[k]) {
                     for (taps, spectrum) in [(mine, &mut kernels[k]), (theirs, &mut other_kernels[k])] {
-                        input[..taps.len()].copy_from_slice(taps);
-                        input[taps.len()..].fill(0.0);
-                        self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
+                        self.forward_padded(taps, input, spectrum, scratch_f);
                     }
                 }
             }
             // The blocks on the fixed grid of [`FastLoads::convolve_in`].
             let mut n0 = wanted.from - wanted.from % block;
-            let mut outs: [Option<Vec<f64>>; 4] = on.map(|b| {
-                b.then(|| {
-                    let mut v = take_buffer(n);
-                    v.resize(n0.min(n), 0.0);
-                    v
-                })
-            });
+            let mut outs = columns(on, n, n0);
             while n0 < n {
-                let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
-                let len = (f - skip).min(n - first);
                 for (force, spectrum) in [(p, &mut *spectrum), (q, &mut *other_spectrum)] {
-                    input[..skip].fill(0.0);
-                    input[skip..skip + len].copy_from_slice(&force[first..first + len]);
-                    input[skip + len..].fill(0.0);
-                    self.forward.process_with_scratch(input, spectrum, scratch_f).expect("sizes from the plan");
+                    self.forward_block(force, n0, input, spectrum, scratch_f);
                 }
                 let count = block.min(n - n0);
                 for ((out, mine), theirs) in outs.iter_mut().zip(kernels.iter()).zip(other_kernels.iter()) {
@@ -585,22 +548,74 @@ impl FastLoads {
                     for ((x, (a, b)), (h, g)) in product.iter_mut().zip(spectra).zip(mine.iter().zip(theirs)) {
                         *x = a * h + b * g;
                     }
-                    let last = product.len() - 1;
-                    product[0].im = 0.0;
-                    product[last].im = 0.0;
-                    self.inverse.process_with_scratch(product, output, scratch_i).expect("sizes from the plan");
-                    out.extend_from_slice(&output[l..l + count]);
+                    self.inverse_into(product, output, scratch_i, &mut *out, count);
                 }
                 n0 += block;
             }
-            let [moment, sleeper, pad, ballast] = outs;
-            loads.moment = moment;
-            loads.sleeper = sleeper;
-            loads.pad = pad;
-            loads.ballast = ballast;
-            loads
+            into_loads(loads, outs)
         })
     }
+}
+
+impl FastLoads {
+    /// The spectrum of `taps` zero-padded to the FFT's size (every value of `input` written: the
+    /// transform leaves its input as scratch).
+    fn forward_padded(&self, taps: &[f64], input: &mut [f64], out: &mut [Complex64], scratch: &mut [Complex64]) {
+        input[..taps.len()].copy_from_slice(taps);
+        input[taps.len()..].fill(0.0);
+        self.forward.process_with_scratch(input, out, scratch).expect("sizes from the plan");
+    }
+
+    /// The spectrum of the block at node `n0`: P_{n₀−L+i} for i in 0..F, zero outside the
+    /// history `p`.
+    fn forward_block(&self, p: &[f64], n0: usize, input: &mut [f64], out: &mut [Complex64], scratch: &mut [Complex64]) {
+        let (n, f, l) = (p.len(), self.size, self.taps - 1);
+        let (first, skip) = if n0 >= l { (n0 - l, 0) } else { (0, l - n0) };
+        let len = (f - skip).min(n - first);
+        input[..skip].fill(0.0);
+        input[skip..skip + len].copy_from_slice(&p[first..first + len]);
+        input[skip + len..].fill(0.0);
+        self.forward.process_with_scratch(input, out, scratch).expect("sizes from the plan");
+    }
+
+    /// The inverse transform of a block's `product`, its `count` valid values appended to `out`.
+    fn inverse_into(
+        &self,
+        product: &mut [Complex64],
+        output: &mut [f64],
+        scratch: &mut [Complex64],
+        out: &mut Vec<f64>,
+        count: usize,
+    ) {
+        // Both spectra are of real sequences: the first and last bins are real.
+        let last = product.len() - 1;
+        product[0].im = 0.0;
+        product[last].im = 0.0;
+        self.inverse.process_with_scratch(product, output, scratch).expect("sizes from the plan");
+        let l = self.taps - 1;
+        out.extend_from_slice(&output[l..l + count]);
+    }
+}
+
+/// The columns of the loads asked for (`on`): 0 before the first block at `n0`, from the pool.
+fn columns(on: [bool; 4], n: usize, n0: usize) -> [Option<Vec<f64>>; 4] {
+    on.map(|b| {
+        b.then(|| {
+            let mut v = take_buffer(n);
+            v.resize(n0.min(n), 0.0);
+            v
+        })
+    })
+}
+
+/// `loads` with the columns of [`columns`] (moment, sleeper, pad, ballast) in place.
+fn into_loads(mut loads: Loads, outs: [Option<Vec<f64>>; 4]) -> Loads {
+    let [moment, sleeper, pad, ballast] = outs;
+    loads.moment = moment;
+    loads.sleeper = sleeper;
+    loads.pad = pad;
+    loads.ballast = ballast;
+    loads
 }
 
 /// A force history for the convolutions' tests: 100 kN ± 20% with an impact (a 40-step half-sine
